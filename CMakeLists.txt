@@ -1,0 +1,42 @@
+cmake_minimum_required(VERSION 3.25)
+project(signloc VERSION 0.1.0 LANGUAGES C CXX
+        DESCRIPTION "Fixed-memory mobile robot localization from identical traffic signs")
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+include(GNUInstallDirs)
+include(CTest)
+
+# ---- Build-time capacities (see core/include/signloc/limits.hpp) ----------------------------
+set(SIGNLOC_MAX_IMAGE_WIDTH 640 CACHE STRING "Largest image width the core accepts, pixels")
+set(SIGNLOC_MAX_IMAGE_HEIGHT 480 CACHE STRING "Largest image height the core accepts, pixels")
+
+option(SIGNLOC_BUILD_FIRMWARE "Build the signloc tool and the signlocd daemon" ON)
+option(SIGNLOC_BUILD_BENCHMARKS "Build the benchmarks (Google Benchmark)" ON)
+option(SIGNLOC_WITH_LIBCAMERA "Build the libcamera camera backend" ON)
+option(SIGNLOC_WITH_OPENCV_BENCH "Let benchmarks compare against OpenCV when it is installed" ON)
+option(SIGNLOC_SANITIZE "Build everything with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(SignlocFlags)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+
+add_subdirectory(core)
+add_subdirectory(platform)
+if(SIGNLOC_BUILD_FIRMWARE)
+  add_subdirectory(firmware)
+endif()
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()
+if(SIGNLOC_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()
+
+include(SignlocInstall)
+include(SignlocPackage)

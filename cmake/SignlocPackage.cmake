@@ -1,0 +1,12 @@
+# CPack: a .deb of the executables, the unit file and the library (built per target arch).
+set(CPACK_GENERATOR DEB)
+set(CPACK_PACKAGE_NAME signloc)
+set(CPACK_PACKAGE_CONTACT "signloc developers <signloc@localhost>")
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS OFF)
+if(CMAKE_SYSTEM_PROCESSOR STREQUAL "aarch64")
+  set(CPACK_DEBIAN_PACKAGE_ARCHITECTURE arm64)
+elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^armv7")
+  set(CPACK_DEBIAN_PACKAGE_ARCHITECTURE armhf)
+endif()
+include(CPack)

@@ -1,0 +1,21 @@
+# signloc::core — portable, heap-free algorithms. Depends on the C++ standard library and Eigen
+# only; compiled without exceptions or RTTI. Sources are picked up per folder so each subsystem
+# (geometry/, features/, detector/, filter/, ...) only adds files.
+file(GLOB_RECURSE SIGNLOC_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(signloc_core STATIC ${SIGNLOC_CORE_SOURCES})
+add_library(signloc::core ALIAS signloc_core)
+set_target_properties(signloc_core PROPERTIES OUTPUT_NAME signloc_core EXPORT_NAME core)
+target_include_directories(signloc_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(signloc_core PUBLIC cxx_std_17)
+target_link_libraries(signloc_core PUBLIC Eigen3::Eigen PRIVATE $<BUILD_INTERFACE:signloc_warnings>
+                      $<BUILD_INTERFACE:signloc_realtime>)
+# Eigen must never allocate in core: fixed-size types only. Tests turn allocation into an assert.
+target_compile_definitions(signloc_core PRIVATE EIGEN_RUNTIME_NO_MALLOC)
+
+configure_file(include/signloc/build_config.hpp.in
+               ${CMAKE_CURRENT_BINARY_DIR}/include/signloc/build_config.hpp @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/signloc/build_config.hpp
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/signloc)

@@ -1,0 +1,41 @@
+// Every fixed capacity of signloc::core, in one place.
+//
+// Core never allocates after initialisation: each buffer is sized from these constants, and every
+// place that can run out of room counts the overflow and reports it (never silently drops or
+// writes past the end). The image size is a build option (-DSIGNLOC_MAX_IMAGE_WIDTH=...).
+#pragma once
+
+#include <cstddef>
+
+#include "signloc/build_config.hpp"
+
+namespace signloc::limits {
+
+/// Largest image the core accepts, pixels (build option; 640x480 by default, as in the paper).
+inline constexpr int kMaxImageWidth = SIGNLOC_MAX_IMAGE_WIDTH;
+inline constexpr int kMaxImageHeight = SIGNLOC_MAX_IMAGE_HEIGHT;
+inline constexpr std::size_t kMaxImagePixels =
+    static_cast<std::size_t>(kMaxImageWidth) * static_cast<std::size_t>(kMaxImageHeight);
+
+/// SIFT keypoints kept per frame; when more are found the strongest |DoG| responses are kept
+/// and the rest counted as overflow. The paper sees "a few hundreds" per 640x480 frame.
+inline constexpr std::size_t kMaxKeypoints = 4096;
+/// Descriptor length of a SIFT keypoint (4x4 spatial cells x 8 orientation bins).
+inline constexpr std::size_t kDescriptorLength = 128;
+
+/// Particles of the filter (runtime N <= this).
+inline constexpr std::size_t kMaxParticles = 20000;
+/// Beacons (signs) in one map.
+inline constexpr std::size_t kMaxBeacons = 256;
+/// P3P returns at most four solutions (Fischler & Bolles 1981).
+inline constexpr std::size_t kMaxP3PSolutions = 4;
+/// Verified signs reported for one frame.
+inline constexpr std::size_t kMaxDetectionsPerFrame = 8;
+/// Candidate "centre of E" keypoints examined per frame before giving up.
+inline constexpr std::size_t kMaxCandidatesPerFrame = 64;
+
+/// Named profiling counters in one registry, and samples kept per counter for percentiles.
+inline constexpr std::size_t kMaxPerfCounters = 64;
+inline constexpr std::size_t kPerfSamplesPerCounter = 1024;
+
+}  // namespace signloc::limits

@@ -1,0 +1,12 @@
+#include "tool.hpp"
+
+namespace signloc::tool {
+
+void registerAllCommands(CLI::App& app, ToolContext& ctx) {
+  static constexpr RegisterCommandFn kCommands[] = {
+      registerSelfcheckCommand,
+  };
+  for (RegisterCommandFn add : kCommands) add(app, ctx);
+}
+
+}  // namespace signloc::tool

@@ -1,0 +1,31 @@
+// Shared state of the `signloc` command-line tool and the subcommand registry.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include "signloc/profiling.hpp"
+
+namespace signloc::tool {
+
+struct ToolContext {
+  bool profile = false;          ///< --profile: print the counter report after the command
+  PerfRegistry* perf = nullptr;  ///< counters for this run (monotonic clock)
+  int exit_code = 0;             ///< set by the subcommand that ran
+};
+
+/// Adds one subcommand to `app`; its callback stores its result in ctx.exit_code.
+using RegisterCommandFn = void (*)(CLI::App& app, ToolContext& ctx);
+
+/// Every subcommand, in the order `signloc --help` lists them (see commands/registry.cpp).
+void registerAllCommands(CLI::App& app, ToolContext& ctx);
+
+// One declaration per subcommand (commands/<name>.cpp).
+void registerSelfcheckCommand(CLI::App& app, ToolContext& ctx);
+
+/// Exit codes shared by all subcommands.
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitFailure = 1;   ///< the command ran and found a problem
+inline constexpr int kExitUsage = 2;     ///< bad flags (CLI11's own code for parse errors)
+inline constexpr int kExitBadInput = 3;  ///< an input file is missing, corrupt or malformed
+
+}  // namespace signloc::tool

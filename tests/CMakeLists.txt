@@ -1,0 +1,69 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Allocation accounting (replaces the global allocator): an OBJECT library so its definitions
+# are always linked into the test binaries.
+add_library(signloc_test_support OBJECT support/alloc_counter.cpp)
+target_include_directories(signloc_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_link_libraries(signloc_test_support PUBLIC Eigen3::Eigen GTest::gtest PRIVATE signloc_warnings)
+target_compile_definitions(signloc_test_support PUBLIC EIGEN_RUNTIME_NO_MALLOC)
+
+set(SIGNLOC_TEST_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/data)
+
+function(signloc_add_test_binary name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} signloc_test_support GTest::gtest_main
+                        signloc_warnings)
+  target_compile_definitions(${name} PRIVATE
+    SIGNLOC_TEST_DATA_DIR="${SIGNLOC_TEST_DATA_DIR}" SIGNLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 300)
+endfunction()
+
+# Core unit tests: tests/core/**/*.cpp. Core tests compile like core (no exceptions, no RTTI)
+# so they exercise the same code paths.
+file(GLOB_RECURSE CORE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*.cpp)
+signloc_add_test_binary(signloc_core_tests SOURCES ${CORE_TEST_SOURCES} LIBS signloc_core)
+
+file(GLOB_RECURSE PLATFORM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/platform/*.cpp)
+if(PLATFORM_TEST_SOURCES)
+  signloc_add_test_binary(signloc_platform_tests SOURCES ${PLATFORM_TEST_SOURCES}
+                          LIBS signloc_platform signloc_core)
+endif()
+
+# The core library references no heap (or exception) functions at all.
+add_test(NAME core_has_no_heap_references
+         COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM} -DLIBRARY=$<TARGET_FILE:signloc_core>
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_no_heap.cmake)
+
+# Command-line tool behaviour (run through the cross emulator when cross-compiling).
+if(SIGNLOC_BUILD_FIRMWARE)
+  add_test(NAME tool_selfcheck COMMAND signloc selfcheck --iterations 10)
+  set_tests_properties(tool_selfcheck PROPERTIES PASS_REGULAR_EXPRESSION "selfcheck: PASS")
+  add_test(NAME tool_help_lists_subcommands COMMAND signloc --help)
+  set_tests_properties(tool_help_lists_subcommands PROPERTIES PASS_REGULAR_EXPRESSION "selfcheck")
+  add_test(NAME tool_profile_report COMMAND signloc --profile selfcheck --iterations 5)
+  set_tests_properties(tool_profile_report PROPERTIES PASS_REGULAR_EXPRESSION "selfcheck.fill +elapsed +5 ")
+  add_test(NAME tool_unknown_subcommand_fails COMMAND signloc no-such-command)
+  set_tests_properties(tool_unknown_subcommand_fails PROPERTIES WILL_FAIL TRUE)
+  file(GLOB_RECURSE FIRMWARE_TEST_SCRIPTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/firmware/*.cmake)
+  foreach(script IN LISTS FIRMWARE_TEST_SCRIPTS)
+    get_filename_component(stem ${script} NAME_WE)
+    add_test(NAME tool_${stem}
+             COMMAND ${CMAKE_COMMAND} -DSIGNLOC=$<TARGET_FILE:signloc>
+                     "-DEMULATOR=${CMAKE_CROSSCOMPILING_EMULATOR}"
+                     -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/work/${stem}
+                     -P ${script})
+  endforeach()
+endif()
+
+# A tiny external project finds the installed package and links signloc::core.
+add_test(NAME install_and_consume_package
+         COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}
+                 -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install-consumer
+                 -DCONSUMER_SOURCE=${CMAKE_CURRENT_SOURCE_DIR}/install/consumer
+                 "-DTOOLCHAIN=${CMAKE_TOOLCHAIN_FILE}" -DGENERATOR=${CMAKE_GENERATOR}
+                 "-DEMULATOR=${CMAKE_CROSSCOMPILING_EMULATOR}"
+                 "-DLINK_FLAGS=$<$<BOOL:${SIGNLOC_SANITIZE}>:-fsanitize=address,undefined>"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_consumer.cmake)
+set_tests_properties(install_and_consume_package PROPERTIES TIMEOUT 300 LABELS install)

@@ -1,0 +1,33 @@
+# Installs the build tree into a scratch prefix, then configures, builds and runs the consumer.
+file(REMOVE_RECURSE ${WORK_DIR})
+execute_process(COMMAND ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${WORK_DIR}/prefix
+                RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "cmake --install failed")
+endif()
+set(toolchain_arg "")
+if(TOOLCHAIN)
+  set(toolchain_arg -DCMAKE_TOOLCHAIN_FILE=${TOOLCHAIN})
+endif()
+execute_process(COMMAND ${CMAKE_COMMAND} -S ${CONSUMER_SOURCE} -B ${WORK_DIR}/build -G ${GENERATOR}
+                        -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix ${toolchain_arg}
+                        "-DCMAKE_EXE_LINKER_FLAGS=${LINK_FLAGS}"
+                RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "consumer configure failed")
+endif()
+execute_process(COMMAND ${CMAKE_COMMAND} --build ${WORK_DIR}/build RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "consumer build failed")
+endif()
+if(EXISTS ${WORK_DIR}/prefix/lib/pkgconfig/signloc.pc OR EXISTS ${WORK_DIR}/prefix/lib/${CMAKE_LIBRARY_ARCHITECTURE}/pkgconfig/signloc.pc)
+else()
+  file(GLOB_RECURSE pcs ${WORK_DIR}/prefix/*signloc.pc)
+  if(NOT pcs)
+    message(FATAL_ERROR "signloc.pc was not installed")
+  endif()
+endif()
+execute_process(COMMAND ${EMULATOR} ${WORK_DIR}/build/consumer RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "consumer exited with ${rc}")
+endif()
