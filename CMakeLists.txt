@@ -25,9 +25,11 @@ list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(SignlocFlags)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+include(SignlocDeps)
 
 add_subdirectory(core)
 add_subdirectory(platform)
+add_subdirectory(sim)
 if(SIGNLOC_BUILD_FIRMWARE)
   add_subdirectory(firmware)
 endif()
