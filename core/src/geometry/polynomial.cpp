@@ -1,0 +1,208 @@
+#include "signloc/geometry/polynomial.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace signloc {
+namespace {
+
+inline bool allFinite(double a, double b, double c, double d = 0.0, double e = 0.0) noexcept {
+  return std::isfinite(a) && std::isfinite(b) && std::isfinite(c) && std::isfinite(d) &&
+         std::isfinite(e);
+}
+
+inline double cubicValue(double a, double b, double c, double d, double x) noexcept {
+  return ((a * x + b) * x + c) * x + d;
+}
+
+inline double quarticValue(double a, double b, double c, double d, double e, double x) noexcept {
+  return (((a * x + b) * x + c) * x + d) * x + e;
+}
+
+// One Newton step x - p(x)/p'(x), kept only when it is finite and lowers |p|.
+inline double polishCubicRoot(double a, double b, double c, double d, double x) noexcept {
+  const double f = cubicValue(a, b, c, d, x);
+  const double df = (3.0 * a * x + 2.0 * b) * x + c;
+  if (f == 0.0 || df == 0.0) return x;
+  const double x1 = x - f / df;
+  if (!std::isfinite(x1)) return x;
+  return std::fabs(cubicValue(a, b, c, d, x1)) < std::fabs(f) ? x1 : x;
+}
+
+inline double polishQuarticRoot(double a, double b, double c, double d, double e,
+                                double x) noexcept {
+  const double f = quarticValue(a, b, c, d, e, x);
+  const double df = ((4.0 * a * x + 3.0 * b) * x + 2.0 * c) * x + d;
+  if (f == 0.0 || df == 0.0) return x;
+  const double x1 = x - f / df;
+  if (!std::isfinite(x1)) return x;
+  return std::fabs(quarticValue(a, b, c, d, e, x1)) < std::fabs(f) ? x1 : x;
+}
+
+// Roots of the monic quadratic w^2 + s w + t, appended to out[n...]; near-real complex pairs
+// contribute their real part twice.
+inline int monicQuadraticRoots(double s, double t, double tolerance, double* out) noexcept {
+  const double h = -0.5 * s;
+  const double disc = h * h - t;
+  if (disc >= 0.0) {
+    const double root = std::sqrt(disc);
+    const double big = h + std::copysign(root, h);  // |big| >= |other root|: no cancellation
+    out[0] = big;
+    out[1] = big != 0.0 ? t / big : 0.0;
+    return 2;
+  }
+  const double im = std::sqrt(-disc);
+  if (im <= tolerance * (1.0 + std::fabs(h))) {
+    out[0] = h;
+    out[1] = h;
+    return 2;
+  }
+  return 0;
+}
+
+}  // namespace
+
+int solveQuadratic(double a, double b, double c, std::array<double, 2>& roots) noexcept {
+  if (!allFinite(a, b, c)) return 0;
+  if (a == 0.0) {
+    if (b == 0.0) return 0;
+    roots[0] = -c / b;
+    return std::isfinite(roots[0]) ? 1 : 0;
+  }
+  const double disc = b * b - 4.0 * a * c;
+  if (disc < 0.0 || !std::isfinite(disc)) return 0;
+  const double q = -0.5 * (b + std::copysign(std::sqrt(disc), b));
+  if (q == 0.0) {  // b == 0 and c == 0: double root at 0
+    roots[0] = 0.0;
+    roots[1] = 0.0;
+    return 2;
+  }
+  roots[0] = q / a;
+  roots[1] = c / q;
+  int n = 0;
+  for (int i = 0; i < 2; ++i) {
+    if (std::isfinite(roots[i])) roots[n++] = roots[i];
+  }
+  return n;
+}
+
+double largestRootOfMonicCubic(double b, double c, double d) noexcept {
+  if (!allFinite(b, c, d)) return 0.0;
+  // x = t - b/3: t^3 + P t + Q = 0.
+  const double b3 = b / 3.0;
+  const double P = c - b * b3;
+  const double Q = (2.0 * b3 * b3 - c) * b3 + d;
+  const double half_q = 0.5 * Q;
+  const double third_p = P / 3.0;
+  const double disc = half_q * half_q + third_p * third_p * third_p;
+  double t;
+  if (disc > 0.0) {
+    // One real root; the cube root of the larger-magnitude term avoids cancellation.
+    const double A = -std::cbrt(std::fabs(half_q) + std::sqrt(disc)) * (half_q >= 0.0 ? 1.0 : -1.0);
+    t = A != 0.0 ? A - third_p / A : 0.0;
+  } else if (third_p < 0.0) {
+    const double rho = std::sqrt(-third_p);
+    double cos_phi = -half_q / (rho * rho * rho);
+    cos_phi = std::min(1.0, std::max(-1.0, cos_phi));
+    t = 2.0 * rho * std::cos(std::acos(cos_phi) / 3.0);
+  } else {
+    t = 0.0;  // P == 0 and Q == 0: triple root
+  }
+  const double x = polishCubicRoot(1.0, b, c, d, t - b3);
+  return std::isfinite(x) ? x : 0.0;
+}
+
+int solveCubic(double a, double b, double c, double d, std::array<double, 3>& roots) noexcept {
+  if (!allFinite(a, b, c, d)) return 0;
+  const double scale = std::max(std::max(std::fabs(b), std::fabs(c)), std::fabs(d));
+  if (a == 0.0 || std::fabs(a) <= 1e-15 * scale) {
+    std::array<double, 2> r2{};
+    const int n = solveQuadratic(b, c, d, r2);
+    for (int i = 0; i < n; ++i)
+      roots[static_cast<std::size_t>(i)] = r2[static_cast<std::size_t>(i)];
+    return n;
+  }
+  const double bn = b / a, cn = c / a, dn = d / a;
+  if (!allFinite(bn, cn, dn)) return 0;
+  const double b3 = bn / 3.0;
+  const double P = cn - bn * b3;
+  const double Q = (2.0 * b3 * b3 - cn) * b3 + dn;
+  const double half_q = 0.5 * Q;
+  const double third_p = P / 3.0;
+  const double disc = half_q * half_q + third_p * third_p * third_p;
+  int n = 0;
+  if (disc > 0.0) {
+    const double A = -std::cbrt(std::fabs(half_q) + std::sqrt(disc)) * (half_q >= 0.0 ? 1.0 : -1.0);
+    roots[0] = (A != 0.0 ? A - third_p / A : 0.0) - b3;
+    n = 1;
+  } else if (third_p < 0.0) {
+    const double rho = std::sqrt(-third_p);
+    double cos_phi = -half_q / (rho * rho * rho);
+    cos_phi = std::min(1.0, std::max(-1.0, cos_phi));
+    const double phi3 = std::acos(cos_phi) / 3.0;
+    constexpr double kTwoPiOver3 = 2.0943951023931954923;
+    roots[0] = 2.0 * rho * std::cos(phi3) - b3;
+    roots[1] = 2.0 * rho * std::cos(phi3 - kTwoPiOver3) - b3;
+    roots[2] = 2.0 * rho * std::cos(phi3 + kTwoPiOver3) - b3;
+    n = 3;
+  } else {
+    roots[0] = roots[1] = roots[2] = -b3;
+    n = 3;
+  }
+  int kept = 0;
+  for (int i = 0; i < n; ++i) {
+    const double x = polishCubicRoot(1.0, bn, cn, dn, roots[static_cast<std::size_t>(i)]);
+    if (std::isfinite(x)) roots[static_cast<std::size_t>(kept++)] = x;
+  }
+  return kept;
+}
+
+int solveQuartic(double a, double b, double c, double d, double e, std::array<double, 4>& roots,
+                 const QuarticOptions& options) noexcept {
+  if (!allFinite(a, b, c, d, e)) return 0;
+  const double scale =
+      std::max(std::max(std::fabs(b), std::fabs(c)), std::max(std::fabs(d), std::fabs(e)));
+  if (a == 0.0 || std::fabs(a) <= 1e-15 * scale) {
+    std::array<double, 3> r3{};
+    const int n = solveCubic(b, c, d, e, r3);
+    for (int i = 0; i < n; ++i)
+      roots[static_cast<std::size_t>(i)] = r3[static_cast<std::size_t>(i)];
+    return n;
+  }
+  const double inv_a = 1.0 / a;
+  const double bn = b * inv_a, cn = c * inv_a, dn = d * inv_a, en = e * inv_a;
+  if (!allFinite(bn, cn, dn, en)) return 0;
+  // Depressed quartic w^4 + p w^2 + q w + r, y = w - b/4.
+  const double b4 = 0.25 * bn;
+  const double b4sq = b4 * b4;
+  const double p = cn - 6.0 * b4sq;
+  const double q = dn - 2.0 * cn * b4 + 8.0 * b4sq * b4;
+  const double r = en - dn * b4 + cn * b4sq - 3.0 * b4sq * b4sq;
+  // Resolvent: m = alpha^2 >= 0, the largest root.
+  double m = largestRootOfMonicCubic(2.0 * p, p * p - 4.0 * r, -q * q);
+  if (!(m > 0.0)) m = 0.0;
+  const double alpha = std::sqrt(m);
+  const double sum = p + m;  // G + B
+  const double disc_t = sum * sum - 4.0 * r;
+  const double s_scale = std::fabs(p) + std::sqrt(std::fabs(r));
+  double diff;  // G - B
+  if (alpha > 0.0 && m * s_scale >= std::fabs(disc_t)) {
+    diff = q / alpha;
+  } else {
+    diff = std::copysign(std::sqrt(std::max(0.0, disc_t)), q);
+  }
+  const double beta = 0.5 * (sum - diff);
+  const double gamma = 0.5 * (sum + diff);
+  double w[4];
+  int n = monicQuadraticRoots(alpha, beta, options.near_real_tolerance, w);
+  n += monicQuadraticRoots(-alpha, gamma, options.near_real_tolerance, w + n);
+  int kept = 0;
+  for (int i = 0; i < n; ++i) {
+    double y = w[i] - b4;
+    if (options.polish) y = polishQuarticRoot(1.0, bn, cn, dn, en, y);
+    if (std::isfinite(y)) roots[static_cast<std::size_t>(kept++)] = y;
+  }
+  return kept;
+}
+
+}  // namespace signloc
