@@ -1,0 +1,246 @@
+// P3P in the shifted/scaled Grunert variables; see p3p.hpp for the formulation and docs/p3p.md
+// for the measurements behind each choice.
+#include "signloc/geometry/p3p.hpp"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+
+#include "signloc/geometry/polynomial.hpp"
+
+namespace signloc {
+namespace {
+
+// Pair order used everywhere: k = 0 -> (0,1), 1 -> (0,2), 2 -> (1,2).
+constexpr int kPairI[3] = {0, 0, 1};
+constexpr int kPairJ[3] = {1, 2, 2};
+
+// Smallest accepted delta = 1 - cos(angle) between two bearings (angle ~ 1.4e-7 rad).
+constexpr double kMinDelta = 1e-14;
+// Smallest accepted sin(angle) of the point triangle at P0 (collinear points are degenerate).
+constexpr double kMinTriangleSine = 1e-9;
+// Complex root pairs of the quartic kept as candidates (scaled variable, roots are O(1)).
+constexpr double kNearRealTolerance = 1e-2;
+// |D(Y)| below this (D = coefficient of X in the linear combination of the conics, O(1) in the
+// scaled variables) makes X = -G/D unreliable: both roots of the first conic are tried instead.
+constexpr double kLinearXThreshold = 1e-2;
+// Newton on the distance equations: stop when the relative residual is at rounding level.
+constexpr double kConvergedResidual = 1e-14;
+constexpr int kMaxRefineSteps = 4;
+// A refined candidate is a solution only when its relative residual is at most this.
+constexpr double kAcceptResidual = 1e-10;
+// Two solutions are the same when every depth agrees to this fraction of the triangle size.
+constexpr double kDuplicateDepth = 1e-9;
+
+struct Candidate {
+  double s[3];
+  double residual;
+};
+
+struct DistanceSystem {
+  double delta[3];   // 1 - cos(theta_ij)
+  double d2[3];      // |P_i - P_j|^2
+  double inv_d2[3];  // 1 / d2
+};
+
+// max_k |F_k| / d2_k with F_k = (s_i - s_j)^2 + 2 delta_k s_i s_j - d2_k.
+inline double residuals(const DistanceSystem& sys, const double s[3], double F[3]) noexcept {
+  double worst = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    const double si = s[kPairI[k]], sj = s[kPairJ[k]];
+    const double diff = si - sj;
+    F[k] = diff * diff + 2.0 * sys.delta[k] * si * sj - sys.d2[k];
+    worst = std::max(worst, std::fabs(F[k]) * sys.inv_d2[k]);
+  }
+  return worst;
+}
+
+// Newton's method on the three distance equations (a square system, so Gauss–Newton = Newton),
+// the 3x3 step solved by Cramer's rule. Stops at rounding level, when the residual stops
+// decreasing, or after kMaxRefineSteps. Returns the final relative residual.
+inline double refineDepths(const DistanceSystem& sys, double s[3]) noexcept {
+  double F[3];
+  double res = residuals(sys, s, F);
+  for (int step = 0; step < kMaxRefineSteps && res > kConvergedResidual; ++step) {
+    // Row k has nonzeros in columns i and j: dF/ds_i = 2(s_i - s_j) + 2 delta s_j,
+    // dF/ds_j = -2(s_i - s_j) + 2 delta s_i.
+    const double d01 = s[0] - s[1], d02 = s[0] - s[2], d12 = s[1] - s[2];
+    const double j00 = 2.0 * (d01 + sys.delta[0] * s[1]);
+    const double j01 = 2.0 * (-d01 + sys.delta[0] * s[0]);
+    const double j10 = 2.0 * (d02 + sys.delta[1] * s[2]);
+    const double j12 = 2.0 * (-d02 + sys.delta[1] * s[0]);
+    const double j21 = 2.0 * (d12 + sys.delta[2] * s[2]);
+    const double j22 = 2.0 * (-d12 + sys.delta[2] * s[1]);
+    // J = [j00 j01 0; j10 0 j12; 0 j21 j22]
+    const double det = j00 * (-j12 * j21) - j01 * (j10 * j22);
+    if (!(std::fabs(det) > 0.0)) break;
+    const double inv_det = 1.0 / det;
+    // adj(J) * F
+    const double x0 = ((-j12 * j21) * F[0] + (-j01 * j22) * F[1] + (j01 * j12) * F[2]) * inv_det;
+    const double x1 = ((-j10 * j22) * F[0] + (j00 * j22) * F[1] + (-j00 * j12) * F[2]) * inv_det;
+    const double x2 = ((j10 * j21) * F[0] + (-j00 * j21) * F[1] + (-j01 * j10) * F[2]) * inv_det;
+    const double t[3] = {s[0] - x0, s[1] - x1, s[2] - x2};
+    double Ft[3];
+    const double res_t = residuals(sys, t, Ft);
+    if (!(res_t < res)) break;
+    s[0] = t[0], s[1] = t[1], s[2] = t[2];
+    F[0] = Ft[0], F[1] = Ft[1], F[2] = Ft[2];
+    res = res_t;
+  }
+  return res;
+}
+
+}  // namespace
+
+int solveP3P(const std::array<Eigen::Vector3d, 3>& bearings,
+             const std::array<Eigen::Vector3d, 3>& points, std::array<CameraPose, 4>& solutions) {
+  // ---- Input checks and normalised bearings ------------------------------------------------
+  Eigen::Vector3d f[3];
+  for (int i = 0; i < 3; ++i) {
+    const Eigen::Vector3d& b = bearings[static_cast<std::size_t>(i)];
+    if (!b.allFinite() || !points[static_cast<std::size_t>(i)].allFinite()) return 0;
+    const double n = b.norm();
+    if (!(n > 0.0) || !std::isfinite(n)) return 0;
+    f[i] = b / n;
+    if (!(f[i].z() > 0.0)) return 0;  // behind the camera (or in its plane)
+  }
+  DistanceSystem sys;
+  double delta_max = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    sys.delta[k] = 0.5 * (f[kPairI[k]] - f[kPairJ[k]]).squaredNorm();
+    if (!(sys.delta[k] > kMinDelta)) return 0;  // coincident / parallel bearings
+    delta_max = std::max(delta_max, sys.delta[k]);
+    sys.d2[k] =
+        (points[static_cast<std::size_t>(kPairI[k])] - points[static_cast<std::size_t>(kPairJ[k])])
+            .squaredNorm();
+    if (!(sys.d2[k] > 0.0) || !std::isfinite(sys.d2[k])) return 0;
+    sys.inv_d2[k] = 1.0 / sys.d2[k];
+  }
+  const Eigen::Vector3d pa = points[1] - points[0];
+  const Eigen::Vector3d pb = points[2] - points[0];
+  const Eigen::Vector3d pn = pa.cross(pb);
+  const double pn2 = pn.squaredNorm();
+  if (!(pn2 > kMinTriangleSine * kMinTriangleSine * sys.d2[0] * sys.d2[1]) || !std::isfinite(pn2))
+    return 0;  // collinear or coincident points
+
+  // ---- Quartic in Y = (s2/s0 - 1)/eps ------------------------------------------------------
+  const double eps = std::sqrt(2.0 * delta_max);
+  const double inv_dmax = 1.0 / delta_max;
+  const double A = sys.delta[0] * inv_dmax;  // e01
+  const double B = sys.delta[1] * inv_dmax;  // e02
+  const double C = sys.delta[2] * inv_dmax;  // e12
+  const double K1 = sys.d2[0] * sys.inv_d2[1];
+  const double K2 = sys.d2[2] * sys.inv_d2[1];
+  // Conic 1: X^2 + p1 X + g1(Y) = 0; conic 2: X^2 + p2(Y) X + g2(Y) = 0.
+  const double p1 = A * eps;
+  const double h2 = -K1, h1 = -K1 * B * eps, h0 = A - K1 * B;  // g1 = h2 Y^2 + h1 Y + h0
+  // D = p2 - p1 = d1 Y + d0; G = g2 - g1 = G2 Y^2 + G1 Y + G0; X = -G / D.
+  const double d1 = C * eps * eps - 2.0, d0 = (C - A) * eps;
+  const double KB = B * (K1 - K2);
+  const double G2 = 1.0 - K2 + K1, G1 = eps * (C + KB), G0 = C - A + KB;
+  // Resultant: G^2 - p1 G D + g1 D^2 = 0.
+  const double a4 = G2 * G2 + h2 * d1 * d1;
+  const double a3 = 2.0 * G2 * G1 - p1 * G2 * d1 + h1 * d1 * d1 + 2.0 * h2 * d1 * d0;
+  const double a2 = G1 * G1 + 2.0 * G2 * G0 - p1 * (G2 * d0 + G1 * d1) + h0 * d1 * d1 +
+                    2.0 * h1 * d1 * d0 + h2 * d0 * d0;
+  const double a1 = 2.0 * G1 * G0 - p1 * (G1 * d0 + G0 * d1) + 2.0 * h0 * d1 * d0 + h1 * d0 * d0;
+  const double a0 = G0 * G0 - p1 * G0 * d0 + h0 * d0 * d0;
+  std::array<double, 4> Y{};
+  QuarticOptions qopt;
+  qopt.near_real_tolerance = kNearRealTolerance;
+  qopt.polish = false;  // the distance-equation refinement below polishes
+  const int n_y = solveQuartic(a4, a3, a2, a1, a0, Y, qopt);
+
+  // ---- Candidates: X from Y, depths, refinement ------------------------------------------
+  const double sum_d2 = sys.d2[0] + sys.d2[1] + sys.d2[2];
+  Candidate cand[8];
+  int n_cand = 0;
+  for (int r = 0; r < n_y; ++r) {
+    const double y = Y[static_cast<std::size_t>(r)];
+    // An accepted complex pair arrives as two equal values: one pass with both X roots.
+    const bool pair_duplicate = r > 0 && y == Y[static_cast<std::size_t>(r - 1)];
+    if (pair_duplicate) continue;
+    const bool pair_head = r + 1 < n_y && y == Y[static_cast<std::size_t>(r + 1)];
+    double xs[2];
+    int n_x = 0;
+    const double D = d1 * y + d0;
+    if (!pair_head && std::fabs(D) > kLinearXThreshold * (1.0 + std::fabs(y))) {
+      xs[n_x++] = -((G2 * y + G1) * y + G0) / D;
+    } else {
+      const double g1 = (h2 * y + h1) * y + h0;
+      const double half = -0.5 * p1;
+      const double disc = std::max(0.0, half * half - g1);
+      const double root = std::sqrt(disc);
+      xs[n_x++] = half + root;
+      xs[n_x++] = half - root;
+    }
+    const double v = 1.0 + eps * y;
+    if (!(v > 0.0)) continue;
+    const double Q02 = y * y + B * v;
+    for (int ix = 0; ix < n_x; ++ix) {
+      const double x = xs[ix];
+      const double u = 1.0 + eps * x;
+      if (!(u > 0.0)) continue;
+      const double Q01 = x * x + A * u;
+      const double Q12 = (x - y) * (x - y) + C * u * v;
+      const double qsum = Q01 + Q02 + Q12;
+      if (!(qsum > 0.0)) continue;
+      const double s0 = std::sqrt(sum_d2 / qsum) / eps;
+      Candidate& c = cand[n_cand];
+      c.s[0] = s0;
+      c.s[1] = s0 * u;
+      c.s[2] = s0 * v;
+      if (!(std::isfinite(c.s[1]) && std::isfinite(c.s[2]))) continue;
+      c.residual = refineDepths(sys, c.s);
+      if (!(c.residual <= kAcceptResidual)) continue;
+      if (!(c.s[0] > 0.0 && c.s[1] > 0.0 && c.s[2] > 0.0)) continue;
+      ++n_cand;
+    }
+  }
+
+  // ---- Merge duplicates (keep the smaller residual), at most four ------------------------
+  const double dup_tol =
+      kDuplicateDepth * std::sqrt(std::max(sys.d2[0], std::max(sys.d2[1], sys.d2[2])));
+  int n_unique = 0;
+  for (int i = 0; i < n_cand; ++i) {
+    bool merged = false;
+    for (int j = 0; j < n_unique; ++j) {
+      if (std::fabs(cand[i].s[0] - cand[j].s[0]) <= dup_tol &&
+          std::fabs(cand[i].s[1] - cand[j].s[1]) <= dup_tol &&
+          std::fabs(cand[i].s[2] - cand[j].s[2]) <= dup_tol) {
+        if (cand[i].residual < cand[j].residual) cand[j] = cand[i];
+        merged = true;
+        break;
+      }
+    }
+    if (!merged) cand[n_unique++] = cand[i];
+  }
+  if (n_unique > 4) {
+    std::sort(cand, cand + n_unique,
+              [](const Candidate& l, const Candidate& r) { return l.residual < r.residual; });
+    n_unique = 4;
+  }
+
+  // ---- Poses: R = [e1 e2 n_c] [pa pb pn]^-1, inverse by adjugate --------------------------
+  const double inv_pn2 = 1.0 / pn2;
+  const Eigen::Vector3d r0 = pb.cross(pn) * inv_pn2;
+  const Eigen::Vector3d r1 = pn.cross(pa) * inv_pn2;
+  const Eigen::Vector3d r2 = pn * inv_pn2;
+  const Eigen::Vector3d p_mean = (points[0] + points[1] + points[2]) / 3.0;
+  int n_out = 0;
+  for (int i = 0; i < n_unique; ++i) {
+    const Eigen::Vector3d c0 = cand[i].s[0] * f[0];
+    const Eigen::Vector3d c1 = cand[i].s[1] * f[1];
+    const Eigen::Vector3d c2 = cand[i].s[2] * f[2];
+    const Eigen::Vector3d e1 = c1 - c0;
+    const Eigen::Vector3d e2 = c2 - c0;
+    const Eigen::Vector3d nc = e1.cross(e2);
+    CameraPose& pose = solutions[static_cast<std::size_t>(n_out)];
+    pose.R = e1 * r0.transpose() + e2 * r1.transpose() + nc * r2.transpose();
+    pose.t = (c0 + c1 + c2) / 3.0 - pose.R * p_mean;
+    if (pose.R.allFinite() && pose.t.allFinite()) ++n_out;
+  }
+  return n_out;
+}
+
+}  // namespace signloc
