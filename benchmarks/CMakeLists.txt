@@ -6,3 +6,17 @@ foreach(src IN LISTS SIGNLOC_BENCH_SOURCES)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE signloc_platform signloc_core benchmark::benchmark signloc_warnings)
 endforeach()
+
+# bench_p3p: the seeded P3P problem sets are shared with the tests (tests/support/p3p_problems.hpp);
+# optionally compares against OpenCV's cv::solveP3P (benchmark-only dependency, never core).
+if(TARGET bench_p3p)
+  target_include_directories(bench_p3p PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+  if(SIGNLOC_WITH_OPENCV_BENCH)
+    find_package(OpenCV QUIET COMPONENTS core calib3d)
+    if(OpenCV_FOUND)
+      target_include_directories(bench_p3p SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+      target_link_libraries(bench_p3p PRIVATE ${OpenCV_LIBS})
+      target_compile_definitions(bench_p3p PRIVATE SIGNLOC_HAVE_OPENCV=1)
+    endif()
+  endif()
+endif()

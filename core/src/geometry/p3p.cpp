@@ -215,9 +215,14 @@ int solveP3P(const std::array<Eigen::Vector3d, 3>& bearings,
     }
     if (!merged) cand[n_unique++] = cand[i];
   }
-  if (n_unique > 4) {
-    std::sort(cand, cand + n_unique,
-              [](const Candidate& l, const Candidate& r) { return l.residual < r.residual; });
+  if (n_unique > 4) {  // more than four survivors cannot all be exact: keep the best residuals
+    for (int i = 1; i < n_unique; ++i) {
+      for (int j = i; j > 0 && cand[j].residual < cand[j - 1].residual; --j) {
+        const Candidate tmp = cand[j];
+        cand[j] = cand[j - 1];
+        cand[j - 1] = tmp;
+      }
+    }
     n_unique = 4;
   }
 

@@ -112,7 +112,8 @@ double largestRootOfMonicCubic(double b, double c, double d) noexcept {
   return std::isfinite(x) ? x : 0.0;
 }
 
-int solveCubic(double a, double b, double c, double d, std::array<double, 3>& roots) noexcept {
+int solveCubic(double a, double b, double c, double d, std::array<double, 3>& roots,
+               double near_real_tolerance) noexcept {
   if (!allFinite(a, b, c, d)) return 0;
   const double scale = std::max(std::max(std::fabs(b), std::fabs(c)), std::fabs(d));
   if (a == 0.0 || std::fabs(a) <= 1e-15 * scale) {
@@ -133,8 +134,17 @@ int solveCubic(double a, double b, double c, double d, std::array<double, 3>& ro
   int n = 0;
   if (disc > 0.0) {
     const double A = -std::cbrt(std::fabs(half_q) + std::sqrt(disc)) * (half_q >= 0.0 ? 1.0 : -1.0);
-    roots[0] = (A != 0.0 ? A - third_p / A : 0.0) - b3;
+    const double Bc = A != 0.0 ? -third_p / A : 0.0;
+    roots[0] = A + Bc - b3;
     n = 1;
+    // The other two roots are -(A+Bc)/2 - b/3 +- i sqrt(3)/2 (A - Bc): keep a near-real pair.
+    const double re = -0.5 * (A + Bc) - b3;
+    const double im = 0.8660254037844386 * std::fabs(A - Bc);
+    if (im <= near_real_tolerance * (1.0 + std::fabs(re))) {
+      roots[1] = re;
+      roots[2] = re;
+      n = 3;
+    }
   } else if (third_p < 0.0) {
     const double rho = std::sqrt(-third_p);
     double cos_phi = -half_q / (rho * rho * rho);
@@ -164,7 +174,7 @@ int solveQuartic(double a, double b, double c, double d, double e, std::array<do
       std::max(std::max(std::fabs(b), std::fabs(c)), std::max(std::fabs(d), std::fabs(e)));
   if (a == 0.0 || std::fabs(a) <= 1e-15 * scale) {
     std::array<double, 3> r3{};
-    const int n = solveCubic(b, c, d, e, r3);
+    const int n = solveCubic(b, c, d, e, r3, options.near_real_tolerance);
     for (int i = 0; i < n; ++i)
       roots[static_cast<std::size_t>(i)] = r3[static_cast<std::size_t>(i)];
     return n;
@@ -172,6 +182,31 @@ int solveQuartic(double a, double b, double c, double d, double e, std::array<do
   const double inv_a = 1.0 / a;
   const double bn = b * inv_a, cn = c * inv_a, dn = d * inv_a, en = e * inv_a;
   if (!allFinite(bn, cn, dn, en)) return 0;
+  const double bn2 = bn * bn;
+  if (bn2 > 64.0 * std::fabs(cn) && bn2 * std::fabs(bn) > 512.0 * std::fabs(dn) &&
+      bn2 * bn2 > 4096.0 * std::fabs(en)) {
+    // One root dominates (|y0| ~ |b| >> the others): the shift by -b/4 would bury the others
+    // in cancellation. Find y0 by Newton from -b + c/b, divide it out from the constant end
+    // (stable for the largest root), and solve the remaining cubic in closed form.
+    double y0 = -bn + cn / bn;
+    for (int it = 0; it < 3; ++it) y0 = polishQuarticRoot(1.0, bn, cn, dn, en, y0);
+    if (std::isfinite(y0) && y0 != 0.0) {
+      const double inv_y0 = 1.0 / y0;
+      const double k0 = -en * inv_y0;  // y^3 + k2 y^2 + k1 y + k0
+      const double k1 = (k0 - dn) * inv_y0;
+      const double k2 = (k1 - cn) * inv_y0;
+      std::array<double, 3> r3{};
+      const int n3 = solveCubic(1.0, k2, k1, k0, r3, options.near_real_tolerance);
+      int kept = 0;
+      roots[static_cast<std::size_t>(kept++)] = y0;
+      for (int i = 0; i < n3; ++i) {
+        double y = r3[static_cast<std::size_t>(i)];
+        if (options.polish) y = polishQuarticRoot(1.0, bn, cn, dn, en, y);
+        if (std::isfinite(y)) roots[static_cast<std::size_t>(kept++)] = y;
+      }
+      return kept;
+    }
+  }
   // Depressed quartic w^4 + p w^2 + q w + r, y = w - b/4.
   const double b4 = 0.25 * bn;
   const double b4sq = b4 * b4;

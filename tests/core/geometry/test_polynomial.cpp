@@ -162,6 +162,29 @@ TEST(Quartic, ClosePairs) {
   EXPECT_LT(matchError<4>({1.0, 1.0 + 1e-4, -1.0, -1.0 - 1e-4}, r.data(), 4), 1e-10);
 }
 
+TEST(Quartic, DominantRootDoesNotBuryACloseRealPair) {
+  // Regression (P3P, general set): a small leading coefficient puts one root near -7.5e3; the
+  // shift by -b/4 used to move the close pair near 0.8 by ~3e-3.
+  std::array<double, 4> r{};
+  const auto c = quarticFromRoots(-6.7e-5, -7471.4, 0.643, 0.8016, 0.8065);
+  ASSERT_EQ(solveQuartic(c[0], c[1], c[2], c[3], c[4], r), 4);
+  EXPECT_LT(matchError<4>({-7471.4, 0.643, 0.8016, 0.8065}, r.data(), 4), 1e-9);
+  // Also with polishing off, as P3P calls it.
+  QuarticOptions raw;
+  raw.polish = false;
+  ASSERT_EQ(solveQuartic(c[0], c[1], c[2], c[3], c[4], r, raw), 4);
+  EXPECT_LT(matchError<4>({-7471.4, 0.643, 0.8016, 0.8065}, r.data(), 4), 1e-9);
+}
+
+TEST(Cubic, NearRealPairIsKeptAsDoubleRoot) {
+  std::array<double, 3> r{};
+  // (x - 3)(x^2 - 2x + 1 + 1e-14): pair 1 +- 1e-7 i (a rounded double root).
+  const double q = 1.0 + 1e-14;
+  ASSERT_EQ(solveCubic(1.0, -5.0, 6.0 + q, -3.0 * q, r), 3);
+  EXPECT_LT(matchError<3>({3.0, 1.0, 1.0}, r.data(), 3), 1e-6);
+  EXPECT_EQ(solveCubic(1.0, -5.0, 6.0 + q, -3.0 * q, r, 0.0), 1);
+}
+
 TEST(Quartic, ExactRealOnlyModeDropsNearRealPairs) {
   std::array<double, 4> r{};
   // (x^2 + 1e-8)(x - 2)(x - 3): the pair +-1e-4 i is "near real" by default, not with 0.

@@ -38,6 +38,12 @@
 // - The factorisation computes G - B either as q/a (accurate when a^2 is large) or as
 //   sqrt((p + m)^2 - 4r) (accurate when a^2 is small); it picks the better of the two from their
 //   error estimates (relative errors ~ eps*s/m and ~ eps*s^2/(G-B)^2, s = |p| + sqrt|r|).
+// - One dominant root (monic |b| > 8 max(|c|^(1/2), |d|^(1/3), |e|^(1/4)): |y0| >~ 64x the
+//   others) would make the -b/4
+//   shift ruinous (the depressed constant carries an error ~ eps * (b/4)^4; measured: P3P's
+//   scaled quartic with a root at -7471 lost its near-double pair at 0.80 to a 3e-3 error). That
+//   root is found by Newton from -b + c/b, divided out from the constant end (backward deflation,
+//   stable for the largest root) and the remaining cubic solved in closed form.
 // - A leading coefficient below 1e-15 * max|coefficients| is treated as zero (the dropped root has
 //   magnitude > ~1e15 relative to the others and is meaningless in double precision).
 #pragma once
@@ -50,8 +56,10 @@ namespace signloc {
 int solveQuadratic(double a, double b, double c, std::array<double, 2>& roots) noexcept;
 
 /// Real roots of a x^3 + b x^2 + c x + d. Returns 0..3 (1 or 3 for a true cubic; a double root
-/// is returned twice).
-int solveCubic(double a, double b, double c, double d, std::array<double, 3>& roots) noexcept;
+/// is returned twice). A complex pair with |Im| <= near_real_tolerance * (1 + |Re|) is returned
+/// as a double real root Re (a rounded double root; eps^(1/3) ~ 6e-6 < the default).
+int solveCubic(double a, double b, double c, double d, std::array<double, 3>& roots,
+               double near_real_tolerance = 1e-5) noexcept;
 
 /// The largest real root of the monic cubic x^3 + b x^2 + c x + d (closed form + one Newton
 /// step). A monic cubic always has one; the result is 0 for non-finite input.
