@@ -38,21 +38,22 @@ struct Candidate {
 };
 
 struct DistanceSystem {
-  double delta[3];   // 1 - cos(theta_ij)
-  double d2[3];      // |P_i - P_j|^2
-  double inv_d2[3];  // 1 / d2
+  double delta[3];    // 1 - cos(theta_ij)
+  double d2[3];       // |P_i - P_j|^2
+  double inv_sum_d2;  // 1 / (d2[0] + d2[1] + d2[2])
 };
 
-// max_k |F_k| / d2_k with F_k = (s_i - s_j)^2 + 2 delta_k s_i s_j - d2_k.
+// max_k |F_k| / sum(d2) with F_k = (s_i - s_j)^2 + 2 delta_k s_i s_j - d2_k (relative to the
+// triangle's size; one division per call instead of three).
 inline double residuals(const DistanceSystem& sys, const double s[3], double F[3]) noexcept {
   double worst = 0.0;
   for (int k = 0; k < 3; ++k) {
     const double si = s[kPairI[k]], sj = s[kPairJ[k]];
     const double diff = si - sj;
     F[k] = diff * diff + 2.0 * sys.delta[k] * si * sj - sys.d2[k];
-    worst = std::max(worst, std::fabs(F[k]) * sys.inv_d2[k]);
+    worst = std::max(worst, std::fabs(F[k]));
   }
-  return worst;
+  return worst * sys.inv_sum_d2;
 }
 
 // Newton's method on the three distance equations (a square system, so Gauss–Newton = Newton),
@@ -95,14 +96,26 @@ inline double refineDepths(const DistanceSystem& sys, double s[3]) noexcept {
 int solveP3P(const std::array<Eigen::Vector3d, 3>& bearings,
              const std::array<Eigen::Vector3d, 3>& points, std::array<CameraPose, 4>& solutions) {
   // ---- Input checks and normalised bearings ------------------------------------------------
+  // One finiteness test for all 18 inputs: x * 0 is 0 for finite x and NaN for NaN / Inf.
+  double nonfinite = 0.0;
+  for (int i = 0; i < 3; ++i) {
+    const Eigen::Vector3d& b = bearings[static_cast<std::size_t>(i)];
+    const Eigen::Vector3d& P = points[static_cast<std::size_t>(i)];
+    nonfinite += (b.x() + b.y() + b.z() + P.x() + P.y() + P.z()) * 0.0;
+  }
+  if (!(nonfinite == 0.0)) return 0;
   Eigen::Vector3d f[3];
   for (int i = 0; i < 3; ++i) {
     const Eigen::Vector3d& b = bearings[static_cast<std::size_t>(i)];
-    if (!b.allFinite() || !points[static_cast<std::size_t>(i)].allFinite()) return 0;
-    const double n = b.norm();
-    if (!(n > 0.0) || !std::isfinite(n)) return 0;
-    f[i] = b / n;
-    if (!(f[i].z() > 0.0)) return 0;  // behind the camera (or in its plane)
+    if (!(b.z() > 0.0)) return 0;  // behind the camera (or in its plane), or zero
+    const double n2 = b.squaredNorm();
+    // Unit bearings (the contract) are used as given; others are normalised.
+    if (std::fabs(n2 - 1.0) <= 4e-16) {
+      f[i] = b;
+    } else {
+      if (!(n2 > 0.0) || !std::isfinite(n2)) return 0;
+      f[i] = b * (1.0 / std::sqrt(n2));
+    }
   }
   DistanceSystem sys;
   double delta_max = 0.0;
@@ -113,24 +126,32 @@ int solveP3P(const std::array<Eigen::Vector3d, 3>& bearings,
     sys.d2[k] =
         (points[static_cast<std::size_t>(kPairI[k])] - points[static_cast<std::size_t>(kPairJ[k])])
             .squaredNorm();
-    if (!(sys.d2[k] > 0.0) || !std::isfinite(sys.d2[k])) return 0;
-    sys.inv_d2[k] = 1.0 / sys.d2[k];
+    if (!(sys.d2[k] > 0.0)) return 0;  // coincident points
   }
+  const double sum_d2 = sys.d2[0] + sys.d2[1] + sys.d2[2];
   const Eigen::Vector3d pa = points[1] - points[0];
   const Eigen::Vector3d pb = points[2] - points[0];
   const Eigen::Vector3d pn = pa.cross(pb);
   const double pn2 = pn.squaredNorm();
-  if (!(pn2 > kMinTriangleSine * kMinTriangleSine * sys.d2[0] * sys.d2[1]) || !std::isfinite(pn2))
-    return 0;  // collinear or coincident points
+  if (!(pn2 > kMinTriangleSine * kMinTriangleSine * sys.d2[0] * sys.d2[1]) ||
+      !std::isfinite(pn2 * sum_d2))
+    return 0;  // collinear points (or coordinates so large that they overflow)
+  // One division for three reciprocals: 1/sum_d2, 1/d2_02, 1/|pn|^2.
+  const double inv_all = 1.0 / (sum_d2 * sys.d2[1] * pn2);
+  if (!(inv_all > 0.0) || !std::isfinite(inv_all)) return 0;
+  sys.inv_sum_d2 = sys.d2[1] * pn2 * inv_all;
+  const double inv_d2_02 = sum_d2 * pn2 * inv_all;
+  const double inv_pn2 = sum_d2 * sys.d2[1] * inv_all;
 
   // ---- Quartic in Y = (s2/s0 - 1)/eps ------------------------------------------------------
   const double eps = std::sqrt(2.0 * delta_max);
-  const double inv_dmax = 1.0 / delta_max;
+  const double inv_eps = 1.0 / eps;
+  const double inv_dmax = 2.0 * inv_eps * inv_eps;
   const double A = sys.delta[0] * inv_dmax;  // e01
   const double B = sys.delta[1] * inv_dmax;  // e02
   const double C = sys.delta[2] * inv_dmax;  // e12
-  const double K1 = sys.d2[0] * sys.inv_d2[1];
-  const double K2 = sys.d2[2] * sys.inv_d2[1];
+  const double K1 = sys.d2[0] * inv_d2_02;
+  const double K2 = sys.d2[2] * inv_d2_02;
   // Conic 1: X^2 + p1 X + g1(Y) = 0; conic 2: X^2 + p2(Y) X + g2(Y) = 0.
   const double p1 = A * eps;
   const double h2 = -K1, h1 = -K1 * B * eps, h0 = A - K1 * B;  // g1 = h2 Y^2 + h1 Y + h0
@@ -152,7 +173,6 @@ int solveP3P(const std::array<Eigen::Vector3d, 3>& bearings,
   const int n_y = solveQuartic(a4, a3, a2, a1, a0, Y, qopt);
 
   // ---- Candidates: X from Y, depths, refinement ------------------------------------------
-  const double sum_d2 = sys.d2[0] + sys.d2[1] + sys.d2[2];
   Candidate cand[8];
   int n_cand = 0;
   for (int r = 0; r < n_y; ++r) {
@@ -185,7 +205,7 @@ int solveP3P(const std::array<Eigen::Vector3d, 3>& bearings,
       const double Q12 = (x - y) * (x - y) + C * u * v;
       const double qsum = Q01 + Q02 + Q12;
       if (!(qsum > 0.0)) continue;
-      const double s0 = std::sqrt(sum_d2 / qsum) / eps;
+      const double s0 = std::sqrt(sum_d2 / qsum) * inv_eps;
       Candidate& c = cand[n_cand];
       c.s[0] = s0;
       c.s[1] = s0 * u;
@@ -227,11 +247,11 @@ int solveP3P(const std::array<Eigen::Vector3d, 3>& bearings,
   }
 
   // ---- Poses: R = [e1 e2 n_c] [pa pb pn]^-1, inverse by adjugate --------------------------
-  const double inv_pn2 = 1.0 / pn2;
   const Eigen::Vector3d r0 = pb.cross(pn) * inv_pn2;
   const Eigen::Vector3d r1 = pn.cross(pa) * inv_pn2;
   const Eigen::Vector3d r2 = pn * inv_pn2;
-  const Eigen::Vector3d p_mean = (points[0] + points[1] + points[2]) / 3.0;
+  constexpr double kThird = 1.0 / 3.0;
+  const Eigen::Vector3d p_mean = (points[0] + points[1] + points[2]) * kThird;
   int n_out = 0;
   for (int i = 0; i < n_unique; ++i) {
     const Eigen::Vector3d c0 = cand[i].s[0] * f[0];
@@ -242,7 +262,7 @@ int solveP3P(const std::array<Eigen::Vector3d, 3>& bearings,
     const Eigen::Vector3d nc = e1.cross(e2);
     CameraPose& pose = solutions[static_cast<std::size_t>(n_out)];
     pose.R = e1 * r0.transpose() + e2 * r1.transpose() + nc * r2.transpose();
-    pose.t = (c0 + c1 + c2) / 3.0 - pose.R * p_mean;
+    pose.t = (c0 + c1 + c2) * kThird - pose.R * p_mean;
     if (pose.R.allFinite() && pose.t.allFinite()) ++n_out;
   }
   return n_out;

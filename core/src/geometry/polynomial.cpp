@@ -89,11 +89,12 @@ int solveQuadratic(double a, double b, double c, std::array<double, 2>& roots) n
 double largestRootOfMonicCubic(double b, double c, double d) noexcept {
   if (!allFinite(b, c, d)) return 0.0;
   // x = t - b/3: t^3 + P t + Q = 0.
-  const double b3 = b / 3.0;
+  constexpr double kThird = 1.0 / 3.0;
+  const double b3 = b * kThird;
   const double P = c - b * b3;
   const double Q = (2.0 * b3 * b3 - c) * b3 + d;
   const double half_q = 0.5 * Q;
-  const double third_p = P / 3.0;
+  const double third_p = P * kThird;
   const double disc = half_q * half_q + third_p * third_p * third_p;
   double t;
   if (disc > 0.0) {
@@ -104,7 +105,7 @@ double largestRootOfMonicCubic(double b, double c, double d) noexcept {
     const double rho = std::sqrt(-third_p);
     double cos_phi = -half_q / (rho * rho * rho);
     cos_phi = std::min(1.0, std::max(-1.0, cos_phi));
-    t = 2.0 * rho * std::cos(std::acos(cos_phi) / 3.0);
+    t = 2.0 * rho * std::cos(std::acos(cos_phi) * kThird);
   } else {
     t = 0.0;  // P == 0 and Q == 0: triple root
   }
@@ -219,9 +220,10 @@ int solveQuartic(double a, double b, double c, double d, double e, std::array<do
   const double alpha = std::sqrt(m);
   const double sum = p + m;  // G + B
   const double disc_t = sum * sum - 4.0 * r;
-  const double s_scale = std::fabs(p) + std::sqrt(std::fabs(r));
+  // Error estimates (header): q/alpha is the better difference when m * s >= (G - B)^2 with
+  // s = |p| + sqrt|r|; compared squared (s^2 ~ p^2 + |r| within a factor 2) to avoid a sqrt.
   double diff;  // G - B
-  if (alpha > 0.0 && m * s_scale >= std::fabs(disc_t)) {
+  if (alpha > 0.0 && m * m * (p * p + std::fabs(r)) >= disc_t * disc_t) {
     diff = q / alpha;
   } else {
     diff = std::copysign(std::sqrt(std::max(0.0, disc_t)), q);
