@@ -25,6 +25,9 @@ inline constexpr std::size_t kDescriptorLength = 128;
 
 /// Particles of the filter (runtime N <= this).
 inline constexpr std::size_t kMaxParticles = 20000;
+/// Cells of the particle filter's mode clustering (open-addressing table; >= kMaxParticles so a
+/// full particle set always fits, a power of two).
+inline constexpr std::size_t kMaxClusterCells = 32768;
 /// Beacons (signs) in one map.
 inline constexpr std::size_t kMaxBeacons = 256;
 /// P3P returns at most four solutions (Fischler & Bolles 1981).

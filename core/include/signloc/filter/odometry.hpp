@@ -1,0 +1,126 @@
+// Odometry sources of the paper's prediction step (§4.1) and their fusion.
+//
+// - WheelOdometry: a differential drive's cumulative encoder tick counts -> (v, omega) of the
+//   robot frame {R} (x forward, y left), from the wheel radii, ticks per revolution and track.
+// - Visual odometry arrives already as (v, omega) (VelocitySample), with its own noise.
+// - SlipDetector: compares the two; "slipping" starts when the disagreement exceeds the enter
+//   thresholds for enter_samples consecutive comparisons and ends when it stays below the (lower)
+//   exit thresholds for exit_samples comparisons (hysteresis, so the source does not chatter).
+// - OdometrySelector: the paper's policy: wheel odometry most of the time, visual odometry while
+//   slipping; reports which source it chose so the filter uses that source's noise.
+//
+// Units: metres, radians, seconds; timestamps in nanoseconds of one monotonic clock.
+#pragma once
+
+#include <cstdint>
+
+#include "signloc/status.hpp"
+
+namespace signloc {
+
+enum class OdometrySource : std::uint8_t { kWheel = 0, kVisual = 1 };
+const char* toString(OdometrySource source) noexcept;
+
+/// Robot-frame velocities: v_mps along x_R, omega_radps about z_R (counter-clockwise positive).
+struct VelocitySample {
+  double v_mps = 0.0;
+  double omega_radps = 0.0;
+  std::int64_t stamp_ns = 0;  ///< time the velocities refer to (end of the measured interval)
+};
+
+struct DiffDriveParams {
+  double ticks_per_rev = 4096.0;     ///< encoder ticks per wheel revolution (after gearing)
+  double left_wheel_radius_m = 0.1;  ///< effective rolling radius of the left wheel
+  double right_wheel_radius_m = 0.1;
+  double track_width_m = 0.4;  ///< distance between the wheel contact points
+  /// Longest accepted interval between two tick readings; longer gaps are rejected (counted) and
+  /// restart the differencing.
+  double max_dt_s = 1.0;
+};
+
+/// Cumulative tick counters -> velocities. Counters are signed 64-bit totals since start (the
+/// platform adapter unwraps 16/32-bit hardware counters).
+class WheelOdometry {
+ public:
+  /// Validates the parameters (all positive and finite).
+  [[nodiscard]] Status configure(const DiffDriveParams& params) noexcept;
+
+  /// Feeds one reading. Returns the velocities over the interval since the previous reading;
+  /// kNotFound for the first reading (nothing to difference), kOutOfRange (counted in
+  /// rejectedDtCount()) when the time did not advance or the gap exceeds max_dt_s.
+  Expected<VelocitySample> update(std::int64_t left_ticks, std::int64_t right_ticks,
+                                  std::int64_t stamp_ns) noexcept;
+  void reset() noexcept { has_previous_ = false; }
+  std::uint64_t rejectedDtCount() const noexcept { return rejected_dt_; }
+  const DiffDriveParams& params() const noexcept { return params_; }
+
+ private:
+  DiffDriveParams params_{};
+  bool configured_ = false;
+  bool has_previous_ = false;
+  std::int64_t prev_left_ = 0;
+  std::int64_t prev_right_ = 0;
+  std::int64_t prev_stamp_ns_ = 0;
+  std::uint64_t rejected_dt_ = 0;
+};
+
+struct SlipConfig {
+  double enter_v_mps = 0.15;        ///< |v_wheel - v_visual| above this counts toward slipping
+  double enter_omega_radps = 0.30;  ///< |omega_wheel - omega_visual| above this, too
+  double exit_v_mps = 0.05;         ///< both residuals below the exit values count toward grip
+  double exit_omega_radps = 0.10;
+  int enter_samples = 2;  ///< consecutive disagreeing comparisons to declare slipping
+  int exit_samples = 5;   ///< consecutive agreeing comparisons to declare grip again
+};
+
+class SlipDetector {
+ public:
+  /// Exit thresholds must not exceed the enter ones; counts >= 1; all finite.
+  [[nodiscard]] Status configure(const SlipConfig& config) noexcept;
+  /// One comparison; returns whether the robot is (now) considered slipping. Non-finite inputs
+  /// are ignored (counted in rejectedCount()) and leave the state as it was.
+  bool update(const VelocitySample& wheel, const VelocitySample& visual) noexcept;
+  bool slipping() const noexcept { return slipping_; }
+  std::uint64_t rejectedCount() const noexcept { return rejected_; }
+  std::uint64_t transitions() const noexcept { return transitions_; }
+  void reset() noexcept;
+
+ private:
+  SlipConfig config_{};
+  bool slipping_ = false;
+  int run_ = 0;  ///< consecutive comparisons pointing to the other state
+  std::uint64_t rejected_ = 0;
+  std::uint64_t transitions_ = 0;
+};
+
+/// What the prediction step should integrate.
+struct OdometryChoice {
+  VelocitySample velocity{};
+  OdometrySource source = OdometrySource::kWheel;
+  bool slipping = false;
+};
+
+/// The paper's policy: wheel odometry unless slipping is detected, then visual odometry.
+/// Visual samples older than max_visual_age_ns relative to the wheel sample are not compared
+/// (and not used): the wheel is then the only source.
+class OdometrySelector {
+ public:
+  [[nodiscard]] Status configure(const SlipConfig& slip, std::int64_t max_visual_age_ns) noexcept;
+  /// Latest visual odometry measurement (may arrive at its own rate).
+  void onVisual(const VelocitySample& visual) noexcept;
+  /// Decides with a new wheel sample.
+  OdometryChoice select(const VelocitySample& wheel) noexcept;
+  const SlipDetector& detector() const noexcept { return slip_; }
+  std::uint64_t visualUsedCount() const noexcept { return visual_used_; }
+  std::uint64_t wheelUsedCount() const noexcept { return wheel_used_; }
+
+ private:
+  SlipDetector slip_{};
+  std::int64_t max_visual_age_ns_ = 200000000;
+  VelocitySample visual_{};
+  bool has_visual_ = false;
+  std::uint64_t visual_used_ = 0;
+  std::uint64_t wheel_used_ = 0;
+};
+
+}  // namespace signloc

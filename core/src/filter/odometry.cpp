@@ -1,0 +1,163 @@
+#include "signloc/filter/odometry.hpp"
+
+#include <cmath>
+
+#include "signloc/math/det_math.hpp"
+
+namespace signloc {
+
+const char* toString(OdometrySource source) noexcept {
+  switch (source) {
+    case OdometrySource::kWheel:
+      return "wheel";
+    case OdometrySource::kVisual:
+      return "visual";
+  }
+  return "unknown";
+}
+
+namespace {
+bool positiveFinite(double v) noexcept {
+  return std::isfinite(v) && v > 0.0;
+}
+bool nonNegativeFinite(double v) noexcept {
+  return std::isfinite(v) && v >= 0.0;
+}
+}  // namespace
+
+Status WheelOdometry::configure(const DiffDriveParams& params) noexcept {
+  if (!positiveFinite(params.ticks_per_rev))
+    return {StatusCode::kInvalidArgument, "wheel odometry: ticks_per_rev must be > 0 and finite"};
+  if (!positiveFinite(params.left_wheel_radius_m) || !positiveFinite(params.right_wheel_radius_m))
+    return {StatusCode::kInvalidArgument, "wheel odometry: wheel radii must be > 0 and finite"};
+  if (!positiveFinite(params.track_width_m))
+    return {StatusCode::kInvalidArgument, "wheel odometry: track_width_m must be > 0 and finite"};
+  if (!positiveFinite(params.max_dt_s))
+    return {StatusCode::kInvalidArgument, "wheel odometry: max_dt_s must be > 0 and finite"};
+  params_ = params;
+  configured_ = true;
+  has_previous_ = false;
+  return Status::ok();
+}
+
+Expected<VelocitySample> WheelOdometry::update(std::int64_t left_ticks, std::int64_t right_ticks,
+                                               std::int64_t stamp_ns) noexcept {
+  if (!configured_) return Status(StatusCode::kInvalidArgument, "wheel odometry: not configured");
+  if (!has_previous_) {
+    has_previous_ = true;
+    prev_left_ = left_ticks;
+    prev_right_ = right_ticks;
+    prev_stamp_ns_ = stamp_ns;
+    return Status(StatusCode::kNotFound, "wheel odometry: first reading, no interval yet");
+  }
+  const std::int64_t dt_ns = stamp_ns - prev_stamp_ns_;
+  const double dt_s = static_cast<double>(dt_ns) * 1e-9;
+  if (dt_ns <= 0) {
+    ++rejected_dt_;  // time went backwards or stood still: keep the previous reading
+    return Status(StatusCode::kOutOfRange, "wheel odometry: timestamp did not advance");
+  }
+  const std::int64_t dl = left_ticks - prev_left_;
+  const std::int64_t dr = right_ticks - prev_right_;
+  prev_left_ = left_ticks;
+  prev_right_ = right_ticks;
+  prev_stamp_ns_ = stamp_ns;
+  if (dt_s > params_.max_dt_s) {
+    ++rejected_dt_;  // a gap: restart differencing from this reading
+    return Status(StatusCode::kOutOfRange, "wheel odometry: gap between readings exceeds max_dt_s");
+  }
+  const double rad_per_tick = det::kTwoPi / params_.ticks_per_rev;
+  const double dist_l = static_cast<double>(dl) * rad_per_tick * params_.left_wheel_radius_m;
+  const double dist_r = static_cast<double>(dr) * rad_per_tick * params_.right_wheel_radius_m;
+  VelocitySample out;
+  out.v_mps = 0.5 * (dist_l + dist_r) / dt_s;
+  out.omega_radps = (dist_r - dist_l) / (params_.track_width_m * dt_s);
+  out.stamp_ns = stamp_ns;
+  return out;
+}
+
+Status SlipDetector::configure(const SlipConfig& config) noexcept {
+  if (!nonNegativeFinite(config.enter_v_mps) || !nonNegativeFinite(config.enter_omega_radps) ||
+      !nonNegativeFinite(config.exit_v_mps) || !nonNegativeFinite(config.exit_omega_radps))
+    return {StatusCode::kInvalidArgument, "slip detector: thresholds must be >= 0 and finite"};
+  if (config.exit_v_mps > config.enter_v_mps || config.exit_omega_radps > config.enter_omega_radps)
+    return {StatusCode::kInvalidArgument,
+            "slip detector: exit thresholds must not exceed enter thresholds (hysteresis)"};
+  if (config.enter_samples < 1 || config.exit_samples < 1)
+    return {StatusCode::kInvalidArgument, "slip detector: sample counts must be >= 1"};
+  config_ = config;
+  reset();
+  return Status::ok();
+}
+
+void SlipDetector::reset() noexcept {
+  slipping_ = false;
+  run_ = 0;
+}
+
+bool SlipDetector::update(const VelocitySample& wheel, const VelocitySample& visual) noexcept {
+  if (!std::isfinite(wheel.v_mps) || !std::isfinite(wheel.omega_radps) ||
+      !std::isfinite(visual.v_mps) || !std::isfinite(visual.omega_radps)) {
+    ++rejected_;
+    return slipping_;
+  }
+  const double dv = std::fabs(wheel.v_mps - visual.v_mps);
+  const double dw = std::fabs(wheel.omega_radps - visual.omega_radps);
+  if (!slipping_) {
+    const bool disagree = dv > config_.enter_v_mps || dw > config_.enter_omega_radps;
+    run_ = disagree ? run_ + 1 : 0;
+    if (run_ >= config_.enter_samples) {
+      slipping_ = true;
+      run_ = 0;
+      ++transitions_;
+    }
+  } else {
+    const bool agree = dv < config_.exit_v_mps && dw < config_.exit_omega_radps;
+    run_ = agree ? run_ + 1 : 0;
+    if (run_ >= config_.exit_samples) {
+      slipping_ = false;
+      run_ = 0;
+      ++transitions_;
+    }
+  }
+  return slipping_;
+}
+
+Status OdometrySelector::configure(const SlipConfig& slip,
+                                   std::int64_t max_visual_age_ns) noexcept {
+  if (max_visual_age_ns <= 0)
+    return {StatusCode::kInvalidArgument, "odometry selector: max_visual_age_ns must be > 0"};
+  SIGNLOC_RETURN_IF_ERROR(slip_.configure(slip));
+  max_visual_age_ns_ = max_visual_age_ns;
+  has_visual_ = false;
+  return Status::ok();
+}
+
+void OdometrySelector::onVisual(const VelocitySample& visual) noexcept {
+  visual_ = visual;
+  has_visual_ = true;
+}
+
+OdometryChoice OdometrySelector::select(const VelocitySample& wheel) noexcept {
+  OdometryChoice choice;
+  choice.velocity = wheel;
+  const std::int64_t age = wheel.stamp_ns - visual_.stamp_ns;
+  const bool visual_fresh = has_visual_ && age <= max_visual_age_ns_ && age >= -max_visual_age_ns_;
+  if (visual_fresh) {
+    choice.slipping = slip_.update(wheel, visual_);
+    if (choice.slipping && std::isfinite(visual_.v_mps) && std::isfinite(visual_.omega_radps)) {
+      choice.velocity = visual_;
+      choice.velocity.stamp_ns = wheel.stamp_ns;
+      choice.source = OdometrySource::kVisual;
+    }
+  } else {
+    choice.slipping = slip_.slipping();
+  }
+  if (choice.source == OdometrySource::kVisual) {
+    ++visual_used_;
+  } else {
+    ++wheel_used_;
+  }
+  return choice;
+}
+
+}  // namespace signloc

@@ -1,0 +1,682 @@
+#include "signloc/filter/particle_filter.hpp"
+
+#include <cmath>
+#include <cstring>
+
+#include "signloc/math/det_math.hpp"
+
+namespace signloc {
+
+namespace {
+
+constexpr double kNoLikelihood = -1e300;  // log-likelihood of "no (beacon, solution) fits"
+
+bool finite(double v) noexcept {
+  return std::isfinite(v);
+}
+bool positiveFinite(double v) noexcept {
+  return std::isfinite(v) && v > 0.0;
+}
+bool nonNegativeFinite(double v) noexcept {
+  return std::isfinite(v) && v >= 0.0;
+}
+
+bool validRegion(const Region2& r) noexcept {
+  return finite(r.min_x_m) && finite(r.min_y_m) && finite(r.max_x_m) && finite(r.max_y_m) &&
+         r.max_x_m >= r.min_x_m && r.max_y_m >= r.min_y_m;
+}
+
+std::uint64_t fnv1a(std::uint64_t h, std::uint64_t word) noexcept {
+  for (int b = 0; b < 8; ++b) {
+    h ^= (word >> (8 * b)) & 0xffu;
+    h *= 0x100000001b3ULL;
+  }
+  return h;
+}
+
+std::uint64_t bitsOf(double d) noexcept {
+  std::uint64_t u;
+  std::memcpy(&u, &d, sizeof u);
+  return u;
+}
+
+}  // namespace
+
+const char* toString(ResampleMethod method) noexcept {
+  switch (method) {
+    case ResampleMethod::kMultinomial:
+      return "multinomial";
+    case ResampleMethod::kSystematic:
+      return "systematic";
+  }
+  return "unknown";
+}
+
+ParticleFilter::ParticleFilter() noexcept
+    : x_(x_a_.data()),
+      y_(y_a_.data()),
+      yaw_(yaw_a_.data()),
+      x_alt_(x_b_.data()),
+      y_alt_(y_b_.data()),
+      yaw_alt_(yaw_b_.data()) {}
+
+Status ParticleFilter::configure(const ParticleFilterConfig& c) noexcept {
+  if (c.num_particles < 1 || c.num_particles > kCapacity)
+    return {StatusCode::kOutOfRange, "particle filter: num_particles must be in 1..kMaxParticles"};
+  if (!nonNegativeFinite(c.wheel_noise.sigma_v_mps) ||
+      !nonNegativeFinite(c.wheel_noise.sigma_omega_radps) ||
+      !nonNegativeFinite(c.visual_noise.sigma_v_mps) ||
+      !nonNegativeFinite(c.visual_noise.sigma_omega_radps))
+    return {StatusCode::kInvalidArgument, "particle filter: motion noise sigmas must be >= 0"};
+  if (!positiveFinite(c.max_dt_s))
+    return {StatusCode::kInvalidArgument, "particle filter: max_dt_s must be > 0"};
+  if (!positiveFinite(c.sigma_range_m) || !positiveFinite(c.sigma_bearing_rad) ||
+      !positiveFinite(c.sigma_heading_rad))
+    return {StatusCode::kInvalidArgument, "particle filter: correction sigmas must be > 0"};
+  if (!nonNegativeFinite(c.min_range_m) || !positiveFinite(c.max_range_m) ||
+      c.min_range_m >= c.max_range_m)
+    return {StatusCode::kInvalidArgument,
+            "particle filter: need 0 <= min_range_m < max_range_m (finite)"};
+  if (!positiveFinite(c.max_incidence_rad) || !positiveFinite(c.half_fov_rad))
+    return {StatusCode::kInvalidArgument,
+            "particle filter: max_incidence_rad and half_fov_rad must be > 0"};
+  if (!nonNegativeFinite(c.likelihood_floor) || c.likelihood_floor >= 1.0)
+    return {StatusCode::kInvalidArgument, "particle filter: likelihood_floor must be in [0, 1)"};
+  if (!finite(c.underflow_log_threshold) || c.underflow_log_threshold >= 0.0)
+    return {StatusCode::kInvalidArgument,
+            "particle filter: underflow_log_threshold must be finite and < 0"};
+  if (!nonNegativeFinite(c.resample_ess_fraction) || c.resample_ess_fraction > 1.0)
+    return {StatusCode::kInvalidArgument,
+            "particle filter: resample_ess_fraction must be in [0, 1]"};
+  if (c.resample_method != ResampleMethod::kMultinomial &&
+      c.resample_method != ResampleMethod::kSystematic)
+    return {StatusCode::kInvalidArgument, "particle filter: unknown resample_method"};
+  if (!nonNegativeFinite(c.alpha_slow) || !nonNegativeFinite(c.alpha_fast) || c.alpha_fast > 1.0 ||
+      (c.alpha_slow > 0.0 && c.alpha_slow >= c.alpha_fast))
+    return {StatusCode::kInvalidArgument,
+            "particle filter: need 0 <= alpha_slow < alpha_fast <= 1 (alpha_slow = 0 disables)"};
+  if (!nonNegativeFinite(c.injection_trigger) || c.injection_trigger > 1.0)
+    return {StatusCode::kInvalidArgument, "particle filter: injection_trigger must be in [0, 1]"};
+  if (c.alpha_slow > 0.0 && !validRegion(c.injection_region))
+    return {StatusCode::kInvalidArgument,
+            "particle filter: injection_region must be finite with max >= min"};
+  if (!positiveFinite(c.cluster_cell_m) || c.cluster_heading_bins < 1 ||
+      c.cluster_heading_bins > 3600)
+    return {StatusCode::kInvalidArgument,
+            "particle filter: cluster_cell_m must be > 0 and cluster_heading_bins in 1..3600"};
+  config_ = c;
+  configured_ = true;
+  n_ = 0;
+  rng_.reseed(c.seed);
+  counters_ = FilterCounters{};
+  w_slow_ = 0.0;
+  w_fast_ = 0.0;
+  has_stamp_ = false;
+  ess_ = 0.0;
+  return Status::ok();
+}
+
+void ParticleFilter::attachProfiling(PerfRegistry* registry) noexcept {
+  if (registry == nullptr) return;
+  perf_predict_ = registry->add("pf.predict", PerfKind::kElapsed);
+  perf_correct_ = registry->add("pf.correct", PerfKind::kElapsed);
+  perf_resample_ = registry->add("pf.resample", PerfKind::kElapsed);
+  perf_estimate_ = registry->add("pf.estimate", PerfKind::kElapsed);
+}
+
+void ParticleFilter::setUniformWeights() noexcept {
+  log_n_ = det::detLog(static_cast<double>(n_));
+  const double lw = -log_n_;
+  const double w = 1.0 / static_cast<double>(n_);
+  for (std::size_t i = 0; i < n_; ++i) {
+    log_w_[i] = lw;
+    w_[i] = w;
+  }
+  ess_ = static_cast<double>(n_);
+}
+
+Status ParticleFilter::initAtPose(const Pose2& pose, double sigma_xy_m,
+                                  double sigma_yaw_rad) noexcept {
+  if (!configured_) return {StatusCode::kInvalidArgument, "particle filter: not configured"};
+  if (!finite(pose.x_m) || !finite(pose.y_m) || !finite(pose.yaw_rad) ||
+      !nonNegativeFinite(sigma_xy_m) || !nonNegativeFinite(sigma_yaw_rad)) {
+    ++counters_.rejected_nonfinite;
+    return {StatusCode::kInvalidArgument,
+            "particle filter: initial pose must be finite and spreads >= 0"};
+  }
+  n_ = config_.num_particles;
+  for (std::size_t i = 0; i < n_; ++i) {
+    x_[i] = rng_.normal(pose.x_m, sigma_xy_m);
+    y_[i] = rng_.normal(pose.y_m, sigma_xy_m);
+    yaw_[i] = det::wrapAngle(rng_.normal(pose.yaw_rad, sigma_yaw_rad));
+  }
+  setUniformWeights();
+  return Status::ok();
+}
+
+Status ParticleFilter::initUniform(const Region2& region) noexcept {
+  if (!configured_) return {StatusCode::kInvalidArgument, "particle filter: not configured"};
+  if (!validRegion(region)) {
+    ++counters_.rejected_nonfinite;
+    return {StatusCode::kInvalidArgument,
+            "particle filter: init region must be finite with max >= min"};
+  }
+  n_ = config_.num_particles;
+  for (std::size_t i = 0; i < n_; ++i) {
+    x_[i] = rng_.uniform(region.min_x_m, region.max_x_m);
+    y_[i] = rng_.uniform(region.min_y_m, region.max_y_m);
+    yaw_[i] = det::wrapAngle(rng_.uniform(-det::kPi, det::kPi));
+  }
+  setUniformWeights();
+  return Status::ok();
+}
+
+Status ParticleFilter::initFromSet(Span<const Pose2> poses) noexcept {
+  if (!configured_) return {StatusCode::kInvalidArgument, "particle filter: not configured"};
+  if (poses.empty() || poses.size() > kCapacity)
+    return {StatusCode::kOutOfRange, "particle filter: initial set must hold 1..kMaxParticles"};
+  for (const Pose2& p : poses) {
+    if (!finite(p.x_m) || !finite(p.y_m) || !finite(p.yaw_rad)) {
+      ++counters_.rejected_nonfinite;
+      return {StatusCode::kInvalidArgument, "particle filter: initial set has a non-finite pose"};
+    }
+  }
+  n_ = poses.size();
+  for (std::size_t i = 0; i < n_; ++i) {
+    x_[i] = poses[i].x_m;
+    y_[i] = poses[i].y_m;
+    yaw_[i] = det::wrapAngle(poses[i].yaw_rad);
+  }
+  setUniformWeights();
+  return Status::ok();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Prediction (eq. 1)
+
+void ParticleFilter::integrate(double v_mps, double omega_radps, double dt_s,
+                               const MotionNoise& noise) noexcept {
+  const double sv = noise.sigma_v_mps;
+  const double sw = noise.sigma_omega_radps;
+  for (std::size_t i = 0; i < n_; ++i) {
+    // Noise on the inputs, as in the paper: one N(0, sigma^2) draw each for v and omega.
+    const double v = v_mps + sv * rng_.normal();
+    const double w = omega_radps + sw * rng_.normal();
+    double s;
+    double c;
+    det::detSinCos(yaw_[i], &s, &c);
+    const double step = v * dt_s;
+    x_[i] += step * c;
+    y_[i] += step * s;
+    yaw_[i] = det::wrapAngle(yaw_[i] + w * dt_s);
+  }
+}
+
+Status ParticleFilter::predictDt(double v_mps, double omega_radps, double dt_s,
+                                 OdometrySource source) noexcept {
+  if (!configured_ || n_ == 0)
+    return {StatusCode::kInvalidArgument, "particle filter: not initialised"};
+  if (!finite(v_mps) || !finite(omega_radps) || !finite(dt_s)) {
+    ++counters_.rejected_nonfinite;
+    return {StatusCode::kInvalidArgument, "particle filter: non-finite velocity or dt"};
+  }
+  if (dt_s < 0.0 || dt_s > config_.max_dt_s) {
+    ++counters_.rejected_dt;
+    return {StatusCode::kOutOfRange, "particle filter: dt outside [0, max_dt_s]"};
+  }
+  PerfScope scope(perf_predict_);
+  const MotionNoise& noise =
+      source == OdometrySource::kVisual ? config_.visual_noise : config_.wheel_noise;
+  integrate(v_mps, omega_radps, dt_s, noise);
+  ++counters_.predictions;
+  return Status::ok();
+}
+
+Status ParticleFilter::predict(const VelocitySample& velocity, OdometrySource source) noexcept {
+  if (!configured_ || n_ == 0)
+    return {StatusCode::kInvalidArgument, "particle filter: not initialised"};
+  if (!finite(velocity.v_mps) || !finite(velocity.omega_radps)) {
+    ++counters_.rejected_nonfinite;
+    return {StatusCode::kInvalidArgument, "particle filter: non-finite velocity"};
+  }
+  if (!has_stamp_) {
+    has_stamp_ = true;
+    last_stamp_ns_ = velocity.stamp_ns;
+    return Status::ok();  // first sample: starts the clock, nothing to integrate yet
+  }
+  const std::int64_t dt_ns = velocity.stamp_ns - last_stamp_ns_;
+  if (dt_ns < 0) {
+    ++counters_.rejected_dt;  // out of order: ignore the sample, keep the clock
+    return {StatusCode::kOutOfRange, "particle filter: timestamp went backwards"};
+  }
+  const double dt_s = static_cast<double>(dt_ns) * 1e-9;
+  last_stamp_ns_ = velocity.stamp_ns;
+  if (dt_s > config_.max_dt_s) {
+    ++counters_.rejected_dt;  // a gap: resynchronise the clock, integrate nothing
+    return {StatusCode::kOutOfRange, "particle filter: dt exceeds max_dt_s"};
+  }
+  return predictDt(velocity.v_mps, velocity.omega_radps, dt_s, source);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Correction (eq. 2)
+
+Expected<CorrectionResult> ParticleFilter::correct(Span<const Pose2> beacons,
+                                                   Span<const PolarPose> solutions) noexcept {
+  if (!configured_ || n_ == 0)
+    return Status(StatusCode::kInvalidArgument, "particle filter: not initialised");
+  PerfScope scope(perf_correct_);
+
+  // Solutions: finite ones, at most kMaxP3PSolutions, padded to exactly 4 by repeating the last
+  // (the max over duplicates is unchanged) so the inner loop has a fixed trip count.
+  constexpr std::size_t kSol = limits::kMaxP3PSolutions;
+  static_assert(kSol == 4, "the correction kernel is unrolled for 4 solutions");
+  double sr[kSol];
+  double sb[kSol];
+  double sh[kSol];
+  std::size_t k = 0;
+  for (std::size_t j = 0; j < solutions.size(); ++j) {
+    const PolarPose& s = solutions[j];
+    if (k == kSol || !finite(s.range_m) || !finite(s.bearing_rad) || !finite(s.heading_rad) ||
+        s.range_m < 0.0) {
+      ++counters_.ignored_solutions;
+      continue;
+    }
+    sr[k] = s.range_m;
+    sb[k] = det::wrapAngle(s.bearing_rad);
+    sh[k] = det::wrapAngle(s.heading_rad);
+    ++k;
+  }
+  if (k == 0) return Status(StatusCode::kInvalidArgument, "particle filter: no finite solution");
+  for (std::size_t j = k; j < kSol; ++j) {
+    sr[j] = sr[k - 1];
+    sb[j] = sb[k - 1];
+    sh[j] = sh[k - 1];
+  }
+
+  // Beacon candidates: those within max_range of the particle cloud's bounding box. Beacons
+  // farther away cannot pass the per-particle range gate, so the per-particle cost depends on
+  // the beacons near the belief, not on the size of the map.
+  double min_x = x_[0], max_x = x_[0], min_y = y_[0], max_y = y_[0];
+  for (std::size_t i = 1; i < n_; ++i) {
+    min_x = x_[i] < min_x ? x_[i] : min_x;
+    max_x = x_[i] > max_x ? x_[i] : max_x;
+    min_y = y_[i] < min_y ? y_[i] : min_y;
+    max_y = y_[i] > max_y ? y_[i] : max_y;
+  }
+  const double reach = config_.max_range_m;
+  if (beacons.size() > limits::kMaxBeacons)
+    counters_.ignored_beacons += beacons.size() - limits::kMaxBeacons;
+  const std::size_t nb =
+      beacons.size() < limits::kMaxBeacons ? beacons.size() : limits::kMaxBeacons;
+
+  const double a_r = 0.5 / (config_.sigma_range_m * config_.sigma_range_m);
+  const double a_b = 0.5 / (config_.sigma_bearing_rad * config_.sigma_bearing_rad);
+  const double a_h = 0.5 / (config_.sigma_heading_rad * config_.sigma_heading_rad);
+  const double r_min = config_.min_range_m;
+  const double r_max = config_.max_range_m;
+  const double max_inc = config_.max_incidence_rad;
+  const double half_fov = config_.half_fov_rad;
+
+  double* best = best_ll_.data();
+  for (std::size_t i = 0; i < n_; ++i) best[i] = kNoLikelihood;
+
+  CorrectionResult result;
+  result.solutions_used = k;
+  for (std::size_t b = 0; b < nb; ++b) {
+    const Pose2& beacon = beacons[b];
+    if (!finite(beacon.x_m) || !finite(beacon.y_m) || !finite(beacon.yaw_rad)) {
+      ++counters_.ignored_beacons;
+      continue;
+    }
+    if (beacon.x_m < min_x - reach || beacon.x_m > max_x + reach || beacon.y_m < min_y - reach ||
+        beacon.y_m > max_y + reach)
+      continue;
+    ++result.candidate_beacons;
+    const double bx = beacon.x_m;
+    const double by = beacon.y_m;
+    const double byaw = det::wrapAngle(beacon.yaw_rad);
+    double bs;
+    double bc;
+    det::detSinCos(byaw, &bs, &bc);
+    // Branch-free body so the compiler can vectorise it (element-wise IEEE operations give the
+    // same bits vectorised or not).
+    for (std::size_t i = 0; i < n_; ++i) {
+      const double dx = x_[i] - bx;
+      const double dy = y_[i] - by;
+      // The particle's position in {B}.
+      const double xb = bc * dx + bs * dy;
+      const double yb = bc * dy - bs * dx;
+      const double r = std::sqrt(xb * xb + yb * yb);
+      const double bearing = det::detAtan2(yb, xb);
+      const double heading = det::angleDiff(yaw_[i], byaw);
+      // Direction of the beacon seen from the particle, in {R}: (bearing + pi) - heading.
+      double view = bearing + det::kPi - heading;
+      view = view > det::kPi ? view - det::kTwoPi : view;
+      view = view > det::kPi ? view - det::kTwoPi : view;
+      view = view <= -det::kPi ? view + det::kTwoPi : view;
+      const double abs_bearing = bearing < 0.0 ? -bearing : bearing;
+      const double abs_view = view < 0.0 ? -view : view;
+      const bool visible =
+          r >= r_min && r <= r_max && abs_bearing <= max_inc && abs_view <= half_fov;
+      double m = kNoLikelihood;
+      for (std::size_t j = 0; j < kSol; ++j) {
+        const double d_r = r - sr[j];
+        const double d_b = det::angleDiff(bearing, sb[j]);
+        const double d_h = det::angleDiff(heading, sh[j]);
+        const double ll = -(a_r * (d_r * d_r) + a_b * (d_b * d_b) + a_h * (d_h * d_h));
+        m = ll > m ? ll : m;
+      }
+      best[i] = (visible && m > best[i]) ? m : best[i];
+    }
+  }
+
+  // Combine with the prior in the log domain: one exponential per particle.
+  const double log_floor =
+      config_.likelihood_floor > 0.0 ? det::detLog(config_.likelihood_floor) : kNoLikelihood;
+  double m = kNoLikelihood;
+  for (std::size_t i = 0; i < n_; ++i) {
+    const double ll = best[i] > log_floor ? best[i] : log_floor;
+    const double lw = log_w_[i] + ll;
+    best[i] = lw;  // reuse: posterior log-weight, unnormalised
+    m = lw > m ? lw : m;
+  }
+  double sum = 0.0;
+  double sum_sq = 0.0;
+  double* alt_w = alias_prob_.data();  // scratch for the new linear weights
+  if (m > kNoLikelihood * 0.5) {
+    for (std::size_t i = 0; i < n_; ++i) {
+      const double e = det::detExp(best[i] - m);
+      alt_w[i] = e;
+      sum += e;
+      sum_sq += e * e;
+    }
+  }
+  // log(sum_i w_i f_i) with normalised prior weights.
+  const double log_mean = sum > 0.0 ? m + det::detLog(sum) : kNoLikelihood;
+  result.log_mean_likelihood = log_mean;
+
+  if (config_.alpha_slow > 0.0) {
+    const double w_avg = det::detExp(log_mean);
+    w_slow_ += config_.alpha_slow * (w_avg - w_slow_);
+    w_fast_ += config_.alpha_fast * (w_avg - w_fast_);
+  }
+
+  if (!(log_mean >= config_.underflow_log_threshold)) {
+    // Every weight would underflow: the detection fits no particle. Keep the prior.
+    ++counters_.underflow_events;
+    result.applied = false;
+    result.ess = ess_;
+    return result;
+  }
+  const double log_sum = det::detLog(sum);
+  const double inv_sum = 1.0 / sum;
+  for (std::size_t i = 0; i < n_; ++i) {
+    log_w_[i] = (best[i] - m) - log_sum;
+    w_[i] = alt_w[i] * inv_sum;
+  }
+  ess_ = (sum * sum) / sum_sq;
+  ++counters_.corrections;
+  result.applied = true;
+  result.ess = ess_;
+  return result;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Resampling
+
+double ParticleFilter::injectionProbability() const noexcept {
+  if (config_.alpha_slow <= 0.0 || !(w_slow_ > 0.0)) return 0.0;
+  const double p = 1.0 - w_fast_ / w_slow_;
+  return p > 0.0 ? p : 0.0;
+}
+
+bool ParticleFilter::resampleIfNeeded() noexcept {
+  if (n_ == 0) return false;
+  const bool low_ess = ess_ < config_.resample_ess_fraction * static_cast<double>(n_);
+  const double p_inject = injectionProbability();
+  const bool inject =
+      config_.alpha_slow > 0.0 && p_inject > 0.0 && p_inject >= config_.injection_trigger;
+  if (!low_ess && !inject) return false;
+  resample();
+  return true;
+}
+
+void ParticleFilter::randomPose(std::size_t i, double* x, double* y, double* yaw) noexcept {
+  const Region2& r = config_.injection_region;
+  x[i] = rng_.uniform(r.min_x_m, r.max_x_m);
+  y[i] = rng_.uniform(r.min_y_m, r.max_y_m);
+  yaw[i] = det::wrapAngle(rng_.uniform(-det::kPi, det::kPi));
+}
+
+// Walker's alias table, built by Vose's O(N) method from the normalised weights w_.
+void ParticleFilter::buildAlias() noexcept {
+  const double n = static_cast<double>(n_);
+  double* prob = alias_prob_.data();
+  std::uint32_t* alias = alias_idx_.data();
+  std::size_t ns = 0;
+  std::size_t nl = 0;
+  for (std::size_t i = 0; i < n_; ++i) {
+    prob[i] = w_[i] * n;
+    alias[i] = static_cast<std::uint32_t>(i);
+    if (prob[i] < 1.0) {
+      small_[ns++] = static_cast<std::uint32_t>(i);
+    } else {
+      large_[nl++] = static_cast<std::uint32_t>(i);
+    }
+  }
+  while (ns > 0 && nl > 0) {
+    const std::uint32_t s = small_[--ns];
+    const std::uint32_t l = large_[nl - 1];
+    alias[s] = l;
+    prob[l] = (prob[l] + prob[s]) - 1.0;
+    if (prob[l] < 1.0) {
+      --nl;
+      small_[ns++] = l;
+    }
+  }
+  // Leftovers (rounding): probability 1.
+  while (nl > 0) prob[large_[--nl]] = 1.0;
+  while (ns > 0) prob[small_[--ns]] = 1.0;
+}
+
+void ParticleFilter::resample() noexcept {
+  if (n_ == 0) return;
+  PerfScope scope(perf_resample_);
+  const double p_inject = injectionProbability();
+  const bool injecting = config_.alpha_slow > 0.0 && p_inject > 0.0;
+  const double n = static_cast<double>(n_);
+  if (config_.resample_method == ResampleMethod::kMultinomial) {
+    buildAlias();
+    const double* prob = alias_prob_.data();
+    const std::uint32_t* alias = alias_idx_.data();
+    for (std::size_t i = 0; i < n_; ++i) {
+      if (injecting && rng_.uniform01() < p_inject) {
+        randomPose(i, x_alt_, y_alt_, yaw_alt_);
+        ++counters_.injected_particles;
+        continue;
+      }
+      const double u = rng_.uniform01() * n;
+      std::size_t col = static_cast<std::size_t>(u);
+      if (col >= n_) col = n_ - 1;
+      const double frac = u - static_cast<double>(col);
+      const std::size_t pick = frac < prob[col] ? col : alias[col];
+      x_alt_[i] = x_[pick];
+      y_alt_[i] = y_[pick];
+      yaw_alt_[i] = yaw_[pick];
+    }
+  } else {
+    // Systematic: pointers u0 + i/N walk the cumulative weights once.
+    const double step = 1.0 / n;
+    const double u0 = rng_.uniform01() * step;
+    std::size_t j = 0;
+    double cum = w_[0];
+    for (std::size_t i = 0; i < n_; ++i) {
+      const double target = u0 + static_cast<double>(i) * step;
+      while (target > cum && j + 1 < n_) cum += w_[++j];
+      x_alt_[i] = x_[j];
+      y_alt_[i] = y_[j];
+      yaw_alt_[i] = yaw_[j];
+    }
+    if (injecting) {
+      for (std::size_t i = 0; i < n_; ++i) {
+        if (rng_.uniform01() < p_inject) {
+          randomPose(i, x_alt_, y_alt_, yaw_alt_);
+          ++counters_.injected_particles;
+        }
+      }
+    }
+  }
+  double* t = x_;
+  x_ = x_alt_;
+  x_alt_ = t;
+  t = y_;
+  y_ = y_alt_;
+  y_alt_ = t;
+  t = yaw_;
+  yaw_ = yaw_alt_;
+  yaw_alt_ = t;
+  setUniformWeights();
+  if (injecting) {
+    // Thrun's Table 8.3 keeps the averages; resetting them after an injection avoids injecting
+    // again on every following step before the new particles had a chance to be weighed.
+    w_fast_ = w_slow_;
+  }
+  ++counters_.resamples;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Estimates
+
+void ParticleFilter::cellOf(double x, double y, double yaw, std::int32_t* ix, std::int32_t* iy,
+                            std::int32_t* ih) const noexcept {
+  const double inv_cell = 1.0 / config_.cluster_cell_m;
+  double fx = std::floor(x * inv_cell);
+  double fy = std::floor(y * inv_cell);
+  fx = fx < -1e9 ? -1e9 : (fx > 1e9 ? 1e9 : fx);
+  fy = fy < -1e9 ? -1e9 : (fy > 1e9 ? 1e9 : fy);
+  *ix = static_cast<std::int32_t>(fx);
+  *iy = static_cast<std::int32_t>(fy);
+  const int bins = config_.cluster_heading_bins;
+  int h =
+      static_cast<int>(std::floor((yaw + det::kPi) * (static_cast<double>(bins) / det::kTwoPi)));
+  h = h < 0 ? 0 : (h >= bins ? bins - 1 : h);
+  *ih = h;
+}
+
+void ParticleFilter::summarize(const std::int32_t* key, PoseEstimate* out) const noexcept {
+  const int bins = config_.cluster_heading_bins;
+  auto selected = [&](std::size_t i) {
+    if (key == nullptr) return true;
+    std::int32_t ix;
+    std::int32_t iy;
+    std::int32_t ih;
+    cellOf(x_[i], y_[i], yaw_[i], &ix, &iy, &ih);
+    if (ix < key[0] - 1 || ix > key[0] + 1 || iy < key[1] - 1 || iy > key[1] + 1) return false;
+    int dh = ih - key[2];
+    dh = dh < 0 ? -dh : dh;
+    dh = dh > bins - dh ? bins - dh : dh;  // circular bin distance
+    return dh <= 1;
+  };
+  double sw = 0.0, sx = 0.0, sy = 0.0, ss = 0.0, sc = 0.0;
+  std::size_t count = 0;
+  for (std::size_t i = 0; i < n_; ++i) {
+    if (!selected(i)) continue;
+    const double w = w_[i];
+    double s;
+    double c;
+    det::detSinCos(yaw_[i], &s, &c);
+    sw += w;
+    sx += w * x_[i];
+    sy += w * y_[i];
+    ss += w * s;
+    sc += w * c;
+    ++count;
+  }
+  *out = PoseEstimate{};
+  out->count = count;
+  out->weight = sw;
+  if (count == 0 || !(sw > 0.0)) return;
+  const double mx = sx / sw;
+  const double my = sy / sw;
+  const double myaw = det::detAtan2(ss, sc);
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (std::size_t i = 0; i < n_; ++i) {
+    if (!selected(i)) continue;
+    const double w = w_[i] / sw;
+    const double d[3] = {x_[i] - mx, y_[i] - my, det::angleDiff(yaw_[i], myaw)};
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) cov(r, c) += w * d[r] * d[c];
+  }
+  out->pose = Pose2{mx, my, myaw};
+  out->covariance = cov;
+}
+
+Status ParticleFilter::estimate(FilterEstimate* out) noexcept {
+  if (out == nullptr) return {StatusCode::kInvalidArgument, "particle filter: null estimate"};
+  if (n_ == 0) return {StatusCode::kNotFound, "particle filter: no particles"};
+  PerfScope scope(perf_estimate_);
+  summarize(nullptr, &out->mean);
+
+  // Mode: bin the weights on the grid (open addressing, linear probing), take the heaviest
+  // cell, then summarise it with its neighbours.
+  ++generation_;
+  if (generation_ == 0) {  // wrapped: clear once
+    for (ClusterCell& c : cells_) c.generation = 0;
+    generation_ = 1;
+  }
+  constexpr std::size_t kMask = kClusterCapacity - 1;
+  static_assert((kClusterCapacity & kMask) == 0, "cluster capacity must be a power of two");
+  std::size_t best_cell = kClusterCapacity;
+  double best_weight = -1.0;
+  for (std::size_t i = 0; i < n_; ++i) {
+    std::int32_t ix;
+    std::int32_t iy;
+    std::int32_t ih;
+    cellOf(x_[i], y_[i], yaw_[i], &ix, &iy, &ih);
+    std::uint64_t h = static_cast<std::uint32_t>(ix) * 0x9e3779b97f4a7c15ULL;
+    h ^= static_cast<std::uint32_t>(iy) * 0xc2b2ae3d27d4eb4fULL;
+    h ^= static_cast<std::uint32_t>(ih) * 0x165667b19e3779f9ULL;
+    h ^= h >> 29;
+    std::size_t slot = static_cast<std::size_t>(h) & kMask;
+    bool placed = false;
+    for (std::size_t probe = 0; probe < kClusterCapacity; ++probe) {
+      ClusterCell& c = cells_[slot];
+      if (c.generation != generation_) {
+        c = ClusterCell{ix, iy, ih, generation_, 0.0};
+      }
+      if (c.ix == ix && c.iy == iy && c.ih == ih) {
+        c.weight += w_[i];
+        if (c.weight > best_weight) {
+          best_weight = c.weight;
+          best_cell = slot;
+        }
+        placed = true;
+        break;
+      }
+      slot = (slot + 1) & kMask;
+    }
+    if (!placed) ++counters_.cluster_overflow;
+  }
+  if (best_cell == kClusterCapacity) {
+    out->mode = out->mean;
+    return Status::ok();
+  }
+  const std::int32_t key[3] = {cells_[best_cell].ix, cells_[best_cell].iy, cells_[best_cell].ih};
+  summarize(key, &out->mode);
+  return Status::ok();
+}
+
+std::uint64_t ParticleFilter::stateHash() const noexcept {
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  h = fnv1a(h, static_cast<std::uint64_t>(n_));
+  for (std::size_t i = 0; i < n_; ++i) {
+    h = fnv1a(h, bitsOf(x_[i]));
+    h = fnv1a(h, bitsOf(y_[i]));
+    h = fnv1a(h, bitsOf(yaw_[i]));
+    h = fnv1a(h, bitsOf(log_w_[i]));
+  }
+  return h;
+}
+
+}  // namespace signloc
