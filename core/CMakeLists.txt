@@ -15,6 +15,11 @@ target_link_libraries(signloc_core PUBLIC Eigen3::Eigen PRIVATE $<BUILD_INTERFAC
 # Eigen must never allocate in core: fixed-size types only. Tests turn allocation into an assert.
 target_compile_definitions(signloc_core PRIVATE EIGEN_RUNTIME_NO_MALLOC)
 
+# The particle filter's per-particle loops must vectorise: sqrt without errno (no libm call
+# branch) and no FP-trap assumptions (so selects may replace branches). IEEE results are
+# unchanged: both flags only drop side effects core never observes (errno, FP exception flags).
+set_source_files_properties(src/filter/particle_filter.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
+
 configure_file(include/signloc/build_config.hpp.in
                ${CMAKE_CURRENT_BINARY_DIR}/include/signloc/build_config.hpp @ONLY)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/signloc/build_config.hpp

@@ -40,6 +40,82 @@ std::uint64_t bitsOf(double d) noexcept {
   return u;
 }
 
+/// Per-beacon constants of the correction kernel.
+struct BeaconKernel {
+  double bx = 0.0;
+  double by = 0.0;
+  double byaw = 0.0;
+  float bc = 1.0f;
+  float bs = 0.0f;
+  float sr[4] = {};
+  float sb[4] = {};
+  float sh[4] = {};
+  float a_r = 0.0f;
+  float a_b = 0.0f;
+  float a_h = 0.0f;
+  float r_min = 0.0f;
+  float r_max = 0.0f;
+  float max_inc = 0.0f;
+  float half_fov = 0.0f;
+};
+
+// On x86-64 the kernel is also compiled for AVX2 and picked at run time (8 floats per vector
+// instead of 4). Both versions perform the same IEEE operations element by element (no FMA:
+// -ffp-contract=off), so they give the same bits. Not under sanitizers (ifunc resolvers run
+// before the sanitizer runtime is up).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && \
+    !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+#define SIGNLOC_PF_KERNEL_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define SIGNLOC_PF_KERNEL_CLONES
+#endif
+
+/// best[i] <- max(best[i], max_j log f_j) for the particles that can see the beacon (gates:
+/// range, incidence, field of view). Single precision after the double subtraction of the
+/// beacon position (errors ~1e-6 m / rad, far below the sensor sigmas); branch-free so it
+/// vectorises.
+SIGNLOC_PF_KERNEL_CLONES
+void beaconKernel(const double* __restrict px, const double* __restrict py,
+                  const double* __restrict pyaw, double* __restrict best, std::size_t n,
+                  const BeaconKernel& k) noexcept {
+  const float pi_f = 3.14159265358979323846f;
+  const float two_pi_f = 6.28318530717958647692f;
+  const BeaconKernel kp = k;
+  for (std::size_t i = 0; i < n; ++i) {
+    const float dx = static_cast<float>(px[i] - kp.bx);
+    const float dy = static_cast<float>(py[i] - kp.by);
+    // The particle's position in {B}.
+    const float xb = kp.bc * dx + kp.bs * dy;
+    const float yb = kp.bc * dy - kp.bs * dx;
+    const float r = std::sqrt(xb * xb + yb * yb);
+    const float bearing = det::detAtan2f(yb, xb);
+    const float heading = static_cast<float>(det::angleDiff(pyaw[i], kp.byaw));
+    // Direction of the beacon seen from the particle, in {R}: (bearing + pi) - heading.
+    float view = bearing + pi_f - heading;
+    view = view > pi_f ? view - two_pi_f : view;
+    view = view > pi_f ? view - two_pi_f : view;
+    view = view <= -pi_f ? view + two_pi_f : view;
+    const float abs_bearing = bearing < 0.0f ? -bearing : bearing;
+    const float abs_view = view < 0.0f ? -view : view;
+    // Non-short-circuit '&' keeps the body free of branches.
+    const bool visible =
+        (r >= kp.r_min) & (r <= kp.r_max) & (abs_bearing <= kp.max_inc) & (abs_view <= kp.half_fov);
+    float m = -3.0e38f;
+    for (int j = 0; j < 4; ++j) {
+      const float d_r = r - kp.sr[j];
+      // |bearing| <= max_incidence < pi/2 when visible and |sb| < pi/2: no wrap needed.
+      const float d_b = bearing - kp.sb[j];
+      float d_h = heading - kp.sh[j];
+      d_h = d_h > pi_f ? d_h - two_pi_f : d_h;
+      d_h = d_h <= -pi_f ? d_h + two_pi_f : d_h;
+      const float ll = -(kp.a_r * (d_r * d_r) + kp.a_b * (d_b * d_b) + kp.a_h * (d_h * d_h));
+      m = ll > m ? ll : m;
+    }
+    const double md = static_cast<double>(m);
+    best[i] = (visible & (md > best[i])) ? md : best[i];
+  }
+}
+
 }  // namespace
 
 const char* toString(ResampleMethod method) noexcept {
@@ -77,9 +153,10 @@ Status ParticleFilter::configure(const ParticleFilterConfig& c) noexcept {
       c.min_range_m >= c.max_range_m)
     return {StatusCode::kInvalidArgument,
             "particle filter: need 0 <= min_range_m < max_range_m (finite)"};
-  if (!positiveFinite(c.max_incidence_rad) || !positiveFinite(c.half_fov_rad))
+  if (!positiveFinite(c.max_incidence_rad) || !(c.max_incidence_rad < det::kHalfPi) ||
+      !positiveFinite(c.half_fov_rad) || c.half_fov_rad > det::kPi)
     return {StatusCode::kInvalidArgument,
-            "particle filter: max_incidence_rad and half_fov_rad must be > 0"};
+            "particle filter: need 0 < max_incidence_rad < pi/2 and 0 < half_fov_rad <= pi"};
   if (!nonNegativeFinite(c.likelihood_floor) || c.likelihood_floor >= 1.0)
     return {StatusCode::kInvalidArgument, "particle filter: likelihood_floor must be in [0, 1)"};
   if (!finite(c.underflow_log_threshold) || c.underflow_log_threshold >= 0.0)
@@ -196,19 +273,44 @@ Status ParticleFilter::initFromSet(Span<const Pose2> poses) noexcept {
 
 void ParticleFilter::integrate(double v_mps, double omega_radps, double dt_s,
                                const MotionNoise& noise) noexcept {
+  // Draws first (the RNG is sequential), then a branch-free loop the compiler vectorises.
+  double* nv = noise_v_.data();
+  double* nw = noise_w_.data();
+  double max_abs_nw = 0.0;
+  for (std::size_t i = 0; i < n_; ++i) {
+    nv[i] = rng_.normal();
+    nw[i] = rng_.normal();
+    const double a = nw[i] < 0.0 ? -nw[i] : nw[i];
+    max_abs_nw = a > max_abs_nw ? a : max_abs_nw;
+  }
   const double sv = noise.sigma_v_mps;
   const double sw = noise.sigma_omega_radps;
+  // The single-step wrap below is exact while every |turn| < 2 pi; bound it (with a margin).
+  const double max_turn =
+      ((omega_radps < 0.0 ? -omega_radps : omega_radps) + sw * max_abs_nw) * dt_s;
+  const bool small_turns = max_turn < 3.0;
+  double* __restrict px = x_;
+  double* __restrict py = y_;
+  double* __restrict pyaw = yaw_;
+  const double* __restrict pnv = nv;
+  const double* __restrict pnw = nw;
   for (std::size_t i = 0; i < n_; ++i) {
     // Noise on the inputs, as in the paper: one N(0, sigma^2) draw each for v and omega.
-    const double v = v_mps + sv * rng_.normal();
-    const double w = omega_radps + sw * rng_.normal();
+    const double v = v_mps + sv * pnv[i];
+    const double w = omega_radps + sw * pnw[i];
     double s;
     double c;
-    det::detSinCos(yaw_[i], &s, &c);
+    det::detSinCos(pyaw[i], &s, &c);
     const double step = v * dt_s;
-    x_[i] += step * c;
-    y_[i] += step * s;
-    yaw_[i] = det::wrapAngle(yaw_[i] + w * dt_s);
+    px[i] += step * c;
+    py[i] += step * s;
+    double a = pyaw[i] + w * dt_s;
+    a = a > det::kPi ? a - det::kTwoPi : a;
+    a = a <= -det::kPi ? a + det::kTwoPi : a;
+    pyaw[i] = a;
+  }
+  if (!small_turns) {
+    for (std::size_t i = 0; i < n_; ++i) pyaw[i] = det::wrapAngle(pyaw[i]);
   }
 }
 
@@ -277,8 +379,10 @@ Expected<CorrectionResult> ParticleFilter::correct(Span<const Pose2> beacons,
   std::size_t k = 0;
   for (std::size_t j = 0; j < solutions.size(); ++j) {
     const PolarPose& s = solutions[j];
+    // A P3P solution has the camera in front of the sign: |bearing| < pi/2. Others cannot be
+    // real (and excluding them makes the bearing difference need no wrapping in the kernel).
     if (k == kSol || !finite(s.range_m) || !finite(s.bearing_rad) || !finite(s.heading_rad) ||
-        s.range_m < 0.0) {
+        s.range_m < 0.0 || !(std::fabs(s.bearing_rad) < det::kHalfPi)) {
       ++counters_.ignored_solutions;
       continue;
     }
@@ -339,36 +443,25 @@ Expected<CorrectionResult> ParticleFilter::correct(Span<const Pose2> beacons,
     double bs;
     double bc;
     det::detSinCos(byaw, &bs, &bc);
-    // Branch-free body so the compiler can vectorise it (element-wise IEEE operations give the
-    // same bits vectorised or not).
-    for (std::size_t i = 0; i < n_; ++i) {
-      const double dx = x_[i] - bx;
-      const double dy = y_[i] - by;
-      // The particle's position in {B}.
-      const double xb = bc * dx + bs * dy;
-      const double yb = bc * dy - bs * dx;
-      const double r = std::sqrt(xb * xb + yb * yb);
-      const double bearing = det::detAtan2(yb, xb);
-      const double heading = det::angleDiff(yaw_[i], byaw);
-      // Direction of the beacon seen from the particle, in {R}: (bearing + pi) - heading.
-      double view = bearing + det::kPi - heading;
-      view = view > det::kPi ? view - det::kTwoPi : view;
-      view = view > det::kPi ? view - det::kTwoPi : view;
-      view = view <= -det::kPi ? view + det::kTwoPi : view;
-      const double abs_bearing = bearing < 0.0 ? -bearing : bearing;
-      const double abs_view = view < 0.0 ? -view : view;
-      const bool visible =
-          r >= r_min && r <= r_max && abs_bearing <= max_inc && abs_view <= half_fov;
-      double m = kNoLikelihood;
-      for (std::size_t j = 0; j < kSol; ++j) {
-        const double d_r = r - sr[j];
-        const double d_b = det::angleDiff(bearing, sb[j]);
-        const double d_h = det::angleDiff(heading, sh[j]);
-        const double ll = -(a_r * (d_r * d_r) + a_b * (d_b * d_b) + a_h * (d_h * d_h));
-        m = ll > m ? ll : m;
-      }
-      best[i] = (visible && m > best[i]) ? m : best[i];
+    BeaconKernel kp;
+    kp.bx = bx;
+    kp.by = by;
+    kp.byaw = byaw;
+    kp.bc = static_cast<float>(bc);
+    kp.bs = static_cast<float>(bs);
+    for (std::size_t j = 0; j < kSol; ++j) {
+      kp.sr[j] = static_cast<float>(sr[j]);
+      kp.sb[j] = static_cast<float>(sb[j]);
+      kp.sh[j] = static_cast<float>(sh[j]);
     }
+    kp.a_r = static_cast<float>(a_r);
+    kp.a_b = static_cast<float>(a_b);
+    kp.a_h = static_cast<float>(a_h);
+    kp.r_min = static_cast<float>(r_min);
+    kp.r_max = static_cast<float>(r_max);
+    kp.max_inc = static_cast<float>(max_inc);
+    kp.half_fov = static_cast<float>(half_fov);
+    beaconKernel(x_, y_, yaw_, best, n_, kp);
   }
 
   // Combine with the prior in the log domain: one exponential per particle.

@@ -73,6 +73,7 @@ struct ParticleFilterConfig {
   /// [min_range_m, max_range_m], the particle is in front of the sign (|bearing| <=
   /// max_incidence_rad) and the sign is inside the camera's horizontal field of view
   /// (|direction of the beacon in {R}| <= half_fov_rad; camera looking along x_R).
+  /// max_incidence_rad < pi/2: a sign is never read from the side or behind.
   double min_range_m = 0.2;
   double max_range_m = 30.0;
   double max_incidence_rad = 1.40;
@@ -242,6 +243,8 @@ class ParticleFilter {
   std::array<double, kCapacity> w_{};
   // Scratch.
   std::array<double, kCapacity> best_ll_{};
+  std::array<double, kCapacity> noise_v_{};
+  std::array<double, kCapacity> noise_w_{};
   std::array<double, kCapacity> alias_prob_{};
   std::array<std::uint32_t, kCapacity> alias_idx_{};
   std::array<std::uint32_t, kCapacity> small_{};

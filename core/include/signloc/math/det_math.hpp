@@ -150,7 +150,8 @@ inline void sinCosKernel(double r, double* s, double* c) noexcept {
 }
 }  // namespace detail
 
-/// sin(x) and cos(x) together (quadrant reduction by pi/2 in three exact-ish parts).
+/// sin(x) and cos(x) together (quadrant reduction by pi/2 in three parts). Branch-free (the
+/// quadrant is applied with selects) so loops over particles can vectorise.
 inline void detSinCos(double x, double* sin_out, double* cos_out) noexcept {
   constexpr double kInvHalfPi = 6.36619772367581382433e-01;
   constexpr double kPio2_1 = 1.57079632673412561417e+00;  // first 33 bits of pi/2
@@ -162,24 +163,11 @@ inline void detSinCos(double x, double* sin_out, double* cos_out) noexcept {
   double s;
   double c;
   detail::sinCosKernel(r, &s, &c);
-  switch (k & 3) {
-    case 0:
-      *sin_out = s;
-      *cos_out = c;
-      break;
-    case 1:
-      *sin_out = c;
-      *cos_out = -s;
-      break;
-    case 2:
-      *sin_out = -s;
-      *cos_out = -c;
-      break;
-    default:
-      *sin_out = -c;
-      *cos_out = s;
-      break;
-  }
+  const bool odd = (k & 1) != 0;
+  const double so = odd ? c : s;
+  const double co = odd ? s : c;
+  *sin_out = (k & 2) != 0 ? -so : so;
+  *cos_out = ((k + 1) & 2) != 0 ? -co : co;
 }
 
 inline double detSin(double x) noexcept {
@@ -230,11 +218,36 @@ inline double detAtan2(double y, double x) noexcept {
   const bool swap = ay > ax;
   const double num = swap ? ax : ay;
   const double den = swap ? ay : ax;
-  const double t = den > 0.0 ? num / den : 0.0;
+  const double t = num / (den > 0.0 ? den : 1.0);  // num <= den, so 0/1 when both are 0
   double a = detAtanUnit(t);
   a = swap ? kHalfPi - a : a;
   a = x < 0.0 ? kPi - a : a;
   return y < 0.0 ? -a : a;
+}
+
+/// Single-precision atan2 (fdlibm's atanf reduction and coefficients, branch-light), error
+/// below 2e-7 rad. Used where 4-wide float vectors pay off (the filter's correction kernel).
+inline float detAtan2f(float y, float x) noexcept {
+  const float ay = y < 0.0f ? -y : y;
+  const float ax = x < 0.0f ? -x : x;
+  const bool swap = ay > ax;
+  const float num = swap ? ax : ay;
+  const float den = swap ? ay : ax;
+  const float t = num / (den > 0.0f ? den : 1.0f);
+  const bool lo_band = t < 0.4375f;
+  const bool mid_band = t < 0.6875f;
+  const float c = lo_band ? 0.0f : (mid_band ? 0.5f : 1.0f);
+  const float hi = lo_band ? 0.0f : (mid_band ? 4.6364760399e-01f : 7.8539812565e-01f);
+  const float lo = lo_band ? 0.0f : (mid_band ? 5.0121582440e-09f : 3.7748947079e-08f);
+  const float u = (t - c) / (1.0f + c * t);
+  const float z = u * u;
+  const float w = z * z;
+  const float s1 = z * (3.3333328366e-01f + w * (1.4253635705e-01f + w * 6.1687607318e-02f));
+  const float s2 = w * (-1.9999158382e-01f + w * -1.0648017377e-01f);
+  float a = hi - ((u * (s1 + s2) - lo) - u);
+  a = swap ? 1.57079632679489661923f - a : a;
+  a = x < 0.0f ? 3.14159265358979323846f - a : a;
+  return y < 0.0f ? -a : a;
 }
 
 /// Wraps an angle to (-pi, pi]. Exact for |a| <= 3 pi (one conditional step each way); larger

@@ -1,6 +1,7 @@
 // Explicit, seeded random number generator: xoshiro256** (Blackman & Vigna 2018) seeded through
 // splitmix64. Integer arithmetic only for the state; uniform doubles are exact conversions of
-// 53 random bits; normal draws use Marsaglia's polar method with the deterministic log of
+// 53 random bits; normal draws use the ziggurat method (Marsaglia & Tsang 2000, Doornik's
+// 128-layer variant), whose tables and rare wedge/tail paths use the deterministic exp/log of
 // det_math.hpp. So one seed gives bit-identical sequences on x86-64, aarch64 and armhf.
 //
 // Not thread-safe: one generator per thread/filter. No global state.
@@ -21,16 +22,25 @@ inline std::uint64_t splitmix64(std::uint64_t& state) noexcept {
   return z ^ (z >> 31);
 }
 
+namespace detail {
+/// Ziggurat tables (128 layers): x[i] layer edges, f[i] = exp(-x[i]^2 / 2); computed once at
+/// start-up with det_math.hpp (so identical on every architecture).
+struct ZigguratTables {
+  ZigguratTables() noexcept;
+  double x[129];
+  double f[129];
+};
+extern const ZigguratTables kZiggurat;
+}  // namespace detail
+
 class Rng {
  public:
   explicit Rng(std::uint64_t seed = 1) noexcept { reseed(seed); }
 
-  /// Restarts the sequence of `seed` (also drops a cached normal).
+  /// Restarts the sequence of `seed`.
   void reseed(std::uint64_t seed) noexcept {
     std::uint64_t sm = seed;
     for (std::uint64_t& word : s_) word = splitmix64(sm);
-    has_spare_ = false;
-    spare_ = 0.0;
   }
 
   /// 64 random bits.
@@ -63,24 +73,19 @@ class Rng {
     return static_cast<std::uint32_t>((r * n) >> 32);
   }
 
-  /// Standard normal N(0, 1), Marsaglia polar method (pairs; the second value is cached).
+  /// Standard normal N(0, 1): ziggurat (one 64-bit draw for ~98.8% of the values).
   double normal() noexcept {
-    if (has_spare_) {
-      has_spare_ = false;
-      return spare_;
+    for (;;) {
+      const std::uint64_t bits = nextU64();
+      const unsigned layer = static_cast<unsigned>(bits & 127u);
+      // 53 bits (11..63) for a signed uniform in (-1, 1); bits 0..6 chose the layer.
+      const double u = 2.0 * (static_cast<double>(bits >> 11) * (1.0 / 9007199254740992.0)) - 1.0;
+      const double x = u * detail::kZiggurat.x[layer];
+      const double ax = x < 0.0 ? -x : x;
+      if (ax < detail::kZiggurat.x[layer + 1]) return x;
+      const double slow = normalSlowPath(layer, u, x);
+      if (slow == slow) return slow;  // NaN: rejected, draw again
     }
-    double u;
-    double v;
-    double s;
-    do {
-      u = 2.0 * uniform01() - 1.0;
-      v = 2.0 * uniform01() - 1.0;
-      s = u * u + v * v;
-    } while (s >= 1.0 || s == 0.0);
-    const double f = std::sqrt(-2.0 * det::detLog(s) / s);
-    spare_ = v * f;
-    has_spare_ = true;
-    return u * f;
   }
   /// N(mean, sigma^2).
   double normal(double mean, double sigma) noexcept { return mean + sigma * normal(); }
@@ -91,9 +96,10 @@ class Rng {
  private:
   static std::uint64_t rotl(std::uint64_t x, int k) noexcept { return (x << k) | (x >> (64 - k)); }
 
+  /// Base-layer tail or wedge test; returns NaN when the candidate is rejected.
+  double normalSlowPath(unsigned layer, double u, double x) noexcept;
+
   std::uint64_t s_[4] = {};
-  bool has_spare_ = false;
-  double spare_ = 0.0;
 };
 
 }  // namespace signloc
