@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <limits>
 
 #include "signloc/math/det_math.hpp"
 
@@ -513,6 +514,36 @@ Expected<CorrectionResult> ParticleFilter::correct(Span<const Pose2> beacons,
   result.applied = true;
   result.ess = ess_;
   return result;
+}
+
+Status ParticleFilter::setLogWeights(Span<const double> log_weights) noexcept {
+  if (n_ == 0 || log_weights.size() != n_)
+    return {StatusCode::kInvalidArgument, "particle filter: need one log-weight per particle"};
+  double m = -std::numeric_limits<double>::infinity();
+  for (double lw : log_weights) {
+    if (std::isnan(lw) || lw == std::numeric_limits<double>::infinity()) {
+      ++counters_.rejected_nonfinite;
+      return {StatusCode::kInvalidArgument, "particle filter: log-weight is NaN or +inf"};
+    }
+    m = lw > m ? lw : m;
+  }
+  if (!std::isfinite(m))
+    return {StatusCode::kInvalidArgument, "particle filter: every log-weight is -inf"};
+  double sum = 0.0;
+  double sum_sq = 0.0;
+  for (std::size_t i = 0; i < n_; ++i) {
+    const double e = det::detExp(log_weights[i] - m);
+    w_[i] = e;
+    sum += e;
+    sum_sq += e * e;
+  }
+  const double log_sum = det::detLog(sum);
+  for (std::size_t i = 0; i < n_; ++i) {
+    w_[i] /= sum;
+    log_w_[i] = w_[i] > 0.0 ? (log_weights[i] - m) - log_sum : kNoLikelihood;
+  }
+  ess_ = (sum * sum) / sum_sq;
+  return Status::ok();
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -178,6 +178,11 @@ class ParticleFilter {
   Expected<CorrectionResult> correct(Span<const Pose2> beacons,
                                      Span<const PolarPose> solutions) noexcept;
 
+  /// Replaces the weights (one log-weight per particle, any offset; e.g. an external weighting
+  /// or a replay). Normalises them and updates the ESS. Non-finite values or a wrong count are
+  /// rejected; -inf is allowed for zero weight as long as one weight is finite.
+  [[nodiscard]] Status setLogWeights(Span<const double> log_weights) noexcept;
+
   /// Effective sample size 1 / sum w_i^2 of the current weights (N right after resampling).
   double ess() const noexcept { return ess_; }
   /// Probability of injecting a random particle at the next resampling (augmented MCL).
