@@ -1,0 +1,98 @@
+// Camera interface of the platform layer: a stream of 8-bit gray frames with CLOCK_MONOTONIC
+// timestamps, sequence numbers and dropped-frame counts. Backends: V4L2 (v4l2_camera.hpp),
+// libcamera (libcamera_camera.hpp, build option SIGNLOC_WITH_LIBCAMERA) and a null camera for
+// boards without one.
+//
+// Threading: one thread owns a Camera and calls every method. Errors are DeviceStatus values
+// (code -errno, message naming the device); a Camera never throws and never aborts.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "signloc/image.hpp"
+#include "signloc/platform/device_status.hpp"
+#include "signloc/platform/pixel_format.hpp"
+
+namespace signloc::platform {
+
+struct CameraConfig {
+  std::string device = "/dev/video0";  ///< V4L2 node, or libcamera camera id ("" = first)
+  int width = 640;                     ///< pixels; the device must accept exactly this size
+  int height = 480;
+  int fps = 30;     ///< requested frame rate (the driver may clamp it; see describe())
+  int buffers = 4;  ///< MMAP buffers in flight
+  PixelFormat format = PixelFormat::kAuto;
+  int reopen_interval_ms = 200;  ///< after an unplug, how often next() tries to reopen
+};
+
+struct CameraFrame {
+  GrayView image;  ///< valid until the next call of next(), stop() or close()
+  std::int64_t timestamp_ns =
+      0;  ///< CLOCK_MONOTONIC, start of exposure/readout as the driver stamps it
+  std::int64_t dequeued_ns = 0;      ///< CLOCK_MONOTONIC when the backend had the gray image ready
+  std::uint32_t sequence = 0;        ///< driver sequence number (restarts after a reopen)
+  std::uint32_t dropped_before = 0;  ///< frames lost between the previous frame and this one
+  PixelFormat source_format = PixelFormat::kAuto;
+};
+
+struct CameraStats {
+  std::uint64_t frames = 0;         ///< frames delivered
+  std::uint64_t dropped = 0;        ///< sequence gaps, summed
+  std::uint64_t error_buffers = 0;  ///< buffers the driver flagged as corrupt (skipped)
+  std::uint64_t disconnects = 0;    ///< times the device disappeared (ENODEV)
+  std::uint64_t reopens = 0;        ///< successful reopens after a disconnect
+  std::uint64_t timeouts = 0;       ///< next() calls that timed out
+};
+
+class Camera {
+ public:
+  virtual ~Camera() = default;
+  /// Opens and configures the device (format, size, rate, buffers). Not streaming yet.
+  virtual DeviceStatus open(const CameraConfig& config) = 0;
+  virtual DeviceStatus start() = 0;
+  /// Waits up to timeout_ms for the next frame. -ETIMEDOUT when none came; -ENODEV once when the
+  /// device disappears; while it is gone, -ENODEV each call (with reopen attempts every
+  /// reopen_interval_ms); when it is back, -EAGAIN once ("reopened") and streaming resumes with
+  /// the same configuration.
+  virtual DeviceStatus next(int timeout_ms, CameraFrame& frame) = 0;
+  /// Stops streaming and returns all buffers (safe to call when not streaming).
+  virtual void stop() = 0;
+  /// Releases the device and every buffer (safe to call twice).
+  virtual void close() = 0;
+  virtual CameraStats stats() const = 0;
+  /// Negotiated configuration, e.g. "/dev/video0 vivid: YUYV 640x480 bpl 1280, 1/25 s, 4 buffers".
+  virtual std::string describe() const = 0;
+};
+
+/// Counts frames lost from driver sequence numbers (32-bit, wrapping).
+class SequenceTracker {
+ public:
+  /// Returns the number of frames missing before `sequence` (0 for the first frame after reset).
+  std::uint32_t onFrame(std::uint32_t sequence) noexcept {
+    std::uint32_t gap = 0;
+    if (have_last_) gap = sequence - last_ - 1u;  // unsigned wrap is the intended arithmetic
+    // A sequence that goes backwards (driver restart) is not a gap of ~4e9 frames.
+    if (gap > 0x7fffffffu) gap = 0;
+    last_ = sequence;
+    have_last_ = true;
+    dropped_ += gap;
+    return gap;
+  }
+  void reset() noexcept { have_last_ = false; }
+  std::uint64_t dropped() const noexcept { return dropped_; }
+
+ private:
+  std::uint32_t last_ = 0;
+  bool have_last_ = false;
+  std::uint64_t dropped_ = 0;
+};
+
+/// V4L2 capture device (MMAP streaming).
+std::unique_ptr<Camera> makeV4l2Camera();
+/// A camera that opens and starts successfully but never delivers a frame (next() waits the
+/// timeout and returns -ETIMEDOUT): for boards without a camera, like ArduPilot's empty HAL.
+std::unique_ptr<Camera> makeNullCamera();
+
+}  // namespace signloc::platform
