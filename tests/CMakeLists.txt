@@ -67,3 +67,6 @@ add_test(NAME install_and_consume_package
                  "-DLINK_FLAGS=$<$<BOOL:${SIGNLOC_SANITIZE}>:-fsanitize=address,undefined>"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_consumer.cmake)
 set_tests_properties(install_and_consume_package PROPERTIES TIMEOUT 300 LABELS install)
+
+# Kernel-driver VM tests (label vm; see tests/vm/CMakeLists.txt and scripts/test-vm).
+add_subdirectory(vm)

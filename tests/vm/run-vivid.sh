@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# x86-64 VM with Debian's kernel and the vivid driver: runs `signloc_vm_probe camera` (the V4L2
+# backend: YUYV + GREY 640x480 streaming, unplug by sysfs unbind, reopen after bind) and
+# `signloc_vm_probe pipeline` (capture thread -> merger latency) as the guest's init.
+#   run-vivid.sh PROBE WORKDIR        exit 0 pass, 1 fail, 77 skipped
+set -euo pipefail
+source "$(dirname "$0")/lib.sh"
+probe=$1 work=$2
+need_tool qemu-system-x86_64 "package qemu-system-x86"
+need_tool cpio "package cpio"
+need_tool modprobe "package kmod"
+[ -x /bin/busybox ] || skip "/bin/busybox missing (package busybox-static)"
+load_kernels
+kroot=$VM_CACHE/k-amd64 kver=$KVER_AMD64
+kernel=$kroot/boot/vmlinuz-$kver
+[ -r "$kernel" ] || skip "kernel $kernel missing (run scripts/fetch-kernels)"
+[ -x "$probe" ] || { echo "FAIL: probe $probe not built" >&2; exit 1; }
+
+rm -rf "$work"; mkdir -p "$work/root"/{bin,dev,proc,sys,mods,tmp}
+root=$work/root
+cp /bin/busybox "$root/bin/busybox"
+for a in sh mount insmod cat echo sleep ls; do ln -s busybox "$root/bin/$a"; done
+i=0
+for m in $(modprobe -d "$kroot" -S "$kver" --show-depends vivid | awk '$1 == "insmod" {print $2}'); do
+  i=$((i + 1)); cp "$m" "$root/mods/$(printf %02d $i)-$(basename "$m")"
+done
+[ "$i" -gt 0 ] || { echo "FAIL: vivid module chain not found under $kroot" >&2; exit 1; }
+cp "$probe" "$root/bin/signloc_vm_probe"
+cat > "$root/init" <<'INIT'
+#!/bin/sh
+mount -t proc proc /proc; mount -t sysfs sys /sys; mount -t devtmpfs dev /dev
+for m in /mods/*.ko; do
+  case $m in *vivid.ko) insmod $m n_devs=1 node_types=0x1 ;; *) insmod $m ;; esac || echo "insmod $m failed"
+done
+/bin/signloc_vm_probe camera /dev/video0 /sys/bus/platform/drivers/vivid vivid.0; r1=$?
+/bin/signloc_vm_probe pipeline /dev/video0; r2=$?
+/bin/signloc_vm_probe poweroff $((r1 | r2))
+INIT
+chmod +x "$root/init"
+pack_initramfs "$root" "$work/initramfs.cpio.gz"
+
+log=$work/serial.log
+start=$(date +%s.%N)
+set +e
+timeout 180 qemu-system-x86_64 -accel tcg,thread=multi -cpu max -smp 2 -m 512 \
+  -kernel "$kernel" -initrd "$work/initramfs.cpio.gz" \
+  -append "console=ttyS0 quiet loglevel=4 panic=-1" \
+  -display none -monitor none -serial "file:$log" -no-reboot \
+  -device isa-debug-exit,iobase=0xf4,iosize=0x04
+q=$?
+set -e
+grep -aE '^(CHECK|FIGURE|V4L2TEST|PIPELINETEST|TEST_EXIT_CODE|  )' "$log" || true
+echo "vm: boot + test $(awk -v a="$start" -v b="$(date +%s.%N)" "BEGIN{printf \"%.1f\", b - a}") s, qemu status $q"
+rc=$(sed -n 's/^TEST_EXIT_CODE=\([0-9]*\).*/\1/p' "$log" | tail -1)
+[ -n "$rc" ] || { echo "FAIL: the guest did not report TEST_EXIT_CODE (see $log)"; exit 1; }
+grep -aq '^V4L2TEST PASS' "$log" || { echo "FAIL: no V4L2TEST PASS in $log"; exit 1; }
+grep -aq '^PIPELINETEST PASS' "$log" || { echo "FAIL: no PIPELINETEST PASS in $log"; exit 1; }
+[ "$rc" = 0 ] || { echo "FAIL: guest test exit code $rc"; exit 1; }
+echo "PASS"
