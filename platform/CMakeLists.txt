@@ -8,3 +8,8 @@ target_include_directories(signloc_platform PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/i
 target_link_libraries(signloc_platform PUBLIC signloc_core PRIVATE signloc_warnings)
 find_package(Threads REQUIRED)
 target_link_libraries(signloc_platform PUBLIC Threads::Threads)
+
+# Encoders: libgpiod 1.6 (v1 C API). Static archive too, so the VM probe links statically.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SIGNLOC_GPIOD REQUIRED IMPORTED_TARGET libgpiod>=1.6)
+target_link_libraries(signloc_platform PUBLIC PkgConfig::SIGNLOC_GPIOD)
