@@ -1,0 +1,168 @@
+// Sensor threads: one thread per sensor (camera, each wheel encoder) publishes time-stamped
+// samples into its own lock-free single-producer/single-consumer queue; the localization loop
+// (one consumer thread) merges all queues in timestamp order (TimeOrderedMerger).
+//
+// Frames are large, so they travel through a FramePool: fixed gray slots allocated at init; the
+// camera thread fills a free slot and publishes its index, the consumer hands the slot back with
+// release() when it is done. No allocation after start. Every overflow (queue full, no free
+// slot) is counted.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "signloc/concurrency/spsc_queue.hpp"
+#include "signloc/image.hpp"
+#include "signloc/platform/camera.hpp"
+#include "signloc/platform/device_status.hpp"
+#include "signloc/platform/encoder.hpp"
+
+namespace signloc::platform {
+
+/// Scheduling of a sensor thread. fifo_priority 0 = normal (SCHED_OTHER); 1..99 = SCHED_FIFO.
+/// cpu < 0 = any CPU.
+struct ThreadPolicy {
+  int fifo_priority = 0;
+  int cpu = -1;
+};
+
+/// Applies `policy` to the calling thread. On failure (typically EPERM without CAP_SYS_NICE or
+/// an RLIMIT_RTPRIO) returns a status explaining what was not applied and how to permit it; the
+/// thread keeps running with its previous scheduling.
+DeviceStatus applyThreadPolicy(const ThreadPolicy& policy, const std::string& thread_name);
+
+enum class SampleKind : std::uint8_t { kFrame = 0, kEncoder = 1 };
+
+/// One time-stamped sample (trivially copyable: it travels through lock-free queues).
+struct SensorSample {
+  SampleKind kind = SampleKind::kFrame;
+  std::uint8_t source = 0;        ///< index of the producing sensor
+  std::int64_t t_ns = 0;          ///< sensor time (buffer / newest edge), CLOCK_MONOTONIC
+  std::int64_t published_ns = 0;  ///< when the sensor thread pushed it
+  // kFrame
+  std::uint32_t slot = 0;  ///< FramePool slot holding the gray image
+  std::uint32_t sequence = 0;
+  std::uint32_t dropped_before = 0;
+  // kEncoder
+  std::int64_t ticks = 0;
+  std::uint64_t edges = 0;
+  std::uint32_t glitches = 0;
+  std::int8_t direction = 0;
+};
+
+inline constexpr std::size_t kSampleQueueSlots = 256;
+using SampleQueue = concurrency::SpscQueue<SensorSample, kSampleQueueSlots>;
+
+/// Fixed gray frame slots shared by one camera thread (acquire) and the consumer (release).
+class FramePool {
+ public:
+  static constexpr std::size_t kMaxSlots = 32;
+  FramePool(std::size_t slots, int width, int height);
+  std::size_t slots() const noexcept { return buffers_.size(); }
+  MutableGrayView view(std::uint32_t slot) noexcept;
+  GrayView view(std::uint32_t slot) const noexcept;
+  bool acquire(std::uint32_t& slot) noexcept { return free_.tryPop(slot); }  ///< camera thread
+  void release(std::uint32_t slot) noexcept { (void)free_.tryPush(slot); }   ///< consumer thread
+
+ private:
+  int width_;
+  int height_;
+  std::vector<std::vector<std::uint8_t>> buffers_;
+  concurrency::SpscQueue<std::uint32_t, kMaxSlots + 1> free_;
+};
+
+/// Counters of a sensor thread (atomics: read from any thread).
+struct SensorThreadStats {
+  std::atomic<std::uint64_t> samples{0};       ///< pushed into the queue
+  std::atomic<std::uint64_t> queue_full{0};    ///< samples lost because the queue was full
+  std::atomic<std::uint64_t> no_free_slot{0};  ///< frames lost because the consumer held every slot
+  std::atomic<std::uint64_t> errors{0};        ///< device errors (timeouts excluded)
+};
+
+class SensorThread {
+ public:
+  virtual ~SensorThread();
+  /// Starts the thread; `policy` is applied inside it (a failure is logged via lastMessage()).
+  void start(const ThreadPolicy& policy);
+  void requestStop() noexcept { stop_.store(true, std::memory_order_relaxed); }
+  void join();
+  SampleQueue& queue() noexcept { return queue_; }
+  const SensorThreadStats& stats() const noexcept { return stats_; }
+  const std::string& name() const noexcept { return name_; }
+  /// The most recent error or policy message ("" if none).
+  std::string lastMessage() const;
+
+ protected:
+  SensorThread(std::string name, std::uint8_t source) : name_(std::move(name)), source_(source) {}
+  virtual void step() = 0;  ///< one bounded wait (<= ~100 ms) for the sensor
+  void setMessage(const std::string& m);
+  bool publish(const SensorSample& s) noexcept;
+
+  std::string name_;
+  std::uint8_t source_;
+  SensorThreadStats stats_;
+
+ private:
+  void run(ThreadPolicy policy);
+  SampleQueue queue_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+  mutable std::mutex message_mutex_;
+  std::string message_;
+};
+
+/// Streams a started Camera into a FramePool + queue.
+class CameraThread final : public SensorThread {
+ public:
+  CameraThread(std::string name, std::uint8_t source, Camera& camera, FramePool& pool);
+  ~CameraThread() override;
+
+ private:
+  void step() override;
+  Camera& camera_;
+  FramePool& pool_;
+  std::int64_t spare_ = -1;  ///< a slot acquired but not published (reused for the next frame)
+};
+
+/// Polls an open Encoder and publishes its counts after every batch of edges.
+class EncoderThread final : public SensorThread {
+ public:
+  EncoderThread(std::string name, std::uint8_t source, Encoder& encoder);
+  ~EncoderThread() override;
+  /// Latest reading (copied under a lock after each batch).
+  EncoderReading reading() const;
+
+ private:
+  void step() override;
+  Encoder& encoder_;
+  mutable std::mutex reading_mutex_;
+  EncoderReading reading_{};
+};
+
+/// Merges several SampleQueues into one stream in non-decreasing t_ns (consumer thread only).
+/// A head sample is released when every other source has a queued sample (so nothing earlier can
+/// still arrive from it) or when it is older than `hold_ns` (a silent source must not stall the
+/// others). A sample that arrives later than hold_ns and is older than one already released is
+/// still delivered and counted in outOfOrder().
+class TimeOrderedMerger {
+ public:
+  static constexpr std::size_t kMaxSources = 8;
+  explicit TimeOrderedMerger(std::int64_t hold_ns) : hold_ns_(hold_ns) {}
+  bool addSource(SampleQueue* queue) noexcept;
+  bool next(SensorSample& out, std::int64_t now_ns) noexcept;
+  std::uint64_t outOfOrder() const noexcept { return out_of_order_; }
+
+ private:
+  std::int64_t hold_ns_;
+  SampleQueue* sources_[kMaxSources] = {};
+  std::size_t count_ = 0;
+  std::int64_t last_released_ns_ = INT64_MIN;
+  std::uint64_t out_of_order_ = 0;
+};
+
+}  // namespace signloc::platform

@@ -1,0 +1,195 @@
+#include "signloc/platform/sensor_threads.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cerrno>
+#include <chrono>
+#include <memory>
+#include <thread>
+
+#include "signloc/platform/clock.hpp"
+
+namespace signloc::platform {
+namespace {
+
+SensorSample at(std::int64_t t, std::uint8_t source) {
+  SensorSample s;
+  s.t_ns = t;
+  s.source = source;
+  return s;
+}
+
+TEST(TimeOrderedMerger, InterleavesSourcesByTimestamp) {
+  auto a = std::make_unique<SampleQueue>();
+  auto b = std::make_unique<SampleQueue>();
+  TimeOrderedMerger m(1000);
+  ASSERT_TRUE(m.addSource(a.get()));
+  ASSERT_TRUE(m.addSource(b.get()));
+  for (std::int64_t t : {10, 30, 50}) ASSERT_TRUE(a->tryPush(at(t, 0)));
+  for (std::int64_t t : {20, 40}) ASSERT_TRUE(b->tryPush(at(t, 1)));
+  SensorSample s;
+  std::int64_t want[] = {10, 20, 30, 40};
+  for (std::int64_t w : want) {
+    ASSERT_TRUE(m.next(s, 0));
+    EXPECT_EQ(s.t_ns, w);
+  }
+  // b is empty now: 50 is held until it is hold_ns old.
+  EXPECT_FALSE(m.next(s, 500));
+  ASSERT_TRUE(m.next(s, 1050));
+  EXPECT_EQ(s.t_ns, 50);
+  EXPECT_FALSE(m.next(s, 5000));
+  EXPECT_EQ(m.outOfOrder(), 0u);
+  // A late sample older than one already released is delivered and counted.
+  ASSERT_TRUE(b->tryPush(at(45, 1)));
+  ASSERT_TRUE(m.next(s, 5000));
+  EXPECT_EQ(s.t_ns, 45);
+  EXPECT_EQ(m.outOfOrder(), 1u);
+}
+
+TEST(ThreadPolicy, ImpossibleAffinityIsReportedNotFatal) {
+  ThreadPolicy p;
+  p.cpu = CPU_SETSIZE - 1;  // no such CPU on this machine
+  const DeviceStatus s = applyThreadPolicy(p, "test-thread");
+  ASSERT_FALSE(s);
+  EXPECT_NE(s.message.find("test-thread: CPU affinity"), std::string::npos) << s.message;
+  EXPECT_NE(s.message.find("continuing with normal scheduling"), std::string::npos);
+}
+
+TEST(ThreadPolicy, FifoEitherAppliesOrExplains) {
+  std::thread t([] {
+    ThreadPolicy p;
+    p.fifo_priority = 10;
+    const DeviceStatus s = applyThreadPolicy(p, "fifo-thread");
+    if (!s) {
+      EXPECT_NE(s.message.find("SCHED_FIFO priority 10 not applied"), std::string::npos)
+          << s.message;
+    }
+  });
+  t.join();
+}
+
+// A camera that produces `total` synthetic 8x4 frames, one per next() call.
+class FakeCamera final : public Camera {
+ public:
+  explicit FakeCamera(int total, int period_ms = 0) : total_(total), period_ms_(period_ms) {}
+  DeviceStatus open(const CameraConfig&) override { return DeviceStatus::success(); }
+  DeviceStatus start() override { return DeviceStatus::success(); }
+  DeviceStatus next(int, CameraFrame& f) override {
+    if (produced_ >= total_) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      return DeviceStatus::error(ETIMEDOUT, "fake: done");
+    }
+    if (period_ms_ > 0) std::this_thread::sleep_for(std::chrono::milliseconds(period_ms_));
+    for (auto& p : pixels_) p = static_cast<std::uint8_t>(produced_);
+    f.image = GrayView(pixels_, 8, 4);
+    f.timestamp_ns = 1000 + produced_;
+    f.sequence = static_cast<std::uint32_t>(produced_);
+    ++produced_;
+    return DeviceStatus::success();
+  }
+  void stop() override {}
+  void close() override {}
+  CameraStats stats() const override { return {}; }
+  std::string describe() const override { return "fake"; }
+
+ private:
+  int total_;
+  int period_ms_;
+  int produced_ = 0;
+  std::uint8_t pixels_[32] = {};
+};
+
+TEST(CameraThread, PublishesFramesThroughThePoolAndCountsExhaustion) {
+  FakeCamera cam(20);
+  FramePool pool(3, 8, 4);
+  CameraThread thread("cam", 0, cam, pool);
+  thread.start(ThreadPolicy{});
+  // The consumer holds every slot for a while: frames beyond 3 are lost and counted.
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  thread.requestStop();
+  thread.join();
+  SensorSample s;
+  int got = 0;
+  while (thread.queue().tryPop(s)) {
+    EXPECT_EQ(s.kind, SampleKind::kFrame);
+    EXPECT_EQ(pool.view(s.slot).at(0, 0), static_cast<std::uint8_t>(s.sequence));
+    EXPECT_EQ(s.t_ns, 1000 + static_cast<std::int64_t>(s.sequence));
+    ++got;
+  }
+  EXPECT_EQ(got, 3);
+  EXPECT_EQ(thread.stats().samples.load(), 3u);
+  EXPECT_EQ(thread.stats().no_free_slot.load(), 17u);
+}
+
+TEST(CameraThread, ReleasedSlotsAreReused) {
+  FakeCamera cam(50, 2);  // 500 fps: the consumer below keeps up
+  FramePool pool(2, 8, 4);
+  CameraThread thread("cam", 0, cam, pool);
+  thread.start(ThreadPolicy{});
+  int got = 0;
+  const std::int64_t deadline = monotonicNowNs() + 5000000000LL;
+  while (static_cast<std::uint64_t>(got) + thread.stats().no_free_slot.load() < 50 &&
+         monotonicNowNs() < deadline) {
+    SensorSample s;
+    if (thread.queue().tryPop(s)) {
+      EXPECT_EQ(pool.view(s.slot).at(7, 3), static_cast<std::uint8_t>(s.sequence));
+      pool.release(s.slot);
+      ++got;
+    } else {
+      std::this_thread::yield();
+    }
+  }
+  thread.requestStop();
+  thread.join();
+  EXPECT_EQ(static_cast<std::uint64_t>(got) + thread.stats().no_free_slot.load(), 50u);
+  EXPECT_GT(got, 2);  // more frames than slots: released slots were reused
+}
+
+class FakeEncoder final : public Encoder {
+ public:
+  DeviceStatus open(const EncoderConfig&) override { return DeviceStatus::success(); }
+  DeviceStatus poll(int, int& edges) override {
+    edges = 0;
+    if (step_ < 8) {
+      (void)dec_.onEdge(
+          step_ % 2 == 0 ? odometry::QuadratureChannel::kA : odometry::QuadratureChannel::kB,
+          (step_ / 2) % 2 == 0, 100 + step_);
+      // The sequence above is A1 B1 A0 B0 ...: forward.
+      ++step_;
+      edges = 1;
+    } else {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    return DeviceStatus::success();
+  }
+  EncoderReading reading() const override { return EncoderReading{dec_.counts(), 0}; }
+  void close() override {}
+  std::string describe() const override { return "fake"; }
+  odometry::QuadratureDecoder dec_;
+  int step_ = 0;
+};
+
+TEST(EncoderThread, PublishesCountsAfterEachBatch) {
+  FakeEncoder enc;
+  enc.dec_.reset(false, false, 0);
+  EncoderThread thread("left", 2, enc);
+  thread.start(ThreadPolicy{});
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  thread.requestStop();
+  thread.join();
+  SensorSample s, last;
+  int got = 0;
+  while (thread.queue().tryPop(s)) {
+    last = s;
+    ++got;
+  }
+  EXPECT_EQ(got, 8);
+  EXPECT_EQ(last.kind, SampleKind::kEncoder);
+  EXPECT_EQ(last.source, 2);
+  EXPECT_EQ(last.ticks, 8);
+  EXPECT_EQ(last.t_ns, 107);
+  EXPECT_EQ(thread.reading().counts.ticks, 8);
+}
+
+}  // namespace
+}  // namespace signloc::platform
