@@ -9,7 +9,10 @@ target_link_libraries(signloc_platform PUBLIC signloc_core PRIVATE signloc_warni
 find_package(Threads REQUIRED)
 target_link_libraries(signloc_platform PUBLIC Threads::Threads)
 
-# Encoders: libgpiod 1.6 (v1 C API). Static archive too, so the VM probe links statically.
+# Encoders: libgpiod 1.6 (v1 C API). Linked by name (-lgpiod), not by the .so path of the
+# imported target, so the static VM probe (tests/vm) picks libgpiod.a with -static.
 find_package(PkgConfig REQUIRED)
-pkg_check_modules(SIGNLOC_GPIOD REQUIRED IMPORTED_TARGET libgpiod>=1.6)
-target_link_libraries(signloc_platform PUBLIC PkgConfig::SIGNLOC_GPIOD)
+pkg_check_modules(SIGNLOC_GPIOD REQUIRED libgpiod>=1.6)
+target_include_directories(signloc_platform SYSTEM PUBLIC ${SIGNLOC_GPIOD_INCLUDE_DIRS})
+target_link_directories(signloc_platform PUBLIC ${SIGNLOC_GPIOD_LIBRARY_DIRS})
+target_link_libraries(signloc_platform PUBLIC ${SIGNLOC_GPIOD_LIBRARIES})

@@ -6,7 +6,7 @@
 
 namespace signloc::platform {
 
-int decodeEdgeBatch(EdgeEvent* events, int count, EncoderMode mode, bool direction_level,
+int decodeEdgeBatch(EdgeEvent* events, int count, EncoderMode mode, bool& direction_level,
                     odometry::QuadratureDecoder& quadrature,
                     odometry::PulseDirectionDecoder& pulse) noexcept {
   std::stable_sort(events, events + count,
@@ -22,6 +22,8 @@ int decodeEdgeBatch(EdgeEvent* events, int count, EncoderMode mode, bool directi
     } else if (e.line_index == 0) {
       (void)pulse.onEdge(e.level, direction_level, e.t_ns);
       ++fed;
+    } else {
+      direction_level = e.level;
     }
   }
   return fed;

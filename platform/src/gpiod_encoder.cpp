@@ -41,24 +41,13 @@ class GpiodEncoder final : public Encoder {
       close();
       return DeviceStatus::fromErrno(err, where + ": get line");
     }
-    int r;
-    if (config.mode == EncoderMode::kQuadrature) {
-      gpiod_line_bulk bulk;
-      gpiod_line_bulk_init(&bulk);
-      gpiod_line_bulk_add(&bulk, line_a_);
-      gpiod_line_bulk_add(&bulk, line_b_);
-      r = gpiod_line_request_bulk_both_edges_events(&bulk, config.consumer.c_str());
-    } else {
-      r = gpiod_line_request_both_edges_events(line_a_, config.consumer.c_str());
-      if (r == 0) {
-        r = gpiod_line_request_input(line_b_, config.consumer.c_str());
-        if (r != 0) {
-          const int err = errno;
-          gpiod_line_release(line_a_);
-          errno = err;
-        }
-      }
-    }
+    // Both modes request both lines with both-edge events: in pulse+direction mode the
+    // direction edges keep its level exact at every pulse edge (timestamp order).
+    gpiod_line_bulk bulk;
+    gpiod_line_bulk_init(&bulk);
+    gpiod_line_bulk_add(&bulk, line_a_);
+    gpiod_line_bulk_add(&bulk, line_b_);
+    const int r = gpiod_line_request_bulk_both_edges_events(&bulk, config.consumer.c_str());
     if (r != 0) {
       const int err = errno;
       line_a_ = line_b_ = nullptr;
@@ -78,6 +67,7 @@ class GpiodEncoder final : public Encoder {
     pulse_ = odometry::PulseDirectionDecoder(config.invert);
     pulse_.reset(a != 0, now);
     invert_sign_ = config.mode == EncoderMode::kQuadrature && config.invert;
+    direction_level_ = b != 0;
     description_ = where + ": " +
                    (config.mode == EncoderMode::kQuadrature ? "quadrature 4x" : "pulse+direction") +
                    ", chip label " + gpiod_chip_label(chip_) + ", initial A=" + std::to_string(a) +
@@ -93,7 +83,7 @@ class GpiodEncoder final : public Encoder {
     gpiod_line_bulk watch;
     gpiod_line_bulk_init(&watch);
     gpiod_line_bulk_add(&watch, line_a_);
-    if (config_.mode == EncoderMode::kQuadrature) gpiod_line_bulk_add(&watch, line_b_);
+    gpiod_line_bulk_add(&watch, line_b_);
     gpiod_line_bulk ready;
     gpiod_line_bulk_init(&ready);
     const int r = gpiod_line_event_wait_bulk(&watch, &to, &ready);
@@ -119,13 +109,8 @@ class GpiodEncoder final : public Encoder {
         ++count;
       }
     }
-    bool direction = false;
-    if (config_.mode == EncoderMode::kPulseDirection) {
-      const int d = gpiod_line_get_value(line_b_);
-      if (d < 0) return DeviceStatus::fromErrno(errno, where_ + ": read direction line");
-      direction = d != 0;
-    }
-    edges_decoded = decodeEdgeBatch(batch, count, config_.mode, direction, quadrature_, pulse_);
+    edges_decoded =
+        decodeEdgeBatch(batch, count, config_.mode, direction_level_, quadrature_, pulse_);
     read_ns_ = monotonicNowNs();
     return DeviceStatus::success();
   }
@@ -161,6 +146,7 @@ class GpiodEncoder final : public Encoder {
   gpiod_line* line_b_ = nullptr;
   bool requested_ = false;
   bool invert_sign_ = false;
+  bool direction_level_ = false;
   odometry::QuadratureDecoder quadrature_{};
   odometry::PulseDirectionDecoder pulse_{};
   std::int64_t read_ns_ = 0;

@@ -16,7 +16,8 @@ TEST(DecodeEdgeBatch, MergesTwoLinesByKernelTimestamp) {
   odometry::QuadratureDecoder q;
   q.reset(false, false, 0);
   odometry::PulseDirectionDecoder p;
-  EXPECT_EQ(decodeEdgeBatch(ev, 4, EncoderMode::kQuadrature, false, q, p), 4);
+  bool dir = false;
+  EXPECT_EQ(decodeEdgeBatch(ev, 4, EncoderMode::kQuadrature, dir, q, p), 4);
   EXPECT_EQ(q.counts().ticks, 4);
   EXPECT_EQ(q.counts().glitches, 0u);
   EXPECT_EQ(q.counts().last_edge_ns, 40);
@@ -33,13 +34,19 @@ TEST(DecodeEdgeBatch, WrongOrderWouldBeGlitches) {
   EXPECT_NE(q.counts().ticks, 4);
 }
 
-TEST(DecodeEdgeBatch, PulseDirectionIgnoresDirectionLineEvents) {
-  EdgeEvent ev[3] = {{1, 0, true}, {2, 1, true}, {3, 0, false}};
+TEST(DecodeEdgeBatch, PulseDirectionTracksTheDirectionLevelInTimestampOrder) {
+  // Pulse edge at t=1 (direction low: -1), direction rises at t=2, pulse edges at 3 and 5 (+1
+  // each), direction falls at t=4 is listed after them (a bulk read returns lines in turn).
+  EdgeEvent ev[5] = {{1, 0, true}, {3, 0, false}, {5, 0, true}, {2, 1, true}, {4, 1, false}};
   odometry::QuadratureDecoder q;
   odometry::PulseDirectionDecoder p;
   p.reset(false, 0);
-  EXPECT_EQ(decodeEdgeBatch(ev, 3, EncoderMode::kPulseDirection, false, q, p), 2);
-  EXPECT_EQ(p.counts().ticks, -2);
+  bool dir = false;
+  EXPECT_EQ(decodeEdgeBatch(ev, 5, EncoderMode::kPulseDirection, dir, q, p), 3);
+  // t=1: -1 (dir low); t=3: +1 (dir high since t=2); t=5: -1 (dir low since t=4).
+  EXPECT_EQ(p.counts().ticks, -1);
+  EXPECT_EQ(p.counts().reversals, 2u);
+  EXPECT_FALSE(dir);
 }
 
 TEST(GpiodEncoder, MissingChipIsReportedWithItsName) {

@@ -51,8 +51,10 @@ q=$?
 set -e
 grep -aE '^(CHECK|FIGURE|V4L2TEST|PIPELINETEST|TEST_EXIT_CODE|  )' "$log" || true
 echo "vm: boot + test $(awk -v a="$start" -v b="$(date +%s.%N)" "BEGIN{printf \"%.1f\", b - a}") s, qemu status $q"
-rc=$(sed -n 's/^TEST_EXIT_CODE=\([0-9]*\).*/\1/p' "$log" | tail -1)
-[ -n "$rc" ] || { echo "FAIL: the guest did not report TEST_EXIT_CODE (see $log)"; exit 1; }
+rc=$(tr -d '\r' < "$log" | sed -n 's/^TEST_EXIT_CODE=\([0-9]*\).*/\1/p' | tail -1)
+# isa-debug-exit: QEMU exits with (rc << 1) | 1; 124 = timeout.
+if [ -z "$rc" ] && [ $((q & 1)) -eq 1 ] && [ "$q" -lt 124 ]; then rc=$((q >> 1)); fi
+[ -n "$rc" ] || { echo "FAIL: the guest did not report an exit code (qemu status $q; see $log)"; exit 1; }
 grep -aq '^V4L2TEST PASS' "$log" || { echo "FAIL: no V4L2TEST PASS in $log"; exit 1; }
 grep -aq '^PIPELINETEST PASS' "$log" || { echo "FAIL: no PIPELINETEST PASS in $log"; exit 1; }
 [ "$rc" = 0 ] || { echo "FAIL: guest test exit code $rc"; exit 1; }

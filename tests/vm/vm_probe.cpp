@@ -5,6 +5,7 @@
 //   signloc_vm_probe encoders [CHIP]                            gpiod encoders on the PL061
 //   signloc_vm_probe poweroff RC                                leave the VM with status RC
 #include <sys/reboot.h>
+#include <termios.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -23,6 +24,7 @@ namespace {
 int powerOff(int rc) {
   std::printf("TEST_EXIT_CODE=%d\n", rc);
   std::fflush(stdout);
+  tcdrain(STDOUT_FILENO);  // the serial console has sent the line before QEMU exits
   sync();
 #if defined(__x86_64__)
   if (ioperm(0xf4, 4, 1) == 0) outb(static_cast<unsigned char>(rc), 0xf4);

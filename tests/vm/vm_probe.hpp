@@ -36,6 +36,9 @@ inline void printLatency(const char* name, std::vector<double> v) {
   std::fflush(stdout);
 }
 
+/// Sets vivid's "Timestamp Source" control to start of exposure (false if not found).
+bool setVividStartOfExposure(const std::string& dev);
+
 int runCamera(int argc, char** argv);
 int runPipeline(int argc, char** argv);
 int runEncoders(int argc, char** argv);

@@ -90,6 +90,7 @@ int runCamera(int argc, char** argv) {
   const std::string sysfs_driver = argc > 1 ? argv[1] : "/sys/bus/platform/drivers/vivid";
   const std::string sysfs_device = argc > 2 ? argv[2] : "vivid.0";
   std::vector<double> latency_ms;
+  check.expect(setVividStartOfExposure(dev), "vivid timestamp source = start of exposure");
   const int fds_before = countOpenFds();
 
   // 1. Formats: YUYV (converted) and GREY (in place), 640x480, S_PARM 30 fps, 4 MMAP buffers.

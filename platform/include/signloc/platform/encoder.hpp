@@ -61,9 +61,10 @@ struct EdgeEvent {
 };
 
 /// Sorts a batch by kernel timestamp (stable) and feeds it to the decoder selected by `mode`.
-/// For kPulseDirection, `direction_level` is the direction line's current level. Returns the
-/// number of events fed. Pure function of its inputs: unit-tested without a GPIO chip.
-int decodeEdgeBatch(EdgeEvent* events, int count, EncoderMode mode, bool direction_level,
+/// For kPulseDirection, `direction_level` is the direction line's level before the batch; its
+/// edges in the batch update it in timestamp order. Returns the number of pulse/quadrature
+/// events fed. Pure function of its inputs: unit-tested without a GPIO chip.
+int decodeEdgeBatch(EdgeEvent* events, int count, EncoderMode mode, bool& direction_level,
                     odometry::QuadratureDecoder& quadrature,
                     odometry::PulseDirectionDecoder& pulse) noexcept;
 
