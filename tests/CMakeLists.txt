@@ -29,6 +29,13 @@ file(GLOB_RECURSE PLATFORM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE
 if(PLATFORM_TEST_SOURCES)
   signloc_add_test_binary(signloc_platform_tests SOURCES ${PLATFORM_TEST_SOURCES}
                           LIBS signloc_platform signloc_core)
+  # Optional platform libraries: the libcamera backend and the onboard configuration parser.
+  if(TARGET signloc_platform_libcamera)
+    target_link_libraries(signloc_platform_tests PRIVATE signloc_platform_libcamera)
+  endif()
+  if(TARGET signloc_platform_config)
+    target_link_libraries(signloc_platform_tests PRIVATE signloc_platform_config)
+  endif()
 endif()
 
 # The core library references no heap (or exception) functions at all.
