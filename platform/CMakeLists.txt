@@ -33,3 +33,9 @@ if(SIGNLOC_WITH_LIBCAMERA)
                         PRIVATE signloc_warnings)
   target_compile_definitions(signloc_platform_libcamera PUBLIC SIGNLOC_HAVE_LIBCAMERA=1)
 endif()
+
+# Onboard configuration parser (yaml-cpp): signloc::platform_config.
+file(GLOB SIGNLOC_CONFIG_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/config/*.cpp)
+add_library(signloc_platform_config STATIC ${SIGNLOC_CONFIG_SOURCES})
+add_library(signloc::platform_config ALIAS signloc_platform_config)
+target_link_libraries(signloc_platform_config PUBLIC signloc_platform PRIVATE signloc::yaml-cpp signloc_warnings)

@@ -1,0 +1,101 @@
+#include "signloc/platform/onboard_config.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cerrno>
+
+namespace signloc::platform {
+namespace {
+
+const char* kGood = R"(
+camera:
+  backend: v4l2
+  device: /dev/video2
+  fps: 15
+  format: YUYV
+  thread: {fifo_priority: 40, cpu: 1}
+encoders:
+  - {name: left, chip: gpiochip0, line_a: 17, line_b: 18, ticks_per_metre: 4096}
+  - {name: right, mode: pulse_direction, line_a: 22, line_b: 23, invert: true}
+status_period_s: 0.5
+recording: {enabled: true, path: /tmp/x.mcap, frame_decimation: 5}
+)";
+
+TEST(OnboardConfig, ParsesEveryField) {
+  OnboardConfig c;
+  const DeviceStatus s = parseOnboardConfig(kGood, "onboard.yaml", c);
+  ASSERT_TRUE(s) << s.message;
+  EXPECT_EQ(c.camera.backend, CameraBackend::kV4l2);
+  EXPECT_EQ(c.camera.camera.device, "/dev/video2");
+  EXPECT_EQ(c.camera.camera.fps, 15);
+  EXPECT_EQ(c.camera.camera.width, 640);
+  EXPECT_EQ(c.camera.camera.format, PixelFormat::kYuyv);
+  EXPECT_EQ(c.camera.thread.fifo_priority, 40);
+  EXPECT_EQ(c.camera.thread.cpu, 1);
+  ASSERT_EQ(c.encoders.size(), 2u);
+  EXPECT_EQ(c.encoders[0].encoder.name, "left");
+  EXPECT_EQ(c.encoders[0].encoder.line_a, 17u);
+  EXPECT_DOUBLE_EQ(c.encoders[0].ticks_per_metre, 4096.0);
+  EXPECT_EQ(c.encoders[1].encoder.mode, EncoderMode::kPulseDirection);
+  EXPECT_TRUE(c.encoders[1].encoder.invert);
+  EXPECT_DOUBLE_EQ(c.status_period_s, 0.5);
+  EXPECT_TRUE(c.recording.enabled);
+  EXPECT_EQ(c.recording.frame_decimation, 5);
+}
+
+void expectError(const char* yaml, const char* fragment) {
+  OnboardConfig c;
+  const DeviceStatus s = parseOnboardConfig(yaml, "bad.yaml", c);
+  EXPECT_EQ(s.code, -EINVAL) << yaml;
+  EXPECT_NE(s.message.find("bad.yaml: "), std::string::npos) << s.message;
+  EXPECT_NE(s.message.find(fragment), std::string::npos) << s.message;
+}
+
+TEST(OnboardConfig, MalformedInputIsAClearError) {
+  expectError("camera: [unclosed", "malformed YAML");
+  expectError("", "empty document");
+  expectError("camera:\n  fps: fast\n", "camera.fps: expected an integer (line 2)");
+  expectError("camera:\n  fsp: 30\n", "camera.fsp: unknown key (line 2)");
+  expectError("camera: {backend: usb}",
+              "camera.backend: 'usb' is not one of v4l2, libcamera, none");
+  expectError("camera: {width: 100000}", "camera.width: 100000 is outside 1..");
+  expectError("camera: {format: MJPG}", "camera.format: unknown pixel format 'MJPG'");
+  expectError("camera: {thread: {fifo_priority: 200}}",
+              "camera.thread.fifo_priority: 200 is outside 0..99");
+  expectError("encoders: {left: 1}", "encoders: expected a list");
+  expectError("encoders: [{name: l, line_a: 1}]", "encoders[0]: line_a and line_b are required");
+  expectError("encoders: [{line_a: 1, line_b: 1}]", "line_a and line_b must differ");
+  expectError("encoders: [{name: a, line_a: 1, line_b: 2}, {name: a, line_a: 3, line_b: 4}]",
+              "encoders[1].name: duplicate name 'a'");
+  expectError("status_period_s: .nan", "status_period_s: expected a finite number");
+  expectError("recording: {enabled: maybe}", "recording.enabled: expected true or false");
+  expectError("- 1\n- 2\n", "config: expected a mapping");
+}
+
+TEST(OnboardConfig, MissingFileNamesThePath) {
+  OnboardConfig c;
+  const DeviceStatus s = loadOnboardConfig("/no/such/onboard.yaml", c);
+  EXPECT_EQ(s.code, -ENOENT);
+  EXPECT_NE(s.message.find("/no/such/onboard.yaml"), std::string::npos) << s.message;
+}
+
+TEST(OnboardConfig, ShippedExampleParses) {
+  OnboardConfig c;
+  const DeviceStatus s = loadOnboardConfig(SIGNLOC_SOURCE_DIR "/firmware/signlocd/onboard.yaml", c);
+  EXPECT_TRUE(s) << s.message;
+}
+
+TEST(Recorder, DefaultRecorderSaysWhyItDoesNotRecord) {
+  RecorderConfig rc;
+  rc.enabled = true;
+  auto r = makeRecorder(rc);
+  ASSERT_TRUE(r->open(rc));
+  EXPECT_NE(r->describe().find("no MCAP recorder"), std::string::npos);
+  SensorSample s;
+  EXPECT_TRUE(r->write(s, nullptr));
+  EXPECT_TRUE(r->flush());
+  r->close();
+}
+
+}  // namespace
+}  // namespace signloc::platform
