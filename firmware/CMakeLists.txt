@@ -12,6 +12,13 @@ target_link_libraries(signloc PRIVATE signloc_platform signloc_core CLI11::CLI11
 # `signlocd` — the onboard daemon.
 file(GLOB SIGNLOCD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/signlocd/*.cpp)
 add_executable(signlocd ${SIGNLOCD_SOURCES})
-target_link_libraries(signlocd PRIVATE signloc_platform signloc_core CLI11::CLI11 signloc_warnings)
+target_link_libraries(signlocd PRIVATE signloc_platform signloc_platform_config signloc_core
+                      CLI11::CLI11 signloc_warnings)
+if(TARGET signloc_platform_libcamera)
+  target_link_libraries(signlocd PRIVATE signloc_platform_libcamera)
+endif()
+# systemd unit and the example configuration (the unit reads /etc/signloc/onboard.yaml).
+install(FILES signlocd/signlocd.service DESTINATION lib/systemd/system)
+install(FILES signlocd/onboard.yaml DESTINATION ${CMAKE_INSTALL_DATADIR}/signloc)
 
 install(TARGETS signloc signlocd RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

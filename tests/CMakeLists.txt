@@ -77,3 +77,13 @@ set_tests_properties(install_and_consume_package PROPERTIES TIMEOUT 300 LABELS i
 
 # Kernel-driver VM tests (label vm; see tests/vm/CMakeLists.txt and scripts/test-vm).
 add_subdirectory(vm)
+
+# signlocd behaviour (config errors, SIGTERM, status output), through the emulator in cross builds.
+if(SIGNLOC_BUILD_FIRMWARE)
+  string(REPLACE ";" " " SIGNLOC_EMULATOR_STRING "${CMAKE_CROSSCOMPILING_EMULATOR}")
+  add_test(NAME signlocd_daemon
+           COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/signlocd/run_daemon_tests.sh $<TARGET_FILE:signlocd>
+                   ${CMAKE_CURRENT_BINARY_DIR}/work/signlocd ${PROJECT_SOURCE_DIR})
+  set_tests_properties(signlocd_daemon PROPERTIES TIMEOUT 120
+                       ENVIRONMENT "EMULATOR=${SIGNLOC_EMULATOR_STRING}")
+endif()
