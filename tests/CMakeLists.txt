@@ -29,6 +29,13 @@ file(GLOB_RECURSE PLATFORM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE
 if(PLATFORM_TEST_SOURCES)
   signloc_add_test_binary(signloc_platform_tests SOURCES ${PLATFORM_TEST_SOURCES}
                           LIBS signloc_platform signloc_core)
+  # Optional platform libraries: the libcamera backend and the onboard configuration parser.
+  if(TARGET signloc_platform_libcamera)
+    target_link_libraries(signloc_platform_tests PRIVATE signloc_platform_libcamera)
+  endif()
+  if(TARGET signloc_platform_config)
+    target_link_libraries(signloc_platform_tests PRIVATE signloc_platform_config)
+  endif()
 endif()
 
 # The core library references no heap (or exception) functions at all.
@@ -67,3 +74,16 @@ add_test(NAME install_and_consume_package
                  "-DLINK_FLAGS=$<$<BOOL:${SIGNLOC_SANITIZE}>:-fsanitize=address,undefined>"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_consumer.cmake)
 set_tests_properties(install_and_consume_package PROPERTIES TIMEOUT 300 LABELS install)
+
+# Kernel-driver VM tests (label vm; see tests/vm/CMakeLists.txt and scripts/test-vm).
+add_subdirectory(vm)
+
+# signlocd behaviour (config errors, SIGTERM, status output), through the emulator in cross builds.
+if(SIGNLOC_BUILD_FIRMWARE)
+  string(REPLACE ";" " " SIGNLOC_EMULATOR_STRING "${CMAKE_CROSSCOMPILING_EMULATOR}")
+  add_test(NAME signlocd_daemon
+           COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/signlocd/run_daemon_tests.sh $<TARGET_FILE:signlocd>
+                   ${CMAKE_CURRENT_BINARY_DIR}/work/signlocd ${PROJECT_SOURCE_DIR})
+  set_tests_properties(signlocd_daemon PROPERTIES TIMEOUT 120
+                       ENVIRONMENT "EMULATOR=${SIGNLOC_EMULATOR_STRING}")
+endif()
