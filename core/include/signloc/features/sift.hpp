@@ -1,0 +1,181 @@
+// Difference-of-Gaussian keypoints with SIFT descriptors (Lowe 2004), fixed memory, heap-free.
+//
+//   auto sift = std::make_unique<signloc::SiftDetector>(signloc::SiftParams{}, &perf);  // init
+//   auto keypoints = std::make_unique<signloc::KeypointVector>();                        // init
+//   ...
+//   signloc::Status s = sift->detect(gray, *keypoints);   // per frame: no heap allocation
+//
+// Pipeline per octave o (image halved each octave, no 2x upsampling unless asked):
+//   Gaussian scale space G_0..G_{s+2} (separable float kernels, incremental blurs), DoG
+//   D_i = G_{i+1} - G_i, 3x3x3 extrema of D_1..D_s above a preliminary threshold, quadratic
+//   subpixel refinement (spatial re-centring, bounded iterations; the scale offset is
+//   interpolated, as in VLFeat), contrast threshold, edge rejection (Hessian ratio r), a 36-bin
+//   orientation histogram (smoothed; every peak >= 80 % of the highest gives its own keypoint),
+//   and a 4x4x8 descriptor (trilinear interpolation, Gaussian weighting, normalise, clamp 0.2,
+//   renormalise, quantise to uint8 as 512 * value, saturated).
+// The next octave's base is G_s of this octave taken every second pixel (no extra blur).
+//
+// Memory: the object holds four float images of limits::kMaxImageWidth x kMaxImageHeight (a
+// ring of Gaussian levels; DoG values are formed on the fly) plus row scratch, ~4.9 MB at
+// 640x480. Create it once with std::make_unique. detect() never allocates.
+//
+// Determinism: the same float operations in the same order on every target (no FMA contraction,
+// own atan2 polynomial), so x86-64, aarch64 and armhf give the same keypoints.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+
+#include "signloc/fixed_vector.hpp"
+#include "signloc/image.hpp"
+#include "signloc/limits.hpp"
+#include "signloc/profiling.hpp"
+#include "signloc/status.hpp"
+
+namespace signloc {
+
+/// All tunables of the detector, with Lowe's / OpenCV's defaults. Intensities are on the [0, 1]
+/// scale (a uint8 image is divided by 255) so thresholds match the literature.
+struct SiftParams {
+  /// Intervals per octave, s (Lowe: 3). Each octave builds s + 3 Gaussian levels. [1, 6]
+  int intervals = 3;
+  /// Blur of the first level of each octave, in that octave's pixels (Lowe: 1.6). (0, 8]
+  float sigma0 = 1.6f;
+  /// Blur the camera is assumed to have applied already, input pixels (Lowe: 0.5). [0, sigma0)
+  float assumed_blur = 0.5f;
+  /// Double the image first (Lowe's octave -1): more small keypoints, 4x the pixels. Only for
+  /// images of at most half the build's maximum size in each direction (memory is fixed).
+  bool upsample = false;
+  /// Octaves to build; 0 = as many as fit (round(log2(min(w, h))) - 2, like OpenCV). [0, 12]
+  int max_octaves = 0;
+  /// Minimum |D| at the refined extremum, divided by `intervals` as in OpenCV (0.04 -> 0.0133
+  /// for s = 3). Candidates below half of that are not even refined.
+  float contrast_threshold = 0.04f;
+  /// Edge rejection: keep only if trace^2 / det of the 2x2 DoG Hessian < (r + 1)^2 / r.
+  float edge_threshold = 10.0f;
+  /// Subpixel refinement: at most this many re-centring steps; offsets must end below 1.5 px.
+  int max_refine_iterations = 5;
+  /// Keypoints closer than this many octave pixels to the border are not searched.
+  int border_px = 5;
+  /// Orientation histogram: Gaussian window sigma = this x keypoint sigma; radius 3 x that.
+  float orientation_sigma_factor = 1.5f;
+  /// Histogram peaks at least this fraction of the highest become keypoints of their own.
+  float orientation_peak_ratio = 0.8f;
+  /// Descriptor cell width = this x keypoint sigma (Lowe: 3).
+  float descriptor_magnification = 3.0f;
+  /// Descriptor entries are clamped to this after the first normalisation (Lowe: 0.2).
+  float descriptor_clamp = 0.2f;
+  /// Gaussian kernels are truncated at this many sigmas (then renormalised). OpenCV uses 4 for
+  /// float images; 3 keeps 99.7 % of the mass and is ~25 % faster. [2, 6]
+  float kernel_radius_sigmas = 3.0f;
+};
+
+/// One keypoint. Position in input-image pixels: u = column, v = row, the centre of the
+/// top-left pixel is (0, 0) (signloc/image.hpp).
+struct Keypoint {
+  float u = 0.0f;
+  float v = 0.0f;
+  /// Blur sigma of the keypoint's scale, in input pixels (Lowe's "scale").
+  float scale = 0.0f;
+  /// Dominant gradient direction in the image frame, radians in [-pi, pi): 0 = +u (right),
+  /// +pi/2 = +v (down), i.e. clockwise as seen on screen.
+  float orientation_rad = 0.0f;
+  /// |D| at the refined extremum, [0, 1] intensity scale. Larger = stronger (overflow keeps
+  /// the largest).
+  float response = 0.0f;
+  /// Octave (0 = input resolution, -1 = the 2x upsampled image) and integer DoG layer [1, s].
+  std::int16_t octave = 0;
+  std::int16_t layer = 0;
+  /// Descriptor: 4x4 cells (row-major, rows along the keypoint's +v axis after rotation) x 8
+  /// orientation bins, each 0..255.
+  std::array<std::uint8_t, limits::kDescriptorLength> descriptor{};
+};
+
+/// Default-capacity keypoint list (limits::kMaxKeypoints; ~655 kB: create at init).
+using KeypointVector = FixedVector<Keypoint, limits::kMaxKeypoints>;
+
+/// What the last detect() did.
+struct SiftStats {
+  int octaves = 0;
+  std::uint32_t extrema = 0;            ///< 3x3x3 extrema above the preliminary threshold
+  std::uint32_t rejected_unstable = 0;  ///< refinement left the image or did not converge
+  std::uint32_t rejected_contrast = 0;
+  std::uint32_t rejected_edge = 0;
+  std::uint32_t keypoints = 0;  ///< in the output (incl. extra orientations)
+  /// Keypoints that did not fit into the output's capacity; the weakest were the ones dropped.
+  std::uint32_t overflow = 0;
+};
+
+class SiftDetector {
+ public:
+  /// Largest blur kernel radius supported (pixels); sizes the row scratch.
+  static constexpr int kMaxKernelRadius = 64;
+  static constexpr int kOrientationBins = 36;
+
+  /// `perf` (optional, may be null) gets counters "sift.total", "sift.pyramid" (blurs and
+  /// downsampling), "sift.extrema" (search, refinement, thresholds), "sift.orientation" and
+  /// "sift.descriptor", one sample per frame each. Parameters are checked by detect().
+  explicit SiftDetector(const SiftParams& params = SiftParams{},
+                        PerfRegistry* perf = nullptr) noexcept;
+  SiftDetector(const SiftDetector&) = delete;
+  SiftDetector& operator=(const SiftDetector&) = delete;
+
+  /// Checks a parameter set (the contract of each field above).
+  [[nodiscard]] static Status checkParams(const SiftParams& params) noexcept;
+
+  /// Finds keypoints of `image` and writes them to `out` (cleared first). The keypoint budget is
+  /// min(out.capacity(), limits::kMaxKeypoints): when more are found the strongest |response|
+  /// are kept and the rest counted in stats().overflow. Order: by octave and layer, then
+  /// row-major (replacements after an overflow take the evicted slot). Errors: invalid
+  /// parameters, empty image, image above the build's maximum (or above half of it with
+  /// upsampling), image smaller than 16 x 16 px. No heap allocation.
+  [[nodiscard]] Status detect(const GrayView& image, IVector<Keypoint>& out) noexcept;
+
+  const SiftParams& params() const noexcept { return params_; }
+  const SiftStats& stats() const noexcept { return stats_; }
+
+  // Implementation details (public for the .cpp helpers; not part of the contract).
+  struct Octave;
+  struct Timers {
+    std::int64_t pyramid_ns = 0;
+    std::int64_t extrema_ns = 0;
+    std::int64_t orientation_ns = 0;
+    std::int64_t descriptor_ns = 0;
+  };
+
+ private:
+  static constexpr int kLevels = 4;  ///< ring of Gaussian levels G_{i-1} .. G_{i+2}
+  static constexpr std::size_t kRowScratch =
+      static_cast<std::size_t>(2 * limits::kMaxImageWidth) + 2 * kMaxKernelRadius + 16;
+
+  float* level(int slot) noexcept { return levels_[static_cast<std::size_t>(slot)].data(); }
+  void blur(const float* src, float* dst, int width, int height, float sigma) noexcept;
+  void detectLayer(int octave, int layer, int width, int height, int base_slot,
+                   IVector<Keypoint>& out) noexcept;
+  void addKeypoint(const Keypoint& kp, IVector<Keypoint>& out) noexcept;
+  void describe(const float* gauss, int width, int height, float x, float y, float sigma_oct,
+                Keypoint& kp) const noexcept;
+  int orientations(const float* gauss, int width, int height, int x, int y, float sigma_oct,
+                   float* angles_rad) const noexcept;
+  std::int64_t now() const noexcept;
+
+  SiftParams params_;
+  SiftStats stats_;
+  Timers timers_;
+  MonotonicClockFn clock_ = nullptr;
+  PerfCounter* perf_total_ = nullptr;
+  PerfCounter* perf_pyramid_ = nullptr;
+  PerfCounter* perf_extrema_ = nullptr;
+  PerfCounter* perf_orientation_ = nullptr;
+  PerfCounter* perf_descriptor_ = nullptr;
+  bool heap_built_ = false;  ///< overflow min-heap over `out` (by response) is valid
+
+  // Large buffers last and NOT value-initialised (pages stay untouched until used).
+  std::array<std::uint32_t, limits::kMaxKeypoints> heap_;
+  std::array<float, kRowScratch> row_a_;
+  std::array<float, kRowScratch> row_b_;
+  std::array<std::array<float, limits::kMaxImagePixels>, kLevels> levels_;
+};
+
+}  // namespace signloc
