@@ -154,6 +154,9 @@ class SiftDetector {
   void detectLayer(int octave, int layer, int width, int height, int base_slot,
                    IVector<Keypoint>& out) noexcept;
   void addKeypoint(const Keypoint& kp, IVector<Keypoint>& out) noexcept;
+  bool wouldKeep(float response, const IVector<Keypoint>& out) const noexcept;
+  static std::size_t budget(const IVector<Keypoint>& out) noexcept;
+  void siftDown(std::size_t i, const IVector<Keypoint>& out) noexcept;
   void describe(const float* gauss, int width, int height, float x, float y, float sigma_oct,
                 Keypoint& kp) const noexcept;
   int orientations(const float* gauss, int width, int height, int x, int y, float sigma_oct,

@@ -1,0 +1,658 @@
+// DoG keypoints and SIFT descriptors; see signloc/features/sift.hpp for the contract.
+//
+// Images are float, 0..255 (the uint8 input converted once); thresholds given on the [0, 1]
+// scale are multiplied by 255. Hot loops are plain row loops over restrict pointers so the
+// compiler vectorises them; every element is computed by the same operations in the same order
+// whatever the vector width, which keeps the result identical across targets.
+#include "signloc/features/sift.hpp"
+
+#include <cmath>
+#include <cstring>
+
+namespace signloc {
+
+namespace {
+
+constexpr float kPi = 3.14159265358979f;
+constexpr float kTwoPi = 6.28318530717959f;
+constexpr int kDescCells = 4;  // d
+constexpr int kDescBins = 8;   // n
+constexpr int kTableSize = 2 * SiftDetector::kMaxKernelRadius + 1;
+
+/// atan2 in (-pi, pi], |error| < 1e-5 rad; the same float operations on every target (libm
+/// atan2f differs between libcs and is slower).
+inline float fastAtan2(float y, float x) noexcept {
+  const float ax = std::fabs(x);
+  const float ay = std::fabs(y);
+  const float mx = ax > ay ? ax : ay;
+  const float mn = ax > ay ? ay : ax;
+  const float a = mn / (mx + 1e-30f);
+  const float s = a * a;
+  float r = ((-0.0464964749f * s + 0.15931422f) * s - 0.327622764f) * s * a + a;
+  if (ay > ax) r = 1.57079637f - r;
+  if (x < 0.0f) r = kPi - r;
+  if (y < 0.0f) r = -r;
+  return r;
+}
+
+/// Index of i in [0, n) under reflect-101 borders (OpenCV's default: ... 2 1 | 0 1 2 ... ).
+inline int reflect101(int i, int n) noexcept {
+  if (n == 1) return 0;
+  const int period = 2 * (n - 1);
+  i %= period;
+  if (i < 0) i += period;
+  return i < n ? i : period - i;
+}
+
+inline int roundToInt(float x) noexcept {
+  return static_cast<int>(std::floor(x + 0.5f));
+}
+
+/// Half of a normalised Gaussian kernel, k[0..r]; returns r.
+int makeKernel(float sigma, float radius_sigmas, float* k) noexcept {
+  int r = static_cast<int>(std::ceil(static_cast<double>(radius_sigmas * sigma)));
+  if (r < 1) r = 1;
+  if (r > SiftDetector::kMaxKernelRadius) r = SiftDetector::kMaxKernelRadius;
+  double w[SiftDetector::kMaxKernelRadius + 1];
+  double sum = 0.0;
+  const double s2 = 2.0 * static_cast<double>(sigma) * static_cast<double>(sigma);
+  for (int t = 0; t <= r; ++t) {
+    w[t] = std::exp(-static_cast<double>(t * t) / s2);
+    sum += t == 0 ? w[t] : 2.0 * w[t];
+  }
+  for (int t = 0; t <= r; ++t) k[t] = static_cast<float>(w[t] / sum);
+  return r;
+}
+
+void rowScale(float* __restrict out, const float* __restrict in, float k, int n) noexcept {
+  for (int x = 0; x < n; ++x) out[x] = k * in[x];
+}
+
+void rowAddPair(float* __restrict acc, const float* __restrict a, const float* __restrict b,
+                float k, int n) noexcept {
+  for (int x = 0; x < n; ++x) acc[x] += k * (a[x] + b[x]);
+}
+
+void rowAddShifted(float* __restrict out, const float* __restrict acc, int t, float k,
+                   int n) noexcept {
+  const float* __restrict lo = acc - t;
+  const float* __restrict hi = acc + t;
+  for (int x = 0; x < n; ++x) out[x] += k * (lo[x] + hi[x]);
+}
+
+void rowDiff(float* __restrict out, const float* __restrict a, const float* __restrict b,
+             int n) noexcept {
+  for (int x = 0; x < n; ++x) out[x] = a[x] - b[x];
+}
+
+/// Incremental blur from level i-1 to level i (Lowe; OpenCV's sig[]).
+float incrementalSigma(const SiftParams& p, int i) noexcept {
+  const double k = std::pow(2.0, 1.0 / p.intervals);
+  const double prev = static_cast<double>(p.sigma0) * std::pow(k, i - 1);
+  const double total = prev * k;
+  return static_cast<float>(std::sqrt(total * total - prev * prev));
+}
+
+}  // namespace
+
+SiftDetector::SiftDetector(const SiftParams& params, PerfRegistry* perf) noexcept
+    : params_(params) {
+  if (perf != nullptr) {
+    clock_ = perf->clock();
+    perf_total_ = perf->add("sift.total", PerfKind::kElapsed);
+    perf_pyramid_ = perf->add("sift.pyramid", PerfKind::kElapsed);
+    perf_extrema_ = perf->add("sift.extrema", PerfKind::kElapsed);
+    perf_orientation_ = perf->add("sift.orientation", PerfKind::kElapsed);
+    perf_descriptor_ = perf->add("sift.descriptor", PerfKind::kElapsed);
+  }
+}
+
+std::int64_t SiftDetector::now() const noexcept {
+  return clock_ != nullptr ? clock_() : 0;
+}
+
+Status SiftDetector::checkParams(const SiftParams& p) noexcept {
+  const auto bad = [](const char* msg) { return Status(StatusCode::kInvalidArgument, msg); };
+  if (p.intervals < 1 || p.intervals > 6) return bad("sift: intervals must be in [1, 6]");
+  if (!(p.sigma0 > 0.0f && p.sigma0 <= 8.0f)) return bad("sift: sigma0 must be in (0, 8]");
+  if (!(p.assumed_blur >= 0.0f && p.assumed_blur < p.sigma0))
+    return bad("sift: assumed_blur must be in [0, sigma0)");
+  if (p.max_octaves < 0 || p.max_octaves > 12) return bad("sift: max_octaves must be in [0, 12]");
+  if (!(p.contrast_threshold >= 0.0f && p.contrast_threshold <= 1.0f))
+    return bad("sift: contrast_threshold must be in [0, 1]");
+  if (!(p.edge_threshold >= 1.0f && p.edge_threshold <= 1000.0f))
+    return bad("sift: edge_threshold must be in [1, 1000]");
+  if (p.max_refine_iterations < 1 || p.max_refine_iterations > 20)
+    return bad("sift: max_refine_iterations must be in [1, 20]");
+  if (p.border_px < 1 || p.border_px > 32) return bad("sift: border_px must be in [1, 32]");
+  if (!(p.orientation_sigma_factor > 0.0f && p.orientation_sigma_factor <= 4.0f))
+    return bad("sift: orientation_sigma_factor must be in (0, 4]");
+  if (!(p.orientation_peak_ratio > 0.0f && p.orientation_peak_ratio <= 1.0f))
+    return bad("sift: orientation_peak_ratio must be in (0, 1]");
+  if (!(p.descriptor_magnification > 0.0f && p.descriptor_magnification <= 8.0f))
+    return bad("sift: descriptor_magnification must be in (0, 8]");
+  if (!(p.descriptor_clamp > 0.0f && p.descriptor_clamp <= 1.0f))
+    return bad("sift: descriptor_clamp must be in (0, 1]");
+  if (!(p.kernel_radius_sigmas >= 2.0f && p.kernel_radius_sigmas <= 6.0f))
+    return bad("sift: kernel_radius_sigmas must be in [2, 6]");
+  return Status::ok();
+}
+
+// Separable blur, both passes fused per output row: the vertical pass accumulates 2r+1 source
+// rows into a padded row buffer (L1-resident), the horizontal pass reads that buffer. No
+// full-size temporary image. Borders: reflect-101.
+void SiftDetector::blur(const float* src, float* dst, int width, int height, float sigma) noexcept {
+  float k[kMaxKernelRadius + 1];
+  const int r = makeKernel(sigma, params_.kernel_radius_sigmas, k);
+  float* acc = row_a_.data() + kMaxKernelRadius;
+  const std::ptrdiff_t w = width;
+  for (int y = 0; y < height; ++y) {
+    rowScale(acc, src + y * w, k[0], width);
+    for (int t = 1; t <= r; ++t) {
+      rowAddPair(acc, src + reflect101(y - t, height) * w, src + reflect101(y + t, height) * w,
+                 k[t], width);
+    }
+    for (int t = 1; t <= r; ++t) {
+      acc[-t] = acc[reflect101(-t, width)];
+      acc[width - 1 + t] = acc[reflect101(width - 1 + t, width)];
+    }
+    float* out = dst + y * w;
+    rowScale(out, acc, k[0], width);
+    for (int t = 1; t <= r; ++t) rowAddShifted(out, acc, t, k[t], width);
+  }
+}
+
+bool SiftDetector::wouldKeep(float response, const IVector<Keypoint>& out) const noexcept {
+  if (out.size() < budget(out)) return true;
+  if (!heap_built_) return true;  // addKeypoint builds the heap first
+  return response > out[heap_[0]].response;
+}
+
+std::size_t SiftDetector::budget(const IVector<Keypoint>& out) noexcept {
+  return out.capacity() < limits::kMaxKeypoints ? out.capacity() : limits::kMaxKeypoints;
+}
+
+void SiftDetector::siftDown(std::size_t i, const IVector<Keypoint>& out) noexcept {
+  const std::size_t n = out.size();
+  for (;;) {
+    const std::size_t l = 2 * i + 1;
+    if (l >= n) return;
+    std::size_t m = l;
+    const std::size_t r = l + 1;
+    if (r < n && out[heap_[r]].response < out[heap_[l]].response) m = r;
+    if (!(out[heap_[m]].response < out[heap_[i]].response)) return;
+    const std::uint32_t tmp = heap_[m];
+    heap_[m] = heap_[i];
+    heap_[i] = tmp;
+    i = m;
+  }
+}
+
+void SiftDetector::addKeypoint(const Keypoint& kp, IVector<Keypoint>& out) noexcept {
+  const std::size_t cap = budget(out);
+  if (out.size() < cap) {
+    out.push_back(kp);
+    return;
+  }
+  ++stats_.overflow;
+  if (cap == 0) return;
+  if (!heap_built_) {
+    for (std::size_t i = 0; i < out.size(); ++i) heap_[i] = static_cast<std::uint32_t>(i);
+    for (std::size_t i = out.size() / 2; i-- > 0;) siftDown(i, out);
+    heap_built_ = true;
+  }
+  if (!(kp.response > out[heap_[0]].response)) return;  // the new one is the weakest
+  out[heap_[0]] = kp;
+  siftDown(0, out);
+}
+
+int SiftDetector::orientations(const float* g, int width, int height, int px, int py,
+                               float sigma_oct, float* angles_rad) const noexcept {
+  constexpr int n = kOrientationBins;
+  const float sigma_w = params_.orientation_sigma_factor * sigma_oct;
+  int radius = roundToInt(3.0f * sigma_w);
+  if (radius > kMaxKernelRadius) radius = kMaxKernelRadius;
+  if (radius < 1) radius = 1;
+  float e[kTableSize];
+  const float inv2s2 = -1.0f / (2.0f * sigma_w * sigma_w);
+  for (int t = -radius; t <= radius; ++t)
+    e[t + radius] = std::exp(static_cast<float>(t * t) * inv2s2);
+
+  float hist[n + 4] = {};
+  float* h = hist + 2;
+  const std::ptrdiff_t w = width;
+  const float bins_per_rad = static_cast<float>(n) / kTwoPi;
+  const int j0 = -radius > 1 - px ? -radius : 1 - px;
+  const int j1 = radius < width - 2 - px ? radius : width - 2 - px;
+  for (int i = -radius; i <= radius; ++i) {
+    const int yy = py + i;
+    if (yy <= 0 || yy >= height - 1) continue;
+    const float* row = g + yy * w + px;
+    const float* up = row - w;
+    const float* dn = row + w;
+    const float ei = e[i + radius];
+    for (int j = j0; j <= j1; ++j) {
+      const float gx = row[j + 1] - row[j - 1];
+      const float gy = dn[j] - up[j];
+      const float mag = std::sqrt(gx * gx + gy * gy);
+      // Linear vote into the two nearest bins (less quantisation noise than nearest-bin).
+      float fb = fastAtan2(gy, gx) * bins_per_rad;
+      if (fb < 0.0f) fb += static_cast<float>(n);
+      int b0 = static_cast<int>(fb);
+      const float frac = fb - static_cast<float>(b0);
+      if (b0 >= n) b0 -= n;
+      const int b1 = b0 + 1 < n ? b0 + 1 : 0;
+      const float wm = ei * e[j + radius] * mag;
+      h[b0] += wm - wm * frac;
+      h[b1] += wm * frac;
+    }
+  }
+  // Circular [1 4 6 4 1] / 16 smoothing (as OpenCV).
+  h[-1] = h[n - 1];
+  h[-2] = h[n - 2];
+  h[n] = h[0];
+  h[n + 1] = h[1];
+  float smooth[n];
+  float max_v = 0.0f;
+  for (int b = 0; b < n; ++b) {
+    smooth[b] = (h[b - 2] + h[b + 2]) * (1.0f / 16.0f) + (h[b - 1] + h[b + 1]) * (4.0f / 16.0f) +
+                h[b] * (6.0f / 16.0f);
+    if (smooth[b] > max_v) max_v = smooth[b];
+  }
+  if (!(max_v > 0.0f)) return 0;
+  const float thr = max_v * params_.orientation_peak_ratio;
+  int count = 0;
+  for (int b = 0; b < n; ++b) {
+    const float l = smooth[b > 0 ? b - 1 : n - 1];
+    const float r = smooth[b < n - 1 ? b + 1 : 0];
+    const float c = smooth[b];
+    if (c > l && c > r && c >= thr) {
+      float bin = static_cast<float>(b) + 0.5f * (l - r) / (l - 2.0f * c + r);
+      if (bin < 0.0f) bin += static_cast<float>(n);
+      if (bin >= static_cast<float>(n)) bin -= static_cast<float>(n);
+      float a = bin * (kTwoPi / static_cast<float>(n));
+      if (a >= kPi) a -= kTwoPi;
+      angles_rad[count++] = a;
+    }
+  }
+  return count;
+}
+
+void SiftDetector::describe(const float* g, int width, int height, float x, float y,
+                            float sigma_oct, Keypoint& kp) const noexcept {
+  constexpr int d = kDescCells;
+  constexpr int n = kDescBins;
+  const float hist_width = params_.descriptor_magnification * sigma_oct;
+  int radius = roundToInt(hist_width * 1.41421356f * static_cast<float>(d + 1) * 0.5f);
+  if (radius > kMaxKernelRadius) radius = kMaxKernelRadius;
+  const int px = roundToInt(x);
+  const int py = roundToInt(y);
+  const float fx = x - static_cast<float>(px);
+  const float fy = y - static_cast<float>(py);
+  const float ori = kp.orientation_rad;
+  const float cos_t = std::cos(ori) / hist_width;
+  const float sin_t = std::sin(ori) / hist_width;
+  const float bins_per_rad = static_cast<float>(n) / kTwoPi;
+  // Gaussian weight, sigma = d/2 cells, separable in the unrotated offsets.
+  const float wscale = -1.0f / (hist_width * hist_width * static_cast<float>(d * d) * 0.5f);
+  float ex[kTableSize];
+  float ey[kTableSize];
+  for (int t = -radius; t <= radius; ++t) {
+    const float dx = static_cast<float>(t) - fx;
+    const float dy = static_cast<float>(t) - fy;
+    ex[t + radius] = std::exp(dx * dx * wscale);
+    ey[t + radius] = std::exp(dy * dy * wscale);
+  }
+
+  float hist[(d + 2) * (d + 2) * (n + 2)] = {};
+  const std::ptrdiff_t w = width;
+  const int j0 = -radius > 1 - px ? -radius : 1 - px;
+  const int j1 = radius < width - 2 - px ? radius : width - 2 - px;
+  const float half = static_cast<float>(d) * 0.5f - 0.5f;
+  for (int i = -radius; i <= radius; ++i) {
+    const int yy = py + i;
+    if (yy <= 0 || yy >= height - 1) continue;
+    const float* row = g + yy * w + px;
+    const float* up = row - w;
+    const float* dn = row + w;
+    const float di = static_cast<float>(i) - fy;
+    const float ei = ey[i + radius];
+    for (int j = j0; j <= j1; ++j) {
+      const float dj = static_cast<float>(j) - fx;
+      const float rbin = (-dj * sin_t + di * cos_t) + half;
+      const float cbin = (dj * cos_t + di * sin_t) + half;
+      if (!(rbin > -1.0f && rbin < static_cast<float>(d) && cbin > -1.0f &&
+            cbin < static_cast<float>(d)))
+        continue;
+      const float gx = row[j + 1] - row[j - 1];
+      const float gy = dn[j] - up[j];
+      const float mag = std::sqrt(gx * gx + gy * gy) * ei * ex[j + radius];
+      float rel = fastAtan2(gy, gx) - ori;
+      if (rel < 0.0f) rel += kTwoPi;
+      if (rel < 0.0f) rel += kTwoPi;
+      if (rel >= kTwoPi) rel -= kTwoPi;
+      const float obin = rel * bins_per_rad;
+      const float rf = std::floor(rbin);
+      const float cf = std::floor(cbin);
+      int o0 = static_cast<int>(obin);
+      const float fr = rbin - rf;
+      const float fc = cbin - cf;
+      const float fo = obin - static_cast<float>(o0);
+      if (o0 >= n) o0 -= n;
+      const int r0 = static_cast<int>(rf);
+      const int c0 = static_cast<int>(cf);
+      // Trilinear distribution into the padded (d+2) x (d+2) x (n+2) histogram.
+      const float v_r1 = mag * fr;
+      const float v_r0 = mag - v_r1;
+      const float v_rc11 = v_r1 * fc;
+      const float v_rc10 = v_r1 - v_rc11;
+      const float v_rc01 = v_r0 * fc;
+      const float v_rc00 = v_r0 - v_rc01;
+      const float v_rco111 = v_rc11 * fo;
+      const float v_rco110 = v_rc11 - v_rco111;
+      const float v_rco101 = v_rc10 * fo;
+      const float v_rco100 = v_rc10 - v_rco101;
+      const float v_rco011 = v_rc01 * fo;
+      const float v_rco010 = v_rc01 - v_rco011;
+      const float v_rco001 = v_rc00 * fo;
+      const float v_rco000 = v_rc00 - v_rco001;
+      const int idx = ((r0 + 1) * (d + 2) + c0 + 1) * (n + 2) + o0;
+      hist[idx] += v_rco000;
+      hist[idx + 1] += v_rco001;
+      hist[idx + (n + 2)] += v_rco010;
+      hist[idx + (n + 3)] += v_rco011;
+      hist[idx + (d + 2) * (n + 2)] += v_rco100;
+      hist[idx + (d + 2) * (n + 2) + 1] += v_rco101;
+      hist[idx + (d + 3) * (n + 2)] += v_rco110;
+      hist[idx + (d + 3) * (n + 2) + 1] += v_rco111;
+    }
+  }
+  float desc[d * d * n];
+  for (int i = 0; i < d; ++i) {
+    for (int j = 0; j < d; ++j) {
+      const int idx = ((i + 1) * (d + 2) + (j + 1)) * (n + 2);
+      hist[idx] += hist[idx + n];
+      hist[idx + 1] += hist[idx + n + 1];
+      for (int k = 0; k < n; ++k) desc[(i * d + j) * n + k] = hist[idx + k];
+    }
+  }
+  float norm2 = 0.0f;
+  for (float v : desc) norm2 += v * v;
+  const float thr = std::sqrt(norm2) * params_.descriptor_clamp;
+  norm2 = 0.0f;
+  for (float& v : desc) {
+    if (v > thr) v = thr;
+    norm2 += v * v;
+  }
+  const float scale = 512.0f / (std::sqrt(norm2) > 1e-7f ? std::sqrt(norm2) : 1e-7f);
+  for (int k = 0; k < d * d * n; ++k) {
+    const float q = std::floor(desc[k] * scale + 0.5f);
+    kp.descriptor[static_cast<std::size_t>(k)] =
+        static_cast<std::uint8_t>(q > 255.0f ? 255.0f : (q < 0.0f ? 0.0f : q));
+  }
+}
+
+void SiftDetector::detectLayer(int octave, int layer, int width, int height, int base_slot,
+                               IVector<Keypoint>& out) noexcept {
+  const std::int64_t t_start = now();
+  std::int64_t t_ori = 0;
+  std::int64_t t_desc = 0;
+  const SiftParams& p = params_;
+  const int s = p.intervals;
+  const float* g[4];
+  for (int l = 0; l < 4; ++l) g[l] = level((base_slot + layer - 1 + l) & (kLevels - 1));
+  const std::ptrdiff_t w = width;
+  // D_{layer-1+l}(x, y) for l = 0, 1, 2.
+  const auto dog = [&g, w](int l, int x, int y) {
+    const std::ptrdiff_t o = y * w + x;
+    return g[l + 1][o] - g[l][o];
+  };
+  const float contrast = p.contrast_threshold / static_cast<float>(s) * 255.0f;
+  const float prelim = 0.5f * contrast;
+  const float edge_ratio = (p.edge_threshold + 1.0f) * (p.edge_threshold + 1.0f) / p.edge_threshold;
+  const float octave_scale = std::ldexp(1.0f, octave);  // octave pixel -> input pixel
+  const int b = p.border_px;
+  float* d_row = row_b_.data();
+
+  for (int y = b; y < height - b; ++y) {
+    rowDiff(d_row, g[2] + y * w, g[1] + y * w, width);
+    for (int x = b; x < width - b; ++x) {
+      const float v = d_row[x];
+      bool is_ext = false;
+      if (v > prelim) {
+        is_ext = true;
+        for (int l = 0; l < 3 && is_ext; ++l)
+          for (int dy = -1; dy <= 1 && is_ext; ++dy)
+            for (int dx = -1; dx <= 1; ++dx)
+              if (dog(l, x + dx, y + dy) > v) {
+                is_ext = false;
+                break;
+              }
+      } else if (v < -prelim) {
+        is_ext = true;
+        for (int l = 0; l < 3 && is_ext; ++l)
+          for (int dy = -1; dy <= 1 && is_ext; ++dy)
+            for (int dx = -1; dx <= 1; ++dx)
+              if (dog(l, x + dx, y + dy) < v) {
+                is_ext = false;
+                break;
+              }
+      }
+      if (!is_ext) continue;
+      ++stats_.extrema;
+
+      // Quadratic refinement: re-centre spatially while the offset exceeds 0.6 px.
+      int xi = x;
+      int yi = y;
+      float off[3] = {0.0f, 0.0f, 0.0f};
+      float grad[3] = {0.0f, 0.0f, 0.0f};
+      float dxx = 0.0f, dyy = 0.0f, dxy = 0.0f, vc = v;
+      bool solved = false;
+      for (int iter = 0; iter < p.max_refine_iterations; ++iter) {
+        vc = dog(1, xi, yi);
+        grad[0] = 0.5f * (dog(1, xi + 1, yi) - dog(1, xi - 1, yi));
+        grad[1] = 0.5f * (dog(1, xi, yi + 1) - dog(1, xi, yi - 1));
+        grad[2] = 0.5f * (dog(2, xi, yi) - dog(0, xi, yi));
+        dxx = dog(1, xi + 1, yi) + dog(1, xi - 1, yi) - 2.0f * vc;
+        dyy = dog(1, xi, yi + 1) + dog(1, xi, yi - 1) - 2.0f * vc;
+        const float dss = dog(2, xi, yi) + dog(0, xi, yi) - 2.0f * vc;
+        dxy = 0.25f * (dog(1, xi + 1, yi + 1) - dog(1, xi - 1, yi + 1) - dog(1, xi + 1, yi - 1) +
+                       dog(1, xi - 1, yi - 1));
+        const float dxs = 0.25f * (dog(2, xi + 1, yi) - dog(2, xi - 1, yi) - dog(0, xi + 1, yi) +
+                                   dog(0, xi - 1, yi));
+        const float dys = 0.25f * (dog(2, xi, yi + 1) - dog(2, xi, yi - 1) - dog(0, xi, yi + 1) +
+                                   dog(0, xi, yi - 1));
+        // Solve H * off = -grad by the adjugate (H symmetric).
+        const float a00 = dyy * dss - dys * dys;
+        const float a01 = dxs * dys - dxy * dss;
+        const float a02 = dxy * dys - dxs * dyy;
+        const float a11 = dxx * dss - dxs * dxs;
+        const float a12 = dxs * dxy - dxx * dys;
+        const float a22 = dxx * dyy - dxy * dxy;
+        const float det = dxx * a00 + dxy * a01 + dxs * a02;
+        if (!(std::fabs(det) > 1e-12f)) {
+          solved = false;
+          break;
+        }
+        const float inv = -1.0f / det;
+        off[0] = inv * (a00 * grad[0] + a01 * grad[1] + a02 * grad[2]);
+        off[1] = inv * (a01 * grad[0] + a11 * grad[1] + a12 * grad[2]);
+        off[2] = inv * (a02 * grad[0] + a12 * grad[1] + a22 * grad[2]);
+        solved = true;
+        const int step_x = (off[0] > 0.6f && xi < width - b - 1) ? 1
+                           : (off[0] < -0.6f && xi > b)          ? -1
+                                                                 : 0;
+        const int step_y = (off[1] > 0.6f && yi < height - b - 1) ? 1
+                           : (off[1] < -0.6f && yi > b)           ? -1
+                                                                  : 0;
+        if (step_x == 0 && step_y == 0) break;
+        xi += step_x;
+        yi += step_y;
+      }
+      if (!solved ||
+          !(std::fabs(off[0]) < 1.5f && std::fabs(off[1]) < 1.5f && std::fabs(off[2]) < 1.5f)) {
+        ++stats_.rejected_unstable;
+        continue;
+      }
+      const float contr = vc + 0.5f * (grad[0] * off[0] + grad[1] * off[1] + grad[2] * off[2]);
+      if (!(std::fabs(contr) >= contrast)) {
+        ++stats_.rejected_contrast;
+        continue;
+      }
+      const float tr = dxx + dyy;
+      const float det2 = dxx * dyy - dxy * dxy;
+      if (!(det2 > 0.0f) || !(tr * tr < edge_ratio * det2)) {
+        ++stats_.rejected_edge;
+        continue;
+      }
+
+      Keypoint kp;
+      const float xo = static_cast<float>(xi) + off[0];
+      const float yo = static_cast<float>(yi) + off[1];
+      const float sub = static_cast<float>(layer) + off[2];
+      const float sigma_oct = p.sigma0 * std::exp2(sub / static_cast<float>(s));
+      kp.u = xo * octave_scale;
+      kp.v = yo * octave_scale;
+      kp.scale = sigma_oct * octave_scale;
+      kp.response = std::fabs(contr) / 255.0f;
+      kp.octave = static_cast<std::int16_t>(octave);
+      kp.layer = static_cast<std::int16_t>(layer);
+      // Gaussian level nearest the refined scale: layer-1, layer or layer+1 (all in the ring).
+      int gl = roundToInt(off[2]);
+      if (gl < -1) gl = -1;
+      if (gl > 1) gl = 1;
+      const float* gauss = g[1 + gl];
+      int cx = roundToInt(xo);
+      int cy = roundToInt(yo);
+      if (cx < 1) cx = 1;
+      if (cx > width - 2) cx = width - 2;
+      if (cy < 1) cy = 1;
+      if (cy > height - 2) cy = height - 2;
+      float angles[kOrientationBins];
+      const std::int64_t t0 = now();
+      const int n_ori = orientations(gauss, width, height, cx, cy, sigma_oct, angles);
+      const std::int64_t t1 = now();
+      t_ori += t1 - t0;
+      for (int a = 0; a < n_ori; ++a) {
+        kp.orientation_rad = angles[a];
+        if (!wouldKeep(kp.response, out)) {
+          ++stats_.overflow;
+          continue;
+        }
+        describe(gauss, width, height, xo, yo, sigma_oct, kp);
+        addKeypoint(kp, out);
+      }
+      t_desc += now() - t1;
+    }
+  }
+  timers_.orientation_ns += t_ori;
+  timers_.descriptor_ns += t_desc;
+  timers_.extrema_ns += now() - t_start - t_ori - t_desc;
+}
+
+Status SiftDetector::detect(const GrayView& image, IVector<Keypoint>& out) noexcept {
+  out.clear();
+  stats_ = SiftStats{};
+  timers_ = Timers{};
+  heap_built_ = false;
+  SIGNLOC_RETURN_IF_ERROR(checkParams(params_));
+  SIGNLOC_RETURN_IF_ERROR(checkImage(image));
+  if (image.width < 16 || image.height < 16)
+    return Status(StatusCode::kInvalidArgument, "sift: image smaller than 16 x 16 px");
+  const SiftParams& p = params_;
+  if (p.upsample &&
+      (2 * image.width > limits::kMaxImageWidth || 2 * image.height > limits::kMaxImageHeight))
+    return Status(StatusCode::kCapacityExceeded,
+                  "sift: upsampling needs the doubled image within the build's maximum size");
+  const std::int64_t t_begin = now();
+
+  // Octave base: the input as float (doubled with linear interpolation, sample 2m = pixel m).
+  int width = image.width;
+  int height = image.height;
+  int first_octave = 0;
+  float* in = level(0);
+  if (p.upsample) {
+    first_octave = -1;
+    const int w2 = 2 * width;
+    for (int y = 0; y < height; ++y) {
+      const std::uint8_t* r0 = image.row(y);
+      const std::uint8_t* r1 = image.row(y + 1 < height ? y + 1 : y);
+      float* o0 = in + static_cast<std::ptrdiff_t>(2 * y) * w2;
+      float* o1 = o0 + w2;
+      for (int x = 0; x < width; ++x) {
+        const int x1 = x + 1 < width ? x + 1 : x;
+        const float a = r0[x], bb = r0[x1], c = r1[x], dd = r1[x1];
+        o0[2 * x] = a;
+        o0[2 * x + 1] = 0.5f * (a + bb);
+        o1[2 * x] = 0.5f * (a + c);
+        o1[2 * x + 1] = 0.25f * ((a + bb) + (c + dd));
+      }
+    }
+    width = w2;
+    height *= 2;
+  } else {
+    for (int y = 0; y < height; ++y) {
+      const std::uint8_t* r = image.row(y);
+      float* o = in + static_cast<std::ptrdiff_t>(y) * width;
+      for (int x = 0; x < width; ++x) o[x] = static_cast<float>(r[x]);
+    }
+  }
+  const float prior = p.upsample ? 2.0f * p.assumed_blur : p.assumed_blur;
+  const float sig_diff = std::sqrt(std::fmax(p.sigma0 * p.sigma0 - prior * prior, 0.01f));
+  blur(level(0), level(1), width, height, sig_diff);
+  int base_slot = 1;
+  const std::int64_t t_base = now();
+  timers_.pyramid_ns += t_base - t_begin;
+
+  const int min_dim = width < height ? width : height;
+  int n_oct = static_cast<int>(std::lround(std::log2(static_cast<double>(min_dim)))) - 2;
+  if (p.max_octaves > 0 && n_oct > p.max_octaves) n_oct = p.max_octaves;
+  const int s = p.intervals;
+  float sig_inc[16];
+  for (int i = 1; i <= s + 2; ++i) sig_inc[i] = incrementalSigma(p, i);
+  const auto slot = [&base_slot](int i) { return (base_slot + i) & (kLevels - 1); };
+
+  for (int o = 0; o < n_oct; ++o) {
+    if (width < 2 * p.border_px + 3 || height < 2 * p.border_px + 3) break;
+    ++stats_.octaves;
+    std::int64_t t0 = now();
+    blur(level(slot(0)), level(slot(1)), width, height, sig_inc[1]);
+    blur(level(slot(1)), level(slot(2)), width, height, sig_inc[2]);
+    timers_.pyramid_ns += now() - t0;
+    for (int i = 1; i <= s; ++i) {
+      t0 = now();
+      blur(level(slot(i + 1)), level(slot(i + 2)), width, height, sig_inc[i + 2]);
+      timers_.pyramid_ns += now() - t0;
+      detectLayer(o + first_octave, i, width, height, base_slot, out);
+    }
+    if (o + 1 < n_oct) {
+      t0 = now();
+      // Next base: G_s (blur 2 sigma0) taken every second pixel into the free slot of G_{s-1}.
+      const float* src = level(slot(s));
+      float* dst = level(slot(s - 1));
+      const int nw = width / 2;
+      const int nh = height / 2;
+      for (int y = 0; y < nh; ++y) {
+        const float* r = src + static_cast<std::ptrdiff_t>(2 * y) * width;
+        float* d = dst + static_cast<std::ptrdiff_t>(y) * nw;
+        for (int x = 0; x < nw; ++x) d[x] = r[2 * x];
+      }
+      base_slot = slot(s - 1);
+      width = nw;
+      height = nh;
+      timers_.pyramid_ns += now() - t0;
+    }
+  }
+  stats_.keypoints = static_cast<std::uint32_t>(out.size());
+  if (clock_ != nullptr) {
+    const std::int64_t t_end = now();
+    if (perf_total_ != nullptr) perf_total_->record(t_end - t_begin);
+    if (perf_pyramid_ != nullptr) perf_pyramid_->record(timers_.pyramid_ns);
+    if (perf_extrema_ != nullptr) perf_extrema_->record(timers_.extrema_ns);
+    if (perf_orientation_ != nullptr) perf_orientation_->record(timers_.orientation_ns);
+    if (perf_descriptor_ != nullptr) perf_descriptor_->record(timers_.descriptor_ns);
+  }
+  return Status::ok();
+}
+
+}  // namespace signloc
