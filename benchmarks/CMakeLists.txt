@@ -6,3 +6,13 @@ foreach(src IN LISTS SIGNLOC_BENCH_SOURCES)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE signloc_platform signloc_core benchmark::benchmark signloc_warnings)
 endforeach()
+
+# bench_sift compares against OpenCV's SIFT when OpenCV is installed (host builds only).
+if(TARGET bench_sift AND SIGNLOC_WITH_OPENCV_BENCH AND NOT CMAKE_CROSSCOMPILING)
+  find_package(OpenCV QUIET COMPONENTS core imgproc features2d)
+  if(OpenCV_FOUND)
+    target_link_libraries(bench_sift PRIVATE ${OpenCV_LIBS})
+    target_compile_definitions(bench_sift PRIVATE SIGNLOC_HAVE_OPENCV=1)
+    message(STATUS "bench_sift: comparing against OpenCV ${OpenCV_VERSION}")
+  endif()
+endif()

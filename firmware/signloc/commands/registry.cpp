@@ -5,6 +5,7 @@ namespace signloc::tool {
 void registerAllCommands(CLI::App& app, ToolContext& ctx) {
   static constexpr RegisterCommandFn kCommands[] = {
       registerSelfcheckCommand,
+      registerFeaturesCommand,
   };
   for (RegisterCommandFn add : kCommands) add(app, ctx);
 }

@@ -1,0 +1,443 @@
+// bench_sift — speed and quality of signloc's SIFT against OpenCV's on real photos.
+//
+//   build/host-release/benchmarks/bench_sift [--repeats N] [--data DIR] [--quick]
+//
+// Photos: Debian's opencv-doc sample images (/usr/share/doc/opencv-doc/examples/data, installed
+// by scripts/setup; never committed), cropped to 4:3 and resized to 640x480 gray here. For each
+// photo: median wall time of detect+describe on one thread for signloc and (if built with
+// OpenCV) cv::SIFT::detectAndCompute with default parameters and cv::setNumThreads(1), in the
+// same run, and the speed ratio. Quality, under known synthetic homographies (rotation, scale
+// 0.5..2, viewpoint): repeatability = fraction of keypoints (in the region both images see)
+// whose projection has a keypoint of the other image within 1.5 px; matching score = fraction
+// whose nearest-neighbour descriptor match (Lowe ratio 0.8) lands within 1.5 px of the
+// projection. Both normalised by the smaller keypoint count in the common region.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "signloc/features/sift.hpp"
+#include "signloc/platform/clock.hpp"
+#include "signloc/platform/image_io.hpp"
+
+#ifdef SIGNLOC_HAVE_OPENCV
+#include <opencv2/core.hpp>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/features2d.hpp>
+#endif
+
+namespace {
+
+using signloc::platform::GrayImage;
+
+constexpr int kW = 640;
+constexpr int kH = 480;
+
+struct Feature {
+  double u, v;
+  std::array<std::uint8_t, 128> d;
+};
+
+double nowMs() {
+  return static_cast<double>(signloc::platform::monotonicNowNs()) * 1e-6;
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v[v.size() / 2];
+}
+
+double sample(const GrayImage& img, double u, double v, bool* inside) {
+  if (u < 0.0 || v < 0.0 || u > img.width - 1.0 || v > img.height - 1.0) {
+    *inside = false;
+    return 0.0;
+  }
+  *inside = true;
+  const int x0 = std::min(static_cast<int>(u), img.width - 2);
+  const int y0 = std::min(static_cast<int>(v), img.height - 2);
+  const double fx = u - x0, fy = v - y0;
+  const auto p = [&](int x, int y) {
+    return static_cast<double>(img.pixels[static_cast<std::size_t>(y) * img.width + x]);
+  };
+  return (1 - fy) * ((1 - fx) * p(x0, y0) + fx * p(x0 + 1, y0)) +
+         fy * ((1 - fx) * p(x0, y0 + 1) + fx * p(x0 + 1, y0 + 1));
+}
+
+/// Centre crop to 4:3, then resize to 640x480 (box-averaged when shrinking, bilinear otherwise).
+GrayImage toVga(const GrayImage& src) {
+  int cw = src.width, ch = src.height;
+  if (cw * 3 > ch * 4)
+    cw = ch * 4 / 3;
+  else
+    ch = cw * 3 / 4;
+  const int x0 = (src.width - cw) / 2, y0 = (src.height - ch) / 2;
+  GrayImage out{kW, kH, std::vector<std::uint8_t>(static_cast<std::size_t>(kW) * kH)};
+  const double s = static_cast<double>(cw) / kW;
+  const int taps = std::max(1, static_cast<int>(std::ceil(s)));
+  for (int v = 0; v < kH; ++v)
+    for (int u = 0; u < kW; ++u) {
+      double sum = 0.0;
+      int n = 0;
+      for (int j = 0; j < taps; ++j)
+        for (int i = 0; i < taps; ++i) {
+          bool in = false;
+          const double su = x0 + (u + (i + 0.5) / taps) * s - 0.5;
+          const double sv = y0 + (v + (j + 0.5) / taps) * s - 0.5;
+          const double val = sample(src, std::clamp(su, 0.0, src.width - 1.0),
+                                    std::clamp(sv, 0.0, src.height - 1.0), &in);
+          sum += val;
+          ++n;
+        }
+      out.pixels[static_cast<std::size_t>(v) * kW + u] =
+          static_cast<std::uint8_t>(std::lround(sum / n));
+    }
+  return out;
+}
+
+struct Homography {
+  double h[9];
+  bool apply(double u, double v, double* ou, double* ov) const {
+    const double w = h[6] * u + h[7] * v + h[8];
+    if (std::fabs(w) < 1e-12) return false;
+    *ou = (h[0] * u + h[1] * v + h[2]) / w;
+    *ov = (h[3] * u + h[4] * v + h[5]) / w;
+    return true;
+  }
+  Homography inverse() const {
+    const double* m = h;
+    const double det = m[0] * (m[4] * m[8] - m[5] * m[7]) - m[1] * (m[3] * m[8] - m[5] * m[6]) +
+                       m[2] * (m[3] * m[7] - m[4] * m[6]);
+    Homography r{};
+    r.h[0] = (m[4] * m[8] - m[5] * m[7]) / det;
+    r.h[1] = (m[2] * m[7] - m[1] * m[8]) / det;
+    r.h[2] = (m[1] * m[5] - m[2] * m[4]) / det;
+    r.h[3] = (m[5] * m[6] - m[3] * m[8]) / det;
+    r.h[4] = (m[0] * m[8] - m[2] * m[6]) / det;
+    r.h[5] = (m[2] * m[3] - m[0] * m[5]) / det;
+    r.h[6] = (m[3] * m[7] - m[4] * m[6]) / det;
+    r.h[7] = (m[1] * m[6] - m[0] * m[7]) / det;
+    r.h[8] = (m[0] * m[4] - m[1] * m[3]) / det;
+    return r;
+  }
+};
+
+Homography mul(const Homography& a, const Homography& b) {
+  Homography r{};
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      for (int k = 0; k < 3; ++k) r.h[i * 3 + j] += a.h[i * 3 + k] * b.h[k * 3 + j];
+  return r;
+}
+
+/// Similarity about the image centre: rotate by deg, scale by s.
+Homography similarity(double deg, double s) {
+  const double a = deg * 3.14159265358979323846 / 180.0;
+  const double c = s * std::cos(a), sn = s * std::sin(a);
+  const double cx = (kW - 1) / 2.0, cy = (kH - 1) / 2.0;
+  Homography t1{{1, 0, -cx, 0, 1, -cy, 0, 0, 1}};
+  Homography r{{c, -sn, 0, sn, c, 0, 0, 0, 1}};
+  Homography t2{{1, 0, cx, 0, 1, cy, 0, 0, 1}};
+  return mul(t2, mul(r, t1));
+}
+
+/// A plane seen from a camera turned by `deg` about the vertical axis (viewpoint change).
+Homography viewpoint(double deg) {
+  const double a = deg * 3.14159265358979323846 / 180.0;
+  const double f = 600.0, cx = (kW - 1) / 2.0, cy = (kH - 1) / 2.0;
+  // H = K R K^-1 with R about the y axis, followed by a zoom-out so the view stays inside.
+  const double c = std::cos(a), s = std::sin(a);
+  Homography k{{f, 0, cx, 0, f, cy, 0, 0, 1}};
+  Homography ki{{1 / f, 0, -cx / f, 0, 1 / f, -cy / f, 0, 0, 1}};
+  Homography r{{c, 0, s, 0, 1, 0, -s, 0, c}};
+  return mul(similarity(0, 0.8), mul(k, mul(r, ki)));
+}
+
+/// dst(p) = src(H^-1 p), bilinear; outside -> 0 (and outside the common region anyway).
+GrayImage warp(const GrayImage& src, const Homography& h) {
+  const Homography hi = h.inverse();
+  GrayImage out{kW, kH, std::vector<std::uint8_t>(static_cast<std::size_t>(kW) * kH, 0)};
+  for (int v = 0; v < kH; ++v)
+    for (int u = 0; u < kW; ++u) {
+      double su = 0, sv = 0;
+      bool in = false;
+      if (!hi.apply(u, v, &su, &sv)) continue;
+      const double val = sample(src, su, sv, &in);
+      if (in)
+        out.pixels[static_cast<std::size_t>(v) * kW + u] =
+            static_cast<std::uint8_t>(std::lround(val));
+    }
+  return out;
+}
+
+// ---- detectors ----------------------------------------------------------------------------
+
+struct SignlocRunner {
+  std::unique_ptr<signloc::PerfRegistry> perf =
+      std::make_unique<signloc::PerfRegistry>(&signloc::platform::monotonicNowNs);
+  std::unique_ptr<signloc::SiftDetector> sift =
+      std::make_unique<signloc::SiftDetector>(signloc::SiftParams{}, perf.get());
+  std::unique_ptr<signloc::KeypointVector> kps = std::make_unique<signloc::KeypointVector>();
+  std::vector<Feature> run(const GrayImage& img) {
+    if (!sift->detect(img.view(), *kps).isOk()) {
+      std::fprintf(stderr, "signloc detect failed\n");
+      std::exit(1);
+    }
+    std::vector<Feature> f;
+    for (const auto& k : *kps) f.push_back({k.u, k.v, k.descriptor});
+    return f;
+  }
+};
+
+#ifdef SIGNLOC_HAVE_OPENCV
+struct OpenCvRunner {
+  cv::Ptr<cv::SIFT> sift = cv::SIFT::create();
+  std::vector<Feature> run(const GrayImage& img) {
+    cv::Mat m(img.height, img.width, CV_8UC1, const_cast<std::uint8_t*>(img.pixels.data()));
+    std::vector<cv::KeyPoint> kps;
+    cv::Mat desc;
+    sift->detectAndCompute(m, cv::noArray(), kps, desc);
+    std::vector<Feature> f(kps.size());
+    for (std::size_t i = 0; i < kps.size(); ++i) {
+      f[i].u = kps[i].pt.x;
+      f[i].v = kps[i].pt.y;
+      for (int j = 0; j < 128; ++j)
+        f[i].d[static_cast<std::size_t>(j)] = static_cast<std::uint8_t>(
+            std::clamp(std::lround(desc.at<float>(static_cast<int>(i), j)), 0L, 255L));
+    }
+    return f;
+  }
+};
+#endif
+
+// ---- quality --------------------------------------------------------------------------------
+
+struct Quality {
+  double repeatability = 0.0;
+  double matching_score = 0.0;
+  std::size_t common = 0;
+};
+
+bool insideMargin(double u, double v) {
+  return u >= 0 && v >= 0 && u <= kW - 1 && v <= kH - 1;
+}
+
+std::int32_t dist2(const Feature& a, const Feature& b) {
+  std::int32_t s = 0;
+  for (int i = 0; i < 128; ++i) {
+    const std::int32_t d = static_cast<std::int32_t>(a.d[static_cast<std::size_t>(i)]) -
+                           static_cast<std::int32_t>(b.d[static_cast<std::size_t>(i)]);
+    s += d * d;
+  }
+  return s;
+}
+
+Quality evaluate(const std::vector<Feature>& a, const std::vector<Feature>& b,
+                 const Homography& h) {
+  const Homography hi = h.inverse();
+  std::vector<std::size_t> ca, cb;  // keypoints in the common region
+  std::vector<double> pu, pv;       // projections of a into b
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    double u, v;
+    if (h.apply(a[i].u, a[i].v, &u, &v) && insideMargin(u, v)) {
+      ca.push_back(i);
+      pu.push_back(u);
+      pv.push_back(v);
+    }
+  }
+  for (std::size_t j = 0; j < b.size(); ++j) {
+    double u, v;
+    if (hi.apply(b[j].u, b[j].v, &u, &v) && insideMargin(u, v)) cb.push_back(j);
+  }
+  Quality q;
+  q.common = std::min(ca.size(), cb.size());
+  if (q.common == 0) return q;
+  constexpr double kTol2 = 1.5 * 1.5;
+  std::size_t repeated = 0, correct = 0;
+  for (std::size_t n = 0; n < ca.size(); ++n) {
+    bool rep = false;
+    std::int32_t best = INT32_MAX, second = INT32_MAX;
+    std::size_t best_j = 0;
+    for (std::size_t j : cb) {
+      const double du = b[j].u - pu[n], dv = b[j].v - pv[n];
+      if (du * du + dv * dv <= kTol2) rep = true;
+      const std::int32_t d = dist2(a[ca[n]], b[j]);
+      if (d < best) {
+        second = best;
+        best = d;
+        best_j = j;
+      } else if (d < second) {
+        second = d;
+      }
+    }
+    if (rep) ++repeated;
+    if (best != INT32_MAX &&
+        static_cast<double>(best) < 0.64 * static_cast<double>(second)) {  // ratio 0.8
+      const double du = b[best_j].u - pu[n], dv = b[best_j].v - pv[n];
+      if (du * du + dv * dv <= kTol2) ++correct;
+    }
+  }
+  q.repeatability = std::min(1.0, static_cast<double>(repeated) / static_cast<double>(q.common));
+  q.matching_score = std::min(1.0, static_cast<double>(correct) / static_cast<double>(q.common));
+  return q;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int repeats = 31;
+  bool quick = false;
+  std::string dir = "/usr/share/doc/opencv-doc/examples/data";
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--repeats") && i + 1 < argc)
+      repeats = std::max(1, std::atoi(argv[++i]));
+    else if (!std::strcmp(argv[i], "--data") && i + 1 < argc)
+      dir = argv[++i];
+    else if (!std::strcmp(argv[i], "--quick"))
+      quick = true;
+    else {
+      std::fprintf(stderr, "usage: bench_sift [--repeats N] [--data DIR] [--quick]\n");
+      return 2;
+    }
+  }
+  const char* speed_names[] = {"aero1.jpg",    "aero3.jpg",  "board.jpg",
+                               "building.jpg", "graf1.png",  "home.jpg",
+                               "fruits.jpg",   "baboon.jpg", "box_in_scene.png"};
+  const char* quality_names[] = {"aero1.jpg", "board.jpg", "graf1.png"};
+  std::printf("bench_sift: 640x480 gray photos from %s, one thread\n", dir.c_str());
+#ifdef SIGNLOC_HAVE_OPENCV
+  cv::setNumThreads(1);
+  std::printf("OpenCV %s: cv::SIFT::create() defaults, cv::setNumThreads(1)\n", CV_VERSION);
+  OpenCvRunner ocv;
+#else
+  std::printf(
+      "OpenCV: not built in (configure with SIGNLOC_WITH_OPENCV_BENCH=ON and libopencv-dev)\n");
+#endif
+  SignlocRunner sl;
+
+  std::printf("\n== speed: detect + describe, median of %d (signloc) / %d (OpenCV) runs ==\n",
+              repeats, std::max(3, repeats / 4));
+  std::printf("%-18s %8s %10s %8s %10s %8s\n", "image", "sl_kp", "sl_ms", "cv_kp", "cv_ms",
+              "ratio");
+  std::vector<double> all_sl, all_ratio;
+  std::vector<GrayImage> vga_by_name;
+  int loaded = 0;
+  for (const char* name : speed_names) {
+    GrayImage raw;
+    std::string err;
+    if (!signloc::platform::loadGrayImage(dir + "/" + name, raw, err, 8192, 8192)) {
+      std::printf("%-18s skipped: %s\n", name, err.c_str());
+      continue;
+    }
+    ++loaded;
+    const GrayImage img = toVga(raw);
+    std::vector<double> t_sl;
+    std::size_t n_sl = 0;
+    for (int r = 0; r < repeats; ++r) {
+      const double t0 = nowMs();
+      n_sl = sl.run(img).size();
+      t_sl.push_back(nowMs() - t0);
+    }
+    const double m_sl = median(t_sl);
+    all_sl.push_back(m_sl);
+#ifdef SIGNLOC_HAVE_OPENCV
+    std::vector<double> t_cv;
+    std::size_t n_cv = 0;
+    for (int r = 0; r < std::max(3, repeats / 4); ++r) {
+      const double t0 = nowMs();
+      n_cv = ocv.run(img).size();
+      t_cv.push_back(nowMs() - t0);
+    }
+    const double m_cv = median(t_cv);
+    all_ratio.push_back(m_cv / m_sl);
+    std::printf("%-18s %8zu %10.2f %8zu %10.2f %7.1fx\n", name, n_sl, m_sl, n_cv, m_cv,
+                m_cv / m_sl);
+#else
+    std::printf("%-18s %8zu %10.2f %8s %10s %8s\n", name, n_sl, m_sl, "-", "-", "-");
+#endif
+    if (quick) break;
+  }
+  if (loaded == 0) {
+    std::printf("no photos found in %s: apt-get install opencv-doc (scripts/setup)\n", dir.c_str());
+    return 1;
+  }
+  std::printf("signloc median over photos: %.2f ms (target <= 4 ms)\n", median(all_sl));
+  {
+    static char report[8192];
+    sl.perf->writeReport(report, sizeof report);
+    std::printf("signloc stage counters over all speed runs (us):\n%s", report);
+  }
+  if (!all_ratio.empty())
+    std::printf("speed ratio OpenCV/signloc: median %.1fx, min %.1fx (target >= 15x)\n",
+                median(all_ratio), *std::min_element(all_ratio.begin(), all_ratio.end()));
+
+  struct Transform {
+    const char* name;
+    Homography h;
+  };
+  const Transform transforms[] = {
+      {"rot 15deg", similarity(15, 1.0)}, {"rot 45deg", similarity(45, 1.0)},
+      {"rot 90deg", similarity(90, 1.0)}, {"scale 0.5", similarity(0, 0.5)},
+      {"scale 0.7", similarity(0, 0.7)},  {"scale 1.4", similarity(0, 1.4)},
+      {"scale 2.0", similarity(0, 2.0)},  {"rot 30 + scale 0.8", similarity(30, 0.8)},
+      {"view 30deg", viewpoint(30)},      {"view 50deg", viewpoint(50)},
+  };
+  std::printf("\n== quality under synthetic homographies (1.5 px; mean over %s) ==\n",
+              quick ? "aero1" : "aero1, board, graf1");
+  std::printf("%-20s %8s %8s %8s %8s %8s %8s\n", "transform", "sl_rep", "cv_rep", "d_rep", "sl_ms",
+              "cv_ms", "d_ms");
+  int worst_rep_ok = 1, worst_ms_ok = 1;
+  double sum_drep = 0, sum_dms = 0;
+  int n_t = 0;
+  for (const Transform& t : transforms) {
+    double rep_sl = 0, ms_sl = 0, rep_cv = 0, ms_cv = 0;
+    int n = 0;
+    for (const char* name : quality_names) {
+      GrayImage raw;
+      std::string err;
+      if (!signloc::platform::loadGrayImage(dir + "/" + name, raw, err, 8192, 8192)) continue;
+      const GrayImage a = toVga(raw);
+      const GrayImage b = warp(a, t.h);
+      const Quality qs = evaluate(sl.run(a), sl.run(b), t.h);
+      rep_sl += qs.repeatability;
+      ms_sl += qs.matching_score;
+#ifdef SIGNLOC_HAVE_OPENCV
+      const Quality qc = evaluate(ocv.run(a), ocv.run(b), t.h);
+      rep_cv += qc.repeatability;
+      ms_cv += qc.matching_score;
+#endif
+      ++n;
+      if (quick) break;
+    }
+    if (n == 0) continue;
+    rep_sl /= n;
+    ms_sl /= n;
+    rep_cv /= n;
+    ms_cv /= n;
+#ifdef SIGNLOC_HAVE_OPENCV
+    std::printf("%-20s %8.3f %8.3f %+8.3f %8.3f %8.3f %+8.3f\n", t.name, rep_sl, rep_cv,
+                rep_sl - rep_cv, ms_sl, ms_cv, ms_sl - ms_cv);
+    if (rep_sl < rep_cv - 0.05) worst_rep_ok = 0;
+    if (ms_sl < ms_cv - 0.05) worst_ms_ok = 0;
+    sum_drep += rep_sl - rep_cv;
+    sum_dms += ms_sl - ms_cv;
+    ++n_t;
+#else
+    std::printf("%-20s %8.3f %8s %8s %8.3f %8s %8s\n", t.name, rep_sl, "-", "-", ms_sl, "-", "-");
+#endif
+  }
+#ifdef SIGNLOC_HAVE_OPENCV
+  std::printf("mean difference signloc - OpenCV: repeatability %+.3f, matching score %+.3f\n",
+              sum_drep / std::max(1, n_t), sum_dms / std::max(1, n_t));
+  std::printf("repeatability within 0.05 of OpenCV (or better) at every transform: %s\n",
+              worst_rep_ok ? "yes" : "NO");
+  std::printf("matching score within 0.05 of OpenCV (or better) at every transform: %s\n",
+              worst_ms_ok ? "yes" : "NO");
+#endif
+  return 0;
+}
