@@ -67,3 +67,8 @@ add_test(NAME install_and_consume_package
                  "-DLINK_FLAGS=$<$<BOOL:${SIGNLOC_SANITIZE}>:-fsanitize=address,undefined>"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_consumer.cmake)
 set_tests_properties(install_and_consume_package PROPERTIES TIMEOUT 300 LABELS install)
+
+# Image I/O tests encode PNG/JPEG files at test time with stb_image_write (signloc::stb).
+if(TARGET signloc_platform_tests)
+  target_link_libraries(signloc_platform_tests PRIVATE signloc::stb)
+endif()

@@ -63,6 +63,30 @@ bool pngComplete(const std::uint8_t* b, std::size_t n) {
   return false;
 }
 
+/// stb_image accepts a PNM whose pixel data is cut short; check the size the header implies.
+bool pnmComplete(const std::uint8_t* b, std::size_t n) {
+  std::size_t i = 2;
+  std::uint64_t fields[3] = {0, 0, 0};
+  for (int f = 0; f < 3; ++f) {
+    for (;;) {  // whitespace and comments
+      while (i < n && (b[i] == ' ' || b[i] == '\t' || b[i] == '\n' || b[i] == '\r')) ++i;
+      if (i < n && b[i] == '#') {
+        while (i < n && b[i] != '\n') ++i;
+        continue;
+      }
+      break;
+    }
+    if (i >= n || b[i] < '0' || b[i] > '9') return false;
+    while (i < n && b[i] >= '0' && b[i] <= '9' && fields[f] < (std::uint64_t{1} << 40))
+      fields[f] = fields[f] * 10 + (b[i++] - '0');
+  }
+  ++i;  // the single whitespace byte after maxval
+  const std::uint64_t channels = b[1] == '6' ? 3 : 1;
+  const std::uint64_t bytes_per_sample = fields[2] > 255 ? 2 : 1;
+  const std::uint64_t need = fields[0] * fields[1] * channels * bytes_per_sample;
+  return i <= n && n - i >= need;
+}
+
 }  // namespace
 
 bool decodeGrayImage(const std::uint8_t* bytes, std::size_t size, const std::string& name,
@@ -89,6 +113,8 @@ bool decodeGrayImage(const std::uint8_t* bytes, std::size_t size, const std::str
                     std::to_string(max_height) + " px (SIGNLOC_MAX_IMAGE_WIDTH/HEIGHT)");
   if (format == Format::kJpeg && !jpegComplete(bytes, size))
     return fail(error, name, "truncated or corrupt JPEG (no end-of-image marker)");
+  if (format == Format::kPnm && !pnmComplete(bytes, size))
+    return fail(error, name, "truncated PGM/PPM (pixel data shorter than the header says)");
   if (format == Format::kPng && !pngComplete(bytes, size))
     return fail(error, name, "truncated or corrupt PNG (chunks end before IEND)");
   stbi_uc* data = stbi_load_from_memory(bytes, len, &w, &h, &channels, 0);
