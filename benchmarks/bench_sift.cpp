@@ -18,6 +18,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <memory>
 #include <string>
 #include <vector>
@@ -46,6 +47,17 @@ struct Feature {
 
 double nowMs() {
   return static_cast<double>(signloc::platform::monotonicNowNs()) * 1e-6;
+}
+
+/// CPU time of this thread: on a shared machine it is what the code costs, while wall time also
+/// counts the time other processes held the core.
+std::int64_t threadCpuNs() noexcept {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+double cpuMs() {
+  return static_cast<double>(threadCpuNs()) * 1e-6;
 }
 
 double median(std::vector<double> v) {
@@ -179,7 +191,7 @@ GrayImage warp(const GrayImage& src, const Homography& h) {
 
 struct SignlocRunner {
   std::unique_ptr<signloc::PerfRegistry> perf =
-      std::make_unique<signloc::PerfRegistry>(&signloc::platform::monotonicNowNs);
+      std::make_unique<signloc::PerfRegistry>(&threadCpuNs);
   std::unique_ptr<signloc::SiftDetector> sift =
       std::make_unique<signloc::SiftDetector>(signloc::SiftParams{}, perf.get());
   std::unique_ptr<signloc::KeypointVector> kps = std::make_unique<signloc::KeypointVector>();
@@ -322,9 +334,10 @@ int main(int argc, char** argv) {
 
   std::printf("\n== speed: detect + describe, median of %d (signloc) / %d (OpenCV) runs ==\n",
               repeats, std::max(3, repeats / 4));
-  std::printf("%-18s %8s %10s %8s %10s %8s\n", "image", "sl_kp", "sl_ms", "cv_kp", "cv_ms",
-              "ratio");
-  std::vector<double> all_sl, all_ratio;
+  std::printf("(wall = elapsed time; cpu = this thread's CPU time, unaffected by other load)\n");
+  std::printf("%-18s %8s %10s %8s %8s %10s %8s %8s %8s\n", "image", "sl_kp", "sl_wall_ms", "sl_cpu",
+              "cv_kp", "cv_wall_ms", "cv_cpu", "ratio", "ratio_cpu");
+  std::vector<double> all_sl, all_sl_cpu, all_ratio, all_ratio_cpu;
   std::vector<GrayImage> vga_by_name;
   int loaded = 0;
   for (const char* name : speed_names) {
@@ -336,29 +349,34 @@ int main(int argc, char** argv) {
     }
     ++loaded;
     const GrayImage img = toVga(raw);
-    std::vector<double> t_sl;
+    std::vector<double> t_sl, c_sl;
     std::size_t n_sl = 0;
     for (int r = 0; r < repeats; ++r) {
-      const double t0 = nowMs();
+      const double t0 = nowMs(), c0 = cpuMs();
       n_sl = sl.run(img).size();
       t_sl.push_back(nowMs() - t0);
+      c_sl.push_back(cpuMs() - c0);
     }
     const double m_sl = median(t_sl);
     all_sl.push_back(m_sl);
+    all_sl_cpu.push_back(median(c_sl));
 #ifdef SIGNLOC_HAVE_OPENCV
-    std::vector<double> t_cv;
+    std::vector<double> t_cv, c_cv;
     std::size_t n_cv = 0;
     for (int r = 0; r < std::max(3, repeats / 4); ++r) {
-      const double t0 = nowMs();
+      const double t0 = nowMs(), c0 = cpuMs();
       n_cv = ocv.run(img).size();
       t_cv.push_back(nowMs() - t0);
+      c_cv.push_back(cpuMs() - c0);
     }
     const double m_cv = median(t_cv);
     all_ratio.push_back(m_cv / m_sl);
-    std::printf("%-18s %8zu %10.2f %8zu %10.2f %7.1fx\n", name, n_sl, m_sl, n_cv, m_cv,
-                m_cv / m_sl);
+    all_ratio_cpu.push_back(median(c_cv) / median(c_sl));
+    std::printf("%-18s %8zu %10.2f %8.2f %8zu %10.2f %8.2f %7.1fx %7.1fx\n", name, n_sl, m_sl,
+                median(c_sl), n_cv, m_cv, median(c_cv), m_cv / m_sl, median(c_cv) / median(c_sl));
 #else
-    std::printf("%-18s %8zu %10.2f %8s %10s %8s\n", name, n_sl, m_sl, "-", "-", "-");
+    std::printf("%-18s %8zu %10.2f %8.2f %8s %10s %8s %8s %8s\n", name, n_sl, m_sl, median(c_sl),
+                "-", "-", "-", "-", "-");
 #endif
     if (quick) break;
   }
@@ -366,15 +384,19 @@ int main(int argc, char** argv) {
     std::printf("no photos found in %s: apt-get install opencv-doc (scripts/setup)\n", dir.c_str());
     return 1;
   }
-  std::printf("signloc median over photos: %.2f ms (target <= 4 ms)\n", median(all_sl));
+  std::printf("signloc median over photos: %.2f ms wall, %.2f ms cpu (target <= 4 ms)\n",
+              median(all_sl), median(all_sl_cpu));
   {
     static char report[8192];
     sl.perf->writeReport(report, sizeof report);
-    std::printf("signloc stage counters over all speed runs (us):\n%s", report);
+    std::printf("signloc stage counters over all speed runs (thread CPU time, us):\n%s", report);
   }
   if (!all_ratio.empty())
-    std::printf("speed ratio OpenCV/signloc: median %.1fx, min %.1fx (target >= 15x)\n",
-                median(all_ratio), *std::min_element(all_ratio.begin(), all_ratio.end()));
+    std::printf(
+        "speed ratio OpenCV/signloc: wall median %.1fx (min %.1fx), cpu median %.1fx (min "
+        "%.1fx) (target >= 15x)\n",
+        median(all_ratio), *std::min_element(all_ratio.begin(), all_ratio.end()),
+        median(all_ratio_cpu), *std::min_element(all_ratio_cpu.begin(), all_ratio_cpu.end()));
 
   struct Transform {
     const char* name;

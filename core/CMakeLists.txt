@@ -19,3 +19,7 @@ configure_file(include/signloc/build_config.hpp.in
                ${CMAKE_CURRENT_BINARY_DIR}/include/signloc/build_config.hpp @ONLY)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/signloc/build_config.hpp
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/signloc)
+# The SIFT inner loops take square roots of sums of squares (never negative): without errno
+# handling and FP-trap semantics (nobody enables traps) they vectorise. Results are unchanged:
+# both flags only drop errno/trap side effects, no rounding or reassociation.
+set_source_files_properties(src/features/sift.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")

@@ -28,11 +28,10 @@ inline float fastAtan2(float y, float x) noexcept {
   const float mn = ax > ay ? ay : ax;
   const float a = mn / (mx + 1e-30f);
   const float s = a * a;
-  float r = ((-0.0464964749f * s + 0.15931422f) * s - 0.327622764f) * s * a + a;
-  if (ay > ax) r = 1.57079637f - r;
-  if (x < 0.0f) r = kPi - r;
-  if (y < 0.0f) r = -r;
-  return r;
+  const float r0 = ((-0.0464964749f * s + 0.15931422f) * s - 0.327622764f) * s * a + a;
+  const float r1 = ay > ax ? 1.57079637f - r0 : r0;
+  const float r2 = x < 0.0f ? kPi - r1 : r1;
+  return y < 0.0f ? -r2 : r2;
 }
 
 /// Index of i in [0, n) under reflect-101 borders (OpenCV's default: ... 2 1 | 0 1 2 ... ).
@@ -64,25 +63,62 @@ int makeKernel(float sigma, float radius_sigmas, float* k) noexcept {
   return r;
 }
 
-void rowScale(float* __restrict out, const float* __restrict in, float k, int n) noexcept {
+// On x86-64 the row kernels also get an AVX2 build chosen at load time (ifunc): twice the
+// lanes of the SSE2 baseline. Same operations per element, so the same results.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__ELF__)
+#define SIGNLOC_ROW_KERNEL __attribute__((target_clones("avx2", "default")))
+#else
+#define SIGNLOC_ROW_KERNEL
+#endif
+
+SIGNLOC_ROW_KERNEL void rowScale(float* __restrict out, const float* __restrict in, float k,
+                                 int n) noexcept {
   for (int x = 0; x < n; ++x) out[x] = k * in[x];
 }
 
-void rowAddPair(float* __restrict acc, const float* __restrict a, const float* __restrict b,
-                float k, int n) noexcept {
+SIGNLOC_ROW_KERNEL void rowAddPair(float* __restrict acc, const float* __restrict a,
+                                   const float* __restrict b, float k, int n) noexcept {
   for (int x = 0; x < n; ++x) acc[x] += k * (a[x] + b[x]);
 }
 
-void rowAddShifted(float* __restrict out, const float* __restrict acc, int t, float k,
-                   int n) noexcept {
+SIGNLOC_ROW_KERNEL void rowAddShifted(float* __restrict out, const float* __restrict acc, int t,
+                                      float k, int n) noexcept {
   const float* __restrict lo = acc - t;
   const float* __restrict hi = acc + t;
   for (int x = 0; x < n; ++x) out[x] += k * (lo[x] + hi[x]);
 }
 
-void rowDiff(float* __restrict out, const float* __restrict a, const float* __restrict b,
-             int n) noexcept {
+SIGNLOC_ROW_KERNEL void rowDiff(float* __restrict out, const float* __restrict a,
+                                const float* __restrict b, int n) noexcept {
   for (int x = 0; x < n; ++x) out[x] = a[x] - b[x];
+}
+
+/// m[x] = 1 where c[x] is beyond +-t and >= (<=) its 8 neighbours in up/c/dn rows. The
+/// pointers address x = 0 of the range; x-1 and x+1 must be readable. Branch-free so that it
+/// vectorises.
+SIGNLOC_ROW_KERNEL void candidateMask(std::uint8_t* __restrict m, const float* __restrict up,
+                                      const float* __restrict c, const float* __restrict dn,
+                                      float t, int n) noexcept {
+  for (int x = 0; x < n; ++x) {
+    const float v = c[x];
+    float mx = up[x - 1] > up[x] ? up[x - 1] : up[x];
+    mx = mx > up[x + 1] ? mx : up[x + 1];
+    mx = mx > c[x - 1] ? mx : c[x - 1];
+    mx = mx > c[x + 1] ? mx : c[x + 1];
+    mx = mx > dn[x - 1] ? mx : dn[x - 1];
+    mx = mx > dn[x] ? mx : dn[x];
+    mx = mx > dn[x + 1] ? mx : dn[x + 1];
+    float mn = up[x - 1] < up[x] ? up[x - 1] : up[x];
+    mn = mn < up[x + 1] ? mn : up[x + 1];
+    mn = mn < c[x - 1] ? mn : c[x - 1];
+    mn = mn < c[x + 1] ? mn : c[x + 1];
+    mn = mn < dn[x - 1] ? mn : dn[x - 1];
+    mn = mn < dn[x] ? mn : dn[x];
+    mn = mn < dn[x + 1] ? mn : dn[x + 1];
+    const bool is_max = (v > t) & (v >= mx);
+    const bool is_min = (v < -t) & (v <= mn);
+    m[x] = static_cast<std::uint8_t>(is_max | is_min);
+  }
 }
 
 /// Incremental blur from level i-1 to level i (Lowe; OpenCV's sig[]).
@@ -97,6 +133,7 @@ float incrementalSigma(const SiftParams& p, int i) noexcept {
 
 SiftDetector::SiftDetector(const SiftParams& params, PerfRegistry* perf) noexcept
     : params_(params) {
+  initDescriptorTables();
   if (perf != nullptr) {
     clock_ = perf->clock();
     perf_total_ = perf->add("sift.total", PerfKind::kElapsed);
@@ -210,8 +247,11 @@ int SiftDetector::orientations(const float* g, int width, int height, int px, in
                                float sigma_oct, float* angles_rad) const noexcept {
   constexpr int n = kOrientationBins;
   const float sigma_w = params_.orientation_sigma_factor * sigma_oct;
-  int radius = roundToInt(3.0f * sigma_w);
-  if (radius > kMaxKernelRadius) radius = kMaxKernelRadius;
+  // Every pixel of the window (sampling every second pixel of large windows was tried: 30 %
+  // faster, but orientations were measurably less stable under rotation).
+  const int step = 1;
+  int radius = roundToInt(3.0f * sigma_w / static_cast<float>(step)) * step;
+  if (radius > kMaxKernelRadius) radius = kMaxKernelRadius - kMaxKernelRadius % step;
   if (radius < 1) radius = 1;
   float e[kTableSize];
   const float inv2s2 = -1.0f / (2.0f * sigma_w * sigma_w);
@@ -222,27 +262,42 @@ int SiftDetector::orientations(const float* g, int width, int height, int px, in
   float* h = hist + 2;
   const std::ptrdiff_t w = width;
   const float bins_per_rad = static_cast<float>(n) / kTwoPi;
-  const int j0 = -radius > 1 - px ? -radius : 1 - px;
-  const int j1 = radius < width - 2 - px ? radius : width - 2 - px;
-  for (int i = -radius; i <= radius; ++i) {
+  int j0 = -radius;
+  while (px + j0 < 1) j0 += step;
+  int j1 = radius;
+  while (px + j1 > width - 2) j1 -= step;
+  if (j1 < j0) return 0;
+  const int count_j = (j1 - j0) / step + 1;
+  float gx[kTableSize];
+  float gy[kTableSize];
+  float wt[kTableSize];
+  float fb[kTableSize];
+  for (int m = 0; m < count_j; ++m) wt[m] = e[j0 + m * step + radius];
+  for (int i = -radius; i <= radius; i += step) {
     const int yy = py + i;
     if (yy <= 0 || yy >= height - 1) continue;
-    const float* row = g + yy * w + px;
+    const float* row = g + yy * w + px + j0;
     const float* up = row - w;
     const float* dn = row + w;
+    for (int m = 0; m < count_j; ++m) {
+      gx[m] = row[m * step + 1] - row[m * step - 1];
+      gy[m] = dn[m * step] - up[m * step];
+    }
+    // Magnitudes and bin positions: branch-free, vectorised.
     const float ei = e[i + radius];
-    for (int j = j0; j <= j1; ++j) {
-      const float gx = row[j + 1] - row[j - 1];
-      const float gy = dn[j] - up[j];
-      const float mag = std::sqrt(gx * gx + gy * gy);
-      // Linear vote into the two nearest bins (less quantisation noise than nearest-bin).
-      float fb = fastAtan2(gy, gx) * bins_per_rad;
-      if (fb < 0.0f) fb += static_cast<float>(n);
-      int b0 = static_cast<int>(fb);
-      const float frac = fb - static_cast<float>(b0);
+    for (int m = 0; m < count_j; ++m) {
+      const float mag = std::sqrt(gx[m] * gx[m] + gy[m] * gy[m]);
+      const float b = fastAtan2(gy[m], gx[m]) * bins_per_rad;
+      fb[m] = b < 0.0f ? b + static_cast<float>(n) : b;
+      gx[m] = ei * wt[m] * mag;
+    }
+    // Linear vote into the two nearest bins (less quantisation noise than nearest-bin).
+    for (int m = 0; m < count_j; ++m) {
+      int b0 = static_cast<int>(fb[m]);
+      const float frac = fb[m] - static_cast<float>(b0);
       if (b0 >= n) b0 -= n;
       const int b1 = b0 + 1 < n ? b0 + 1 : 0;
-      const float wm = ei * e[j + radius] * mag;
+      const float wm = gx[m];
       h[b0] += wm - wm * frac;
       h[b1] += wm * frac;
     }
@@ -278,69 +333,94 @@ int SiftDetector::orientations(const float* g, int width, int height, int px, in
   return count;
 }
 
+// The descriptor samples the Gaussian level on a grid in the keypoint's frame: kSamplesPerCell
+// samples per cell and axis over the (d + 1) x (d + 1) cells that reach the d x d histogram
+// cells under trilinear interpolation (Lowe's window), bilinearly interpolated from the level.
+// The level is blurred by sigma_oct and the spacing is 0.75 sigma_oct, so this loses nothing
+// visible against sampling every pixel, while the cost no longer grows with the keypoint's
+// scale (400 samples instead of 1 000 - 4 500). Gradients are taken in the rotated frame, so
+// orientations come out relative to the keypoint's already. Bins, fractions and the Gaussian
+// weight (sigma = d/2 cells) depend only on the grid position and are tabulated once.
+void SiftDetector::initDescriptorTables() noexcept {
+  constexpr int d = kDescCells;
+  constexpr int grid = kDescGrid;
+  for (int k = 0; k < grid; ++k) {
+    const float bin = -1.0f + (static_cast<float>(k) + 0.5f) / static_cast<float>(kSamplesPerCell);
+    const float f = std::floor(bin);
+    desc_bin_[static_cast<std::size_t>(k)] = static_cast<std::int8_t>(f);
+    desc_frac_[static_cast<std::size_t>(k)] = bin - f;
+    desc_pos_[static_cast<std::size_t>(k)] = bin - (static_cast<float>(d) * 0.5f - 0.5f);
+  }
+  for (int k = 0; k < grid; ++k)
+    for (int l = 0; l < grid; ++l) {
+      const float r = desc_pos_[static_cast<std::size_t>(k)];
+      const float c = desc_pos_[static_cast<std::size_t>(l)];
+      desc_weight_[static_cast<std::size_t>(k * grid + l)] =
+          std::exp(-(r * r + c * c) / (2.0f * (0.5f * d) * (0.5f * d)));
+    }
+}
+
 void SiftDetector::describe(const float* g, int width, int height, float x, float y,
                             float sigma_oct, Keypoint& kp) const noexcept {
   constexpr int d = kDescCells;
   constexpr int n = kDescBins;
+  constexpr int grid = kDescGrid;
+  constexpr int pg = grid + 2;  // patch with a one-sample border for central differences
   const float hist_width = params_.descriptor_magnification * sigma_oct;
-  int radius = roundToInt(hist_width * 1.41421356f * static_cast<float>(d + 1) * 0.5f);
-  if (radius > kMaxKernelRadius) radius = kMaxKernelRadius;
-  const int px = roundToInt(x);
-  const int py = roundToInt(y);
-  const float fx = x - static_cast<float>(px);
-  const float fy = y - static_cast<float>(py);
-  const float ori = kp.orientation_rad;
-  const float cos_t = std::cos(ori) / hist_width;
-  const float sin_t = std::sin(ori) / hist_width;
-  const float bins_per_rad = static_cast<float>(n) / kTwoPi;
-  // Gaussian weight, sigma = d/2 cells, separable in the unrotated offsets.
-  const float wscale = -1.0f / (hist_width * hist_width * static_cast<float>(d * d) * 0.5f);
-  float ex[kTableSize];
-  float ey[kTableSize];
-  for (int t = -radius; t <= radius; ++t) {
-    const float dx = static_cast<float>(t) - fx;
-    const float dy = static_cast<float>(t) - fy;
-    ex[t + radius] = std::exp(dx * dx * wscale);
-    ey[t + radius] = std::exp(dy * dy * wscale);
+  const float step = hist_width / static_cast<float>(kSamplesPerCell);
+  const float ct = std::cos(kp.orientation_rad) * step;
+  const float st = std::sin(kp.orientation_rad) * step;
+  // Patch sample (k, l), k, l in [-1, grid]: offset (l - c0, k - c0) samples in the keypoint
+  // frame, c0 = (grid - 1) / 2; image position = centre + R(theta) * offset.
+  const float c0 = 0.5f * static_cast<float>(grid - 1);
+  const float xmax = static_cast<float>(width - 1) - 1e-3f;
+  const float ymax = static_cast<float>(height - 1) - 1e-3f;
+  const std::ptrdiff_t w = width;
+  float patch[pg * pg];
+  for (int k = -1; k <= grid; ++k) {
+    const float rk = static_cast<float>(k) - c0;
+    float sx = x + (-1.0f - c0) * ct - rk * st;
+    float sy = y + (-1.0f - c0) * st + rk * ct;
+    float* prow = patch + (k + 1) * pg;
+    for (int l = 0; l < pg; ++l, sx += ct, sy += st) {
+      const float cx = sx < 0.0f ? 0.0f : (sx > xmax ? xmax : sx);
+      const float cy = sy < 0.0f ? 0.0f : (sy > ymax ? ymax : sy);
+      const int ix = static_cast<int>(cx);
+      const int iy = static_cast<int>(cy);
+      const float fx = cx - static_cast<float>(ix);
+      const float fy = cy - static_cast<float>(iy);
+      const float* p0 = g + iy * w + ix;
+      const float* p1 = p0 + w;
+      const float top = p0[0] + fx * (p0[1] - p0[0]);
+      const float bot = p1[0] + fx * (p1[1] - p1[0]);
+      prow[l] = top + fy * (bot - top);
+    }
   }
 
   float hist[(d + 2) * (d + 2) * (n + 2)] = {};
-  const std::ptrdiff_t w = width;
-  const int j0 = -radius > 1 - px ? -radius : 1 - px;
-  const int j1 = radius < width - 2 - px ? radius : width - 2 - px;
-  const float half = static_cast<float>(d) * 0.5f - 0.5f;
-  for (int i = -radius; i <= radius; ++i) {
-    const int yy = py + i;
-    if (yy <= 0 || yy >= height - 1) continue;
-    const float* row = g + yy * w + px;
-    const float* up = row - w;
-    const float* dn = row + w;
-    const float di = static_cast<float>(i) - fy;
-    const float ei = ey[i + radius];
-    for (int j = j0; j <= j1; ++j) {
-      const float dj = static_cast<float>(j) - fx;
-      const float rbin = (-dj * sin_t + di * cos_t) + half;
-      const float cbin = (dj * cos_t + di * sin_t) + half;
-      if (!(rbin > -1.0f && rbin < static_cast<float>(d) && cbin > -1.0f &&
-            cbin < static_cast<float>(d)))
-        continue;
-      const float gx = row[j + 1] - row[j - 1];
-      const float gy = dn[j] - up[j];
-      const float mag = std::sqrt(gx * gx + gy * gy) * ei * ex[j + radius];
-      float rel = fastAtan2(gy, gx) - ori;
-      if (rel < 0.0f) rel += kTwoPi;
-      if (rel < 0.0f) rel += kTwoPi;
-      if (rel >= kTwoPi) rel -= kTwoPi;
-      const float obin = rel * bins_per_rad;
-      const float rf = std::floor(rbin);
-      const float cf = std::floor(cbin);
+  const float bins_per_rad = static_cast<float>(n) / kTwoPi;
+  for (int k = 0; k < grid; ++k) {
+    const float* prow = patch + (k + 1) * pg + 1;
+    const int r0 = desc_bin_[static_cast<std::size_t>(k)];
+    const float fr = desc_frac_[static_cast<std::size_t>(k)];
+    const float* wrow = desc_weight_.data() + k * grid;
+    float mags[grid];
+    float obins[grid];
+    for (int l = 0; l < grid; ++l) {  // branch-free, vectorised
+      const float gc = prow[l + 1] - prow[l - 1];
+      const float gr = prow[l + pg] - prow[l - pg];
+      mags[l] = std::sqrt(gc * gc + gr * gr) * wrow[l];
+      const float rel = fastAtan2(gr, gc);
+      obins[l] = (rel < 0.0f ? rel + kTwoPi : rel) * bins_per_rad;
+    }
+    for (int l = 0; l < grid; ++l) {
+      const float mag = mags[l];
+      const float obin = obins[l];
       int o0 = static_cast<int>(obin);
-      const float fr = rbin - rf;
-      const float fc = cbin - cf;
       const float fo = obin - static_cast<float>(o0);
       if (o0 >= n) o0 -= n;
-      const int r0 = static_cast<int>(rf);
-      const int c0 = static_cast<int>(cf);
+      const int c0i = desc_bin_[static_cast<std::size_t>(l)];
+      const float fc = desc_frac_[static_cast<std::size_t>(l)];
       // Trilinear distribution into the padded (d+2) x (d+2) x (n+2) histogram.
       const float v_r1 = mag * fr;
       const float v_r0 = mag - v_r1;
@@ -356,7 +436,7 @@ void SiftDetector::describe(const float* g, int width, int height, float x, floa
       const float v_rco010 = v_rc01 - v_rco011;
       const float v_rco001 = v_rc00 * fo;
       const float v_rco000 = v_rc00 - v_rco001;
-      const int idx = ((r0 + 1) * (d + 2) + c0 + 1) * (n + 2) + o0;
+      const int idx = ((r0 + 1) * (d + 2) + c0i + 1) * (n + 2) + o0;
       hist[idx] += v_rco000;
       hist[idx + 1] += v_rco001;
       hist[idx + (n + 2)] += v_rco010;
@@ -386,9 +466,9 @@ void SiftDetector::describe(const float* g, int width, int height, float x, floa
   }
   const float scale = 512.0f / (std::sqrt(norm2) > 1e-7f ? std::sqrt(norm2) : 1e-7f);
   for (int k = 0; k < d * d * n; ++k) {
-    const float q = std::floor(desc[k] * scale + 0.5f);
+    const float q = desc[k] * scale + 0.5f;
     kp.descriptor[static_cast<std::size_t>(k)] =
-        static_cast<std::uint8_t>(q > 255.0f ? 255.0f : (q < 0.0f ? 0.0f : q));
+        static_cast<std::uint8_t>(q >= 255.0f ? 255 : static_cast<int>(q));
   }
 }
 
@@ -412,25 +492,45 @@ void SiftDetector::detectLayer(int octave, int layer, int width, int height, int
   const float edge_ratio = (p.edge_threshold + 1.0f) * (p.edge_threshold + 1.0f) / p.edge_threshold;
   const float octave_scale = std::ldexp(1.0f, octave);  // octave pixel -> input pixel
   const int b = p.border_px;
-  float* d_row = row_b_.data();
 
+  float* d_up = dog_rows_[0].data();
+  float* d_c = dog_rows_[1].data();
+  float* d_dn = dog_rows_[2].data();
+  std::uint8_t* mask = mask_.data();
+  rowDiff(d_c, g[2] + (b - 1) * w, g[1] + (b - 1) * w, width);
+  rowDiff(d_dn, g[2] + b * w, g[1] + b * w, width);
   for (int y = b; y < height - b; ++y) {
-    rowDiff(d_row, g[2] + y * w, g[1] + y * w, width);
+    // Rolling rows of D_layer: y-1, y, y+1 (one new row per step).
+    float* recycled = d_up;
+    d_up = d_c;
+    d_c = d_dn;
+    d_dn = recycled;
+    rowDiff(d_dn, g[2] + (y + 1) * w, g[1] + (y + 1) * w, width);
+    // Vectorised pre-filter: above threshold and extreme among the 8 same-layer neighbours.
+    candidateMask(mask + b, d_up + b, d_c + b, d_dn + b, prelim, width - 2 * b);
     for (int x = b; x < width - b; ++x) {
-      const float v = d_row[x];
-      bool is_ext = false;
-      if (v > prelim) {
-        is_ext = true;
-        for (int l = 0; l < 3 && is_ext; ++l)
+      if (mask[x] == 0) {
+        // Skip runs of non-candidates eight at a time (most of the image).
+        std::uint64_t word = 0;
+        while (x + 8 < width - b) {
+          std::memcpy(&word, mask + x + 1, sizeof word);
+          if (word != 0) break;
+          x += 8;
+        }
+        continue;
+      }
+      const float v = d_c[x];
+      bool is_ext = true;
+      if (v > 0.0f) {
+        for (int l = 0; l < 3 && is_ext; l += 2)
           for (int dy = -1; dy <= 1 && is_ext; ++dy)
             for (int dx = -1; dx <= 1; ++dx)
               if (dog(l, x + dx, y + dy) > v) {
                 is_ext = false;
                 break;
               }
-      } else if (v < -prelim) {
-        is_ext = true;
-        for (int l = 0; l < 3 && is_ext; ++l)
+      } else {
+        for (int l = 0; l < 3 && is_ext; l += 2)
           for (int dy = -1; dy <= 1 && is_ext; ++dy)
             for (int dx = -1; dx <= 1; ++dx)
               if (dog(l, x + dx, y + dy) < v) {

@@ -112,6 +112,9 @@ class SiftDetector {
   /// Largest blur kernel radius supported (pixels); sizes the row scratch.
   static constexpr int kMaxKernelRadius = 64;
   static constexpr int kOrientationBins = 36;
+  /// Descriptor sampling: this many samples per histogram cell and axis (see sift.cpp).
+  static constexpr int kSamplesPerCell = 4;
+  static constexpr int kDescGrid = (4 + 1) * kSamplesPerCell;
 
   /// `perf` (optional, may be null) gets counters "sift.total", "sift.pyramid" (blurs and
   /// downsampling), "sift.extrema" (search, refinement, thresholds), "sift.orientation" and
@@ -162,6 +165,7 @@ class SiftDetector {
   int orientations(const float* gauss, int width, int height, int x, int y, float sigma_oct,
                    float* angles_rad) const noexcept;
   std::int64_t now() const noexcept;
+  void initDescriptorTables() noexcept;
 
   SiftParams params_;
   SiftStats stats_;
@@ -173,11 +177,16 @@ class SiftDetector {
   PerfCounter* perf_orientation_ = nullptr;
   PerfCounter* perf_descriptor_ = nullptr;
   bool heap_built_ = false;  ///< overflow min-heap over `out` (by response) is valid
+  std::array<std::int8_t, kDescGrid> desc_bin_{};           ///< histogram cell of grid row/column k
+  std::array<float, kDescGrid> desc_frac_{};                ///< trilinear fraction toward cell + 1
+  std::array<float, kDescGrid> desc_pos_{};                 ///< position in cells from the centre
+  std::array<float, kDescGrid * kDescGrid> desc_weight_{};  ///< Gaussian weight, sigma d/2
 
   // Large buffers last and NOT value-initialised (pages stay untouched until used).
   std::array<std::uint32_t, limits::kMaxKeypoints> heap_;
   std::array<float, kRowScratch> row_a_;
-  std::array<float, kRowScratch> row_b_;
+  std::array<std::array<float, limits::kMaxImageWidth>, 3> dog_rows_;  ///< D rows y-1, y, y+1
+  std::array<std::uint8_t, limits::kMaxImageWidth> mask_;              ///< extremum candidates
   std::array<std::array<float, limits::kMaxImagePixels>, kLevels> levels_;
 };
 
