@@ -39,3 +39,5 @@ file(GLOB SIGNLOC_CONFIG_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/s
 add_library(signloc_platform_config STATIC ${SIGNLOC_CONFIG_SOURCES})
 add_library(signloc::platform_config ALIAS signloc_platform_config)
 target_link_libraries(signloc_platform_config PUBLIC signloc_platform PRIVATE signloc::yaml-cpp signloc_warnings)
+# Image files (platform/src/image/): stb_image, compiled in one translation unit.
+target_link_libraries(signloc_platform PRIVATE signloc::stb)

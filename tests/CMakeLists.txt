@@ -87,3 +87,8 @@ if(SIGNLOC_BUILD_FIRMWARE)
   set_tests_properties(signlocd_daemon PROPERTIES TIMEOUT 120
                        ENVIRONMENT "EMULATOR=${SIGNLOC_EMULATOR_STRING}")
 endif()
+
+# Image I/O tests encode PNG/JPEG files at test time with stb_image_write (signloc::stb).
+if(TARGET signloc_platform_tests)
+  target_link_libraries(signloc_platform_tests PRIVATE signloc::stb)
+endif()

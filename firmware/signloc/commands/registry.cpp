@@ -6,6 +6,7 @@ void registerAllCommands(CLI::App& app, ToolContext& ctx) {
   static constexpr RegisterCommandFn kCommands[] = {
       registerSelfcheckCommand,
       registerBenchCommand,
+      registerFeaturesCommand,
   };
   for (RegisterCommandFn add : kCommands) add(app, ctx);
 }
