@@ -8,3 +8,5 @@ target_include_directories(signloc_platform PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/i
 target_link_libraries(signloc_platform PUBLIC signloc_core PRIVATE signloc_warnings)
 find_package(Threads REQUIRED)
 target_link_libraries(signloc_platform PUBLIC Threads::Threads)
+# Recording format (MCAP chunks compressed with zstd or lz4; src/recording/) and YAML config files.
+target_link_libraries(signloc_platform PRIVATE signloc::zstd signloc::lz4 signloc::yaml-cpp)

@@ -1,0 +1,135 @@
+// signloc recordings: the channels and schemas of a robot log, on top of MCAP.
+//
+// See docs/recording.md. Channels (all timestamps are nanoseconds on the recorder's monotonic
+// clock; the simulator starts at 0):
+//   /camera/image          ros2msg sensor_msgs/msg/Image, "cdr" (mono8): Foxglove/ROS 2 show it
+//   /odometry/wheel_ticks  jsonschema signloc.WheelTicks {"stamp_ns","left_ticks","right_ticks"}
+//   /odometry/visual       jsonschema signloc.VisualOdometry  {"stamp_ns","v_mps","omega_radps"}
+//   /events/control_point  jsonschema signloc.ControlPoint    {"stamp_ns","name"}
+//   /groundtruth/pose      jsonschema signloc.GroundTruthPose
+//   {"stamp_ns","x_m","y_m","z_m","yaw_rad"}
+// The message's MCAP log_time equals its stamp_ns.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "signloc/image.hpp"
+#include "signloc/platform/mcap_reader.hpp"
+#include "signloc/platform/mcap_writer.hpp"
+
+namespace signloc::platform {
+
+inline constexpr const char* kTopicCameraImage = "/camera/image";
+inline constexpr const char* kTopicWheelTicks = "/odometry/wheel_ticks";
+inline constexpr const char* kTopicVisualOdometry = "/odometry/visual";
+inline constexpr const char* kTopicControlPoint = "/events/control_point";
+inline constexpr const char* kTopicGroundTruthPose = "/groundtruth/pose";
+
+/// An 8-bit gray camera frame. pixels holds height rows of `stride` bytes (stride >= width).
+struct GrayFrame {
+  std::uint64_t stamp_ns = 0;
+  int width = 0;
+  int height = 0;
+  int stride = 0;
+  std::string frame_id = "camera";
+  std::vector<std::uint8_t> pixels;
+  GrayView view() const { return GrayView(pixels.data(), width, height, stride); }
+};
+
+/// Cumulative encoder counts of the left and right wheels (forward = increasing).
+struct WheelTicks {
+  std::uint64_t stamp_ns = 0;
+  std::int64_t left_ticks = 0;
+  std::int64_t right_ticks = 0;
+};
+
+/// Visual odometry output: robot linear and angular velocity over the last interval.
+struct VisualOdometry {
+  std::uint64_t stamp_ns = 0;
+  double v_mps = 0.0;
+  double omega_radps = 0.0;
+};
+
+/// The operator's "I am over control point <name>" button.
+struct ControlPointEvent {
+  std::uint64_t stamp_ns = 0;
+  std::string name;
+};
+
+/// Ground-truth robot pose {R} in the map {M} (simulation only).
+struct GroundTruthPose {
+  std::uint64_t stamp_ns = 0;
+  double x_m = 0.0;
+  double y_m = 0.0;
+  double z_m = 0.0;
+  double yaw_rad = 0.0;
+};
+
+/// Writes a recording with all five channels declared up front.
+class RecordingWriter {
+ public:
+  McapResult open(const std::string& path, const McapWriterOptions& options = {});
+  McapResult write(const GrayFrame& frame);
+  /// Writes a frame straight from a view (no copy into a GrayFrame).
+  McapResult writeFrame(std::uint64_t stamp_ns, GrayView image,
+                        const std::string& frame_id = "camera");
+  McapResult write(const WheelTicks& ticks);
+  McapResult write(const VisualOdometry& vo);
+  McapResult write(const ControlPointEvent& event);
+  McapResult write(const GroundTruthPose& pose);
+  McapResult flush() { return mcap_.flushChunk(); }
+  McapResult close() { return mcap_.close(); }
+  const McapWriter& mcap() const { return mcap_; }
+
+ private:
+  McapResult writeJson(std::uint16_t channel, std::uint64_t stamp_ns, const std::string& json);
+  McapWriter mcap_;
+  std::uint16_t image_ = 0, ticks_ = 0, vo_ = 0, cp_ = 0, gt_ = 0;
+};
+
+/// One decoded message of a recording.
+struct RecordingEvent {
+  enum class Kind : std::uint8_t {
+    kFrame,
+    kWheelTicks,
+    kVisualOdometry,
+    kControlPoint,
+    kGroundTruth
+  };
+  Kind kind = Kind::kWheelTicks;
+  std::uint64_t stamp_ns = 0;
+  GrayFrame frame;  ///< kFrame
+  WheelTicks ticks;
+  VisualOdometry vo;
+  ControlPointEvent control_point;
+  GroundTruthPose ground_truth;
+};
+
+/// Reads a recording in time order. Damaged chunks and undecodable messages are skipped and
+/// described in issues(); messages on other topics are ignored (counted in ignored()).
+class RecordingReader {
+ public:
+  McapResult open(const std::string& path);
+  /// Next decoded event; false at the end.
+  bool next(RecordingEvent* event);
+  void rewind() { mcap_.rewind(); }
+  /// The MCAP reader's issues followed by message decoding problems.
+  std::vector<std::string> issues() const;
+  std::uint64_t ignored() const { return ignored_; }
+  const McapReader& mcap() const { return mcap_; }
+
+ private:
+  McapReader mcap_;
+  std::vector<std::string> decode_issues_;
+  std::uint64_t ignored_ = 0;
+};
+
+/// Encoders of the message payloads (exposed for tests and for other writers).
+std::vector<std::uint8_t> encodeImageCdr(std::uint64_t stamp_ns, GrayView image,
+                                         const std::string& frame_id);
+/// Decodes a sensor_msgs/msg/Image (CDR, little endian, mono8); false + *why on damage.
+bool decodeImageCdr(const std::uint8_t* data, std::size_t size, GrayFrame* frame, std::string* why);
+
+}  // namespace signloc::platform

@@ -1,0 +1,389 @@
+// MCAP writer/reader and the signloc recording channels: round trips, damaged and truncated
+// files, bad inputs.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+#include "signloc/platform/mcap_reader.hpp"
+#include "signloc/platform/mcap_writer.hpp"
+#include "signloc/platform/recording.hpp"
+
+namespace signloc::platform {
+namespace {
+
+std::string tempPath(const std::string& name) {
+  return ::testing::TempDir() + "signloc_mcap_" + std::to_string(::getpid()) + "_" + name;
+}
+
+std::vector<std::uint8_t> readFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::vector<std::uint8_t>(std::istreambuf_iterator<char>(in), {});
+}
+
+void writeFile(const std::string& path, const std::vector<std::uint8_t>& bytes) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out.write(reinterpret_cast<const char*>(bytes.data()),
+            static_cast<std::streamsize>(bytes.size()));
+}
+
+bool anyIssueContains(const std::vector<std::string>& issues, const std::string& a,
+                      const std::string& b = "") {
+  for (const std::string& s : issues)
+    if (s.find(a) != std::string::npos && s.find(b) != std::string::npos) return true;
+  return false;
+}
+
+std::string joined(const std::vector<std::string>& issues) {
+  std::string s;
+  for (const auto& i : issues) s += i + "\n";
+  return s;
+}
+
+TEST(Crc32, MatchesTheIeeeCheckValue) {
+  EXPECT_EQ(crc32("123456789", 9), 0xCBF43926u);
+  // Incremental == one shot.
+  EXPECT_EQ(crc32("6789", 4, crc32("12345", 5)), 0xCBF43926u);
+}
+
+class McapCompressionTest : public ::testing::TestWithParam<McapCompression> {};
+
+GrayFrame makeFrame(std::uint64_t t_ns, int w, int h, int stride, int seed) {
+  GrayFrame f;
+  f.stamp_ns = t_ns;
+  f.width = w;
+  f.height = h;
+  f.stride = stride;
+  f.pixels.assign(static_cast<std::size_t>(stride) * static_cast<std::size_t>(h), 0);
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u)
+      f.pixels[static_cast<std::size_t>(v) * stride + u] =
+          static_cast<std::uint8_t>((u * 7 + v * 13 + seed * 31) & 0xFF);
+  return f;
+}
+
+TEST_P(McapCompressionTest, RoundTripOfEveryChannelInTimeOrder) {
+  const std::string path = tempPath(std::string("roundtrip_") + mcapCompressionName(GetParam()));
+  McapWriterOptions opt;
+  opt.compression = GetParam();
+  opt.chunk_size_bytes = 200000;  // several chunks
+  RecordingWriter w;
+  ASSERT_TRUE(w.open(path, opt).ok());
+  std::vector<WheelTicks> ticks;
+  std::vector<VisualOdometry> vos;
+  for (int i = 0; i < 200; ++i) {
+    const std::uint64_t t = 1'000'000'000ull + static_cast<std::uint64_t>(i) * 20'000'000ull;
+    ticks.push_back(WheelTicks{t, -5 + 3 * i, 1'000'000'000'000LL + 7 * i});
+    ASSERT_TRUE(w.write(ticks.back()).ok());
+    if (i % 2 == 0) {
+      vos.push_back(VisualOdometry{t + 1, 0.1 * i, -0.0123456789012345 * i});
+      ASSERT_TRUE(w.write(vos.back()).ok());
+    }
+    if (i % 10 == 0) {
+      ASSERT_TRUE(w.write(GroundTruthPose{t + 2, 1.5 * i, -2.25, 0.0, 0.3}).ok());
+    }
+    if (i % 40 == 5) {
+      // A padded frame (stride > width) and a full VGA frame.
+      ASSERT_TRUE(w.write(makeFrame(t + 3, 640, 480, 640, i)).ok());
+      ASSERT_TRUE(w.write(makeFrame(t + 4, 33, 20, 40, i)).ok());
+    }
+  }
+  ASSERT_TRUE(w.write(ControlPointEvent{1'500'000'000ull, "G \"quoted\" \\ \n"}).ok());
+  ASSERT_TRUE(w.close().ok());
+  EXPECT_GT(w.mcap().chunkCount(), 2u);
+
+  RecordingReader r;
+  ASSERT_TRUE(r.open(path).ok());
+  EXPECT_TRUE(r.mcap().hasSummary());
+  RecordingEvent ev;
+  std::size_t n_ticks = 0, n_vo = 0, n_gt = 0, n_frames = 0, n_cp = 0;
+  std::uint64_t last = 0;
+  while (r.next(&ev)) {
+    EXPECT_GE(ev.stamp_ns, last);
+    last = ev.stamp_ns;
+    switch (ev.kind) {
+      case RecordingEvent::Kind::kWheelTicks:
+        ASSERT_LT(n_ticks, ticks.size());
+        EXPECT_EQ(ev.ticks.stamp_ns, ticks[n_ticks].stamp_ns);
+        EXPECT_EQ(ev.ticks.left_ticks, ticks[n_ticks].left_ticks);
+        EXPECT_EQ(ev.ticks.right_ticks, ticks[n_ticks].right_ticks);
+        ++n_ticks;
+        break;
+      case RecordingEvent::Kind::kVisualOdometry:
+        ASSERT_LT(n_vo, vos.size());
+        EXPECT_EQ(ev.vo.v_mps, vos[n_vo].v_mps);  // %.17g round-trips exactly
+        EXPECT_EQ(ev.vo.omega_radps, vos[n_vo].omega_radps);
+        ++n_vo;
+        break;
+      case RecordingEvent::Kind::kGroundTruth:
+        EXPECT_EQ(ev.ground_truth.y_m, -2.25);
+        EXPECT_EQ(ev.ground_truth.yaw_rad, 0.3);
+        ++n_gt;
+        break;
+      case RecordingEvent::Kind::kFrame: {
+        const int w_px = (n_frames % 2 == 0) ? 640 : 33;
+        ASSERT_EQ(ev.frame.width, w_px);
+        // Written packed: the reader's stride is the width.
+        EXPECT_EQ(ev.frame.stride, w_px);
+        const int seed = static_cast<int>(n_frames / 2) * 40 + 5;
+        const GrayFrame expect = makeFrame(0, w_px, ev.frame.height, w_px, seed);
+        EXPECT_EQ(ev.frame.pixels, expect.pixels);
+        ++n_frames;
+        break;
+      }
+      case RecordingEvent::Kind::kControlPoint:
+        EXPECT_EQ(ev.control_point.name, "G \"quoted\" \\ \n");
+        ++n_cp;
+        break;
+    }
+  }
+  EXPECT_EQ(n_ticks, 200u);
+  EXPECT_EQ(n_vo, 100u);
+  EXPECT_EQ(n_gt, 20u);
+  EXPECT_EQ(n_frames, 10u);
+  EXPECT_EQ(n_cp, 1u);
+  EXPECT_TRUE(r.issues().empty()) << joined(r.issues());
+  std::remove(path.c_str());
+}
+
+/// Writes three chunks of 50 tick messages each; returns the chunk start offsets.
+std::vector<std::uint64_t> writeThreeChunks(const std::string& path, McapCompression c,
+                                            bool close = true) {
+  McapWriterOptions opt;
+  opt.compression = c;
+  RecordingWriter w;
+  EXPECT_TRUE(w.open(path, opt).ok());
+  std::vector<std::uint64_t> offsets;
+  for (int chunk = 0; chunk < 3; ++chunk) {
+    offsets.push_back(w.mcap().bytesWritten());
+    for (int i = 0; i < 50; ++i) {
+      const int k = chunk * 50 + i;
+      EXPECT_TRUE(w.write(WheelTicks{static_cast<std::uint64_t>(k) * 1000, k, 2 * k}).ok());
+    }
+    EXPECT_TRUE(w.flush().ok());
+  }
+  if (close) {
+    EXPECT_TRUE(w.close().ok());
+  } else {
+    // Simulate kill -9: copy what is on disk while the writer is still open.
+    const std::vector<std::uint8_t> bytes = readFile(path);
+    writeFile(path + ".copy", bytes);
+  }
+  return offsets;
+}
+
+std::vector<std::int64_t> readTicks(RecordingReader& r) {
+  std::vector<std::int64_t> left;
+  RecordingEvent ev;
+  while (r.next(&ev))
+    if (ev.kind == RecordingEvent::Kind::kWheelTicks) left.push_back(ev.ticks.left_ticks);
+  return left;
+}
+
+std::vector<std::int64_t> range(int from, int to) {
+  std::vector<std::int64_t> v;
+  for (int i = from; i < to; ++i) v.push_back(i);
+  return v;
+}
+
+TEST_P(McapCompressionTest, CorruptChunkIsReportedWithFileAndOffsetAndSkipped) {
+  const std::string path = tempPath(std::string("corrupt_") + mcapCompressionName(GetParam()));
+  const std::vector<std::uint64_t> offsets = writeThreeChunks(path, GetParam());
+  std::vector<std::uint8_t> bytes = readFile(path);
+  const std::size_t flip = static_cast<std::size_t>(offsets[1] + 70);  // inside chunk 2's data
+  ASSERT_LT(flip, offsets[2]);
+  bytes[flip] ^= 0x5A;
+  writeFile(path, bytes);
+
+  RecordingReader r;
+  ASSERT_TRUE(r.open(path).ok());
+  std::vector<std::int64_t> expect = range(0, 50);
+  const std::vector<std::int64_t> tail = range(100, 150);
+  expect.insert(expect.end(), tail.begin(), tail.end());
+  EXPECT_EQ(readTicks(r), expect);
+  EXPECT_EQ(r.mcap().chunksSkipped(), 1u);
+  EXPECT_TRUE(anyIssueContains(r.issues(), path + ": chunk at offset " + std::to_string(offsets[1]),
+                               "skipped"))
+      << joined(r.issues());
+  std::remove(path.c_str());
+}
+
+TEST_P(McapCompressionTest, DamagedChunkHeaderIsSkippedAndLaterChunksFound) {
+  const std::string path = tempPath(std::string("header_") + mcapCompressionName(GetParam()));
+  const std::vector<std::uint64_t> offsets = writeThreeChunks(path, GetParam());
+  std::vector<std::uint8_t> bytes = readFile(path);
+  bytes[static_cast<std::size_t>(offsets[1]) + 8] = 0x7F;  // chunk 2 length: beyond the file
+  writeFile(path, bytes);
+  RecordingReader r;
+  ASSERT_TRUE(r.open(path).ok());
+  std::vector<std::int64_t> expect = range(0, 50);
+  const std::vector<std::int64_t> tail = range(100, 150);
+  expect.insert(expect.end(), tail.begin(), tail.end());
+  EXPECT_EQ(readTicks(r), expect);
+  EXPECT_TRUE(anyIssueContains(r.issues(), "offset " + std::to_string(offsets[1])))
+      << joined(r.issues());
+  std::remove(path.c_str());
+}
+
+TEST_P(McapCompressionTest, KilledWriterLeavesEveryFlushedChunkReadable) {
+  const std::string path = tempPath(std::string("killed_") + mcapCompressionName(GetParam()));
+  writeThreeChunks(path, GetParam(), /*close=*/false);
+  RecordingReader r;
+  ASSERT_TRUE(r.open(path + ".copy").ok());
+  EXPECT_FALSE(r.mcap().hasSummary());
+  EXPECT_EQ(readTicks(r), range(0, 150));
+  EXPECT_TRUE(anyIssueContains(r.issues(), path + ".copy", "not closed")) << joined(r.issues());
+  std::remove(path.c_str());
+  std::remove((path + ".copy").c_str());
+}
+
+TEST_P(McapCompressionTest, TruncatedFileYieldsItsReadablePart) {
+  const std::string path = tempPath(std::string("trunc_") + mcapCompressionName(GetParam()));
+  const std::vector<std::uint64_t> offsets = writeThreeChunks(path, GetParam());
+  std::vector<std::uint8_t> bytes = readFile(path);
+  bytes.resize(static_cast<std::size_t>(offsets[2]) + 40);  // cut inside chunk 3
+  writeFile(path, bytes);
+  RecordingReader r;
+  ASSERT_TRUE(r.open(path).ok());
+  EXPECT_EQ(readTicks(r), range(0, 100));
+  EXPECT_TRUE(anyIssueContains(r.issues(), path + ": offset " + std::to_string(offsets[2])))
+      << joined(r.issues());
+  std::remove(path.c_str());
+}
+
+INSTANTIATE_TEST_SUITE_P(AllCompressions, McapCompressionTest,
+                         ::testing::Values(McapCompression::kNone, McapCompression::kZstd,
+                                           McapCompression::kLz4),
+                         [](const ::testing::TestParamInfo<McapCompression>& p) {
+                           const char* n = mcapCompressionName(p.param);
+                           return std::string(*n ? n : "none");
+                         });
+
+TEST(McapWriter, DataSectionAndSummaryCrcsAreThoseOfTheFileBytes) {
+  const std::string path = tempPath("crc");
+  writeThreeChunks(path, McapCompression::kZstd);
+  const std::vector<std::uint8_t> b = readFile(path);
+  auto u64 = [&](std::size_t at) {
+    std::uint64_t v = 0;
+    for (int i = 0; i < 8; ++i) v |= static_cast<std::uint64_t>(b[at + i]) << (8 * i);
+    return v;
+  };
+  auto u32 = [&](std::size_t at) { return static_cast<std::uint32_t>(u64(at) & 0xFFFFFFFFu); };
+  ASSERT_GT(b.size(), 60u);
+  const std::size_t footer = b.size() - 8 - 29;
+  ASSERT_EQ(b[footer], 0x02);
+  const std::size_t summary_start = static_cast<std::size_t>(u64(footer + 9));
+  const std::size_t data_end = summary_start - 13;  // DataEnd: 1 + 8 + 4 bytes
+  ASSERT_EQ(b[data_end], 0x0F);
+  EXPECT_EQ(u32(data_end + 9), crc32(b.data(), data_end));
+  EXPECT_EQ(u32(footer + 25), crc32(b.data() + summary_start, footer + 25 - summary_start));
+  EXPECT_EQ(std::memcmp(b.data() + b.size() - 8, "\x89MCAP0\r\n", 8), 0);
+  std::remove(path.c_str());
+}
+
+TEST(McapReader, MessagesOfOverlappingChunksComeOutInTimeOrder) {
+  const std::string path = tempPath("overlap");
+  McapWriter w;
+  ASSERT_TRUE(w.open(path).ok());
+  std::uint16_t ch = 0;
+  ASSERT_TRUE(w.addChannel("/x", "raw", 0, {}, &ch).ok());
+  for (std::uint64_t t : {100, 300, 500}) ASSERT_TRUE(w.write(ch, t, &t, sizeof t).ok());
+  ASSERT_TRUE(w.flushChunk().ok());
+  for (std::uint64_t t : {50, 200, 400, 600}) ASSERT_TRUE(w.write(ch, t, &t, sizeof t).ok());
+  ASSERT_TRUE(w.close().ok());
+  McapReader r;
+  ASSERT_TRUE(r.open(path).ok());
+  McapMessage m;
+  std::vector<std::uint64_t> times;
+  while (r.next(&m)) times.push_back(m.log_time_ns);
+  EXPECT_EQ(times, (std::vector<std::uint64_t>{50, 100, 200, 300, 400, 500, 600}));
+  r.rewind();
+  ASSERT_TRUE(r.next(&m));
+  EXPECT_EQ(m.log_time_ns, 50u);
+  std::remove(path.c_str());
+}
+
+TEST(McapReader, MissingEmptyAndNonMcapFilesAreClearErrors) {
+  McapReader r;
+  const std::string missing = tempPath("does_not_exist.mcap");
+  McapResult res = r.open(missing);
+  EXPECT_FALSE(res.ok());
+  EXPECT_NE(res.error.find(missing), std::string::npos);
+  EXPECT_NE(res.error.find("cannot open"), std::string::npos);
+
+  const std::string empty = tempPath("empty.mcap");
+  writeFile(empty, {});
+  res = r.open(empty);
+  EXPECT_FALSE(res.ok());
+  EXPECT_NE(res.error.find(empty + ": file is empty"), std::string::npos) << res.error;
+
+  const std::string text = tempPath("text.mcap");
+  const std::string hello = "hello, this is not a recording\n";
+  writeFile(text, std::vector<std::uint8_t>(hello.begin(), hello.end()));
+  res = r.open(text);
+  EXPECT_FALSE(res.ok());
+  EXPECT_NE(res.error.find(text + ": not an MCAP file"), std::string::npos) << res.error;
+
+  // Just the magic: a recording killed right after it started. Opens, holds nothing.
+  const std::string magic = tempPath("magic.mcap");
+  writeFile(magic, {0x89, 'M', 'C', 'A', 'P', '0', '\r', '\n'});
+  res = r.open(magic);
+  EXPECT_TRUE(res.ok()) << res.error;
+  McapMessage m;
+  EXPECT_FALSE(r.next(&m));
+  EXPECT_TRUE(anyIssueContains(r.issues(), magic, "not closed"));
+  for (const auto& p : {empty, text, magic}) std::remove(p.c_str());
+}
+
+TEST(McapWriter, WriteErrorsNameTheFileAndStick) {
+  McapWriter w;
+  McapResult res = w.open("/nonexistent-dir/x.mcap");
+  EXPECT_FALSE(res.ok());
+  EXPECT_NE(res.error.find("/nonexistent-dir/x.mcap: cannot create"), std::string::npos);
+  if (::access("/dev/full", W_OK) == 0) {
+    McapWriter full;
+    res = full.open("/dev/full");  // every write fails with ENOSPC
+    EXPECT_FALSE(res.ok());
+    EXPECT_NE(res.error.find("/dev/full: write failed at offset 0"), std::string::npos)
+        << res.error;
+    std::uint16_t id = 0;
+    EXPECT_FALSE(full.addChannel("/x", "raw", 0, {}, &id).ok());  // sticky
+  }
+}
+
+TEST(RecordingReader, UndecodableMessagesAreReportedAndSkipped) {
+  const std::string path = tempPath("baddecode");
+  McapWriter w;
+  ASSERT_TRUE(w.open(path).ok());
+  std::uint16_t ticks = 0, image = 0;
+  ASSERT_TRUE(w.addChannel(kTopicWheelTicks, "json", 0, {}, &ticks).ok());
+  ASSERT_TRUE(w.addChannel(kTopicCameraImage, "cdr", 0, {}, &image).ok());
+  const std::string good = R"({"stamp_ns":1,"left_ticks":4,"right_ticks":5})";
+  const std::string bad_json = R"({"stamp_ns":2,"left_ticks":)";
+  const std::string missing = R"({"stamp_ns":3,"left_ticks":4})";
+  const std::string nan = R"({"stamp_ns":3,"left_ticks":4.5,"right_ticks":1})";
+  ASSERT_TRUE(w.write(ticks, 1, good.data(), good.size()).ok());
+  ASSERT_TRUE(w.write(ticks, 2, bad_json.data(), bad_json.size()).ok());
+  ASSERT_TRUE(w.write(ticks, 3, missing.data(), missing.size()).ok());
+  ASSERT_TRUE(w.write(ticks, 4, nan.data(), nan.size()).ok());
+  const std::uint8_t short_image[6] = {0, 1, 0, 0, 1, 2};
+  ASSERT_TRUE(w.write(image, 5, short_image, sizeof short_image).ok());
+  ASSERT_TRUE(w.close().ok());
+  RecordingReader r;
+  ASSERT_TRUE(r.open(path).ok());
+  EXPECT_EQ(readTicks(r), (std::vector<std::int64_t>{4}));
+  const std::vector<std::string> issues = r.issues();
+  EXPECT_EQ(issues.size(), 4u) << joined(issues);
+  EXPECT_TRUE(anyIssueContains(issues, "/odometry/wheel_ticks message at 3 ns",
+                               "missing field 'right_ticks'"));
+  EXPECT_TRUE(anyIssueContains(issues, "/camera/image message at 5 ns", "cut short"));
+  std::remove(path.c_str());
+}
+
+}  // namespace
+}  // namespace signloc::platform
