@@ -1,24 +1,45 @@
 # signloc::platform — Linux adapters (clocks, files, cameras, encoders, logs). May use the OS,
 # exceptions in third-party code it wraps, and the heap at initialisation; it hands core only
 # views and fixed buffers. Each device backend is optional and chosen at build or start time.
-# src/libcamera/ and src/config/ are separate libraries (below): the device library stays
-# linkable statically (tests/vm) without libcamera's or yaml-cpp's shared-only builds.
+#
+# Two libraries, so that device code stays linkable statically (the VM probe in tests/vm):
+#   signloc_platform_devices  clocks, V4L2, gpiod encoders, sensor threads (src/devices/ and the
+#                             device sources listed below): needs only libc, libgpiod, threads.
+#   signloc_platform          everything else (files: images, YAML parsers, recordings) and
+#                             links the devices PUBLIC. Most code links only this one.
+# src/libcamera/ and src/config/ are separate libraries (below).
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+
 file(GLOB_RECURSE SIGNLOC_PLATFORM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 list(FILTER SIGNLOC_PLATFORM_SOURCES EXCLUDE REGEX "/src/(libcamera|config)/")
-add_library(signloc_platform STATIC ${SIGNLOC_PLATFORM_SOURCES})
-add_library(signloc::platform ALIAS signloc_platform)
-target_include_directories(signloc_platform PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(signloc_platform PUBLIC signloc_core PRIVATE signloc_warnings)
-find_package(Threads REQUIRED)
-target_link_libraries(signloc_platform PUBLIC Threads::Threads)
+set(SIGNLOC_DEVICE_SOURCES ${SIGNLOC_PLATFORM_SOURCES})
+list(FILTER SIGNLOC_DEVICE_SOURCES INCLUDE REGEX
+     "/src/(devices/.*|clock|device_status|encoder_common|gpiod_encoder|null_camera|pixel_format|sensor_threads|v4l2_camera)\\.cpp$")
+list(REMOVE_ITEM SIGNLOC_PLATFORM_SOURCES ${SIGNLOC_DEVICE_SOURCES})
+
+add_library(signloc_platform_devices STATIC ${SIGNLOC_DEVICE_SOURCES})
+add_library(signloc::platform_devices ALIAS signloc_platform_devices)
+target_include_directories(signloc_platform_devices PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(signloc_platform_devices PUBLIC signloc_core Threads::Threads
+                      PRIVATE signloc_warnings)
 
 # Encoders: libgpiod 1.6 (v1 C API). Linked by name (-lgpiod), not by the .so path of the
 # imported target, so the static VM probe (tests/vm) picks libgpiod.a with -static.
-find_package(PkgConfig REQUIRED)
 pkg_check_modules(SIGNLOC_GPIOD REQUIRED libgpiod>=1.6)
-target_include_directories(signloc_platform SYSTEM PUBLIC ${SIGNLOC_GPIOD_INCLUDE_DIRS})
-target_link_directories(signloc_platform PUBLIC ${SIGNLOC_GPIOD_LIBRARY_DIRS})
-target_link_libraries(signloc_platform PUBLIC ${SIGNLOC_GPIOD_LIBRARIES})
+target_include_directories(signloc_platform_devices SYSTEM PUBLIC ${SIGNLOC_GPIOD_INCLUDE_DIRS})
+target_link_directories(signloc_platform_devices PUBLIC ${SIGNLOC_GPIOD_LIBRARY_DIRS})
+target_link_libraries(signloc_platform_devices PUBLIC ${SIGNLOC_GPIOD_LIBRARIES})
+
+add_library(signloc_platform STATIC ${SIGNLOC_PLATFORM_SOURCES})
+add_library(signloc::platform ALIAS signloc_platform)
+target_include_directories(signloc_platform PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(signloc_platform PUBLIC signloc_platform_devices signloc_core
+                      PRIVATE signloc_warnings)
+# Image files (platform/src/image/): stb_image, compiled in one translation unit.
+# Recording format (MCAP chunks compressed with zstd or lz4; src/recording/) and YAML files.
+target_link_libraries(signloc_platform PRIVATE signloc::stb signloc::zstd signloc::lz4
+                      signloc::yaml-cpp)
 
 # libcamera backend (Debian's 0.0.3, C++17 API): signloc::platform_libcamera, with
 # SIGNLOC_HAVE_LIBCAMERA=1 for its users. Its headers are included as system headers so that
@@ -39,5 +60,3 @@ file(GLOB SIGNLOC_CONFIG_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/s
 add_library(signloc_platform_config STATIC ${SIGNLOC_CONFIG_SOURCES})
 add_library(signloc::platform_config ALIAS signloc_platform_config)
 target_link_libraries(signloc_platform_config PUBLIC signloc_platform PRIVATE signloc::yaml-cpp signloc_warnings)
-# Image files (platform/src/image/): stb_image, compiled in one translation unit.
-target_link_libraries(signloc_platform PRIVATE signloc::stb)

@@ -92,3 +92,11 @@ endif()
 if(TARGET signloc_platform_tests)
   target_link_libraries(signloc_platform_tests PRIVATE signloc::stb)
 endif()
+
+# Simulation-backed tests (renderer, golden rendered frames through the detector):
+# tests/sim/**/*.cpp -> signloc_sim_tests, linked with signloc_sim.
+file(GLOB_RECURSE SIM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sim/*.cpp)
+if(SIM_TEST_SOURCES)
+  signloc_add_test_binary(signloc_sim_tests SOURCES ${SIM_TEST_SOURCES}
+                          LIBS signloc_sim signloc_platform signloc_core)
+endif()

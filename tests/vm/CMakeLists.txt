@@ -15,7 +15,7 @@ endif()
 
 file(GLOB SIGNLOC_VM_PROBE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(signloc_vm_probe ${SIGNLOC_VM_PROBE_SOURCES})
-target_link_libraries(signloc_vm_probe PRIVATE signloc_platform signloc_core signloc_warnings)
+target_link_libraries(signloc_vm_probe PRIVATE signloc_platform_devices signloc_core signloc_warnings)
 target_link_options(signloc_vm_probe PRIVATE -static)
 
 set(SIGNLOC_VM_ENV "SIGNLOC_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
