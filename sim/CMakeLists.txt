@@ -14,3 +14,7 @@ else()
   target_include_directories(signloc_sim INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
   target_link_libraries(signloc_sim INTERFACE signloc_platform signloc_core)
 endif()
+if(SIGNLOC_SIM_SOURCES)
+  # Image files (stb) and YAML are read here; core never sees them.
+  target_link_libraries(signloc_sim PRIVATE signloc::stb)
+endif()

@@ -67,3 +67,11 @@ add_test(NAME install_and_consume_package
                  "-DLINK_FLAGS=$<$<BOOL:${SIGNLOC_SANITIZE}>:-fsanitize=address,undefined>"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_consumer.cmake)
 set_tests_properties(install_and_consume_package PROPERTIES TIMEOUT 300 LABELS install)
+
+# Simulation-backed tests (renderer, golden rendered frames through the detector):
+# tests/sim/**/*.cpp -> signloc_sim_tests, linked with signloc_sim.
+file(GLOB_RECURSE SIM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sim/*.cpp)
+if(SIM_TEST_SOURCES)
+  signloc_add_test_binary(signloc_sim_tests SOURCES ${SIM_TEST_SOURCES}
+                          LIBS signloc_sim signloc_platform signloc_core)
+endif()

@@ -34,6 +34,13 @@ inline constexpr std::size_t kMaxDetectionsPerFrame = 8;
 /// Candidate "centre of E" keypoints examined per frame before giving up.
 inline constexpr std::size_t kMaxCandidatesPerFrame = 64;
 
+/// Side of the square region of interest in which the detector grows the E blob, pixels (caps the
+/// E's size in the image at about this many pixels; larger blobs touch the ROI edge and are
+/// rejected). The blob queue holds every ROI pixel, so it cannot overflow.
+inline constexpr int kMaxBlobRoiSide = 256;
+/// Side of the resampled verification patch (the paper's 64 x 64).
+inline constexpr int kPatchSide = 64;
+
 /// Named profiling counters in one registry, and samples kept per counter for percentiles.
 inline constexpr std::size_t kMaxPerfCounters = 64;
 inline constexpr std::size_t kPerfSamplesPerCounter = 1024;

@@ -1,0 +1,75 @@
+// Stage 1 of sign verification (paper §3.1): binarize around a candidate "centre of the E" at
+// th = alpha * g_L and grow the dark blob that contains the centre ("blob colouring").
+//
+// g_L is the gray level at the candidate centre p_c. The centre of the E's bounding box lies on
+// the E's middle arm, so g_L is the E's (dark) ink level and pixels with gray < alpha * g_L are
+// "ink". alpha > 1: with the spec's colours (ink 20, white 240) alpha = 2.5 keeps the threshold
+// well below the white level even when blur or a bright illumination offset lifts g_L. To make
+// g_L robust to a keypoint landing one pixel off the thin middle arm, g_L is the minimum of the
+// 3x3 pixels around round(p_c) (documented deviation from "the pixel at p_c"); the blob seed is
+// that darkest pixel. The threshold is clamped to [th_min, th_max] gray levels.
+//
+// The blob is grown 4-connected inside a square ROI centred on p_c, with a fixed-capacity queue
+// that can hold every ROI pixel (so it never overflows). Heap-free; the extractor is large
+// (~320 KiB): create it at initialisation, not on the stack.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "signloc/fixed_vector.hpp"
+#include "signloc/image.hpp"
+#include "signloc/limits.hpp"
+#include "signloc/status.hpp"
+
+namespace signloc {
+
+struct BlobConfig {
+  float alpha = 2.5f;           ///< th = alpha * g_L (see header comment)
+  float threshold_min = 24.0f;  ///< clamp of th, gray levels
+  float threshold_max = 200.0f;
+  int min_pixels = 12;  ///< smaller blobs are implausible (noise, a dark speck)
+};
+
+struct Blob {
+  int roi_u0 = 0, roi_v0 = 0, roi_w = 0, roi_h = 0;  ///< ROI in image pixels
+  int seed_u = 0, seed_v = 0;                        ///< darkest pixel of the 3x3 at p_c
+  float g_l = 0.0f;                                  ///< gray at the seed
+  float threshold = 0.0f;                            ///< th actually used
+  int pixel_count = 0;
+  bool touches_roi_edge = false;
+};
+
+class BlobExtractor {
+ public:
+  static constexpr int kMaxRoiSide = limits::kMaxBlobRoiSide;
+  struct Pixel {
+    std::int16_t u, v;  ///< image coordinates
+  };
+
+  /// Grows the blob around (centre_u, centre_v) inside the ROI of half-size roi_half_px
+  /// (clipped to the image and to kMaxRoiSide). Fails with kNotFound when the seed is not darker
+  /// than the threshold, or the blob is smaller than min_pixels or touches the ROI edge (the
+  /// blob is still filled in for debugging).
+  [[nodiscard]] Status extract(const GrayView& image, float centre_u, float centre_v,
+                               int roi_half_px, const BlobConfig& config, Blob& out) noexcept;
+
+  /// True when image pixel (u, v) belongs to the last blob.
+  bool contains(int u, int v) const noexcept {
+    const int x = u - roi_u0_, y = v - roi_v0_;
+    if (x < 0 || y < 0 || x >= roi_w_ || y >= roi_h_) return false;
+    return mask_[static_cast<std::size_t>(y) * kMaxRoiSide + x] == kInBlob;
+  }
+  /// Pixels of the last blob, in visiting order.
+  Span<const Pixel> pixels() const noexcept { return Span<const Pixel>(queue_.data(), count_); }
+
+ private:
+  static constexpr std::uint8_t kInBlob = 1;
+  static constexpr std::uint8_t kVisited = 2;
+  std::array<std::uint8_t, static_cast<std::size_t>(kMaxRoiSide) * kMaxRoiSide> mask_{};
+  std::array<Pixel, static_cast<std::size_t>(kMaxRoiSide) * kMaxRoiSide> queue_{};
+  std::size_t count_ = 0;
+  int roi_u0_ = 0, roi_v0_ = 0, roi_w_ = 0, roi_h_ = 0;
+};
+
+}  // namespace signloc

@@ -1,0 +1,45 @@
+// Stage 2: the four corners of the E from its blob (paper §3.1, Fig. 2).
+//
+// The paper: p1, p3 (right side) are the blob points farthest from p_c; p0, p2 the farthest
+// from p1 and p3. The E's corners are, in the sign frame, all at the same distance from the
+// bounding-box centre, so which corner is farthest from p_c depends on where the keypoint
+// landed; the labels must come from the E's shape instead. Implemented (same idea, robust):
+//   A = blob pixel farthest from p_c (a corner); B = blob pixel farthest from A (the opposite
+//   corner, as p2 is farthest from p1); C, D = the blob pixels farthest from the line AB on
+//   either side (the other diagonal, as p0 is farthest from p3). The quadrilateral A, C, B, D is
+//   then labelled by the E: the only side whose inward-offset middle is NOT ink is the open
+//   right side p1 -> p3; going clockwise in the image (v down) the corners are p0, p1, p3, p2.
+//   This holds for any in-plane rotation (tested) since the sign is never seen mirrored.
+// Each corner is a pixel centre of the blob and so lies up to ~0.5 px inside the true ink edge;
+// refineCorners() moves it to the sub-pixel corner (see there).
+// Implausible shapes (not convex, too small, no single open side) are rejected.
+#pragma once
+
+#include <array>
+
+#include <Eigen/Core>
+
+#include "signloc/detector/blob.hpp"
+#include "signloc/status.hpp"
+
+namespace signloc {
+
+/// p0 top-left, p1 top-right, p2 bottom-left, p3 bottom-right (sign.md), image pixels.
+using Quad = std::array<Eigen::Vector2f, 4>;
+
+struct CornerConfig {
+  float min_side_px = 4.0f;          ///< shorter sides are implausible
+  float max_open_side_ink = 0.35f;   ///< the open side's middle may be at most this much ink
+  float min_closed_side_ink = 0.6f;  ///< the three closed sides at least this much
+};
+
+[[nodiscard]] Status findCorners(const BlobExtractor& blob, const Eigen::Vector2f& centre,
+                                 const CornerConfig& config, Quad& out) noexcept;
+
+/// Sub-pixel refinement: each corner is moved to the intersection of the two ink edges meeting
+/// there, each edge located at the mid level between the ink (`ink_level`, e.g. g_L) and the paper
+/// along profiles perpendicular to the side near the corner. Corners whose refinement fails keep
+/// their pixel positions. Returns how many corners were refined.
+int refineCorners(const GrayView& image, float ink_level, Quad& quad) noexcept;
+
+}  // namespace signloc

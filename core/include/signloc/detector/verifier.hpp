@@ -1,0 +1,82 @@
+// Verification of one "centre of the E" candidate (paper §3.1 after the classifier): blob at
+// th = alpha * g_L -> corners p0..p3 (+ sub-pixel refinement) -> 64 x 64 bicubic resample ->
+// NCC against the template -> threshold -> P3P on p0, p1, p2 with the p3 check. Heap-free.
+// Perf counters: detector.blob, detector.corners, detector.resample, detector.ncc,
+// detector.pose (one sample per verified candidate).
+#pragma once
+
+#include <cstdint>
+
+#include <Eigen/Core>
+
+#include "signloc/detector/blob.hpp"
+#include "signloc/detector/corners.hpp"
+#include "signloc/detector/pose.hpp"
+#include "signloc/detector/sign_spec.hpp"
+#include "signloc/detector/verify.hpp"
+#include "signloc/image.hpp"
+#include "signloc/profiling.hpp"
+#include "signloc/status.hpp"
+
+namespace signloc {
+
+struct VerifierConfig {
+  BlobConfig blob;
+  CornerConfig corners;
+  /// NCC of the resampled patch against the template needed to accept a sign.
+  float ncc_threshold = 0.80f;
+  /// Implausible E heights (mean of |p0p2|, |p1p3|, pixels) are rejected before resampling.
+  float min_e_height_px = 5.0f;
+  bool refine_corners = true;
+  /// Run P3P on accepted signs (needs the geometry module; see poseSolverAvailable()).
+  bool solve_pose = true;
+};
+
+struct Detection {
+  Eigen::Vector2f centre = Eigen::Vector2f::Zero();  ///< the candidate point p_c'
+  Quad corners{};                                    ///< p0..p3, image pixels
+  float ncc = 0.0f;
+  float score = 0.0f;  ///< perceptron score of the candidate keypoint (0 if none)
+  float g_l = 0.0f;
+  float threshold = 0.0f;
+  int blob_pixels = 0;
+  PoseSolutions pose;  ///< all P3P solutions, best p3 reprojection first
+};
+
+class SignVerifier {
+ public:
+  SignVerifier() noexcept = default;
+  SignVerifier(const SignVerifier&) = delete;
+  SignVerifier& operator=(const SignVerifier&) = delete;
+
+  [[nodiscard]] Status configure(const SignSpec& spec, const DetectorCamera& camera,
+                                 const VerifierConfig& config, PerfRegistry* perf) noexcept;
+
+  /// kOk: a verified sign in `out`. kNotFound: not a sign (message = the stage that rejected
+  /// it; `out` filled as far as the stages went). Other codes: bad input.
+  [[nodiscard]] Status verify(const GrayView& image, float centre_u, float centre_v,
+                              int roi_half_px, Detection& out) noexcept;
+
+  const BlobExtractor& blob() const noexcept { return blob_; }
+  const Patch& lastPatch() const noexcept { return patch_; }
+  const Patch& templatePatch() const noexcept { return template_; }
+  const VerifierConfig& config() const noexcept { return config_; }
+  const SignSpec& spec() const noexcept { return spec_; }
+  const DetectorCamera& camera() const noexcept { return camera_; }
+
+ private:
+  SignSpec spec_;
+  DetectorCamera camera_;
+  VerifierConfig config_;
+  bool configured_ = false;
+  PerfCounter* perf_blob_ = nullptr;
+  PerfCounter* perf_corners_ = nullptr;
+  PerfCounter* perf_resample_ = nullptr;
+  PerfCounter* perf_ncc_ = nullptr;
+  PerfCounter* perf_pose_ = nullptr;
+  Patch template_{};
+  Patch patch_{};
+  BlobExtractor blob_;
+};
+
+}  // namespace signloc

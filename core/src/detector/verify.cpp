@@ -1,0 +1,113 @@
+#include "signloc/detector/verify.hpp"
+
+#include <cmath>
+
+namespace signloc {
+
+namespace {
+inline float keys(float x) noexcept {
+  constexpr float a = -0.5f;
+  x = std::fabs(x);
+  if (x < 1.0f) return ((a + 2.0f) * x - (a + 3.0f)) * x * x + 1.0f;
+  if (x < 2.0f) return ((a * x - 5.0f * a) * x + 8.0f * a) * x - 4.0f * a;
+  return 0.0f;
+}
+inline int clampi(int x, int lo, int hi) noexcept {
+  return x < lo ? lo : (x > hi ? hi : x);
+}
+inline float cross2(const Eigen::Vector2f& a, const Eigen::Vector2f& b) noexcept {
+  return a.x() * b.y() - a.y() * b.x();
+}
+}  // namespace
+
+float sampleBicubic(const GrayView& image, float u, float v) noexcept {
+  const float fu = std::floor(u), fv = std::floor(v);
+  const int iu = static_cast<int>(fu), iv = static_cast<int>(fv);
+  const float du = u - fu, dv = v - fv;
+  float wu[4], wv[4];
+  for (int k = 0; k < 4; ++k) {
+    wu[k] = keys(du - static_cast<float>(k - 1));
+    wv[k] = keys(dv - static_cast<float>(k - 1));
+  }
+  float acc = 0.0f;
+  for (int r = 0; r < 4; ++r) {
+    const std::uint8_t* row = image.row(clampi(iv + r - 1, 0, image.height - 1));
+    float racc = 0.0f;
+    for (int c = 0; c < 4; ++c)
+      racc += wu[c] * static_cast<float>(row[clampi(iu + c - 1, 0, image.width - 1)]);
+    acc += wv[r] * racc;
+  }
+  return acc;
+}
+
+void resampleQuad(const GrayView& image, const Quad& q, Patch& out) noexcept {
+  constexpr int n = kPatchSide;
+  constexpr float inv = 1.0f / static_cast<float>(n - 1);
+  // Vertical segments j: top_j -> bottom_j.
+  Eigen::Vector2f top[n], vdir[n];
+  for (int j = 0; j < n; ++j) {
+    const float f = static_cast<float>(j) * inv;
+    top[j] = q[0] + f * (q[1] - q[0]);
+    const Eigen::Vector2f bottom = q[2] + f * (q[3] - q[2]);
+    vdir[j] = bottom - top[j];
+  }
+  for (int i = 0; i < n; ++i) {
+    const float f = static_cast<float>(i) * inv;
+    const Eigen::Vector2f left = q[0] + f * (q[2] - q[0]);
+    const Eigen::Vector2f right = q[1] + f * (q[3] - q[1]);
+    const Eigen::Vector2f hdir = right - left;
+    for (int j = 0; j < n; ++j) {
+      // left + s * hdir = top_j + r * vdir_j  ->  s = cross(top_j - left, vdir_j) / cross(hdir,
+      // vdir_j)
+      const float den = cross2(hdir, vdir[j]);
+      Eigen::Vector2f p;
+      if (std::fabs(den) > 1e-9f) {
+        const float s = cross2(top[j] - left, vdir[j]) / den;
+        p = left + s * hdir;
+      } else {
+        p = left + static_cast<float>(j) * inv * hdir;  // degenerate quad: fall back
+      }
+      out[static_cast<std::size_t>(i) * n + j] = sampleBicubic(image, p.x(), p.y());
+    }
+  }
+}
+
+void renderTemplate(const SignSpec& spec, Patch& out) noexcept {
+  constexpr int n = kPatchSide;
+  constexpr int ss = 8;
+  const double w = spec.e_width_m, h = spec.e_height_m;
+  const double dx = w / (n - 1), dy = h / (n - 1);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      double acc = 0.0;
+      for (int a = 0; a < ss; ++a)
+        for (int b = 0; b < ss; ++b) {
+          const double x = -0.5 * w + dx * (j - 0.5 + (b + 0.5) / ss);
+          const double y = 0.5 * h - dy * (i - 0.5 + (a + 0.5) / ss);
+          acc += static_cast<double>(spec.insideE(x, y) ? grayOf(spec.black) : grayOf(spec.white));
+        }
+      out[static_cast<std::size_t>(i) * n + j] = static_cast<float>(acc / (ss * ss));
+    }
+}
+
+float normalizedCrossCorrelation(const Patch& a, const Patch& b) noexcept {
+  const std::size_t n = a.size();
+  double ma = 0.0, mb = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    ma += static_cast<double>(a[i]);
+    mb += static_cast<double>(b[i]);
+  }
+  ma /= static_cast<double>(n);
+  mb /= static_cast<double>(n);
+  double sab = 0.0, saa = 0.0, sbb = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double da = static_cast<double>(a[i]) - ma, db = static_cast<double>(b[i]) - mb;
+    sab += da * db;
+    saa += da * da;
+    sbb += db * db;
+  }
+  if (saa <= 1e-12 || sbb <= 1e-12) return 0.0f;
+  return static_cast<float>(sab / std::sqrt(saa * sbb));
+}
+
+}  // namespace signloc
