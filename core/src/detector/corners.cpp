@@ -131,30 +131,39 @@ struct Line {
 /// `n`; least-squares line through them.
 Line fitEdge(const GrayView& img, const Eigen::Vector2f& a, const Eigen::Vector2f& b,
              const Eigen::Vector2f& n, const float* fractions, int n_fractions,
-             float ink_level) noexcept {
+             float inward_px) noexcept {
   Eigen::Vector2f pts[32];
   int count = 0;
   constexpr float kStep = 0.25f;
-  constexpr int kSteps = 20;  // -1.5 .. +3.5 px
+  constexpr float kOutward = 3.5f;
+  const int steps = static_cast<int>((inward_px + kOutward) / kStep);
+  constexpr int kMaxSteps = 64;
   for (int k = 0; k < n_fractions && count < 32; ++k) {
     const Eigen::Vector2f q = a + fractions[k] * (b - a);
-    float g[kSteps + 1];
-    float paper = 0.0f;
-    for (int s = 0; s <= kSteps; ++s) {
-      const float off = -1.5f + kStep * static_cast<float>(s);
+    float g[kMaxSteps + 1];
+    float paper = 0.0f, ink = 255.0f;
+    const int ns = steps < kMaxSteps ? steps : kMaxSteps;
+    for (int s = 0; s <= ns; ++s) {
+      const float off = -inward_px + kStep * static_cast<float>(s);
       g[s] = bilinear(img, q.x() + off * n.x(), q.y() + off * n.y());
-      if (off >= 0.0f && g[s] > paper) paper = g[s];
+      if (g[s] > paper) paper = g[s];
+      if (g[s] < ink) ink = g[s];
     }
-    const float ink = ink_level < g[0] ? ink_level : g[0];
     if (paper - ink < 20.0f) continue;  // no contrast: no edge here
     const float level = 0.5f * (ink + paper);
-    for (int s = 0; s < kSteps; ++s) {
+    // The edge is the LAST dark -> bright crossing going outward (the first could be the inner
+    // side of a thin stroke when the profile starts in the gap between arms).
+    int found = -1;
+    float t_found = 0.0f;
+    for (int s = 0; s < ns; ++s) {
       if (g[s] < level && g[s + 1] >= level) {
-        const float t = (level - g[s]) / (g[s + 1] - g[s]);
-        const float off = -1.5f + kStep * (static_cast<float>(s) + t);
-        pts[count++] = q + off * n;
-        break;
+        found = s;
+        t_found = (level - g[s]) / (g[s + 1] - g[s]);
       }
+    }
+    if (found >= 0) {
+      const float off = -inward_px + kStep * (static_cast<float>(found) + t_found);
+      pts[count++] = q + off * n;
     }
   }
   Line line;
@@ -190,7 +199,7 @@ bool intersect(const Line& l0, const Line& l1, Eigen::Vector2f& out) noexcept {
 
 }  // namespace
 
-int refineCorners(const GrayView& image, float ink_level, Quad& quad) noexcept {
+int refineCorners(const GrayView& image, Quad& quad) noexcept {
   const Eigen::Vector2f centre = 0.25f * (quad[0] + quad[1] + quad[2] + quad[3]);
   auto outward = [&](const Eigen::Vector2f& a, const Eigen::Vector2f& b) {
     const Eigen::Vector2f d = (b - a).normalized();
@@ -201,20 +210,21 @@ int refineCorners(const GrayView& image, float ink_level, Quad& quad) noexcept {
   static constexpr float kFull[] = {0.1f, 0.2f, 0.3f, 0.4f, 0.5f, 0.6f, 0.7f, 0.8f, 0.9f};
   // Right side: only the arm ends (each 0.1875 of the E height) are ink edges.
   static constexpr float kRight[] = {0.04f, 0.09f, 0.14f, 0.86f, 0.91f, 0.96f};
-  const Line top = fitEdge(image, quad[0], quad[1], outward(quad[0], quad[1]), kFull, 9, ink_level);
-  const Line bottom =
-      fitEdge(image, quad[2], quad[3], outward(quad[2], quad[3]), kFull, 9, ink_level);
-  const Line left =
-      fitEdge(image, quad[0], quad[2], outward(quad[0], quad[2]), kFull, 9, ink_level);
-  const Line right =
-      fitEdge(image, quad[1], quad[3], outward(quad[1], quad[3]), kRight, 6, ink_level);
+  // Profiles start inside the ink by at most ~80 % of the stroke (0.19 of the E height).
+  const float e_height = 0.5f * ((quad[0] - quad[2]).norm() + (quad[1] - quad[3]).norm());
+  float inward = 0.15f * e_height + 1.0f;
+  if (inward > 6.0f) inward = 6.0f;
+  const Line top = fitEdge(image, quad[0], quad[1], outward(quad[0], quad[1]), kFull, 9, inward);
+  const Line bottom = fitEdge(image, quad[2], quad[3], outward(quad[2], quad[3]), kFull, 9, inward);
+  const Line left = fitEdge(image, quad[0], quad[2], outward(quad[0], quad[2]), kFull, 9, inward);
+  const Line right = fitEdge(image, quad[1], quad[3], outward(quad[1], quad[3]), kRight, 6, inward);
   const Line* pairs[4][2] = {{&top, &left}, {&top, &right}, {&bottom, &left}, {&bottom, &right}};
   int refined = 0;
   for (int i = 0; i < 4; ++i) {
     if (!pairs[i][0]->ok || !pairs[i][1]->ok) continue;
     Eigen::Vector2f c;
     if (!intersect(*pairs[i][0], *pairs[i][1], c)) continue;
-    if ((c - quad[i]).norm() > 2.0f) continue;  // implausible move: keep the pixel corner
+    if ((c - quad[i]).norm() > inward + 1.0f) continue;  // implausible move: keep the pixel corner
     quad[i] = c;
     ++refined;
   }

@@ -7,7 +7,10 @@
 // well below the white level even when blur or a bright illumination offset lifts g_L. To make
 // g_L robust to a keypoint landing one pixel off the thin middle arm, g_L is the minimum of the
 // 3x3 pixels around round(p_c) (documented deviation from "the pixel at p_c"); the blob seed is
-// that darkest pixel. The threshold is clamped to [th_min, th_max] gray levels.
+// that darkest pixel. The threshold is clamped to [threshold_min, threshold_max] gray levels:
+// when a dark exposure clips the ink to ~0, alpha * g_L would sit at the ink level itself and
+// blur would break the thin arms off the blob (measured on renders: floor 24 -> 94.5 %, floor
+// 80 -> 97.3 % of E >= 10 px verified at the true centre).
 //
 // The blob is grown 4-connected inside a square ROI centred on p_c, with a fixed-capacity queue
 // that can hold every ROI pixel (so it never overflows). Heap-free; the extractor is large
@@ -26,7 +29,7 @@ namespace signloc {
 
 struct BlobConfig {
   float alpha = 2.5f;           ///< th = alpha * g_L (see header comment)
-  float threshold_min = 24.0f;  ///< clamp of th, gray levels
+  float threshold_min = 80.0f;  ///< clamp of th, gray levels
   float threshold_max = 200.0f;
   int min_pixels = 12;  ///< smaller blobs are implausible (noise, a dark speck)
 };

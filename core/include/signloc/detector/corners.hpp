@@ -28,7 +28,7 @@ namespace signloc {
 using Quad = std::array<Eigen::Vector2f, 4>;
 
 struct CornerConfig {
-  float min_side_px = 4.0f;          ///< shorter sides are implausible
+  float min_side_px = 2.5f;          ///< shorter sides are implausible
   float max_open_side_ink = 0.35f;   ///< the open side's middle may be at most this much ink
   float min_closed_side_ink = 0.6f;  ///< the three closed sides at least this much
 };
@@ -36,10 +36,12 @@ struct CornerConfig {
 [[nodiscard]] Status findCorners(const BlobExtractor& blob, const Eigen::Vector2f& centre,
                                  const CornerConfig& config, Quad& out) noexcept;
 
-/// Sub-pixel refinement: each corner is moved to the intersection of the two ink edges meeting
-/// there, each edge located at the mid level between the ink (`ink_level`, e.g. g_L) and the paper
-/// along profiles perpendicular to the side near the corner. Corners whose refinement fails keep
-/// their pixel positions. Returns how many corners were refined.
-int refineCorners(const GrayView& image, float ink_level, Quad& quad) noexcept;
+/// Sub-pixel refinement, independent of the blob threshold: the four sides of the E (top edge,
+/// bottom edge, left edge, and the right side through the two arm ends) are each located as a
+/// line fitted to edge points, each the mid-level (between the profile's darkest and brightest
+/// samples) crossing on a profile perpendicular to the current side; corners are the
+/// intersections of adjacent lines. Corners whose refinement fails (no contrast, implausible
+/// move) keep their pixel positions. Returns how many corners were refined.
+int refineCorners(const GrayView& image, Quad& quad) noexcept;
 
 }  // namespace signloc
