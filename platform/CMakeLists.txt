@@ -10,3 +10,5 @@ find_package(Threads REQUIRED)
 target_link_libraries(signloc_platform PUBLIC Threads::Threads)
 # YAML files (sign spec, calibration) are parsed here, never in core.
 target_link_libraries(signloc_platform PRIVATE signloc::yaml-cpp)
+# Image files (platform/src/image/): stb_image, compiled in one translation unit.
+target_link_libraries(signloc_platform PRIVATE signloc::stb)

@@ -75,3 +75,8 @@ if(SIM_TEST_SOURCES)
   signloc_add_test_binary(signloc_sim_tests SOURCES ${SIM_TEST_SOURCES}
                           LIBS signloc_sim signloc_platform signloc_core)
 endif()
+
+# Image I/O tests encode PNG/JPEG files at test time with stb_image_write (signloc::stb).
+if(TARGET signloc_platform_tests)
+  target_link_libraries(signloc_platform_tests PRIVATE signloc::stb)
+endif()
