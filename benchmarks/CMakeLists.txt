@@ -6,7 +6,6 @@ foreach(src IN LISTS SIGNLOC_BENCH_SOURCES)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE signloc_platform signloc_core benchmark::benchmark signloc_warnings)
 endforeach()
-<<<<<<< HEAD
 # Detector evaluation renders its own held-out scenes: needs the simulator.
 foreach(name IN ITEMS bench_detector)
   if(TARGET ${name})
@@ -21,7 +20,8 @@ if(TARGET bench_sift AND SIGNLOC_WITH_OPENCV_BENCH AND NOT CMAKE_CROSSCOMPILING)
     target_link_libraries(bench_sift PRIVATE ${OpenCV_LIBS})
     target_compile_definitions(bench_sift PRIVATE SIGNLOC_HAVE_OPENCV=1)
     message(STATUS "bench_sift: comparing against OpenCV ${OpenCV_VERSION}")
-=======
+  endif()
+endif()
 
 # bench_p3p: the seeded P3P problem sets are shared with the tests (tests/support/p3p_problems.hpp);
 # optionally compares against OpenCV's cv::solveP3P (benchmark-only dependency, never core).
@@ -34,6 +34,6 @@ if(TARGET bench_p3p)
       target_link_libraries(bench_p3p PRIVATE ${OpenCV_LIBS})
       target_compile_definitions(bench_p3p PRIVATE SIGNLOC_HAVE_OPENCV=1)
     endif()
->>>>>>> geometry
+    endif()
   endif()
 endif()
