@@ -17,4 +17,6 @@ endif()
 if(SIGNLOC_SIM_SOURCES)
   # Scenario files are YAML.
   target_link_libraries(signloc_sim PRIVATE signloc::yaml-cpp)
+  # Image files (stb) and YAML are read here; core never sees them.
+  target_link_libraries(signloc_sim PRIVATE signloc::stb)
 endif()
