@@ -190,10 +190,14 @@ GrayImage warp(const GrayImage& src, const Homography& h) {
 // ---- detectors ----------------------------------------------------------------------------
 
 struct SignlocRunner {
-  std::unique_ptr<signloc::PerfRegistry> perf =
-      std::make_unique<signloc::PerfRegistry>(&threadCpuNs);
-  std::unique_ptr<signloc::SiftDetector> sift =
-      std::make_unique<signloc::SiftDetector>(signloc::SiftParams{}, perf.get());
+  /// Stage counters (monotonic clock) only when asked: timing each keypoint's stages costs
+  /// clock reads, so the speed figures come from an unprofiled detector.
+  explicit SignlocRunner(bool profiled = false)
+      : perf(std::make_unique<signloc::PerfRegistry>(&signloc::platform::monotonicNowNs)),
+        sift(std::make_unique<signloc::SiftDetector>(signloc::SiftParams{},
+                                                     profiled ? perf.get() : nullptr)) {}
+  std::unique_ptr<signloc::PerfRegistry> perf;
+  std::unique_ptr<signloc::SiftDetector> sift;
   std::unique_ptr<signloc::KeypointVector> kps = std::make_unique<signloc::KeypointVector>();
   std::vector<Feature> run(const GrayImage& img) {
     if (!sift->detect(img.view(), *kps).isOk()) {
@@ -331,6 +335,7 @@ int main(int argc, char** argv) {
       "OpenCV: not built in (configure with SIGNLOC_WITH_OPENCV_BENCH=ON and libopencv-dev)\n");
 #endif
   SignlocRunner sl;
+  SignlocRunner profiled(true);
 
   std::printf("\n== speed: detect + describe, median of %d (signloc) / %d (OpenCV) runs ==\n",
               repeats, std::max(3, repeats / 4));
@@ -357,6 +362,7 @@ int main(int argc, char** argv) {
       t_sl.push_back(nowMs() - t0);
       c_sl.push_back(cpuMs() - c0);
     }
+    for (int r = 0; r < repeats; ++r) profiled.run(img);
     const double m_sl = median(t_sl);
     all_sl.push_back(m_sl);
     all_sl_cpu.push_back(median(c_sl));
@@ -388,8 +394,8 @@ int main(int argc, char** argv) {
               median(all_sl), median(all_sl_cpu));
   {
     static char report[8192];
-    sl.perf->writeReport(report, sizeof report);
-    std::printf("signloc stage counters over all speed runs (thread CPU time, us):\n%s", report);
+    profiled.perf->writeReport(report, sizeof report);
+    std::printf("signloc stages (separate profiled runs, wall clock, us per frame):\n%s", report);
   }
   if (!all_ratio.empty())
     std::printf(

@@ -1,9 +1,10 @@
 // DoG keypoints and SIFT descriptors; see signloc/features/sift.hpp for the contract.
 //
-// Images are float, 0..255 (the uint8 input converted once); thresholds given on the [0, 1]
-// scale are multiplied by 255. Hot loops are plain row loops over restrict pointers so the
-// compiler vectorises them; every element is computed by the same operations in the same order
-// whatever the vector width, which keeps the result identical across targets.
+// Gaussian levels are 8.8 fixed point (intensity x 256, see SiftDetector::Pixel); all arithmetic
+// is float; thresholds given on the [0, 1] scale are multiplied by 255 x 256. Hot loops are plain
+// row loops over restrict pointers so the compiler vectorises them; every element is computed by
+// the same operations in the same order whatever the vector width, which keeps the result identical
+// across targets.
 #include "signloc/features/sift.hpp"
 
 #include <cmath>
@@ -76,9 +77,20 @@ SIGNLOC_ROW_KERNEL void rowScale(float* __restrict out, const float* __restrict 
   for (int x = 0; x < n; ++x) out[x] = k * in[x];
 }
 
-SIGNLOC_ROW_KERNEL void rowAddPair(float* __restrict acc, const float* __restrict a,
-                                   const float* __restrict b, float k, int n) noexcept {
-  for (int x = 0; x < n; ++x) acc[x] += k * (a[x] + b[x]);
+SIGNLOC_ROW_KERNEL void rowLoad(float* __restrict out, const std::uint16_t* __restrict in, float k,
+                                int n) noexcept {
+  for (int x = 0; x < n; ++x) out[x] = k * static_cast<float>(in[x]);
+}
+
+/// Rounds non-negative values to 8.8 fixed point (round half up; inputs never exceed 65280).
+SIGNLOC_ROW_KERNEL void rowStore(std::uint16_t* __restrict out, const float* __restrict in,
+                                 int n) noexcept {
+  for (int x = 0; x < n; ++x) out[x] = static_cast<std::uint16_t>(static_cast<int>(in[x] + 0.5f));
+}
+
+SIGNLOC_ROW_KERNEL void rowAddPair(float* __restrict acc, const std::uint16_t* __restrict a,
+                                   const std::uint16_t* __restrict b, float k, int n) noexcept {
+  for (int x = 0; x < n; ++x) acc[x] += k * (static_cast<float>(a[x]) + static_cast<float>(b[x]));
 }
 
 SIGNLOC_ROW_KERNEL void rowAddShifted(float* __restrict out, const float* __restrict acc, int t,
@@ -88,9 +100,9 @@ SIGNLOC_ROW_KERNEL void rowAddShifted(float* __restrict out, const float* __rest
   for (int x = 0; x < n; ++x) out[x] += k * (lo[x] + hi[x]);
 }
 
-SIGNLOC_ROW_KERNEL void rowDiff(float* __restrict out, const float* __restrict a,
-                                const float* __restrict b, int n) noexcept {
-  for (int x = 0; x < n; ++x) out[x] = a[x] - b[x];
+SIGNLOC_ROW_KERNEL void rowDiff(float* __restrict out, const std::uint16_t* __restrict a,
+                                const std::uint16_t* __restrict b, int n) noexcept {
+  for (int x = 0; x < n; ++x) out[x] = static_cast<float>(a[x]) - static_cast<float>(b[x]);
 }
 
 /// m[x] = 1 where c[x] is beyond +-t and >= (<=) its 8 neighbours in up/c/dn rows. The
@@ -178,13 +190,13 @@ Status SiftDetector::checkParams(const SiftParams& p) noexcept {
 // Separable blur, both passes fused per output row: the vertical pass accumulates 2r+1 source
 // rows into a padded row buffer (L1-resident), the horizontal pass reads that buffer. No
 // full-size temporary image. Borders: reflect-101.
-void SiftDetector::blur(const float* src, float* dst, int width, int height, float sigma) noexcept {
+void SiftDetector::blur(const Pixel* src, Pixel* dst, int width, int height, float sigma) noexcept {
   float k[kMaxKernelRadius + 1];
   const int r = makeKernel(sigma, params_.kernel_radius_sigmas, k);
   float* acc = row_a_.data() + kMaxKernelRadius;
   const std::ptrdiff_t w = width;
   for (int y = 0; y < height; ++y) {
-    rowScale(acc, src + y * w, k[0], width);
+    rowLoad(acc, src + y * w, k[0], width);
     for (int t = 1; t <= r; ++t) {
       rowAddPair(acc, src + reflect101(y - t, height) * w, src + reflect101(y + t, height) * w,
                  k[t], width);
@@ -193,9 +205,10 @@ void SiftDetector::blur(const float* src, float* dst, int width, int height, flo
       acc[-t] = acc[reflect101(-t, width)];
       acc[width - 1 + t] = acc[reflect101(width - 1 + t, width)];
     }
-    float* out = dst + y * w;
+    float* out = row_b_.data();
     rowScale(out, acc, k[0], width);
     for (int t = 1; t <= r; ++t) rowAddShifted(out, acc, t, k[t], width);
+    rowStore(dst + y * w, out, width);
   }
 }
 
@@ -243,7 +256,7 @@ void SiftDetector::addKeypoint(const Keypoint& kp, IVector<Keypoint>& out) noexc
   siftDown(0, out);
 }
 
-int SiftDetector::orientations(const float* g, int width, int height, int px, int py,
+int SiftDetector::orientations(const Pixel* g, int width, int height, int px, int py,
                                float sigma_oct, float* angles_rad) const noexcept {
   constexpr int n = kOrientationBins;
   const float sigma_w = params_.orientation_sigma_factor * sigma_oct;
@@ -276,12 +289,12 @@ int SiftDetector::orientations(const float* g, int width, int height, int px, in
   for (int i = -radius; i <= radius; i += step) {
     const int yy = py + i;
     if (yy <= 0 || yy >= height - 1) continue;
-    const float* row = g + yy * w + px + j0;
-    const float* up = row - w;
-    const float* dn = row + w;
+    const Pixel* row = g + yy * w + px + j0;
+    const Pixel* up = row - w;
+    const Pixel* dn = row + w;
     for (int m = 0; m < count_j; ++m) {
-      gx[m] = row[m * step + 1] - row[m * step - 1];
-      gy[m] = dn[m * step] - up[m * step];
+      gx[m] = static_cast<float>(row[m * step + 1]) - static_cast<float>(row[m * step - 1]);
+      gy[m] = static_cast<float>(dn[m * step]) - static_cast<float>(up[m * step]);
     }
     // Magnitudes and bin positions: branch-free, vectorised.
     const float ei = e[i + radius];
@@ -360,7 +373,7 @@ void SiftDetector::initDescriptorTables() noexcept {
     }
 }
 
-void SiftDetector::describe(const float* g, int width, int height, float x, float y,
+void SiftDetector::describe(const Pixel* g, int width, int height, float x, float y,
                             float sigma_oct, Keypoint& kp) const noexcept {
   constexpr int d = kDescCells;
   constexpr int n = kDescBins;
@@ -389,10 +402,11 @@ void SiftDetector::describe(const float* g, int width, int height, float x, floa
       const int iy = static_cast<int>(cy);
       const float fx = cx - static_cast<float>(ix);
       const float fy = cy - static_cast<float>(iy);
-      const float* p0 = g + iy * w + ix;
-      const float* p1 = p0 + w;
-      const float top = p0[0] + fx * (p0[1] - p0[0]);
-      const float bot = p1[0] + fx * (p1[1] - p1[0]);
+      const Pixel* p0 = g + iy * w + ix;
+      const Pixel* p1 = p0 + w;
+      const float a00 = p0[0], a01 = p0[1], a10 = p1[0], a11 = p1[1];
+      const float top = a00 + fx * (a01 - a00);
+      const float bot = a10 + fx * (a11 - a10);
       prow[l] = top + fy * (bot - top);
     }
   }
@@ -479,15 +493,16 @@ void SiftDetector::detectLayer(int octave, int layer, int width, int height, int
   std::int64_t t_desc = 0;
   const SiftParams& p = params_;
   const int s = p.intervals;
-  const float* g[4];
+  const Pixel* g[4];
   for (int l = 0; l < 4; ++l) g[l] = level((base_slot + layer - 1 + l) & (kLevels - 1));
   const std::ptrdiff_t w = width;
   // D_{layer-1+l}(x, y) for l = 0, 1, 2.
   const auto dog = [&g, w](int l, int x, int y) {
     const std::ptrdiff_t o = y * w + x;
-    return g[l + 1][o] - g[l][o];
+    return static_cast<float>(g[l + 1][o]) - static_cast<float>(g[l][o]);
   };
-  const float contrast = p.contrast_threshold / static_cast<float>(s) * 255.0f;
+  // Thresholds in level units (intensity x 255 x kPixelScale).
+  const float contrast = p.contrast_threshold / static_cast<float>(s) * 255.0f * kPixelScale;
   const float prelim = 0.5f * contrast;
   const float edge_ratio = (p.edge_threshold + 1.0f) * (p.edge_threshold + 1.0f) / p.edge_threshold;
   const float octave_scale = std::ldexp(1.0f, octave);  // octave pixel -> input pixel
@@ -614,14 +629,14 @@ void SiftDetector::detectLayer(int octave, int layer, int width, int height, int
       kp.u = xo * octave_scale;
       kp.v = yo * octave_scale;
       kp.scale = sigma_oct * octave_scale;
-      kp.response = std::fabs(contr) / 255.0f;
+      kp.response = std::fabs(contr) / (255.0f * kPixelScale);
       kp.octave = static_cast<std::int16_t>(octave);
       kp.layer = static_cast<std::int16_t>(layer);
       // Gaussian level nearest the refined scale: layer-1, layer or layer+1 (all in the ring).
       int gl = roundToInt(off[2]);
       if (gl < -1) gl = -1;
       if (gl > 1) gl = 1;
-      const float* gauss = g[1 + gl];
+      const Pixel* gauss = g[1 + gl];
       int cx = roundToInt(xo);
       int cy = roundToInt(yo);
       if (cx < 1) cx = 1;
@@ -670,22 +685,22 @@ Status SiftDetector::detect(const GrayView& image, IVector<Keypoint>& out) noexc
   int width = image.width;
   int height = image.height;
   int first_octave = 0;
-  float* in = level(0);
+  Pixel* in = level(0);
   if (p.upsample) {
     first_octave = -1;
     const int w2 = 2 * width;
     for (int y = 0; y < height; ++y) {
       const std::uint8_t* r0 = image.row(y);
       const std::uint8_t* r1 = image.row(y + 1 < height ? y + 1 : y);
-      float* o0 = in + static_cast<std::ptrdiff_t>(2 * y) * w2;
-      float* o1 = o0 + w2;
-      for (int x = 0; x < width; ++x) {
+      Pixel* o0 = in + static_cast<std::ptrdiff_t>(2 * y) * w2;
+      Pixel* o1 = o0 + w2;
+      for (int x = 0; x < width; ++x) {  // exact in 8.8 fixed point
         const int x1 = x + 1 < width ? x + 1 : x;
-        const float a = r0[x], bb = r0[x1], c = r1[x], dd = r1[x1];
-        o0[2 * x] = a;
-        o0[2 * x + 1] = 0.5f * (a + bb);
-        o1[2 * x] = 0.5f * (a + c);
-        o1[2 * x + 1] = 0.25f * ((a + bb) + (c + dd));
+        const int a = r0[x], bb = r0[x1], c = r1[x], dd = r1[x1];
+        o0[2 * x] = static_cast<Pixel>(a << 8);
+        o0[2 * x + 1] = static_cast<Pixel>((a + bb) << 7);
+        o1[2 * x] = static_cast<Pixel>((a + c) << 7);
+        o1[2 * x + 1] = static_cast<Pixel>((a + bb + c + dd) << 6);
       }
     }
     width = w2;
@@ -693,8 +708,8 @@ Status SiftDetector::detect(const GrayView& image, IVector<Keypoint>& out) noexc
   } else {
     for (int y = 0; y < height; ++y) {
       const std::uint8_t* r = image.row(y);
-      float* o = in + static_cast<std::ptrdiff_t>(y) * width;
-      for (int x = 0; x < width; ++x) o[x] = static_cast<float>(r[x]);
+      Pixel* o = in + static_cast<std::ptrdiff_t>(y) * width;
+      for (int x = 0; x < width; ++x) o[x] = static_cast<Pixel>(r[x] << 8);
     }
   }
   const float prior = p.upsample ? 2.0f * p.assumed_blur : p.assumed_blur;
@@ -728,13 +743,13 @@ Status SiftDetector::detect(const GrayView& image, IVector<Keypoint>& out) noexc
     if (o + 1 < n_oct) {
       t0 = now();
       // Next base: G_s (blur 2 sigma0) taken every second pixel into the free slot of G_{s-1}.
-      const float* src = level(slot(s));
-      float* dst = level(slot(s - 1));
+      const Pixel* src = level(slot(s));
+      Pixel* dst = level(slot(s - 1));
       const int nw = width / 2;
       const int nh = height / 2;
       for (int y = 0; y < nh; ++y) {
-        const float* r = src + static_cast<std::ptrdiff_t>(2 * y) * width;
-        float* d = dst + static_cast<std::ptrdiff_t>(y) * nw;
+        const Pixel* r = src + static_cast<std::ptrdiff_t>(2 * y) * width;
+        Pixel* d = dst + static_cast<std::ptrdiff_t>(y) * nw;
         for (int x = 0; x < nw; ++x) d[x] = r[2 * x];
       }
       base_slot = slot(s - 1);

@@ -6,6 +6,8 @@
 // signloc/features/sift.hpp) followed by the 128 descriptor integers (0..255), 20 per line.
 // Without -o nothing is written; a summary goes to stdout. --repeat N runs the detector N times
 // on the same image (whole-process timing) and writes the last result.
+#include <malloc.h>
+
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -47,6 +49,9 @@ int runFeatures(ToolContext& ctx, const std::string& image_path, const std::stri
     std::fprintf(stderr, "signloc features: %s\n", error.c_str());
     return kExitBadInput;
   }
+  // Give the decoder's freed scratch back to the OS before the detector's buffers are touched,
+  // so the peak resident size is the detector's, not the sum of both (glibc).
+  malloc_trim(0);
   // Fixed-size state, created once (pyramid ring ~4.9 MB, keypoints ~0.65 MB).
   auto sift = std::make_unique<SiftDetector>(SiftParams{}, ctx.perf);
   auto keypoints = std::make_unique<KeypointVector>();

@@ -142,17 +142,30 @@ bool loadGrayImage(const std::string& path, GrayImage& out, std::string& error, 
   out = GrayImage{};
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (f == nullptr) return fail(error, path, std::string("cannot open: ") + std::strerror(errno));
+  // One read of the exact size (no growth copies: keeps the tool's peak memory low).
   std::vector<std::uint8_t> bytes;
-  std::uint8_t chunk[65536];
   bool too_big = false;
-  for (;;) {
-    const std::size_t got = std::fread(chunk, 1, sizeof chunk, f);
-    if (got > 0) bytes.insert(bytes.end(), chunk, chunk + got);
-    if (bytes.size() > kMaxImageFileBytes) {
+  long size = -1;
+  if (std::fseek(f, 0, SEEK_END) == 0) size = std::ftell(f);
+  if (size >= 0 && std::fseek(f, 0, SEEK_SET) == 0) {
+    if (static_cast<unsigned long>(size) > kMaxImageFileBytes) {
       too_big = true;
-      break;
+    } else {
+      bytes.resize(static_cast<std::size_t>(size));
+      const std::size_t got = bytes.empty() ? 0 : std::fread(bytes.data(), 1, bytes.size(), f);
+      bytes.resize(got);
     }
-    if (got < sizeof chunk) break;
+  } else {  // not seekable (a pipe): read in chunks
+    std::uint8_t chunk[65536];
+    for (;;) {
+      const std::size_t got = std::fread(chunk, 1, sizeof chunk, f);
+      if (got > 0) bytes.insert(bytes.end(), chunk, chunk + got);
+      if (bytes.size() > kMaxImageFileBytes) {
+        too_big = true;
+        break;
+      }
+      if (got < sizeof chunk) break;
+    }
   }
   const bool read_error = std::ferror(f) != 0;
   const int saved_errno = errno;

@@ -15,9 +15,9 @@
 //   renormalise, quantise to uint8 as 512 * value, saturated).
 // The next octave's base is G_s of this octave taken every second pixel (no extra blur).
 //
-// Memory: the object holds four float images of limits::kMaxImageWidth x kMaxImageHeight (a
-// ring of Gaussian levels; DoG values are formed on the fly) plus row scratch, ~4.9 MB at
-// 640x480. Create it once with std::make_unique. detect() never allocates.
+// Memory: the object holds four 16-bit images of limits::kMaxImageWidth x kMaxImageHeight (a
+// ring of Gaussian levels in 8.8 fixed point; DoG values are formed on the fly) plus row
+// scratch, ~2.5 MB at 640x480. Create it once with std::make_unique. detect() never allocates.
 //
 // Determinism: the same float operations in the same order on every target (no FMA contraction,
 // own atan2 polynomial), so x86-64, aarch64 and armhf give the same keypoints.
@@ -113,7 +113,7 @@ class SiftDetector {
   static constexpr int kMaxKernelRadius = 64;
   static constexpr int kOrientationBins = 36;
   /// Descriptor sampling: this many samples per histogram cell and axis (see sift.cpp).
-  static constexpr int kSamplesPerCell = 4;
+  static constexpr int kSamplesPerCell = 3;
   static constexpr int kDescGrid = (4 + 1) * kSamplesPerCell;
 
   /// `perf` (optional, may be null) gets counters "sift.total", "sift.pyramid" (blurs and
@@ -149,20 +149,25 @@ class SiftDetector {
 
  private:
   static constexpr int kLevels = 4;  ///< ring of Gaussian levels G_{i-1} .. G_{i+2}
+  /// Gaussian levels are stored as 8.8 fixed point (intensity x 256, rounded; 0 .. 65280):
+  /// half the memory of float at 1/256 grey-level resolution, far below any threshold. All
+  /// arithmetic is in float.
+  using Pixel = std::uint16_t;
+  static constexpr float kPixelScale = 256.0f;
   static constexpr std::size_t kRowScratch =
       static_cast<std::size_t>(2 * limits::kMaxImageWidth) + 2 * kMaxKernelRadius + 16;
 
-  float* level(int slot) noexcept { return levels_[static_cast<std::size_t>(slot)].data(); }
-  void blur(const float* src, float* dst, int width, int height, float sigma) noexcept;
+  Pixel* level(int slot) noexcept { return levels_[static_cast<std::size_t>(slot)].data(); }
+  void blur(const Pixel* src, Pixel* dst, int width, int height, float sigma) noexcept;
   void detectLayer(int octave, int layer, int width, int height, int base_slot,
                    IVector<Keypoint>& out) noexcept;
   void addKeypoint(const Keypoint& kp, IVector<Keypoint>& out) noexcept;
   bool wouldKeep(float response, const IVector<Keypoint>& out) const noexcept;
   static std::size_t budget(const IVector<Keypoint>& out) noexcept;
   void siftDown(std::size_t i, const IVector<Keypoint>& out) noexcept;
-  void describe(const float* gauss, int width, int height, float x, float y, float sigma_oct,
+  void describe(const Pixel* gauss, int width, int height, float x, float y, float sigma_oct,
                 Keypoint& kp) const noexcept;
-  int orientations(const float* gauss, int width, int height, int x, int y, float sigma_oct,
+  int orientations(const Pixel* gauss, int width, int height, int x, int y, float sigma_oct,
                    float* angles_rad) const noexcept;
   std::int64_t now() const noexcept;
   void initDescriptorTables() noexcept;
@@ -185,9 +190,10 @@ class SiftDetector {
   // Large buffers last and NOT value-initialised (pages stay untouched until used).
   std::array<std::uint32_t, limits::kMaxKeypoints> heap_;
   std::array<float, kRowScratch> row_a_;
+  std::array<float, kRowScratch> row_b_;
   std::array<std::array<float, limits::kMaxImageWidth>, 3> dog_rows_;  ///< D rows y-1, y, y+1
   std::array<std::uint8_t, limits::kMaxImageWidth> mask_;              ///< extremum candidates
-  std::array<std::array<float, limits::kMaxImagePixels>, kLevels> levels_;
+  std::array<std::array<Pixel, limits::kMaxImagePixels>, kLevels> levels_;
 };
 
 }  // namespace signloc
