@@ -5,6 +5,7 @@
 
 #include <cstdio>
 #include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -54,10 +55,14 @@ std::vector<std::uint8_t> encodePng(const std::vector<std::uint8_t>& px, int w, 
   return out;
 }
 
-std::vector<std::uint8_t> encodeJpeg(const std::vector<std::uint8_t>& px, int w, int h, int comp) {
-  std::vector<std::uint8_t> out;
-  EXPECT_NE(stbi_write_jpg_to_func(appendToVector, &out, w, h, comp, px.data(), 95), 0);
-  return out;
+/// A JPEG of rgbTestPattern(64, 48) at quality 95, committed (stb_image_write's JPEG encoder
+/// trips UBSan, so it is not run at test time).
+std::vector<std::uint8_t> patternJpeg() {
+  std::ifstream f(SIGNLOC_TEST_DATA_DIR "/features/pattern_64x48.jpg", std::ios::binary);
+  std::vector<std::uint8_t> b((std::istreambuf_iterator<char>(f)),
+                              std::istreambuf_iterator<char>());
+  EXPECT_GT(b.size(), 500u) << "missing fixture tests/data/features/pattern_64x48.jpg";
+  return b;
 }
 
 std::vector<std::uint8_t> pgm(int w, int h, std::uint8_t value) {
@@ -135,7 +140,7 @@ TEST(ImageIo, LoadsJpeg) {
   const std::vector<std::uint8_t> rgb = rgbTestPattern(w, h);
   GrayImage img;
   std::string err;
-  ASSERT_TRUE(loadGrayImage(writeBytes("ok.jpg", encodeJpeg(rgb, w, h, 3)), img, err)) << err;
+  ASSERT_TRUE(loadGrayImage(writeBytes("ok.jpg", patternJpeg()), img, err)) << err;
   ASSERT_EQ(img.width, w);
   ASSERT_EQ(img.height, h);
   double max_err = 0.0;
@@ -182,7 +187,7 @@ TEST(ImageIo, TruncatedFiles) {
   expectError(
       writeBytes("cut.png", std::vector<std::uint8_t>(png.begin(), png.begin() + png.size() / 2)),
       "truncated");
-  const std::vector<std::uint8_t> jpg = encodeJpeg(rgbTestPattern(64, 48), 64, 48, 3);
+  const std::vector<std::uint8_t> jpg = patternJpeg();
   expectError(
       writeBytes("cut.jpg", std::vector<std::uint8_t>(jpg.begin(), jpg.begin() + jpg.size() / 2)),
       "truncated");
