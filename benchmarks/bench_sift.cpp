@@ -419,9 +419,11 @@ int main(int argc, char** argv) {
               quick ? "aero1" : "aero1, board, graf1");
   std::printf("%-20s %8s %8s %8s %8s %8s %8s\n", "transform", "sl_rep", "cv_rep", "d_rep", "sl_ms",
               "cv_ms", "d_ms");
+#ifdef SIGNLOC_HAVE_OPENCV
   int worst_rep_ok = 1, worst_ms_ok = 1;
   double sum_drep = 0, sum_dms = 0;
   int n_t = 0;
+#endif
   for (const Transform& t : transforms) {
     double rep_sl = 0, ms_sl = 0, rep_cv = 0, ms_cv = 0;
     int n = 0;
