@@ -342,7 +342,10 @@ int main(int argc, char** argv) {
   std::printf("(wall = elapsed time; cpu = this thread's CPU time, unaffected by other load)\n");
   std::printf("%-18s %8s %10s %8s %8s %10s %8s %8s %8s\n", "image", "sl_kp", "sl_wall_ms", "sl_cpu",
               "cv_kp", "cv_wall_ms", "cv_cpu", "ratio", "ratio_cpu");
-  std::vector<double> all_sl, all_sl_cpu, all_ratio, all_ratio_cpu;
+  std::vector<double> all_sl, all_sl_cpu, all_sl_min, all_ratio, all_ratio_cpu, all_ratio_min;
+  const auto minOf = [](const std::vector<double>& v) {
+    return *std::min_element(v.begin(), v.end());
+  };
   std::vector<GrayImage> vga_by_name;
   int loaded = 0;
   for (const char* name : speed_names) {
@@ -366,6 +369,7 @@ int main(int argc, char** argv) {
     const double m_sl = median(t_sl);
     all_sl.push_back(m_sl);
     all_sl_cpu.push_back(median(c_sl));
+    all_sl_min.push_back(minOf(c_sl));
 #ifdef SIGNLOC_HAVE_OPENCV
     std::vector<double> t_cv, c_cv;
     std::size_t n_cv = 0;
@@ -378,6 +382,7 @@ int main(int argc, char** argv) {
     const double m_cv = median(t_cv);
     all_ratio.push_back(m_cv / m_sl);
     all_ratio_cpu.push_back(median(c_cv) / median(c_sl));
+    all_ratio_min.push_back(minOf(c_cv) / minOf(c_sl));
     std::printf("%-18s %8zu %10.2f %8.2f %8zu %10.2f %8.2f %7.1fx %7.1fx\n", name, n_sl, m_sl,
                 median(c_sl), n_cv, m_cv, median(c_cv), m_cv / m_sl, median(c_cv) / median(c_sl));
 #else
@@ -392,6 +397,8 @@ int main(int argc, char** argv) {
   }
   std::printf("signloc median over photos: %.2f ms wall, %.2f ms cpu (target <= 4 ms)\n",
               median(all_sl), median(all_sl_cpu));
+  std::printf("signloc fastest run (cpu), median over photos: %.2f ms (least disturbed by load)\n",
+              median(all_sl_min));
   {
     static char report[8192];
     profiled.perf->writeReport(report, sizeof report);
@@ -403,6 +410,9 @@ int main(int argc, char** argv) {
         "%.1fx) (target >= 15x)\n",
         median(all_ratio), *std::min_element(all_ratio.begin(), all_ratio.end()),
         median(all_ratio_cpu), *std::min_element(all_ratio_cpu.begin(), all_ratio_cpu.end()));
+  if (!all_ratio_min.empty())
+    std::printf("speed ratio of the fastest runs (cpu): median %.1fx, min %.1fx\n",
+                median(all_ratio_min), minOf(all_ratio_min));
 
   struct Transform {
     const char* name;
