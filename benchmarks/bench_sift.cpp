@@ -190,10 +190,14 @@ GrayImage warp(const GrayImage& src, const Homography& h) {
 // ---- detectors ----------------------------------------------------------------------------
 
 struct SignlocRunner {
-  std::unique_ptr<signloc::PerfRegistry> perf =
-      std::make_unique<signloc::PerfRegistry>(&threadCpuNs);
-  std::unique_ptr<signloc::SiftDetector> sift =
-      std::make_unique<signloc::SiftDetector>(signloc::SiftParams{}, perf.get());
+  /// Stage counters (monotonic clock) only when asked: timing each keypoint's stages costs
+  /// clock reads, so the speed figures come from an unprofiled detector.
+  explicit SignlocRunner(bool profiled = false)
+      : perf(std::make_unique<signloc::PerfRegistry>(&signloc::platform::monotonicNowNs)),
+        sift(std::make_unique<signloc::SiftDetector>(signloc::SiftParams{},
+                                                     profiled ? perf.get() : nullptr)) {}
+  std::unique_ptr<signloc::PerfRegistry> perf;
+  std::unique_ptr<signloc::SiftDetector> sift;
   std::unique_ptr<signloc::KeypointVector> kps = std::make_unique<signloc::KeypointVector>();
   std::vector<Feature> run(const GrayImage& img) {
     if (!sift->detect(img.view(), *kps).isOk()) {
@@ -331,13 +335,17 @@ int main(int argc, char** argv) {
       "OpenCV: not built in (configure with SIGNLOC_WITH_OPENCV_BENCH=ON and libopencv-dev)\n");
 #endif
   SignlocRunner sl;
+  SignlocRunner profiled(true);
 
   std::printf("\n== speed: detect + describe, median of %d (signloc) / %d (OpenCV) runs ==\n",
               repeats, std::max(3, repeats / 4));
   std::printf("(wall = elapsed time; cpu = this thread's CPU time, unaffected by other load)\n");
   std::printf("%-18s %8s %10s %8s %8s %10s %8s %8s %8s\n", "image", "sl_kp", "sl_wall_ms", "sl_cpu",
               "cv_kp", "cv_wall_ms", "cv_cpu", "ratio", "ratio_cpu");
-  std::vector<double> all_sl, all_sl_cpu, all_ratio, all_ratio_cpu;
+  std::vector<double> all_sl, all_sl_cpu, all_sl_min, all_ratio, all_ratio_cpu, all_ratio_min;
+  const auto minOf = [](const std::vector<double>& v) {
+    return *std::min_element(v.begin(), v.end());
+  };
   std::vector<GrayImage> vga_by_name;
   int loaded = 0;
   for (const char* name : speed_names) {
@@ -357,9 +365,11 @@ int main(int argc, char** argv) {
       t_sl.push_back(nowMs() - t0);
       c_sl.push_back(cpuMs() - c0);
     }
+    for (int r = 0; r < repeats; ++r) profiled.run(img);
     const double m_sl = median(t_sl);
     all_sl.push_back(m_sl);
     all_sl_cpu.push_back(median(c_sl));
+    all_sl_min.push_back(minOf(c_sl));
 #ifdef SIGNLOC_HAVE_OPENCV
     std::vector<double> t_cv, c_cv;
     std::size_t n_cv = 0;
@@ -372,6 +382,7 @@ int main(int argc, char** argv) {
     const double m_cv = median(t_cv);
     all_ratio.push_back(m_cv / m_sl);
     all_ratio_cpu.push_back(median(c_cv) / median(c_sl));
+    all_ratio_min.push_back(minOf(c_cv) / minOf(c_sl));
     std::printf("%-18s %8zu %10.2f %8.2f %8zu %10.2f %8.2f %7.1fx %7.1fx\n", name, n_sl, m_sl,
                 median(c_sl), n_cv, m_cv, median(c_cv), m_cv / m_sl, median(c_cv) / median(c_sl));
 #else
@@ -386,10 +397,12 @@ int main(int argc, char** argv) {
   }
   std::printf("signloc median over photos: %.2f ms wall, %.2f ms cpu (target <= 4 ms)\n",
               median(all_sl), median(all_sl_cpu));
+  std::printf("signloc fastest run (cpu), median over photos: %.2f ms (least disturbed by load)\n",
+              median(all_sl_min));
   {
     static char report[8192];
-    sl.perf->writeReport(report, sizeof report);
-    std::printf("signloc stage counters over all speed runs (thread CPU time, us):\n%s", report);
+    profiled.perf->writeReport(report, sizeof report);
+    std::printf("signloc stages (separate profiled runs, wall clock, us per frame):\n%s", report);
   }
   if (!all_ratio.empty())
     std::printf(
@@ -397,6 +410,9 @@ int main(int argc, char** argv) {
         "%.1fx) (target >= 15x)\n",
         median(all_ratio), *std::min_element(all_ratio.begin(), all_ratio.end()),
         median(all_ratio_cpu), *std::min_element(all_ratio_cpu.begin(), all_ratio_cpu.end()));
+  if (!all_ratio_min.empty())
+    std::printf("speed ratio of the fastest runs (cpu): median %.1fx, min %.1fx\n",
+                median(all_ratio_min), minOf(all_ratio_min));
 
   struct Transform {
     const char* name;
@@ -413,9 +429,11 @@ int main(int argc, char** argv) {
               quick ? "aero1" : "aero1, board, graf1");
   std::printf("%-20s %8s %8s %8s %8s %8s %8s\n", "transform", "sl_rep", "cv_rep", "d_rep", "sl_ms",
               "cv_ms", "d_ms");
+#ifdef SIGNLOC_HAVE_OPENCV
   int worst_rep_ok = 1, worst_ms_ok = 1;
   double sum_drep = 0, sum_dms = 0;
   int n_t = 0;
+#endif
   for (const Transform& t : transforms) {
     double rep_sl = 0, ms_sl = 0, rep_cv = 0, ms_cv = 0;
     int n = 0;
