@@ -8,3 +8,5 @@ target_include_directories(signloc_platform PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/i
 target_link_libraries(signloc_platform PUBLIC signloc_core PRIVATE signloc_warnings)
 find_package(Threads REQUIRED)
 target_link_libraries(signloc_platform PUBLIC Threads::Threads)
+# Calibration files (ROS camera_info, OpenCV FileStorage YAML) are parsed with yaml-cpp.
+target_link_libraries(signloc_platform PRIVATE signloc::yaml-cpp)
