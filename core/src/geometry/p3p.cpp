@@ -172,55 +172,66 @@ int solveP3P(const std::array<Eigen::Vector3d, 3>& bearings,
   qopt.polish = false;  // the distance-equation refinement below polishes
   const int n_y = solveQuartic(a4, a3, a2, a1, a0, Y, qopt);
 
-  // ---- Candidates: X from Y, depths, refinement ------------------------------------------
+  // ---- Candidates: X from Y, then depths -------------------------------------------------
+  // s0 follows from the sum of the three scaled equations: s0^2 eps^2 (Q01 + Q02 + Q12) =
+  // sum d_ij^2. On the linear path X = -G/D is never formed: with N = (Q01 + Q02 + Q12) D^2,
+  //   s0 = K |D| / sqrt(N),  s1 = s0 (1 + eps X) = K sgn(D) (D - eps G) / sqrt(N),  K =
+  //   sqrt(sum)/eps,
+  // one square root and one division per candidate.
+  const double root_sum_d2 = std::sqrt(sum_d2);
+  const double K = root_sum_d2 * inv_eps;
   Candidate cand[8];
-  int n_cand = 0;
+  int n_seed = 0;
   for (int r = 0; r < n_y; ++r) {
     const double y = Y[static_cast<std::size_t>(r)];
     // An accepted complex pair arrives as two equal values: one pass with both X roots.
-    const bool pair_duplicate = r > 0 && y == Y[static_cast<std::size_t>(r - 1)];
-    if (pair_duplicate) continue;
+    if (r > 0 && y == Y[static_cast<std::size_t>(r - 1)]) continue;
     const bool pair_head = r + 1 < n_y && y == Y[static_cast<std::size_t>(r + 1)];
-    double xs[2];
-    int n_x = 0;
-    const double D = d1 * y + d0;
-    if (!pair_head && std::fabs(D) > kLinearXThreshold * (1.0 + std::fabs(y))) {
-      xs[n_x++] = -((G2 * y + G1) * y + G0) / D;
-    } else {
-      const double g1 = (h2 * y + h1) * y + h0;
-      const double half = -0.5 * p1;
-      const double disc = std::max(0.0, half * half - g1);
-      const double root = std::sqrt(disc);
-      xs[n_x++] = half + root;
-      xs[n_x++] = half - root;
-    }
     const double v = 1.0 + eps * y;
     if (!(v > 0.0)) continue;
     const double Q02 = y * y + B * v;
-    for (int ix = 0; ix < n_x; ++ix) {
-      const double x = xs[ix];
-      const double u = 1.0 + eps * x;
-      if (!(u > 0.0)) continue;
-      const double Q01 = x * x + A * u;
-      const double Q12 = (x - y) * (x - y) + C * u * v;
-      const double qsum = Q01 + Q02 + Q12;
-      if (!(qsum > 0.0)) continue;
-      const double s0 = std::sqrt(sum_d2 / qsum) * inv_eps;
-      Candidate& c = cand[n_cand];
-      c.s[0] = s0;
-      c.s[1] = s0 * u;
-      c.s[2] = s0 * v;
-      if (!(std::isfinite(c.s[1]) && std::isfinite(c.s[2]))) continue;
-      c.residual = refineDepths(sys, c.s);
-      if (!(c.residual <= kAcceptResidual)) continue;
-      if (!(c.s[0] > 0.0 && c.s[1] > 0.0 && c.s[2] > 0.0)) continue;
-      ++n_cand;
+    const double D = d1 * y + d0;
+    if (!pair_head && std::fabs(D) > kLinearXThreshold * (1.0 + std::fabs(y))) {
+      const double G = (G2 * y + G1) * y + G0;
+      const double uD = D - eps * G;  // (1 + eps X) D
+      const double GyD = G + y * D;   // -(X - Y) D
+      const double N = G * G + A * D * uD + Q02 * D * D + GyD * GyD + C * v * D * uD;
+      if (!(N > 0.0)) continue;
+      const double w = K / std::sqrt(N);
+      Candidate& c = cand[n_seed];
+      c.s[0] = std::fabs(D) * w;
+      c.s[1] = (D > 0.0 ? uD : -uD) * w;
+      c.s[2] = c.s[0] * v;
+      if (c.s[1] > 0.0) ++n_seed;
+    } else {
+      const double g1 = (h2 * y + h1) * y + h0;
+      const double half = -0.5 * p1;
+      const double root = std::sqrt(std::max(0.0, half * half - g1));
+      for (const double x : {half + root, half - root}) {
+        const double u = 1.0 + eps * x;
+        if (!(u > 0.0)) continue;
+        const double qsum = x * x + A * u + Q02 + (x - y) * (x - y) + C * u * v;
+        if (!(qsum > 0.0)) continue;
+        Candidate& c = cand[n_seed];
+        c.s[0] = K / std::sqrt(qsum);
+        c.s[1] = c.s[0] * u;
+        c.s[2] = c.s[0] * v;
+        ++n_seed;
+      }
     }
+  }
+  // ---- Refinement on the distance equations ----------------------------------------------
+  int n_cand = 0;
+  for (int i = 0; i < n_seed; ++i) {
+    Candidate c = cand[i];
+    c.residual = refineDepths(sys, c.s);
+    if (!(c.residual <= kAcceptResidual)) continue;
+    if (!(c.s[0] > 0.0 && c.s[1] > 0.0 && c.s[2] > 0.0)) continue;
+    cand[n_cand++] = c;
   }
 
   // ---- Merge duplicates (keep the smaller residual), at most four ------------------------
-  const double dup_tol =
-      kDuplicateDepth * std::sqrt(std::max(sys.d2[0], std::max(sys.d2[1], sys.d2[2])));
+  const double dup_tol = kDuplicateDepth * root_sum_d2;
   int n_unique = 0;
   for (int i = 0; i < n_cand; ++i) {
     bool merged = false;

@@ -11,6 +11,25 @@ inline bool allFinite(double a, double b, double c, double d = 0.0, double e = 0
          std::isfinite(e);
 }
 
+// cos(acos(c) / 3) for c in [-1, 1], without libm's acos and cos (they dominated the P3P's
+// resolvent step). With s = sqrt((1 + c) / 2) = cos(acos(c) / 2) the function is analytic in s on
+// [0, 1] (~ 0.5 + s / sqrt(3) at s = 0, ~ 1 - (1 - s) 4/9 at s = 1), so a degree-10 least-squares
+// polynomial in s is accurate to 7.1e-11 (measured on 1e5 points); evaluated by Estrin's scheme
+// for a short dependency chain. Callers polish the cubic root with a Newton step afterwards.
+inline double cosThirdOfAcos(double c) noexcept {
+  const double s = std::sqrt(0.5 * (1.0 + c));
+  const double s2 = s * s, s4 = s2 * s2, s8 = s4 * s4;
+  const double e01 = 0.500000000070492812488 + 0.577350251546917230113 * s;
+  const double e23 = -0.111110375518832688996 + 0.0534462667336447070118 * s;
+  const double e45 = -0.0328182917828517599946 + 0.022339256168999117812 * s;
+  const double e67 = -0.0153233983412050840655 + 0.00943851926271683071776 * s;
+  const double e89 = -0.00453613137821638988209 + 0.00142620790873218926519 * s;
+  const double e10 = -0.000212304722500873067494;
+  const double lo = (e01 + e23 * s2) + (e45 + e67 * s2) * s4;
+  const double hi = e89 + e10 * s2;
+  return lo + hi * s8;
+}
+
 inline double cubicValue(double a, double b, double c, double d, double x) noexcept {
   return ((a * x + b) * x + c) * x + d;
 }
@@ -105,7 +124,7 @@ double largestRootOfMonicCubic(double b, double c, double d) noexcept {
     const double rho = std::sqrt(-third_p);
     double cos_phi = -half_q / (rho * rho * rho);
     cos_phi = std::min(1.0, std::max(-1.0, cos_phi));
-    t = 2.0 * rho * std::cos(std::acos(cos_phi) * kThird);
+    t = 2.0 * rho * cosThirdOfAcos(cos_phi);
   } else {
     t = 0.0;  // P == 0 and Q == 0: triple root
   }

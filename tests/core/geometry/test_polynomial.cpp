@@ -98,6 +98,26 @@ TEST(Cubic, TripleAndDoubleRoots) {
   EXPECT_NEAR(largestRootOfMonicCubic(0.0, -3.0, 2.0), 1.0, 1e-6);
 }
 
+TEST(Cubic, LargestRootSeeded) {
+  // Three real roots (the trigonometric branch) and one real root (Cardano), well separated.
+  std::mt19937_64 rng(99);
+  std::uniform_real_distribution<double> uni(-5.0, 5.0);
+  int bad = 0;
+  for (int k = 0; k < 20000; ++k) {
+    std::array<double, 3> x{uni(rng), uni(rng), uni(rng)};
+    std::sort(x.begin(), x.end());
+    if (x[2] - x[1] < 1e-2) continue;
+    const double b = -(x[0] + x[1] + x[2]);
+    const double c = x[0] * x[1] + x[0] * x[2] + x[1] * x[2];
+    const double d = -x[0] * x[1] * x[2];
+    if (std::fabs(largestRootOfMonicCubic(b, c, d) - x[2]) > 1e-11 * (1.0 + std::fabs(x[2]))) ++bad;
+    // (x - r)(x^2 + 1): one real root.
+    const double r = uni(rng);
+    if (std::fabs(largestRootOfMonicCubic(-r, 1.0, -r) - r) > 1e-12 * (1.0 + std::fabs(r))) ++bad;
+  }
+  EXPECT_EQ(bad, 0);
+}
+
 TEST(Cubic, DegenerateLeadingCoefficientAndNaN) {
   std::array<double, 3> r{};
   ASSERT_EQ(solveCubic(0.0, 1.0, -3.0, 2.0, r), 2);
