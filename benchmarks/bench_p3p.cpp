@@ -10,7 +10,8 @@
 //
 // Timing: problems are solved in batches of 256 consecutive calls timed with steady_clock; the
 // reported figure is the median over batches of (batch time / 256), which is robust against the
-// other processes of a shared machine. Generation and checking are outside the timed region.
+// other processes of a shared machine; the 10th percentile (p10) is printed too, as the figure an
+// otherwise idle core gives. Generation and checking are outside the timed region.
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -48,12 +49,14 @@ struct Result {
   long empty = 0;
   long solutions = 0;
   double median_ns = 0.0;
+  double p10_ns = 0.0;  // 10th percentile: what an otherwise idle core gives on a shared machine
 };
 
-double medianOf(std::vector<double>& v) {
+double quantileOf(std::vector<double>& v, double q) {
   if (v.empty()) return 0.0;
-  std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
-  return v[v.size() / 2];
+  const std::size_t k = static_cast<std::size_t>(q * static_cast<double>(v.size() - 1));
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(k), v.end());
+  return v[k];
 }
 
 bool anyMatches(const P3PProblem& p, const CameraPose* sols, int n) {
@@ -118,7 +121,8 @@ Result runSignloc(const char* set, const Options& opt, Make make) {
     r.problems += n;
     done += n;
   }
-  r.median_ns = medianOf(batch_ns);
+  r.median_ns = quantileOf(batch_ns, 0.5);
+  r.p10_ns = quantileOf(batch_ns, 0.1);
   return r;
 }
 
@@ -126,10 +130,10 @@ void printResult(const char* solver, const char* set, const Result& r) {
   const double np = static_cast<double>(r.problems);
   std::printf(
       "%-22s %-8s problems %8ld  ground truth %9.5f %% (%ld missed)  mean solutions %.3f  "
-      "empty %.5f %%  median %9.1f ns/solve\n",
+      "empty %.5f %%  median %8.1f ns/solve (p10 %8.1f)\n",
       solver, set, r.problems, 100.0 * static_cast<double>(r.found) / np, r.problems - r.found,
-      static_cast<double>(r.solutions) / np, 100.0 * static_cast<double>(r.empty) / np,
-      r.median_ns);
+      static_cast<double>(r.solutions) / np, 100.0 * static_cast<double>(r.empty) / np, r.median_ns,
+      r.p10_ns);
 }
 
 #if defined(SIGNLOC_HAVE_OPENCV)
@@ -174,7 +178,8 @@ Result runOpenCV(int flags, const Options& opt, Make make) {
     r.solutions += n;
     ++r.problems;
   }
-  r.median_ns = medianOf(call_ns);
+  r.median_ns = quantileOf(call_ns, 0.5);
+  r.p10_ns = quantileOf(call_ns, 0.1);
   return r;
 }
 #endif

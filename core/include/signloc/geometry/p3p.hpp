@@ -35,7 +35,7 @@
 //     yawed but not pitched) both roots of the first conic are tried.
 //  4. Every candidate is refined by Newton/Gauss–Newton on the three distance equations above
 //     (closed-form 3x3 solve, <= 4 steps, skipped once the residual is at rounding level), then
-//     rejected unless its relative residual is <= 1e-10, its depths positive and its points in
+//     rejected unless its residual is <= 1e-10 * sum d_ij^2, its depths positive and its points in
 //     front of the camera; near-identical depth triples are merged.
 //  5. R = [c1-c0, c2-c0, n_c] [P1-P0, P2-P0, n_P]^-1 (n = cross product of the two edges), the
 //     inverse by adjugate; t = centroid(c) - R centroid(P).

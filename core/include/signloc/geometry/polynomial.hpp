@@ -62,7 +62,10 @@ int solveCubic(double a, double b, double c, double d, std::array<double, 3>& ro
                double near_real_tolerance = 1e-5) noexcept;
 
 /// The largest real root of the monic cubic x^3 + b x^2 + c x + d (closed form + one Newton
-/// step). A monic cubic always has one; the result is 0 for non-finite input.
+/// step). A monic cubic always has one; the result is 0 for non-finite input. In the
+/// three-real-roots case the factor cos(acos(c)/3) is evaluated by a degree-10 polynomial in
+/// sqrt((1 + c)/2) (max error 7e-11, in which it is analytic) instead of libm's acos and cos, and
+/// the Newton step brings the root to rounding level (this is the hot path of P3P).
 double largestRootOfMonicCubic(double b, double c, double d) noexcept;
 
 struct QuarticOptions {
