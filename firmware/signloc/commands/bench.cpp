@@ -5,7 +5,9 @@
 // kBenchCommands.
 //
 // `bench pf`: the particle filter's full step (predict + correct + ESS + resample) on a
-// synthetic scene, printed as nanoseconds per particle per step.
+// synthetic scene, printed as nanoseconds per particle per step (median over the timed steps,
+// so other load on a shared core inflates it less; mean and min are printed too).
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -33,7 +35,9 @@ struct PfBenchOptions {
 };
 
 struct PfBenchResult {
-  double ns_per_particle_step = 0.0;
+  double ns_per_particle_step = 0.0;  ///< median step (robust against other load on the core)
+  double mean_ns = 0.0;
+  double min_ns = 0.0;
   std::uint64_t resamples = 0;
   std::size_t candidate_beacons = 0;
   std::uint64_t hash = 0;
@@ -87,35 +91,51 @@ bool runPfBench(const PfBenchOptions& o, ParticleFilter& pf, PerfRegistry* perf,
   const double w = 0.5;  // circle of radius 1 m
   const double dt = 0.05;
   const int warmup = 5;
-  std::int64_t t0 = 0;
+  std::vector<std::int64_t> step_ns;
+  step_ns.reserve(static_cast<std::size_t>(o.steps));
   PolarPose sol[4];
   for (int step = 0; step < warmup + o.steps; ++step) {
-    if (step == warmup) t0 = platform::monotonicNowNs();
     double s;
     double c;
     det::detSinCos(truth.yaw_rad, &s, &c);
     truth.x_m += v * dt * c;
     truth.y_m += v * dt * s;
     truth.yaw_rad = det::wrapAngle(truth.yaw_rad + w * dt);
-    if (!pf.predictDt(v, w, dt, OdometrySource::kWheel)) return false;
-    // Solutions: the true polar pose to one beacon plus mirror-like alternatives.
-    const PolarPose p = polarOf(truth, beacons[static_cast<std::size_t>(step % o.beacons)]);
+    // The detection: the beacon nearest to the robot's optical axis, with its true polar pose
+    // plus mirror-like alternative solutions (prepared outside the timed step).
+    std::size_t seen = 0;
+    double best_view = 1e9;
+    for (std::size_t b = 0; b < beacons.size(); ++b) {
+      const PolarPose p = polarOf(truth, beacons[b]);
+      const double view = std::fabs(det::wrapAngle(p.bearing_rad + det::kPi - p.heading_rad));
+      if (view < best_view) best_view = view, seen = b;
+    }
+    const PolarPose p = polarOf(truth, beacons[seen]);
     sol[0] = p;
     sol[1] = PolarPose{p.range_m * 1.02, -p.bearing_rad, -p.heading_rad};
     sol[2] = PolarPose{p.range_m * 0.97, p.bearing_rad + 0.2, p.heading_rad - 0.3};
     sol[3] = PolarPose{p.range_m * 1.05, -p.bearing_rad - 0.1, -p.heading_rad + 0.2};
+
+    const std::int64_t t0 = platform::monotonicNowNs();
+    if (!pf.predictDt(v, w, dt, OdometrySource::kWheel)) return false;
     const auto r = pf.correct(Span<const Pose2>(beacons.data(), beacons.size()),
                               Span<const PolarPose>(sol, static_cast<std::size_t>(o.solutions)));
     if (!r) {
       std::fprintf(stderr, "bench pf: %s\n", r.status().message());
       return false;
     }
-    out->candidate_beacons = r.value().candidate_beacons;
     (void)pf.resampleIfNeeded();
+    const std::int64_t t1 = platform::monotonicNowNs();
+    if (step >= warmup) step_ns.push_back(t1 - t0);
+    out->candidate_beacons = r.value().candidate_beacons;
   }
-  const std::int64_t t1 = platform::monotonicNowNs();
-  out->ns_per_particle_step = static_cast<double>(t1 - t0) /
-                              (static_cast<double>(o.steps) * static_cast<double>(o.particles));
+  std::sort(step_ns.begin(), step_ns.end());
+  const double per = 1.0 / static_cast<double>(o.particles);
+  double sum = 0.0;
+  for (std::int64_t t : step_ns) sum += static_cast<double>(t);
+  out->ns_per_particle_step = static_cast<double>(step_ns[step_ns.size() / 2]) * per;
+  out->mean_ns = sum / static_cast<double>(step_ns.size()) * per;
+  out->min_ns = static_cast<double>(step_ns.front()) * per;
   out->resamples = pf.counters().resamples;
   out->hash = pf.stateHash();
   return true;
@@ -138,15 +158,16 @@ int runPf(ToolContext& ctx, const PfBenchOptions& o) {
     return kExitOk;
   }
   static constexpr int kSizes[] = {500, 1000, 2000, 5000, 10000, 20000};
-  std::printf("%10s %18s %14s %12s\n", "particles", "ns/particle/step", "us/step", "resamples");
+  std::printf("%10s %18s %10s %10s %14s %10s\n", "particles", "ns/particle/step", "mean", "min",
+              "us/step", "resamples");
   for (int n : kSizes) {
     if (static_cast<std::size_t>(n) > limits::kMaxParticles) break;
     PfBenchOptions oi = o;
     oi.particles = n;
     PfBenchResult r;
     if (!runPfBench(oi, *pf, nullptr, &r)) return kExitFailure;
-    std::printf("%10d %18.1f %14.1f %12llu\n", n, r.ns_per_particle_step,
-                r.ns_per_particle_step * static_cast<double>(n) * 1e-3,
+    std::printf("%10d %18.1f %10.1f %10.1f %14.1f %10llu\n", n, r.ns_per_particle_step, r.mean_ns,
+                r.min_ns, r.ns_per_particle_step * static_cast<double>(n) * 1e-3,
                 static_cast<unsigned long long>(r.resamples));
   }
   return kExitOk;

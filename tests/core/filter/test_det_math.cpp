@@ -82,6 +82,19 @@ TEST(DetMath, Atan2MatchesLibmInAllQuadrants) {
   EXPECT_NEAR(det::detAtan2(-1.0, -1e-300), -M_PI / 2, 1e-15);
 }
 
+TEST(DetMath, Atan2fIsSinglePrecisionAccurate) {
+  Rng rng(11);
+  double worst = 0.0;
+  for (int i = 0; i < 200000; ++i) {
+    const float y = static_cast<float>(rng.uniform(-50.0, 50.0));
+    const float x = static_cast<float>(rng.uniform(-50.0, 50.0));
+    const double want = std::atan2(static_cast<double>(y), static_cast<double>(x));
+    worst = std::fmax(worst, std::fabs(static_cast<double>(det::detAtan2f(y, x)) - want));
+  }
+  EXPECT_LT(worst, 5e-7);
+  EXPECT_EQ(det::detAtan2f(0.0f, 0.0f), 0.0f);
+}
+
 TEST(DetMath, WrapAngleRange) {
   for (double a = -50.0; a < 50.0; a += 0.01) {
     const double w = det::wrapAngle(a);
