@@ -41,19 +41,21 @@ std::uint64_t bitsOf(double d) noexcept {
   return u;
 }
 
-/// Per-beacon constants of the correction kernel.
+/// Per-beacon constants of the correction kernel, single precision. Positions are relative to
+/// a reference point near the particle cloud (so floats keep ~1e-6 m resolution); the solution
+/// values are pre-scaled by 1/(sqrt(2) sigma) so a residual's square is its -log f term.
 struct BeaconKernel {
-  double bx = 0.0;
-  double by = 0.0;
-  double byaw = 0.0;
-  float bc = 1.0f;
+  float bx = 0.0f;  ///< beacon position minus the reference point, m
+  float by = 0.0f;
+  float byaw = 0.0f;  ///< yaw of x_B, wrapped
+  float bc = 1.0f;    ///< cos / sin of byaw
   float bs = 0.0f;
-  float sr[4] = {};
-  float sb[4] = {};
-  float sh[4] = {};
-  float a_r = 0.0f;
-  float a_b = 0.0f;
-  float a_h = 0.0f;
+  float k_r = 0.0f;  ///< 1 / (sqrt(2) sigma_r), and likewise for bearing and heading
+  float k_b = 0.0f;
+  float k_h = 0.0f;
+  float sr[4] = {};  ///< k_r * range_j
+  float sb[4] = {};  ///< k_b * bearing_j
+  float sh[4] = {};  ///< k_h * heading_j
   float r_min = 0.0f;
   float r_max = 0.0f;
   float max_inc = 0.0f;
@@ -71,26 +73,28 @@ struct BeaconKernel {
 #define SIGNLOC_PF_KERNEL_CLONES
 #endif
 
-/// best[i] <- max(best[i], max_j log f_j) for the particles that can see the beacon (gates:
-/// range, incidence, field of view). Single precision after the double subtraction of the
-/// beacon position (errors ~1e-6 m / rad, far below the sensor sigmas); branch-free so it
-/// vectorises.
+/// q[i] <- min(q[i], min_j q_ij) for the particles that can see the beacon (gates: range,
+/// incidence, field of view), where q_ij = -log f_ij = dr^2/2sr^2 + db^2/2sb^2 + dh^2/2sh^2.
+/// Branch-free single precision so it vectorises; errors ~1e-6 m / rad, far below the sigmas.
 SIGNLOC_PF_KERNEL_CLONES
-void beaconKernel(const double* __restrict px, const double* __restrict py,
-                  const double* __restrict pyaw, double* __restrict best, std::size_t n,
+void beaconKernel(const float* __restrict px, const float* __restrict py,
+                  const float* __restrict pyaw, float* __restrict q, std::size_t n,
                   const BeaconKernel& k) noexcept {
   const float pi_f = 3.14159265358979323846f;
   const float two_pi_f = 6.28318530717958647692f;
   const BeaconKernel kp = k;
+  const float period_h = two_pi_f * kp.k_h;  // a full turn, scaled
   for (std::size_t i = 0; i < n; ++i) {
-    const float dx = static_cast<float>(px[i] - kp.bx);
-    const float dy = static_cast<float>(py[i] - kp.by);
+    const float dx = px[i] - kp.bx;
+    const float dy = py[i] - kp.by;
     // The particle's position in {B}.
     const float xb = kp.bc * dx + kp.bs * dy;
     const float yb = kp.bc * dy - kp.bs * dx;
     const float r = std::sqrt(xb * xb + yb * yb);
     const float bearing = det::detAtan2f(yb, xb);
-    const float heading = static_cast<float>(det::angleDiff(pyaw[i], kp.byaw));
+    float heading = pyaw[i] - kp.byaw;
+    heading = heading > pi_f ? heading - two_pi_f : heading;
+    heading = heading <= -pi_f ? heading + two_pi_f : heading;
     // Direction of the beacon seen from the particle, in {R}: (bearing + pi) - heading.
     float view = bearing + pi_f - heading;
     view = view > pi_f ? view - two_pi_f : view;
@@ -101,22 +105,25 @@ void beaconKernel(const double* __restrict px, const double* __restrict py,
     // Non-short-circuit '&' keeps the body free of branches.
     const bool visible =
         (r >= kp.r_min) & (r <= kp.r_max) & (abs_bearing <= kp.max_inc) & (abs_view <= kp.half_fov);
-    float m = -3.0e38f;
+    const float rs = r * kp.k_r;
+    const float bs = bearing * kp.k_b;
+    const float hs = heading * kp.k_h;
+    float best = 3.0e38f;
     for (int j = 0; j < 4; ++j) {
-      const float d_r = r - kp.sr[j];
-      // |bearing| <= max_incidence < pi/2 when visible and |sb| < pi/2: no wrap needed.
-      const float d_b = bearing - kp.sb[j];
-      float d_h = heading - kp.sh[j];
-      d_h = d_h > pi_f ? d_h - two_pi_f : d_h;
-      d_h = d_h <= -pi_f ? d_h + two_pi_f : d_h;
-      const float ll = -(kp.a_r * (d_r * d_r) + kp.a_b * (d_b * d_b) + kp.a_h * (d_h * d_h));
-      m = ll > m ? ll : m;
+      const float d_r = rs - kp.sr[j];
+      // |bearing| <= max_incidence < pi/2 when visible and |bearing_j| < pi/2: no wrap needed.
+      const float d_b = bs - kp.sb[j];
+      // Both headings in (-pi, pi]: the wrapped difference is min(|d|, 2 pi - |d|).
+      float d_h = hs - kp.sh[j];
+      d_h = d_h < 0.0f ? -d_h : d_h;
+      const float d_h2 = period_h - d_h;
+      const float h2 = d_h * d_h < d_h2 * d_h2 ? d_h * d_h : d_h2 * d_h2;
+      const float qj = (d_r * d_r + d_b * d_b) + h2;
+      best = qj < best ? qj : best;
     }
-    const double md = static_cast<double>(m);
-    best[i] = (visible & (md > best[i])) ? md : best[i];
+    q[i] = (visible & (best < q[i])) ? best : q[i];
   }
 }
-
 }  // namespace
 
 const char* toString(ResampleMethod method) noexcept {
@@ -423,8 +430,33 @@ Expected<CorrectionResult> ParticleFilter::correct(Span<const Pose2> beacons,
   const double max_inc = config_.max_incidence_rad;
   const double half_fov = config_.half_fov_rad;
 
-  double* best = best_ll_.data();
-  for (std::size_t i = 0; i < n_; ++i) best[i] = kNoLikelihood;
+  // Single-precision copies relative to the cloud's centre, shared by all beacons.
+  const double ref_x = 0.5 * (min_x + max_x);
+  const double ref_y = 0.5 * (min_y + max_y);
+  float* fx = fx_.data();
+  float* fy = fy_.data();
+  float* fyaw = fyaw_.data();
+  float* q = fq_.data();
+  constexpr float kNoFit = 3.0e38f;
+  for (std::size_t i = 0; i < n_; ++i) {
+    fx[i] = static_cast<float>(x_[i] - ref_x);
+    fy[i] = static_cast<float>(y_[i] - ref_y);
+    fyaw[i] = static_cast<float>(yaw_[i]);
+    q[i] = kNoFit;
+  }
+  BeaconKernel kp;
+  kp.k_r = static_cast<float>(std::sqrt(a_r));
+  kp.k_b = static_cast<float>(std::sqrt(a_b));
+  kp.k_h = static_cast<float>(std::sqrt(a_h));
+  for (std::size_t j = 0; j < kSol; ++j) {
+    kp.sr[j] = static_cast<float>(sr[j]) * kp.k_r;
+    kp.sb[j] = static_cast<float>(sb[j]) * kp.k_b;
+    kp.sh[j] = static_cast<float>(sh[j]) * kp.k_h;
+  }
+  kp.r_min = static_cast<float>(r_min);
+  kp.r_max = static_cast<float>(r_max);
+  kp.max_inc = static_cast<float>(max_inc);
+  kp.half_fov = static_cast<float>(half_fov);
 
   CorrectionResult result;
   result.solutions_used = k;
@@ -438,39 +470,26 @@ Expected<CorrectionResult> ParticleFilter::correct(Span<const Pose2> beacons,
         beacon.y_m > max_y + reach)
       continue;
     ++result.candidate_beacons;
-    const double bx = beacon.x_m;
-    const double by = beacon.y_m;
     const double byaw = det::wrapAngle(beacon.yaw_rad);
     double bs;
     double bc;
     det::detSinCos(byaw, &bs, &bc);
-    BeaconKernel kp;
-    kp.bx = bx;
-    kp.by = by;
-    kp.byaw = byaw;
+    kp.bx = static_cast<float>(beacon.x_m - ref_x);
+    kp.by = static_cast<float>(beacon.y_m - ref_y);
+    kp.byaw = static_cast<float>(byaw);
     kp.bc = static_cast<float>(bc);
     kp.bs = static_cast<float>(bs);
-    for (std::size_t j = 0; j < kSol; ++j) {
-      kp.sr[j] = static_cast<float>(sr[j]);
-      kp.sb[j] = static_cast<float>(sb[j]);
-      kp.sh[j] = static_cast<float>(sh[j]);
-    }
-    kp.a_r = static_cast<float>(a_r);
-    kp.a_b = static_cast<float>(a_b);
-    kp.a_h = static_cast<float>(a_h);
-    kp.r_min = static_cast<float>(r_min);
-    kp.r_max = static_cast<float>(r_max);
-    kp.max_inc = static_cast<float>(max_inc);
-    kp.half_fov = static_cast<float>(half_fov);
-    beaconKernel(x_, y_, yaw_, best, n_, kp);
+    beaconKernel(fx, fy, fyaw, q, n_, kp);
   }
 
   // Combine with the prior in the log domain: one exponential per particle.
   const double log_floor =
       config_.likelihood_floor > 0.0 ? det::detLog(config_.likelihood_floor) : kNoLikelihood;
+  double* best = best_ll_.data();
   double m = kNoLikelihood;
   for (std::size_t i = 0; i < n_; ++i) {
-    const double ll = best[i] > log_floor ? best[i] : log_floor;
+    const double fit = q[i] < kNoFit ? -static_cast<double>(q[i]) : kNoLikelihood;
+    const double ll = fit > log_floor ? fit : log_floor;
     const double lw = log_w_[i] + ll;
     best[i] = lw;  // reuse: posterior log-weight, unnormalised
     m = lw > m ? lw : m;
@@ -479,11 +498,14 @@ Expected<CorrectionResult> ParticleFilter::correct(Span<const Pose2> beacons,
   double sum_sq = 0.0;
   double* alt_w = alias_prob_.data();  // scratch for the new linear weights
   if (m > kNoLikelihood * 0.5) {
+    // Exponentials element-wise (vectorised), then the sums in a fixed sequential order (the
+    // order of a floating-point sum changes its bits).
+    const double* __restrict lw = best;
+    double* __restrict e = alt_w;
+    for (std::size_t i = 0; i < n_; ++i) e[i] = det::detExpNonPositive(lw[i] - m);
     for (std::size_t i = 0; i < n_; ++i) {
-      const double e = det::detExp(best[i] - m);
-      alt_w[i] = e;
-      sum += e;
-      sum_sq += e * e;
+      sum += e[i];
+      sum_sq += e[i] * e[i];
     }
   }
   // log(sum_i w_i f_i) with normalised prior weights.

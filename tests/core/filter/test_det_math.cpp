@@ -33,6 +33,17 @@ TEST(DetMath, ExpMatchesLibmWithinFewUlp) {
   EXPECT_NEAR(det::detExp(-740.0) / std::exp(-740.0), 1.0, 1e-10);
 }
 
+TEST(DetMath, ExpNonPositiveHasTheSameBitsAsExp) {
+  Rng rng(12);
+  for (int i = 0; i < 200000; ++i) {
+    const double x = -std::exp(rng.uniform(-30.0, 6.62));  // down to -750
+    ASSERT_EQ(det::detExpNonPositive(x), det::detExp(x)) << x;
+  }
+  EXPECT_EQ(det::detExpNonPositive(0.0), 1.0);
+  EXPECT_EQ(det::detExpNonPositive(-INFINITY), 0.0);
+  EXPECT_EQ(det::detExpNonPositive(-1e300), 0.0);
+}
+
 TEST(DetMath, LogMatchesLibmWithinFewUlp) {
   Rng rng(8);
   double worst = 0.0;

@@ -113,8 +113,8 @@ TEST(ParticleFilterGolden, SeededScenarioIsBitIdenticalAcrossArchitectures) {
   EXPECT_EQ(runScenario(ResampleMethod::kMultinomial, 2024, true), multinomial);
   std::printf("golden hashes: multinomial 0x%016" PRIx64 "ULL systematic 0x%016" PRIx64 "ULL\n",
               multinomial, systematic);
-  EXPECT_EQ(multinomial, 0x2697ab24be70b086ULL);
-  EXPECT_EQ(systematic, 0x762a89a2ce4026e1ULL);
+  EXPECT_EQ(multinomial, 0xd457aa99a99c006fULL);
+  EXPECT_EQ(systematic, 0xaee6f575e1f73923ULL);
 }
 
 TEST(ParticleFilterGolden, RngAndDetMathSequencesAreFixed) {

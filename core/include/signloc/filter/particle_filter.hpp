@@ -248,6 +248,10 @@ class ParticleFilter {
   std::array<double, kCapacity> w_{};
   // Scratch.
   std::array<double, kCapacity> best_ll_{};
+  std::array<float, kCapacity> fx_{};  // correction kernel inputs (single precision)
+  std::array<float, kCapacity> fy_{};
+  std::array<float, kCapacity> fyaw_{};
+  std::array<float, kCapacity> fq_{};  // best -log f per particle
   std::array<double, kCapacity> noise_v_{};
   std::array<double, kCapacity> noise_w_{};
   std::array<double, kCapacity> alias_prob_{};

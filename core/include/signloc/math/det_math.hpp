@@ -82,6 +82,39 @@ inline double detExp(double x) noexcept {
   return p * detail::pow2(k);
 }
 
+/// e^x for x <= 0, branch-free so loops over particles vectorise; the same bits as detExp
+/// (for x <= 0 both results are p * 2^k with one final rounding). x below -745.2 (and NaN)
+/// gives 0; positive x is outside the contract.
+inline double detExpNonPositive(double x) noexcept {
+  const bool tiny = !(x >= -745.2);
+  const double xc = tiny ? -745.0 : x;
+  constexpr double kInvLn2 = 1.44269504088896338700e+00;
+  constexpr double kLn2Hi = 6.93147180369123816490e-01;
+  constexpr double kLn2Lo = 1.90821492927058770002e-10;
+  const int k = detail::roundToInt(xc * kInvLn2);
+  const double kd = static_cast<double>(k);
+  const double r = (xc - kd * kLn2Hi) - kd * kLn2Lo;
+  double p = 1.0 / 6227020800.0;
+  p = p * r + 1.0 / 479001600.0;
+  p = p * r + 1.0 / 39916800.0;
+  p = p * r + 1.0 / 3628800.0;
+  p = p * r + 1.0 / 362880.0;
+  p = p * r + 1.0 / 40320.0;
+  p = p * r + 1.0 / 5040.0;
+  p = p * r + 1.0 / 720.0;
+  p = p * r + 1.0 / 120.0;
+  p = p * r + 1.0 / 24.0;
+  p = p * r + 1.0 / 6.0;
+  p = p * r + 0.5;
+  p = p * r + 1.0;
+  p = p * r + 1.0;
+  // 2^k in two normal factors (k >= -1075): the first product is exact, the second rounds once.
+  const int k1 = k / 2;
+  const int k2 = k - k1;
+  const double result = (p * detail::pow2(k1)) * detail::pow2(k2);
+  return tiny ? 0.0 : result;
+}
+
 /// Natural logarithm. x = 2^e * m, m in [sqrt(2)/2, sqrt(2)); log m = 2 atanh(s),
 /// s = (m - 1)/(m + 1), |s| <= 0.1716, series to s^21.
 inline double detLog(double x) noexcept {
