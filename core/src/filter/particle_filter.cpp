@@ -124,6 +124,30 @@ void beaconKernel(const float* __restrict px, const float* __restrict py,
     q[i] = (visible & (best < q[i])) ? best : q[i];
   }
 }
+/// Eq. 1 for every particle with per-particle input noise (nv, nw ~ N(0, 1)); the yaw is wrapped
+/// with one conditional step each way (exact while |turn| < 2 pi, which the caller checks).
+/// Branch-free so it vectorises (AVX2 clone on x86-64, same bits).
+SIGNLOC_PF_KERNEL_CLONES
+void integrateKernel(double* __restrict px, double* __restrict py, double* __restrict pyaw,
+                     const double* __restrict nv, const double* __restrict nw, std::size_t n,
+                     double v_mps, double omega_radps, double sv, double sw, double dt_s) noexcept {
+  for (std::size_t i = 0; i < n; ++i) {
+    // Noise on the inputs, as in the paper: one N(0, sigma^2) draw each for v and omega.
+    const double v = v_mps + sv * nv[i];
+    const double w = omega_radps + sw * nw[i];
+    double s;
+    double c;
+    det::detSinCos(pyaw[i], &s, &c);
+    const double step = v * dt_s;
+    px[i] += step * c;
+    py[i] += step * s;
+    double a = pyaw[i] + w * dt_s;
+    a = a > det::kPi ? a - det::kTwoPi : a;
+    a = a <= -det::kPi ? a + det::kTwoPi : a;
+    pyaw[i] = a;
+  }
+}
+
 }  // namespace
 
 const char* toString(ResampleMethod method) noexcept {
@@ -285,40 +309,24 @@ void ParticleFilter::integrate(double v_mps, double omega_radps, double dt_s,
   double* nv = noise_v_.data();
   double* nw = noise_w_.data();
   double max_abs_nw = 0.0;
+  Rng rng = rng_;  // a local copy the compiler can keep in registers
   for (std::size_t i = 0; i < n_; ++i) {
-    nv[i] = rng_.normal();
-    nw[i] = rng_.normal();
-    const double a = nw[i] < 0.0 ? -nw[i] : nw[i];
+    nv[i] = rng.normal();
+    const double b = rng.normal();
+    nw[i] = b;
+    const double a = b < 0.0 ? -b : b;
     max_abs_nw = a > max_abs_nw ? a : max_abs_nw;
   }
+  rng_ = rng;
   const double sv = noise.sigma_v_mps;
   const double sw = noise.sigma_omega_radps;
   // The single-step wrap below is exact while every |turn| < 2 pi; bound it (with a margin).
   const double max_turn =
       ((omega_radps < 0.0 ? -omega_radps : omega_radps) + sw * max_abs_nw) * dt_s;
   const bool small_turns = max_turn < 3.0;
-  double* __restrict px = x_;
-  double* __restrict py = y_;
-  double* __restrict pyaw = yaw_;
-  const double* __restrict pnv = nv;
-  const double* __restrict pnw = nw;
-  for (std::size_t i = 0; i < n_; ++i) {
-    // Noise on the inputs, as in the paper: one N(0, sigma^2) draw each for v and omega.
-    const double v = v_mps + sv * pnv[i];
-    const double w = omega_radps + sw * pnw[i];
-    double s;
-    double c;
-    det::detSinCos(pyaw[i], &s, &c);
-    const double step = v * dt_s;
-    px[i] += step * c;
-    py[i] += step * s;
-    double a = pyaw[i] + w * dt_s;
-    a = a > det::kPi ? a - det::kTwoPi : a;
-    a = a <= -det::kPi ? a + det::kTwoPi : a;
-    pyaw[i] = a;
-  }
+  integrateKernel(x_, y_, yaw_, nv, nw, n_, v_mps, omega_radps, sv, sw, dt_s);
   if (!small_turns) {
-    for (std::size_t i = 0; i < n_; ++i) pyaw[i] = det::wrapAngle(pyaw[i]);
+    for (std::size_t i = 0; i < n_; ++i) yaw_[i] = det::wrapAngle(yaw_[i]);
   }
 }
 
@@ -602,24 +610,27 @@ void ParticleFilter::buildAlias() noexcept {
   std::uint32_t* alias = alias_idx_.data();
   std::size_t ns = 0;
   std::size_t nl = 0;
+  // Branch-free stack pushes: the small/large decision is data dependent and unpredictable.
   for (std::size_t i = 0; i < n_; ++i) {
     prob[i] = w_[i] * n;
     alias[i] = static_cast<std::uint32_t>(i);
-    if (prob[i] < 1.0) {
-      small_[ns++] = static_cast<std::uint32_t>(i);
-    } else {
-      large_[nl++] = static_cast<std::uint32_t>(i);
-    }
+    const std::size_t is_small = prob[i] < 1.0 ? 1 : 0;
+    small_[ns] = static_cast<std::uint32_t>(i);
+    large_[nl] = static_cast<std::uint32_t>(i);
+    ns += is_small;
+    nl += 1 - is_small;
   }
   while (ns > 0 && nl > 0) {
     const std::uint32_t s = small_[--ns];
     const std::uint32_t l = large_[nl - 1];
     alias[s] = l;
     prob[l] = (prob[l] + prob[s]) - 1.0;
-    if (prob[l] < 1.0) {
-      --nl;
-      small_[ns++] = l;
-    }
+    // If l became small, it moves from the top of `large` to the top of `small` (writing the
+    // freed slot unconditionally keeps this branch-free).
+    const std::size_t moved = prob[l] < 1.0 ? 1 : 0;
+    small_[ns] = l;
+    ns += moved;
+    nl -= moved;
   }
   // Leftovers (rounding): probability 1.
   while (nl > 0) prob[large_[--nl]] = 1.0;

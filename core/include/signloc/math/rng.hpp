@@ -58,11 +58,15 @@ class Rng {
 
   /// Uniform in [0, 1): 53 random bits times 2^-53 (exact).
   double uniform01() noexcept {
-    return static_cast<double>(nextU64() >> 11) * (1.0 / 9007199254740992.0);
+    // Through int64: the value is < 2^53 (exact either way) and signed conversion is one
+    // instruction on x86-64 (unsigned 64-bit conversion is a branchy sequence).
+    return static_cast<double>(static_cast<std::int64_t>(nextU64() >> 11)) *
+           (1.0 / 9007199254740992.0);
   }
   /// Uniform in (0, 1]: never 0 (safe for logarithms).
   double uniformOpen0() noexcept {
-    return static_cast<double>((nextU64() >> 11) + 1) * (1.0 / 9007199254740992.0);
+    return static_cast<double>(static_cast<std::int64_t>((nextU64() >> 11) + 1)) *
+           (1.0 / 9007199254740992.0);
   }
   /// Uniform in [lo, hi).
   double uniform(double lo, double hi) noexcept { return lo + (hi - lo) * uniform01(); }
@@ -79,7 +83,9 @@ class Rng {
       const std::uint64_t bits = nextU64();
       const unsigned layer = static_cast<unsigned>(bits & 127u);
       // 53 bits (11..63) for a signed uniform in (-1, 1); bits 0..6 chose the layer.
-      const double u = 2.0 * (static_cast<double>(bits >> 11) * (1.0 / 9007199254740992.0)) - 1.0;
+      const double u = 2.0 * (static_cast<double>(static_cast<std::int64_t>(bits >> 11)) *
+                              (1.0 / 9007199254740992.0)) -
+                       1.0;
       const double x = u * detail::kZiggurat.x[layer];
       const double ax = x < 0.0 ? -x : x;
       if (ax < detail::kZiggurat.x[layer + 1]) return x;
