@@ -22,6 +22,8 @@ void registerAllCommands(CLI::App& app, ToolContext& ctx);
 // One declaration per subcommand (commands/<name>.cpp).
 void registerSelfcheckCommand(CLI::App& app, ToolContext& ctx);
 void registerBenchCommand(CLI::App& app, ToolContext& ctx);  ///< `bench <what>` group
+// `bench` sub-subcommands (listed in commands/bench.cpp; `app` is the `bench` group).
+void registerBenchPfCommand(CLI::App& bench, ToolContext& ctx);
 
 /// Exit codes shared by all subcommands.
 inline constexpr int kExitOk = 0;

@@ -408,6 +408,8 @@ Expected<CorrectionResult> ParticleFilter::correct(Span<const Pose2> beacons,
     ++k;
   }
   if (k == 0) return Status(StatusCode::kInvalidArgument, "particle filter: no finite solution");
+  if (beacons.empty())
+    return Status(StatusCode::kInvalidArgument, "particle filter: the map has no beacons");
   for (std::size_t j = k; j < kSol; ++j) {
     sr[j] = sr[k - 1];
     sb[j] = sb[k - 1];

@@ -1,8 +1,9 @@
 // `signloc bench <what>` — micro-benchmarks that print figures (never pass/fail on speed).
 //
-// A subcommand group: each benchmark registers itself below as `bench <name>`; add yours as one
-// function `void registerBench<Name>(CLI::App& bench, ToolContext& ctx)` and one line in
-// kBenchCommands.
+// A subcommand group: each benchmark is a sub-subcommand `bench <name>`. To add one, write
+// `void registerBench<Name>Command(CLI::App& bench, ToolContext& ctx)` (e.g. in
+// commands/bench_<name>.cpp), declare it in tool.hpp next to registerBenchPfCommand, and add it
+// to kBenchCommands below.
 //
 // `bench pf`: the particle filter's full step (predict + correct + ESS + resample) on a
 // synthetic scene, printed as nanoseconds per particle per step (median over the timed steps,
@@ -173,7 +174,9 @@ int runPf(ToolContext& ctx, const PfBenchOptions& o) {
   return kExitOk;
 }
 
-void registerBenchPf(CLI::App& bench, ToolContext& ctx) {
+}  // namespace
+
+void registerBenchPfCommand(CLI::App& bench, ToolContext& ctx) {
   auto* cmd = bench.add_subcommand("pf", "Particle filter full step: ns per particle per step");
   static PfBenchOptions o;
   cmd->add_option("--particles", o.particles, "Particles N")
@@ -192,15 +195,11 @@ void registerBenchPf(CLI::App& bench, ToolContext& ctx) {
   cmd->callback([&ctx] { ctx.exit_code = runPf(ctx, o); });
 }
 
-using RegisterBenchFn = void (*)(CLI::App& bench, ToolContext& ctx);
-
-}  // namespace
-
 void registerBenchCommand(CLI::App& app, ToolContext& ctx) {
   auto* bench = app.add_subcommand("bench", "Micro-benchmarks that print figures");
   bench->require_subcommand(1);
-  static constexpr RegisterBenchFn kBenchCommands[] = {
-      registerBenchPf,
+  static constexpr RegisterCommandFn kBenchCommands[] = {
+      registerBenchPfCommand,
   };
   for (RegisterBenchFn add : kBenchCommands) add(*bench, ctx);
 }

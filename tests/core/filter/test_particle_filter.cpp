@@ -346,6 +346,7 @@ TEST(ParticleFilterCorrect, BadMeasurementsAreIgnoredAndCounted) {
   auto r = pf->correct(s.beacons(), nan_only);
   EXPECT_FALSE(r.isOk());
   EXPECT_EQ(pf->counters().ignored_solutions, 2u);
+  EXPECT_FALSE(pf->correct(Span<const Pose2>(), Span<const PolarPose>(s.sol_a, 2)).isOk());
   // Mixed: 6 solutions (2 too many), one NaN, one behind the sign (|bearing| >= pi/2).
   const PolarPose mixed[6] = {s.sol_a[0], {NAN, 0, 0}, {3.0, 2.0, 0.0},
                               s.sol_a[1], s.sol_a[0],  s.sol_a[1]};
