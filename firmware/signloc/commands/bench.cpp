@@ -201,7 +201,7 @@ void registerBenchCommand(CLI::App& app, ToolContext& ctx) {
   static constexpr RegisterCommandFn kBenchCommands[] = {
       registerBenchPfCommand,
   };
-  for (RegisterBenchFn add : kBenchCommands) add(*bench, ctx);
+  for (RegisterCommandFn add : kBenchCommands) add(*bench, ctx);
 }
 
 }  // namespace signloc::tool
