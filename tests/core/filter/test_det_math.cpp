@@ -33,6 +33,17 @@ TEST(DetMath, ExpMatchesLibmWithinFewUlp) {
   EXPECT_NEAR(det::detExp(-740.0) / std::exp(-740.0), 1.0, 1e-10);
 }
 
+TEST(DetMath, ExpNonPositiveHasTheSameBitsAsExp) {
+  Rng rng(12);
+  for (int i = 0; i < 200000; ++i) {
+    const double x = -std::exp(rng.uniform(-30.0, 6.62));  // down to -750
+    ASSERT_EQ(det::detExpNonPositive(x), det::detExp(x)) << x;
+  }
+  EXPECT_EQ(det::detExpNonPositive(0.0), 1.0);
+  EXPECT_EQ(det::detExpNonPositive(-INFINITY), 0.0);
+  EXPECT_EQ(det::detExpNonPositive(-1e300), 0.0);
+}
+
 TEST(DetMath, LogMatchesLibmWithinFewUlp) {
   Rng rng(8);
   double worst = 0.0;
@@ -80,6 +91,19 @@ TEST(DetMath, Atan2MatchesLibmInAllQuadrants) {
   EXPECT_NEAR(det::detAtan2(1.0, 0.0), M_PI / 2, 1e-16);
   EXPECT_NEAR(det::detAtan2(0.0, -1.0), M_PI, 1e-15);
   EXPECT_NEAR(det::detAtan2(-1.0, -1e-300), -M_PI / 2, 1e-15);
+}
+
+TEST(DetMath, Atan2fIsSinglePrecisionAccurate) {
+  Rng rng(11);
+  double worst = 0.0;
+  for (int i = 0; i < 200000; ++i) {
+    const float y = static_cast<float>(rng.uniform(-50.0, 50.0));
+    const float x = static_cast<float>(rng.uniform(-50.0, 50.0));
+    const double want = std::atan2(static_cast<double>(y), static_cast<double>(x));
+    worst = std::fmax(worst, std::fabs(static_cast<double>(det::detAtan2f(y, x)) - want));
+  }
+  EXPECT_LT(worst, 5e-7);
+  EXPECT_EQ(det::detAtan2f(0.0f, 0.0f), 0.0f);
 }
 
 TEST(DetMath, WrapAngleRange) {
