@@ -4,6 +4,16 @@ set(CPACK_PACKAGE_NAME signloc)
 set(CPACK_PACKAGE_CONTACT "signloc developers <signloc@localhost>")
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS OFF)
+# dpkg-shlibdeps cannot inspect cross binaries here, so the runtime libraries of signlocd are
+# listed by hand (Debian 12 package names, identical on arm64 / armhf / amd64).
+set(CPACK_DEBIAN_PACKAGE_DEPENDS
+    "libc6 (>= 2.36), libstdc++6 (>= 12), libgcc-s1, libgpiod2 (>= 1.6), libyaml-cpp0.7")
+if(SIGNLOC_WITH_LIBCAMERA)
+  string(APPEND CPACK_DEBIAN_PACKAGE_DEPENDS ", libcamera0.0.3")
+endif()
+set(CPACK_DEBIAN_PACKAGE_SECTION misc)
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY
+    "Robot localization from traffic signs: signlocd daemon (systemd unit), signloc tool, library")
 if(CMAKE_SYSTEM_PROCESSOR STREQUAL "aarch64")
   set(CPACK_DEBIAN_PACKAGE_ARCHITECTURE arm64)
 elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^armv7")

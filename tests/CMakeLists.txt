@@ -87,3 +87,18 @@ if(SIGNLOC_BUILD_FIRMWARE)
   set_tests_properties(signlocd_daemon PROPERTIES TIMEOUT 120
                        ENVIRONMENT "EMULATOR=${SIGNLOC_EMULATOR_STRING}")
 endif()
+
+# The .deb (CPack) installs into a clean root with dpkg --root (cross builds: arm64 / armhf).
+set(SIGNLOC_DEB_ARCH "")
+if(CMAKE_SYSTEM_PROCESSOR STREQUAL "aarch64")
+  set(SIGNLOC_DEB_ARCH arm64)
+elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^armv7")
+  set(SIGNLOC_DEB_ARCH armhf)
+endif()
+if(SIGNLOC_BUILD_FIRMWARE AND SIGNLOC_DEB_ARCH)
+  add_test(NAME deb_installs_into_clean_root
+           COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/install/deb_install.sh ${PROJECT_BINARY_DIR}
+                   ${CMAKE_CURRENT_BINARY_DIR}/work/deb ${SIGNLOC_DEB_ARCH})
+  set_tests_properties(deb_installs_into_clean_root PROPERTIES TIMEOUT 300 LABELS install
+                       ENVIRONMENT "EMULATOR=${SIGNLOC_EMULATOR_STRING}")
+endif()

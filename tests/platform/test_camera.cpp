@@ -107,7 +107,9 @@ TEST(V4l2Camera, NonV4l2NodeIsRejected) {
   CameraConfig c;
   c.device = "/dev/null";
   const DeviceStatus s = cam->open(c);
-  EXPECT_EQ(s.code, -ENOTTY) << s.message;
+  // The kernel answers ENOTTY; qemu-user (cross test runs) does not forward ioctls it does not
+  // know on this fd and answers ENOSYS. Either way: an error naming the device and the step.
+  EXPECT_TRUE(s.code == -ENOTTY || s.code == -ENOSYS) << s.message;
   EXPECT_NE(s.message.find("/dev/null: VIDIOC_QUERYCAP"), std::string::npos) << s.message;
 }
 

@@ -20,9 +20,13 @@ target_link_options(signloc_vm_probe PRIVATE -static)
 
 set(SIGNLOC_VM_ENV "SIGNLOC_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64)$")
+  set(SIGNLOC_VM_DAEMON "")
+  if(SIGNLOC_BUILD_FIRMWARE)
+    set(SIGNLOC_VM_DAEMON $<TARGET_FILE:signlocd>)  # also run signlocd live on vivid
+  endif()
   add_test(NAME vm_vivid_camera
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run-vivid.sh $<TARGET_FILE:signloc_vm_probe>
-                   ${CMAKE_CURRENT_BINARY_DIR}/vivid)
+                   ${CMAKE_CURRENT_BINARY_DIR}/vivid ${SIGNLOC_VM_DAEMON})
   set_tests_properties(vm_vivid_camera PROPERTIES LABELS vm SKIP_RETURN_CODE 77 TIMEOUT 240
                        ENVIRONMENT "${SIGNLOC_VM_ENV}")
 else()

@@ -191,14 +191,17 @@ void parseRoot(const YAML::Node& root, OnboardConfig& out) {
 
 DeviceStatus parseOnboardConfig(const std::string& text, const std::string& name,
                                 OnboardConfig& out) {
-  out = OnboardConfig{};
+  // Parsed into a local and moved out on success, so `out` is untouched on error. (Also avoids
+  // a GCC 12 -O3 false -Wmaybe-uninitialized on `out = OnboardConfig{}`.)
+  OnboardConfig parsed;
   try {
-    parseRoot(YAML::Load(text), out);
+    parseRoot(YAML::Load(text), parsed);
   } catch (const ConfigError& e) {
     return DeviceStatus::error(EINVAL, name + ": " + e.message);
   } catch (const YAML::Exception& e) {
     return DeviceStatus::error(EINVAL, name + ": malformed YAML: " + e.what());
   }
+  out = std::move(parsed);
   return DeviceStatus::success();
 }
 

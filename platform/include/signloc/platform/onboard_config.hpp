@@ -41,7 +41,7 @@ struct OnboardConfig {
   RecorderConfig recording{};
 };
 
-/// Parses YAML text; `name` (the file path) prefixes every message.
+/// Parses YAML text; `name` (the file path) prefixes every message. `out` is unchanged on error.
 DeviceStatus parseOnboardConfig(const std::string& text, const std::string& name,
                                 OnboardConfig& out);
 /// Reads and parses a file (-ENOENT etc. when it cannot be read).
