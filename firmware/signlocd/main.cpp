@@ -167,7 +167,7 @@ int main(int argc, char** argv) {
   std::uint64_t frames = 0, frames_at_last_status = 0, frame_drops = 0, recorded_frames = 0;
   std::int64_t last_status_ns = t_start;
   std::string last_camera_message;
-  const int decimation = config.recording.frame_decimation;
+  const int decimation = config.recording.enabled ? config.recording.frame_decimation : 0;
 
   while (g_stop_signal.load() == 0) {
     const std::int64_t now = monotonicNowNs();

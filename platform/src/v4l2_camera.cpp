@@ -74,9 +74,12 @@ int xioctl(int fd, unsigned long request, void* arg) {
 }
 
 std::string fourccString(std::uint32_t f) {
-  std::string s(4, ' ');
-  for (int i = 0; i < 4; ++i)
-    s[static_cast<std::size_t>(i)] = static_cast<char>((f >> (8 * i)) & 0xff);
+  std::string s;
+  for (int i = 0; i < 4; ++i) {
+    const char c = static_cast<char>((f >> (8 * i)) & 0x7f);  // bit 31: big-endian variant
+    s += (c >= 0x20 && c < 0x7f) ? c : '?';
+  }
+  if (f & (1u << 31)) s += "-BE";
   return s;
 }
 

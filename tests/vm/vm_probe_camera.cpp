@@ -173,6 +173,8 @@ int runCamera(int argc, char** argv) {
         std::printf("  %s\n", n.message.c_str());
     }
     check.expect(back, "frames again after the device came back");
+    // A rebound vivid starts with default controls: stamp at start of exposure again.
+    check.expect(setVividStartOfExposure(dev), "vivid timestamp source reset after rebind");
     std::printf("FIGURE reopen_to_first_frame_ms %.0f\n",
                 static_cast<double>(monotonicNowNs() - t0) / 1e6);
     check.expect(streamFrames(*cam, 5, check, latency_ms), "5 frames after reopen");
