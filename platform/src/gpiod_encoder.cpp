@@ -111,6 +111,7 @@ class GpiodEncoder final : public Encoder {
     }
     edges_decoded =
         decodeEdgeBatch(batch, count, config_.mode, direction_level_, quadrature_, pulse_);
+    events_read_ += static_cast<std::uint64_t>(count);
     read_ns_ = monotonicNowNs();
     return DeviceStatus::success();
   }
@@ -123,6 +124,7 @@ class GpiodEncoder final : public Encoder {
       r.counts.direction = static_cast<std::int8_t>(-r.counts.direction);
     }
     r.read_ns = read_ns_;
+    r.events_read = events_read_;
     return r;
   }
 
@@ -150,6 +152,7 @@ class GpiodEncoder final : public Encoder {
   odometry::QuadratureDecoder quadrature_{};
   odometry::PulseDirectionDecoder pulse_{};
   std::int64_t read_ns_ = 0;
+  std::uint64_t events_read_ = 0;
   std::string description_;
   std::string where_;
 };

@@ -171,12 +171,12 @@ void EncoderThread::step() {
     setMessage(s.message);
     return;
   }
-  if (edges == 0) return;
   const EncoderReading r = encoder_.reading();
   {
     std::lock_guard<std::mutex> lock(reading_mutex_);
-    reading_ = r;
+    reading_ = r;  // also after batches of direction-line events only (events_read moves)
   }
+  if (edges == 0) return;
   SensorSample sample;
   sample.kind = SampleKind::kEncoder;
   sample.source = source_;

@@ -15,7 +15,12 @@ import sys
 import time
 
 qtest_path, qmp_path, log_path = sys.argv[1:4]
-GAP_S = float(os.environ.get("SIGNLOC_PL061_GAP_S", "0.01"))  # recipe: 5 ms lost none, 1 ms lost half
+# Pause after the guest acknowledged an edge. Every edge waits for the guest's "EDGES n" line
+# (ACK_TIMEOUT_S at most): under TCG on a loaded machine the vCPU may not run for tens of ms, and
+# two edges of one line that reach the emulated interrupt path together are merged by it.
+GAP_S = float(os.environ.get("SIGNLOC_PL061_GAP_S", "0.002"))
+ACK = os.environ.get("SIGNLOC_PL061_ACK", "1") == "1"
+ACK_TIMEOUT_S = 3.0
 
 
 def wait_for(pred, timeout_s, what):
@@ -65,17 +70,59 @@ qt.connect(qtest_path)
 qf = qt.makefile("rw")
 
 
-def drive(line, level, gap=GAP_S):
+class Acks:
+    """Follows the serial log for the guest's 'EDGES n' lines."""
+
+    def __init__(self):
+        self.f = None
+        self.buf = ""
+        self.seen = 0
+        self.sent = 0
+        self.missing = 0
+
+    def poll(self):
+        if self.f is None:
+            if not os.path.exists(log_path):
+                return
+            self.f = open(log_path, errors="replace")
+        self.buf += self.f.read()
+        lines = self.buf.split("\n")
+        self.buf = lines.pop()
+        for ln in lines:
+            m = re.match(r"EDGES (\d+)", ln.strip())
+            if m:
+                self.seen = max(self.seen, int(m.group(1)))
+
+    def wait(self):
+        t0 = time.time()
+        while True:
+            self.poll()
+            if self.seen >= self.sent:
+                return
+            if time.time() - t0 > ACK_TIMEOUT_S:
+                self.missing += 1
+                return
+            time.sleep(0.001)
+
+
+acks = Acks()
+
+
+def drive(line, level, gap=GAP_S, counted=True):
     qf.write(f"set_irq_in {pl061} unnamed-gpio-in {line} {level}\n")
     qf.flush()
     reply = qf.readline().strip()
     if reply != "OK":
         sys.exit(f"pl061_drive: qtest replied '{reply}' to line {line} -> {level}")
+    if counted:
+        acks.sent += 1
+        if ACK:
+            acks.wait()
     time.sleep(gap)
 
 
 for line in (0, 1, 2, 4, 5, 6, 7):  # known initial levels before the guest reads them
-    drive(line, 0, 0)
+    drive(line, 0, 0, counted=False)
 
 # ---- the sequence and an independent model of what a correct 4x decoder must count ----------
 FORWARD = [(0, 1), (1, 1), (0, 0), (1, 0)]   # (channel, level): AB 00 -> 10 -> 11 -> 01 -> 00
@@ -125,8 +172,9 @@ for what, level in pulse_program:
     drive(6 if what == "pulse" else 7, level)
 edges_sent = len(left) + len(right) + len(pulse_program)
 drive_s = time.time() - t0
-drive(2, 1)  # end of sequence
-print(f"pl061_drive: {edges_sent} edges in {drive_s:.2f} s ({GAP_S * 1000:.0f} ms spacing) via {pl061}")
+drive(2, 1, counted=False)  # end of sequence
+print(f"pl061_drive: {edges_sent} edges in {drive_s:.2f} s ({'each acknowledged' if ACK else 'no acks'}"
+      f" + {GAP_S * 1000:.0f} ms) via {pl061}; edges without acknowledgement: {acks.missing}")
 
 wait_for(lambda: "GPIOTEST" in log_text(), 60, "the guest's result")
 text = log_text().replace("\r", "")

@@ -6,7 +6,10 @@
 // (line 3 belongs to QEMU's gpio-keys power button.) The host drives the lines through qtest
 // and raises line 2 when its sequence is done; the probe then prints the counts as
 //   ENCODER <name> ticks=<n> edges=<n> glitches=<n> reversals=<n>
-// for the host to compare with the sequence it sent (tests/vm/pl061_drive.py).
+// for the host to compare with the sequence it sent (tests/vm/pl061_drive.py). While running it
+// prints "EDGES <n>" whenever the number of kernel line events read changes: the host waits for
+// that acknowledgement before the next edge, so a starved vCPU (TCG on a loaded machine) cannot
+// make the emulated interrupt path merge two edges of one line.
 #include <gpiod.h>
 
 #include <cstdio>
@@ -69,7 +72,15 @@ int runEncoders(int argc, char** argv) {
   bool ordered = true, finished = false;
   const std::int64_t deadline = monotonicNowNs() + 120000000000LL;
   std::int64_t finish_at = 0;
+  std::uint64_t acked = 0;
   while (monotonicNowNs() < deadline) {
+    std::uint64_t events = 0;
+    for (auto& t : threads) events += t->reading().events_read;
+    if (events != acked) {
+      acked = events;
+      std::printf("EDGES %llu\n", static_cast<unsigned long long>(events));
+      std::fflush(stdout);
+    }
     SensorSample s;
     while (merger.next(s, monotonicNowNs())) {
       if (s.t_ns < last_t) ordered = false;
@@ -77,7 +88,7 @@ int runEncoders(int argc, char** argv) {
       ++merged;
     }
     if (!finished) {
-      timespec to{0, 20000000};
+      timespec to{0, 1000000};
       if (gpiod_line_event_wait(done, &to) == 1) {
         gpiod_line_event ev;
         (void)gpiod_line_event_read(done, &ev);

@@ -32,7 +32,8 @@ struct EncoderConfig {
 /// A decoder snapshot: counts plus the time of the newest edge.
 struct EncoderReading {
   odometry::EncoderCounts counts{};
-  std::int64_t read_ns = 0;  ///< CLOCK_MONOTONIC when this process read the newest edge
+  std::int64_t read_ns = 0;       ///< CLOCK_MONOTONIC when this process read the newest edge
+  std::uint64_t events_read = 0;  ///< raw kernel line events read (both lines, incl. direction)
 };
 
 class Encoder {

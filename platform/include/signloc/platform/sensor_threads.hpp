@@ -134,7 +134,7 @@ class EncoderThread final : public SensorThread {
  public:
   EncoderThread(std::string name, std::uint8_t source, Encoder& encoder);
   ~EncoderThread() override;
-  /// Latest reading (copied under a lock after each batch).
+  /// Latest reading (copied under a lock after every poll).
   EncoderReading reading() const;
 
  private:
