@@ -8,6 +8,8 @@ file(GLOB SIGNLOC_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sig
 add_executable(signloc ${SIGNLOC_TOOL_SOURCES})
 target_include_directories(signloc PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/signloc)
 target_link_libraries(signloc PRIVATE signloc_platform signloc_core CLI11::CLI11 signloc_warnings)
+# simulate / localize: the scenario simulator and the plots.
+target_link_libraries(signloc PRIVATE signloc_sim)
 
 # `signlocd` — the onboard daemon.
 file(GLOB SIGNLOCD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/signlocd/*.cpp)

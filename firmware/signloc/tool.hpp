@@ -21,6 +21,8 @@ void registerAllCommands(CLI::App& app, ToolContext& ctx);
 
 // One declaration per subcommand (commands/<name>.cpp).
 void registerSelfcheckCommand(CLI::App& app, ToolContext& ctx);
+void registerSimulateCommand(CLI::App& app, ToolContext& ctx);
+void registerLogInfoCommand(CLI::App& app, ToolContext& ctx);
 
 /// Exit codes shared by all subcommands.
 inline constexpr int kExitOk = 0;

@@ -5,6 +5,8 @@ namespace signloc::tool {
 void registerAllCommands(CLI::App& app, ToolContext& ctx) {
   static constexpr RegisterCommandFn kCommands[] = {
       registerSelfcheckCommand,
+      registerSimulateCommand,
+      registerLogInfoCommand,
   };
   for (RegisterCommandFn add : kCommands) add(app, ctx);
 }
