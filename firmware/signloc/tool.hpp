@@ -23,6 +23,7 @@ void registerAllCommands(CLI::App& app, ToolContext& ctx);
 void registerSelfcheckCommand(CLI::App& app, ToolContext& ctx);
 void registerSimulateCommand(CLI::App& app, ToolContext& ctx);
 void registerLogInfoCommand(CLI::App& app, ToolContext& ctx);
+void registerOdometryCommand(CLI::App& app, ToolContext& ctx);
 
 /// Exit codes shared by all subcommands.
 inline constexpr int kExitOk = 0;

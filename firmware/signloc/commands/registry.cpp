@@ -7,6 +7,7 @@ void registerAllCommands(CLI::App& app, ToolContext& ctx) {
       registerSelfcheckCommand,
       registerSimulateCommand,
       registerLogInfoCommand,
+      registerOdometryCommand,
   };
   for (RegisterCommandFn add : kCommands) add(app, ctx);
 }
