@@ -230,6 +230,24 @@ TEST_P(McapCompressionTest, DamagedChunkHeaderIsSkippedAndLaterChunksFound) {
   std::remove(path.c_str());
 }
 
+TEST_P(McapCompressionTest, WrongUncompressedSizeFieldIsReportedNotTrusted) {
+  const std::string path = tempPath(std::string("usize_") + mcapCompressionName(GetParam()));
+  const std::vector<std::uint64_t> offsets = writeThreeChunks(path, GetParam());
+  std::vector<std::uint8_t> bytes = readFile(path);
+  // Chunk record: opcode, length, start, end, uncompressed_size (not covered by the CRC).
+  bytes[static_cast<std::size_t>(offsets[1]) + 1 + 8 + 8 + 8 + 1] ^= 0x01;  // +256 bytes
+  writeFile(path, bytes);
+  RecordingReader r;
+  ASSERT_TRUE(r.open(path).ok());
+  std::vector<std::int64_t> expect = range(0, 50);
+  const std::vector<std::int64_t> tail = range(100, 150);
+  expect.insert(expect.end(), tail.begin(), tail.end());
+  EXPECT_EQ(readTicks(r), expect);
+  EXPECT_TRUE(anyIssueContains(r.issues(), "chunk at offset " + std::to_string(offsets[1])))
+      << joined(r.issues());
+  std::remove(path.c_str());
+}
+
 TEST_P(McapCompressionTest, KilledWriterLeavesEveryFlushedChunkReadable) {
   const std::string path = tempPath(std::string("killed_") + mcapCompressionName(GetParam()));
   writeThreeChunks(path, GetParam(), /*close=*/false);

@@ -13,6 +13,7 @@
 #include <cinttypes>
 #include <cstdio>
 #include <cstring>
+#include <new>
 
 #include "mcap_internal.hpp"
 
@@ -425,6 +426,18 @@ void McapReader::loadChunk(const ChunkRef& ref) {
   const std::size_t index = static_cast<std::size_t>(&ref - chunks_.data());
   std::string why;
   std::vector<Pending> messages;
+  try {
+    decodeChunk(ref, &messages, &why);
+  } catch (const std::bad_alloc&) {
+    why = "not enough memory to decode it";
+    messages.clear();
+  }
+  finishChunk(ref, index, &messages, why);
+}
+
+void McapReader::decodeChunk(const ChunkRef& ref, std::vector<Pending>* out, std::string* why_out) {
+  std::string& why = *why_out;
+  std::vector<Pending>& messages = *out;
   std::vector<std::uint8_t> record(static_cast<std::size_t>(ref.record_size));
   if (!readAt(ref.offset, record.data(), record.size())) {
     why = "cannot be read (" + std::string(std::strerror(errno)) + ")";
@@ -453,14 +466,31 @@ void McapReader::loadChunk(const ChunkRef& ref) {
         else
           plain.assign(src, src + n);
       } else if (compression == "zstd") {
-        plain.resize(static_cast<std::size_t>(usize));
+        // The header's uncompressed_size is not covered by any CRC: check it against the zstd
+        // frame before allocating it.
+        const unsigned long long frame_size = ZSTD_getFrameContentSize(src, n);
+        if (frame_size == ZSTD_CONTENTSIZE_ERROR) {
+          why = "zstd data does not start with a valid frame header";
+        } else if (frame_size != ZSTD_CONTENTSIZE_UNKNOWN && frame_size != usize) {
+          why = "zstd frame holds " + std::to_string(frame_size) + " bytes, header says " +
+                std::to_string(usize);
+        } else {
+          plain.resize(static_cast<std::size_t>(usize));
+        }
+      }
+      if (!why.empty()) {
+        // reported below
+      } else if (compression == "zstd") {
         const std::size_t got = ZSTD_decompress(plain.data(), plain.size(), src, n);
         if (ZSTD_isError(got))
           why = std::string("zstd data does not decompress (") + ZSTD_getErrorName(got) + ")";
         else if (got != usize)
           why = "zstd data decompresses to " + std::to_string(got) + " bytes, header says " +
                 std::to_string(usize);
-      } else {  // lz4 frame
+      } else if (compression == "lz4" && usize > 256 * clen + 1024) {  // > LZ4 max ratio
+        why = "lz4 header claims " + std::to_string(usize) + " uncompressed bytes from " +
+              std::to_string(clen) + " (damaged)";
+      } else if (compression == "lz4") {
         plain.resize(static_cast<std::size_t>(usize));
         LZ4F_dctx* dctx = nullptr;
         if (LZ4F_isError(LZ4F_createDecompressionContext(&dctx, LZ4F_VERSION))) {
@@ -504,6 +534,11 @@ void McapReader::loadChunk(const ChunkRef& ref) {
       }
     }
   }
+}
+
+void McapReader::finishChunk(const ChunkRef& ref, std::size_t index, std::vector<Pending>* decoded,
+                             const std::string& why) {
+  std::vector<Pending>& messages = *decoded;
   if (!why.empty()) {
     if (!reported_[index]) {
       reported_[index] = true;

@@ -90,6 +90,9 @@ class McapReader {
   bool resync(std::uint64_t from, std::uint64_t* found);
   bool parseChunkHeader(std::uint64_t offset, ChunkRef* ref, std::string* why);
   void loadChunk(const ChunkRef& ref);
+  void decodeChunk(const ChunkRef& ref, std::vector<Pending>* out, std::string* why);
+  void finishChunk(const ChunkRef& ref, std::size_t index, std::vector<Pending>* decoded,
+                   const std::string& why);
   void parseRecords(const std::uint8_t* data, std::size_t size, bool in_chunk,
                     std::uint64_t chunk_offset, std::vector<Pending>* out, std::string* why);
   void addSchema(const McapSchema& schema);
