@@ -1,8 +1,10 @@
 // The scenario simulator: ground truth, wheel ticks (with slip), visual odometry, control-point
 // button presses and, for every camera frame, the camera pose relative to each sign.
-// Deterministic: the same scenario and seed give the same output, bit for bit, on every
-// platform (own Gaussian sampler on std::mt19937_64; separate streams per sensor, so changing
-// one sensor's rate does not change another's noise).
+// Deterministic: the same scenario and seed give the same output, bit for bit, on one platform
+// (own Gaussian sampler on std::mt19937_64; separate streams per sensor, so changing one
+// sensor's rate does not change another's noise). Across architectures the random draws are the
+// same but libm's log/cos may differ in the last bit: measured x86-64 vs armhf on
+// tests/data/sim/short.yaml, ground truth identical, a few visual-odometry values 1 ulp apart.
 #pragma once
 
 #include <cstdint>
