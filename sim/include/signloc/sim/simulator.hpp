@@ -4,7 +4,7 @@
 // (own Gaussian sampler on std::mt19937_64; separate streams per sensor, so changing one
 // sensor's rate does not change another's noise). Across architectures the random draws are the
 // same but libm's log/cos may differ in the last bit: measured x86-64 vs armhf on
-// tests/data/sim/short.yaml, ground truth identical, a few visual-odometry values 1 ulp apart.
+// tests/data/sim/short.yaml, ground truth identical, one visual-odometry value 1 ulp apart.
 #pragma once
 
 #include <cstdint>
