@@ -45,7 +45,8 @@ constexpr const char* kCpSchema =
     R"("type":"object","properties":{"stamp_ns":{"type":"integer"},"name":{"type":"string"}},)"
     R"("required":["stamp_ns","name"]})";
 constexpr const char* kGtSchema =
-    R"({"title":"signloc.GroundTruthPose","description":"True robot pose in the map, simulation only",)"
+    R"({"title":"signloc.GroundTruthPose",)"
+    R"("description":"True robot pose in the map, simulation only",)"
     R"("type":"object","properties":{"stamp_ns":{"type":"integer"},"x_m":{"type":"number"},)"
     R"("y_m":{"type":"number"},"z_m":{"type":"number"},"yaw_rad":{"type":"number"}},)"
     R"("required":["stamp_ns","x_m","y_m","yaw_rad"]})";
