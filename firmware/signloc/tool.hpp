@@ -25,6 +25,9 @@ void registerBenchCommand(CLI::App& app, ToolContext& ctx);  ///< `bench <what>`
 void registerFeaturesCommand(CLI::App& app, ToolContext& ctx);
 // `bench` sub-subcommands (listed in commands/bench.cpp; `app` is the `bench` group).
 void registerBenchPfCommand(CLI::App& bench, ToolContext& ctx);
+void registerSimulateCommand(CLI::App& app, ToolContext& ctx);
+void registerLogInfoCommand(CLI::App& app, ToolContext& ctx);
+void registerOdometryCommand(CLI::App& app, ToolContext& ctx);
 
 /// Exit codes shared by all subcommands.
 inline constexpr int kExitOk = 0;

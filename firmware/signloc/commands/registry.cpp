@@ -7,6 +7,9 @@ void registerAllCommands(CLI::App& app, ToolContext& ctx) {
       registerSelfcheckCommand,
       registerBenchCommand,
       registerFeaturesCommand,
+      registerSimulateCommand,
+      registerLogInfoCommand,
+      registerOdometryCommand,
   };
   for (RegisterCommandFn add : kCommands) add(app, ctx);
 }
