@@ -8,6 +8,9 @@ file(GLOB SIGNLOC_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sig
 add_executable(signloc ${SIGNLOC_TOOL_SOURCES})
 target_include_directories(signloc PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/signloc)
 target_link_libraries(signloc PRIVATE signloc_platform signloc_core CLI11::CLI11 signloc_warnings)
+# render / train / bench use the simulator; defaults point into the source tree's data/.
+target_link_libraries(signloc PRIVATE signloc_sim)
+target_compile_definitions(signloc PRIVATE SIGNLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # `signlocd` — the onboard daemon.
 file(GLOB SIGNLOCD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/signlocd/*.cpp)

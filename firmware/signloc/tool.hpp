@@ -21,6 +21,9 @@ void registerAllCommands(CLI::App& app, ToolContext& ctx);
 
 // One declaration per subcommand (commands/<name>.cpp).
 void registerSelfcheckCommand(CLI::App& app, ToolContext& ctx);
+void registerRenderCommand(CLI::App& app, ToolContext& ctx);
+void registerTrainCommand(CLI::App& app, ToolContext& ctx);
+void registerDetectCommand(CLI::App& app, ToolContext& ctx);
 void registerFeaturesCommand(CLI::App& app, ToolContext& ctx);
 
 /// Exit codes shared by all subcommands.
@@ -28,5 +31,11 @@ inline constexpr int kExitOk = 0;
 inline constexpr int kExitFailure = 1;   ///< the command ran and found a problem
 inline constexpr int kExitUsage = 2;     ///< bad flags (CLI11's own code for parse errors)
 inline constexpr int kExitBadInput = 3;  ///< an input file is missing, corrupt or malformed
+
+/// The sign spec shipped in the source tree (default of --sign).
+inline constexpr const char* kSourceDirSignSpec = SIGNLOC_SOURCE_DIR "/data/signs/parking-e.yaml";
+/// The shipped perceptron weights (default of --weights).
+inline constexpr const char* kSourceDirPerceptron =
+    SIGNLOC_SOURCE_DIR "/data/detector/perceptron.txt";
 
 }  // namespace signloc::tool

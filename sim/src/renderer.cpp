@@ -24,6 +24,7 @@ Eigen::Vector2d SimCamera::project(const Eigen::Vector3d& X) const {
 Eigen::Vector2d SimCamera::undistortPixel(const Eigen::Vector2d& px) const {
   const double xd = (px.x() - cx) / fx, yd = (px.y() - cy) / fy;
   double x = xd, y = yd;
+  if (k1 == 0.0 && k2 == 0.0 && p1 == 0.0 && p2 == 0.0 && k3 == 0.0) return Eigen::Vector2d(x, y);
   for (int i = 0; i < 20; ++i) {
     const double r2 = x * x + y * y;
     const double radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));

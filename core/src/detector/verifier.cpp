@@ -32,7 +32,7 @@ Status SignVerifier::verify(const GrayView& image, float centre_u, float centre_
   if (!configured_) return Status(StatusCode::kInvalidArgument, "verifier not configured");
   out = Detection{};
   out.centre = Eigen::Vector2f(centre_u, centre_v);
-  Blob b;
+  Blob& b = last_blob_;
   {
     PerfScope scope(perf_blob_);
     SIGNLOC_RETURN_IF_ERROR(blob_.extract(image, centre_u, centre_v, roi_half_px, config_.blob, b));

@@ -6,6 +6,9 @@ void registerAllCommands(CLI::App& app, ToolContext& ctx) {
   static constexpr RegisterCommandFn kCommands[] = {
       registerSelfcheckCommand,
       registerFeaturesCommand,
+      registerRenderCommand,
+      registerTrainCommand,
+      registerDetectCommand,
   };
   for (RegisterCommandFn add : kCommands) add(app, ctx);
 }

@@ -58,6 +58,9 @@ class SignVerifier {
                               int roi_half_px, Detection& out) noexcept;
 
   const BlobExtractor& blob() const noexcept { return blob_; }
+  /// The last verify() stopped because the blob reached its ROI's edge (try a larger ROI).
+  bool lastBlobTouchedRoiEdge() const noexcept { return last_blob_.touches_roi_edge; }
+  const Blob& lastBlob() const noexcept { return last_blob_; }
   const Patch& lastPatch() const noexcept { return patch_; }
   const Patch& templatePatch() const noexcept { return template_; }
   const VerifierConfig& config() const noexcept { return config_; }
@@ -76,6 +79,7 @@ class SignVerifier {
   PerfCounter* perf_pose_ = nullptr;
   Patch template_{};
   Patch patch_{};
+  Blob last_blob_;
   BlobExtractor blob_;
 };
 

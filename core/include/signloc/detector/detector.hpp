@@ -1,0 +1,90 @@
+// The whole sign detector of the paper's §3.1 on one frame, heap-free, every stage timed:
+//   SIFT keypoints -> perceptron "centre of the E?" on each descriptor -> the best candidates
+//   (by score, at most limits::kMaxCandidatesPerFrame) -> SignVerifier (blob at th = alpha g_L,
+//   corners, 64 x 64 bicubic resample, NCC, P3P with the p3 check).
+//
+//   auto det = std::make_unique<signloc::Detector>();      // init (~6 MB: SIFT pyramid, blob)
+//   det->configure(spec, camera, config, perceptron, &perf);
+//   signloc::FixedVector<signloc::Detection, signloc::limits::kMaxDetectionsPerFrame> found;
+//   det->detect(gray, found);                              // per frame: no heap allocation
+//
+// Perf counters: detector.total, detector.sift, detector.classify, plus the verifier's.
+#pragma once
+
+#include <cstdint>
+
+#include "signloc/detector/perceptron.hpp"
+#include "signloc/detector/verifier.hpp"
+#include "signloc/features/sift.hpp"
+#include "signloc/fixed_vector.hpp"
+#include "signloc/limits.hpp"
+
+namespace signloc {
+
+struct DetectorConfig {
+  VerifierConfig verifier;
+  SiftParams sift;
+  /// Perceptron score above which a keypoint is a candidate (0 = the trained decision).
+  float perceptron_threshold = 0.0f;
+  /// Blob ROI half-size = roi_scale_factor * keypoint scale, clamped to [min, max] px; a blob
+  /// touching that ROI's edge is retried once with the maximum.
+  float roi_scale_factor = 12.0f;
+  int roi_min_half_px = 16;
+  int roi_max_half_px = (limits::kMaxBlobRoiSide - 1) / 2;
+};
+
+/// What happened to the candidates of the last frame (evaluation / debugging).
+struct DetectorStats {
+  std::uint32_t keypoints = 0;
+  std::uint32_t candidates = 0;          ///< keypoints the perceptron accepted
+  std::uint32_t candidates_dropped = 0;  ///< accepted but beyond kMaxCandidatesPerFrame
+  std::uint32_t verified = 0;            ///< candidates passed to the verifier
+  std::uint32_t rejected = 0;            ///< verifier said "not a sign"
+  std::uint32_t duplicates = 0;          ///< inside an already detected sign
+  std::uint32_t detections_dropped = 0;  ///< beyond the output's capacity
+};
+
+class Detector {
+ public:
+  Detector() noexcept = default;
+  Detector(const Detector&) = delete;
+  Detector& operator=(const Detector&) = delete;
+
+  /// `perf` may be null. Fails on an invalid spec, camera, thresholds or SIFT parameters.
+  [[nodiscard]] Status configure(const SignSpec& spec, const DetectorCamera& camera,
+                                 const DetectorConfig& config, const Perceptron& perceptron,
+                                 PerfRegistry* perf) noexcept;
+
+  /// Whole frame. `out` is cleared first; detections sorted by perceptron score.
+  [[nodiscard]] Status detect(const GrayView& image, IVector<Detection>& out) noexcept;
+  /// Same from keypoints computed elsewhere (descriptors needed).
+  [[nodiscard]] Status detectFromKeypoints(const GrayView& image, Span<const Keypoint> keypoints,
+                                           IVector<Detection>& out) noexcept;
+
+  const DetectorStats& stats() const noexcept { return stats_; }
+  const KeypointVector& keypoints() const noexcept { return keypoints_; }
+  SignVerifier& verifier() noexcept { return verifier_; }
+  const DetectorConfig& config() const noexcept { return config_; }
+  const Perceptron& perceptron() const noexcept { return perceptron_; }
+  /// ROI half-size used for a keypoint of this scale.
+  int roiHalfFor(float keypoint_scale) const noexcept;
+
+ private:
+  DetectorConfig config_;
+  Perceptron perceptron_;
+  DetectorStats stats_;
+  bool configured_ = false;
+  PerfCounter* perf_total_ = nullptr;
+  PerfCounter* perf_sift_ = nullptr;
+  PerfCounter* perf_classify_ = nullptr;
+  struct Candidate {
+    float score;
+    std::uint32_t index;
+  };
+  FixedVector<Candidate, limits::kMaxCandidatesPerFrame> candidates_;
+  SignVerifier verifier_;
+  KeypointVector keypoints_;
+  SiftDetector sift_;
+};
+
+}  // namespace signloc

@@ -1,0 +1,66 @@
+// Training set and training of the "centre of the E" perceptron (paper §3.1) from rendered
+// scenes. Deterministic for a seed (one thread, fixed operation order).
+//
+// Labels: a SIFT keypoint is POSITIVE when, mapped into the sign frame with the true pose, it
+// lies on the E's middle arm (x in [-w/2, -w/2 + middle arm], |y| <= 0.75 stroke) at the scale of
+// the arm (keypoint sigma within [h/24, h/8], h = E height in pixels): on renders that is the
+// stable "centre of the E" keypoint (sigma ~ h/14, 0.06 h from the box centre, on the ink).
+// Other keypoints inside the E's bounding box are ignored (not used either way: the verifier
+// works from any seed on the ink); all keypoints outside it, and every keypoint of sign-free
+// frames, are NEGATIVE (a random subset per frame).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "signloc/detector/perceptron.hpp"
+#include "signloc/detector/sign_spec.hpp"
+#include "signloc/features/sift.hpp"
+#include "signloc/sim/scenes.hpp"
+
+namespace signloc::sim {
+
+struct TrainingSample {
+  std::array<std::uint8_t, limits::kDescriptorLength> descriptor{};
+  bool positive = false;
+};
+
+enum class KeypointLabel { kPositive, kNegative, kIgnore };
+KeypointLabel labelKeypoint(const SignSpec& spec, const GroundTruth& gt, const SimCamera& camera,
+                            const Keypoint& kp);
+
+struct TrainingOptions {
+  int sign_frames = 1500;       ///< rendered frames with a sign
+  int background_frames = 300;  ///< sign-free frames (negatives only)
+  int negatives_per_frame = 40;
+  int epochs = 40;
+  double learning_rate = 0.05;
+  double l2 = 1e-4;
+  std::uint64_t seed = 1;
+};
+
+/// Renders scenes and collects labelled descriptors.
+std::vector<TrainingSample> collectSamples(const SignSpec& spec, SceneSampler& sampler,
+                                           SiftDetector& sift, KeypointVector& scratch,
+                                           int sign_frames, int background_frames,
+                                           int negatives_per_frame, std::uint64_t seed);
+
+/// Class-balanced logistic-loss SGD on the perceptron (score = w . d/255 + b, decision > 0).
+Perceptron trainPerceptron(const std::vector<TrainingSample>& samples, int epochs,
+                           double learning_rate, double l2, std::uint64_t seed);
+
+struct ClassifierFigures {
+  std::uint64_t tp = 0, fp = 0, tn = 0, fn = 0;
+  double precision() const {
+    return tp + fp ? static_cast<double>(tp) / static_cast<double>(tp + fp) : 0.0;
+  }
+  double recall() const {
+    return tp + fn ? static_cast<double>(tp) / static_cast<double>(tp + fn) : 0.0;
+  }
+};
+ClassifierFigures evaluateClassifier(const Perceptron& p,
+                                     const std::vector<TrainingSample>& samples);
+
+}  // namespace signloc::sim
