@@ -10,6 +10,9 @@ void registerAllCommands(CLI::App& app, ToolContext& ctx) {
       registerSimulateCommand,
       registerLogInfoCommand,
       registerOdometryCommand,
+      registerRenderCommand,
+      registerTrainCommand,
+      registerDetectCommand,
   };
   for (RegisterCommandFn add : kCommands) add(app, ctx);
 }
