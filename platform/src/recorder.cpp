@@ -1,5 +1,9 @@
 #include "signloc/platform/recorder.hpp"
 
+#include <cerrno>
+
+#include "signloc/platform/recording.hpp"
+
 namespace signloc::platform {
 namespace {
 
@@ -18,6 +22,57 @@ class NullRecorder final : public Recorder {
   std::string why_;
 };
 
+/// Live MCAP recorder (docs/recording.md): frames on /camera/image, encoder samples on
+/// /odometry/wheel_ticks. Encoder source 1 is the left wheel and source 2 the right (the order
+/// of `encoders` in onboard.yaml); each encoder sample writes both wheels' latest counts.
+/// Chunks are closed every <= 2 s of log time and fsync()ed, so after a crash (kill -9) every
+/// chunk but the one being filled is readable (the reader scans files that have no footer).
+class McapRecorder final : public Recorder {
+ public:
+  DeviceStatus open(const RecorderConfig& config) override {
+    path_ = config.path;
+    McapWriterOptions options;
+    options.fsync_each_chunk = true;
+    options.chunk_duration_ns = 1'000'000'000ull;
+    const McapResult r = writer_.open(path_, options);
+    if (!r.ok()) return DeviceStatus::error(-EIO, r.error);
+    open_ = true;
+    return DeviceStatus::success();
+  }
+  DeviceStatus write(const SensorSample& sample, const GrayView* image) override {
+    if (!open_) return DeviceStatus::error(-EBADF, path_ + ": recorder is not open");
+    const std::uint64_t stamp_ns = sample.t_ns > 0 ? static_cast<std::uint64_t>(sample.t_ns) : 0;
+    McapResult r;
+    if (sample.kind == SampleKind::kFrame) {
+      if (image == nullptr) return DeviceStatus::success();  // decimated away
+      r = writer_.writeFrame(stamp_ns, *image);
+    } else {
+      if (sample.source == 1) ticks_.left_ticks = sample.ticks;
+      if (sample.source == 2) ticks_.right_ticks = sample.ticks;
+      ticks_.stamp_ns = stamp_ns;
+      r = writer_.write(ticks_);
+    }
+    // The writer keeps its first error and never rewrites what is already on disk.
+    return r.ok() ? DeviceStatus::success() : DeviceStatus::error(-EIO, r.error);
+  }
+  DeviceStatus flush() override {
+    if (!open_) return DeviceStatus::success();
+    const McapResult r = writer_.flush();
+    return r.ok() ? DeviceStatus::success() : DeviceStatus::error(-EIO, r.error);
+  }
+  void close() override {
+    if (open_) (void)writer_.close();
+    open_ = false;
+  }
+  std::string describe() const override { return "recording MCAP to " + path_; }
+
+ private:
+  RecordingWriter writer_;
+  WheelTicks ticks_;
+  std::string path_;
+  bool open_ = false;
+};
+
 }  // namespace
 
 std::unique_ptr<Recorder> makeNullRecorder() {
@@ -26,9 +81,7 @@ std::unique_ptr<Recorder> makeNullRecorder() {
 
 std::unique_ptr<Recorder> makeRecorder(const RecorderConfig& config) {
   if (!config.enabled) return makeNullRecorder();
-  return std::make_unique<NullRecorder>(
-      "recording.enabled is set but this build has no MCAP "
-      "recorder yet; samples are not stored");
+  return std::make_unique<McapRecorder>();
 }
 
 }  // namespace signloc::platform

@@ -1,6 +1,6 @@
 // Recording hook of signlocd: every merged sample (in timestamp order, on the consumer thread)
-// is offered to a Recorder. The MCAP recorder (crash-safe chunks) lives on its own branch and
-// plugs in through makeRecorder(); this build's default records nothing.
+// is offered to a Recorder. makeRecorder() returns the MCAP recorder (crash-safe chunks, the
+// format of docs/recording.md) when recording is enabled, else a recorder that drops everything.
 #pragma once
 
 #include <memory>
@@ -34,8 +34,7 @@ class Recorder {
 
 /// A recorder that drops everything (recording disabled, or no recorder in this build).
 std::unique_ptr<Recorder> makeNullRecorder();
-/// The recorder of this build for `config` (null when disabled or not built in). Integration
-/// point of the MCAP recorder: replace this factory's body.
+/// The recorder for `config`: MCAP when enabled, null otherwise.
 std::unique_ptr<Recorder> makeRecorder(const RecorderConfig& config);
 
 }  // namespace signloc::platform
