@@ -10,6 +10,7 @@ endforeach()
 foreach(name IN ITEMS bench_detector)
   if(TARGET ${name})
     target_link_libraries(${name} PRIVATE signloc_sim)
+    target_compile_definitions(${name} PRIVATE SIGNLOC_BENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   endif()
 endforeach()
 

@@ -24,6 +24,11 @@ KeypointLabel labelKeypoint(const SignSpec& spec, const GroundTruth& gt, const S
   const bool on_arm = X.x() >= -hw && X.x() <= -hw + spec.middle_arm_length_m &&
                       std::fabs(X.y()) <= 0.75 * spec.stroke_m;
   if (on_arm && s >= h / 24.0 && s <= h / 8.0) return KeypointLabel::kPositive;
+  // The whole E as one blob (the only "centre" keypoint of small signs, whose arms are below
+  // SIFT's finest scale): near the box centre, sigma within [h/3, h].
+  const bool near_centre =
+      std::fabs(X.x()) <= 0.25 * spec.e_width_m && std::fabs(X.y()) <= 0.25 * spec.e_height_m;
+  if (near_centre && s >= h / 3.0 && s <= h) return KeypointLabel::kPositive;
   return KeypointLabel::kIgnore;
 }
 

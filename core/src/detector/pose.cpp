@@ -2,12 +2,7 @@
 
 #include <cmath>
 
-#if __has_include("signloc/geometry/p3p.hpp")
 #include "signloc/geometry/p3p.hpp"
-#define SIGNLOC_DETECTOR_HAVE_P3P 1
-#else
-#define SIGNLOC_DETECTOR_HAVE_P3P 0
-#endif
 
 namespace signloc {
 
@@ -47,13 +42,12 @@ Eigen::Vector3d DetectorCamera::bearing(const Eigen::Vector2d& px) const noexcep
 }
 
 bool poseSolverAvailable() noexcept {
-  return SIGNLOC_DETECTOR_HAVE_P3P != 0;
+  return true;
 }
 
 Status solveSignPose(const SignSpec& spec, const DetectorCamera& camera, const Quad& corners,
                      PoseSolutions& out) noexcept {
   out.count = 0;
-#if SIGNLOC_DETECTOR_HAVE_P3P
   const auto X = spec.corners();
   std::array<Eigen::Vector3d, 3> bearings;
   std::array<Eigen::Vector3d, 3> points;
@@ -83,12 +77,6 @@ Status solveSignPose(const SignSpec& spec, const DetectorCamera& camera, const Q
       out.solutions[j - 1] = tmp;
     }
   return Status::ok();
-#else
-  (void)spec;
-  (void)camera;
-  (void)corners;
-  return Status(StatusCode::kUnavailable, "P3P solver not in this build (geometry module)");
-#endif
 }
 
 }  // namespace signloc

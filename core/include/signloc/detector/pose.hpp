@@ -42,11 +42,11 @@ struct PoseSolutions {
   int count = 0;
 };
 
-/// True when this build has the P3P solver (signloc/geometry/p3p.hpp).
+/// True when this build has the P3P solver (signloc/geometry/p3p.hpp; always, since the merge).
 bool poseSolverAvailable() noexcept;
 
 /// Undistorts the corners, solves P3P on p0, p1, p2 and scores each solution with p3. Returns
-/// kNotFound when P3P has no solution; kUnavailable when the build lacks the solver.
+/// kNotFound when P3P has no solution.
 [[nodiscard]] Status solveSignPose(const SignSpec& spec, const DetectorCamera& camera,
                                    const Quad& corners, PoseSolutions& out) noexcept;
 

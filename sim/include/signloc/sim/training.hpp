@@ -5,6 +5,8 @@
 // lies on the E's middle arm (x in [-w/2, -w/2 + middle arm], |y| <= 0.75 stroke) at the scale of
 // the arm (keypoint sigma within [h/24, h/8], h = E height in pixels): on renders that is the
 // stable "centre of the E" keypoint (sigma ~ h/14, 0.06 h from the box centre, on the ink).
+// Also POSITIVE: the keypoint of the whole E as one blob (within a quarter of the box around its
+// centre, sigma within [h/3, h]; sigma ~ h/1.5) - for E below ~20 px it is the only one.
 // Other keypoints inside the E's bounding box are ignored (not used either way: the verifier
 // works from any seed on the ink); all keypoints outside it, and every keypoint of sign-free
 // frames, are NEGATIVE (a random subset per frame).

@@ -1,0 +1,192 @@
+// Detector evaluation on held-out renders it generates (and sign-free real photos). Prints:
+// recall by E height (within 50 deg of frontal), corner RMS, the rate at which the correct pose
+// is among the P3P solutions, false detections per 1000 sign-free photo frames, and the median
+// whole-frame time. Plain main, figures only (never fails on a slow machine).
+//
+//   build/host-release/benchmarks/bench_detector [--frames N] [--photo-frames M] [--seed S]
+//       [--weights data/detector/perceptron.txt] [--photos DIR]
+// Held-out: the scene seed differs from `signloc train`'s, and backgrounds use the odd-indexed
+// opencv-doc photos (training uses the even ones) plus procedural textures.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <time.h>
+
+#include <Eigen/Geometry>
+
+#include "signloc/detector/detector.hpp"
+#include "signloc/platform/perceptron_file.hpp"
+#include "signloc/platform/sign_spec_file.hpp"
+#include "signloc/sim/scenes.hpp"
+
+using namespace signloc;
+
+namespace {
+// CPU time of this thread: the machine is shared, so wall time measures the neighbours too.
+std::int64_t threadCpuNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+}
+struct Bucket {
+  const char* name;
+  double lo, hi;
+  int total = 0, found = 0;
+};
+}  // namespace
+
+int main(int argc, char** argv) {
+  int frames = 1000, photo_frames = 1000;
+  std::uint64_t seed = 20261214;
+  std::string weights = std::string(SIGNLOC_BENCH_SOURCE_DIR) + "/data/detector/perceptron.txt";
+  std::string spec_path = std::string(SIGNLOC_BENCH_SOURCE_DIR) + "/data/signs/parking-e.yaml";
+  std::string photos_dir = "/usr/share/doc/opencv-doc/examples/data";
+  for (int i = 1; i + 1 < argc; i += 2) {
+    if (!std::strcmp(argv[i], "--frames"))
+      frames = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--photo-frames"))
+      photo_frames = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--seed"))
+      seed = std::strtoull(argv[i + 1], nullptr, 10);
+    else if (!std::strcmp(argv[i], "--weights"))
+      weights = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--photos"))
+      photos_dir = argv[i + 1];
+  }
+  const auto spec = platform::readSignSpecFile(spec_path);
+  const auto w = platform::readPerceptronFile(weights);
+  if (!spec.ok || !w.ok) {
+    std::fprintf(stderr, "bench_detector: %s%s\n", spec.error.c_str(), w.error.c_str());
+    return 1;
+  }
+  const auto all_photos = sim::opencvDocPhotos(photos_dir);
+  std::vector<std::string> test_photos;
+  for (std::size_t i = 1; i < all_photos.size(); i += 2) test_photos.push_back(all_photos[i]);
+  sim::SimCamera cam;
+  DetectorCamera dc;  // same intrinsics as SimCamera's defaults
+  dc.width = cam.width;
+  dc.height = cam.height;
+  dc.fx = cam.fx;
+  dc.fy = cam.fy;
+  dc.cx = cam.cx;
+  dc.cy = cam.cy;
+  auto det = std::make_unique<Detector>();
+  if (!det->configure(spec.spec, dc, DetectorConfig{}, w.perceptron, nullptr)) return 1;
+  auto found = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
+
+  sim::SceneRanges ranges;
+  ranges.e_height_min_px = 8.0;
+  ranges.e_height_max_px = 120.0;
+  sim::SceneSampler sampler(cam, ranges, test_photos, seed);
+  Bucket buckets[] = {
+      {"8-10", 8, 10}, {"10-16", 10, 16}, {"16-32", 16, 32}, {"32-64", 32, 64}, {"64+", 64, 1e9}};
+  int total10 = 0, found10 = 0, total16 = 0, found16 = 0, wide_total = 0, wide_found = 0;
+  double se = 0.0;
+  int ncorners = 0, true_det = 0, pose_ok = 0, false_in_sign_frames = 0;
+  std::vector<double> times_ms;
+  for (int f = 0; f < frames; ++f) {
+    sim::Scene s = sampler.next();
+    sim::Gray8Image img;
+    const sim::GroundTruth gt = sim::renderSign(spec.spec, s.params, s.background, img);
+    const std::int64_t t0 = threadCpuNs();
+    const Status st = det->detect(img.view(), *found);
+    times_ms.push_back(static_cast<double>(threadCpuNs() - t0) * 1e-6);
+    if (!st) continue;
+    bool hit = false;
+    for (const Detection& d : *found) {
+      double e2 = 0.0;
+      for (int k = 0; k < 4; ++k)
+        e2 += (d.corners[k].cast<double>() - gt.corners_px[k]).squaredNorm();
+      const double rms = std::sqrt(e2 / 4.0);
+      if (rms > 0.15 * gt.e_height_px || hit) {
+        ++false_in_sign_frames;
+        continue;
+      }
+      hit = true;
+      ++true_det;
+      se += e2;
+      ncorners += 4;
+      // Correct pose among the solutions: rotation within 5 deg, translation within 5 % of range.
+      bool ok = false;
+      for (int k = 0; k < d.pose.count; ++k) {
+        const PoseSolution& p = d.pose.solutions[static_cast<std::size_t>(k)];
+        const double ang = Eigen::AngleAxisd(p.R * gt.R.transpose()).angle() * 180.0 / M_PI;
+        const double dt = (p.t - gt.t).norm() / gt.t.norm();
+        if (ang < 5.0 && dt < 0.05) ok = true;
+      }
+      if (ok) ++pose_ok;
+    }
+    const bool frontal = gt.view_angle_deg <= 50.0;
+    if (!frontal) {
+      ++wide_total;
+      wide_found += hit;
+      continue;
+    }
+    for (Bucket& b : buckets)
+      if (gt.e_height_px >= b.lo && gt.e_height_px < b.hi) {
+        ++b.total;
+        b.found += hit;
+      }
+    if (gt.e_height_px >= 10.0) {
+      ++total10;
+      found10 += hit;
+    }
+    if (gt.e_height_px >= 16.0) {
+      ++total16;
+      found16 += hit;
+    }
+  }
+  // Sign-free real photos (random crops / rescales / flips of the held-out opencv-doc photos).
+  int false_photo = 0, photo_n = 0;
+  if (!test_photos.empty()) {
+    sim::SceneRanges pr;
+    pr.photo_probability = 1.0;
+    sim::SceneSampler bg(cam, pr, test_photos, seed + 1);
+    for (int f = 0; f < photo_frames; ++f) {
+      sim::Scene s = bg.nextBackground();
+      const std::int64_t t0 = threadCpuNs();
+      const Status st = det->detect(s.background.view(), *found);
+      times_ms.push_back(static_cast<double>(threadCpuNs() - t0) * 1e-6);
+      if (!st) continue;
+      ++photo_n;
+      false_photo += static_cast<int>(found->size());
+    }
+  }
+  std::sort(times_ms.begin(), times_ms.end());
+  auto pct = [&](int a, int b) { return b ? 100.0 * a / b : 0.0; };
+  std::printf(
+      "bench_detector: %d rendered frames (seed %llu), %d sign-free photo frames from %zu "
+      "held-out photos, weights %s\n",
+      frames, static_cast<unsigned long long>(seed), photo_n, test_photos.size(), weights.c_str());
+  std::printf("recall by E height (view within 50 deg of frontal):\n");
+  for (const Bucket& b : buckets)
+    std::printf("  %-6s px  %4d / %4d  %6.2f %%\n", b.name, b.found, b.total,
+                pct(b.found, b.total));
+  std::printf("recall E >= 16 px, <= 50 deg : %6.2f %%  (%d / %d)   target >= 95 %%\n",
+              pct(found16, total16), found16, total16);
+  std::printf("recall E >= 10 px, <= 50 deg : %6.2f %%  (%d / %d)   target >= 80 %%\n",
+              pct(found10, total10), found10, total10);
+  std::printf("recall beyond 50 deg (info) : %6.2f %%  (%d / %d)\n", pct(wide_found, wide_total),
+              wide_found, wide_total);
+  std::printf("corner RMS (true detections): %.3f px  target <= 0.7 px\n",
+              ncorners ? std::sqrt(se / ncorners) : 0.0);
+  std::printf(
+      "correct pose among P3P sols : %6.2f %%  (%d / %d; rot < 5 deg, |dt| < 5 %% of range)"
+      "   target >= 99 %%\n",
+      pct(pose_ok, true_det), pose_ok, true_det);
+  std::printf("false detections, sign frames: %d (wrong place)\n", false_in_sign_frames);
+  std::printf("false detections per 1000 sign-free photo frames: %.2f  (%d in %d)   target <= 1\n",
+              photo_n ? 1000.0 * false_photo / photo_n : 0.0, false_photo, photo_n);
+  std::printf(
+      "whole-frame thread CPU time (SIFT + classify + verify + P3P): median %.3f ms, p90 %.3f ms"
+      "   target <= 5 ms\n",
+      times_ms.empty() ? 0.0 : times_ms[times_ms.size() / 2],
+      times_ms.empty() ? 0.0 : times_ms[times_ms.size() * 9 / 10]);
+  return 0;
+}

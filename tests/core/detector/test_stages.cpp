@@ -1,0 +1,178 @@
+// Each detector stage on its own, on synthetic images drawn here (no renderer).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <vector>
+
+#include "alloc_counter.hpp"
+#include "signloc/detector/blob.hpp"
+#include "signloc/detector/corners.hpp"
+#include "signloc/detector/sign_spec.hpp"
+#include "signloc/detector/verify.hpp"
+
+using namespace signloc;
+
+namespace {
+
+/// An axis-aligned E rotated by `angle` about (cu, cv), E height h px, 4x4 supersampled, ink 20
+/// on paper 240. Returns the true corners p0..p3.
+Quad drawE(std::vector<std::uint8_t>& img, int w, int hgt, float cu_f, float cv_f, float h_f,
+           float angle_f) {
+  const double cu = static_cast<double>(cu_f), cv = static_cast<double>(cv_f);
+  const double h = static_cast<double>(h_f), angle = static_cast<double>(angle_f);
+  const SignSpec spec;
+  const double scale = h / spec.e_height_m;  // px per metre
+  const double c = std::cos(angle), s = std::sin(angle);
+  img.assign(static_cast<std::size_t>(w) * hgt, 240);
+  for (int v = 0; v < hgt; ++v)
+    for (int u = 0; u < w; ++u) {
+      int ink = 0;
+      for (int a = 0; a < 4; ++a)
+        for (int b = 0; b < 4; ++b) {
+          const double du = u - 0.375 + 0.25 * b - cu, dv = v - 0.375 + 0.25 * a - cv;
+          // image -> sign frame: rotate back, y up.
+          const double x = (c * du + s * dv) / scale, y = -(-s * du + c * dv) / scale;
+          ink += spec.insideE(x, y) ? 1 : 0;
+        }
+      img[static_cast<std::size_t>(v) * w + u] =
+          static_cast<std::uint8_t>(std::lround(240.0 - (240.0 - 20.0) * ink / 16.0));
+    }
+  Quad q;
+  const auto X = spec.corners();
+  for (int i = 0; i < 4; ++i) {
+    const double x = X[i].x() * scale, y = -X[i].y() * scale;
+    q[i] = Eigen::Vector2f(static_cast<float>(cu + c * x - s * y),
+                           static_cast<float>(cv + s * x + c * y));
+  }
+  return q;
+}
+
+}  // namespace
+
+TEST(DetectorBlob, GrowsTheSyntheticE) {
+  std::vector<std::uint8_t> img;
+  drawE(img, 160, 120, 80.0f, 60.0f, 60.0f, 0.0f);
+  auto blob = std::make_unique<BlobExtractor>();
+  Blob b;
+  ASSERT_TRUE(
+      blob->extract(GrayView(img.data(), 160, 120), 80.0f, 60.0f, 60, BlobConfig{}, b).isOk());
+  EXPECT_FALSE(b.touches_roi_edge);
+  EXPECT_FLOAT_EQ(b.g_l, 20.0f);
+  EXPECT_FLOAT_EQ(b.threshold, 80.0f);  // alpha * 20 = 50 -> floor 80
+  // E area = 0.024975 m^2 of 0.0384 m^2 box; box 40 x 60 px.
+  // Pixels < 80 are those >= 73 % covered by ink: a little less than the E area.
+  EXPECT_NEAR(b.pixel_count, 0.024975 / 0.0384 * 40 * 60, 120);
+  EXPECT_TRUE(blob->contains(80, 60));   // middle arm
+  EXPECT_FALSE(blob->contains(95, 45));  // gap between arms
+}
+
+TEST(DetectorBlob, RejectsSeedOnPaperAndRoiEdge) {
+  std::vector<std::uint8_t> img;
+  drawE(img, 160, 120, 80.0f, 60.0f, 60.0f, 0.0f);
+  auto blob = std::make_unique<BlobExtractor>();
+  Blob b;
+  EXPECT_EQ(blob->extract(GrayView(img.data(), 160, 120), 10.0f, 10.0f, 30, BlobConfig{}, b).code(),
+            StatusCode::kNotFound);
+  const Status s = blob->extract(GrayView(img.data(), 160, 120), 80.0f, 60.0f, 10, BlobConfig{}, b);
+  EXPECT_EQ(s.code(), StatusCode::kNotFound);
+  EXPECT_TRUE(b.touches_roi_edge);
+  EXPECT_FALSE(blob->extract(GrayView(), 1.0f, 1.0f, 10, BlobConfig{}, b).isOk());
+  EXPECT_FALSE(
+      blob->extract(GrayView(img.data(), 160, 120), NAN, 1.0f, 10, BlobConfig{}, b).isOk());
+}
+
+TEST(DetectorCorners, OrderIsKeptUnderInPlaneRotation) {
+  auto blob = std::make_unique<BlobExtractor>();
+  std::vector<std::uint8_t> img;
+  for (int deg = -170; deg <= 180; deg += 10) {
+    const float a = static_cast<float>(deg) * 3.14159265f / 180.0f;
+    const Quad truth = drawE(img, 200, 200, 100.3f, 99.6f, 60.0f, a);
+    const GrayView view(img.data(), 200, 200);
+    Blob b;
+    ASSERT_TRUE(blob->extract(view, 100.3f, 99.6f, 90, BlobConfig{}, b).isOk()) << deg;
+    Quad q;
+    ASSERT_TRUE(findCorners(*blob, Eigen::Vector2f(100.3f, 99.6f), CornerConfig{}, q).isOk())
+        << deg;
+    for (int i = 0; i < 4; ++i)
+      EXPECT_LT((q[i] - truth[i]).norm(), 3.0f) << "deg " << deg << " p" << i;
+    refineCorners(view, q);
+    for (int i = 0; i < 4; ++i)
+      EXPECT_LT((q[i] - truth[i]).norm(), 0.35f) << "deg " << deg << " p" << i;
+  }
+}
+
+TEST(DetectorResample, KnownQuadrilateralMapsToItsGrid) {
+  // A linear ramp image: gray = u + v. Bicubic reproduces linear functions exactly, so
+  // each patch sample equals the ramp at the intersection point of the paper's grid lines.
+  const int w = 120, h = 100;
+  std::vector<std::uint8_t> img(static_cast<std::size_t>(w) * h);
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u)
+      img[static_cast<std::size_t>(v) * w + u] = static_cast<std::uint8_t>(u + v);  // exact ints
+  // Parallelogram: then the line intersections are exactly p0 + (j/63) e1 + (i/63) e2.
+  const Eigen::Vector2f p0(20.0f, 10.0f), e1(63.0f, 6.3f), e2(-6.3f, 63.0f);
+  const Quad q = {p0, p0 + e1, p0 + e2, p0 + e1 + e2};
+  Patch patch;
+  resampleQuad(GrayView(img.data(), w, h), q, patch);
+  for (int i = 0; i < kPatchSide; i += 7)
+    for (int j = 0; j < kPatchSide; j += 9) {
+      const Eigen::Vector2f p =
+          p0 + (static_cast<float>(j) / 63.0f) * e1 + (static_cast<float>(i) / 63.0f) * e2;
+      EXPECT_NEAR(patch[static_cast<std::size_t>(i) * kPatchSide + j], p.x() + p.y(), 1e-3f)
+          << i << "," << j;
+    }
+  // A general (non-parallelogram) quad: the corners of the patch are the corners of the quad.
+  const Quad g = {Eigen::Vector2f(30, 20), Eigen::Vector2f(90, 25), Eigen::Vector2f(25, 80),
+                  Eigen::Vector2f(100, 90)};
+  resampleQuad(GrayView(img.data(), w, h), g, patch);
+  EXPECT_NEAR(patch[0], 50.0f, 1e-3f);
+  EXPECT_NEAR(patch[kPatchSide - 1], 115.0f, 1e-3f);
+  EXPECT_NEAR(patch[static_cast<std::size_t>(kPatchSide - 1) * kPatchSide], 105.0f, 1e-3f);
+  EXPECT_NEAR(patch[patch.size() - 1], 190.0f, 1e-3f);
+}
+
+TEST(DetectorNcc, IdenticalInvertedAndConstant) {
+  Patch t;
+  renderTemplate(SignSpec{}, t);
+  Patch same = t, inverted, scaled, flat;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    inverted[i] = 255.0f - t[i];
+    scaled[i] = 0.5f * t[i] + 30.0f;
+    flat[i] = 100.0f;
+  }
+  EXPECT_NEAR(normalizedCrossCorrelation(t, same), 1.0f, 1e-5f);
+  EXPECT_NEAR(normalizedCrossCorrelation(t, inverted), -1.0f, 1e-5f);
+  EXPECT_NEAR(normalizedCrossCorrelation(t, scaled), 1.0f, 1e-5f);  // gain/offset invariant
+  EXPECT_EQ(normalizedCrossCorrelation(t, flat), 0.0f);
+}
+
+TEST(DetectorStages, TemplateIsTheE) {
+  Patch t;
+  renderTemplate(SignSpec{}, t);
+  EXPECT_NEAR(t[32 * kPatchSide + 32], 20.0f, 1.0f);   // centre: middle arm
+  EXPECT_NEAR(t[20 * kPatchSide + 50], 240.0f, 1.0f);  // gap between top and middle arms
+  EXPECT_NEAR(t[32 * kPatchSide + 5], 20.0f, 1.0f);    // vertical stroke
+}
+
+TEST(DetectorStages, NoHeapAllocation) {
+  std::vector<std::uint8_t> img;
+  drawE(img, 160, 120, 80.0f, 60.0f, 50.0f, 0.3f);
+  auto blob = std::make_unique<BlobExtractor>();
+  auto patch = std::make_unique<Patch>();
+  Patch t;
+  renderTemplate(SignSpec{}, t);
+  const GrayView view(img.data(), 160, 120);
+  Blob b;
+  Quad q;
+  float ncc = 0.0f;
+  SIGNLOC_EXPECT_NO_ALLOCATIONS({
+    if (blob->extract(view, 80.0f, 60.0f, 70, BlobConfig{}, b).isOk() &&
+        findCorners(*blob, Eigen::Vector2f(80.0f, 60.0f), CornerConfig{}, q).isOk()) {
+      refineCorners(view, q);
+      resampleQuad(view, q, *patch);
+      ncc = normalizedCrossCorrelation(*patch, t);
+    }
+  });
+  EXPECT_GT(ncc, 0.95f);
+}
