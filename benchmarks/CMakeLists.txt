@@ -7,6 +7,14 @@ foreach(src IN LISTS SIGNLOC_BENCH_SOURCES)
   target_link_libraries(${name} PRIVATE signloc_platform signloc_core benchmark::benchmark signloc_warnings)
 endforeach()
 
+# Detector evaluation renders its own held-out scenes: needs the simulator.
+foreach(name IN ITEMS bench_detector)
+  if(TARGET ${name})
+    target_link_libraries(${name} PRIVATE signloc_sim)
+    target_compile_definitions(${name} PRIVATE SIGNLOC_BENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  endif()
+endforeach()
+
 # bench_p3p: the seeded P3P problem sets are shared with the tests (tests/support/p3p_problems.hpp);
 # optionally compares against OpenCV's cv::solveP3P (benchmark-only dependency, never core).
 if(TARGET bench_p3p)
