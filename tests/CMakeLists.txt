@@ -115,3 +115,9 @@ if(SIGNLOC_BUILD_FIRMWARE AND SIGNLOC_DEB_ARCH)
   set_tests_properties(deb_installs_into_clean_root PROPERTIES TIMEOUT 300 LABELS install
                        ENVIRONMENT "EMULATOR=${SIGNLOC_EMULATOR_STRING}")
 endif()
+
+# stb_image_write's JPEG encoder (a system header, used only to make test inputs) left-shifts
+# negative values; UBSan would report that third-party code, not ours.
+if(SIGNLOC_SANITIZE AND TARGET signloc_platform_tests)
+  set_source_files_properties(platform/test_image_io.cpp PROPERTIES COMPILE_OPTIONS -fno-sanitize=shift)
+endif()

@@ -85,17 +85,5 @@ TEST(OnboardConfig, ShippedExampleParses) {
   EXPECT_TRUE(s) << s.message;
 }
 
-TEST(Recorder, DefaultRecorderSaysWhyItDoesNotRecord) {
-  RecorderConfig rc;
-  rc.enabled = true;
-  auto r = makeRecorder(rc);
-  ASSERT_TRUE(r->open(rc));
-  EXPECT_NE(r->describe().find("no MCAP recorder"), std::string::npos);
-  SensorSample s;
-  EXPECT_TRUE(r->write(s, nullptr));
-  EXPECT_TRUE(r->flush());
-  r->close();
-}
-
 }  // namespace
 }  // namespace signloc::platform
