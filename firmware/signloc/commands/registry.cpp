@@ -10,6 +10,7 @@ void registerAllCommands(CLI::App& app, ToolContext& ctx) {
       registerSimulateCommand,
       registerLogInfoCommand,
       registerOdometryCommand,
+      registerLocalizeCommand,
       registerRenderCommand,
       registerTrainCommand,
       registerDetectCommand,

@@ -16,8 +16,10 @@
 #include "signloc/platform/clock.hpp"
 #include "signloc/platform/recording.hpp"
 #include "signloc/platform/run_files.hpp"
+#include "signloc/platform/sign_spec_file.hpp"
 #include "signloc/sim/frame_renderer.hpp"
 #include "signloc/sim/scenario.hpp"
+#include "signloc/sim/sign_frame_renderer.hpp"
 #include "signloc/sim/simulator.hpp"
 #include "tool.hpp"
 
@@ -31,6 +33,7 @@ struct SimulateOptions {
   long long seed = -1;  ///< < 0: the scenario's seed
   std::string compression = "zstd";
   std::string renderer = "flat";
+  std::string sign_spec = kSourceDirSignSpec;
   bool quiet = false;
 };
 
@@ -41,9 +44,20 @@ std::uint64_t frameSeed(std::uint64_t seed, std::uint64_t frame) {
   return x ^ (x >> 31);
 }
 
-std::unique_ptr<sim::FrameRenderer> makeRenderer(const std::string& name) {
-  // The sign renderer (sim/renderer.hpp) plugs in here as another name.
+std::unique_ptr<sim::FrameRenderer> makeRenderer(const std::string& name,
+                                                 const std::string& sign_spec, bool* bad_spec) {
+  *bad_spec = false;
   if (name == "flat") return std::make_unique<sim::FlatGrayRenderer>(128);
+  if (name == "sign") {
+    // The signs drawn by sim/renderer.hpp on a gray background with sensor noise (2 levels).
+    const auto spec = platform::readSignSpecFile(sign_spec);
+    if (!spec.ok) {
+      std::fprintf(stderr, "simulate: %s\n", spec.error.c_str());
+      *bad_spec = true;
+      return nullptr;
+    }
+    return std::make_unique<sim::SignFrameRenderer>(spec.spec, 128, 2.0);
+  }
   return nullptr;
 }
 
@@ -56,9 +70,12 @@ int runSimulate(ToolContext& ctx, const SimulateOptions& o) {
   }
   const sim::Scenario& sc = loaded.scenario;
   const std::uint64_t seed = o.seed >= 0 ? static_cast<std::uint64_t>(o.seed) : sc.seed;
-  std::unique_ptr<sim::FrameRenderer> renderer = makeRenderer(o.renderer);
+  bool bad_spec = false;
+  std::unique_ptr<sim::FrameRenderer> renderer = makeRenderer(o.renderer, o.sign_spec, &bad_spec);
+  if (bad_spec) return kExitBadInput;
   if (!renderer) {
-    std::fprintf(stderr, "simulate: unknown renderer '%s' (available: flat)\n", o.renderer.c_str());
+    std::fprintf(stderr, "simulate: unknown renderer '%s' (available: flat, sign)\n",
+                 o.renderer.c_str());
     return kExitUsage;
   }
   platform::McapWriterOptions wopt;
@@ -245,7 +262,9 @@ void registerSimulateCommand(CLI::App& app, ToolContext& ctx) {
   cmd->add_option("--seed", o.seed, "Random seed (default: the scenario's)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--compression", o.compression, "Chunk compression: zstd, lz4 or none");
-  cmd->add_option("--renderer", o.renderer, "Frame renderer: flat");
+  cmd->add_option("--renderer", o.renderer,
+                  "Frame renderer: flat (no signs drawn) or sign (the signs, for localize)");
+  cmd->add_option("--sign", o.sign_spec, "Sign spec YAML (renderer sign)");
   cmd->add_flag("-q,--quiet", o.quiet, "Print nothing on success");
   cmd->callback([&ctx] { ctx.exit_code = runSimulate(ctx, o); });
 }

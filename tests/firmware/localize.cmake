@@ -1,0 +1,98 @@
+# End to end in CI: `signloc simulate --renderer sign` on a short scenario, then `signloc
+# localize` on its log; checks the outputs, the control-point CSV, the plots' axes and units and a
+# loose bound on the filter error; then a truncated copy of the log is reported and still
+# replayed, and bad inputs give a clear error naming the file.
+# Run by ctest as tool_localize with -DSIGNLOC -DEMULATOR -DSOURCE_DIR -DWORK_DIR.
+set(SCENARIO ${SOURCE_DIR}/tests/data/localize/tiny.yaml)
+file(REMOVE_RECURSE ${WORK_DIR})
+file(MAKE_DIRECTORY ${WORK_DIR})
+
+function(run expect_code)
+  execute_process(COMMAND ${EMULATOR} ${SIGNLOC} ${ARGN}
+                  RESULT_VARIABLE code OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  set(out "${out}" PARENT_SCOPE)
+  set(err "${err}" PARENT_SCOPE)
+  if(NOT code STREQUAL "${expect_code}")
+    message(FATAL_ERROR "signloc ${ARGN}: exit ${code}, expected ${expect_code}\n${out}\n${err}")
+  endif()
+endfunction()
+
+function(expect_match text regex what)
+  if(NOT text MATCHES "${regex}")
+    message(FATAL_ERROR "${what}: expected /${regex}/ in:\n${text}")
+  endif()
+endfunction()
+
+set(WEIGHTS ${SOURCE_DIR}/data/detector/perceptron.txt)
+if(NOT EXISTS ${WEIGHTS})
+  # The detector's shipped weights are not in this tree: train small ones (a few seconds).
+  set(WEIGHTS ${WORK_DIR}/perceptron.txt)
+  run(0 train --frames 150 --background-frames 30 --test-frames 20 -o ${WEIGHTS})
+endif()
+
+set(RUN ${WORK_DIR}/run)
+run(0 simulate ${SCENARIO} --renderer sign --seed 3 -q -o ${RUN})
+set(ARGS --map ${RUN}/map.yaml --calib ${RUN}/calib.yaml --robot ${RUN}/robot.yaml
+         --weights ${WEIGHTS} --no-progress)
+run(0 localize ${RUN}/log.mcap ${ARGS} -o ${WORK_DIR}/out)
+message(STATUS "${out}")
+foreach(f trajectory.tum odometry.tum control_points.csv fig7.svg fig8.svg)
+  if(NOT EXISTS ${WORK_DIR}/out/${f})
+    message(FATAL_ERROR "localize did not write ${f}")
+  endif()
+endforeach()
+expect_match("${out}" "error_filter_m" "printed control-point table")
+
+# control_points.csv: header + G, C, D, each error a number; the filter's below a loose bound.
+file(STRINGS ${WORK_DIR}/out/control_points.csv lines)
+list(LENGTH lines n)
+if(NOT n EQUAL 4)
+  message(FATAL_ERROR "control_points.csv: ${n} lines, expected header + 3:\n${lines}")
+endif()
+list(GET lines 0 header)
+expect_match("${header}" "^name,t,error_filter_m,error_odometry_m$" "control_points.csv header")
+list(SUBLIST lines 1 -1 rows)
+foreach(row ${rows})
+  expect_match("${row}" "^[A-L],[0-9.]+,[0-9.]+,[0-9.]+$" "control_points.csv row")
+  string(REPLACE "," ";" cols "${row}")
+  list(GET cols 2 e_filter)
+  if(e_filter GREATER 0.5)
+    message(FATAL_ERROR "filter error ${e_filter} m > 0.5 m at ${row}")
+  endif()
+endforeach()
+
+# The plots name their axes with units.
+file(READ ${WORK_DIR}/out/fig7.svg fig7)
+expect_match("${fig7}" "x \\[m\\]" "fig7 x axis")
+expect_match("${fig7}" "y \\[m\\]" "fig7 y axis")
+file(READ ${WORK_DIR}/out/fig8.svg fig8)
+expect_match("${fig8}" "time \\[s\\]" "fig8 time axis")
+expect_match("${fig8}" "error \\[m\\]" "fig8 error axis")
+
+# ---- a truncated log is reported and its readable part replayed -------------------------------
+file(SIZE ${RUN}/log.mcap size)
+math(EXPR half "${size} * 2 / 3")
+execute_process(COMMAND head -c ${half} ${RUN}/log.mcap OUTPUT_FILE ${WORK_DIR}/truncated.mcap)
+run(1 localize ${WORK_DIR}/truncated.mcap ${ARGS} --control-points ${RUN}/control_points.csv
+    -o ${WORK_DIR}/trunc)
+expect_match("${err}" "truncated.mcap" "truncated log reported by name")
+expect_match("${out}" "readable part was replayed" "truncated log summary")
+if(NOT EXISTS ${WORK_DIR}/trunc/trajectory.tum)
+  message(FATAL_ERROR "localize wrote no trajectory for the truncated log")
+endif()
+
+# ---- bad inputs: clear error naming the file, exit 3 ------------------------------------------
+run(3 localize ${WORK_DIR}/missing.mcap ${ARGS} -o ${WORK_DIR}/x)
+expect_match("${err}" "missing.mcap" "missing log named")
+file(WRITE ${WORK_DIR}/bad_map.yaml "signs: [{id: 0, x_m: oops}]\n")
+run(3 localize ${RUN}/log.mcap --map ${WORK_DIR}/bad_map.yaml --calib ${RUN}/calib.yaml
+    --robot ${RUN}/robot.yaml --weights ${WEIGHTS} --no-progress -o ${WORK_DIR}/x)
+expect_match("${err}" "bad_map.yaml" "malformed map named")
+file(WRITE ${WORK_DIR}/bad_robot.yaml "wheels: {radius_left_m: -1}\n")
+run(3 localize ${RUN}/log.mcap --map ${RUN}/map.yaml --calib ${RUN}/calib.yaml
+    --robot ${WORK_DIR}/bad_robot.yaml --weights ${WEIGHTS} --no-progress -o ${WORK_DIR}/x)
+expect_match("${err}" "bad_robot.yaml" "malformed robot named")
+file(WRITE ${WORK_DIR}/bad_calib.yaml "image_width: 640\n")
+run(3 localize ${RUN}/log.mcap --map ${RUN}/map.yaml --calib ${WORK_DIR}/bad_calib.yaml
+    --robot ${RUN}/robot.yaml --weights ${WEIGHTS} --no-progress -o ${WORK_DIR}/x)
+expect_match("${err}" "bad_calib.yaml" "malformed calib named")
