@@ -165,7 +165,18 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   dd.right_wheel_radius_m = robot.wheel_radius_right_m;
   dd.track_width_m = robot.track_width_m;
   OdometrySelector selector;
-  if (!wheel.configure(dd) || !selector.configure(SlipConfig{}, 200000000)) {
+  // Slip switch thresholds: below the defaults so that a one-sided slip of 30 % at 0.3 m/s
+  // (omega residual ~0.18 rad/s) is caught; the residual noise at 50 Hz ticks + 10 Hz visual
+  // odometry is ~0.03 m/s and ~0.04 rad/s (1 tick quantisation), and a false switch only costs
+  // the visual odometry's (similar) noise.
+  SlipConfig slip;
+  slip.enter_v_mps = 0.08;
+  slip.enter_omega_radps = 0.10;
+  slip.exit_v_mps = 0.04;
+  slip.exit_omega_radps = 0.05;
+  slip.enter_samples = 2;
+  slip.exit_samples = 10;
+  if (!wheel.configure(dd) || !selector.configure(slip, 200000000)) {
     std::fprintf(stderr, "localize: %s: invalid wheel geometry\n", o.robot.c_str());
     return kExitBadInput;
   }
