@@ -45,6 +45,10 @@ struct LocalizeOptions {
   std::string weights = kSourceDirPerceptron;
   long long seed = 1;
   int particles = 1000;
+  double noise_scale = 20.0;
+  double sigma_range_m = ParticleFilterConfig{}.sigma_range_m;
+  double sigma_bearing_rad = ParticleFilterConfig{}.sigma_bearing_rad;
+  double sigma_heading_rad = ParticleFilterConfig{}.sigma_heading_rad;
   bool no_progress = false;
 };
 
@@ -139,12 +143,19 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   ParticleFilterConfig fc;
   fc.num_particles = static_cast<std::size_t>(std::max(1, o.particles));
   fc.seed = static_cast<std::uint64_t>(o.seed);
-  // The filter's prediction noise: robot.yaml's sigmas (what the sensor promises), inflated by
-  // 2x because the filter integrates at the ticks' rate and the true wheel radii differ.
-  fc.wheel_noise = {std::max(0.01, 2.0 * robot.odometry_v_sigma_mps),
-                    std::max(0.01, 2.0 * robot.odometry_omega_sigma_radps)};
-  fc.visual_noise = {std::max(0.01, 2.0 * robot.visual_odometry_v_sigma_mps),
-                     std::max(0.01, 2.0 * robot.visual_odometry_omega_sigma_radps)};
+  // The filter's prediction noise: robot.yaml's sigmas (per-sample sensor noise) x noise_scale
+  // (default 20): the filter integrates at the ticks' rate (50 Hz), so per-step white noise of
+  // the sensor's size would keep the cloud far narrower than the systematic drift (true radii
+  // and track differ from the nominal ones, slip); a cloud that does not cover the truth gets
+  // no information from the corrections. Measured on paper-5 seed 1: scale 2 -> mean error
+  // 2.64 m, 5 -> 0.43 m, 10 -> 0.38 m, 20 -> 0.36 m, 30 -> 0.71 m (docs/localize.md).
+  fc.wheel_noise = {std::max(0.01, o.noise_scale * robot.odometry_v_sigma_mps),
+                    std::max(0.01, o.noise_scale * robot.odometry_omega_sigma_radps)};
+  fc.visual_noise = {std::max(0.01, o.noise_scale * robot.visual_odometry_v_sigma_mps),
+                     std::max(0.01, o.noise_scale * robot.visual_odometry_omega_sigma_radps)};
+  fc.sigma_range_m = o.sigma_range_m;
+  fc.sigma_bearing_rad = o.sigma_bearing_rad;
+  fc.sigma_heading_rad = o.sigma_heading_rad;
   fc.likelihood_floor = 0.01;  // an outlier detection never wipes out the right particles
   {
     const Status s = pf->configure(fc);
@@ -401,6 +412,11 @@ void registerLocalizeCommand(CLI::App& app, ToolContext& ctx) {
   cmd->add_option("-o,--out", o.out_dir, "Output directory")->required();
   cmd->add_option("--seed", o.seed, "Filter random seed")->check(CLI::NonNegativeNumber);
   cmd->add_option("--particles", o.particles, "Number of particles")->check(CLI::Range(1, 20000));
+  cmd->add_option("--noise-scale", o.noise_scale,
+                  "Prediction noise = this x robot.yaml's odometry sigmas");
+  cmd->add_option("--sigma-range", o.sigma_range_m, "Correction: range sigma [m]");
+  cmd->add_option("--sigma-bearing", o.sigma_bearing_rad, "Correction: bearing sigma [rad]");
+  cmd->add_option("--sigma-heading", o.sigma_heading_rad, "Correction: heading sigma [rad]");
   cmd->add_option("--control-points", o.control_points,
                   "Surveyed control points name,t,x,y (default: control_points.csv beside LOG)");
   cmd->add_option("--ground-truth", o.ground_truth,
