@@ -3,6 +3,7 @@
 namespace signloc::tool {
 
 void registerAllCommands(CLI::App& app, ToolContext& ctx) {
+  // clang-format off: one subcommand per line, in `signloc --help` order.
   static constexpr RegisterCommandFn kCommands[] = {
       registerSelfcheckCommand,
       registerBenchCommand,
@@ -15,6 +16,7 @@ void registerAllCommands(CLI::App& app, ToolContext& ctx) {
       registerTrainCommand,
       registerDetectCommand,
   };
+  // clang-format on
   for (RegisterCommandFn add : kCommands) add(app, ctx);
 }
 
