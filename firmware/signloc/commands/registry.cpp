@@ -3,7 +3,8 @@
 namespace signloc::tool {
 
 void registerAllCommands(CLI::App& app, ToolContext& ctx) {
-  // clang-format off: one subcommand per line, in `signloc --help` order.
+  // One subcommand per line, in `signloc --help` order.
+  // clang-format off
   static constexpr RegisterCommandFn kCommands[] = {
       registerSelfcheckCommand,
       registerBenchCommand,
