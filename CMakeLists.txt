@@ -20,6 +20,11 @@ option(SIGNLOC_BUILD_BENCHMARKS "Build the benchmarks (Google Benchmark)" ON)
 option(SIGNLOC_WITH_LIBCAMERA "Build the libcamera camera backend" ON)
 option(SIGNLOC_WITH_OPENCV_BENCH "Let benchmarks compare against OpenCV when it is installed" ON)
 option(SIGNLOC_SANITIZE "Build everything with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+# Unity builds for the header-heavy firmware executables (signloc_unity_build() in
+# cmake/SignlocFlags.cmake): most of their compile time is code generation for the inline Eigen,
+# CLI11 and yaml-cpp functions that every file instantiates again; merging 8 files
+# compiles them once per batch (the firmware commands under ASan: 34 s instead of 193 s of CPU).
+option(SIGNLOC_UNITY_BUILD "Compile the firmware executables as unity batches (faster full builds)" ON)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(SignlocFlags)

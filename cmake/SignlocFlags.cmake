@@ -24,3 +24,12 @@ if(SIGNLOC_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
 endif()
+
+# signloc_unity_build(target): compile `target` as unity batches of 8 files when
+# SIGNLOC_UNITY_BUILD is on (see the option in the top-level CMakeLists.txt). Files marked
+# SKIP_UNITY_BUILD_INCLUSION (own macros before system headers) are compiled alone.
+function(signloc_unity_build target)
+  if(SIGNLOC_UNITY_BUILD)
+    set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
+  endif()
+endfunction()

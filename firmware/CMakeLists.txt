@@ -11,10 +11,12 @@ target_link_libraries(signloc PRIVATE signloc_platform signloc_core CLI11::CLI11
 # simulate / localize / render / train / bench use the simulator; defaults point into data/.
 target_link_libraries(signloc PRIVATE signloc_sim)
 target_compile_definitions(signloc PRIVATE SIGNLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+signloc_unity_build(signloc)
 
 # `signlocd` — the onboard daemon.
 file(GLOB SIGNLOCD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/signlocd/*.cpp)
 add_executable(signlocd ${SIGNLOCD_SOURCES})
+signloc_unity_build(signlocd)
 target_link_libraries(signlocd PRIVATE signloc_platform signloc_platform_config signloc_core
                       CLI11::CLI11 signloc_warnings)
 if(TARGET signloc_platform_libcamera)
