@@ -144,9 +144,11 @@ int solveP3P(const std::array<Eigen::Vector3d, 3>& bearings,
   const double inv_pn2 = sum_d2 * sys.d2[1] * inv_all;
 
   // ---- Quartic in Y = (s2/s0 - 1)/eps ------------------------------------------------------
+  // 1/eps = eps / (2 delta_max): the division runs in parallel with the square root instead of
+  // after it (both are on the critical path of the solve).
+  const double inv_dmax = 1.0 / delta_max;
   const double eps = std::sqrt(2.0 * delta_max);
-  const double inv_eps = 1.0 / eps;
-  const double inv_dmax = 2.0 * inv_eps * inv_eps;
+  const double inv_eps = 0.5 * eps * inv_dmax;
   const double A = sys.delta[0] * inv_dmax;  // e01
   const double B = sys.delta[1] * inv_dmax;  // e02
   const double C = sys.delta[2] * inv_dmax;  // e12
@@ -274,7 +276,9 @@ int solveP3P(const std::array<Eigen::Vector3d, 3>& bearings,
     CameraPose& pose = solutions[static_cast<std::size_t>(n_out)];
     pose.R = e1 * r0.transpose() + e2 * r1.transpose() + nc * r2.transpose();
     pose.t = (c0 + c1 + c2) * kThird - pose.R * p_mean;
-    if (pose.R.allFinite() && pose.t.allFinite()) ++n_out;
+    // One finiteness test for the 12 entries (x * 0 is 0 for finite x, NaN otherwise).
+    const double nf = (pose.R.sum() + pose.t.sum()) * 0.0;
+    if (nf == 0.0) ++n_out;
   }
   return n_out;
 }

@@ -79,6 +79,21 @@ TEST(Cubic, OneRealRoot) {
   EXPECT_NEAR(largestRootOfMonicCubic(-2.0, 1.0, -2.0), 2.0, 1e-14);
 }
 
+// x^3 = c: the one-real-root branch takes a cube root (no libm cbrt; bit estimate + Halley
+// steps). Over the range where (c/2)^2, the discriminant, is a normal double.
+TEST(Cubic, PureCubeRoots) {
+  for (const double c : {1e-150, 3e-101, 1e-20, 0.125, 1.0, 2.0, 8.0, 27.0, 1e20, 7e100, 1e150}) {
+    const double expected = std::cbrt(c);
+    if (c < 1e14) {  // solveCubic treats a leading 1 below 1e-15 x the others as zero
+      std::array<double, 3> r{};
+      ASSERT_GE(solveCubic(1.0, 0.0, 0.0, -c, r), 1) << c;
+      EXPECT_NEAR(r[0], expected, 4e-16 * expected) << c;
+    }
+    EXPECT_NEAR(largestRootOfMonicCubic(0.0, 0.0, -c), expected, 4e-16 * expected) << c;
+    EXPECT_NEAR(largestRootOfMonicCubic(0.0, 0.0, c), -expected, 4e-16 * expected) << c;
+  }
+}
+
 TEST(Cubic, TripleAndDoubleRoots) {
   std::array<double, 3> r{};
   // (x - 1)^3: rounding limits the accuracy to ~eps^(1/3).
