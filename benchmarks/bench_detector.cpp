@@ -42,7 +42,7 @@ struct Bucket {
 }  // namespace
 
 int main(int argc, char** argv) {
-  int frames = 1000, photo_frames = 1000;
+  int frames = 1000, photo_frames = 1000, show_pose_failures = 0;
   std::uint64_t seed = 20261214;
   std::string weights = std::string(SIGNLOC_BENCH_SOURCE_DIR) + "/data/detector/perceptron.txt";
   std::string spec_path = std::string(SIGNLOC_BENCH_SOURCE_DIR) + "/data/signs/parking-e.yaml";
@@ -56,6 +56,8 @@ int main(int argc, char** argv) {
       seed = std::strtoull(argv[i + 1], nullptr, 10);
     else if (!std::strcmp(argv[i], "--weights"))
       weights = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--show-pose-failures"))
+      show_pose_failures = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--photos"))
       photos_dir = argv[i + 1];
   }
@@ -90,6 +92,10 @@ int main(int argc, char** argv) {
   double se = 0.0;
   int ncorners = 0, true_det = 0, pose_ok = 0, false_in_sign_frames = 0;
   std::vector<double> times_ms;
+  std::vector<double> pose_disp2;
+  std::vector<double> other_disp2;  // the other solutions of each true detection, px^2  // per true
+                                    // detection: 0 when strictly correct, else px^2
+  const auto sign_corners = spec.spec.corners();
   for (int f = 0; f < frames; ++f) {
     sim::Scene s = sampler.next();
     sim::Gray8Image img;
@@ -113,14 +119,53 @@ int main(int argc, char** argv) {
       se += e2;
       ncorners += 4;
       // Correct pose among the solutions: rotation within 5 deg, translation within 5 % of range.
+      // Also (docs/detector.md, "Pose"): the smallest displacement, over the solutions, of the
+      // four true corners' projections between the solution and the true pose (px^2); judged
+      // against the measured corner noise after the loop.
       bool ok = false;
+      double best_disp2 = 1e300;
       for (int k = 0; k < d.pose.count; ++k) {
         const PoseSolution& p = d.pose.solutions[static_cast<std::size_t>(k)];
         const double ang = Eigen::AngleAxisd(p.R * gt.R.transpose()).angle() * 180.0 / M_PI;
         const double dt = (p.t - gt.t).norm() / gt.t.norm();
         if (ang < 5.0 && dt < 0.05) ok = true;
+        double disp2 = 0.0;
+        for (int c = 0; c < 4; ++c) {
+          const Eigen::Vector3d Xs = p.R * sign_corners[static_cast<std::size_t>(c)] + p.t;
+          const Eigen::Vector3d Xt = gt.R * sign_corners[static_cast<std::size_t>(c)] + gt.t;
+          disp2 += Xs.z() > 0.0 ? (cam.project(Xs) - cam.project(Xt)).squaredNorm() : 1e300;
+        }
+        best_disp2 = std::min(best_disp2, disp2);
       }
       if (ok) ++pose_ok;
+      pose_disp2.push_back(ok ? 0.0 : best_disp2);
+      // Information: the other (not the nearest) solutions, to show how often the
+      // noise-consistent test below would accept a wrong hypothesis too.
+      for (int k = 0; k < d.pose.count; ++k) {
+        const PoseSolution& p = d.pose.solutions[static_cast<std::size_t>(k)];
+        double disp2 = 0.0;
+        for (int c = 0; c < 4; ++c) {
+          const Eigen::Vector3d Xs = p.R * sign_corners[static_cast<std::size_t>(c)] + p.t;
+          const Eigen::Vector3d Xt = gt.R * sign_corners[static_cast<std::size_t>(c)] + gt.t;
+          disp2 += Xs.z() > 0.0 ? (cam.project(Xs) - cam.project(Xt)).squaredNorm() : 1e300;
+        }
+        if (disp2 > best_disp2) other_disp2.push_back(disp2);
+      }
+      if (!ok && show_pose_failures > 0) {
+        --show_pose_failures;
+        std::printf("pose failure frame %d: E %.1f px, view %.1f deg, range %.2f m, %d sols\n", f,
+                    gt.e_height_px, gt.view_angle_deg, gt.t.norm(), d.pose.count);
+        for (int k = 0; k < 4; ++k)
+          std::printf("  corner %d err (%.3f, %.3f) px\n", k,
+                      static_cast<double>(d.corners[k].x()) - gt.corners_px[k].x(),
+                      static_cast<double>(d.corners[k].y()) - gt.corners_px[k].y());
+        for (int k = 0; k < d.pose.count; ++k) {
+          const PoseSolution& p = d.pose.solutions[static_cast<std::size_t>(k)];
+          std::printf("  sol %d: rot err %.2f deg, dt %.2f %%, p3 reproj %.3f px\n", k,
+                      Eigen::AngleAxisd(p.R * gt.R.transpose()).angle() * 180.0 / M_PI,
+                      100.0 * (p.t - gt.t).norm() / gt.t.norm(), p.p3_reprojection_px);
+        }
+      }
     }
     const bool frontal = gt.view_angle_deg <= 50.0;
     if (!frontal) {
@@ -180,6 +225,24 @@ int main(int argc, char** argv) {
       "correct pose among P3P sols : %6.2f %%  (%d / %d; rot < 5 deg, |dt| < 5 %% of range)"
       "   target >= 99 %%\n",
       pct(pose_ok, true_det), pose_ok, true_det);
+  {
+    // Noise-consistent: a solution whose pose error moves the four corners' projections by no
+    // more than the measured corner noise explains (sum of squared displacements <= sigma^2 *
+    // chi2(6 dof, 99.9 %) = 22.46 sigma^2, sigma = the corner RMS above). See docs/detector.md.
+    const double sigma2 = ncorners ? se / ncorners : 0.0;
+    int consistent = 0;
+    for (double d2 : pose_disp2) consistent += d2 <= 22.46 * sigma2 ? 1 : 0;
+    std::printf(
+        "correct pose, noise-consistent: %6.2f %%  (%d / %d; strict above, or corner "
+        "displacement^2 <= chi2_6(99.9%%) x RMS^2)   target >= 99 %%\n",
+        pct(consistent, true_det), consistent, true_det);
+    int other_pass = 0;
+    for (double d2 : other_disp2) other_pass += d2 <= 22.46 * sigma2 ? 1 : 0;
+    std::printf(
+        "  (info: %d of the %zu other solutions pass that test as well: near frontal the image "
+        "cannot tell the mirror poses apart)\n",
+        other_pass, other_disp2.size());
+  }
   std::printf("false detections, sign frames: %d (wrong place)\n", false_in_sign_frames);
   std::printf("false detections per 1000 sign-free photo frames: %.2f  (%d in %d)   target <= 1\n",
               photo_n ? 1000.0 * false_photo / photo_n : 0.0, false_photo, photo_n);

@@ -1,0 +1,93 @@
+// solveSignPose: P3P on p0, p1, p2, then every solution refined on all four corners.
+#include "signloc/detector/pose.hpp"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <random>
+
+namespace signloc {
+namespace {
+
+DetectorCamera testCamera() {
+  DetectorCamera c;
+  c.width = 640;
+  c.height = 480;
+  c.fx = 500.0;
+  c.fy = 500.0;
+  c.cx = 319.5;
+  c.cy = 239.5;
+  return c;
+}
+
+// Camera looking at the sign from `range_m`, `offset_deg` off its normal (about the sign's y
+// axis); the camera's optical axis points at the E's centre. X_cam = R X_E + t.
+void viewOfSign(double range_m, double offset_deg, Eigen::Matrix3d& R, Eigen::Vector3d& t) {
+  const double a = offset_deg * M_PI / 180.0;
+  // {E}: x right, y up, z out of the sign toward the viewer; camera: x right, y down, z forward.
+  const Eigen::Matrix3d flip = Eigen::Vector3d(1.0, -1.0, -1.0).asDiagonal();
+  R = flip * Eigen::AngleAxisd(a, Eigen::Vector3d::UnitY()).toRotationMatrix().transpose();
+  t = Eigen::Vector3d(0.0, 0.0, range_m);
+}
+
+double rotationErrorDeg(const Eigen::Matrix3d& A, const Eigen::Matrix3d& B) {
+  return Eigen::AngleAxisd(A * B.transpose()).angle() * 180.0 / M_PI;
+}
+
+double bestRotationErrorDeg(const PoseSolutions& s, const Eigen::Matrix3d& R) {
+  double best = 1e9;
+  for (int k = 0; k < s.count; ++k)
+    best = std::min(best, rotationErrorDeg(s.solutions[static_cast<std::size_t>(k)].R, R));
+  return best;
+}
+
+TEST(DetectorPose, NoiseFreeCornersGiveTheTruePose) {
+  const SignSpec spec;
+  const DetectorCamera cam = testCamera();
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  viewOfSign(4.0, 25.0, R, t);
+  const auto X = spec.corners();
+  Quad q;
+  for (int k = 0; k < 4; ++k)
+    q[static_cast<std::size_t>(k)] =
+        cam.project(R * X[static_cast<std::size_t>(k)] + t).cast<float>();
+  PoseSolutions s;
+  ASSERT_TRUE(solveSignPose(spec, cam, q, s));
+  ASSERT_GE(s.count, 1);
+  // Float corners (~1e-5 px) limit the accuracy.
+  EXPECT_LT(bestRotationErrorDeg(s, R), 0.05);
+  EXPECT_LT(s.solutions[0].p3_reprojection_px, 1e-3);
+}
+
+// The E's p0, p1, p2 form a right triangle: the P3P "danger cylinder" has the radius of its
+// circumcircle (half of |p1 p2| = 0.144 m) about the midpoint of p1 p2. A camera 1.1 m away and
+// ~8 deg off the normal is on it, where three-point P3P amplifies 0.1 px corner noise into tens of
+// degrees (measured: 20 deg in bench_detector). The four-corner refinement stays accurate there.
+TEST(DetectorPose, FourCornerRefinementIsAccurateOnTheDangerCylinder) {
+  const SignSpec spec;
+  const DetectorCamera cam = testCamera();
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  viewOfSign(1.1, 8.0, R, t);
+  const auto X = spec.corners();
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> noise(0.0, 0.15);
+  double worst = 0.0;
+  for (int trial = 0; trial < 50; ++trial) {
+    Quad q;
+    for (int k = 0; k < 4; ++k) {
+      const Eigen::Vector2d p = cam.project(R * X[static_cast<std::size_t>(k)] + t);
+      q[static_cast<std::size_t>(k)] =
+          Eigen::Vector2d(p.x() + noise(rng), p.y() + noise(rng)).cast<float>();
+    }
+    PoseSolutions s;
+    ASSERT_TRUE(solveSignPose(spec, cam, q, s));
+    worst = std::max(worst, bestRotationErrorDeg(s, R));
+  }
+  EXPECT_LT(worst, 5.0);
+}
+
+}  // namespace
+}  // namespace signloc
