@@ -124,6 +124,25 @@ void beaconKernel(const float* __restrict px, const float* __restrict py,
     q[i] = (visible & (best < q[i])) ? best : q[i];
   }
 }
+/// Walker alias draw: u uniform in [0, n) picks column floor(u), kept with probability prob[col]
+/// (the fractional part decides), else its alias.
+inline std::size_t aliasPick(double u, std::size_t n, const double* prob,
+                             const std::uint32_t* alias) noexcept {
+  std::size_t col = static_cast<std::size_t>(u);
+  if (col >= n) col = n - 1;
+  const double frac = u - static_cast<double>(col);
+  return frac < prob[col] ? col : alias[col];
+}
+
+/// e[i] = exp(lw[i] - m) for lw[i] <= m (detExpNonPositive: the same bits in every clone; the
+/// AVX2 clone has the packed 64-bit integer shifts and conversions its 2^k scaling needs, which
+/// plain SSE2 emulates at several instructions each).
+SIGNLOC_PF_KERNEL_CLONES
+void expShiftedKernel(const double* __restrict lw, double m, double* __restrict e,
+                      std::size_t n) noexcept {
+  for (std::size_t i = 0; i < n; ++i) e[i] = det::detExpNonPositive(lw[i] - m);
+}
+
 /// Eq. 1 for every particle with per-particle input noise (nv, nw ~ N(0, 1)); the yaw is wrapped
 /// with one conditional step each way (exact while |turn| < 2 pi, which the caller checks).
 /// Branch-free so it vectorises (AVX2 clone on x86-64, same bits).
@@ -496,13 +515,27 @@ Expected<CorrectionResult> ParticleFilter::correct(Span<const Pose2> beacons,
   const double log_floor =
       config_.likelihood_floor > 0.0 ? det::detLog(config_.likelihood_floor) : kNoLikelihood;
   double* best = best_ll_.data();
+  {
+    const float* __restrict qq = q;
+    const double* __restrict prior = log_w_.data();
+    double* __restrict post = best;
+    for (std::size_t i = 0; i < n_; ++i) {
+      const double fit = qq[i] < kNoFit ? -static_cast<double>(qq[i]) : kNoLikelihood;
+      const double ll = fit > log_floor ? fit : log_floor;
+      post[i] = prior[i] + ll;  // reuse: posterior log-weight, unnormalised
+    }
+  }
+  // The maximum in four independent lanes (a max is exact, so the lane order cannot change
+  // the result; the values are never NaN: q is finite or kNoFit and log_w_ finite), which the
+  // compiler vectorises; one sequential chain of compares was the loop's bottleneck.
   double m = kNoLikelihood;
-  for (std::size_t i = 0; i < n_; ++i) {
-    const double fit = q[i] < kNoFit ? -static_cast<double>(q[i]) : kNoLikelihood;
-    const double ll = fit > log_floor ? fit : log_floor;
-    const double lw = log_w_[i] + ll;
-    best[i] = lw;  // reuse: posterior log-weight, unnormalised
-    m = lw > m ? lw : m;
+  {
+    double m4[4] = {kNoLikelihood, kNoLikelihood, kNoLikelihood, kNoLikelihood};
+    std::size_t i = 0;
+    for (; i + 4 <= n_; i += 4)
+      for (std::size_t l = 0; l < 4; ++l) m4[l] = best[i + l] > m4[l] ? best[i + l] : m4[l];
+    for (; i < n_; ++i) m4[0] = best[i] > m4[0] ? best[i] : m4[0];
+    for (std::size_t l = 0; l < 4; ++l) m = m4[l] > m ? m4[l] : m;
   }
   double sum = 0.0;
   double sum_sq = 0.0;
@@ -510,9 +543,8 @@ Expected<CorrectionResult> ParticleFilter::correct(Span<const Pose2> beacons,
   if (m > kNoLikelihood * 0.5) {
     // Exponentials element-wise (vectorised), then the sums in a fixed sequential order (the
     // order of a floating-point sum changes its bits).
-    const double* __restrict lw = best;
-    double* __restrict e = alt_w;
-    for (std::size_t i = 0; i < n_; ++i) e[i] = det::detExpNonPositive(lw[i] - m);
+    expShiftedKernel(best, m, alt_w, n_);
+    const double* e = alt_w;
     for (std::size_t i = 0; i < n_; ++i) {
       sum += e[i];
       sum_sq += e[i] * e[i];
@@ -649,17 +681,32 @@ void ParticleFilter::resample() noexcept {
     buildAlias();
     const double* prob = alias_prob_.data();
     const std::uint32_t* alias = alias_idx_.data();
-    for (std::size_t i = 0; i < n_; ++i) {
-      if (injecting && rng_.uniform01() < p_inject) {
+    if (!injecting) {
+      // The usual case, with the RNG in a local copy the compiler keeps in registers (the
+      // member's state would be reloaded and stored around every store to the particle arrays);
+      // the same draws in the same order as the general loop below.
+      Rng rng = rng_;
+      const double* __restrict sx = x_;
+      const double* __restrict sy = y_;
+      const double* __restrict syaw = yaw_;
+      double* __restrict dx = x_alt_;
+      double* __restrict dy = y_alt_;
+      double* __restrict dyaw = yaw_alt_;
+      for (std::size_t i = 0; i < n_; ++i) {
+        const std::size_t pick = aliasPick(rng.uniform01() * n, n_, prob, alias);
+        dx[i] = sx[pick];
+        dy[i] = sy[pick];
+        dyaw[i] = syaw[pick];
+      }
+      rng_ = rng;
+    }
+    for (std::size_t i = 0; i < n_ && injecting; ++i) {
+      if (rng_.uniform01() < p_inject) {
         randomPose(i, x_alt_, y_alt_, yaw_alt_);
         ++counters_.injected_particles;
         continue;
       }
-      const double u = rng_.uniform01() * n;
-      std::size_t col = static_cast<std::size_t>(u);
-      if (col >= n_) col = n_ - 1;
-      const double frac = u - static_cast<double>(col);
-      const std::size_t pick = frac < prob[col] ? col : alias[col];
+      const std::size_t pick = aliasPick(rng_.uniform01() * n, n_, prob, alias);
       x_alt_[i] = x_[pick];
       y_alt_[i] = y_[pick];
       yaw_alt_[i] = yaw_[pick];
