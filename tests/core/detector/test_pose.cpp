@@ -31,6 +31,20 @@ void viewOfSign(double range_m, double offset_deg, Eigen::Matrix3d& R, Eigen::Ve
   t = Eigen::Vector3d(0.0, 0.0, range_m);
 }
 
+// The four corners p0..p3 as the camera sees them, plus `noise_px` (a callable giving one
+// pixel offset per coordinate; return 0 for exact corners).
+template <typename Noise>
+Quad cornersSeen(const DetectorCamera& cam, const SignSpec& spec, const Eigen::Matrix3d& R,
+                 const Eigen::Vector3d& t, Noise noise_px) {
+  const auto X = spec.corners();
+  Quad q;
+  for (std::size_t k = 0; k < 4; ++k) {
+    const Eigen::Vector2d p = cam.project(R * X[k] + t);
+    q[k] = Eigen::Vector2d(p.x() + noise_px(), p.y() + noise_px()).cast<float>();
+  }
+  return q;
+}
+
 double rotationErrorDeg(const Eigen::Matrix3d& A, const Eigen::Matrix3d& B) {
   return Eigen::AngleAxisd(A * B.transpose()).angle() * 180.0 / M_PI;
 }
@@ -48,11 +62,7 @@ TEST(DetectorPose, NoiseFreeCornersGiveTheTruePose) {
   Eigen::Matrix3d R;
   Eigen::Vector3d t;
   viewOfSign(4.0, 25.0, R, t);
-  const auto X = spec.corners();
-  Quad q;
-  for (int k = 0; k < 4; ++k)
-    q[static_cast<std::size_t>(k)] =
-        cam.project(R * X[static_cast<std::size_t>(k)] + t).cast<float>();
+  const Quad q = cornersSeen(cam, spec, R, t, [] { return 0.0; });
   PoseSolutions s;
   ASSERT_TRUE(solveSignPose(spec, cam, q, s));
   ASSERT_GE(s.count, 1);
@@ -71,17 +81,11 @@ TEST(DetectorPose, FourCornerRefinementIsAccurateOnTheDangerCylinder) {
   Eigen::Matrix3d R;
   Eigen::Vector3d t;
   viewOfSign(1.1, 8.0, R, t);
-  const auto X = spec.corners();
   std::mt19937_64 rng(7);
   std::normal_distribution<double> noise(0.0, 0.15);
   double worst = 0.0;
   for (int trial = 0; trial < 50; ++trial) {
-    Quad q;
-    for (int k = 0; k < 4; ++k) {
-      const Eigen::Vector2d p = cam.project(R * X[static_cast<std::size_t>(k)] + t);
-      q[static_cast<std::size_t>(k)] =
-          Eigen::Vector2d(p.x() + noise(rng), p.y() + noise(rng)).cast<float>();
-    }
+    const Quad q = cornersSeen(cam, spec, R, t, [&] { return noise(rng); });
     PoseSolutions s;
     ASSERT_TRUE(solveSignPose(spec, cam, q, s));
     worst = std::max(worst, bestRotationErrorDeg(s, R));
