@@ -64,8 +64,9 @@ int solveCubic(double a, double b, double c, double d, std::array<double, 3>& ro
 /// The largest real root of the monic cubic x^3 + b x^2 + c x + d (closed form + one Newton
 /// step). A monic cubic always has one; the result is 0 for non-finite input. In the
 /// three-real-roots case the factor cos(acos(c)/3) is evaluated by a degree-10 polynomial in
-/// sqrt((1 + c)/2) (max error 7e-11, in which it is analytic) instead of libm's acos and cos, and
-/// the Newton step brings the root to rounding level (this is the hot path of P3P).
+/// sqrt((1 + c)/2) (max error 7e-11, in which it is analytic) instead of libm's acos and cos; in
+/// the one-real-root case the cube root is a bit estimate + two Halley steps instead of libm's
+/// cbrt; the Newton step brings the root to rounding level (this is the hot path of P3P).
 double largestRootOfMonicCubic(double b, double c, double d) noexcept;
 
 struct QuarticOptions {
