@@ -23,6 +23,7 @@
 
 #include "signloc/detector/detector.hpp"
 #include "signloc/filter/odometry.hpp"
+#include "signloc/filter/odometry_calibration.hpp"
 #include "signloc/filter/particle_filter.hpp"
 #include "signloc/geometry/pose.hpp"
 #include "signloc/platform/detector_calibration.hpp"
@@ -45,11 +46,12 @@ struct LocalizeOptions {
   std::string weights = kSourceDirPerceptron;
   long long seed = 1;
   int particles = 1000;
-  double noise_scale = 20.0;
+  double noise_scale = 2.0;
   double sigma_range_m = ParticleFilterConfig{}.sigma_range_m;
   double sigma_bearing_rad = ParticleFilterConfig{}.sigma_bearing_rad;
   double sigma_heading_rad = ParticleFilterConfig{}.sigma_heading_rad;
   bool no_progress = false;
+  bool calibrate_odometry = true;
 };
 
 std::string besideLog(const std::string& log, const char* name) {
@@ -143,12 +145,12 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   ParticleFilterConfig fc;
   fc.num_particles = static_cast<std::size_t>(std::max(1, o.particles));
   fc.seed = static_cast<std::uint64_t>(o.seed);
-  // The filter's prediction noise: robot.yaml's sigmas (per-sample sensor noise) x noise_scale
-  // (default 20): the filter integrates at the ticks' rate (50 Hz), so per-step white noise of
-  // the sensor's size would keep the cloud far narrower than the systematic drift (true radii
-  // and track differ from the nominal ones, slip); a cloud that does not cover the truth gets
-  // no information from the corrections. Measured on paper-5 seed 1: scale 2 -> mean error
-  // 2.64 m, 5 -> 0.43 m, 10 -> 0.38 m, 20 -> 0.36 m, 30 -> 0.71 m (docs/localize.md).
+  // The filter's prediction noise: robot.yaml's sigmas x noise_scale (default 2). The filter
+  // predicts at the ticks' rate (50 Hz) with the CALIBRATED wheel odometry (below); before that
+  // calibration existed, a scale of 20 was needed to cover the nominal geometry's systematic
+  // drift, which made the cloud (and its mode) wander metres between detections. Measured on
+  // paper-5 seed 1 with calibration: scale 1 / 2 / 3 / 5 / 20 -> mean 0.14 / 0.10 / 0.11 /
+  // 0.14 / 0.36 m, max 0.35 / 0.26 / 0.49 / 0.65 / 1.28 m (docs/localize.md).
   fc.wheel_noise = {std::max(0.01, o.noise_scale * robot.odometry_v_sigma_mps),
                     std::max(0.01, o.noise_scale * robot.odometry_omega_sigma_radps)};
   fc.visual_noise = {std::max(0.01, o.noise_scale * robot.visual_odometry_v_sigma_mps),
@@ -187,7 +189,12 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   slip.exit_omega_radps = 0.05;
   slip.enter_samples = 2;
   slip.exit_samples = 10;
-  if (!wheel.configure(dd) || !selector.configure(slip, 200000000)) {
+  // The wheel odometry's systematic error (nominal radii / track) is fitted online against the
+  // visual odometry (filter/odometry_calibration.hpp); the filter predicts with the calibrated
+  // wheel velocities. --no-odometry-calibration: the nominal ones (the paper's plain policy).
+  OdometryCalibrator calibrator;
+  if (!wheel.configure(dd) || !selector.configure(slip, 200000000) ||
+      !calibrator.configure(OdometryCalibrationConfig{})) {
     std::fprintf(stderr, "localize: %s: invalid wheel geometry\n", o.robot.c_str());
     return kExitBadInput;
   }
@@ -215,6 +222,9 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   std::vector<platform::StampedPose> trajectory;
   std::vector<platform::ControlPointRecord> cps;
   std::vector<double> detection_times_s;
+  // Per-detection measurement diagnostics against the ground truth (when known): the solution
+  // closest to the truth (over signs x solutions), its errors, and the filter before/after.
+  std::string diag;
   std::size_t frames = 0, detections = 0, solutions_used = 0, rejected_solutions = 0;
   std::size_t corrections = 0, resamples = 0, visual_steps = 0;
   platform::RecordingEvent ev;
@@ -239,16 +249,21 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
           if (trajectory.empty()) trajectory.push_back({t_s, robot.initial_pose});
           break;
         }
-        const OdometryChoice c = selector.select(v.value());
+        calibrator.onWheel(v.value());
+        const OdometryChoice c =
+            selector.select(o.calibrate_odometry ? calibrator.apply(v.value()) : v.value());
         if (c.source == OdometrySource::kVisual) ++visual_steps;
         (void)pf->predict(c.velocity, c.source);  // rejected steps are counted by the filter
         record(t_s);
         break;
       }
-      case platform::RecordingEvent::Kind::kVisualOdometry:
-        selector.onVisual(
-            {ev.vo.v_mps, ev.vo.omega_radps, static_cast<std::int64_t>(ev.vo.stamp_ns)});
+      case platform::RecordingEvent::Kind::kVisualOdometry: {
+        const VelocitySample vo{ev.vo.v_mps, ev.vo.omega_radps,
+                                static_cast<std::int64_t>(ev.vo.stamp_ns)};
+        calibrator.onVisual(vo, selector.detector().slipping());
+        selector.onVisual(vo);
         break;
+      }
       case platform::RecordingEvent::Kind::kFrame: {
         PerfScope scope(c_frame);
         ++frames;
@@ -269,6 +284,8 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
           if (sols.empty()) continue;
           ++detections;
           detection_times_s.push_back(t_s);
+          FilterEstimate before{};
+          (void)pf->estimate(&before);
           const auto r = pf->correct(Span<const Pose2>(beacons.data(), beacons.size()),
                                      Span<const PolarPose>(sols.data(), sols.size()));
           if (r.isOk() && r.value().applied) {
@@ -276,6 +293,40 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
             solutions_used += r.value().solutions_used;
           }
           if (pf->resampleIfNeeded()) ++resamples;
+          if (!truth.empty()) {
+            const Pose2 gt = sim::poseAt(truth, t_s);
+            FilterEstimate after{};
+            (void)pf->estimate(&after);
+            double best = 1e18, br = 0, bb = 0, bh = 0, range = 0;
+            int bi = -1, bk = -1;
+            for (std::size_t j = 0; j < beacons.size(); ++j) {
+              const PolarPose tp = toPolar(compose(inverse(beacons[j]), gt));
+              for (std::size_t k = 0; k < sols.size(); ++k) {
+                const double dr = sols[k].range_m - tp.range_m;
+                const double db = wrapAngle(sols[k].bearing_rad - tp.bearing_rad);
+                const double dh = wrapAngle(sols[k].heading_rad - tp.heading_rad);
+                const double q = dr * dr / 0.04 + db * db / 0.01 + dh * dh / 0.01;
+                if (q < best) {
+                  best = q;
+                  br = dr;
+                  bb = db;
+                  bh = dh;
+                  range = tp.range_m;
+                  bi = static_cast<int>(j);
+                  bk = static_cast<int>(k);
+                }
+              }
+            }
+            char line[256];
+            std::snprintf(line, sizeof line, "%.3f,%d,%.3f,%zu,%d,%.4f,%.4f,%.4f,%.3f,%.3f,%.2f\n",
+                          t_s, bi, range, sols.size(), bk, br, bb, bh,
+                          std::hypot(before.mode.pose.x_m - gt.x_m, before.mode.pose.y_m - gt.y_m),
+                          std::hypot(after.mode.pose.x_m - gt.x_m, after.mode.pose.y_m - gt.y_m),
+                          d.pose.count > 1 ? d.pose.solutions[1].p3_reprojection_px -
+                                                 d.pose.solutions[0].p3_reprojection_px
+                                           : -1.0);
+            diag += line;
+          }
         }
         record(t_s);
         break;
@@ -362,6 +413,14 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   s_odo.names = s_pf.names;
   fig8.series = {s_odo, s_pf};
   fig8.detection_times_s = detection_times_s;
+  if (err.empty() && !diag.empty()) {
+    std::FILE* f = std::fopen((o.out_dir + "/detections.csv").c_str(), "w");
+    if (f) {
+      std::fprintf(f, "t,sign,range_m,n_sol,best_k,dr,db,dh,err_before,err_after,p3gap\n%s",
+                   diag.c_str());
+      std::fclose(f);
+    }
+  }
   if (err.empty()) err = sim::writeFig7Svg(o.out_dir + "/fig7.svg", fig7);
   if (err.empty()) err = sim::writeFig8Svg(o.out_dir + "/fig8.svg", fig8);
   if (!err.empty()) {
@@ -391,6 +450,13 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
         "  filter error: mean %.3f m, max %.3f m; odometry error at the last point %.3f m\n",
         sum / static_cast<double>(cps.size()), mx, e_odo.back());
   }
+  const OdometryCalibration& k = calibrator.calibration();
+  std::printf(
+      "  odometry calibration (%s; %llu pairs, %llu rejected): v = %.4f v_w %+.4f w_w, "
+      "w = %+.4f v_w + %.4f w_w\n",
+      o.calibrate_odometry ? "applied" : "not applied",
+      static_cast<unsigned long long>(calibrator.pairsUsed()),
+      static_cast<unsigned long long>(calibrator.pairsRejected()), k.b0, k.b1, k.a0, k.a1);
   std::printf("  wrote %s/trajectory.tum, odometry.tum, control_points.csv, fig7.svg, fig8.svg\n",
               o.out_dir.c_str());
   if (!issues.empty())
@@ -424,6 +490,8 @@ void registerLocalizeCommand(CLI::App& app, ToolContext& ctx) {
   cmd->add_option("--sign", o.spec, "Sign spec YAML");
   cmd->add_option("--weights", o.weights, "Perceptron weights file");
   cmd->add_flag("--no-progress", o.no_progress, "No progress bar on stderr");
+  cmd->add_flag("!--no-odometry-calibration", o.calibrate_odometry,
+                "Predict with the nominal wheel odometry (no online fit against visual odometry)");
   cmd->callback([&ctx] { ctx.exit_code = runLocalize(ctx, o); });
 }
 
