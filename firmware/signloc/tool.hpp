@@ -32,6 +32,7 @@ void registerSimulateCommand(CLI::App& app, ToolContext& ctx);
 void registerLogInfoCommand(CLI::App& app, ToolContext& ctx);
 void registerOdometryCommand(CLI::App& app, ToolContext& ctx);
 void registerLocalizeCommand(CLI::App& app, ToolContext& ctx);
+void registerMapCommand(CLI::App& app, ToolContext& ctx);
 
 /// Exit codes shared by all subcommands.
 inline constexpr int kExitOk = 0;

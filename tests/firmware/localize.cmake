@@ -1,7 +1,8 @@
 # End to end in CI: `signloc simulate --renderer sign` on a short scenario, then `signloc
 # localize` on its log; checks the outputs, the control-point CSV, the plots' axes and units and a
 # loose bound on the filter error; then a truncated copy of the log is reported and still
-# replayed, and bad inputs give a clear error naming the file.
+# replayed, and bad inputs give a clear error naming the file. `signloc map` runs on the same log
+# (one simulation for both: CI time) and must place the signs it saw near their true poses.
 # Run by ctest as tool_localize with -DSIGNLOC -DEMULATOR -DSOURCE_DIR -DWORK_DIR.
 set(SCENARIO ${SOURCE_DIR}/tests/data/localize/tiny.yaml)
 file(REMOVE_RECURSE ${WORK_DIR})
@@ -96,3 +97,39 @@ file(WRITE ${WORK_DIR}/bad_calib.yaml "image_width: 640\n")
 run(3 localize ${RUN}/log.mcap --map ${RUN}/map.yaml --calib ${WORK_DIR}/bad_calib.yaml
     --robot ${RUN}/robot.yaml --weights ${WEIGHTS} --no-progress -o ${WORK_DIR}/x)
 expect_match("${err}" "bad_calib.yaml" "malformed calib named")
+
+# ---- signloc map: the signs from the same log at the true poses --------------------------------
+run(0 map ${RUN}/log.mcap --poses ${RUN}/groundtruth.tum --weights ${WEIGHTS}
+    --min-detections 3 --compare ${RUN}/map.yaml -o ${WORK_DIR}/mapped.yaml)
+message(STATUS "${out}")
+if(NOT EXISTS ${WORK_DIR}/mapped.yaml)
+  message(FATAL_ERROR "map did not write mapped.yaml")
+endif()
+# The true signs seen here (two) are mapped, and every true sign with a mapped sign within 1 m is
+# within 0.15 m and 3 deg of it (looser than the paper-5 target of 5 cm / 2 deg, which
+# scripts/eval-e2e prints; few detections here).
+string(REGEX MATCHALL "mapped as sign [0-9]+, error [0-9.]+ m, [0-9.]+ deg" hits "${out}")
+string(REGEX MATCHALL "\n  sign [0-9]+:" mapped "${out}")
+list(LENGTH mapped n_mapped)
+list(LENGTH hits n_hits)
+if(n_mapped LESS 2 OR n_hits LESS 2)
+  message(FATAL_ERROR "map: expected the two signs in view mapped:\n${out}")
+endif()
+set(close 0)
+foreach(h ${hits})
+  string(REGEX REPLACE ".*error ([0-9.]+) m, ([0-9.]+) deg" "\\1;\\2" e "${h}")
+  list(GET e 0 e_m)
+  list(GET e 1 e_deg)
+  if(e_m LESS 0.15 AND e_deg LESS 3)
+    math(EXPR close "${close} + 1")
+  endif()
+endforeach()
+if(close LESS n_hits)
+  message(FATAL_ERROR "map: ${n_hits} true signs matched, only ${close} within 0.15 m / 3 deg:\n"
+                      "${out}")
+endif()
+run(3 map ${RUN}/log.mcap --poses ${WORK_DIR}/missing.tum -o ${WORK_DIR}/x.yaml)
+expect_match("${err}" "missing.tum" "missing poses named")
+file(WRITE ${WORK_DIR}/bad.tum "0.0 1.0 oops\n")
+run(3 map ${RUN}/log.mcap --poses ${WORK_DIR}/bad.tum -o ${WORK_DIR}/x.yaml)
+expect_match("${err}" "bad.tum" "malformed poses named")

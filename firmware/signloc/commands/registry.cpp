@@ -13,6 +13,7 @@ void registerAllCommands(CLI::App& app, ToolContext& ctx) {
       registerLogInfoCommand,
       registerOdometryCommand,
       registerLocalizeCommand,
+      registerMapCommand,
       registerRenderCommand,
       registerTrainCommand,
       registerDetectCommand,
