@@ -21,16 +21,14 @@
 #include <string>
 #include <vector>
 
+#include "replay_common.hpp"
 #include "signloc/detector/detector.hpp"
 #include "signloc/filter/odometry.hpp"
 #include "signloc/filter/odometry_calibration.hpp"
 #include "signloc/filter/particle_filter.hpp"
 #include "signloc/geometry/pose.hpp"
-#include "signloc/platform/detector_calibration.hpp"
-#include "signloc/platform/perceptron_file.hpp"
 #include "signloc/platform/recording.hpp"
 #include "signloc/platform/run_files.hpp"
-#include "signloc/platform/sign_spec_file.hpp"
 #include "signloc/sim/replay.hpp"
 #include "tool.hpp"
 
@@ -53,11 +51,6 @@ struct LocalizeOptions {
   bool no_progress = false;
   bool calibrate_odometry = true;
 };
-
-std::string besideLog(const std::string& log, const char* name) {
-  const std::filesystem::path p = std::filesystem::path(log).parent_path() / name;
-  return p.string();
-}
 
 /// Progress on stderr: a bar redrawn with \r when stderr is a terminal, otherwise nothing.
 class Progress {
@@ -92,14 +85,12 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   std::string err = platform::loadRobotDescription(o.robot, &robot);
   if (err.empty()) err = platform::loadSignMap(o.map, &map);
   if (err.empty() && map.signs.empty()) err = o.map + ": the map has no signs";
-  const std::string cp_path =
-      o.control_points.empty() ? besideLog(o.log, "control_points.csv") : o.control_points;
+  const std::string cp_path = orBesideLog(o.control_points, o.log, "control_points.csv");
   std::vector<platform::ControlPointRecord> surveyed;
   const bool have_cp_file = std::filesystem::exists(cp_path);
   if (err.empty() && (have_cp_file || !o.control_points.empty()))
     err = platform::loadControlPoints(cp_path, &surveyed);
-  const std::string gt_path =
-      o.ground_truth.empty() ? besideLog(o.log, "groundtruth.tum") : o.ground_truth;
+  const std::string gt_path = orBesideLog(o.ground_truth, o.log, "groundtruth.tum");
   std::vector<platform::StampedPose> truth;
   if (err.empty() && (std::filesystem::exists(gt_path) || !o.ground_truth.empty()))
     err = platform::loadTum(gt_path, &truth);
@@ -107,19 +98,9 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
     std::fprintf(stderr, "localize: %s\n", err.c_str());
     return kExitBadInput;
   }
-  const auto cal = platform::readDetectorCalibration(o.calib);
-  if (!cal.ok) {
-    std::fprintf(stderr, "localize: %s\n", cal.error.c_str());
-    return kExitBadInput;
-  }
-  const auto spec = platform::readSignSpecFile(o.spec);
-  if (!spec.ok) {
-    std::fprintf(stderr, "localize: %s\n", spec.error.c_str());
-    return kExitBadInput;
-  }
-  const auto weights = platform::readPerceptronFile(o.weights);
-  if (!weights.ok) {
-    std::fprintf(stderr, "localize: %s\n", weights.error.c_str());
+  std::unique_ptr<Detector> detector = makeDetector(o.calib, o.spec, o.weights, ctx.perf, &err);
+  if (!detector) {
+    std::fprintf(stderr, "localize: %s\n", err.c_str());
     return kExitBadInput;
   }
   platform::RecordingReader reader;
@@ -130,16 +111,6 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   }
 
   // ---- Pipeline objects (large ones on the heap, created once).
-  auto detector = std::make_unique<Detector>();
-  {
-    const Status s =
-        detector->configure(spec.spec, cal.camera, DetectorConfig{}, weights.perceptron, ctx.perf);
-    if (!s) {
-      std::fprintf(stderr, "localize: detector: %s (%s, %s)\n", s.message(), o.calib.c_str(),
-                   o.spec.c_str());
-      return kExitBadInput;
-    }
-  }
   auto found = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
   auto pf = std::make_unique<ParticleFilter>();
   ParticleFilterConfig fc;
@@ -368,29 +339,17 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
       sim::deadReckonWheelTicks(ticks, robot, robot.initial_pose);
 
   // ---- Outputs.
-  std::error_code ec;
-  std::filesystem::create_directories(o.out_dir, ec);
-  if (ec) {
-    std::fprintf(stderr, "localize: %s: cannot create the output directory: %s\n",
-                 o.out_dir.c_str(), ec.message().c_str());
+  err = makeOutputDir(o.out_dir);
+  if (!err.empty()) {
+    std::fprintf(stderr, "localize: %s\n", err.c_str());
     return kExitFailure;
   }
   err = platform::writeTum(o.out_dir + "/trajectory.tum", trajectory);
   if (err.empty()) err = platform::writeTum(o.out_dir + "/odometry.tum", odo);
   const std::vector<double> e_pf = sim::errorsAtControlPoints(trajectory, cps);
   const std::vector<double> e_odo = sim::errorsAtControlPoints(odo, cps);
-  if (err.empty()) {
-    const std::string path = o.out_dir + "/control_points.csv";
-    std::FILE* f = std::fopen(path.c_str(), "w");
-    if (!f) {
-      err = path + ": cannot create";
-    } else {
-      std::fprintf(f, "name,t,error_filter_m,error_odometry_m\n");
-      for (std::size_t i = 0; i < cps.size(); ++i)
-        std::fprintf(f, "%s,%.3f,%.4f,%.4f\n", cps[i].name.c_str(), cps[i].t_s, e_pf[i], e_odo[i]);
-      if (std::fclose(f) != 0) err = path + ": write failed";
-    }
-  }
+  const std::vector<ErrorColumn> columns = {{"error_filter_m", e_pf}, {"error_odometry_m", e_odo}};
+  if (err.empty()) err = writeControlPointErrors(o.out_dir + "/control_points.csv", cps, columns);
   sim::Fig7Data fig7;
   fig7.title = "Paths: particle filter, wheel odometry" +
                std::string(truth.empty() ? "" : ", ground truth") + "; + = sign detection";
@@ -403,15 +362,8 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   fig7.control_points = cps;
   sim::Fig8Data fig8;
   fig8.title = "Error at the control points (ticks: sign detections)";
-  sim::ErrorSeries s_pf{"particle filter", "#cc2222", {}, e_pf, {}};
-  sim::ErrorSeries s_odo{"wheel odometry", "#555555", {}, e_odo, {}};
-  for (const platform::ControlPointRecord& c : cps) {
-    s_pf.t_s.push_back(c.t_s);
-    s_pf.names.push_back(c.name);
-  }
-  s_odo.t_s = s_pf.t_s;
-  s_odo.names = s_pf.names;
-  fig8.series = {s_odo, s_pf};
+  fig8.series = {errorSeries("wheel odometry", "#555555", cps, e_odo),
+                 errorSeries("particle filter", "#cc2222", cps, e_pf)};
   fig8.detection_times_s = detection_times_s;
   if (err.empty() && !diag.empty()) {
     std::FILE* f = std::fopen((o.out_dir + "/detections.csv").c_str(), "w");
@@ -438,13 +390,11 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   if (!have_cp_file && o.control_points.empty())
     std::printf("  no %s: no errors at control points\n", cp_path.c_str());
   if (!cps.empty()) {
-    std::printf("  %-6s %9s %16s %18s\n", "point", "t_s", "error_filter_m", "error_odometry_m");
+    printControlPointErrors(cps, columns);
     double sum = 0.0, mx = 0.0;
-    for (std::size_t i = 0; i < cps.size(); ++i) {
-      std::printf("  %-6s %9.2f %16.3f %18.3f\n", cps[i].name.c_str(), cps[i].t_s, e_pf[i],
-                  e_odo[i]);
-      sum += e_pf[i];
-      mx = std::max(mx, e_pf[i]);
+    for (double e : e_pf) {
+      sum += e;
+      mx = std::max(mx, e);
     }
     std::printf(
         "  filter error: mean %.3f m, max %.3f m; odometry error at the last point %.3f m\n",

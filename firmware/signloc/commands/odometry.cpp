@@ -4,10 +4,10 @@
 // error at each control point (OUT/odometry_errors.csv) and paper-style plots OUT/fig7.svg
 // (paths, signs, control points) and OUT/fig8.svg (error over time).
 #include <cstdio>
-#include <filesystem>
 #include <string>
 #include <vector>
 
+#include "replay_common.hpp"
 #include "signloc/platform/recording.hpp"
 #include "signloc/platform/run_files.hpp"
 #include "signloc/sim/replay.hpp"
@@ -58,26 +58,16 @@ int runOdometry(ToolContext& ctx, const OdometryOptions& o) {
   const std::vector<platform::StampedPose> odo =
       sim::deadReckonWheelTicks(ticks, robot, robot.initial_pose);
 
-  std::error_code ec;
-  std::filesystem::create_directories(o.out_dir, ec);
-  if (ec) {
-    std::fprintf(stderr, "odometry: %s: cannot create the output directory: %s\n",
-                 o.out_dir.c_str(), ec.message().c_str());
+  err = makeOutputDir(o.out_dir);
+  if (!err.empty()) {
+    std::fprintf(stderr, "odometry: %s\n", err.c_str());
     return kExitFailure;
   }
   err = platform::writeTum(o.out_dir + "/odometry.tum", odo);
-  const std::vector<double> errors = sim::errorsAtControlPoints(odo, cps);
-  if (err.empty() && !cps.empty()) {
-    std::FILE* f = std::fopen((o.out_dir + "/odometry_errors.csv").c_str(), "w");
-    if (!f) {
-      err = o.out_dir + "/odometry_errors.csv: cannot create";
-    } else {
-      std::fprintf(f, "name,t,error_odometry_m\n");
-      for (std::size_t i = 0; i < cps.size(); ++i)
-        std::fprintf(f, "%s,%.3f,%.4f\n", cps[i].name.c_str(), cps[i].t_s, errors[i]);
-      if (std::fclose(f) != 0) err = o.out_dir + "/odometry_errors.csv: write failed";
-    }
-  }
+  const std::vector<ErrorColumn> columns = {
+      {"error_odometry_m", sim::errorsAtControlPoints(odo, cps)}};
+  if (err.empty() && !cps.empty())
+    err = writeControlPointErrors(o.out_dir + "/odometry_errors.csv", cps, columns);
   sim::Fig7Data fig7;
   fig7.title = "Paths: wheel odometry only" + std::string(truth.empty() ? "" : " and ground truth");
   if (!truth.empty()) fig7.paths.push_back({"ground truth", "#3366cc", truth, true});
@@ -86,12 +76,7 @@ int runOdometry(ToolContext& ctx, const OdometryOptions& o) {
   fig7.control_points = cps;
   sim::Fig8Data fig8;
   fig8.title = "Error at the control points";
-  sim::ErrorSeries series{"wheel odometry", "#555555", {}, errors, {}};
-  for (const platform::ControlPointRecord& c : cps) {
-    series.t_s.push_back(c.t_s);
-    series.names.push_back(c.name);
-  }
-  fig8.series.push_back(series);
+  fig8.series.push_back(errorSeries("wheel odometry", "#555555", cps, columns[0].error_m));
   if (err.empty()) err = sim::writeFig7Svg(o.out_dir + "/fig7.svg", fig7);
   if (err.empty()) err = sim::writeFig8Svg(o.out_dir + "/fig8.svg", fig8);
   if (!err.empty()) {
@@ -100,11 +85,7 @@ int runOdometry(ToolContext& ctx, const OdometryOptions& o) {
   }
   std::printf("odometry: %zu wheel-tick messages, %.1f s, from %s\n", ticks.size(),
               odo.back().t_s - odo.front().t_s, o.log.c_str());
-  if (!cps.empty()) {
-    std::printf("  %-6s %10s %18s\n", "point", "t_s", "error_odometry_m");
-    for (std::size_t i = 0; i < cps.size(); ++i)
-      std::printf("  %-6s %10.2f %18.3f\n", cps[i].name.c_str(), cps[i].t_s, errors[i]);
-  }
+  if (!cps.empty()) printControlPointErrors(cps, columns);
   std::printf("  wrote %s/odometry.tum%s, fig7.svg, fig8.svg\n", o.out_dir.c_str(),
               cps.empty() ? "" : ", odometry_errors.csv");
   return reader.issues().empty() ? kExitOk : kExitFailure;
