@@ -10,6 +10,7 @@
 #include "signloc/platform/run_files.hpp"
 #include "signloc/profiling.hpp"
 #include "signloc/sim/replay.hpp"
+#include "signloc/types.hpp"
 
 namespace signloc::tool {
 
@@ -44,5 +45,40 @@ void printControlPointErrors(const std::vector<platform::ControlPointRecord>& po
 sim::ErrorSeries errorSeries(const std::string& label, const std::string& colour,
                              const std::vector<platform::ControlPointRecord>& points,
                              const std::vector<double>& error_m);
+
+/// One sign detection checked against the ground truth (localize's detections.csv): the
+/// (sign, P3P solution) pair nearest the truth and its errors in the paper's polar coordinates,
+/// and the filter's position error just before and after the correction.
+struct DetectionCheck {
+  double t_s = 0.0;
+  int sign = -1;         ///< map index of the sign that best explains the detection
+  double range_m = 0.0;  ///< true range to it
+  std::size_t solutions = 0;
+  int best_solution = -1;  ///< index into the solutions (sorted by p3 reprojection)
+  double dr_m = 0.0, dbearing_rad = 0.0, dheading_rad = 0.0;
+  double error_before_m = 0.0, error_after_m = 0.0;
+};
+
+/// Fills sign .. dheading_rad of `out` from the solutions (robot in {B}) and the true pose.
+void checkDetection(const std::vector<Pose2>& beacons, const PolarPose* solutions,
+                    std::size_t count, const Pose2& truth, DetectionCheck* out);
+std::string writeDetectionChecks(const std::string& path, const std::vector<DetectionCheck>& rows);
+
+/// The kidnapping seen in a ground truth: the first step faster than 5 m/s (a pose jump).
+/// Recovery is counted in sign detections after the jump: `detections` = the first one after
+/// which the filter's error is < threshold_m; `stable_detections` = the first one from which the
+/// filter's trajectory (every recorded estimate) stays < threshold_m to the end of the run.
+struct KidnapRecovery {
+  bool kidnapped = false;
+  double t_s = 0.0;     ///< when the pose jumped
+  double jump_m = 0.0;  ///< how far
+  int detections = -1;  ///< -1: never
+  double recovered_t_s = 0.0;
+  int stable_detections = -1;
+  double stable_t_s = 0.0;
+};
+KidnapRecovery kidnapRecovery(const std::vector<platform::StampedPose>& truth,
+                              const std::vector<platform::StampedPose>& trajectory,
+                              const std::vector<DetectionCheck>& detections, double threshold_m);
 
 }  // namespace signloc::tool

@@ -5,6 +5,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <set>
@@ -167,6 +168,20 @@ void parseSlip(Fields f, SlipSpec* s) {
   f.finish();
 }
 
+void parseKidnap(Fields f, std::size_t path_size, KidnapSpec* k) {
+  k->enabled = true;
+  const double index =
+      f.number("after_path_index", true, 0.0, 0.0, static_cast<double>(path_size) - 2.0);
+  if (index != std::floor(index))
+    f.fail(f.get("after_path_index", true), f.name("after_path_index") + ": expected an integer");
+  k->after_path_index = static_cast<int>(index);
+  k->x_m = f.number("x_m", true, 0.0);
+  k->y_m = f.number("y_m", true, 0.0);
+  k->yaw_rad = f.number("yaw_deg", true, 0.0, -360.0, 360.0) * kPi / 180.0;
+  k->put_down_s = f.number("put_down_s", false, 1.0, 0.0, 600.0);
+  f.finish();
+}
+
 void parseVo(Fields f, VisualOdometrySpec* v) {
   v->rate_hz = f.number("rate_hz", true, 0.0, 0.5, 1000.0);
   v->v_sigma_mps = f.number("v_sigma_mps", true, 0.0, 0.0, 10.0);
@@ -258,6 +273,8 @@ Scenario parseRoot(const YAML::Node& root, const std::string& source) {
   parseMotion(Fields(f.get("motion", true), "motion", source), &s.motion);
   parseRobot(Fields(f.get("robot", true), "robot", source), &s.robot);
   if (f.has("slip")) parseSlip(Fields(f.get("slip", true), "slip", source), &s.slip);
+  if (f.has("kidnap"))
+    parseKidnap(Fields(f.get("kidnap", true), "kidnap", source), s.path.size(), &s.kidnap);
   parseVo(Fields(f.get("visual_odometry", true), "visual_odometry", source), &s.visual_odometry);
   parseCamera(Fields(f.get("camera", true), "camera", source), &s.camera);
   f.finish();
@@ -278,6 +295,30 @@ ScenarioResult parseScenario(const std::string& yaml_text, const std::string& so
     const YAML::Node root = YAML::Load(yaml_text);
     if (!root || root.IsNull()) {
       result.error = source + ": empty scenario file";
+      return result;
+    }
+    if (root.IsMap() && root["extends"]) {
+      // `extends: other.yaml` (relative to this file): the other scenario with this file's
+      // top-level sections replacing its own, e.g. a variant that adds `kidnap`.
+      const YAML::Node ext = root["extends"];
+      const std::string base_path =
+          (std::filesystem::path(source).parent_path() / ext.as<std::string>()).string();
+      std::ifstream in(base_path);
+      if (!in) {
+        result.error = source + ":" + std::to_string(ext.Mark().line + 1) +
+                       ": extends: cannot open " + base_path;
+        return result;
+      }
+      std::stringstream text;
+      text << in.rdbuf();
+      YAML::Node base = YAML::Load(text.str());
+      if (!base.IsMap() || base["extends"]) {
+        result.error = base_path + ": an extended scenario must be a mapping without `extends`";
+        return result;
+      }
+      for (const auto& kv : root)
+        if (kv.first.as<std::string>() != "extends") base[kv.first.as<std::string>()] = kv.second;
+      result.scenario = parseRoot(base, source + " (extends " + base_path + ")");
       return result;
     }
     result.scenario = parseRoot(root, source);

@@ -76,6 +76,8 @@ class TrajectoryBuilder {
       turn(wrapPi(heading - wrapPi(theta_)));
       drive(target);
       dwell(m_.dwell_s, target);
+      const KidnapSpec& k = sc_.kidnap;
+      if (k.enabled && static_cast<std::size_t>(k.after_path_index) == i) carry(k);
     }
   }
 
@@ -93,7 +95,24 @@ class TrajectoryBuilder {
     s.omega_radps = omega;
     s.s_m = s_;
     s.theta_rad = theta_;
+    s.carried_rad = carried_;
     out_->truth.push_back(s);
+  }
+
+  /// The kidnapping: the pose jumps between two samples (no wheel or visual motion), then the
+  /// robot stands still for put_down_s.
+  void carry(const KidnapSpec& k) {
+    const double turn = wrapPi(k.yaw_rad - wrapPi(theta_));
+    theta_ += turn;
+    carried_ += turn;
+    x_ = k.x_m;
+    y_ = k.y_m;
+    out_->kidnap_t_s = static_cast<double>(step_ + 1) * dt_;
+    const auto steps = std::max<std::int64_t>(1, std::llround(k.put_down_s / dt_));
+    for (std::int64_t j = 0; j < steps; ++j) {
+      ++step_;
+      emit(0.0, 0.0);
+    }
   }
 
   void dwell(double duration_s, const ControlPoint& at) {
@@ -171,7 +190,7 @@ class TrajectoryBuilder {
   Rng rng_;
   SimulationResult* out_ = nullptr;
   std::int64_t step_ = 0;
-  double x_ = 0.0, y_ = 0.0, theta_ = 0.0, s_ = 0.0;
+  double x_ = 0.0, y_ = 0.0, theta_ = 0.0, s_ = 0.0, carried_ = 0.0;
 };
 
 /// Linear interpolation of the truth at time t (samples are on a uniform grid of dt).
@@ -188,6 +207,7 @@ TruthSample truthAt(const std::vector<TruthSample>& truth, double dt, double t) 
   s.pose.x_m = a.pose.x_m + f * (b.pose.x_m - a.pose.x_m);
   s.pose.y_m = a.pose.y_m + f * (b.pose.y_m - a.pose.y_m);
   s.theta_rad = a.theta_rad + f * (b.theta_rad - a.theta_rad);
+  s.carried_rad = a.carried_rad + f * (b.carried_rad - a.carried_rad);
   s.pose.yaw_rad = wrapPi(s.theta_rad);
   s.s_m = a.s_m + f * (b.s_m - a.s_m);
   s.wheel_left_rad = a.wheel_left_rad + f * (b.wheel_left_rad - a.wheel_left_rad);
@@ -310,7 +330,8 @@ SimulationResult simulate(const Scenario& sc, std::uint64_t seed) {
       }
     }
     const double ds = out.truth[i].s_m - out.truth[i - 1].s_m;
-    const double dtheta = out.truth[i].theta_rad - out.truth[i - 1].theta_rad;
+    const double dtheta = (out.truth[i].theta_rad - out.truth[i].carried_rad) -
+                          (out.truth[i - 1].theta_rad - out.truth[i - 1].carried_rad);
     phi_l += (ds - 0.5 * r.track_width_m * dtheta) / r.wheel_radius_left_m * (1.0 + slip_l);
     phi_r += (ds + 0.5 * r.track_width_m * dtheta) / r.wheel_radius_right_m * (1.0 + slip_r);
     s.wheel_left_rad = phi_l;
@@ -351,7 +372,8 @@ SimulationResult simulate(const Scenario& sc, std::uint64_t seed) {
       const TruthSample s = truthAt(out.truth, dt, t);
       bump = a * bump + vo.bump_fraction * std::sqrt(1.0 - a * a) * rng.gaussian();
       const double v = (s.s_m - prev.s_m) / period;
-      const double w = (s.theta_rad - prev.theta_rad) / period;
+      const double w =
+          ((s.theta_rad - s.carried_rad) - (prev.theta_rad - prev.carried_rad)) / period;
       platform::VisualOdometry m;
       m.stamp_ns = toNs(t);
       m.v_mps = v * (1.0 + bump) + vo.v_sigma_mps * rng.gaussian();

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "signloc/sim/scenario.hpp"
+#include "signloc/sim/simulator.hpp"
 
 namespace signloc::sim {
 namespace {
@@ -154,6 +155,62 @@ TEST(Scenario, ErrorsCarryTheLineNumber) {
       parseScenario(replaced(kMinimal, "max_speed_mps: 0.5", "max_speed_mps: fast"), "t.yaml");
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.error.find("t.yaml:9:"), std::string::npos) << r.error;
+}
+
+}  // namespace
+}  // namespace signloc::sim
+
+namespace signloc::sim {
+namespace {
+
+TEST(Scenario, KidnappedVariantExtendsPaper5) {
+  const ScenarioResult r =
+      loadScenario(SIGNLOC_SOURCE_DIR "/data/scenarios/paper-5-kidnapped.yaml");
+  ASSERT_TRUE(r.ok()) << r.error;
+  EXPECT_EQ(r.scenario.name, "paper-5-kidnapped");
+  EXPECT_EQ(r.scenario.control_points.size(), 12u);  // from paper-5.yaml
+  EXPECT_TRUE(r.scenario.kidnap.enabled);
+  EXPECT_EQ(r.scenario.kidnap.after_path_index, 7);
+  const ScenarioResult missing = parseScenario("extends: nope.yaml\n", "/tmp/x/child.yaml");
+  ASSERT_FALSE(missing.ok());
+  EXPECT_NE(missing.error.find("child.yaml:1: extends: cannot open"), std::string::npos)
+      << missing.error;
+}
+
+TEST(Scenario, KidnapFieldsAreChecked) {
+  const std::string k =
+      std::string(kMinimal) + "kidnap: {after_path_index: 5, x_m: 1, y_m: 1, yaw_deg: 0}\n";
+  expectError(k, "kidnap.after_path_index: 5 is outside");
+  expectError(
+      std::string(kMinimal) + "kidnap: {after_path_index: 0.5, x_m: 1, y_m: 1, yaw_deg: 0}\n",
+      "kidnap.after_path_index: expected an integer");
+  expectError(std::string(kMinimal) + "kidnap: {after_path_index: 0, y_m: 1, yaw_deg: 0}\n",
+              "kidnap.x_m: missing");
+}
+
+TEST(Simulator, KidnappingMovesTheTruthButNotTheOdometry) {
+  ScenarioResult r = parseScenario(
+      std::string(kMinimal) + "kidnap: {after_path_index: 1, x_m: 1.0, y_m: 3.0, yaw_deg: 90}\n",
+      "test.yaml");
+  ASSERT_TRUE(r.ok()) << r.error;
+  const SimulationResult s = simulate(r.scenario, 1);
+  ASSERT_GT(s.kidnap_t_s, 0.0);
+  // Find the jump in the truth; the wheels do not turn across it.
+  bool found = false;
+  for (std::size_t i = 1; i < s.truth.size(); ++i) {
+    const double d = std::hypot(s.truth[i].pose.x_m - s.truth[i - 1].pose.x_m,
+                                s.truth[i].pose.y_m - s.truth[i - 1].pose.y_m);
+    if (d > 0.5) {
+      found = true;
+      EXPECT_NEAR(s.truth[i].t_s, s.kidnap_t_s, 1e-9);
+      EXPECT_NEAR(s.truth[i].pose.x_m, 1.0, 1e-12);
+      EXPECT_NEAR(s.truth[i].pose.y_m, 3.0, 1e-12);
+      EXPECT_NEAR(s.truth[i].pose.yaw_rad, M_PI / 2, 1e-12);
+      EXPECT_DOUBLE_EQ(s.truth[i].wheel_left_rad, s.truth[i - 1].wheel_left_rad);
+      EXPECT_DOUBLE_EQ(s.truth[i].wheel_right_rad, s.truth[i - 1].wheel_right_rad);
+    }
+  }
+  EXPECT_TRUE(found);
 }
 
 }  // namespace

@@ -218,6 +218,7 @@ Status ParticleFilter::configure(const ParticleFilterConfig& c) noexcept {
   n_ = 0;
   rng_.reseed(c.seed);
   counters_ = FilterCounters{};
+  inject_count_ = 0;
   w_slow_ = 0.0;
   w_fast_ = 0.0;
   has_stamp_ = false;
@@ -598,7 +599,31 @@ bool ParticleFilter::resampleIfNeeded() noexcept {
   return true;
 }
 
+Status ParticleFilter::setInjectionPoses(Span<const Pose2> poses, double sigma_xy_m,
+                                         double sigma_yaw_rad) noexcept {
+  if (poses.size() > inject_poses_.size())
+    return {StatusCode::kInvalidArgument, "particle filter: too many injection poses"};
+  if (!std::isfinite(sigma_xy_m) || sigma_xy_m < 0.0 || !std::isfinite(sigma_yaw_rad) ||
+      sigma_yaw_rad < 0.0)
+    return {StatusCode::kInvalidArgument, "particle filter: injection sigmas must be >= 0"};
+  for (const Pose2& p : poses)
+    if (!std::isfinite(p.x_m) || !std::isfinite(p.y_m) || !std::isfinite(p.yaw_rad))
+      return {StatusCode::kInvalidArgument, "particle filter: non-finite injection pose"};
+  for (std::size_t i = 0; i < poses.size(); ++i) inject_poses_[i] = poses[i];
+  inject_count_ = poses.size();
+  inject_sigma_xy_m_ = sigma_xy_m;
+  inject_sigma_yaw_rad_ = sigma_yaw_rad;
+  return Status::ok();
+}
+
 void ParticleFilter::randomPose(std::size_t i, double* x, double* y, double* yaw) noexcept {
+  if (inject_count_ > 0) {
+    const Pose2& p = inject_poses_[rng_.below(static_cast<std::uint32_t>(inject_count_))];
+    x[i] = p.x_m + inject_sigma_xy_m_ * rng_.normal();
+    y[i] = p.y_m + inject_sigma_xy_m_ * rng_.normal();
+    yaw[i] = det::wrapAngle(p.yaw_rad + inject_sigma_yaw_rad_ * rng_.normal());
+    return;
+  }
   const Region2& r = config_.injection_region;
   x[i] = rng_.uniform(r.min_x_m, r.max_x_m);
   y[i] = rng_.uniform(r.min_y_m, r.max_y_m);
@@ -701,6 +726,7 @@ void ParticleFilter::resample() noexcept {
     // again on every following step before the new particles had a chance to be weighed.
     w_fast_ = w_slow_;
   }
+  inject_count_ = 0;  // the poses belonged to the detection this resampling followed
   ++counters_.resamples;
 }
 

@@ -50,6 +50,8 @@ struct LocalizeOptions {
   double sigma_heading_rad = ParticleFilterConfig{}.sigma_heading_rad;
   bool no_progress = false;
   bool calibrate_odometry = true;
+  double alpha_slow = 0.0;  ///< augmented MCL (0 = off); see the filter's config
+  double alpha_fast = 0.0;
 };
 
 /// Progress on stderr: a bar redrawn with \r when stderr is a terminal, otherwise nothing.
@@ -130,6 +132,18 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   fc.sigma_bearing_rad = o.sigma_bearing_rad;
   fc.sigma_heading_rad = o.sigma_heading_rad;
   fc.likelihood_floor = 0.01;  // an outlier detection never wipes out the right particles
+  // Augmented MCL (kidnapping): random particles over the area the signs surround.
+  fc.alpha_slow = o.alpha_slow;
+  fc.alpha_fast = o.alpha_fast;
+  if (!map.signs.empty()) {
+    fc.injection_region = {map.signs[0].x_m, map.signs[0].y_m, map.signs[0].x_m, map.signs[0].y_m};
+    for (const platform::MapSign& s : map.signs) {
+      fc.injection_region.min_x_m = std::min(fc.injection_region.min_x_m, s.x_m);
+      fc.injection_region.min_y_m = std::min(fc.injection_region.min_y_m, s.y_m);
+      fc.injection_region.max_x_m = std::max(fc.injection_region.max_x_m, s.x_m);
+      fc.injection_region.max_y_m = std::max(fc.injection_region.max_y_m, s.y_m);
+    }
+  }
   {
     const Status s = pf->configure(fc);
     if (!s) {
@@ -193,9 +207,9 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   std::vector<platform::StampedPose> trajectory;
   std::vector<platform::ControlPointRecord> cps;
   std::vector<double> detection_times_s;
-  // Per-detection measurement diagnostics against the ground truth (when known): the solution
-  // closest to the truth (over signs x solutions), its errors, and the filter before/after.
-  std::string diag;
+  // Per-detection checks against the ground truth, when known (OUT/detections.csv).
+  std::vector<DetectionCheck> checks;
+  std::vector<Pose2> injection_poses;
   std::size_t frames = 0, detections = 0, solutions_used = 0, rejected_solutions = 0;
   std::size_t corrections = 0, resamples = 0, visual_steps = 0;
   platform::RecordingEvent ev;
@@ -241,6 +255,7 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
         if (!detector->detect(ev.frame.view(), *found)) break;
         for (const Detection& d : *found) {
           FixedVector<PolarPose, limits::kMaxP3PSolutions> sols;
+          FixedVector<Pose2, limits::kMaxP3PSolutions> in_beacon;  // the same, as poses in {B}
           for (int k = 0; k < d.pose.count; ++k) {
             const PoseSolution& p = d.pose.solutions[static_cast<std::size_t>(k)];
             const RobotInBeacon rb = robotInBeacon(CameraPose{p.R, p.t}, sign_height_m, extr);
@@ -251,6 +266,7 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
               continue;
             }
             (void)sols.push_back(toPolar(rb.pose));
+            (void)in_beacon.push_back(rb.pose);
           }
           if (sols.empty()) continue;
           ++detections;
@@ -263,40 +279,34 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
             ++corrections;
             solutions_used += r.value().solutions_used;
           }
+          if (fc.alpha_slow > 0.0) {
+            // Augmented MCL injects from the poses this detection allows (every sign x every
+            // solution, inside the area), not uniformly (particle_filter.hpp).
+            injection_poses.clear();
+            for (const Pose2& b : beacons)
+              for (const Pose2& p : in_beacon) {
+                const Pose2 m = compose(b, p);
+                const Region2& a = fc.injection_region;
+                if (m.x_m >= a.min_x_m && m.x_m <= a.max_x_m && m.y_m >= a.min_y_m &&
+                    m.y_m <= a.max_y_m)
+                  injection_poses.push_back(m);
+              }
+            (void)pf->setInjectionPoses(
+                Span<const Pose2>(injection_poses.data(), injection_poses.size()), 0.2, 0.05);
+          }
           if (pf->resampleIfNeeded()) ++resamples;
           if (!truth.empty()) {
             const Pose2 gt = sim::poseAt(truth, t_s);
             FilterEstimate after{};
             (void)pf->estimate(&after);
-            double best = 1e18, br = 0, bb = 0, bh = 0, range = 0;
-            int bi = -1, bk = -1;
-            for (std::size_t j = 0; j < beacons.size(); ++j) {
-              const PolarPose tp = toPolar(compose(inverse(beacons[j]), gt));
-              for (std::size_t k = 0; k < sols.size(); ++k) {
-                const double dr = sols[k].range_m - tp.range_m;
-                const double db = wrapAngle(sols[k].bearing_rad - tp.bearing_rad);
-                const double dh = wrapAngle(sols[k].heading_rad - tp.heading_rad);
-                const double q = dr * dr / 0.04 + db * db / 0.01 + dh * dh / 0.01;
-                if (q < best) {
-                  best = q;
-                  br = dr;
-                  bb = db;
-                  bh = dh;
-                  range = tp.range_m;
-                  bi = static_cast<int>(j);
-                  bk = static_cast<int>(k);
-                }
-              }
-            }
-            char line[256];
-            std::snprintf(line, sizeof line, "%.3f,%d,%.3f,%zu,%d,%.4f,%.4f,%.4f,%.3f,%.3f,%.2f\n",
-                          t_s, bi, range, sols.size(), bk, br, bb, bh,
-                          std::hypot(before.mode.pose.x_m - gt.x_m, before.mode.pose.y_m - gt.y_m),
-                          std::hypot(after.mode.pose.x_m - gt.x_m, after.mode.pose.y_m - gt.y_m),
-                          d.pose.count > 1 ? d.pose.solutions[1].p3_reprojection_px -
-                                                 d.pose.solutions[0].p3_reprojection_px
-                                           : -1.0);
-            diag += line;
+            DetectionCheck c;
+            c.t_s = t_s;
+            checkDetection(beacons, sols.data(), sols.size(), gt, &c);
+            c.error_before_m =
+                std::hypot(before.mode.pose.x_m - gt.x_m, before.mode.pose.y_m - gt.y_m);
+            c.error_after_m =
+                std::hypot(after.mode.pose.x_m - gt.x_m, after.mode.pose.y_m - gt.y_m);
+            checks.push_back(c);
           }
         }
         record(t_s);
@@ -365,14 +375,8 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   fig8.series = {errorSeries("wheel odometry", "#555555", cps, e_odo),
                  errorSeries("particle filter", "#cc2222", cps, e_pf)};
   fig8.detection_times_s = detection_times_s;
-  if (err.empty() && !diag.empty()) {
-    std::FILE* f = std::fopen((o.out_dir + "/detections.csv").c_str(), "w");
-    if (f) {
-      std::fprintf(f, "t,sign,range_m,n_sol,best_k,dr,db,dh,err_before,err_after,p3gap\n%s",
-                   diag.c_str());
-      std::fclose(f);
-    }
-  }
+  if (err.empty() && !truth.empty())
+    err = writeDetectionChecks(o.out_dir + "/detections.csv", checks);
   if (err.empty()) err = sim::writeFig7Svg(o.out_dir + "/fig7.svg", fig7);
   if (err.empty()) err = sim::writeFig8Svg(o.out_dir + "/fig8.svg", fig8);
   if (!err.empty()) {
@@ -400,6 +404,14 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
         "  filter error: mean %.3f m, max %.3f m; odometry error at the last point %.3f m\n",
         sum / static_cast<double>(cps.size()), mx, e_odo.back());
   }
+  const KidnapRecovery kid = kidnapRecovery(truth, trajectory, checks, 0.4);
+  if (kid.kidnapped)
+    std::printf(
+        "  kidnap at t=%.2f s (the true pose jumps %.2f m): filter error < 0.4 m after %d "
+        "sign detection(s) (t=%.2f s), stays < 0.4 m from detection %d (t=%.2f s); "
+        "-1 = never\n",
+        kid.t_s, kid.jump_m, kid.detections, kid.recovered_t_s, kid.stable_detections,
+        kid.stable_t_s);
   const OdometryCalibration& k = calibrator.calibration();
   std::printf(
       "  odometry calibration (%s; %llu pairs, %llu rejected): v = %.4f v_w %+.4f w_w, "
@@ -430,6 +442,9 @@ void registerLocalizeCommand(CLI::App& app, ToolContext& ctx) {
   cmd->add_option("--particles", o.particles, "Number of particles")->check(CLI::Range(1, 20000));
   cmd->add_option("--noise-scale", o.noise_scale,
                   "Prediction noise = this x robot.yaml's odometry sigmas");
+  cmd->add_option("--alpha-slow", o.alpha_slow,
+                  "Augmented MCL: slow average rate of the likelihood (0 = no injection)");
+  cmd->add_option("--alpha-fast", o.alpha_fast, "Augmented MCL: fast average rate (> slow)");
   cmd->add_option("--sigma-range", o.sigma_range_m, "Correction: range sigma [m]");
   cmd->add_option("--sigma-bearing", o.sigma_bearing_rad, "Correction: bearing sigma [rad]");
   cmd->add_option("--sigma-heading", o.sigma_heading_rad, "Correction: heading sigma [rad]");

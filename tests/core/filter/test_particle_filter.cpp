@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iterator>
 #include <memory>
 #include <utility>
 #include <vector>
@@ -536,7 +537,9 @@ TEST(ParticleFilterEstimate, ModeFindsTheHeavierOfTwoClusters) {
 
 // The robot tracks at P0 (sign C in view), then is carried to the mirror scene's truth, where it
 // sees A and B. With augmented MCL the filter re-localises; without, it stays lost.
-double kidnapError(bool augmented, int* steps_to_recover) {
+// from_detection: injection draws from the poses the kidnapped detections allow (sensor
+// resetting, setInjectionPoses) instead of uniformly over the region.
+double kidnapError(bool augmented, int* steps_to_recover, bool from_detection = false) {
   MirrorScene s;
   const Pose2 c_sign{-6.0, 6.0, -0.5};
   const Pose2 p0 = facing(c_sign, 4.0, 0.2);
@@ -567,6 +570,13 @@ double kidnapError(bool augmented, int* steps_to_recover) {
     EXPECT_TRUE(pf->predictDt(0.0, 0.0, 0.1, OdometrySource::kWheel).isOk());
     EXPECT_TRUE(pf->correct(map, Span<const PolarPose>(s.sol_a, 2)).isOk());
     EXPECT_TRUE(pf->correct(map, Span<const PolarPose>(s.sol_b, 2)).isOk());
+    if (from_detection) {
+      Pose2 allowed[6];
+      std::size_t n = 0;
+      for (const Pose2& b : map)
+        for (const PolarPose& q : s.sol_b) allowed[n++] = test::poseFromPolar(q, b);
+      EXPECT_TRUE(pf->setInjectionPoses(Span<const Pose2>(allowed, n), 0.2, 0.05).isOk());
+    }
     pf->resampleIfNeeded();
     EXPECT_TRUE(allFinite(*pf));
     EXPECT_TRUE(pf->estimate(&e).isOk());
@@ -585,6 +595,31 @@ TEST(ParticleFilterRobustness, AugmentedMclRecoversFromKidnapping) {
   EXPECT_LT(err, 0.5);
   EXPECT_GT(steps, 0);
   RecordProperty("steps_to_recover", steps);
+}
+
+TEST(ParticleFilterRobustness, InjectionFromTheDetectionRecoversInAFewSteps) {
+  int uniform_steps = 0, sensor_steps = 0;
+  (void)kidnapError(true, &uniform_steps);
+  const double err = kidnapError(true, &sensor_steps, true);
+  EXPECT_LT(err, 0.5);
+  EXPECT_GT(sensor_steps, 0);
+  EXPECT_LE(sensor_steps, 3);
+  EXPECT_LT(sensor_steps, uniform_steps);
+  RecordProperty("steps_uniform", uniform_steps);
+  RecordProperty("steps_from_detection", sensor_steps);
+}
+
+TEST(ParticleFilterRobustness, InjectionPosesAreValidated) {
+  auto pf = std::make_unique<ParticleFilter>();
+  ASSERT_TRUE(pf->configure(ParticleFilterConfig{}).isOk());
+  const Pose2 ok[1] = {{1.0, 2.0, 0.5}};
+  const Pose2 nan[1] = {{NAN, 2.0, 0.5}};
+  EXPECT_TRUE(pf->setInjectionPoses(Span<const Pose2>(ok, 1), 0.2, 0.05).isOk());
+  EXPECT_FALSE(pf->setInjectionPoses(Span<const Pose2>(nan, 1), 0.2, 0.05).isOk());
+  EXPECT_FALSE(pf->setInjectionPoses(Span<const Pose2>(ok, 1), -1.0, 0.05).isOk());
+  static Pose2 many[limits::kMaxBeacons * limits::kMaxP3PSolutions + 1];
+  EXPECT_FALSE(pf->setInjectionPoses(Span<const Pose2>(many, std::size(many)), 0.2, 0.05).isOk());
+  EXPECT_TRUE(pf->setInjectionPoses(Span<const Pose2>(), 0.2, 0.05).isOk());
 }
 
 TEST(ParticleFilterRobustness, WithoutInjectionTheKidnappedFilterStaysLost) {

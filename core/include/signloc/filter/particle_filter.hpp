@@ -192,6 +192,16 @@ class ParticleFilter {
   bool resampleIfNeeded() noexcept;
   /// Resamples now (with augmented-MCL injection when enabled).
   void resample() noexcept;
+  /// Sensor-resetting injection (Lenser & Veloso 2000): robot poses in {M} consistent with the
+  /// latest detection (each beacon composed with each P3P solution). While set, the augmented-MCL
+  /// injection draws each new particle from one of them (uniformly chosen) plus N(0, sigma_xy_m^2)
+  /// per axis and N(0, sigma_yaw_rad^2), instead of uniformly over injection_region: a uniform
+  /// draw almost never lands where a single detection fits (a ~2 m^2 x 0.2 rad basin of a 300 m^2
+  /// area). Cleared by every resample() and by an empty span. More than
+  /// kMaxBeacons * kMaxP3PSolutions poses, non-finite poses or sigmas: kInvalidArgument (nothing
+  /// stored).
+  [[nodiscard]] Status setInjectionPoses(Span<const Pose2> poses, double sigma_xy_m,
+                                         double sigma_yaw_rad) noexcept;
 
   /// Mean and mode with covariances. Fails only when there are no particles.
   [[nodiscard]] Status estimate(FilterEstimate* out) noexcept;
@@ -260,6 +270,10 @@ class ParticleFilter {
   std::array<std::uint32_t, kCapacity> large_{};
   std::array<ClusterCell, kClusterCapacity> cells_{};
   std::uint32_t generation_ = 0;
+  std::array<Pose2, limits::kMaxBeacons * limits::kMaxP3PSolutions> inject_poses_{};
+  std::size_t inject_count_ = 0;
+  double inject_sigma_xy_m_ = 0.0;
+  double inject_sigma_yaw_rad_ = 0.0;
 
   double ess_ = 0.0;
   double log_n_ = 0.0;

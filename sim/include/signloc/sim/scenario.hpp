@@ -74,6 +74,19 @@ struct SlipSpec {
   double random_max_slip = 0.3;
 };
 
+/// The kidnapped robot (Thrun et al. 2005, §8.3.5): after its stop at path[after_path_index]
+/// the robot is lifted and put down at (x_m, y_m) facing yaw_rad, where it waits put_down_s and
+/// then drives on to path[after_path_index + 1]. The wheels and the visual odometry do not see
+/// the carrying (the pose jumps in the ground truth only).
+struct KidnapSpec {
+  bool enabled = false;
+  int after_path_index = 0;
+  double x_m = 0.0;
+  double y_m = 0.0;
+  double yaw_rad = 0.0;
+  double put_down_s = 1.0;
+};
+
 /// Visual odometry (Machado & Pereira 2006): immune to wheel slip, noisy from the robot's
 /// vertical motion. v = v_true * (1 + bump) + N(0, v_sigma); omega = omega_true + N(0, sigma).
 /// `bump` is a first-order Gauss-Markov process (std bump_fraction, correlation bump_tau_s).
@@ -109,6 +122,7 @@ struct Scenario {
   MotionSpec motion;
   RobotSpec robot;
   SlipSpec slip;
+  KidnapSpec kidnap;
   VisualOdometrySpec visual_odometry;
   CameraSpec camera;
   double groundtruth_rate_hz = 50.0;

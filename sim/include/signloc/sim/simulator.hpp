@@ -31,6 +31,9 @@ struct TruthSample {
   double theta_rad = 0.0;
   double wheel_left_rad = 0.0;
   double wheel_right_rad = 0.0;
+  /// Cumulative heading change from being carried (kidnap), which the odometry does not see:
+  /// the odometric heading is theta_rad - carried_rad.
+  double carried_rad = 0.0;
 };
 
 struct ControlPointHit {
@@ -57,6 +60,7 @@ struct SimulationResult {
   std::vector<SlipEpisode> slip_episodes;  ///< fixed + random, as applied
   double duration_s = 0.0;
   double distance_m = 0.0;
+  double kidnap_t_s = -1.0;  ///< when the robot was carried (< 0: never)
 };
 
 SimulationResult simulate(const Scenario& scenario, std::uint64_t seed);
