@@ -92,6 +92,29 @@ sim::ErrorSeries errorSeries(const std::string& label, const std::string& colour
   return s;
 }
 
+Pose2 refinedMode(const ParticleFilter& pf, const Pose2& mode, double radius_m, double yaw_rad,
+                  int iterations) {
+  Pose2 at = mode;
+  for (int it = 0; it < iterations; ++it) {
+    double sw = 0.0, sx = 0.0, sy = 0.0, ss = 0.0, sc = 0.0;
+    for (std::size_t i = 0; i < pf.size(); ++i) {
+      const Pose2 p = pf.particle(i);
+      if (std::hypot(p.x_m - at.x_m, p.y_m - at.y_m) > radius_m ||
+          std::fabs(wrapAngle(p.yaw_rad - at.yaw_rad)) > yaw_rad)
+        continue;
+      const double w = pf.weight(i);
+      sw += w;
+      sx += w * p.x_m;
+      sy += w * p.y_m;
+      ss += w * std::sin(p.yaw_rad);
+      sc += w * std::cos(p.yaw_rad);
+    }
+    if (!(sw > 0.0)) break;
+    at = Pose2{sx / sw, sy / sw, std::atan2(ss, sc)};
+  }
+  return at;
+}
+
 void checkDetection(const std::vector<Pose2>& beacons, const PolarPose* solutions,
                     std::size_t count, const Pose2& truth, DetectionCheck* out) {
   double best = 1e300;

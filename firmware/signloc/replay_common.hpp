@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "signloc/detector/detector.hpp"
+#include "signloc/filter/particle_filter.hpp"
 #include "signloc/platform/run_files.hpp"
 #include "signloc/profiling.hpp"
 #include "signloc/sim/replay.hpp"
@@ -45,6 +46,15 @@ void printControlPointErrors(const std::vector<platform::ControlPointRecord>& po
 sim::ErrorSeries errorSeries(const std::string& label, const std::string& colour,
                              const std::vector<platform::ControlPointRecord>& points,
                              const std::vector<double>& error_m);
+
+/// The filter's estimate as localize records it: the mode cluster's mean (the heaviest 0.5 m
+/// grid cell with its neighbours, robust to the multimodal belief of identical signs) refined by
+/// mean shift: `iterations` times the weighted mean of the particles within radius_m and
+/// yaw_rad of it. Why: between detections the cloud grows wider than the grid cells, and the
+/// heaviest cell then jumps around inside it (paper-5 seed 5: 1.1 m at I, 0.1 m 3 s later with
+/// the robot standing still); the mean over the whole mode is stable.
+Pose2 refinedMode(const ParticleFilter& pf, const Pose2& mode, double radius_m = 2.0,
+                  double yaw_rad = 0.6, int iterations = 3);
 
 /// One sign detection checked against the ground truth (localize's detections.csv): the
 /// (sign, P3P solution) pair nearest the truth and its errors in the paper's polar coordinates,

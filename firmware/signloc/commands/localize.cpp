@@ -215,7 +215,7 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   platform::RecordingEvent ev;
   const auto record = [&](double t_s) {
     FilterEstimate est;
-    if (pf->estimate(&est)) trajectory.push_back({t_s, est.mode.pose});
+    if (pf->estimate(&est)) trajectory.push_back({t_s, refinedMode(*pf, est.mode.pose)});
   };
   for (;;) {
     bool got;
@@ -273,6 +273,7 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
           detection_times_s.push_back(t_s);
           FilterEstimate before{};
           (void)pf->estimate(&before);
+          const Pose2 est_before = refinedMode(*pf, before.mode.pose);
           const auto r = pf->correct(Span<const Pose2>(beacons.data(), beacons.size()),
                                      Span<const PolarPose>(sols.data(), sols.size()));
           if (r.isOk() && r.value().applied) {
@@ -299,13 +300,12 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
             const Pose2 gt = sim::poseAt(truth, t_s);
             FilterEstimate after{};
             (void)pf->estimate(&after);
+            const Pose2 est_after = refinedMode(*pf, after.mode.pose);
             DetectionCheck c;
             c.t_s = t_s;
             checkDetection(beacons, sols.data(), sols.size(), gt, &c);
-            c.error_before_m =
-                std::hypot(before.mode.pose.x_m - gt.x_m, before.mode.pose.y_m - gt.y_m);
-            c.error_after_m =
-                std::hypot(after.mode.pose.x_m - gt.x_m, after.mode.pose.y_m - gt.y_m);
+            c.error_before_m = std::hypot(est_before.x_m - gt.x_m, est_before.y_m - gt.y_m);
+            c.error_after_m = std::hypot(est_after.x_m - gt.x_m, est_after.y_m - gt.y_m);
             checks.push_back(c);
           }
         }
