@@ -21,15 +21,14 @@
 #include <string>
 #include <vector>
 
+#include "replay_common.hpp"
 #include "signloc/detector/detector.hpp"
 #include "signloc/filter/odometry.hpp"
+#include "signloc/filter/odometry_calibration.hpp"
 #include "signloc/filter/particle_filter.hpp"
 #include "signloc/geometry/pose.hpp"
-#include "signloc/platform/detector_calibration.hpp"
-#include "signloc/platform/perceptron_file.hpp"
 #include "signloc/platform/recording.hpp"
 #include "signloc/platform/run_files.hpp"
-#include "signloc/platform/sign_spec_file.hpp"
 #include "signloc/sim/replay.hpp"
 #include "tool.hpp"
 
@@ -45,17 +44,15 @@ struct LocalizeOptions {
   std::string weights = kSourceDirPerceptron;
   long long seed = 1;
   int particles = 1000;
-  double noise_scale = 20.0;
+  double noise_scale = 2.0;
   double sigma_range_m = ParticleFilterConfig{}.sigma_range_m;
   double sigma_bearing_rad = ParticleFilterConfig{}.sigma_bearing_rad;
   double sigma_heading_rad = ParticleFilterConfig{}.sigma_heading_rad;
   bool no_progress = false;
+  bool calibrate_odometry = true;
+  double alpha_slow = 0.0;  ///< augmented MCL (0 = off); see the filter's config
+  double alpha_fast = 0.0;
 };
-
-std::string besideLog(const std::string& log, const char* name) {
-  const std::filesystem::path p = std::filesystem::path(log).parent_path() / name;
-  return p.string();
-}
 
 /// Progress on stderr: a bar redrawn with \r when stderr is a terminal, otherwise nothing.
 class Progress {
@@ -90,14 +87,12 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   std::string err = platform::loadRobotDescription(o.robot, &robot);
   if (err.empty()) err = platform::loadSignMap(o.map, &map);
   if (err.empty() && map.signs.empty()) err = o.map + ": the map has no signs";
-  const std::string cp_path =
-      o.control_points.empty() ? besideLog(o.log, "control_points.csv") : o.control_points;
+  const std::string cp_path = orBesideLog(o.control_points, o.log, "control_points.csv");
   std::vector<platform::ControlPointRecord> surveyed;
   const bool have_cp_file = std::filesystem::exists(cp_path);
   if (err.empty() && (have_cp_file || !o.control_points.empty()))
     err = platform::loadControlPoints(cp_path, &surveyed);
-  const std::string gt_path =
-      o.ground_truth.empty() ? besideLog(o.log, "groundtruth.tum") : o.ground_truth;
+  const std::string gt_path = orBesideLog(o.ground_truth, o.log, "groundtruth.tum");
   std::vector<platform::StampedPose> truth;
   if (err.empty() && (std::filesystem::exists(gt_path) || !o.ground_truth.empty()))
     err = platform::loadTum(gt_path, &truth);
@@ -105,19 +100,9 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
     std::fprintf(stderr, "localize: %s\n", err.c_str());
     return kExitBadInput;
   }
-  const auto cal = platform::readDetectorCalibration(o.calib);
-  if (!cal.ok) {
-    std::fprintf(stderr, "localize: %s\n", cal.error.c_str());
-    return kExitBadInput;
-  }
-  const auto spec = platform::readSignSpecFile(o.spec);
-  if (!spec.ok) {
-    std::fprintf(stderr, "localize: %s\n", spec.error.c_str());
-    return kExitBadInput;
-  }
-  const auto weights = platform::readPerceptronFile(o.weights);
-  if (!weights.ok) {
-    std::fprintf(stderr, "localize: %s\n", weights.error.c_str());
+  std::unique_ptr<Detector> detector = makeDetector(o.calib, o.spec, o.weights, ctx.perf, &err);
+  if (!detector) {
+    std::fprintf(stderr, "localize: %s\n", err.c_str());
     return kExitBadInput;
   }
   platform::RecordingReader reader;
@@ -128,27 +113,17 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   }
 
   // ---- Pipeline objects (large ones on the heap, created once).
-  auto detector = std::make_unique<Detector>();
-  {
-    const Status s =
-        detector->configure(spec.spec, cal.camera, DetectorConfig{}, weights.perceptron, ctx.perf);
-    if (!s) {
-      std::fprintf(stderr, "localize: detector: %s (%s, %s)\n", s.message(), o.calib.c_str(),
-                   o.spec.c_str());
-      return kExitBadInput;
-    }
-  }
   auto found = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
   auto pf = std::make_unique<ParticleFilter>();
   ParticleFilterConfig fc;
   fc.num_particles = static_cast<std::size_t>(std::max(1, o.particles));
   fc.seed = static_cast<std::uint64_t>(o.seed);
-  // The filter's prediction noise: robot.yaml's sigmas (per-sample sensor noise) x noise_scale
-  // (default 20): the filter integrates at the ticks' rate (50 Hz), so per-step white noise of
-  // the sensor's size would keep the cloud far narrower than the systematic drift (true radii
-  // and track differ from the nominal ones, slip); a cloud that does not cover the truth gets
-  // no information from the corrections. Measured on paper-5 seed 1: scale 2 -> mean error
-  // 2.64 m, 5 -> 0.43 m, 10 -> 0.38 m, 20 -> 0.36 m, 30 -> 0.71 m (docs/localize.md).
+  // The filter's prediction noise: robot.yaml's sigmas x noise_scale (default 2). The filter
+  // predicts at the ticks' rate (50 Hz) with the CALIBRATED wheel odometry (below); before that
+  // calibration existed, a scale of 20 was needed to cover the nominal geometry's systematic
+  // drift, which made the cloud (and its mode) wander metres between detections. Measured on
+  // paper-5 seed 1 with calibration: scale 1 / 2 / 3 / 5 / 20 -> mean 0.14 / 0.10 / 0.11 /
+  // 0.14 / 0.36 m, max 0.35 / 0.26 / 0.49 / 0.65 / 1.28 m (docs/localize.md).
   fc.wheel_noise = {std::max(0.01, o.noise_scale * robot.odometry_v_sigma_mps),
                     std::max(0.01, o.noise_scale * robot.odometry_omega_sigma_radps)};
   fc.visual_noise = {std::max(0.01, o.noise_scale * robot.visual_odometry_v_sigma_mps),
@@ -157,6 +132,18 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   fc.sigma_bearing_rad = o.sigma_bearing_rad;
   fc.sigma_heading_rad = o.sigma_heading_rad;
   fc.likelihood_floor = 0.01;  // an outlier detection never wipes out the right particles
+  // Augmented MCL (kidnapping): random particles over the area the signs surround.
+  fc.alpha_slow = o.alpha_slow;
+  fc.alpha_fast = o.alpha_fast;
+  if (!map.signs.empty()) {
+    fc.injection_region = {map.signs[0].x_m, map.signs[0].y_m, map.signs[0].x_m, map.signs[0].y_m};
+    for (const platform::MapSign& s : map.signs) {
+      fc.injection_region.min_x_m = std::min(fc.injection_region.min_x_m, s.x_m);
+      fc.injection_region.min_y_m = std::min(fc.injection_region.min_y_m, s.y_m);
+      fc.injection_region.max_x_m = std::max(fc.injection_region.max_x_m, s.x_m);
+      fc.injection_region.max_y_m = std::max(fc.injection_region.max_y_m, s.y_m);
+    }
+  }
   {
     const Status s = pf->configure(fc);
     if (!s) {
@@ -187,7 +174,12 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   slip.exit_omega_radps = 0.05;
   slip.enter_samples = 2;
   slip.exit_samples = 10;
-  if (!wheel.configure(dd) || !selector.configure(slip, 200000000)) {
+  // The wheel odometry's systematic error (nominal radii / track) is fitted online against the
+  // visual odometry (filter/odometry_calibration.hpp); the filter predicts with the calibrated
+  // wheel velocities. --no-odometry-calibration: the nominal ones (the paper's plain policy).
+  OdometryCalibrator calibrator;
+  if (!wheel.configure(dd) || !selector.configure(slip, 200000000) ||
+      !calibrator.configure(OdometryCalibrationConfig{})) {
     std::fprintf(stderr, "localize: %s: invalid wheel geometry\n", o.robot.c_str());
     return kExitBadInput;
   }
@@ -215,12 +207,15 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   std::vector<platform::StampedPose> trajectory;
   std::vector<platform::ControlPointRecord> cps;
   std::vector<double> detection_times_s;
+  // Per-detection checks against the ground truth, when known (OUT/detections.csv).
+  std::vector<DetectionCheck> checks;
+  std::vector<Pose2> injection_poses;
   std::size_t frames = 0, detections = 0, solutions_used = 0, rejected_solutions = 0;
   std::size_t corrections = 0, resamples = 0, visual_steps = 0;
   platform::RecordingEvent ev;
   const auto record = [&](double t_s) {
     FilterEstimate est;
-    if (pf->estimate(&est)) trajectory.push_back({t_s, est.mode.pose});
+    if (pf->estimate(&est)) trajectory.push_back({t_s, refinedMode(*pf, est.mode.pose)});
   };
   for (;;) {
     bool got;
@@ -239,22 +234,28 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
           if (trajectory.empty()) trajectory.push_back({t_s, robot.initial_pose});
           break;
         }
-        const OdometryChoice c = selector.select(v.value());
+        calibrator.onWheel(v.value());
+        const OdometryChoice c =
+            selector.select(o.calibrate_odometry ? calibrator.apply(v.value()) : v.value());
         if (c.source == OdometrySource::kVisual) ++visual_steps;
         (void)pf->predict(c.velocity, c.source);  // rejected steps are counted by the filter
         record(t_s);
         break;
       }
-      case platform::RecordingEvent::Kind::kVisualOdometry:
-        selector.onVisual(
-            {ev.vo.v_mps, ev.vo.omega_radps, static_cast<std::int64_t>(ev.vo.stamp_ns)});
+      case platform::RecordingEvent::Kind::kVisualOdometry: {
+        const VelocitySample vo{ev.vo.v_mps, ev.vo.omega_radps,
+                                static_cast<std::int64_t>(ev.vo.stamp_ns)};
+        calibrator.onVisual(vo, selector.detector().slipping());
+        selector.onVisual(vo);
         break;
+      }
       case platform::RecordingEvent::Kind::kFrame: {
         PerfScope scope(c_frame);
         ++frames;
         if (!detector->detect(ev.frame.view(), *found)) break;
         for (const Detection& d : *found) {
           FixedVector<PolarPose, limits::kMaxP3PSolutions> sols;
+          FixedVector<Pose2, limits::kMaxP3PSolutions> in_beacon;  // the same, as poses in {B}
           for (int k = 0; k < d.pose.count; ++k) {
             const PoseSolution& p = d.pose.solutions[static_cast<std::size_t>(k)];
             const RobotInBeacon rb = robotInBeacon(CameraPose{p.R, p.t}, sign_height_m, extr);
@@ -265,17 +266,48 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
               continue;
             }
             (void)sols.push_back(toPolar(rb.pose));
+            (void)in_beacon.push_back(rb.pose);
           }
           if (sols.empty()) continue;
           ++detections;
           detection_times_s.push_back(t_s);
+          FilterEstimate before{};
+          (void)pf->estimate(&before);
+          const Pose2 est_before = refinedMode(*pf, before.mode.pose);
           const auto r = pf->correct(Span<const Pose2>(beacons.data(), beacons.size()),
                                      Span<const PolarPose>(sols.data(), sols.size()));
           if (r.isOk() && r.value().applied) {
             ++corrections;
             solutions_used += r.value().solutions_used;
           }
+          if (fc.alpha_slow > 0.0) {
+            // Augmented MCL injects from the poses this detection allows (every sign x every
+            // solution, inside the area), not uniformly (particle_filter.hpp).
+            injection_poses.clear();
+            for (const Pose2& b : beacons)
+              for (const Pose2& p : in_beacon) {
+                const Pose2 m = compose(b, p);
+                const Region2& a = fc.injection_region;
+                if (m.x_m >= a.min_x_m && m.x_m <= a.max_x_m && m.y_m >= a.min_y_m &&
+                    m.y_m <= a.max_y_m)
+                  injection_poses.push_back(m);
+              }
+            (void)pf->setInjectionPoses(
+                Span<const Pose2>(injection_poses.data(), injection_poses.size()), 0.2, 0.05);
+          }
           if (pf->resampleIfNeeded()) ++resamples;
+          if (!truth.empty()) {
+            const Pose2 gt = sim::poseAt(truth, t_s);
+            FilterEstimate after{};
+            (void)pf->estimate(&after);
+            const Pose2 est_after = refinedMode(*pf, after.mode.pose);
+            DetectionCheck c;
+            c.t_s = t_s;
+            checkDetection(beacons, sols.data(), sols.size(), gt, &c);
+            c.error_before_m = std::hypot(est_before.x_m - gt.x_m, est_before.y_m - gt.y_m);
+            c.error_after_m = std::hypot(est_after.x_m - gt.x_m, est_after.y_m - gt.y_m);
+            checks.push_back(c);
+          }
         }
         record(t_s);
         break;
@@ -317,29 +349,17 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
       sim::deadReckonWheelTicks(ticks, robot, robot.initial_pose);
 
   // ---- Outputs.
-  std::error_code ec;
-  std::filesystem::create_directories(o.out_dir, ec);
-  if (ec) {
-    std::fprintf(stderr, "localize: %s: cannot create the output directory: %s\n",
-                 o.out_dir.c_str(), ec.message().c_str());
+  err = makeOutputDir(o.out_dir);
+  if (!err.empty()) {
+    std::fprintf(stderr, "localize: %s\n", err.c_str());
     return kExitFailure;
   }
   err = platform::writeTum(o.out_dir + "/trajectory.tum", trajectory);
   if (err.empty()) err = platform::writeTum(o.out_dir + "/odometry.tum", odo);
   const std::vector<double> e_pf = sim::errorsAtControlPoints(trajectory, cps);
   const std::vector<double> e_odo = sim::errorsAtControlPoints(odo, cps);
-  if (err.empty()) {
-    const std::string path = o.out_dir + "/control_points.csv";
-    std::FILE* f = std::fopen(path.c_str(), "w");
-    if (!f) {
-      err = path + ": cannot create";
-    } else {
-      std::fprintf(f, "name,t,error_filter_m,error_odometry_m\n");
-      for (std::size_t i = 0; i < cps.size(); ++i)
-        std::fprintf(f, "%s,%.3f,%.4f,%.4f\n", cps[i].name.c_str(), cps[i].t_s, e_pf[i], e_odo[i]);
-      if (std::fclose(f) != 0) err = path + ": write failed";
-    }
-  }
+  const std::vector<ErrorColumn> columns = {{"error_filter_m", e_pf}, {"error_odometry_m", e_odo}};
+  if (err.empty()) err = writeControlPointErrors(o.out_dir + "/control_points.csv", cps, columns);
   sim::Fig7Data fig7;
   fig7.title = "Paths: particle filter, wheel odometry" +
                std::string(truth.empty() ? "" : ", ground truth") + "; + = sign detection";
@@ -352,16 +372,11 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   fig7.control_points = cps;
   sim::Fig8Data fig8;
   fig8.title = "Error at the control points (ticks: sign detections)";
-  sim::ErrorSeries s_pf{"particle filter", "#cc2222", {}, e_pf, {}};
-  sim::ErrorSeries s_odo{"wheel odometry", "#555555", {}, e_odo, {}};
-  for (const platform::ControlPointRecord& c : cps) {
-    s_pf.t_s.push_back(c.t_s);
-    s_pf.names.push_back(c.name);
-  }
-  s_odo.t_s = s_pf.t_s;
-  s_odo.names = s_pf.names;
-  fig8.series = {s_odo, s_pf};
+  fig8.series = {errorSeries("wheel odometry", "#555555", cps, e_odo),
+                 errorSeries("particle filter", "#cc2222", cps, e_pf)};
   fig8.detection_times_s = detection_times_s;
+  if (err.empty() && !truth.empty())
+    err = writeDetectionChecks(o.out_dir + "/detections.csv", checks);
   if (err.empty()) err = sim::writeFig7Svg(o.out_dir + "/fig7.svg", fig7);
   if (err.empty()) err = sim::writeFig8Svg(o.out_dir + "/fig8.svg", fig8);
   if (!err.empty()) {
@@ -379,18 +394,31 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   if (!have_cp_file && o.control_points.empty())
     std::printf("  no %s: no errors at control points\n", cp_path.c_str());
   if (!cps.empty()) {
-    std::printf("  %-6s %9s %16s %18s\n", "point", "t_s", "error_filter_m", "error_odometry_m");
+    printControlPointErrors(cps, columns);
     double sum = 0.0, mx = 0.0;
-    for (std::size_t i = 0; i < cps.size(); ++i) {
-      std::printf("  %-6s %9.2f %16.3f %18.3f\n", cps[i].name.c_str(), cps[i].t_s, e_pf[i],
-                  e_odo[i]);
-      sum += e_pf[i];
-      mx = std::max(mx, e_pf[i]);
+    for (double e : e_pf) {
+      sum += e;
+      mx = std::max(mx, e);
     }
     std::printf(
         "  filter error: mean %.3f m, max %.3f m; odometry error at the last point %.3f m\n",
         sum / static_cast<double>(cps.size()), mx, e_odo.back());
   }
+  const KidnapRecovery kid = kidnapRecovery(truth, trajectory, checks, 0.4);
+  if (kid.kidnapped)
+    std::printf(
+        "  kidnap at t=%.2f s (the true pose jumps %.2f m): filter error < 0.4 m after %d "
+        "sign detection(s) (t=%.2f s), stays < 0.4 m from detection %d (t=%.2f s); "
+        "-1 = never\n",
+        kid.t_s, kid.jump_m, kid.detections, kid.recovered_t_s, kid.stable_detections,
+        kid.stable_t_s);
+  const OdometryCalibration& k = calibrator.calibration();
+  std::printf(
+      "  odometry calibration (%s; %llu pairs, %llu rejected): v = %.4f v_w %+.4f w_w, "
+      "w = %+.4f v_w + %.4f w_w\n",
+      o.calibrate_odometry ? "applied" : "not applied",
+      static_cast<unsigned long long>(calibrator.pairsUsed()),
+      static_cast<unsigned long long>(calibrator.pairsRejected()), k.b0, k.b1, k.a0, k.a1);
   std::printf("  wrote %s/trajectory.tum, odometry.tum, control_points.csv, fig7.svg, fig8.svg\n",
               o.out_dir.c_str());
   if (!issues.empty())
@@ -414,6 +442,9 @@ void registerLocalizeCommand(CLI::App& app, ToolContext& ctx) {
   cmd->add_option("--particles", o.particles, "Number of particles")->check(CLI::Range(1, 20000));
   cmd->add_option("--noise-scale", o.noise_scale,
                   "Prediction noise = this x robot.yaml's odometry sigmas");
+  cmd->add_option("--alpha-slow", o.alpha_slow,
+                  "Augmented MCL: slow average rate of the likelihood (0 = no injection)");
+  cmd->add_option("--alpha-fast", o.alpha_fast, "Augmented MCL: fast average rate (> slow)");
   cmd->add_option("--sigma-range", o.sigma_range_m, "Correction: range sigma [m]");
   cmd->add_option("--sigma-bearing", o.sigma_bearing_rad, "Correction: bearing sigma [rad]");
   cmd->add_option("--sigma-heading", o.sigma_heading_rad, "Correction: heading sigma [rad]");
@@ -424,6 +455,8 @@ void registerLocalizeCommand(CLI::App& app, ToolContext& ctx) {
   cmd->add_option("--sign", o.spec, "Sign spec YAML");
   cmd->add_option("--weights", o.weights, "Perceptron weights file");
   cmd->add_flag("--no-progress", o.no_progress, "No progress bar on stderr");
+  cmd->add_flag("!--no-odometry-calibration", o.calibrate_odometry,
+                "Predict with the nominal wheel odometry (no online fit against visual odometry)");
   cmd->callback([&ctx] { ctx.exit_code = runLocalize(ctx, o); });
 }
 

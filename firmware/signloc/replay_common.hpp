@@ -1,0 +1,94 @@
+// Helpers shared by the replay subcommands (`odometry`, `localize`, `map`): inputs beside a log,
+// the detector built from its three files, control-point error tables and series, output dirs.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "signloc/detector/detector.hpp"
+#include "signloc/filter/particle_filter.hpp"
+#include "signloc/platform/run_files.hpp"
+#include "signloc/profiling.hpp"
+#include "signloc/sim/replay.hpp"
+#include "signloc/types.hpp"
+
+namespace signloc::tool {
+
+/// `name` in the directory of `log` (e.g. control_points.csv, groundtruth.tum).
+std::string besideLog(const std::string& log, const char* name);
+/// `path` if given, else `name` beside the log.
+std::string orBesideLog(const std::string& path, const std::string& log, const char* name);
+
+/// A configured detector from calib.yaml, the sign spec and the perceptron weights; nullptr and
+/// *error (naming the file) on failure.
+std::unique_ptr<Detector> makeDetector(const std::string& calib_path, const std::string& spec_path,
+                                       const std::string& weights_path, PerfRegistry* perf,
+                                       std::string* error);
+
+/// Creates `dir` (and parents); "" or a sentence naming it.
+std::string makeOutputDir(const std::string& dir);
+
+/// One column of a control-point error table.
+struct ErrorColumn {
+  std::string name;  ///< CSV header and table heading, e.g. "error_filter_m"
+  std::vector<double> error_m;
+};
+
+/// Writes "name,t,<columns...>" (one row per point); "" or a sentence naming the file.
+std::string writeControlPointErrors(const std::string& path,
+                                    const std::vector<platform::ControlPointRecord>& points,
+                                    const std::vector<ErrorColumn>& columns);
+/// Prints the same as an aligned table on stdout (two-space indent).
+void printControlPointErrors(const std::vector<platform::ControlPointRecord>& points,
+                             const std::vector<ErrorColumn>& columns);
+/// A Fig. 8 series: the errors at the points' times.
+sim::ErrorSeries errorSeries(const std::string& label, const std::string& colour,
+                             const std::vector<platform::ControlPointRecord>& points,
+                             const std::vector<double>& error_m);
+
+/// The filter's estimate as localize records it: the mode cluster's mean (the heaviest 0.5 m
+/// grid cell with its neighbours, robust to the multimodal belief of identical signs) refined by
+/// mean shift: `iterations` times the weighted mean of the particles within radius_m and
+/// yaw_rad of it. Why: between detections the cloud grows wider than the grid cells, and the
+/// heaviest cell then jumps around inside it (paper-5 seed 5: 1.1 m at I, 0.1 m 3 s later with
+/// the robot standing still); the mean over the whole mode is stable.
+Pose2 refinedMode(const ParticleFilter& pf, const Pose2& mode, double radius_m = 2.0,
+                  double yaw_rad = 0.6, int iterations = 3);
+
+/// One sign detection checked against the ground truth (localize's detections.csv): the
+/// (sign, P3P solution) pair nearest the truth and its errors in the paper's polar coordinates,
+/// and the filter's position error just before and after the correction.
+struct DetectionCheck {
+  double t_s = 0.0;
+  int sign = -1;         ///< map index of the sign that best explains the detection
+  double range_m = 0.0;  ///< true range to it
+  std::size_t solutions = 0;
+  int best_solution = -1;  ///< index into the solutions (sorted by p3 reprojection)
+  double dr_m = 0.0, dbearing_rad = 0.0, dheading_rad = 0.0;
+  double error_before_m = 0.0, error_after_m = 0.0;
+};
+
+/// Fills sign .. dheading_rad of `out` from the solutions (robot in {B}) and the true pose.
+void checkDetection(const std::vector<Pose2>& beacons, const PolarPose* solutions,
+                    std::size_t count, const Pose2& truth, DetectionCheck* out);
+std::string writeDetectionChecks(const std::string& path, const std::vector<DetectionCheck>& rows);
+
+/// The kidnapping seen in a ground truth: the first step faster than 5 m/s (a pose jump).
+/// Recovery is counted in sign detections after the jump: `detections` = the first one after
+/// which the filter's error is < threshold_m; `stable_detections` = the first one from which the
+/// filter's trajectory (every recorded estimate) stays < threshold_m to the end of the run.
+struct KidnapRecovery {
+  bool kidnapped = false;
+  double t_s = 0.0;     ///< when the pose jumped
+  double jump_m = 0.0;  ///< how far
+  int detections = -1;  ///< -1: never
+  double recovered_t_s = 0.0;
+  int stable_detections = -1;
+  double stable_t_s = 0.0;
+};
+KidnapRecovery kidnapRecovery(const std::vector<platform::StampedPose>& truth,
+                              const std::vector<platform::StampedPose>& trajectory,
+                              const std::vector<DetectionCheck>& detections, double threshold_m);
+
+}  // namespace signloc::tool
