@@ -19,4 +19,11 @@ if(CMAKE_SYSTEM_PROCESSOR STREQUAL "aarch64")
 elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^armv7")
   set(CPACK_DEBIAN_PACKAGE_ARCHITECTURE armhf)
 endif()
+# Everything plus the `conffiles` component (/etc/signloc/onboard.yaml, firmware/CMakeLists.txt),
+# which dpkg then treats as a configuration file.
+set(CPACK_INSTALL_CMAKE_PROJECTS "${CMAKE_BINARY_DIR};signloc;ALL;/"
+                                 "${CMAKE_BINARY_DIR};signloc;conffiles;/")
+set(SIGNLOC_DEB_CONFFILES ${CMAKE_BINARY_DIR}/deb/conffiles)
+file(WRITE ${SIGNLOC_DEB_CONFFILES} "/etc/signloc/onboard.yaml\n")
+set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA ${SIGNLOC_DEB_CONFFILES})
 include(CPack)

@@ -1,13 +1,20 @@
 # Executables: the only place where core and platform are wired together.
 find_package(CLI11 REQUIRED)
 
+# The localization pipeline (detector -> P3P -> particle filter, odometry + slip switch), wired
+# once here and used by both `signloc localize` (offline) and `signlocd` (live).
+add_library(signloc_localizer STATIC ${CMAKE_CURRENT_SOURCE_DIR}/localizer/localizer.cpp)
+target_include_directories(signloc_localizer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/localizer)
+target_link_libraries(signloc_localizer PUBLIC signloc_platform signloc_core PRIVATE signloc_warnings)
+
 # `signloc` — the command-line tool. Every subcommand lives in commands/<name>.cpp and is listed
 # once in commands/registry.cpp.
 file(GLOB SIGNLOC_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/signloc/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/signloc/commands/*.cpp)
 add_executable(signloc ${SIGNLOC_TOOL_SOURCES})
 target_include_directories(signloc PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/signloc)
-target_link_libraries(signloc PRIVATE signloc_platform signloc_core CLI11::CLI11 signloc_warnings)
+target_link_libraries(signloc PRIVATE signloc_localizer signloc_platform signloc_core CLI11::CLI11
+                      signloc_warnings)
 # simulate / localize / render / train / bench use the simulator; defaults point into data/.
 target_link_libraries(signloc PRIVATE signloc_sim)
 target_compile_definitions(signloc PRIVATE SIGNLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -15,13 +22,20 @@ target_compile_definitions(signloc PRIVATE SIGNLOC_SOURCE_DIR="${PROJECT_SOURCE_
 # `signlocd` — the onboard daemon.
 file(GLOB SIGNLOCD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/signlocd/*.cpp)
 add_executable(signlocd ${SIGNLOCD_SOURCES})
-target_link_libraries(signlocd PRIVATE signloc_platform signloc_platform_config signloc_core
-                      CLI11::CLI11 signloc_warnings)
+target_link_libraries(signlocd PRIVATE signloc_localizer signloc_platform signloc_platform_config
+                      signloc_core CLI11::CLI11 signloc_warnings)
 if(TARGET signloc_platform_libcamera)
   target_link_libraries(signlocd PRIVATE signloc_platform_libcamera)
 endif()
-# systemd unit and the example configuration (the unit reads /etc/signloc/onboard.yaml).
+# systemd unit, the example configuration and the data the localizer reads by default.
 install(FILES signlocd/signlocd.service DESTINATION lib/systemd/system)
 install(FILES signlocd/onboard.yaml DESTINATION ${CMAKE_INSTALL_DATADIR}/signloc)
+install(FILES ${PROJECT_SOURCE_DIR}/data/signs/parking-e.yaml DESTINATION ${CMAKE_INSTALL_DATADIR}/signloc/signs)
+install(FILES ${PROJECT_SOURCE_DIR}/data/detector/perceptron.txt
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/signloc/detector)
+# The unit reads /etc/signloc/onboard.yaml: the .deb ships it there as a dpkg conffile (local
+# edits survive upgrades; cmake/SignlocPackage.cmake). Component `conffiles`, excluded from a
+# plain `cmake --install` (which must not write to the build machine's /etc).
+install(FILES signlocd/onboard.yaml DESTINATION /etc/signloc COMPONENT conffiles EXCLUDE_FROM_ALL)
 
 install(TARGETS signloc signlocd RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

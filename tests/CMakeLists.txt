@@ -88,6 +88,23 @@ if(SIGNLOC_BUILD_FIRMWARE)
                        ENVIRONMENT "EMULATOR=${SIGNLOC_EMULATOR_STRING}")
 endif()
 
+# signlocd on a replayed recording (tests/signlocd/run_replay_tests.sh): live localization
+# against ground truth, and kill -9 of the live recorder. Host builds only: under qemu-user the
+# detector would not keep up with the recording's pace. One simulated run serves both.
+if(SIGNLOC_BUILD_FIRMWARE AND NOT CMAKE_CROSSCOMPILING)
+  set(SIGNLOCD_REPLAY_ARGS $<TARGET_FILE:signloc> $<TARGET_FILE:signlocd>
+      ${CMAKE_CURRENT_BINARY_DIR}/work/signlocd_replay ${PROJECT_SOURCE_DIR})
+  foreach(mode simulate localize kill9)
+    add_test(NAME signlocd_replay_${mode}
+             COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/signlocd/run_replay_tests.sh ${mode}
+                     ${SIGNLOCD_REPLAY_ARGS})
+    set_tests_properties(signlocd_replay_${mode} PROPERTIES TIMEOUT 120)
+  endforeach()
+  set_tests_properties(signlocd_replay_simulate PROPERTIES FIXTURES_SETUP signlocd_replay_run)
+  set_tests_properties(signlocd_replay_localize signlocd_replay_kill9 PROPERTIES
+                       FIXTURES_REQUIRED signlocd_replay_run RESOURCE_LOCK signlocd_replay_cpu)
+endif()
+
 # Image I/O tests encode PNG/JPEG files at test time with stb_image_write (signloc::stb).
 if(TARGET signloc_platform_tests)
   target_link_libraries(signloc_platform_tests PRIVATE signloc::stb)

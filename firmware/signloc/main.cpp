@@ -23,7 +23,9 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // app.exit prints help / the error; --help and --version are successes (0), every usage
+    // error is kExitUsage (CLI11's own codes would be 105, 106, ...).
+    return app.exit(e) == 0 ? tool::kExitOk : tool::kExitUsage;
   }
   if (ctx.profile) {
     static char report[16384];

@@ -36,7 +36,7 @@ void registerLocalizeCommand(CLI::App& app, ToolContext& ctx);
 /// Exit codes shared by all subcommands.
 inline constexpr int kExitOk = 0;
 inline constexpr int kExitFailure = 1;   ///< the command ran and found a problem
-inline constexpr int kExitUsage = 2;     ///< bad flags (CLI11's own code for parse errors)
+inline constexpr int kExitUsage = 2;     ///< bad flags or subcommand (main maps CLI11's errors)
 inline constexpr int kExitBadInput = 3;  ///< an input file is missing, corrupt or malformed
 
 /// The sign spec shipped in the source tree (default of --sign).

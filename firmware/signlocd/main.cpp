@@ -1,17 +1,20 @@
-// `signlocd` — onboard daemon: one thread per sensor (camera, each wheel encoder) publishes
-// time-stamped samples into lock-free queues; the main thread (the localization loop) consumes
-// them in timestamp order, offers them to the recorder and prints a status line every
-// status_period_s: rates, drops, capture latency (buffer timestamp -> loop), encoder counts.
-// SIGTERM / SIGINT stop it cleanly (threads joined, streaming stopped, recorder flushed).
-//
-// The localizer itself (core detector + particle filter) is wired in by the integration of the
-// core issues; until then the status line says so instead of printing an estimate.
+// `signlocd` — onboard daemon: one thread per sensor (camera, each wheel encoder, visual
+// odometry when replayed) publishes time-stamped samples into lock-free queues; the main thread
+// (the localization loop) consumes them in timestamp order, feeds the localizer (the same
+// pipeline as `signloc localize`: firmware/localizer), offers them to the recorder and prints a
+// status line every status_period_s: rates, drops, capture latency (buffer timestamp -> loop),
+// frame -> estimate latency, encoder counts and the current estimate (x, y, theta and their
+// standard deviations). SIGTERM / SIGINT stop it cleanly (threads joined, streaming stopped,
+// recorder flushed); with the replay backends it also stops at the end of the recording.
 #include <signal.h>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
+#include <climits>
+#include <cmath>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -20,12 +23,14 @@
 
 #include <CLI/CLI.hpp>
 
+#include "localizer.hpp"
 #include "signloc/build_config.hpp"
 #include "signloc/platform/camera.hpp"
 #include "signloc/platform/clock.hpp"
 #include "signloc/platform/encoder.hpp"
 #include "signloc/platform/onboard_config.hpp"
 #include "signloc/platform/recorder.hpp"
+#include "signloc/platform/replay_source.hpp"
 #include "signloc/platform/sensor_threads.hpp"
 #include "signloc/platform/v4l2_camera.hpp"
 #include "signloc/profiling.hpp"
@@ -50,9 +55,13 @@ void installSignalHandlers() {
   sigaction(SIGINT, &sa, nullptr);
 }
 
-std::unique_ptr<Camera> makeCamera(CameraBackend backend, std::string& why_not) {
+std::unique_ptr<Camera> makeCamera(CameraBackend backend,
+                                   const std::shared_ptr<ReplayTimeline>& replay,
+                                   std::string& why_not) {
   why_not.clear();
   switch (backend) {
+    case CameraBackend::kReplay:
+      return makeReplayCamera(replay);
     case CameraBackend::kV4l2:
       return makeV4l2Camera();
     case CameraBackend::kLibcamera:
@@ -83,6 +92,58 @@ std::int64_t monotonicNs() noexcept {
   return monotonicNowNs();
 }
 
+/// The wheel encoders publish separately (one sample per batch of edges); the localizer wants
+/// both wheels' counts at one time. The latest counts are fed as one reading once the merged
+/// stream has moved past their timestamp (every sample of that time has been seen: a replayed
+/// recording's message is fed exactly as `signloc localize` feeds it), at most one reading per
+/// wheel_period, and always before a frame so that the filter is predicted up to it.
+class WheelReadings {
+ public:
+  explicit WheelReadings(std::int64_t period_ns) : period_ns_(period_ns) {}
+  void onEncoder(std::int64_t t_ns, std::uint8_t source, std::int64_t ticks,
+                 signloc::firmware::Localizer& loc) {
+    if (pending_ && t_ns > t_ns_ && t_ns_ - fed_ns_ >= period_ns_) feed(loc);
+    if (source == 1) left_ = ticks;
+    if (source == 2) right_ = ticks;
+    t_ns_ = std::max(t_ns_, t_ns);
+    pending_ = true;
+  }
+  /// Before another kind of sample at t_ns: the readings up to it go first.
+  void before(std::int64_t t_ns, signloc::firmware::Localizer& loc) {
+    if (pending_ && t_ns >= t_ns_) feed(loc);
+  }
+  void finish(signloc::firmware::Localizer& loc) {
+    if (pending_) feed(loc);
+  }
+
+ private:
+  void feed(signloc::firmware::Localizer& loc) {
+    (void)loc.onWheelTicks(t_ns_, left_, right_);
+    fed_ns_ = t_ns_;
+    pending_ = false;
+  }
+  std::int64_t period_ns_;
+  std::int64_t left_ = 0, right_ = 0;
+  std::int64_t t_ns_ = INT64_MIN;
+  std::int64_t fed_ns_ = INT64_MIN / 2;
+  bool pending_ = false;
+};
+
+void printEstimate(const char* prefix, signloc::firmware::Localizer& loc, double t_s) {
+  signloc::FilterEstimate est;
+  if (!loc.estimate(&est)) {
+    std::printf("%sestimate: none", prefix);
+    return;
+  }
+  const signloc::PoseEstimate& m = est.mode;
+  std::printf(
+      "%sestimate t=%.3fs x=%.3fm y=%.3fm theta=%.4frad sigma x=%.3fm y=%.3fm theta=%.4frad "
+      "(mode cluster %.0f%% of the weight)",
+      prefix, t_s, m.pose.x_m, m.pose.y_m, m.pose.yaw_rad,
+      std::sqrt(std::max(0.0, m.covariance(0, 0))), std::sqrt(std::max(0.0, m.covariance(1, 1))),
+      std::sqrt(std::max(0.0, m.covariance(2, 2))), 100.0 * m.weight);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -92,8 +153,16 @@ int main(int argc, char** argv) {
   app.add_option("--config", config_path, "Onboard configuration (YAML)")->required();
   app.add_option("--duration-s", duration_s, "Stop after this many seconds (0 = until SIGTERM)")
       ->check(CLI::NonNegativeNumber);
+  bool check_only = false;
+  app.add_flag("--check", check_only,
+               "Check the configuration (and the localization files), open no device, exit");
   app.set_version_flag("--version", SIGNLOC_VERSION_STRING);
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // --help / --version exit 0; every usage error exits 2 (CLI11's own codes are 105, 106...).
+    return app.exit(e) == 0 ? 0 : 2;
+  }
   std::setvbuf(stdout, nullptr, _IOLBF, 0);
 
   OnboardConfig config;
@@ -103,9 +172,46 @@ int main(int argc, char** argv) {
   }
   installSignalHandlers();
 
+  // ---- localizer (its files are checked before any device is opened) -----------------------
+  std::unique_ptr<signloc::firmware::Localizer> localizer;
+  signloc::PerfRegistry perf(&monotonicNs);
+  if (config.localization.enabled) {
+    const OnboardLocalization& l = config.localization;
+    signloc::firmware::LocalizerOptions lo;
+    lo.seed = static_cast<std::uint64_t>(l.seed);
+    lo.particles = l.particles;
+    lo.noise_scale = l.noise_scale;
+    localizer = std::make_unique<signloc::firmware::Localizer>();
+    const std::string err =
+        localizer->configure({l.map, l.calib, l.robot, l.sign, l.weights}, lo, &perf);
+    if (!err.empty()) {
+      std::fprintf(stderr, "signlocd: %s: localization: %s\n", config_path.c_str(), err.c_str());
+      return 2;
+    }
+    std::printf("signlocd: localizer: %zu signs in %s, %d particles, start (%.3f, %.3f, %.3f)\n",
+                localizer->map().signs.size(), l.map.c_str(), l.particles,
+                localizer->robot().initial_pose.x_m, localizer->robot().initial_pose.y_m,
+                localizer->robot().initial_pose.yaw_rad);
+  }
+  if (check_only) {
+    std::printf("signlocd: %s: configuration ok%s\n", config_path.c_str(),
+                localizer ? "" : " (no localization: section)");
+    return 0;
+  }
+  std::shared_ptr<ReplayTimeline> replay;
+  if (config.replay.present) {
+    ReplayConfig rc;
+    rc.path = config.replay.path;
+    rc.speed = config.replay.speed;
+    if (const DeviceStatus s = ReplayTimeline::create(rc, replay); !s) {
+      std::fprintf(stderr, "signlocd: %s\n", s.message.c_str());
+      return 1;
+    }
+  }
+
   // ---- sensors (opened before any thread starts: failures are reported and fatal) ----------
   std::string why_not;
-  std::unique_ptr<Camera> camera = makeCamera(config.camera.backend, why_not);
+  std::unique_ptr<Camera> camera = makeCamera(config.camera.backend, replay, why_not);
   if (!camera) {
     std::fprintf(stderr, "signlocd: %s: %s\n", config_path.c_str(), why_not.c_str());
     return 2;
@@ -122,8 +228,10 @@ int main(int argc, char** argv) {
   std::vector<EncoderState> encoders(config.encoders.size());
   for (std::size_t i = 0; i < encoders.size(); ++i) {
     const OnboardEncoder& oc = config.encoders[i];
-    encoders[i].encoder =
-        oc.backend == EncoderBackend::kGpiod ? makeGpiodEncoder() : makeNullEncoder();
+    encoders[i].encoder = oc.backend == EncoderBackend::kGpiod ? makeGpiodEncoder()
+                          : oc.backend == EncoderBackend::kReplay
+                              ? makeReplayEncoder(replay, static_cast<int>(i))
+                              : makeNullEncoder();
     if (const DeviceStatus s = encoders[i].encoder->open(oc.encoder); !s) {
       std::fprintf(stderr, "signlocd: encoder %s\n", s.message.c_str());
       return 1;
@@ -132,6 +240,19 @@ int main(int argc, char** argv) {
     encoders[i].thread = std::make_unique<EncoderThread>(
         oc.encoder.name, static_cast<std::uint8_t>(i + 1), *encoders[i].encoder);
     std::printf("signlocd: encoder: %s\n", encoders[i].encoder->describe().c_str());
+  }
+
+  std::unique_ptr<VisualOdometrySource> vo;
+  std::unique_ptr<VisualOdometryThread> vo_thread;
+  if (config.visual_odometry_replay) {
+    vo = makeReplayVisualOdometry(replay);
+    if (const DeviceStatus s = vo->open(); !s) {
+      std::fprintf(stderr, "signlocd: visual odometry: %s\n", s.message.c_str());
+      return 1;
+    }
+    vo_thread = std::make_unique<VisualOdometryThread>(
+        "visual_odometry", static_cast<std::uint8_t>(encoders.size() + 1), *vo);
+    std::printf("signlocd: %s\n", vo->describe().c_str());
   }
 
   std::unique_ptr<Recorder> recorder = makeRecorder(config.recording);
@@ -149,6 +270,10 @@ int main(int argc, char** argv) {
     (void)merger.addSource(&encoders[i].thread->queue());
     encoders[i].thread->start(config.encoders[i].thread);
   }
+  if (vo_thread) {
+    (void)merger.addSource(&vo_thread->queue());
+    vo_thread->start(ThreadPolicy{});
+  }
   // Scheduling messages appear once the threads applied their policy.
   std::this_thread::sleep_for(std::chrono::milliseconds(20));
   if (const std::string m = camera_thread->lastMessage(); !m.empty())
@@ -158,41 +283,82 @@ int main(int argc, char** argv) {
       std::printf("signlocd: warning: %s\n", m.c_str());
 
   // ---- localization loop -------------------------------------------------------------------
-  signloc::PerfRegistry perf(&monotonicNs);
   signloc::PerfCounter* latency = perf.add("capture_latency", signloc::PerfKind::kElapsed);
+  // Buffer timestamp -> the estimate that includes the frame (capture latency + localizer).
+  signloc::PerfCounter* estimate_latency =
+      perf.add("estimate_latency", signloc::PerfKind::kElapsed);
+  signloc::PerfCounter* frame_time = perf.add("localizer_frame", signloc::PerfKind::kElapsed);
+  WheelReadings wheels(static_cast<std::int64_t>(config.localization.wheel_period_ms * 1e6));
+  std::int64_t last_sensor_ns = 0;
+  bool replay_ended = false;
   std::array<std::int64_t, signloc::PerfCounter::kWindow> scratch{};
   const std::int64_t t_start = monotonicNowNs();
   const auto period_ns = static_cast<std::int64_t>(config.status_period_s * 1e9);
   std::int64_t next_status = t_start + period_ns;
   std::uint64_t frames = 0, frames_at_last_status = 0, frame_drops = 0, recorded_frames = 0;
+  std::uint64_t vo_samples = 0, stale_frames = 0;
+  const auto max_frame_age_ns =
+      static_cast<std::int64_t>(config.localization.max_frame_age_ms * 1e6);
   std::int64_t last_status_ns = t_start;
   std::string last_camera_message;
   const int decimation = config.recording.enabled ? config.recording.frame_decimation : 0;
 
   while (g_stop_signal.load() == 0) {
-    const std::int64_t now = monotonicNowNs();
+    std::int64_t now = monotonicNowNs();
     if (duration_s > 0.0 && now - t_start >= static_cast<std::int64_t>(duration_s * 1e9)) break;
     SensorSample s;
     bool any = false;
     while (merger.next(s, monotonicNowNs())) {
       any = true;
+      const std::int64_t buffer_ns = s.t_ns;
+      // The localizer and the recorder see sensor time: the board's clock live, the
+      // recording's own time base when replaying (so a faster replay is not a faster robot).
+      if (replay) s.t_ns = replay->sensorNs(s.t_ns);
+      last_sensor_ns = s.t_ns;
       if (s.kind == SampleKind::kFrame) {
-        latency->record(monotonicNowNs() - s.t_ns);  // buffer timestamp -> localization input
+        latency->record(monotonicNowNs() - buffer_ns);  // buffer timestamp -> localization input
         ++frames;
         frame_drops += s.dropped_before;
         const signloc::GrayView image = pool->view(s.slot);
+        if (localizer && monotonicNowNs() - buffer_ns > max_frame_age_ns) {
+          ++stale_frames;  // the loop is behind: odometry first, this frame is not detected
+        } else if (localizer) {
+          wheels.before(s.t_ns, *localizer);
+          const std::int64_t t0 = monotonicNowNs();
+          (void)localizer->onFrame(s.t_ns, image);
+          const std::int64_t t1 = monotonicNowNs();
+          frame_time->record(t1 - t0);
+          estimate_latency->record(t1 - buffer_ns);
+        }
         const bool keep = decimation > 0 && frames % static_cast<std::uint64_t>(decimation) == 0;
         if (keep) ++recorded_frames;
         (void)recorder->write(s, keep ? &image : nullptr);
         pool->release(s.slot);
+      } else if (s.kind == SampleKind::kVisualOdometry) {
+        ++vo_samples;
+        if (localizer) {
+          wheels.before(s.t_ns, *localizer);
+          localizer->onVisualOdometry(s.t_ns, s.v_mps, s.omega_radps);
+        }
+        (void)recorder->write(s, nullptr);
       } else if (s.source >= 1 && s.source <= encoders.size()) {
         EncoderState& e = encoders[s.source - 1];
         e.ticks = s.ticks;
         e.edges = s.edges;
         e.glitches = s.glitches;
+        if (localizer) wheels.onEncoder(s.t_ns, s.source, s.ticks, *localizer);
         (void)recorder->write(s, nullptr);
       }
+      if (monotonicNowNs() >= next_status) break;  // a lagging loop still reports its status
     }
+    // The end of a replay: every sensor played its last message and the queues are drained.
+    if (replay && config.replay.stop_at_end && !any && replay->allFinished() &&
+        now - replay->finishedNs() >
+            static_cast<std::int64_t>(config.merge_hold_ms * 1e6) + 100'000'000) {
+      replay_ended = true;
+      break;
+    }
+    now = monotonicNowNs();
     if (now >= next_status) {
       const double dt_s = static_cast<double>(now - last_status_ns) / 1e9;
       const signloc::PerfStats ls = latency->stats(scratch);
@@ -209,15 +375,33 @@ int main(int argc, char** argv) {
           static_cast<unsigned long long>(cs.reopens), static_cast<double>(ls.median_ns) / 1e6,
           static_cast<double>(ls.p99_ns) / 1e6, static_cast<double>(ls.max_ns) / 1e6);
       for (EncoderState& e : encoders) {
-        std::printf(" | %s %.0f edges/s ticks=%lld glitches=%u", e.thread->name().c_str(),
+        std::printf(" | %s %.0f edges/s ticks=%lld glitches=%u queue_full=%llu",
+                    e.thread->name().c_str(),
                     static_cast<double>(e.edges - e.edges_at_last_status) / dt_s,
-                    static_cast<long long>(e.ticks), e.glitches);
+                    static_cast<long long>(e.ticks), e.glitches,
+                    static_cast<unsigned long long>(e.thread->stats().queue_full.load()));
         if (e.ticks_per_metre > 0.0)
           std::printf(" dist=%.3fm", static_cast<double>(e.ticks) / e.ticks_per_metre);
         e.edges_at_last_status = e.edges;
       }
-      std::printf(" | out_of_order=%llu | estimate: n/a (localizer not wired in this build)\n",
-                  static_cast<unsigned long long>(merger.outOfOrder()));
+      std::printf(" | out_of_order=%llu", static_cast<unsigned long long>(merger.outOfOrder()));
+      if (vo_thread)
+        std::printf(" | visual_odometry %llu", static_cast<unsigned long long>(vo_samples));
+      if (localizer) {
+        const signloc::PerfStats fs = frame_time->stats(scratch);
+        const signloc::PerfStats es = estimate_latency->stats(scratch);
+        const signloc::firmware::LocalizerCounters& lc = localizer->counters();
+        std::printf(
+            " | localizer detections=%zu corrections=%zu stale_frames=%llu frame_ms median=%.1f "
+            "max=%.1f buffer_to_estimate_ms median=%.1f p99=%.1f | ",
+            lc.detections, lc.corrections, static_cast<unsigned long long>(stale_frames),
+            static_cast<double>(fs.median_ns) / 1e6, static_cast<double>(fs.max_ns) / 1e6,
+            static_cast<double>(es.median_ns) / 1e6, static_cast<double>(es.p99_ns) / 1e6);
+        printEstimate("", *localizer, static_cast<double>(last_sensor_ns) / 1e9);
+        std::printf("\n");
+      } else {
+        std::printf(" | estimate: n/a (no localization: section in the configuration)\n");
+      }
       if (const std::string m = camera_thread->lastMessage(); m != last_camera_message) {
         if (!m.empty()) std::printf("signlocd: camera: %s\n", m.c_str());
         last_camera_message = m;
@@ -234,16 +418,28 @@ int main(int argc, char** argv) {
   const int sig = g_stop_signal.load();
   camera_thread->requestStop();
   for (EncoderState& e : encoders) e.thread->requestStop();
+  if (vo_thread) vo_thread->requestStop();
   camera_thread->join();
   for (EncoderState& e : encoders) e.thread->join();
+  if (vo_thread) vo_thread->join();
   camera->stop();
   camera->close();
   for (EncoderState& e : encoders) e.encoder->close();
   const DeviceStatus flushed = recorder->flush();
   recorder->close();
+  if (localizer) {
+    wheels.finish(*localizer);
+    const signloc::firmware::LocalizerCounters& lc = localizer->counters();
+    std::printf(
+        "signlocd: localizer: %zu frames, %zu detections, %zu corrections, %zu wheel readings\n",
+        lc.frames, lc.detections, lc.corrections, lc.wheel_readings);
+    printEstimate("signlocd: final ", *localizer, static_cast<double>(last_sensor_ns) / 1e9);
+    std::printf("\n");
+  }
   std::printf("signlocd: shutdown (%s) after %.1f s: %llu frames, %llu recorded%s\n",
               sig == SIGTERM  ? "SIGTERM"
               : sig == SIGINT ? "SIGINT"
+              : replay_ended  ? "end of replay"
                               : "duration reached",
               static_cast<double>(monotonicNowNs() - t_start) / 1e9,
               static_cast<unsigned long long>(frames),

@@ -1,7 +1,10 @@
-# signlocd onboard configuration (installed as /usr/share/signloc/onboard.yaml; the systemd unit
-# reads /etc/signloc/onboard.yaml). Every key is optional unless marked; unknown keys are errors.
+# signlocd onboard configuration. The .deb installs it as /etc/signloc/onboard.yaml (a dpkg
+# conffile: your edits survive upgrades), which the systemd unit reads; the pristine example is
+# /usr/share/signloc/onboard.yaml. Every key is optional unless marked; unknown keys are errors.
+# Relative paths are resolved against this file's directory. `signlocd --config FILE --check`
+# checks a configuration (and the localization files) without opening any device.
 camera:
-  backend: v4l2            # v4l2 | libcamera | none
+  backend: v4l2            # v4l2 | libcamera | none | replay (plays replay.path)
   device: /dev/video0      # V4L2 node, or libcamera camera id ("" = first camera)
   width: 640               # pixels; must not exceed the build's SIGNLOC_MAX_IMAGE_WIDTH/HEIGHT
   height: 480
@@ -13,7 +16,7 @@ camera:
   thread: {fifo_priority: 0, cpu: -1}   # SCHED_FIFO 1..99 when permitted; -1 = any CPU
 encoders:                  # one thread each; quadrature = 4 ticks per cycle
   - name: left
-    backend: gpiod         # gpiod | none
+    backend: gpiod         # gpiod | none | replay (encoders[0] = left wheel, [1] = right)
     chip: gpiochip0        # name, /dev path, label or number
     mode: quadrature       # quadrature | pulse_direction (line_b = direction level)
     line_a: 17             # required
@@ -31,3 +34,26 @@ recording:
   enabled: false
   path: /var/lib/signloc/recording.mcap
   frame_decimation: 5      # record every 5th frame (0 = no frames)
+# Live localization (detector -> P3P -> particle filter, the pipeline of `signloc localize`).
+# Without this section signlocd records and reports its sensors only ("estimate: n/a").
+# map / calib / robot / sign / weights are required; formats in docs/recording.md.
+#localization:
+#  map: /etc/signloc/map.yaml          # the signs' poses (`signloc map` or surveyed)
+#  calib: /etc/signloc/calib.yaml      # camera intrinsics (ROS camera_info YAML)
+#  robot: /etc/signloc/robot.yaml      # wheels, odometry noise, camera extrinsics, start pose
+#  sign: /usr/share/signloc/signs/parking-e.yaml
+#  weights: /usr/share/signloc/detector/perceptron.txt
+#  particles: 1000
+#  seed: 1
+#  noise_scale: 20          # prediction noise = robot.yaml's odometry sigmas x this
+#  wheel_period_ms: 10      # at most one wheel reading per this interval into the filter
+#  max_frame_age_ms: 500    # older frames are not detected (counted stale): the loop catches up
+# Replay backends (no hardware): a recording (`signloc simulate`'s DIR/log.mcap, or one this
+# daemon recorded) played through the same threads at its recorded pace, or `speed` x faster.
+# Replay and live backends cannot be mixed.
+#replay:
+#  path: run/log.mcap
+#  speed: 1.0
+#  stop_at_end: true        # exit 0 once the whole recording was played
+#visual_odometry:
+#  backend: none            # none | replay (/odometry/visual of the recording)

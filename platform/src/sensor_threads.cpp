@@ -90,6 +90,15 @@ void SensorThread::setMessage(const std::string& m) {
   message_ = m;
 }
 
+bool SensorThread::sampleArrived(const DeviceStatus& s) {
+  if (s) return true;
+  if (s.code != -ETIMEDOUT) {
+    stats_.errors.fetch_add(1, std::memory_order_relaxed);
+    setMessage(s.message);
+  }
+  return false;
+}
+
 bool SensorThread::publish(const SensorSample& s) noexcept {
   if (!queue_.tryPush(s)) {
     stats_.queue_full.fetch_add(1, std::memory_order_relaxed);
@@ -110,13 +119,7 @@ CameraThread::~CameraThread() {
 void CameraThread::step() {
   CameraFrame f;
   const DeviceStatus s = camera_.next(100, f);
-  if (!s) {
-    if (s.code != -ETIMEDOUT) {
-      stats_.errors.fetch_add(1, std::memory_order_relaxed);
-      setMessage(s.message);
-    }
-    return;
-  }
+  if (!sampleArrived(s)) return;
   // The pool's free list is filled by the consumer only (SPSC); a slot this thread could not
   // publish is kept as its spare instead of being handed back.
   std::uint32_t slot = 0;
@@ -185,6 +188,29 @@ void EncoderThread::step() {
   sample.edges = r.counts.edges;
   sample.glitches = r.counts.glitches;
   sample.direction = r.counts.direction;
+  sample.published_ns = monotonicNowNs();
+  (void)publish(sample);
+}
+
+VisualOdometryThread::VisualOdometryThread(std::string name, std::uint8_t source,
+                                           VisualOdometrySource& vo)
+    : SensorThread(std::move(name), source), vo_(vo) {}
+
+VisualOdometryThread::~VisualOdometryThread() {
+  requestStop();
+  join();
+}
+
+void VisualOdometryThread::step() {
+  VisualOdometryReading r;
+  const DeviceStatus s = vo_.next(100, r);
+  if (!sampleArrived(s)) return;
+  SensorSample sample;
+  sample.kind = SampleKind::kVisualOdometry;
+  sample.source = source_;
+  sample.t_ns = r.t_ns;
+  sample.v_mps = r.v_mps;
+  sample.omega_radps = r.omega_radps;
   sample.published_ns = monotonicNowNs();
   (void)publish(sample);
 }

@@ -19,12 +19,17 @@ dpkg --root="$work/root" --log=/dev/null --force-depends --force-architecture --
   -i "$deb"
 r=$work/root
 for f in usr/bin/signlocd usr/bin/signloc usr/lib/systemd/system/signlocd.service \
-         usr/share/signloc/onboard.yaml; do
+         usr/share/signloc/onboard.yaml etc/signloc/onboard.yaml \
+         usr/share/signloc/signs/parking-e.yaml usr/share/signloc/detector/perceptron.txt; do
   [ -e "$r/$f" ] || [ -e "$r/${f#usr/}" ] || { echo "FAIL: $f not installed"; exit 1; }
 done
 dpkg --root="$r" -s signloc | grep -q '^Status: install ok installed' || { echo "FAIL: dpkg status"; exit 1; }
 grep -q '^ExecStart=/usr/bin/signlocd --config /etc/signloc/onboard.yaml' \
   "$r/usr/lib/systemd/system/signlocd.service"
+# The configuration the unit reads is the package's conffile, and it is a valid configuration.
+dpkg --root="$r" -s signloc | grep -q '^ /etc/signloc/onboard.yaml [0-9a-f]' ||
+  { echo "FAIL: /etc/signloc/onboard.yaml is not a conffile"; dpkg --root="$r" -s signloc; exit 1; }
 file "$r/usr/bin/signlocd"
 $emu "$r/usr/bin/signlocd" --version
+$emu "$r/usr/bin/signlocd" --config "$r/etc/signloc/onboard.yaml" --check
 echo "PASS: $(basename "$deb") installed into a clean root"

@@ -57,7 +57,7 @@ TEST(OnboardConfig, MalformedInputIsAClearError) {
   expectError("camera:\n  fps: fast\n", "camera.fps: expected an integer (line 2)");
   expectError("camera:\n  fsp: 30\n", "camera.fsp: unknown key (line 2)");
   expectError("camera: {backend: usb}",
-              "camera.backend: 'usb' is not one of v4l2, libcamera, none");
+              "camera.backend: 'usb' is not one of v4l2, libcamera, none, replay");
   expectError("camera: {width: 100000}", "camera.width: 100000 is outside 1..");
   expectError("camera: {format: MJPG}", "camera.format: unknown pixel format 'MJPG'");
   expectError("camera: {thread: {fifo_priority: 200}}",
@@ -70,6 +70,57 @@ TEST(OnboardConfig, MalformedInputIsAClearError) {
   expectError("status_period_s: .nan", "status_period_s: expected a finite number");
   expectError("recording: {enabled: maybe}", "recording.enabled: expected true or false");
   expectError("- 1\n- 2\n", "config: expected a mapping");
+}
+
+TEST(OnboardConfig, ReplayAndLocalizationSections) {
+  OnboardConfig c;
+  const DeviceStatus s = parseOnboardConfig(R"(
+camera: {backend: replay}
+encoders: [{name: left, backend: replay}, {name: right, backend: replay}]
+visual_odometry: {backend: replay}
+replay: {path: run/log.mcap, speed: 4, stop_at_end: false}
+localization:
+  map: map.yaml
+  calib: /abs/calib.yaml
+  robot: robot.yaml
+  sign: sign.yaml
+  weights: w.txt
+  particles: 500
+  wheel_period_ms: 20
+)",
+                                            "/etc/signloc/onboard.yaml", c);
+  ASSERT_TRUE(s) << s.message;
+  EXPECT_EQ(c.camera.backend, CameraBackend::kReplay);
+  EXPECT_EQ(c.encoders[1].backend, EncoderBackend::kReplay);
+  EXPECT_TRUE(c.visual_odometry_replay);
+  EXPECT_EQ(c.replay.path, "/etc/signloc/run/log.mcap");  // relative to the config's directory
+  EXPECT_DOUBLE_EQ(c.replay.speed, 4.0);
+  EXPECT_FALSE(c.replay.stop_at_end);
+  EXPECT_TRUE(c.localization.enabled);
+  EXPECT_EQ(c.localization.map, "/etc/signloc/map.yaml");
+  EXPECT_EQ(c.localization.calib, "/abs/calib.yaml");
+  EXPECT_EQ(c.localization.particles, 500);
+  EXPECT_DOUBLE_EQ(c.localization.wheel_period_ms, 20.0);
+  OnboardConfig none;
+  ASSERT_TRUE(parseOnboardConfig("camera: {backend: none}", "x.yaml", none));
+  EXPECT_FALSE(none.localization.enabled);
+  EXPECT_FALSE(none.replay.present);
+}
+
+TEST(OnboardConfig, BadReplayOrLocalizationIsAClearError) {
+  expectError("camera: {backend: replay}", "a replay backend is selected but there is no replay:");
+  expectError("camera: {backend: v4l2}\nvisual_odometry: {backend: replay}\nreplay: {path: x}",
+              "cannot be mixed");
+  expectError("replay: {speed: 2}", "replay.path: required");
+  expectError("replay: {path: x, speed: 0}", "replay.speed: 0 is outside");
+  expectError("visual_odometry: {backend: slam}", "visual_odometry.backend: 'slam' is not one of");
+  expectError("localization: {map: m, calib: c, robot: r, sign: s}",
+              "localization.weights: required");
+  expectError("localization: {map: '', calib: c, robot: r, sign: s, weights: w}",
+              "localization.map: empty path");
+  expectError("localization: {map: m, calib: c, robot: r, sign: s, weights: w, particles: 0}",
+              "localization.particles: 0 is outside");
+  expectError("localization: {mapp: m}", "localization.mapp: unknown key");
 }
 
 TEST(OnboardConfig, MissingFileNamesThePath) {

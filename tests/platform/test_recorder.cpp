@@ -80,6 +80,55 @@ TEST(Recorder, McapRoundTripOfFramesAndTicks) {
   std::remove(config.path.c_str());
 }
 
+TEST(Recorder, WheelsOfOneTimestampBecomeOneMessageAndVisualOdometryIsRecorded) {
+  RecorderConfig config;
+  config.enabled = true;
+  config.path = tempPath("recorder_coalesce");
+  auto recorder = makeRecorder(config);
+  ASSERT_TRUE(recorder->open(config)) << recorder->describe();
+  for (int i = 0; i < 4; ++i) {  // a replayed log: both wheels published with the same stamp
+    SensorSample left;
+    left.kind = SampleKind::kEncoder;
+    left.source = 1;
+    left.ticks = 10 * i;
+    left.t_ns = 20'000'000 * (i + 1);
+    ASSERT_TRUE(recorder->write(left, nullptr));
+    SensorSample right = left;
+    right.source = 2;
+    right.ticks = -10 * i;
+    ASSERT_TRUE(recorder->write(right, nullptr));
+  }
+  SensorSample vo;
+  vo.kind = SampleKind::kVisualOdometry;
+  vo.t_ns = 90'000'000;
+  vo.v_mps = 0.25;
+  vo.omega_radps = -0.5;
+  ASSERT_TRUE(recorder->write(vo, nullptr));
+  ASSERT_TRUE(recorder->flush());
+  recorder->close();
+
+  RecordingReader reader;
+  ASSERT_TRUE(reader.open(config.path).ok());
+  RecordingEvent event;
+  std::vector<WheelTicks> ticks;
+  int vos = 0;
+  while (reader.next(&event)) {
+    if (event.kind == RecordingEvent::Kind::kWheelTicks) ticks.push_back(event.ticks);
+    if (event.kind == RecordingEvent::Kind::kVisualOdometry) {
+      ++vos;
+      EXPECT_DOUBLE_EQ(event.vo.v_mps, 0.25);
+      EXPECT_DOUBLE_EQ(event.vo.omega_radps, -0.5);
+    }
+  }
+  ASSERT_EQ(ticks.size(), 4u);  // not 8: one message per timestamp, both wheels current
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_EQ(ticks[static_cast<std::size_t>(i)].left_ticks, 10 * i);
+    EXPECT_EQ(ticks[static_cast<std::size_t>(i)].right_ticks, -10 * i);
+  }
+  EXPECT_EQ(vos, 1);
+  std::remove(config.path.c_str());
+}
+
 TEST(Recorder, UnwritablePathIsAClearError) {
   RecorderConfig config;
   config.enabled = true;

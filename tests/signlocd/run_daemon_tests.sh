@@ -46,5 +46,16 @@ check "clean shutdown reported" 'grep -q "shutdown (SIGTERM)" "$work/term.out"'
 $emu "$daemon" --config "$src/firmware/signlocd/onboard.yaml" --help > /dev/null 2>&1
 $emu "$daemon" --config "$work/null.yaml" --duration-s 0.5 > "$work/dur.out" 2>&1; rc=$?
 check "--duration-s stops by itself" '[ $rc -eq 0 ] && grep -q "shutdown (duration reached)" "$work/dur.out"'
+# Usage errors exit 2 (not CLI11's 105/106); --version 0; --check validates without devices.
+$emu "$daemon" > "$work/noargs.out" 2>&1; rc=$?
+check "no --config: exit 2 (got $rc)" '[ $rc -eq 2 ]'
+$emu "$daemon" --config "$work/null.yaml" --no-such-flag > "$work/badflag.out" 2>&1; rc=$?
+check "unknown flag: exit 2 (got $rc)" '[ $rc -eq 2 ]'
+$emu "$daemon" --config "$work/null.yaml" --duration-s -1 > "$work/badvalue.out" 2>&1; rc=$?
+check "invalid value: exit 2 (got $rc)" '[ $rc -eq 2 ]'
+$emu "$daemon" --version > "$work/version.out" 2>&1; rc=$?
+check "--version: exit 0 (got $rc)" '[ $rc -eq 0 ]'
+$emu "$daemon" --config "$src/firmware/signlocd/onboard.yaml" --check > "$work/check.out" 2>&1; rc=$?
+check "the shipped onboard.yaml is valid (got $rc)" '[ $rc -eq 0 ] && grep -q "configuration ok" "$work/check.out"'
 [ $fail -eq 0 ] || { echo "--- outputs"; cat "$work"/*.out; }
 exit $fail

@@ -1,9 +1,7 @@
 // `signloc localize LOG --map MAP --calib CALIB --robot ROBOT [--seed S] -o OUT` — replays a
-// recording through the real pipeline, as the paper processed its recordings off-line (§5.1):
-//   wheel ticks -> WheelOdometry; visual odometry -> OdometrySelector (slip switch) -> predict;
-//   each camera frame -> Detector (SIFT -> perceptron -> blob/corners -> NCC -> P3P) -> each P3P
-//   solution -> robot pose in the sign's frame {B} (camera extrinsics from robot.yaml) ->
-//   PolarPose -> ParticleFilter::correct against every beacon of the map -> ESS resampling.
+// recording through the real pipeline, as the paper processed its recordings off-line (§5.1).
+// The pipeline (odometry + slip switch -> predict; frames -> detector -> P3P -> correct) is
+// firmware/localizer/localizer.hpp, shared with signlocd's live loop.
 // Writes OUT/trajectory.tum (the filter's estimate: the mode cluster's mean), OUT/odometry.tum
 // (wheel-tick dead reckoning only, as `signloc odometry`), OUT/control_points.csv
 // (name,t,error_filter_m,error_odometry_m), OUT/fig7.svg and OUT/fig8.svg.
@@ -21,15 +19,9 @@
 #include <string>
 #include <vector>
 
-#include "signloc/detector/detector.hpp"
-#include "signloc/filter/odometry.hpp"
-#include "signloc/filter/particle_filter.hpp"
-#include "signloc/geometry/pose.hpp"
-#include "signloc/platform/detector_calibration.hpp"
-#include "signloc/platform/perceptron_file.hpp"
+#include "localizer.hpp"
 #include "signloc/platform/recording.hpp"
 #include "signloc/platform/run_files.hpp"
-#include "signloc/platform/sign_spec_file.hpp"
 #include "signloc/sim/replay.hpp"
 #include "tool.hpp"
 
@@ -84,12 +76,18 @@ class Progress {
 };
 
 int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
-  // ---- Inputs (every error names its file).
-  platform::RobotDescription robot;
-  platform::SignMap map;
-  std::string err = platform::loadRobotDescription(o.robot, &robot);
-  if (err.empty()) err = platform::loadSignMap(o.map, &map);
-  if (err.empty() && map.signs.empty()) err = o.map + ": the map has no signs";
+  // ---- Inputs (every error names its file). The pipeline itself is firmware/localizer.
+  firmware::LocalizerOptions lo;
+  lo.seed = static_cast<std::uint64_t>(o.seed);
+  lo.particles = o.particles;
+  lo.noise_scale = o.noise_scale;
+  lo.sigma_range_m = o.sigma_range_m;
+  lo.sigma_bearing_rad = o.sigma_bearing_rad;
+  lo.sigma_heading_rad = o.sigma_heading_rad;
+  auto loc = std::make_unique<firmware::Localizer>();
+  std::string err = loc->configure({o.map, o.calib, o.robot, o.spec, o.weights}, lo, ctx.perf);
+  const platform::RobotDescription& robot = loc->robot();
+  const platform::SignMap& map = loc->map();
   const std::string cp_path =
       o.control_points.empty() ? besideLog(o.log, "control_points.csv") : o.control_points;
   std::vector<platform::ControlPointRecord> surveyed;
@@ -105,21 +103,6 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
     std::fprintf(stderr, "localize: %s\n", err.c_str());
     return kExitBadInput;
   }
-  const auto cal = platform::readDetectorCalibration(o.calib);
-  if (!cal.ok) {
-    std::fprintf(stderr, "localize: %s\n", cal.error.c_str());
-    return kExitBadInput;
-  }
-  const auto spec = platform::readSignSpecFile(o.spec);
-  if (!spec.ok) {
-    std::fprintf(stderr, "localize: %s\n", spec.error.c_str());
-    return kExitBadInput;
-  }
-  const auto weights = platform::readPerceptronFile(o.weights);
-  if (!weights.ok) {
-    std::fprintf(stderr, "localize: %s\n", weights.error.c_str());
-    return kExitBadInput;
-  }
   platform::RecordingReader reader;
   const platform::McapResult opened = reader.open(o.log);
   if (!opened.ok()) {
@@ -127,84 +110,7 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
     return kExitBadInput;
   }
 
-  // ---- Pipeline objects (large ones on the heap, created once).
-  auto detector = std::make_unique<Detector>();
-  {
-    const Status s =
-        detector->configure(spec.spec, cal.camera, DetectorConfig{}, weights.perceptron, ctx.perf);
-    if (!s) {
-      std::fprintf(stderr, "localize: detector: %s (%s, %s)\n", s.message(), o.calib.c_str(),
-                   o.spec.c_str());
-      return kExitBadInput;
-    }
-  }
-  auto found = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
-  auto pf = std::make_unique<ParticleFilter>();
-  ParticleFilterConfig fc;
-  fc.num_particles = static_cast<std::size_t>(std::max(1, o.particles));
-  fc.seed = static_cast<std::uint64_t>(o.seed);
-  // The filter's prediction noise: robot.yaml's sigmas (per-sample sensor noise) x noise_scale
-  // (default 20): the filter integrates at the ticks' rate (50 Hz), so per-step white noise of
-  // the sensor's size would keep the cloud far narrower than the systematic drift (true radii
-  // and track differ from the nominal ones, slip); a cloud that does not cover the truth gets
-  // no information from the corrections. Measured on paper-5 seed 1: scale 2 -> mean error
-  // 2.64 m, 5 -> 0.43 m, 10 -> 0.38 m, 20 -> 0.36 m, 30 -> 0.71 m (docs/localize.md).
-  fc.wheel_noise = {std::max(0.01, o.noise_scale * robot.odometry_v_sigma_mps),
-                    std::max(0.01, o.noise_scale * robot.odometry_omega_sigma_radps)};
-  fc.visual_noise = {std::max(0.01, o.noise_scale * robot.visual_odometry_v_sigma_mps),
-                     std::max(0.01, o.noise_scale * robot.visual_odometry_omega_sigma_radps)};
-  fc.sigma_range_m = o.sigma_range_m;
-  fc.sigma_bearing_rad = o.sigma_bearing_rad;
-  fc.sigma_heading_rad = o.sigma_heading_rad;
-  fc.likelihood_floor = 0.01;  // an outlier detection never wipes out the right particles
-  {
-    const Status s = pf->configure(fc);
-    if (!s) {
-      std::fprintf(stderr, "localize: filter: %s\n", s.message());
-      return kExitBadInput;
-    }
-  }
-  pf->attachProfiling(ctx.perf);
-  if (!pf->initAtPose(robot.initial_pose, 0.05, 0.02)) {
-    std::fprintf(stderr, "localize: %s: bad initial pose\n", o.robot.c_str());
-    return kExitBadInput;
-  }
-  WheelOdometry wheel;
-  DiffDriveParams dd;
-  dd.ticks_per_rev = static_cast<double>(robot.ticks_per_revolution);
-  dd.left_wheel_radius_m = robot.wheel_radius_left_m;
-  dd.right_wheel_radius_m = robot.wheel_radius_right_m;
-  dd.track_width_m = robot.track_width_m;
-  OdometrySelector selector;
-  // Slip switch thresholds: below the defaults so that a one-sided slip of 30 % at 0.3 m/s
-  // (omega residual ~0.18 rad/s) is caught; the residual noise at 50 Hz ticks + 10 Hz visual
-  // odometry is ~0.03 m/s and ~0.04 rad/s (1 tick quantisation), and a false switch only costs
-  // the visual odometry's (similar) noise.
-  SlipConfig slip;
-  slip.enter_v_mps = 0.08;
-  slip.enter_omega_radps = 0.10;
-  slip.exit_v_mps = 0.04;
-  slip.exit_omega_radps = 0.05;
-  slip.enter_samples = 2;
-  slip.exit_samples = 10;
-  if (!wheel.configure(dd) || !selector.configure(slip, 200000000)) {
-    std::fprintf(stderr, "localize: %s: invalid wheel geometry\n", o.robot.c_str());
-    return kExitBadInput;
-  }
-  const CameraExtrinsics extr = CameraExtrinsics::fromMounting(
-      robot.camera_x_m, robot.camera_y_m, robot.camera_z_m, robot.camera_yaw_rad,
-      robot.camera_pitch_rad, robot.camera_roll_rad);
-  std::vector<Pose2> beacons;
-  double sign_height_m = 0.0;
-  for (const platform::MapSign& s : map.signs) {
-    beacons.push_back(SignPose{s.x_m, s.y_m, s.z_m, s.yaw_rad}.mapFromBeacon());
-    sign_height_m += s.z_m / static_cast<double>(map.signs.size());
-  }
-  // The signs are identical and unlabelled: a detection cannot say which one it is, so one
-  // height is used for the conversion (the map's mean; the simulator's signs share it).
-
   PerfCounter* c_decode = ctx.perf->add("localize.read_log", PerfKind::kElapsed);
-  PerfCounter* c_frame = ctx.perf->add("localize.frame", PerfKind::kElapsed);
   // The bar's end: the last ground-truth or surveyed time when known (else no bar).
   double total_s = truth.empty() ? 0.0 : truth.back().t_s;
   for (const platform::ControlPointRecord& c : surveyed) total_s = std::max(total_s, c.t_s);
@@ -215,12 +121,10 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   std::vector<platform::StampedPose> trajectory;
   std::vector<platform::ControlPointRecord> cps;
   std::vector<double> detection_times_s;
-  std::size_t frames = 0, detections = 0, solutions_used = 0, rejected_solutions = 0;
-  std::size_t corrections = 0, resamples = 0, visual_steps = 0;
   platform::RecordingEvent ev;
   const auto record = [&](double t_s) {
     FilterEstimate est;
-    if (pf->estimate(&est)) trajectory.push_back({t_s, est.mode.pose});
+    if (loc->estimate(&est)) trajectory.push_back({t_s, est.mode.pose});
   };
   for (;;) {
     bool got;
@@ -231,55 +135,23 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
     if (!got) break;
     const double t_s = static_cast<double>(ev.stamp_ns) * 1e-9;
     switch (ev.kind) {
-      case platform::RecordingEvent::Kind::kWheelTicks: {
+      case platform::RecordingEvent::Kind::kWheelTicks:
         ticks.push_back(ev.ticks);
-        const auto v = wheel.update(ev.ticks.left_ticks, ev.ticks.right_ticks,
-                                    static_cast<std::int64_t>(ev.ticks.stamp_ns));
-        if (!v.isOk()) {
-          if (trajectory.empty()) trajectory.push_back({t_s, robot.initial_pose});
-          break;
-        }
-        const OdometryChoice c = selector.select(v.value());
-        if (c.source == OdometrySource::kVisual) ++visual_steps;
-        (void)pf->predict(c.velocity, c.source);  // rejected steps are counted by the filter
-        record(t_s);
+        if (loc->onWheelTicks(static_cast<std::int64_t>(ev.ticks.stamp_ns), ev.ticks.left_ticks,
+                              ev.ticks.right_ticks))
+          record(t_s);
+        else if (trajectory.empty())
+          trajectory.push_back({t_s, robot.initial_pose});
         break;
-      }
       case platform::RecordingEvent::Kind::kVisualOdometry:
-        selector.onVisual(
-            {ev.vo.v_mps, ev.vo.omega_radps, static_cast<std::int64_t>(ev.vo.stamp_ns)});
+        loc->onVisualOdometry(static_cast<std::int64_t>(ev.vo.stamp_ns), ev.vo.v_mps,
+                              ev.vo.omega_radps);
         break;
-      case platform::RecordingEvent::Kind::kFrame: {
-        PerfScope scope(c_frame);
-        ++frames;
-        if (!detector->detect(ev.frame.view(), *found)) break;
-        for (const Detection& d : *found) {
-          FixedVector<PolarPose, limits::kMaxP3PSolutions> sols;
-          for (int k = 0; k < d.pose.count; ++k) {
-            const PoseSolution& p = d.pose.solutions[static_cast<std::size_t>(k)];
-            const RobotInBeacon rb = robotInBeacon(CameraPose{p.R, p.t}, sign_height_m, extr);
-            // A solution that puts the robot off the ground or tilted is geometrically wrong.
-            if (!std::isfinite(rb.pose.x_m) || std::fabs(rb.height_m) > 0.25 ||
-                rb.tilt_rad > 0.25) {
-              ++rejected_solutions;
-              continue;
-            }
-            (void)sols.push_back(toPolar(rb.pose));
-          }
-          if (sols.empty()) continue;
-          ++detections;
+      case platform::RecordingEvent::Kind::kFrame:
+        if (loc->onFrame(static_cast<std::int64_t>(ev.stamp_ns), ev.frame.view()) > 0)
           detection_times_s.push_back(t_s);
-          const auto r = pf->correct(Span<const Pose2>(beacons.data(), beacons.size()),
-                                     Span<const PolarPose>(sols.data(), sols.size()));
-          if (r.isOk() && r.value().applied) {
-            ++corrections;
-            solutions_used += r.value().solutions_used;
-          }
-          if (pf->resampleIfNeeded()) ++resamples;
-        }
         record(t_s);
         break;
-      }
       case platform::RecordingEvent::Kind::kControlPoint: {
         platform::ControlPointRecord c;
         c.name = ev.control_point.name;
@@ -303,7 +175,7 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
       case platform::RecordingEvent::Kind::kGroundTruth:
         break;
     }
-    progress.update(t_s, detections);
+    progress.update(t_s, loc->counters().detections);
   }
   progress.done();
   const std::vector<std::string> issues = reader.issues();
@@ -369,13 +241,15 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
     return kExitFailure;
   }
 
-  const FilterCounters& fcnt = pf->counters();
+  const FilterCounters& fcnt = loc->filterCounters();
+  const firmware::LocalizerCounters& lc = loc->counters();
   std::printf(
       "localize: %s: %zu frames, %zu sign detections (%zu P3P solutions used, %zu "
       "rejected as off the ground), %zu corrections, %zu resamples, %zu visual-odometry "
       "steps (slip), %llu predictions\n",
-      o.log.c_str(), frames, detections, solutions_used, rejected_solutions, corrections, resamples,
-      visual_steps, static_cast<unsigned long long>(fcnt.predictions));
+      o.log.c_str(), lc.frames, lc.detections, lc.solutions_used, lc.rejected_solutions,
+      lc.corrections, lc.resamples, lc.visual_steps,
+      static_cast<unsigned long long>(fcnt.predictions));
   if (!have_cp_file && o.control_points.empty())
     std::printf("  no %s: no errors at control points\n", cp_path.c_str());
   if (!cps.empty()) {

@@ -109,9 +109,11 @@ void parseCamera(const YAML::Node& n, OnboardCamera& cam) {
   checkKeys(n, p,
             {"backend", "device", "width", "height", "fps", "buffers", "format", "frame_pool",
              "reopen_interval_ms", "thread"});
-  const std::string backend = getChoice(n, "backend", p, "v4l2", {"v4l2", "libcamera", "none"});
+  const std::string backend =
+      getChoice(n, "backend", p, "v4l2", {"v4l2", "libcamera", "none", "replay"});
   cam.backend = backend == "v4l2"        ? CameraBackend::kV4l2
                 : backend == "libcamera" ? CameraBackend::kLibcamera
+                : backend == "replay"    ? CameraBackend::kReplay
                                          : CameraBackend::kNone;
   CameraConfig& c = cam.camera;
   c.device =
@@ -136,16 +138,17 @@ OnboardEncoder parseEncoder(const YAML::Node& n, std::size_t index) {
             {"name", "backend", "chip", "mode", "line_a", "line_b", "invert", "ticks_per_metre",
              "thread"});
   OnboardEncoder e;
-  e.backend = getChoice(n, "backend", p, "gpiod", {"gpiod", "none"}) == "gpiod"
-                  ? EncoderBackend::kGpiod
-                  : EncoderBackend::kNone;
+  const std::string backend = getChoice(n, "backend", p, "gpiod", {"gpiod", "none", "replay"});
+  e.backend = backend == "gpiod"    ? EncoderBackend::kGpiod
+              : backend == "replay" ? EncoderBackend::kReplay
+                                    : EncoderBackend::kNone;
   EncoderConfig& c = e.encoder;
   c.name = getString(n, "name", p, "encoder" + std::to_string(index));
   c.chip = getString(n, "chip", p, "gpiochip0");
   c.mode = getChoice(n, "mode", p, "quadrature", {"quadrature", "pulse_direction"}) == "quadrature"
                ? EncoderMode::kQuadrature
                : EncoderMode::kPulseDirection;
-  if (!n["line_a"] || !n["line_b"])
+  if (e.backend != EncoderBackend::kReplay && (!n["line_a"] || !n["line_b"]))
     throw ConfigError{p + ": line_a and line_b are required" + where(n)};
   c.line_a = static_cast<unsigned>(getInt(n, "line_a", p, 0, 0, 1023));
   c.line_b = static_cast<unsigned>(getInt(n, "line_b", p, 1, 0, 1023));
@@ -157,11 +160,54 @@ OnboardEncoder parseEncoder(const YAML::Node& n, std::size_t index) {
   return e;
 }
 
-void parseRoot(const YAML::Node& root, OnboardConfig& out) {
+/// `path` as written, or joined to the configuration file's directory when relative.
+std::string resolvePath(const std::string& path, const std::string& config_dir) {
+  if (path.empty() || path[0] == '/' || config_dir.empty()) return path;
+  return config_dir + "/" + path;
+}
+
+std::string getPath(const YAML::Node& map, const char* key, const std::string& p,
+                    const std::string& config_dir) {
+  if (!map[key]) throw ConfigError{p + "." + key + ": required" + where(map)};
+  const std::string v = getString(map, key, p, "");
+  if (v.empty()) throw ConfigError{p + "." + key + ": empty path" + where(map[key])};
+  return resolvePath(v, config_dir);
+}
+
+void parseReplay(const YAML::Node& n, const std::string& config_dir, OnboardReplay& r) {
+  const std::string p = "replay";
+  checkKeys(n, p, {"path", "speed", "stop_at_end"});
+  r.present = true;
+  r.path = getPath(n, "path", p, config_dir);
+  r.speed = getDouble(n, "speed", p, 1.0, 0.01, 1000.0);
+  r.stop_at_end = getBool(n, "stop_at_end", p, true);
+}
+
+void parseLocalization(const YAML::Node& n, const std::string& config_dir, OnboardLocalization& l) {
+  const std::string p = "localization";
+  checkKeys(n, p,
+            {"map", "calib", "robot", "sign", "weights", "seed", "particles", "noise_scale",
+             "wheel_period_ms", "max_frame_age_ms"});
+  l.enabled = true;
+  l.map = getPath(n, "map", p, config_dir);
+  l.calib = getPath(n, "calib", p, config_dir);
+  l.robot = getPath(n, "robot", p, config_dir);
+  l.sign = getPath(n, "sign", p, config_dir);
+  l.weights = getPath(n, "weights", p, config_dir);
+  l.seed = getInt(n, "seed", p, 1, 0, 1LL << 53);
+  l.particles = static_cast<int>(
+      getInt(n, "particles", p, 1000, 1, static_cast<long long>(limits::kMaxParticles)));
+  l.noise_scale = getDouble(n, "noise_scale", p, 20.0, 0.01, 1000.0);
+  l.wheel_period_ms = getDouble(n, "wheel_period_ms", p, 10.0, 0.0, 10000.0);
+  l.max_frame_age_ms = getDouble(n, "max_frame_age_ms", p, 500.0, 1.0, 1e9);
+}
+
+void parseRoot(const YAML::Node& root, const std::string& config_dir, OnboardConfig& out) {
   if (!root || root.IsNull())
     throw ConfigError{"empty document (expected camera:, encoders:, ...)"};
   checkKeys(root, "config",
-            {"camera", "encoders", "status_period_s", "merge_hold_ms", "recording"});
+            {"camera", "encoders", "status_period_s", "merge_hold_ms", "recording",
+             "visual_odometry", "replay", "localization"});
   if (root["camera"]) parseCamera(root["camera"], out.camera);
   if (const YAML::Node enc = root["encoders"]) {
     if (!enc.IsSequence()) throw ConfigError{"encoders: expected a list" + where(enc)};
@@ -185,6 +231,33 @@ void parseRoot(const YAML::Node& root, OnboardConfig& out) {
     out.recording.frame_decimation =
         static_cast<int>(getInt(r, "frame_decimation", "recording", 1, 0, 1000000));
   }
+  if (const YAML::Node v = root["visual_odometry"]) {
+    checkKeys(v, "visual_odometry", {"backend"});
+    out.visual_odometry_replay =
+        getChoice(v, "backend", "visual_odometry", "none", {"none", "replay"}) == "replay";
+  }
+  if (const YAML::Node r = root["replay"]) parseReplay(r, config_dir, out.replay);
+  if (const YAML::Node l = root["localization"]) parseLocalization(l, config_dir, out.localization);
+  // Replay sensors stamp samples on the recording's timeline: they cannot be mixed with live
+  // ones (whose stamps are the board's clock), and they need the recording.
+  const bool cam_replay = out.camera.backend == CameraBackend::kReplay;
+  const bool cam_live =
+      out.camera.backend == CameraBackend::kV4l2 || out.camera.backend == CameraBackend::kLibcamera;
+  bool any_replay = cam_replay || out.visual_odometry_replay, any_live = cam_live;
+  for (const OnboardEncoder& e : out.encoders) {
+    any_replay = any_replay || e.backend == EncoderBackend::kReplay;
+    any_live = any_live || e.backend == EncoderBackend::kGpiod;
+  }
+  if (any_replay && !out.replay.present)
+    throw ConfigError{"a replay backend is selected but there is no replay: section (replay.path)"};
+  if (any_replay && any_live)
+    throw ConfigError{
+        "replay and live (v4l2 / libcamera / gpiod) backends cannot be mixed: their time bases "
+        "differ"};
+  for (std::size_t i = 2; i < out.encoders.size(); ++i)
+    if (out.encoders[i].backend == EncoderBackend::kReplay)
+      throw ConfigError{"encoders[" + std::to_string(i) +
+                        "]: replay plays two wheels only (encoders[0] = left, [1] = right)"};
 }
 
 }  // namespace
@@ -195,7 +268,9 @@ DeviceStatus parseOnboardConfig(const std::string& text, const std::string& name
   // a GCC 12 -O3 false -Wmaybe-uninitialized on `out = OnboardConfig{}`.)
   OnboardConfig parsed;
   try {
-    parseRoot(YAML::Load(text), parsed);
+    const std::size_t slash = name.rfind('/');
+    const std::string dir = slash == std::string::npos ? std::string(".") : name.substr(0, slash);
+    parseRoot(YAML::Load(text), slash == 0 ? std::string("/") : dir, parsed);
   } catch (const ConfigError& e) {
     return DeviceStatus::error(EINVAL, name + ": " + e.message);
   } catch (const YAML::Exception& e) {

@@ -15,8 +15,9 @@
 
 namespace signloc::platform {
 
-enum class CameraBackend { kV4l2, kLibcamera, kNone };
-enum class EncoderBackend { kGpiod, kNone };
+/// kReplay: a recording played through the same threads (replay_source.hpp; `replay:` section).
+enum class CameraBackend { kV4l2, kLibcamera, kNone, kReplay };
+enum class EncoderBackend { kGpiod, kNone, kReplay };
 
 struct OnboardCamera {
   CameraBackend backend = CameraBackend::kV4l2;
@@ -32,6 +33,31 @@ struct OnboardEncoder {
   ThreadPolicy thread{};
 };
 
+/// `replay:` — the recording the replay backends play.
+struct OnboardReplay {
+  bool present = false;
+  std::string path;         ///< relative paths: to the configuration file's directory
+  double speed = 1.0;       ///< 1 = recorded pace
+  bool stop_at_end = true;  ///< signlocd stops (exit 0) once the whole recording was played
+};
+
+/// `localization:` — the files of the pipeline (firmware/localizer) and its tuning. Relative
+/// paths are resolved against the configuration file's directory. Absent = no localization.
+struct OnboardLocalization {
+  bool enabled = false;
+  std::string map, calib, robot, sign, weights;  ///< all required when the section is present
+  long long seed = 1;
+  int particles = 1000;
+  double noise_scale = 20.0;
+  /// Minimum interval between two wheel readings fed to the filter: the encoder threads publish
+  /// per batch of edges (kHz when fast); the filter integrates at <= 1 / wheel_period.
+  double wheel_period_ms = 10.0;
+  /// A frame older than this (buffer timestamp -> loop) when the loop gets to it is not run
+  /// through the detector (counted as stale): a loop that cannot keep up catches up instead of
+  /// falling further behind until the sensor queues overflow and odometry is lost.
+  double max_frame_age_ms = 500.0;
+};
+
 struct OnboardConfig {
   OnboardCamera camera{};
   std::vector<OnboardEncoder> encoders;
@@ -39,6 +65,9 @@ struct OnboardConfig {
   double merge_hold_ms =
       20.0;  ///< TimeOrderedMerger hold: how long a sample waits for silent sources
   RecorderConfig recording{};
+  bool visual_odometry_replay = false;  ///< `visual_odometry: {backend: replay}`
+  OnboardReplay replay{};
+  OnboardLocalization localization{};
 };
 
 /// Parses YAML text; `name` (the file path) prefixes every message. `out` is unchanged on error.

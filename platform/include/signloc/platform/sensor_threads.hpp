@@ -36,7 +36,7 @@ struct ThreadPolicy {
 /// thread keeps running with its previous scheduling.
 DeviceStatus applyThreadPolicy(const ThreadPolicy& policy, const std::string& thread_name);
 
-enum class SampleKind : std::uint8_t { kFrame = 0, kEncoder = 1 };
+enum class SampleKind : std::uint8_t { kFrame = 0, kEncoder = 1, kVisualOdometry = 2 };
 
 /// One time-stamped sample (trivially copyable: it travels through lock-free queues).
 struct SensorSample {
@@ -53,6 +53,9 @@ struct SensorSample {
   std::uint64_t edges = 0;
   std::uint32_t glitches = 0;
   std::int8_t direction = 0;
+  // kVisualOdometry: robot velocities over the sensor's last interval
+  double v_mps = 0.0;
+  double omega_radps = 0.0;
 };
 
 inline constexpr std::size_t kSampleQueueSlots = 256;
@@ -102,6 +105,9 @@ class SensorThread {
   virtual void step() = 0;  ///< one bounded wait (<= ~100 ms) for the sensor
   void setMessage(const std::string& m);
   bool publish(const SensorSample& s) noexcept;
+  /// s of a bounded wait: true when a sample came; a device error (not a timeout) is counted
+  /// and becomes lastMessage().
+  bool sampleArrived(const DeviceStatus& s);
 
   std::string name_;
   std::uint8_t source_;
@@ -142,6 +148,34 @@ class EncoderThread final : public SensorThread {
   Encoder& encoder_;
   mutable std::mutex reading_mutex_;
   EncoderReading reading_{};
+};
+
+/// One visual odometry output (robot linear / angular velocity over its last interval).
+struct VisualOdometryReading {
+  std::int64_t t_ns = 0;  ///< CLOCK_MONOTONIC, end of the interval
+  double v_mps = 0.0;
+  double omega_radps = 0.0;
+};
+
+/// A visual odometry sensor (today only the replay backend, replay_source.hpp, implements it).
+class VisualOdometrySource {
+ public:
+  virtual ~VisualOdometrySource() = default;
+  virtual DeviceStatus open() = 0;
+  /// Waits up to timeout_ms for the next output; -ETIMEDOUT when none came.
+  virtual DeviceStatus next(int timeout_ms, VisualOdometryReading& out) = 0;
+  virtual std::string describe() const = 0;
+};
+
+/// Publishes a VisualOdometrySource's outputs.
+class VisualOdometryThread final : public SensorThread {
+ public:
+  VisualOdometryThread(std::string name, std::uint8_t source, VisualOdometrySource& vo);
+  ~VisualOdometryThread() override;
+
+ private:
+  void step() override;
+  VisualOdometrySource& vo_;
 };
 
 /// Merges several SampleQueues into one stream in non-decreasing t_ns (consumer thread only).

@@ -1,0 +1,122 @@
+#!/bin/sh
+# signlocd on a replayed recording (no hardware): the replay camera + encoders + visual odometry
+# play `signloc simulate`'s log.mcap through the sensor threads at twice its pace.
+#   run_replay_tests.sh simulate SIGNLOC SIGNLOCD WORK SOURCE_DIR  (fixture: writes WORK/run)
+#   run_replay_tests.sh localize ...  live localization; the final estimate is checked against
+#                                     ground truth (<= 0.30 m, <= 0.15 rad; odometry alone is
+#                                     0.86 m off at the end), and bad localization inputs
+#   run_replay_tests.sh kill9 ...     recording live, kill -9 after ~3 s: every chunk but the
+#                                     last is readable (log-info) and the log replays (localize)
+# Host builds only (the detector under qemu-user would not keep up with the recorded pace).
+set -u
+mode=$1 signloc=$2 daemon=$3 work=$4 src=$5
+run=$work/run
+fail=0
+check() { if eval "$2"; then echo "ok   $1"; else echo "FAIL $1"; fail=1; fi; }
+
+config() {  # config FILE EXTRA...: the replay backends (+ extra YAML lines)
+  f=$1; shift
+  {
+    echo "camera: {backend: replay}"
+    echo "encoders:"
+    echo "  - {name: left, backend: replay}"
+    echo "  - {name: right, backend: replay}"
+    echo "visual_odometry: {backend: replay}"
+    echo "replay: {path: $run/log.mcap, speed: 2}"
+    echo "status_period_s: 1"
+    echo "merge_hold_ms: 100"
+    for line in "$@"; do echo "$line"; done
+  } > "$f"
+}
+localization() {  # the localization section, with $1 substituted for the map path
+  printf 'localization:\n  map: %s\n  calib: %s\n  robot: %s\n  sign: %s\n  weights: %s\n' \
+    "$1" "$run/calib.yaml" "$run/robot.yaml" "$src/data/signs/parking-e.yaml" \
+    "$src/data/detector/perceptron.txt"
+}
+
+case $mode in
+simulate)
+  rm -rf "$work"; mkdir -p "$work"
+  "$signloc" simulate "$src/tests/data/signlocd/replay.yaml" --renderer sign --seed 3 -q -o "$run"
+  exit $?
+  ;;
+localize)
+  w=$work/localize; rm -rf "$w"; mkdir -p "$w"
+  config "$w/onboard.yaml" "$(localization map.yaml)"
+  cp "$run/map.yaml" "$w/map.yaml"  # a relative path: resolved against the config's directory
+  "$daemon" --config "$w/onboard.yaml" > "$w/run.out" 2>&1; rc=$?
+  check "replay runs to its end, exit 0 (got $rc)" \
+    '[ $rc -eq 0 ] && grep -q "shutdown (end of replay)" "$w/run.out"'
+  check "status lines carry the estimate" \
+    'grep -q "^status .*localizer detections=[0-9]* .*| estimate t=[0-9.]*s x=" "$w/run.out"'
+  final=$(grep "^signlocd: final estimate" "$w/run.out")
+  echo "$final"
+  # The ground-truth pose nearest the estimate's time; position and heading errors.
+  errs=$(echo "$final" | sed 's/.*t=\([-0-9.]*\)s x=\([-0-9.]*\)m y=\([-0-9.]*\)m theta=\([-0-9.]*\)rad.*/\1 \2 \3 \4/' |
+    awk -v gt="$run/groundtruth.tum" '{
+      t = $1; x = $2; y = $3; th = $4; best = 1e9
+      while ((getline line < gt) > 0) {
+        if (line ~ /^#/) continue
+        split(line, f, " "); d = f[1] - t; if (d < 0) d = -d
+        if (d < best) { best = d; gx = f[2]; gy = f[3]; gyaw = 2 * atan2(f[7], f[8]) }
+      }
+      dth = th - gyaw; pi = 3.14159265358979
+      while (dth > pi) dth -= 2 * pi; while (dth < -pi) dth += 2 * pi; if (dth < 0) dth = -dth
+      printf "%.4f %.4f %.3f\n", sqrt((x - gx) ^ 2 + (y - gy) ^ 2), dth, best }')
+  echo "final estimate error: position $(echo "$errs" | cut -d' ' -f1) m, heading $(echo "$errs" | cut -d' ' -f2) rad (ground truth $(echo "$errs" | cut -d' ' -f3) s away)"
+  check "final position error <= 0.30 m" \
+    '[ -n "$errs" ] && echo "$errs" | awk "{ exit !(\$1 <= 0.30 && \$3 <= 0.05) }"'
+  check "final heading error <= 0.15 rad" \
+    '[ -n "$errs" ] && echo "$errs" | awk "{ exit !(\$2 <= 0.15) }"'
+
+  # Bad localization inputs: exit 2 before any device is opened, the message names the file.
+  config "$w/nomap.yaml" "$(localization "$w/missing-map.yaml")"
+  "$daemon" --config "$w/nomap.yaml" > "$w/nomap.out" 2>&1; rc=$?
+  check "missing map: exit 2 naming it (got $rc)" '[ $rc -eq 2 ] && grep -q "missing-map.yaml" "$w/nomap.out"'
+  printf 'wheels: {radius_left_m: -1}\n' > "$w/bad_robot.yaml"
+  config "$w/badrobot.yaml" "$(localization "$run/map.yaml" | sed "s|$run/robot.yaml|$w/bad_robot.yaml|")"
+  "$daemon" --config "$w/badrobot.yaml" > "$w/badrobot.out" 2>&1; rc=$?
+  check "malformed robot.yaml: exit 2 naming it (got $rc)" \
+    '[ $rc -eq 2 ] && grep -q "localization: .*bad_robot.yaml" "$w/badrobot.out"'
+  config "$w/nokey.yaml" "localization: {map: $run/map.yaml}"
+  "$daemon" --config "$w/nokey.yaml" > "$w/nokey.out" 2>&1; rc=$?
+  check "localization without calib: exit 2 (got $rc)" \
+    '[ $rc -eq 2 ] && grep -q "nokey.yaml: localization.calib: required" "$w/nokey.out"'
+  sed "s|$run/log.mcap|$w/no-such-log.mcap|" "$w/onboard.yaml" > "$w/nolog.yaml"
+  "$daemon" --config "$w/nolog.yaml" > "$w/nolog.out" 2>&1; rc=$?
+  check "missing recording: exit 1 naming it (got $rc)" \
+    '[ $rc -eq 1 ] && grep -q "replay: .*no-such-log.mcap" "$w/nolog.out"'
+  printf 'camera: {backend: replay}\nencoders: [{name: l, backend: gpiod, line_a: 0, line_b: 1}]\nreplay: {path: x.mcap}\n' > "$w/mixed.yaml"
+  "$daemon" --config "$w/mixed.yaml" > "$w/mixed.out" 2>&1; rc=$?
+  check "replay mixed with gpiod: exit 2 (got $rc)" '[ $rc -eq 2 ] && grep -q "cannot be mixed" "$w/mixed.out"'
+  ;;
+kill9)
+  w=$work/kill9; rm -rf "$w"; mkdir -p "$w"
+  config "$w/onboard.yaml" "recording: {enabled: true, path: $w/rec.mcap, frame_decimation: 1}"
+  "$daemon" --config "$w/onboard.yaml" > "$w/run.out" 2>&1 &
+  pid=$!
+  sleep 3.5
+  kill -9 $pid; wait $pid 2>/dev/null; rc=$?
+  check "killed by SIGKILL (got $rc)" '[ $rc -eq 137 ]'
+  "$signloc" log-info "$w/rec.mcap" > "$w/info.out" 2>&1; rc=$?
+  cat "$w/info.out"
+  check "log-info reads it: exit 1 (damaged: not closed), got $rc" '[ $rc -eq 1 ]'
+  check "no summary (the writer never closed)" 'grep -q "summary *absent" "$w/info.out"'
+  check "every chunk before the last readable: >= 2 chunks, 0 skipped" \
+    'grep -Eq "chunks +([2-9]|[1-9][0-9]+) \(0 skipped as damaged\)" "$w/info.out"'
+  check "the only issue is the missing end of the file" \
+    'grep -Eq "issues +1$" "$w/info.out" && grep -q "not closed" "$w/info.out"'
+  check "frames, ticks and visual odometry recorded" \
+    'grep -Eq "/camera/image +[1-9]" "$w/info.out" && grep -Eq "/odometry/wheel_ticks +[1-9][0-9]" "$w/info.out" && grep -Eq "/odometry/visual +[1-9]" "$w/info.out"'
+  "$signloc" localize "$w/rec.mcap" --map "$run/map.yaml" --calib "$run/calib.yaml" \
+    --robot "$run/robot.yaml" --weights "$src/data/detector/perceptron.txt" --no-progress \
+    -o "$w/out" > "$w/localize.out" 2>&1; rc=$?
+  cat "$w/localize.out"
+  check "localize replays the killed recording (exit 1: damaged, readable part replayed; got $rc)" \
+    '[ $rc -eq 1 ] && grep -q "readable part was replayed" "$w/localize.out"'
+  check "trajectory written" '[ "$(wc -l < "$w/out/trajectory.tum")" -gt 50 ]'
+  ;;
+*) echo "unknown mode $mode"; exit 2 ;;
+esac
+[ $fail -eq 0 ] || { echo "--- outputs"; for f in "$w"/*.out; do echo "== $f"; cut -c1-400 "$f"; done; }
+exit $fail
