@@ -5,9 +5,6 @@
 #include <filesystem>
 
 #include "signloc/geometry/pose.hpp"
-#include "signloc/platform/detector_calibration.hpp"
-#include "signloc/platform/perceptron_file.hpp"
-#include "signloc/platform/sign_spec_file.hpp"
 
 namespace signloc::tool {
 
@@ -17,34 +14,6 @@ std::string besideLog(const std::string& log, const char* name) {
 
 std::string orBesideLog(const std::string& path, const std::string& log, const char* name) {
   return path.empty() ? besideLog(log, name) : path;
-}
-
-std::unique_ptr<Detector> makeDetector(const std::string& calib_path, const std::string& spec_path,
-                                       const std::string& weights_path, PerfRegistry* perf,
-                                       std::string* error) {
-  const auto cal = platform::readDetectorCalibration(calib_path);
-  if (!cal.ok) {
-    *error = cal.error;
-    return nullptr;
-  }
-  const auto spec = platform::readSignSpecFile(spec_path);
-  if (!spec.ok) {
-    *error = spec.error;
-    return nullptr;
-  }
-  const auto weights = platform::readPerceptronFile(weights_path);
-  if (!weights.ok) {
-    *error = weights.error;
-    return nullptr;
-  }
-  auto detector = std::make_unique<Detector>();
-  const Status s =
-      detector->configure(spec.spec, cal.camera, DetectorConfig{}, weights.perceptron, perf);
-  if (!s) {
-    *error = std::string("detector: ") + s.message() + " (" + calib_path + ", " + spec_path + ")";
-    return nullptr;
-  }
-  return detector;
 }
 
 std::string makeOutputDir(const std::string& dir) {
@@ -90,29 +59,6 @@ sim::ErrorSeries errorSeries(const std::string& label, const std::string& colour
     s.names.push_back(c.name);
   }
   return s;
-}
-
-Pose2 refinedMode(const ParticleFilter& pf, const Pose2& mode, double radius_m, double yaw_rad,
-                  int iterations) {
-  Pose2 at = mode;
-  for (int it = 0; it < iterations; ++it) {
-    double sw = 0.0, sx = 0.0, sy = 0.0, ss = 0.0, sc = 0.0;
-    for (std::size_t i = 0; i < pf.size(); ++i) {
-      const Pose2 p = pf.particle(i);
-      if (std::hypot(p.x_m - at.x_m, p.y_m - at.y_m) > radius_m ||
-          std::fabs(wrapAngle(p.yaw_rad - at.yaw_rad)) > yaw_rad)
-        continue;
-      const double w = pf.weight(i);
-      sw += w;
-      sx += w * p.x_m;
-      sy += w * p.y_m;
-      ss += w * std::sin(p.yaw_rad);
-      sc += w * std::cos(p.yaw_rad);
-    }
-    if (!(sw > 0.0)) break;
-    at = Pose2{sx / sw, sy / sw, std::atan2(ss, sc)};
-  }
-  return at;
 }
 
 void checkDetection(const std::vector<Pose2>& beacons, const PolarPose* solutions,

@@ -1,9 +1,8 @@
 // `signloc localize LOG --map MAP --calib CALIB --robot ROBOT [--seed S] -o OUT` — replays a
-// recording through the real pipeline, as the paper processed its recordings off-line (§5.1):
-//   wheel ticks -> WheelOdometry; visual odometry -> OdometrySelector (slip switch) -> predict;
-//   each camera frame -> Detector (SIFT -> perceptron -> blob/corners -> NCC -> P3P) -> each P3P
-//   solution -> robot pose in the sign's frame {B} (camera extrinsics from robot.yaml) ->
-//   PolarPose -> ParticleFilter::correct against every beacon of the map -> ESS resampling.
+// recording through the real pipeline, as the paper processed its recordings off-line (§5.1).
+// The pipeline (odometry calibration + slip switch -> predict; frames -> detector -> P3P ->
+// correct, augmented MCL) is firmware/localizer/localizer.hpp, shared with signlocd's live loop;
+// this command adds the offline diagnostics (checks vs ground truth, kidnap report, plots).
 // Writes OUT/trajectory.tum (the filter's estimate: the mode cluster's mean), OUT/odometry.tum
 // (wheel-tick dead reckoning only, as `signloc odometry`), OUT/control_points.csv
 // (name,t,error_filter_m,error_odometry_m), OUT/fig7.svg and OUT/fig8.svg.
@@ -21,12 +20,8 @@
 #include <string>
 #include <vector>
 
+#include "localizer.hpp"
 #include "replay_common.hpp"
-#include "signloc/detector/detector.hpp"
-#include "signloc/filter/odometry.hpp"
-#include "signloc/filter/odometry_calibration.hpp"
-#include "signloc/filter/particle_filter.hpp"
-#include "signloc/geometry/pose.hpp"
 #include "signloc/platform/recording.hpp"
 #include "signloc/platform/run_files.hpp"
 #include "signloc/sim/replay.hpp"
@@ -43,15 +38,10 @@ struct LocalizeOptions {
   std::string spec = kSourceDirSignSpec;
   std::string weights = kSourceDirPerceptron;
   long long seed = 1;
-  int particles = 1000;
-  double noise_scale = 2.0;
-  double sigma_range_m = ParticleFilterConfig{}.sigma_range_m;
-  double sigma_bearing_rad = ParticleFilterConfig{}.sigma_bearing_rad;
-  double sigma_heading_rad = ParticleFilterConfig{}.sigma_heading_rad;
   bool no_progress = false;
-  bool calibrate_odometry = true;
-  double alpha_slow = 0.0;  ///< augmented MCL (0 = off); see the filter's config
-  double alpha_fast = 0.0;
+  /// The pipeline's tuning (defaults and meaning: firmware/localizer/localizer.hpp; signlocd's
+  /// onboard.yaml `localization:` sets the same). Its seed comes from `seed`.
+  firmware::LocalizerOptions pipeline;
 };
 
 /// Progress on stderr: a bar redrawn with \r when stderr is a terminal, otherwise nothing.
@@ -81,12 +71,12 @@ class Progress {
 };
 
 int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
-  // ---- Inputs (every error names its file).
-  platform::RobotDescription robot;
-  platform::SignMap map;
-  std::string err = platform::loadRobotDescription(o.robot, &robot);
-  if (err.empty()) err = platform::loadSignMap(o.map, &map);
-  if (err.empty() && map.signs.empty()) err = o.map + ": the map has no signs";
+  // ---- Inputs (every error names its file). The pipeline itself is firmware/localizer.
+  firmware::LocalizerOptions lo = o.pipeline;
+  lo.seed = static_cast<std::uint64_t>(o.seed);
+  auto loc = std::make_unique<firmware::Localizer>();
+  std::string err = loc->configure({o.map, o.calib, o.robot, o.spec, o.weights}, lo, ctx.perf);
+  const platform::RobotDescription& robot = loc->robot();
   const std::string cp_path = orBesideLog(o.control_points, o.log, "control_points.csv");
   std::vector<platform::ControlPointRecord> surveyed;
   const bool have_cp_file = std::filesystem::exists(cp_path);
@@ -100,11 +90,6 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
     std::fprintf(stderr, "localize: %s\n", err.c_str());
     return kExitBadInput;
   }
-  std::unique_ptr<Detector> detector = makeDetector(o.calib, o.spec, o.weights, ctx.perf, &err);
-  if (!detector) {
-    std::fprintf(stderr, "localize: %s\n", err.c_str());
-    return kExitBadInput;
-  }
   platform::RecordingReader reader;
   const platform::McapResult opened = reader.open(o.log);
   if (!opened.ok()) {
@@ -112,91 +97,7 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
     return kExitBadInput;
   }
 
-  // ---- Pipeline objects (large ones on the heap, created once).
-  auto found = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
-  auto pf = std::make_unique<ParticleFilter>();
-  ParticleFilterConfig fc;
-  fc.num_particles = static_cast<std::size_t>(std::max(1, o.particles));
-  fc.seed = static_cast<std::uint64_t>(o.seed);
-  // The filter's prediction noise: robot.yaml's sigmas x noise_scale (default 2). The filter
-  // predicts at the ticks' rate (50 Hz) with the CALIBRATED wheel odometry (below); before that
-  // calibration existed, a scale of 20 was needed to cover the nominal geometry's systematic
-  // drift, which made the cloud (and its mode) wander metres between detections. Measured on
-  // paper-5 seed 1 with calibration: scale 1 / 2 / 3 / 5 / 20 -> mean 0.14 / 0.10 / 0.11 /
-  // 0.14 / 0.36 m, max 0.35 / 0.26 / 0.49 / 0.65 / 1.28 m (docs/localize.md).
-  fc.wheel_noise = {std::max(0.01, o.noise_scale * robot.odometry_v_sigma_mps),
-                    std::max(0.01, o.noise_scale * robot.odometry_omega_sigma_radps)};
-  fc.visual_noise = {std::max(0.01, o.noise_scale * robot.visual_odometry_v_sigma_mps),
-                     std::max(0.01, o.noise_scale * robot.visual_odometry_omega_sigma_radps)};
-  fc.sigma_range_m = o.sigma_range_m;
-  fc.sigma_bearing_rad = o.sigma_bearing_rad;
-  fc.sigma_heading_rad = o.sigma_heading_rad;
-  fc.likelihood_floor = 0.01;  // an outlier detection never wipes out the right particles
-  // Augmented MCL (kidnapping): random particles over the area the signs surround.
-  fc.alpha_slow = o.alpha_slow;
-  fc.alpha_fast = o.alpha_fast;
-  if (!map.signs.empty()) {
-    fc.injection_region = {map.signs[0].x_m, map.signs[0].y_m, map.signs[0].x_m, map.signs[0].y_m};
-    for (const platform::MapSign& s : map.signs) {
-      fc.injection_region.min_x_m = std::min(fc.injection_region.min_x_m, s.x_m);
-      fc.injection_region.min_y_m = std::min(fc.injection_region.min_y_m, s.y_m);
-      fc.injection_region.max_x_m = std::max(fc.injection_region.max_x_m, s.x_m);
-      fc.injection_region.max_y_m = std::max(fc.injection_region.max_y_m, s.y_m);
-    }
-  }
-  {
-    const Status s = pf->configure(fc);
-    if (!s) {
-      std::fprintf(stderr, "localize: filter: %s\n", s.message());
-      return kExitBadInput;
-    }
-  }
-  pf->attachProfiling(ctx.perf);
-  if (!pf->initAtPose(robot.initial_pose, 0.05, 0.02)) {
-    std::fprintf(stderr, "localize: %s: bad initial pose\n", o.robot.c_str());
-    return kExitBadInput;
-  }
-  WheelOdometry wheel;
-  DiffDriveParams dd;
-  dd.ticks_per_rev = static_cast<double>(robot.ticks_per_revolution);
-  dd.left_wheel_radius_m = robot.wheel_radius_left_m;
-  dd.right_wheel_radius_m = robot.wheel_radius_right_m;
-  dd.track_width_m = robot.track_width_m;
-  OdometrySelector selector;
-  // Slip switch thresholds: below the defaults so that a one-sided slip of 30 % at 0.3 m/s
-  // (omega residual ~0.18 rad/s) is caught; the residual noise at 50 Hz ticks + 10 Hz visual
-  // odometry is ~0.03 m/s and ~0.04 rad/s (1 tick quantisation), and a false switch only costs
-  // the visual odometry's (similar) noise.
-  SlipConfig slip;
-  slip.enter_v_mps = 0.08;
-  slip.enter_omega_radps = 0.10;
-  slip.exit_v_mps = 0.04;
-  slip.exit_omega_radps = 0.05;
-  slip.enter_samples = 2;
-  slip.exit_samples = 10;
-  // The wheel odometry's systematic error (nominal radii / track) is fitted online against the
-  // visual odometry (filter/odometry_calibration.hpp); the filter predicts with the calibrated
-  // wheel velocities. --no-odometry-calibration: the nominal ones (the paper's plain policy).
-  OdometryCalibrator calibrator;
-  if (!wheel.configure(dd) || !selector.configure(slip, 200000000) ||
-      !calibrator.configure(OdometryCalibrationConfig{})) {
-    std::fprintf(stderr, "localize: %s: invalid wheel geometry\n", o.robot.c_str());
-    return kExitBadInput;
-  }
-  const CameraExtrinsics extr = CameraExtrinsics::fromMounting(
-      robot.camera_x_m, robot.camera_y_m, robot.camera_z_m, robot.camera_yaw_rad,
-      robot.camera_pitch_rad, robot.camera_roll_rad);
-  std::vector<Pose2> beacons;
-  double sign_height_m = 0.0;
-  for (const platform::MapSign& s : map.signs) {
-    beacons.push_back(SignPose{s.x_m, s.y_m, s.z_m, s.yaw_rad}.mapFromBeacon());
-    sign_height_m += s.z_m / static_cast<double>(map.signs.size());
-  }
-  // The signs are identical and unlabelled: a detection cannot say which one it is, so one
-  // height is used for the conversion (the map's mean; the simulator's signs share it).
-
   PerfCounter* c_decode = ctx.perf->add("localize.read_log", PerfKind::kElapsed);
-  PerfCounter* c_frame = ctx.perf->add("localize.frame", PerfKind::kElapsed);
   // The bar's end: the last ground-truth or surveyed time when known (else no bar).
   double total_s = truth.empty() ? 0.0 : truth.back().t_s;
   for (const platform::ControlPointRecord& c : surveyed) total_s = std::max(total_s, c.t_s);
@@ -209,13 +110,24 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   std::vector<double> detection_times_s;
   // Per-detection checks against the ground truth, when known (OUT/detections.csv).
   std::vector<DetectionCheck> checks;
-  std::vector<Pose2> injection_poses;
-  std::size_t frames = 0, detections = 0, solutions_used = 0, rejected_solutions = 0;
-  std::size_t corrections = 0, resamples = 0, visual_steps = 0;
+  // Every detection the filter used: its time (Fig. 8 ticks) and, with a ground truth, its
+  // check (the estimate before / after it comes from the localizer's hook).
+  loc->setDetectionObserver([&](const firmware::DetectionReport& r) {
+    const double t_s = static_cast<double>(r.stamp_ns) * 1e-9;
+    detection_times_s.push_back(t_s);
+    if (truth.empty()) return;
+    const Pose2 gt = sim::poseAt(truth, t_s);
+    DetectionCheck c;
+    c.t_s = t_s;
+    checkDetection(loc->beacons(), r.solutions.data(), r.solutions.size(), gt, &c);
+    c.error_before_m = std::hypot(r.before.x_m - gt.x_m, r.before.y_m - gt.y_m);
+    c.error_after_m = std::hypot(r.after.x_m - gt.x_m, r.after.y_m - gt.y_m);
+    checks.push_back(c);
+  });
   platform::RecordingEvent ev;
   const auto record = [&](double t_s) {
     FilterEstimate est;
-    if (pf->estimate(&est)) trajectory.push_back({t_s, refinedMode(*pf, est.mode.pose)});
+    if (loc->estimate(&est)) trajectory.push_back({t_s, est.mode.pose});
   };
   for (;;) {
     bool got;
@@ -226,92 +138,22 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
     if (!got) break;
     const double t_s = static_cast<double>(ev.stamp_ns) * 1e-9;
     switch (ev.kind) {
-      case platform::RecordingEvent::Kind::kWheelTicks: {
+      case platform::RecordingEvent::Kind::kWheelTicks:
         ticks.push_back(ev.ticks);
-        const auto v = wheel.update(ev.ticks.left_ticks, ev.ticks.right_ticks,
-                                    static_cast<std::int64_t>(ev.ticks.stamp_ns));
-        if (!v.isOk()) {
-          if (trajectory.empty()) trajectory.push_back({t_s, robot.initial_pose});
-          break;
-        }
-        calibrator.onWheel(v.value());
-        const OdometryChoice c =
-            selector.select(o.calibrate_odometry ? calibrator.apply(v.value()) : v.value());
-        if (c.source == OdometrySource::kVisual) ++visual_steps;
-        (void)pf->predict(c.velocity, c.source);  // rejected steps are counted by the filter
+        if (loc->onWheelTicks(static_cast<std::int64_t>(ev.ticks.stamp_ns), ev.ticks.left_ticks,
+                              ev.ticks.right_ticks))
+          record(t_s);
+        else if (trajectory.empty())
+          trajectory.push_back({t_s, robot.initial_pose});
+        break;
+      case platform::RecordingEvent::Kind::kVisualOdometry:
+        loc->onVisualOdometry(static_cast<std::int64_t>(ev.vo.stamp_ns), ev.vo.v_mps,
+                              ev.vo.omega_radps);
+        break;
+      case platform::RecordingEvent::Kind::kFrame:
+        (void)loc->onFrame(static_cast<std::int64_t>(ev.stamp_ns), ev.frame.view());
         record(t_s);
         break;
-      }
-      case platform::RecordingEvent::Kind::kVisualOdometry: {
-        const VelocitySample vo{ev.vo.v_mps, ev.vo.omega_radps,
-                                static_cast<std::int64_t>(ev.vo.stamp_ns)};
-        calibrator.onVisual(vo, selector.detector().slipping());
-        selector.onVisual(vo);
-        break;
-      }
-      case platform::RecordingEvent::Kind::kFrame: {
-        PerfScope scope(c_frame);
-        ++frames;
-        if (!detector->detect(ev.frame.view(), *found)) break;
-        for (const Detection& d : *found) {
-          FixedVector<PolarPose, limits::kMaxP3PSolutions> sols;
-          FixedVector<Pose2, limits::kMaxP3PSolutions> in_beacon;  // the same, as poses in {B}
-          for (int k = 0; k < d.pose.count; ++k) {
-            const PoseSolution& p = d.pose.solutions[static_cast<std::size_t>(k)];
-            const RobotInBeacon rb = robotInBeacon(CameraPose{p.R, p.t}, sign_height_m, extr);
-            // A solution that puts the robot off the ground or tilted is geometrically wrong.
-            if (!std::isfinite(rb.pose.x_m) || std::fabs(rb.height_m) > 0.25 ||
-                rb.tilt_rad > 0.25) {
-              ++rejected_solutions;
-              continue;
-            }
-            (void)sols.push_back(toPolar(rb.pose));
-            (void)in_beacon.push_back(rb.pose);
-          }
-          if (sols.empty()) continue;
-          ++detections;
-          detection_times_s.push_back(t_s);
-          FilterEstimate before{};
-          (void)pf->estimate(&before);
-          const Pose2 est_before = refinedMode(*pf, before.mode.pose);
-          const auto r = pf->correct(Span<const Pose2>(beacons.data(), beacons.size()),
-                                     Span<const PolarPose>(sols.data(), sols.size()));
-          if (r.isOk() && r.value().applied) {
-            ++corrections;
-            solutions_used += r.value().solutions_used;
-          }
-          if (fc.alpha_slow > 0.0) {
-            // Augmented MCL injects from the poses this detection allows (every sign x every
-            // solution, inside the area), not uniformly (particle_filter.hpp).
-            injection_poses.clear();
-            for (const Pose2& b : beacons)
-              for (const Pose2& p : in_beacon) {
-                const Pose2 m = compose(b, p);
-                const Region2& a = fc.injection_region;
-                if (m.x_m >= a.min_x_m && m.x_m <= a.max_x_m && m.y_m >= a.min_y_m &&
-                    m.y_m <= a.max_y_m)
-                  injection_poses.push_back(m);
-              }
-            (void)pf->setInjectionPoses(
-                Span<const Pose2>(injection_poses.data(), injection_poses.size()), 0.2, 0.05);
-          }
-          if (pf->resampleIfNeeded()) ++resamples;
-          if (!truth.empty()) {
-            const Pose2 gt = sim::poseAt(truth, t_s);
-            FilterEstimate after{};
-            (void)pf->estimate(&after);
-            const Pose2 est_after = refinedMode(*pf, after.mode.pose);
-            DetectionCheck c;
-            c.t_s = t_s;
-            checkDetection(beacons, sols.data(), sols.size(), gt, &c);
-            c.error_before_m = std::hypot(est_before.x_m - gt.x_m, est_before.y_m - gt.y_m);
-            c.error_after_m = std::hypot(est_after.x_m - gt.x_m, est_after.y_m - gt.y_m);
-            checks.push_back(c);
-          }
-        }
-        record(t_s);
-        break;
-      }
       case platform::RecordingEvent::Kind::kControlPoint: {
         platform::ControlPointRecord c;
         c.name = ev.control_point.name;
@@ -335,7 +177,7 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
       case platform::RecordingEvent::Kind::kGroundTruth:
         break;
     }
-    progress.update(t_s, detections);
+    progress.update(t_s, loc->counters().detections);
   }
   progress.done();
   const std::vector<std::string> issues = reader.issues();
@@ -368,7 +210,7 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   fig7.paths.push_back({"particle filter", "#cc2222", trajectory, false});
   fig7.detection_path = static_cast<int>(fig7.paths.size()) - 1;
   fig7.detection_times_s = detection_times_s;
-  fig7.signs = map.signs;
+  fig7.signs = loc->map().signs;
   fig7.control_points = cps;
   sim::Fig8Data fig8;
   fig8.title = "Error at the control points (ticks: sign detections)";
@@ -384,13 +226,15 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
     return kExitFailure;
   }
 
-  const FilterCounters& fcnt = pf->counters();
+  const FilterCounters& fcnt = loc->filterCounters();
+  const firmware::LocalizerCounters& lc = loc->counters();
   std::printf(
       "localize: %s: %zu frames, %zu sign detections (%zu P3P solutions used, %zu "
       "rejected as off the ground), %zu corrections, %zu resamples, %zu visual-odometry "
       "steps (slip), %llu predictions\n",
-      o.log.c_str(), frames, detections, solutions_used, rejected_solutions, corrections, resamples,
-      visual_steps, static_cast<unsigned long long>(fcnt.predictions));
+      o.log.c_str(), lc.frames, lc.detections, lc.solutions_used, lc.rejected_solutions,
+      lc.corrections, lc.resamples, lc.visual_steps,
+      static_cast<unsigned long long>(fcnt.predictions));
   if (!have_cp_file && o.control_points.empty())
     std::printf("  no %s: no errors at control points\n", cp_path.c_str());
   if (!cps.empty()) {
@@ -412,11 +256,12 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
         "-1 = never\n",
         kid.t_s, kid.jump_m, kid.detections, kid.recovered_t_s, kid.stable_detections,
         kid.stable_t_s);
+  const OdometryCalibrator& calibrator = loc->odometryCalibrator();
   const OdometryCalibration& k = calibrator.calibration();
   std::printf(
       "  odometry calibration (%s; %llu pairs, %llu rejected): v = %.4f v_w %+.4f w_w, "
       "w = %+.4f v_w + %.4f w_w\n",
-      o.calibrate_odometry ? "applied" : "not applied",
+      o.pipeline.calibrate_odometry ? "applied" : "not applied",
       static_cast<unsigned long long>(calibrator.pairsUsed()),
       static_cast<unsigned long long>(calibrator.pairsRejected()), k.b0, k.b1, k.a0, k.a1);
   std::printf("  wrote %s/trajectory.tum, odometry.tum, control_points.csv, fig7.svg, fig8.svg\n",
@@ -439,15 +284,19 @@ void registerLocalizeCommand(CLI::App& app, ToolContext& ctx) {
   cmd->add_option("--robot", o.robot, "robot.yaml (wheels, noise, extrinsics, start)")->required();
   cmd->add_option("-o,--out", o.out_dir, "Output directory")->required();
   cmd->add_option("--seed", o.seed, "Filter random seed")->check(CLI::NonNegativeNumber);
-  cmd->add_option("--particles", o.particles, "Number of particles")->check(CLI::Range(1, 20000));
-  cmd->add_option("--noise-scale", o.noise_scale,
+  cmd->add_option("--particles", o.pipeline.particles, "Number of particles")
+      ->check(CLI::Range(1, 20000));
+  cmd->add_option("--noise-scale", o.pipeline.noise_scale,
                   "Prediction noise = this x robot.yaml's odometry sigmas");
-  cmd->add_option("--alpha-slow", o.alpha_slow,
+  cmd->add_option("--alpha-slow", o.pipeline.alpha_slow,
                   "Augmented MCL: slow average rate of the likelihood (0 = no injection)");
-  cmd->add_option("--alpha-fast", o.alpha_fast, "Augmented MCL: fast average rate (> slow)");
-  cmd->add_option("--sigma-range", o.sigma_range_m, "Correction: range sigma [m]");
-  cmd->add_option("--sigma-bearing", o.sigma_bearing_rad, "Correction: bearing sigma [rad]");
-  cmd->add_option("--sigma-heading", o.sigma_heading_rad, "Correction: heading sigma [rad]");
+  cmd->add_option("--alpha-fast", o.pipeline.alpha_fast,
+                  "Augmented MCL: fast average rate (> slow)");
+  cmd->add_option("--sigma-range", o.pipeline.sigma_range_m, "Correction: range sigma [m]");
+  cmd->add_option("--sigma-bearing", o.pipeline.sigma_bearing_rad,
+                  "Correction: bearing sigma [rad]");
+  cmd->add_option("--sigma-heading", o.pipeline.sigma_heading_rad,
+                  "Correction: heading sigma [rad]");
   cmd->add_option("--control-points", o.control_points,
                   "Surveyed control points name,t,x,y (default: control_points.csv beside LOG)");
   cmd->add_option("--ground-truth", o.ground_truth,
@@ -455,7 +304,7 @@ void registerLocalizeCommand(CLI::App& app, ToolContext& ctx) {
   cmd->add_option("--sign", o.spec, "Sign spec YAML");
   cmd->add_option("--weights", o.weights, "Perceptron weights file");
   cmd->add_flag("--no-progress", o.no_progress, "No progress bar on stderr");
-  cmd->add_flag("!--no-odometry-calibration", o.calibrate_odometry,
+  cmd->add_flag("!--no-odometry-calibration", o.pipeline.calibrate_odometry,
                 "Predict with the nominal wheel odometry (no online fit against visual odometry)");
   cmd->callback([&ctx] { ctx.exit_code = runLocalize(ctx, o); });
 }

@@ -1,0 +1,164 @@
+// The localization pipeline of the paper, wired once for both users: `signloc localize` (a
+// recording, offline) and `signlocd` (live sensor threads, or a replayed recording):
+//   wheel ticks -> WheelOdometry -> OdometryCalibrator (online fit against visual odometry)
+//   -> OdometrySelector (slip switch, fed by visual odometry) -> ParticleFilter::predict;
+//   each camera frame -> Detector (SIFT -> perceptron -> blob/corners -> NCC -> P3P) -> each P3P
+//   solution -> robot pose in the sign's frame {B} (camera extrinsics from robot.yaml; solutions
+//   off the ground / tilted rejected) -> PolarPose -> ParticleFilter::correct against every
+//   beacon of the map -> (augmented MCL: injection poses from the detection) -> ESS resampling.
+// The estimate is the mode cluster refined by mean shift (refinedMode).
+// Inputs must arrive in non-decreasing sensor time (nanoseconds; the recording's stamps, or
+// CLOCK_MONOTONIC live). The large objects (detector, filter) are allocated once in
+// configure(); the per-sample calls do not allocate.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "signloc/detector/detector.hpp"
+#include "signloc/filter/odometry.hpp"
+#include "signloc/filter/odometry_calibration.hpp"
+#include "signloc/filter/particle_filter.hpp"
+#include "signloc/geometry/pose.hpp"
+#include "signloc/image.hpp"
+#include "signloc/platform/run_files.hpp"
+#include "signloc/profiling.hpp"
+#include "signloc/types.hpp"
+
+namespace signloc::firmware {
+
+/// The files the pipeline is configured from (every error names one of them).
+struct LocalizerFiles {
+  std::string map;      ///< map.yaml: the signs' poses
+  std::string calib;    ///< calib.yaml: camera intrinsics (ROS camera_info)
+  std::string robot;    ///< robot.yaml: wheels, odometry noise, camera extrinsics, start pose
+  std::string spec;     ///< the sign spec YAML (data/signs/parking-e.yaml)
+  std::string weights;  ///< the perceptron weights (data/detector/perceptron.txt)
+};
+
+/// Filter tuning (defaults = `signloc localize`'s; see docs/localize.md for the measurements).
+struct LocalizerOptions {
+  std::uint64_t seed = 1;
+  int particles = 1000;
+  /// Prediction noise = robot.yaml's odometry sigmas x noise_scale. The filter predicts at the
+  /// ticks' rate (~50 Hz) with the CALIBRATED wheel odometry; before that calibration existed a
+  /// scale of 20 was needed to cover the nominal geometry's systematic drift, which made the
+  /// cloud (and its mode) wander metres between detections. paper-5 seed 1 with calibration:
+  /// scale 1 / 2 / 3 / 5 / 20 -> mean 0.14 / 0.10 / 0.11 / 0.14 / 0.36 m (docs/localize.md).
+  double noise_scale = 2.0;
+  double sigma_range_m = ParticleFilterConfig{}.sigma_range_m;
+  double sigma_bearing_rad = ParticleFilterConfig{}.sigma_bearing_rad;
+  double sigma_heading_rad = ParticleFilterConfig{}.sigma_heading_rad;
+  /// Predict with the wheel odometry calibrated online against the visual odometry
+  /// (filter/odometry_calibration.hpp); false = the nominal geometry (the paper's plain policy).
+  bool calibrate_odometry = true;
+  /// Augmented MCL (kidnapping; 0 = off): see ParticleFilterConfig. Injected particles are drawn
+  /// around the poses the latest detection allows (ParticleFilter::setInjectionPoses).
+  double alpha_slow = 0.0;
+  double alpha_fast = 0.0;
+};
+
+/// Counts of what the pipeline did (for the summary and signlocd's status line).
+struct LocalizerCounters {
+  std::size_t frames = 0;
+  std::size_t detections = 0;          ///< detections with at least one plausible P3P solution
+  std::size_t solutions_used = 0;      ///< P3P solutions the applied corrections used
+  std::size_t rejected_solutions = 0;  ///< solutions putting the robot off the ground / tilted
+  std::size_t corrections = 0;
+  std::size_t resamples = 0;
+  std::size_t visual_steps = 0;    ///< predictions from visual odometry (slip detected)
+  std::size_t wheel_readings = 0;  ///< wheel tick readings fed
+  std::size_t predictions = 0;     ///< readings that moved the filter (first one: none)
+};
+
+/// One detection as the filter used it (Localizer::setDetectionObserver; diagnostics only).
+struct DetectionReport {
+  std::int64_t stamp_ns = 0;
+  Span<const PolarPose> solutions;  ///< the plausible P3P solutions: robot in {B}, polar
+  Pose2 before{};                   ///< the estimate (refinedMode) just before the correction
+  Pose2 after{};                    ///< ... and after the correction and resampling
+};
+
+/// The filter's estimate as the localizer reports it: the mode cluster's mean (the heaviest
+/// 0.5 m grid cell with its neighbours, robust to the multimodal belief of identical signs)
+/// refined by mean shift: `iterations` times the weighted mean of the particles within radius_m
+/// and yaw_rad of it. Why: between detections the cloud grows wider than the grid cells, and the
+/// heaviest cell then jumps around inside it (paper-5 seed 5: 1.1 m at I, 0.1 m 3 s later with
+/// the robot standing still); the mean over the whole mode is stable.
+Pose2 refinedMode(const ParticleFilter& pf, const Pose2& mode, double radius_m = 2.0,
+                  double yaw_rad = 0.6, int iterations = 3);
+
+/// A configured detector from calib.yaml, the sign spec and the perceptron weights; nullptr and
+/// *error (naming the file) on failure.
+std::unique_ptr<Detector> makeDetector(const std::string& calib_path, const std::string& spec_path,
+                                       const std::string& weights_path, PerfRegistry* perf,
+                                       std::string* error);
+
+class Localizer {
+ public:
+  Localizer();
+  ~Localizer();
+  Localizer(const Localizer&) = delete;
+  Localizer& operator=(const Localizer&) = delete;
+
+  /// Loads the files and configures detector, odometry and filter (particles at robot.yaml's
+  /// start pose). Returns "" or one sentence naming the file and the problem. `perf` (may be
+  /// null) receives the detector's and filter's stage counters plus "localize.frame".
+  std::string configure(const LocalizerFiles& files, const LocalizerOptions& options,
+                        PerfRegistry* perf);
+
+  /// Cumulative encoder counts of both wheels at stamp_ns. Returns true when the filter was
+  /// predicted (false for the first reading, or when the interval was rejected).
+  bool onWheelTicks(std::int64_t stamp_ns, std::int64_t left_ticks, std::int64_t right_ticks);
+  /// Visual odometry (robot v, omega over its last interval): the slip switch's reference and
+  /// the wheel calibration's.
+  void onVisualOdometry(std::int64_t stamp_ns, double v_mps, double omega_radps);
+  /// One gray camera frame: detections -> corrections. Returns the number of detections used.
+  std::size_t onFrame(std::int64_t stamp_ns, GrayView image);
+
+  /// Called once per detection used by onFrame (after its resampling). Costs two estimates
+  /// per detection; set only for diagnostics (`signloc localize`'s checks vs ground truth).
+  /// The observer does not change the estimate. Empty = none.
+  void setDetectionObserver(std::function<void(const DetectionReport&)> observer) {
+    observer_ = std::move(observer);
+  }
+
+  /// The filter's current belief: mode = heaviest cluster with its pose refined by mean shift
+  /// (refinedMode; the covariance and weight are the cluster's); mean = all particles.
+  bool estimate(FilterEstimate* out);
+  const LocalizerCounters& counters() const { return counters_; }
+  const FilterCounters& filterCounters() const;
+  const OdometryCalibrator& odometryCalibrator() const { return calibrator_; }
+  const LocalizerOptions& options() const { return options_; }
+  const platform::RobotDescription& robot() const { return robot_; }
+  const platform::SignMap& map() const { return map_; }
+  /// The map's signs as beacon poses in {M} (the correction's landmarks), in map order.
+  const std::vector<Pose2>& beacons() const { return beacons_; }
+
+ private:
+  void setInjectionPoses(const FixedVector<Pose2, limits::kMaxP3PSolutions>& in_beacon);
+
+  LocalizerOptions options_{};
+  platform::RobotDescription robot_;
+  platform::SignMap map_;
+  std::unique_ptr<Detector> detector_;
+  std::unique_ptr<FixedVector<Detection, limits::kMaxDetectionsPerFrame>> found_;
+  std::unique_ptr<ParticleFilter> pf_;
+  Region2 injection_region_{};
+  WheelOdometry wheel_;
+  OdometrySelector selector_;
+  OdometryCalibrator calibrator_;
+  CameraExtrinsics extrinsics_{};
+  std::vector<Pose2> beacons_;
+  std::vector<Pose2> injection_poses_;  ///< capacity reserved in configure (no per-frame alloc)
+  double sign_height_m_ = 0.0;
+  PerfCounter* c_frame_ = nullptr;
+  LocalizerCounters counters_;
+  std::function<void(const DetectionReport&)> observer_;
+  bool configured_ = false;
+};
+
+}  // namespace signloc::firmware
