@@ -427,6 +427,18 @@ int main(int argc, char** argv) {
   for (EncoderState& e : encoders) e.encoder->close();
   const DeviceStatus flushed = recorder->flush();
   recorder->close();
+  {
+    const signloc::PerfStats ls = latency->stats(scratch);
+    const signloc::PerfStats es = estimate_latency->stats(scratch);
+    std::printf(
+        "signlocd: latency buffer timestamp -> loop: %llu frames, median %.2f ms p99 %.2f ms max "
+        "%.2f ms (median/p99 of the last %zu); buffer -> estimate: median %.2f ms p99 %.2f ms "
+        "max %.2f ms\n",
+        static_cast<unsigned long long>(ls.count), static_cast<double>(ls.median_ns) / 1e6,
+        static_cast<double>(ls.p99_ns) / 1e6, static_cast<double>(ls.max_ns) / 1e6,
+        signloc::PerfCounter::kWindow, static_cast<double>(es.median_ns) / 1e6,
+        static_cast<double>(es.p99_ns) / 1e6, static_cast<double>(es.max_ns) / 1e6);
+  }
   if (localizer) {
     wheels.finish(*localizer);
     const signloc::firmware::LocalizerCounters& lc = localizer->counters();
