@@ -1,6 +1,7 @@
 // bench_sift — speed and quality of signloc's SIFT against OpenCV's on real photos.
 //
 //   build/host-release/benchmarks/bench_sift [--repeats N] [--data DIR] [--quick]
+//       [--extra-layers N]   (SiftParams::first_octave_extra_layers, default 0)
 //
 // Photos: Debian's opencv-doc sample images (/usr/share/doc/opencv-doc/examples/data, installed
 // by scripts/setup; never committed), cropped to 4:3 and resized to 640x480 gray here. For each
@@ -192,10 +193,9 @@ GrayImage warp(const GrayImage& src, const Homography& h) {
 struct SignlocRunner {
   /// Stage counters (monotonic clock) only when asked: timing each keypoint's stages costs
   /// clock reads, so the speed figures come from an unprofiled detector.
-  explicit SignlocRunner(bool profiled = false)
+  explicit SignlocRunner(const signloc::SiftParams& params, bool profiled = false)
       : perf(std::make_unique<signloc::PerfRegistry>(&signloc::platform::monotonicNowNs)),
-        sift(std::make_unique<signloc::SiftDetector>(signloc::SiftParams{},
-                                                     profiled ? perf.get() : nullptr)) {}
+        sift(std::make_unique<signloc::SiftDetector>(params, profiled ? perf.get() : nullptr)) {}
   std::unique_ptr<signloc::PerfRegistry> perf;
   std::unique_ptr<signloc::SiftDetector> sift;
   std::unique_ptr<signloc::KeypointVector> kps = std::make_unique<signloc::KeypointVector>();
@@ -213,17 +213,28 @@ struct SignlocRunner {
 #ifdef SIGNLOC_HAVE_OPENCV
 struct OpenCvRunner {
   cv::Ptr<cv::SIFT> sift = cv::SIFT::create();
-  std::vector<Feature> run(const GrayImage& img) {
+  /// max_n > 0: keep only the max_n strongest keypoints (|DoG| response, the same measure
+  /// signloc keeps on overflow), for a comparison at equal keypoint density.
+  std::vector<Feature> run(const GrayImage& img, std::size_t max_n = 0) {
     cv::Mat m(img.height, img.width, CV_8UC1, const_cast<std::uint8_t*>(img.pixels.data()));
     std::vector<cv::KeyPoint> kps;
     cv::Mat desc;
     sift->detectAndCompute(m, cv::noArray(), kps, desc);
-    std::vector<Feature> f(kps.size());
-    for (std::size_t i = 0; i < kps.size(); ++i) {
-      f[i].u = kps[i].pt.x;
-      f[i].v = kps[i].pt.y;
+    std::vector<std::size_t> order(kps.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+    if (max_n > 0 && max_n < kps.size()) {
+      std::stable_sort(order.begin(), order.end(), [&kps](std::size_t a, std::size_t b) {
+        return kps[a].response > kps[b].response;
+      });
+      order.resize(max_n);
+    }
+    std::vector<Feature> f(order.size());
+    for (std::size_t n = 0; n < order.size(); ++n) {
+      const std::size_t i = order[n];
+      f[n].u = kps[i].pt.x;
+      f[n].v = kps[i].pt.y;
       for (int j = 0; j < 128; ++j)
-        f[i].d[static_cast<std::size_t>(j)] = static_cast<std::uint8_t>(
+        f[n].d[static_cast<std::size_t>(j)] = static_cast<std::uint8_t>(
             std::clamp(std::lround(desc.at<float>(static_cast<int>(i), j)), 0L, 255L));
     }
     return f;
@@ -308,6 +319,7 @@ Quality evaluate(const std::vector<Feature>& a, const std::vector<Feature>& b,
 int main(int argc, char** argv) {
   int repeats = 31;
   bool quick = false;
+  signloc::SiftParams params;
   std::string dir = "/usr/share/doc/opencv-doc/examples/data";
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--repeats") && i + 1 < argc)
@@ -316,8 +328,11 @@ int main(int argc, char** argv) {
       dir = argv[++i];
     else if (!std::strcmp(argv[i], "--quick"))
       quick = true;
+    else if (!std::strcmp(argv[i], "--extra-layers") && i + 1 < argc)
+      params.first_octave_extra_layers = std::atoi(argv[++i]);
     else {
-      std::fprintf(stderr, "usage: bench_sift [--repeats N] [--data DIR] [--quick]\n");
+      std::fprintf(stderr,
+                   "usage: bench_sift [--repeats N] [--data DIR] [--quick] [--extra-layers N]\n");
       return 2;
     }
   }
@@ -334,8 +349,13 @@ int main(int argc, char** argv) {
   std::printf(
       "OpenCV: not built in (configure with SIGNLOC_WITH_OPENCV_BENCH=ON and libopencv-dev)\n");
 #endif
-  SignlocRunner sl;
-  SignlocRunner profiled(true);
+  if (!signloc::SiftDetector::checkParams(params).isOk()) {
+    std::fprintf(stderr, "bench_sift: bad SIFT parameters\n");
+    return 2;
+  }
+  std::printf("signloc: first_octave_extra_layers = %d\n", params.first_octave_extra_layers);
+  SignlocRunner sl(params);
+  SignlocRunner profiled(params, true);
 
   std::printf("\n== speed: detect + describe, median of %d (signloc) / %d (OpenCV) runs ==\n",
               repeats, std::max(3, repeats / 4));
@@ -427,15 +447,18 @@ int main(int argc, char** argv) {
   };
   std::printf("\n== quality under synthetic homographies (1.5 px; mean over %s) ==\n",
               quick ? "aero1" : "aero1, board, graf1");
-  std::printf("%-20s %8s %8s %8s %8s %8s %8s\n", "transform", "sl_rep", "cv_rep", "d_rep", "sl_ms",
-              "cv_ms", "d_ms");
+  std::printf(
+      "(cv_*=n: OpenCV keeping only its n strongest keypoints, n = signloc's count on each image,"
+      "\n the same keypoint density: position-only repeatability favours the denser detector)\n");
+  std::printf("%-20s %8s %8s %8s %8s %8s %8s   %8s %8s %8s %8s\n", "transform", "sl_rep", "cv_rep",
+              "d_rep", "sl_ms", "cv_ms", "d_ms", "cv_rep=n", "d_rep=n", "cv_ms=n", "d_ms=n");
 #ifdef SIGNLOC_HAVE_OPENCV
-  int worst_rep_ok = 1, worst_ms_ok = 1;
+  int worst_rep_ok = 1, worst_ms_ok = 1, worst_rep_eq_ok = 1, worst_ms_eq_ok = 1;
   double sum_drep = 0, sum_dms = 0;
   int n_t = 0;
 #endif
   for (const Transform& t : transforms) {
-    double rep_sl = 0, ms_sl = 0, rep_cv = 0, ms_cv = 0;
+    double rep_sl = 0, ms_sl = 0, rep_cv = 0, ms_cv = 0, rep_cv_eq = 0, ms_cv_eq = 0;
     int n = 0;
     for (const char* name : quality_names) {
       GrayImage raw;
@@ -443,13 +466,17 @@ int main(int argc, char** argv) {
       if (!signloc::platform::loadGrayImage(dir + "/" + name, raw, err, 8192, 8192)) continue;
       const GrayImage a = toVga(raw);
       const GrayImage b = warp(a, t.h);
-      const Quality qs = evaluate(sl.run(a), sl.run(b), t.h);
+      const std::vector<Feature> fa = sl.run(a), fb = sl.run(b);
+      const Quality qs = evaluate(fa, fb, t.h);
       rep_sl += qs.repeatability;
       ms_sl += qs.matching_score;
 #ifdef SIGNLOC_HAVE_OPENCV
       const Quality qc = evaluate(ocv.run(a), ocv.run(b), t.h);
       rep_cv += qc.repeatability;
       ms_cv += qc.matching_score;
+      const Quality qe = evaluate(ocv.run(a, fa.size()), ocv.run(b, fb.size()), t.h);
+      rep_cv_eq += qe.repeatability;
+      ms_cv_eq += qe.matching_score;
 #endif
       ++n;
       if (quick) break;
@@ -459,9 +486,14 @@ int main(int argc, char** argv) {
     ms_sl /= n;
     rep_cv /= n;
     ms_cv /= n;
+    rep_cv_eq /= n;
+    ms_cv_eq /= n;
 #ifdef SIGNLOC_HAVE_OPENCV
-    std::printf("%-20s %8.3f %8.3f %+8.3f %8.3f %8.3f %+8.3f\n", t.name, rep_sl, rep_cv,
-                rep_sl - rep_cv, ms_sl, ms_cv, ms_sl - ms_cv);
+    std::printf("%-20s %8.3f %8.3f %+8.3f %8.3f %8.3f %+8.3f   %8.3f %+8.3f %8.3f %+8.3f\n", t.name,
+                rep_sl, rep_cv, rep_sl - rep_cv, ms_sl, ms_cv, ms_sl - ms_cv, rep_cv_eq,
+                rep_sl - rep_cv_eq, ms_cv_eq, ms_sl - ms_cv_eq);
+    if (rep_sl < rep_cv_eq - 0.05) worst_rep_eq_ok = 0;
+    if (ms_sl < ms_cv_eq - 0.05) worst_ms_eq_ok = 0;
     if (rep_sl < rep_cv - 0.05) worst_rep_ok = 0;
     if (ms_sl < ms_cv - 0.05) worst_ms_ok = 0;
     sum_drep += rep_sl - rep_cv;
@@ -478,6 +510,10 @@ int main(int argc, char** argv) {
               worst_rep_ok ? "yes" : "NO");
   std::printf("matching score within 0.05 of OpenCV (or better) at every transform: %s\n",
               worst_ms_ok ? "yes" : "NO");
+  std::printf(
+      "at equal keypoint counts (=n): repeatability within 0.05 everywhere: %s, matching "
+      "score: %s\n",
+      worst_rep_eq_ok ? "yes" : "NO", worst_ms_eq_ok ? "yes" : "NO");
 #endif
   return 0;
 }

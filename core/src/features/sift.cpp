@@ -105,12 +105,12 @@ SIGNLOC_ROW_KERNEL void rowDiff(float* __restrict out, const std::uint16_t* __re
   for (int x = 0; x < n; ++x) out[x] = static_cast<float>(a[x]) - static_cast<float>(b[x]);
 }
 
-/// m[x] = 1 where c[x] is beyond +-t and >= (<=) its 8 neighbours in up/c/dn rows. The
+/// m[x] = 1 where c[x] > t_max (< t_min) and >= (<=) its 8 neighbours in up/c/dn rows. The
 /// pointers address x = 0 of the range; x-1 and x+1 must be readable. Branch-free so that it
 /// vectorises.
 SIGNLOC_ROW_KERNEL void candidateMask(std::uint8_t* __restrict m, const float* __restrict up,
                                       const float* __restrict c, const float* __restrict dn,
-                                      float t, int n) noexcept {
+                                      float t_max, float t_min, int n) noexcept {
   for (int x = 0; x < n; ++x) {
     const float v = c[x];
     float mx = up[x - 1] > up[x] ? up[x - 1] : up[x];
@@ -127,8 +127,8 @@ SIGNLOC_ROW_KERNEL void candidateMask(std::uint8_t* __restrict m, const float* _
     mn = mn < dn[x - 1] ? mn : dn[x - 1];
     mn = mn < dn[x] ? mn : dn[x];
     mn = mn < dn[x + 1] ? mn : dn[x + 1];
-    const bool is_max = (v > t) & (v >= mx);
-    const bool is_min = (v < -t) & (v <= mn);
+    const bool is_max = (v > t_max) & (v >= mx);
+    const bool is_min = (v < t_min) & (v <= mn);
     m[x] = static_cast<std::uint8_t>(is_max | is_min);
   }
 }
@@ -139,6 +139,39 @@ float incrementalSigma(const SiftParams& p, int i) noexcept {
   const double prev = static_cast<double>(p.sigma0) * std::pow(k, i - 1);
   const double total = prev * k;
   return static_cast<float>(std::sqrt(total * total - prev * prev));
+}
+
+/// Orientation votes of one window row: `count` pixels from `row` (x-1 .. x+count and the rows
+/// above / below readable), Gaussian weight ei * wt[m]; linear vote of magnitude x weight into
+/// the two nearest of 36 bins, pixel m into sub-histogram m % 4 (sub = 4 x 36 floats).
+SIGNLOC_ROW_KERNEL void orientationRowVotes(const std::uint16_t* __restrict row, std::ptrdiff_t w,
+                                            int count, float ei, const float* __restrict wt,
+                                            float* __restrict sub) noexcept {
+  constexpr int n = SiftDetector::kOrientationBins;
+  const std::uint16_t* __restrict up = row - w;
+  const std::uint16_t* __restrict dn = row + w;
+  const float bins_per_rad = static_cast<float>(n) / kTwoPi;
+  float wm[2 * SiftDetector::kMaxKernelRadius + 1];
+  float fb[2 * SiftDetector::kMaxKernelRadius + 1];
+  // Magnitudes and bin positions: branch-free, vectorised.
+  for (int m = 0; m < count; ++m) {
+    const float gx = static_cast<float>(row[m + 1]) - static_cast<float>(row[m - 1]);
+    const float gy = static_cast<float>(dn[m]) - static_cast<float>(up[m]);
+    const float mag = std::sqrt(gx * gx + gy * gy);
+    const float b = fastAtan2(gy, gx) * bins_per_rad;
+    fb[m] = b < 0.0f ? b + static_cast<float>(n) : b;
+    wm[m] = ei * wt[m] * mag;
+  }
+  // Linear vote into the two nearest bins (less quantisation noise than nearest-bin).
+  for (int m = 0; m < count; ++m) {
+    int b0 = static_cast<int>(fb[m]);
+    const float frac = fb[m] - static_cast<float>(b0);
+    if (b0 >= n) b0 -= n;
+    const int b1 = b0 + 1 < n ? b0 + 1 : 0;
+    float* hh = sub + (m & 3) * n;
+    hh[b0] += wm[m] - wm[m] * frac;
+    hh[b1] += wm[m] * frac;
+  }
 }
 
 }  // namespace
@@ -174,6 +207,9 @@ Status SiftDetector::checkParams(const SiftParams& p) noexcept {
   if (p.max_refine_iterations < 1 || p.max_refine_iterations > 20)
     return bad("sift: max_refine_iterations must be in [1, 20]");
   if (p.border_px < 1 || p.border_px > 32) return bad("sift: border_px must be in [1, 32]");
+  if (p.first_octave_extra_layers < 0 || p.first_octave_extra_layers > 2)
+    return bad("sift: first_octave_extra_layers must be in [0, 2]");
+  if (p.polarity < -1 || p.polarity > 1) return bad("sift: polarity must be -1, 0 or 1");
   if (!(p.orientation_sigma_factor > 0.0f && p.orientation_sigma_factor <= 4.0f))
     return bad("sift: orientation_sigma_factor must be in (0, 4]");
   if (!(p.orientation_peak_ratio > 0.0f && p.orientation_peak_ratio <= 1.0f))
@@ -271,50 +307,33 @@ int SiftDetector::orientations(const Pixel* g, int width, int height, int px, in
   for (int t = -radius; t <= radius; ++t)
     e[t + radius] = std::exp(static_cast<float>(t * t) * inv2s2);
 
-  float hist[n + 4] = {};
-  float* h = hist + 2;
   const std::ptrdiff_t w = width;
-  const float bins_per_rad = static_cast<float>(n) / kTwoPi;
   int j0 = -radius;
   while (px + j0 < 1) j0 += step;
   int j1 = radius;
   while (px + j1 > width - 2) j1 -= step;
   if (j1 < j0) return 0;
-  const int count_j = (j1 - j0) / step + 1;
-  float gx[kTableSize];
-  float gy[kTableSize];
-  float wt[kTableSize];
-  float fb[kTableSize];
-  for (int m = 0; m < count_j; ++m) wt[m] = e[j0 + m * step + radius];
+  // Four interleaved partial histograms (pixel m votes into sub[m % 4]): neighbouring pixels
+  // usually fall into the same bin, and one histogram would chain every vote through a
+  // store-to-load dependency. Summed in a fixed order afterwards.
+  float sub[4][kOrientationBins] = {};
+  const int r2 = radius * radius;
   for (int i = -radius; i <= radius; i += step) {
     const int yy = py + i;
     if (yy <= 0 || yy >= height - 1) continue;
-    const Pixel* row = g + yy * w + px + j0;
-    const Pixel* up = row - w;
-    const Pixel* dn = row + w;
-    for (int m = 0; m < count_j; ++m) {
-      gx[m] = static_cast<float>(row[m * step + 1]) - static_cast<float>(row[m * step - 1]);
-      gy[m] = static_cast<float>(dn[m * step]) - static_cast<float>(up[m * step]);
-    }
-    // Magnitudes and bin positions: branch-free, vectorised.
-    const float ei = e[i + radius];
-    for (int m = 0; m < count_j; ++m) {
-      const float mag = std::sqrt(gx[m] * gx[m] + gy[m] * gy[m]);
-      const float b = fastAtan2(gy[m], gx[m]) * bins_per_rad;
-      fb[m] = b < 0.0f ? b + static_cast<float>(n) : b;
-      gx[m] = ei * wt[m] * mag;
-    }
-    // Linear vote into the two nearest bins (less quantisation noise than nearest-bin).
-    for (int m = 0; m < count_j; ++m) {
-      int b0 = static_cast<int>(fb[m]);
-      const float frac = fb[m] - static_cast<float>(b0);
-      if (b0 >= n) b0 -= n;
-      const int b1 = b0 + 1 < n ? b0 + 1 : 0;
-      const float wm = gx[m];
-      h[b0] += wm - wm * frac;
-      h[b1] += wm * frac;
-    }
+    // Circular window (VLFeat): the square's corners weigh < e^-4.5 of the centre.
+    int half = static_cast<int>(std::sqrt(static_cast<float>(r2 - i * i)));
+    while ((half + 1) * (half + 1) <= r2 - i * i) ++half;
+    while (half * half > r2 - i * i) --half;
+    const int ja = j0 > -half ? j0 : -half;
+    const int jb = j1 < half ? j1 : half;
+    if (jb < ja) continue;
+    orientationRowVotes(g + yy * w + px + ja, w, jb - ja + 1, e[i + radius], e + ja + radius,
+                        &sub[0][0]);
   }
+  float hist[n + 4];
+  float* h = hist + 2;
+  for (int b = 0; b < n; ++b) h[b] = (sub[0][b] + sub[1][b]) + (sub[2][b] + sub[3][b]);
   // Circular [1 4 6 4 1] / 16 smoothing (as OpenCV).
   h[-1] = h[n - 1];
   h[-2] = h[n - 2];
@@ -349,135 +368,208 @@ int SiftDetector::orientations(const Pixel* g, int width, int height, int px, in
 // The descriptor samples the Gaussian level on a grid in the keypoint's frame: kSamplesPerCell
 // samples per cell and axis over the (d + 1) x (d + 1) cells that reach the d x d histogram
 // cells under trilinear interpolation (Lowe's window), bilinearly interpolated from the level.
-// The level is blurred by sigma_oct and the spacing is 0.75 sigma_oct, so this loses nothing
-// visible against sampling every pixel, while the cost no longer grows with the keypoint's
-// scale (400 samples instead of 1 000 - 4 500). Gradients are taken in the rotated frame, so
-// orientations come out relative to the keypoint's already. Bins, fractions and the Gaussian
-// weight (sigma = d/2 cells) depend only on the grid position and are tabulated once.
+// The level is blurred by sigma_oct and the spacing is sigma_oct (3 sigma cells / 3), so this
+// loses nothing visible against sampling every pixel, while the cost no longer grows with the
+// keypoint's scale (225 samples instead of 1 000 - 4 500). Gradients are taken in the rotated
+// frame, so orientations come out relative to the keypoint's already.
+//
+// Accumulation without per-sample branches or scatter: each sample's weighted magnitude is
+// spread over the 8 orientation bins by a circular tent (max(0, 1 - circular distance)), an
+// 8-lane vector; trilinear interpolation in space is separable and, with 3 samples per cell,
+// the same 6-tap tent {1/6, 1/2, 5/6, 5/6, 1/2, 1/6} for every cell (cell c gets grid samples
+// 3c .. 3c + 5), applied along columns, then rows. Every loop has a fixed trip count and the
+// same operations per element, so the compiler vectorises it and every target computes the
+// same values.
 void SiftDetector::initDescriptorTables() noexcept {
   constexpr int d = kDescCells;
   constexpr int grid = kDescGrid;
-  for (int k = 0; k < grid; ++k) {
-    const float bin = -1.0f + (static_cast<float>(k) + 0.5f) / static_cast<float>(kSamplesPerCell);
-    const float f = std::floor(bin);
-    desc_bin_[static_cast<std::size_t>(k)] = static_cast<std::int8_t>(f);
-    desc_frac_[static_cast<std::size_t>(k)] = bin - f;
-    desc_pos_[static_cast<std::size_t>(k)] = bin - (static_cast<float>(d) * 0.5f - 0.5f);
-  }
+  constexpr int pg = grid + 2;
+  const float c0 = 0.5f * static_cast<float>(grid - 1);
+  for (int k = 0; k < pg; ++k)
+    for (int l = 0; l < pg; ++l) {
+      // Patch sample (k, l) is grid sample (k - 1, l - 1): offset in samples from the centre.
+      desc_off_u_[static_cast<std::size_t>(k * pg + l)] = static_cast<float>(l - 1) - c0;
+      desc_off_v_[static_cast<std::size_t>(k * pg + l)] = static_cast<float>(k - 1) - c0;
+    }
+  // Gaussian weight, sigma = d / 2 cells, at the centre of each grid sample (cells from the
+  // descriptor centre); zero on the patch border (those entries only feed the differences).
+  for (std::size_t i = 0; i < desc_weight_.size(); ++i) desc_weight_[i] = 0.0f;
   for (int k = 0; k < grid; ++k)
     for (int l = 0; l < grid; ++l) {
-      const float r = desc_pos_[static_cast<std::size_t>(k)];
-      const float c = desc_pos_[static_cast<std::size_t>(l)];
-      desc_weight_[static_cast<std::size_t>(k * grid + l)] =
+      const float r = (static_cast<float>(k) - c0) / static_cast<float>(kSamplesPerCell);
+      const float c = (static_cast<float>(l) - c0) / static_cast<float>(kSamplesPerCell);
+      desc_weight_[static_cast<std::size_t>((k + 1) * pg + l + 1)] =
           std::exp(-(r * r + c * c) / (2.0f * (0.5f * d) * (0.5f * d)));
     }
 }
+
+namespace {
+
+constexpr int kGrid = SiftDetector::kDescGrid;
+constexpr int kDescPatchSide = kGrid + 2;  // grid + a one-sample border for central differences
+constexpr int kDescPatchN = kDescPatchSide * kDescPatchSide;
+
+// Four float lanes (GCC/Clang vector extension): SSE2 / NEON registers; lowered to scalar code
+// where the target has no vector unit (armhf's VFP). Lane-wise IEEE operations, so every target
+// computes the same values.
+typedef float F4 __attribute__((vector_size(16)));
+
+inline F4 load4(const float* p) noexcept {
+  F4 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+inline void store4(float* p, F4 v) noexcept {
+  std::memcpy(p, &v, sizeof v);
+}
+inline F4 splat4(float x) noexcept {
+  return F4{x, x, x, x};
+}
+inline F4 min4(F4 a, F4 b) noexcept {
+  return a < b ? a : b;
+}
+inline F4 max4(F4 a, F4 b) noexcept {
+  return a > b ? a : b;
+}
+inline F4 abs4(F4 a) noexcept {
+  return a < 0.0f ? -a : a;
+}
+
+/// Unnormalised 4 x 4 x 8 descriptor histogram of the patch around (x, y) (steps 1-6 below).
+/// `ou`, `ov`, `wt`: per patch sample offsets (samples) and Gaussian weights (0 on the border);
+/// (ct, st) = (cos, sin) of the orientation times the sample spacing.
+SIGNLOC_ROW_KERNEL void descriptorHistogram(const std::uint16_t* __restrict g, int width,
+                                            int height, float x, float y, float ct, float st,
+                                            const float* __restrict ou, const float* __restrict ov,
+                                            const float* __restrict wt,
+                                            float* __restrict desc) noexcept {
+  constexpr int pg = kDescPatchSide;
+  constexpr int np = kDescPatchN;
+  const float xmax = static_cast<float>(width - 1) - 1e-3f;
+  const float ymax = static_cast<float>(height - 1) - 1e-3f;
+  const std::ptrdiff_t w = width;
+  // 1. Sample positions (image = centre + R(theta) * offset), clamped inside the level.
+  alignas(32) float fx[np];
+  alignas(32) float fy[np];
+  alignas(32) std::int32_t base[np];
+  for (int i = 0; i < np; ++i) {
+    const float sx = x + ou[i] * ct - ov[i] * st;
+    const float sy = y + ou[i] * st + ov[i] * ct;
+    const float cx = sx < 0.0f ? 0.0f : (sx > xmax ? xmax : sx);
+    const float cy = sy < 0.0f ? 0.0f : (sy > ymax ? ymax : sy);
+    const std::int32_t ix = static_cast<std::int32_t>(cx);
+    const std::int32_t iy = static_cast<std::int32_t>(cy);
+    fx[i] = cx - static_cast<float>(ix);
+    fy[i] = cy - static_cast<float>(iy);
+    base[i] = iy * static_cast<std::int32_t>(width) + ix;
+  }
+  // 2. Gather the 2 x 2 neighbourhoods (the only scalar loop), 3. interpolate (vectorised).
+  alignas(32) std::uint16_t q00[np], q01[np], q10[np], q11[np];
+  for (int i = 0; i < np; ++i) {
+    const std::uint16_t* p0 = g + base[i];
+    q00[i] = p0[0];
+    q01[i] = p0[1];
+    q10[i] = p0[w];
+    q11[i] = p0[w + 1];
+  }
+  alignas(32) float patch[np];
+  for (int i = 0; i < np; ++i) {
+    const float a00 = q00[i], a01 = q01[i], a10 = q10[i], a11 = q11[i];
+    const float top = a00 + fx[i] * (a01 - a00);
+    const float bot = a10 + fx[i] * (a11 - a10);
+    patch[i] = top + fy[i] * (bot - top);
+  }
+  // 4. Gradients in the rotated frame over the flattened patch (border entries get weight 0),
+  // magnitude x Gaussian weight, and orientation in bins [0, 8].
+  const float bins_per_rad = static_cast<float>(kDescBins) / kTwoPi;
+  alignas(32) float mag[np];
+  alignas(32) float obin[np];
+  for (int i = 0; i < pg; ++i) mag[i] = obin[i] = mag[np - 1 - i] = obin[np - 1 - i] = 0.0f;
+  for (int i = pg; i < np - pg; ++i) {
+    const float gc = patch[i + 1] - patch[i - 1];
+    const float gr = patch[i + pg] - patch[i - pg];
+    mag[i] = std::sqrt(gc * gc + gr * gr) * wt[i];
+    const float rel = fastAtan2(gr, gc);
+    obin[i] = (rel < 0.0f ? rel + kTwoPi : rel) * bins_per_rad;
+  }
+  // 5. Per-sample orientation vectors: magnitude x circular tent max(0, 1 - distance) over the
+  // 8 bins (two 4-lane halves), 6. spatial tent along columns: cell column j of grid row k gets
+  // samples 3j .. 3j + 5 with weights kTent.
+  static_assert(kDescBins == 8 && SiftDetector::kSamplesPerCell == 3, "layout assumed below");
+  constexpr float kTent[6] = {1.0f / 6.0f, 0.5f, 5.0f / 6.0f, 5.0f / 6.0f, 0.5f, 1.0f / 6.0f};
+  const F4 bins_lo = {0.0f, 1.0f, 2.0f, 3.0f};
+  const F4 bins_hi = {4.0f, 5.0f, 6.0f, 7.0f};
+  const F4 eight = splat4(8.0f);
+  const F4 one = splat4(1.0f);
+  const F4 zero = splat4(0.0f);
+  alignas(32) float colh[kGrid * kDescCells * kDescBins];
+  for (int k = 0; k < kGrid; ++k) {
+    F4 lo[kGrid];
+    F4 hi[kGrid];
+    const int row = (k + 1) * pg + 1;
+    for (int l = 0; l < kGrid; ++l) {
+      const F4 ob = splat4(obin[row + l]);
+      const F4 m = splat4(mag[row + l]);
+      const F4 d_lo = abs4(ob - bins_lo);
+      const F4 d_hi = abs4(ob - bins_hi);
+      lo[l] = m * max4(one - min4(d_lo, eight - d_lo), zero);
+      hi[l] = m * max4(one - min4(d_hi, eight - d_hi), zero);
+    }
+    for (int j = 0; j < kDescCells; ++j) {
+      F4 acc_lo = zero;
+      F4 acc_hi = zero;
+      for (int t = 0; t < 6; ++t) {
+        acc_lo += kTent[t] * lo[3 * j + t];
+        acc_hi += kTent[t] * hi[3 * j + t];
+      }
+      float* c = colh + (k * kDescCells + j) * kDescBins;
+      store4(c, acc_lo);
+      store4(c + 4, acc_hi);
+    }
+  }
+  // 7. Spatial tent along rows: cell row i gets grid rows 3i .. 3i + 5.
+  for (int i = 0; i < kDescCells; ++i)
+    for (int j = 0; j < kDescCells; ++j) {
+      F4 acc_lo = zero;
+      F4 acc_hi = zero;
+      for (int t = 0; t < 6; ++t) {
+        const float* c = colh + ((3 * i + t) * kDescCells + j) * kDescBins;
+        acc_lo += kTent[t] * load4(c);
+        acc_hi += kTent[t] * load4(c + 4);
+      }
+      store4(desc + (i * kDescCells + j) * kDescBins, acc_lo);
+      store4(desc + (i * kDescCells + j) * kDescBins + 4, acc_hi);
+    }
+}
+
+}  // namespace
 
 void SiftDetector::describe(const Pixel* g, int width, int height, float x, float y,
                             float sigma_oct, Keypoint& kp) const noexcept {
   constexpr int d = kDescCells;
   constexpr int n = kDescBins;
-  constexpr int grid = kDescGrid;
-  constexpr int pg = grid + 2;  // patch with a one-sample border for central differences
   const float hist_width = params_.descriptor_magnification * sigma_oct;
   const float step = hist_width / static_cast<float>(kSamplesPerCell);
   const float ct = std::cos(kp.orientation_rad) * step;
   const float st = std::sin(kp.orientation_rad) * step;
-  // Patch sample (k, l), k, l in [-1, grid]: offset (l - c0, k - c0) samples in the keypoint
-  // frame, c0 = (grid - 1) / 2; image position = centre + R(theta) * offset.
-  const float c0 = 0.5f * static_cast<float>(grid - 1);
-  const float xmax = static_cast<float>(width - 1) - 1e-3f;
-  const float ymax = static_cast<float>(height - 1) - 1e-3f;
-  const std::ptrdiff_t w = width;
-  float patch[pg * pg];
-  for (int k = -1; k <= grid; ++k) {
-    const float rk = static_cast<float>(k) - c0;
-    float sx = x + (-1.0f - c0) * ct - rk * st;
-    float sy = y + (-1.0f - c0) * st + rk * ct;
-    float* prow = patch + (k + 1) * pg;
-    for (int l = 0; l < pg; ++l, sx += ct, sy += st) {
-      const float cx = sx < 0.0f ? 0.0f : (sx > xmax ? xmax : sx);
-      const float cy = sy < 0.0f ? 0.0f : (sy > ymax ? ymax : sy);
-      const int ix = static_cast<int>(cx);
-      const int iy = static_cast<int>(cy);
-      const float fx = cx - static_cast<float>(ix);
-      const float fy = cy - static_cast<float>(iy);
-      const Pixel* p0 = g + iy * w + ix;
-      const Pixel* p1 = p0 + w;
-      const float a00 = p0[0], a01 = p0[1], a10 = p1[0], a11 = p1[1];
-      const float top = a00 + fx * (a01 - a00);
-      const float bot = a10 + fx * (a11 - a10);
-      prow[l] = top + fy * (bot - top);
+  alignas(32) float desc[d * d * n];
+  descriptorHistogram(g, width, height, x, y, ct, st, desc_off_u_.data(), desc_off_v_.data(),
+                      desc_weight_.data(), desc);
+  // Squared norms in four interleaved partial sums (a fixed order; no serial add chain).
+  const auto sumSquares = [&desc]() {
+    F4 acc = splat4(0.0f);
+    for (int k = 0; k < d * d * n; k += 4) {
+      const F4 v = load4(desc + k);
+      acc += v * v;
     }
-  }
-
-  float hist[(d + 2) * (d + 2) * (n + 2)] = {};
-  const float bins_per_rad = static_cast<float>(n) / kTwoPi;
-  for (int k = 0; k < grid; ++k) {
-    const float* prow = patch + (k + 1) * pg + 1;
-    const int r0 = desc_bin_[static_cast<std::size_t>(k)];
-    const float fr = desc_frac_[static_cast<std::size_t>(k)];
-    const float* wrow = desc_weight_.data() + k * grid;
-    float mags[grid];
-    float obins[grid];
-    for (int l = 0; l < grid; ++l) {  // branch-free, vectorised
-      const float gc = prow[l + 1] - prow[l - 1];
-      const float gr = prow[l + pg] - prow[l - pg];
-      mags[l] = std::sqrt(gc * gc + gr * gr) * wrow[l];
-      const float rel = fastAtan2(gr, gc);
-      obins[l] = (rel < 0.0f ? rel + kTwoPi : rel) * bins_per_rad;
-    }
-    for (int l = 0; l < grid; ++l) {
-      const float mag = mags[l];
-      const float obin = obins[l];
-      int o0 = static_cast<int>(obin);
-      const float fo = obin - static_cast<float>(o0);
-      if (o0 >= n) o0 -= n;
-      const int c0i = desc_bin_[static_cast<std::size_t>(l)];
-      const float fc = desc_frac_[static_cast<std::size_t>(l)];
-      // Trilinear distribution into the padded (d+2) x (d+2) x (n+2) histogram.
-      const float v_r1 = mag * fr;
-      const float v_r0 = mag - v_r1;
-      const float v_rc11 = v_r1 * fc;
-      const float v_rc10 = v_r1 - v_rc11;
-      const float v_rc01 = v_r0 * fc;
-      const float v_rc00 = v_r0 - v_rc01;
-      const float v_rco111 = v_rc11 * fo;
-      const float v_rco110 = v_rc11 - v_rco111;
-      const float v_rco101 = v_rc10 * fo;
-      const float v_rco100 = v_rc10 - v_rco101;
-      const float v_rco011 = v_rc01 * fo;
-      const float v_rco010 = v_rc01 - v_rco011;
-      const float v_rco001 = v_rc00 * fo;
-      const float v_rco000 = v_rc00 - v_rco001;
-      const int idx = ((r0 + 1) * (d + 2) + c0i + 1) * (n + 2) + o0;
-      hist[idx] += v_rco000;
-      hist[idx + 1] += v_rco001;
-      hist[idx + (n + 2)] += v_rco010;
-      hist[idx + (n + 3)] += v_rco011;
-      hist[idx + (d + 2) * (n + 2)] += v_rco100;
-      hist[idx + (d + 2) * (n + 2) + 1] += v_rco101;
-      hist[idx + (d + 3) * (n + 2)] += v_rco110;
-      hist[idx + (d + 3) * (n + 2) + 1] += v_rco111;
-    }
-  }
-  float desc[d * d * n];
-  for (int i = 0; i < d; ++i) {
-    for (int j = 0; j < d; ++j) {
-      const int idx = ((i + 1) * (d + 2) + (j + 1)) * (n + 2);
-      hist[idx] += hist[idx + n];
-      hist[idx + 1] += hist[idx + n + 1];
-      for (int k = 0; k < n; ++k) desc[(i * d + j) * n + k] = hist[idx + k];
-    }
-  }
-  float norm2 = 0.0f;
-  for (float v : desc) norm2 += v * v;
+    float lanes[4];
+    store4(lanes, acc);
+    return (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]);
+  };
+  float norm2 = sumSquares();
   const float thr = std::sqrt(norm2) * params_.descriptor_clamp;
-  norm2 = 0.0f;
-  for (float& v : desc) {
-    if (v > thr) v = thr;
-    norm2 += v * v;
-  }
+  for (float& v : desc) v = v > thr ? thr : v;
+  norm2 = sumSquares();
   const float scale = 512.0f / (std::sqrt(norm2) > 1e-7f ? std::sqrt(norm2) : 1e-7f);
   for (int k = 0; k < d * d * n; ++k) {
     const float q = desc[k] * scale + 0.5f;
@@ -504,6 +596,10 @@ void SiftDetector::detectLayer(int octave, int layer, int width, int height, int
   // Thresholds in level units (intensity x 255 x kPixelScale).
   const float contrast = p.contrast_threshold / static_cast<float>(s) * 255.0f * kPixelScale;
   const float prelim = 0.5f * contrast;
+  // Polarity filter: an unreachable threshold switches maxima (dark blobs) or minima off.
+  constexpr float kOff = 1e30f;
+  const float t_max = p.polarity < 0 ? kOff : prelim;
+  const float t_min = p.polarity > 0 ? -kOff : -prelim;
   const float edge_ratio = (p.edge_threshold + 1.0f) * (p.edge_threshold + 1.0f) / p.edge_threshold;
   const float octave_scale = std::ldexp(1.0f, octave);  // octave pixel -> input pixel
   const int b = p.border_px;
@@ -522,7 +618,7 @@ void SiftDetector::detectLayer(int octave, int layer, int width, int height, int
     d_dn = recycled;
     rowDiff(d_dn, g[2] + (y + 1) * w, g[1] + (y + 1) * w, width);
     // Vectorised pre-filter: above threshold and extreme among the 8 same-layer neighbours.
-    candidateMask(mask + b, d_up + b, d_c + b, d_dn + b, prelim, width - 2 * b);
+    candidateMask(mask + b, d_up + b, d_c + b, d_dn + b, t_max, t_min, width - 2 * b);
     for (int x = b; x < width - b; ++x) {
       if (mask[x] == 0) {
         // Skip runs of non-candidates eight at a time (most of the image).
@@ -713,30 +809,39 @@ Status SiftDetector::detect(const GrayView& image, IVector<Keypoint>& out) noexc
     }
   }
   const float prior = p.upsample ? 2.0f * p.assumed_blur : p.assumed_blur;
-  const float sig_diff = std::sqrt(std::fmax(p.sigma0 * p.sigma0 - prior * prior, 0.01f));
+  const int s = p.intervals;
+  // Optional finer layers in the first octave: its ladder starts at sigma0 * 2^(-extra / s)
+  // (the input's own blur permitting), DoG layers 1 - extra .. s.
+  const int extra = p.first_octave_extra_layers;
+  const float sigma_first = static_cast<float>(static_cast<double>(p.sigma0) *
+                                               std::pow(2.0, -static_cast<double>(extra) / s));
+  const float sig_diff = std::sqrt(std::fmax(sigma_first * sigma_first - prior * prior, 0.01f));
   blur(level(0), level(1), width, height, sig_diff);
-  int base_slot = 1;
+  int base_slot = (1 + extra) & (kLevels - 1);  // G_{-extra} is in slot 1
   const std::int64_t t_base = now();
   timers_.pyramid_ns += t_base - t_begin;
 
   const int min_dim = width < height ? width : height;
   int n_oct = static_cast<int>(std::lround(std::log2(static_cast<double>(min_dim)))) - 2;
   if (p.max_octaves > 0 && n_oct > p.max_octaves) n_oct = p.max_octaves;
-  const int s = p.intervals;
+  constexpr int kSigOffset = 4;  // sig_inc index of level 0 (levels from -2)
   float sig_inc[16];
-  for (int i = 1; i <= s + 2; ++i) sig_inc[i] = incrementalSigma(p, i);
+  for (int i = 1 - extra; i <= s + 2; ++i) sig_inc[i + kSigOffset] = incrementalSigma(p, i);
   const auto slot = [&base_slot](int i) { return (base_slot + i) & (kLevels - 1); };
 
   for (int o = 0; o < n_oct; ++o) {
     if (width < 2 * p.border_px + 3 || height < 2 * p.border_px + 3) break;
     ++stats_.octaves;
+    const int first_layer = o == 0 ? 1 - extra : 1;
     std::int64_t t0 = now();
-    blur(level(slot(0)), level(slot(1)), width, height, sig_inc[1]);
-    blur(level(slot(1)), level(slot(2)), width, height, sig_inc[2]);
+    blur(level(slot(first_layer - 1)), level(slot(first_layer)), width, height,
+         sig_inc[first_layer + kSigOffset]);
+    blur(level(slot(first_layer)), level(slot(first_layer + 1)), width, height,
+         sig_inc[first_layer + 1 + kSigOffset]);
     timers_.pyramid_ns += now() - t0;
-    for (int i = 1; i <= s; ++i) {
+    for (int i = first_layer; i <= s; ++i) {
       t0 = now();
-      blur(level(slot(i + 1)), level(slot(i + 2)), width, height, sig_inc[i + 2]);
+      blur(level(slot(i + 1)), level(slot(i + 2)), width, height, sig_inc[i + 2 + kSigOffset]);
       timers_.pyramid_ns += now() - t0;
       detectLayer(o + first_octave, i, width, height, base_slot, out);
     }

@@ -7,6 +7,7 @@
 #include <memory>
 #include <string>
 
+#include "signloc/detector/detector.hpp"
 #include "signloc/features/sift.hpp"
 #include "signloc/platform/perceptron_file.hpp"
 #include "signloc/platform/sign_spec_file.hpp"
@@ -40,7 +41,8 @@ int runTrain(const TrainArgs& a) {
                train_photos.size(), test_photos.size(), a.photos_dir.c_str());
   sim::SimCamera cam;
   sim::SceneRanges ranges;
-  auto sift = std::make_unique<SiftDetector>();
+  // The detector's SIFT settings: train on the keypoints the detector will classify.
+  auto sift = std::make_unique<SiftDetector>(DetectorConfig{}.sift);
   auto kps = std::make_unique<KeypointVector>();
   sim::SceneSampler train_sampler(cam, ranges, train_photos, a.opt.seed);
   const auto train =

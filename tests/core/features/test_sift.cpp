@@ -344,21 +344,72 @@ TEST(Sift, RejectsBadInputAndParameters) {
   }
 }
 
-TEST(Sift, UpsamplingFindsSmallerScalesAtInputCoordinates) {
-  const double cu = 60.0, cv = 50.0;
+// A small bright blob of std sigma_b at (60, 50) in a 120 x 100 image: the keypoint nearest to
+// its centre under `p` (null if none) and its distance.
+const Keypoint* smallBlobKeypoint(Fixture& f, double sigma_b, double* dist) {
   const TestImage img = test::render(120, 100, [&](double u, double v) {
-    return 40.0 + 180.0 * test::gaussBlob(u, v, cu, cv, 1.6);
+    return 40.0 + 180.0 * test::gaussBlob(u, v, 60.0, 50.0, sigma_b);
   });
+  f.run(img);
+  return nearest(*f.kps, 60.0, 50.0, dist);
+}
+
+TEST(Sift, UpsamplingFindsSmallerScalesAtInputCoordinates) {
   SiftParams p;
   p.upsample = true;
   Fixture f(p);
-  f.run(img);
   double dist = 0.0;
-  const Keypoint* k = nearest(*f.kps, cu, cv, &dist);
+  const Keypoint* k = smallBlobKeypoint(f, 1.6, &dist);
   ASSERT_NE(k, nullptr);
   EXPECT_LT(dist, 0.3);
   EXPECT_EQ(k->octave, -1);
   EXPECT_NEAR(static_cast<double>(k->scale) / 1.6, 1.0, 0.2);
+}
+
+// DoG maxima are dark blobs (more blur raises a dark centre), minima bright ones.
+TEST(Sift, PolarityKeepsOnlyDarkOrBrightBlobs) {
+  const TestImage img = test::render(160, 100, [](double u, double v) {
+    return 128.0 - 90.0 * test::gaussBlob(u, v, 50, 50, 4.0) +
+           90.0 * test::gaussBlob(u, v, 110, 50, 4.0);
+  });
+  const auto foundAt = [](const KeypointVector& kps, double u, double v) {
+    double dist = 0.0;
+    return nearest(kps, u, v, &dist) != nullptr && dist < 1.0;
+  };
+  for (int polarity : {0, 1, -1}) {
+    SiftParams p;
+    p.polarity = polarity;
+    Fixture f(p);
+    f.run(img);
+    EXPECT_EQ(foundAt(*f.kps, 50, 50), polarity >= 0) << "dark blob, polarity " << polarity;
+    EXPECT_EQ(foundAt(*f.kps, 110, 50), polarity <= 0) << "bright blob, polarity " << polarity;
+  }
+}
+
+TEST(Sift, ExtraFirstOctaveLayersFindFinerScalesWithoutUpsampling) {
+  // Default ladder: DoG layers 1..3 of octave 0 are sigma 2.0 .. 3.2 (refined down to ~1.45);
+  // two extra layers add 1.27 and 1.6.
+  const double sigma_b = 1.4;
+  SiftParams p;
+  p.first_octave_extra_layers = 2;
+  Fixture fine(p);
+  double dist = 0.0;
+  const Keypoint* k = smallBlobKeypoint(fine, sigma_b, &dist);
+  ASSERT_NE(k, nullptr);
+  EXPECT_LT(dist, 0.3);
+  EXPECT_EQ(k->octave, 0);
+  EXPECT_LE(k->layer, 0);
+  EXPECT_NEAR(static_cast<double>(k->scale) / sigma_b, 1.0, 0.2);
+  Fixture coarse;
+  const Keypoint* c = smallBlobKeypoint(coarse, sigma_b, &dist);
+  if (c != nullptr) {
+    EXPECT_GE(c->scale, 1.43f);
+  }
+  p.first_octave_extra_layers = 3;
+  EXPECT_EQ(SiftDetector::checkParams(p).code(), StatusCode::kInvalidArgument);
+  p.first_octave_extra_layers = 0;
+  p.polarity = 2;
+  EXPECT_EQ(SiftDetector::checkParams(p).code(), StatusCode::kInvalidArgument);
 }
 
 }  // namespace

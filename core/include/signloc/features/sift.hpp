@@ -58,6 +58,14 @@ struct SiftParams {
   int max_refine_iterations = 5;
   /// Keypoints closer than this many octave pixels to the border are not searched.
   int border_px = 5;
+  /// Extra DoG layers below layer 1 in the first octave: its scale ladder starts at
+  /// sigma0 * 2^(-n / intervals) instead of sigma0, so keypoints down to that scale are found
+  /// without upsampling (and without its memory). Costs one blur and one DoG layer each. [0, 2]
+  int first_octave_extra_layers = 0;
+  /// Which extrema become keypoints: 0 = both; +1 = DoG maxima only (dark blobs on a lighter
+  /// surround, e.g. the sign's black E); -1 = minima only (bright blobs). Filtered before
+  /// refinement, so the others cost nothing beyond the vectorised pre-filter.
+  int polarity = 0;
   /// Orientation histogram: Gaussian window sigma = this x keypoint sigma; radius 3 x that.
   float orientation_sigma_factor = 1.5f;
   /// Histogram peaks at least this fraction of the highest become keypoints of their own.
@@ -84,7 +92,8 @@ struct Keypoint {
   /// |D| at the refined extremum, [0, 1] intensity scale. Larger = stronger (overflow keeps
   /// the largest).
   float response = 0.0f;
-  /// Octave (0 = input resolution, -1 = the 2x upsampled image) and integer DoG layer [1, s].
+  /// Octave (0 = input resolution, -1 = the 2x upsampled image) and integer DoG layer [1, s]
+  /// (down to 1 - first_octave_extra_layers in the first octave).
   std::int16_t octave = 0;
   std::int16_t layer = 0;
   /// Descriptor: 4x4 cells (row-major, rows along the keypoint's +v axis after rotation) x 8
@@ -182,10 +191,10 @@ class SiftDetector {
   PerfCounter* perf_orientation_ = nullptr;
   PerfCounter* perf_descriptor_ = nullptr;
   bool heap_built_ = false;  ///< overflow min-heap over `out` (by response) is valid
-  std::array<std::int8_t, kDescGrid> desc_bin_{};           ///< histogram cell of grid row/column k
-  std::array<float, kDescGrid> desc_frac_{};                ///< trilinear fraction toward cell + 1
-  std::array<float, kDescGrid> desc_pos_{};                 ///< position in cells from the centre
-  std::array<float, kDescGrid * kDescGrid> desc_weight_{};  ///< Gaussian weight, sigma d/2
+  static constexpr int kDescPatch = (kDescGrid + 2) * (kDescGrid + 2);  ///< grid + 1-sample border
+  std::array<float, kDescPatch> desc_off_u_{};   ///< patch sample offset from the centre, samples
+  std::array<float, kDescPatch> desc_off_v_{};   ///< (along the keypoint's +u and +v axes)
+  std::array<float, kDescPatch> desc_weight_{};  ///< Gaussian weight, sigma d/2; 0 on the border
 
   // Large buffers last and NOT value-initialised (pages stay untouched until used).
   std::array<std::uint32_t, limits::kMaxKeypoints> heap_;
