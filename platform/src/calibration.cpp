@@ -245,13 +245,17 @@ CalibrationResult loadCalibration(const std::string& path, CalibrationFormat for
                                                          : parseRosCameraInfo(text, path);
 }
 
+CalibrationResult parseCalibration(const std::string& text, const std::string& source) {
+  const bool opencv =
+      text.rfind("%YAML:", 0) == 0 || text.find("!!opencv-matrix") != std::string::npos;
+  return opencv ? parseOpenCvCalibration(text, source) : parseRosCameraInfo(text, source);
+}
+
 CalibrationResult loadCalibration(const std::string& path) {
   CalibrationResult r;
   std::string text;
   if (!readFile(path, text, r.error)) return r;
-  const bool opencv =
-      text.rfind("%YAML:", 0) == 0 || text.find("!!opencv-matrix") != std::string::npos;
-  return opencv ? parseOpenCvCalibration(text, path) : parseRosCameraInfo(text, path);
+  return parseCalibration(text, path);
 }
 
 }  // namespace signloc::platform

@@ -43,6 +43,10 @@ CalibrationResult parseRosCameraInfo(const std::string& text, const std::string&
 /// Parses OpenCV FileStorage YAML text (with or without the "%YAML:1.0" line).
 CalibrationResult parseOpenCvCalibration(const std::string& text, const std::string& source);
 
+/// Parses text in either format, picked as loadCalibration(path) does (OpenCV when it starts
+/// with "%YAML:" or contains "!!opencv-matrix", ROS camera_info otherwise).
+CalibrationResult parseCalibration(const std::string& text, const std::string& source);
+
 /// Reads and parses a file in the given format.
 CalibrationResult loadCalibration(const std::string& path, CalibrationFormat format);
 /// Reads a file and picks the format: OpenCV when it starts with "%YAML:" or contains

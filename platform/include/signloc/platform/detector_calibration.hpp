@@ -1,14 +1,14 @@
-// Camera calibration for the detector (`signloc detect --calib`): ROS camera_info YAML
-// (image_width, image_height, camera_matrix.data, distortion_model plumb_bob,
-// distortion_coefficients.data) or OpenCV FileStorage YAML (camera_matrix and
-// distortion_coefficients as !!opencv-matrix, image_width, image_height). Every malformed field
-// gives an error naming the file and the field. (Kept small and local to the detector; the
-// geometry module's calibration reader can replace it.)
+// Camera calibration for the detector (`signloc detect --calib`, `signloc localize --calib`):
+// the ONE calibration reader, platform/calibration.hpp (ROS camera_info YAML or OpenCV
+// FileStorage YAML, every malformed field named), converted to the detector's DetectorCamera.
+// (DetectorCamera itself is still a separate struct in core/detector/pose.hpp; folding it into
+// geometry's CameraModel changes Detector::configure and its callers, left for a later step.)
 #pragma once
 
 #include <string>
 
 #include "signloc/detector/pose.hpp"
+#include "signloc/geometry/camera_model.hpp"
 
 namespace signloc::platform {
 
@@ -18,7 +18,12 @@ struct DetectorCalibrationResult {
   std::string error;
 };
 
+/// The detector's copy of a validated camera model (same intrinsics and plumb_bob terms).
+DetectorCamera detectorCameraFrom(const CameraModel& model);
+
+/// loadCalibration(path) (format picked from the content), as a DetectorCamera.
 DetectorCalibrationResult readDetectorCalibration(const std::string& path);
+/// parseCalibration(text, name), as a DetectorCamera; `name` names the source in errors.
 DetectorCalibrationResult parseDetectorCalibration(const std::string& text,
                                                    const std::string& name);
 
