@@ -165,7 +165,11 @@ namespace detail {
 /// Storage base: constructed before IVector, so IVector can point at it.
 template <typename T, std::size_t N>
 struct FixedStorage {
-  std::array<T, N> storage_{};
+  // User-provided and default-initialising: a large FixedVector (e.g. 4096 keypoints, 622 KB)
+  // does not zero, and so does not make resident, storage it never uses. Elements past size()
+  // are never read (IVector writes before it reads); class types are still default-constructed.
+  FixedStorage() noexcept {}  // NOLINT(modernize-use-equals-default): must not zero storage_
+  std::array<T, N> storage_;
 };
 }  // namespace detail
 

@@ -42,6 +42,11 @@ class PerfCounter {
  public:
   static constexpr std::size_t kWindow = limits::kPerfSamplesPerCounter;
 
+  // User-provided so that a value-initialised registry does not zero every ring (520 KB of
+  // pages touched at start-up for nothing): only the first min(count, kWindow) entries of the
+  // ring are ever read, and each is written before it is.
+  PerfCounter() noexcept {}  // NOLINT(modernize-use-equals-default): must not zero ring_
+
   const char* name() const noexcept { return name_; }
   PerfKind kind() const noexcept { return kind_; }
   std::uint64_t count() const noexcept { return count_; }
@@ -73,7 +78,7 @@ class PerfCounter {
   std::int64_t max_ns_ = 0;
   double sum_ns_ = 0.0;
   std::size_t ring_next_ = 0;
-  std::array<std::int64_t, kWindow> ring_{};
+  std::array<std::int64_t, kWindow> ring_;  // not zeroed: see the constructor
 };
 
 class PerfRegistry {
@@ -103,7 +108,7 @@ class PerfRegistry {
   std::size_t size_ = 0;
   std::uint64_t overflow_count_ = 0;
   std::array<PerfCounter, limits::kMaxPerfCounters> counters_{};
-  mutable std::array<std::int64_t, PerfCounter::kWindow> scratch_{};
+  mutable std::array<std::int64_t, PerfCounter::kWindow> scratch_;  // sort scratch, not zeroed
 };
 
 /// Times a scope on a kElapsed counter (null-safe).
