@@ -4,21 +4,7 @@ set(SCENARIO ${SOURCE_DIR}/tests/data/sim/short.yaml)
 file(REMOVE_RECURSE ${WORK_DIR})
 file(MAKE_DIRECTORY ${WORK_DIR})
 
-function(run expect_code)
-  execute_process(COMMAND ${EMULATOR} ${SIGNLOC} ${ARGN}
-                  RESULT_VARIABLE code OUTPUT_VARIABLE out ERROR_VARIABLE err)
-  set(out "${out}" PARENT_SCOPE)
-  set(err "${err}" PARENT_SCOPE)
-  if(NOT code STREQUAL "${expect_code}")
-    message(FATAL_ERROR "signloc ${ARGN}: exit ${code}, expected ${expect_code}\n${out}\n${err}")
-  endif()
-endfunction()
-
-function(expect_match text regex what)
-  if(NOT text MATCHES "${regex}")
-    message(FATAL_ERROR "${what}: expected /${regex}/ in:\n${text}")
-  endif()
-endfunction()
+include(${SOURCE_DIR}/tests/support/tool_test.cmake)
 
 # ---- a run writes every file ------------------------------------------------------------------
 run(0 simulate ${SCENARIO} --seed 4 -o ${WORK_DIR}/a)
