@@ -1,4 +1,5 @@
 #include "signloc/platform/image_io.hpp"
+#include "temp_path.hpp"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -17,7 +18,7 @@ namespace signloc::platform {
 namespace {
 
 std::string tempPath(const std::string& name) {
-  return ::testing::TempDir() + "signloc_image_io_" + std::to_string(::getpid()) + "_" + name;
+  return signloc::test::tempPath("image_io", name);
 }
 
 std::string writeBytes(const std::string& name, const std::vector<std::uint8_t>& bytes) {

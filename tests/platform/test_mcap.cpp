@@ -13,12 +13,13 @@
 #include "signloc/platform/mcap_reader.hpp"
 #include "signloc/platform/mcap_writer.hpp"
 #include "signloc/platform/recording.hpp"
+#include "temp_path.hpp"
 
 namespace signloc::platform {
 namespace {
 
 std::string tempPath(const std::string& name) {
-  return ::testing::TempDir() + "signloc_mcap_" + std::to_string(::getpid()) + "_" + name;
+  return signloc::test::tempPath("mcap", name);
 }
 
 std::vector<std::uint8_t> readFile(const std::string& path) {

@@ -10,12 +10,13 @@
 #include <vector>
 
 #include "signloc/platform/recording.hpp"
+#include "temp_path.hpp"
 
 namespace signloc::platform {
 namespace {
 
-std::string tempPath(const char* name) {
-  return std::string(::testing::TempDir()) + name + std::to_string(::getpid()) + ".mcap";
+std::string tempPath(const std::string& name) {
+  return signloc::test::tempPath("recorder", name + ".mcap");
 }
 
 TEST(Recorder, DisabledRecordsNothing) {

@@ -7,12 +7,13 @@
 #include <string>
 
 #include "signloc/platform/run_files.hpp"
+#include "temp_path.hpp"
 
 namespace signloc::platform {
 namespace {
 
 std::string tempPath(const std::string& name) {
-  return ::testing::TempDir() + "signloc_runfiles_" + std::to_string(::getpid()) + "_" + name;
+  return signloc::test::tempPath("runfiles", name);
 }
 
 void writeText(const std::string& path, const std::string& text) {
