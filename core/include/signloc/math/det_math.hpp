@@ -46,20 +46,15 @@ inline double pow2(int k) noexcept {
 inline int roundToInt(double x) noexcept {
   return static_cast<int>(x < 0.0 ? x - 0.5 : x + 0.5);
 }
-}  // namespace detail
-
-/// e^x. Cody-Waite reduction x = k ln2 + r, |r| <= ln2/2, degree-13 Taylor polynomial.
-inline double detExp(double x) noexcept {
-  if (!(x == x)) return x;  // NaN
-  if (x > 709.78) return std::numeric_limits<double>::infinity();
-  if (x < -745.2) return 0.0;
+/// Cody-Waite reduction x = k ln2 + r, |r| <= ln2/2; returns e^r by a degree-13 Taylor
+/// polynomial (coefficients 1/n!, Horner) and k in *k, so e^x = result * 2^k. |x| <= 745.2.
+inline double expReduced(double x, int* k) noexcept {
   constexpr double kInvLn2 = 1.44269504088896338700e+00;
   constexpr double kLn2Hi = 6.93147180369123816490e-01;  // low 32 bits zero: k * hi is exact
   constexpr double kLn2Lo = 1.90821492927058770002e-10;
-  const int k = detail::roundToInt(x * kInvLn2);
-  const double kd = static_cast<double>(k);
+  *k = roundToInt(x * kInvLn2);
+  const double kd = static_cast<double>(*k);
   const double r = (x - kd * kLn2Hi) - kd * kLn2Lo;
-  // Horner: 1 + r(1 + r/2(1 + r/3(...))) would need divisions; use coefficients 1/n!.
   double p = 1.0 / 6227020800.0;  // 1/13!
   p = p * r + 1.0 / 479001600.0;  // 1/12!
   p = p * r + 1.0 / 39916800.0;
@@ -74,6 +69,17 @@ inline double detExp(double x) noexcept {
   p = p * r + 0.5;
   p = p * r + 1.0;
   p = p * r + 1.0;
+  return p;
+}
+}  // namespace detail
+
+/// e^x. Cody-Waite reduction x = k ln2 + r, |r| <= ln2/2, degree-13 Taylor polynomial.
+inline double detExp(double x) noexcept {
+  if (!(x == x)) return x;  // NaN
+  if (x > 709.78) return std::numeric_limits<double>::infinity();
+  if (x < -745.2) return 0.0;
+  int k;
+  const double p = detail::expReduced(x, &k);
   if (k < -1021) {
     // Result is subnormal (or close): scale in two exact steps.
     return (p * detail::pow2(k + 600)) * detail::pow2(-600);
@@ -88,26 +94,8 @@ inline double detExp(double x) noexcept {
 inline double detExpNonPositive(double x) noexcept {
   const bool tiny = !(x >= -745.2);
   const double xc = tiny ? -745.0 : x;
-  constexpr double kInvLn2 = 1.44269504088896338700e+00;
-  constexpr double kLn2Hi = 6.93147180369123816490e-01;
-  constexpr double kLn2Lo = 1.90821492927058770002e-10;
-  const int k = detail::roundToInt(xc * kInvLn2);
-  const double kd = static_cast<double>(k);
-  const double r = (xc - kd * kLn2Hi) - kd * kLn2Lo;
-  double p = 1.0 / 6227020800.0;
-  p = p * r + 1.0 / 479001600.0;
-  p = p * r + 1.0 / 39916800.0;
-  p = p * r + 1.0 / 3628800.0;
-  p = p * r + 1.0 / 362880.0;
-  p = p * r + 1.0 / 40320.0;
-  p = p * r + 1.0 / 5040.0;
-  p = p * r + 1.0 / 720.0;
-  p = p * r + 1.0 / 120.0;
-  p = p * r + 1.0 / 24.0;
-  p = p * r + 1.0 / 6.0;
-  p = p * r + 0.5;
-  p = p * r + 1.0;
-  p = p * r + 1.0;
+  int k;
+  const double p = detail::expReduced(xc, &k);
   // 2^k in two normal factors (k >= -1075): the first product is exact, the second rounds once.
   const int k1 = k / 2;
   const int k2 = k - k1;
