@@ -4,13 +4,7 @@
 file(REMOVE_RECURSE ${WORK_DIR})
 file(MAKE_DIRECTORY ${WORK_DIR})
 
-function(run_tool out_rc out_stdout out_stderr)
-  execute_process(COMMAND ${EMULATOR} ${SIGNLOC} ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE so
-                  ERROR_VARIABLE se)
-  set(${out_rc} ${rc} PARENT_SCOPE)
-  set(${out_stdout} "${so}" PARENT_SCOPE)
-  set(${out_stderr} "${se}" PARENT_SCOPE)
-endfunction()
+include(${SOURCE_DIR}/tests/support/tool_test.cmake)
 
 set(CALIB ${WORK_DIR}/calib.yaml)
 file(WRITE ${CALIB} "image_width: 640\nimage_height: 480\ncamera_matrix: {rows: 3, cols: 3, data: [500, 0, 319.5, 0, 500, 239.5, 0, 0, 1]}\ndistortion_model: plumb_bob\ndistortion_coefficients: {rows: 1, cols: 5, data: [0, 0, 0, 0, 0]}\n")
@@ -65,15 +59,7 @@ endforeach()
 message(STATUS "ok: detect -> ${so}")
 
 function(expect_bad_input fragment name)
-  run_tool(rc so se detect ${ARGN})
-  if(NOT rc EQUAL 3)
-    message(FATAL_ERROR "${name}: exit code ${rc}, expected 3\n${so}\n${se}")
-  endif()
-  string(FIND "${se}" "${fragment}" at)
-  if(at EQUAL -1)
-    message(FATAL_ERROR "${name}: message lacks '${fragment}': ${se}")
-  endif()
-  message(STATUS "ok: ${name} -> ${se}")
+  expect_rejected("${name}" "${fragment}" detect ${ARGN})
 endfunction()
 
 expect_bad_input("--calib" "no calibration" ${WORK_DIR}/sign.png)

@@ -5,28 +5,11 @@ file(REMOVE_RECURSE ${WORK_DIR})
 file(MAKE_DIRECTORY ${WORK_DIR})
 set(DATA ${SOURCE_DIR}/tests/data/features)
 
-function(run_tool out_rc out_stdout out_stderr)
-  execute_process(COMMAND ${EMULATOR} ${SIGNLOC} ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE so
-                  ERROR_VARIABLE se)
-  set(${out_rc} ${rc} PARENT_SCOPE)
-  set(${out_stdout} "${so}" PARENT_SCOPE)
-  set(${out_stderr} "${se}" PARENT_SCOPE)
-endfunction()
+include(${SOURCE_DIR}/tests/support/tool_test.cmake)
 
+# The message must name the file and the problem.
 function(expect_bad_input file fragment)
-  run_tool(rc so se features ${file})
-  if(NOT rc EQUAL 3)
-    message(FATAL_ERROR "features ${file}: exit code ${rc}, expected 3\n${so}\n${se}")
-  endif()
-  string(FIND "${se}" "${file}" at)
-  if(at EQUAL -1)
-    message(FATAL_ERROR "features ${file}: message does not name the file: ${se}")
-  endif()
-  string(FIND "${se}" "${fragment}" at)
-  if(at EQUAL -1)
-    message(FATAL_ERROR "features ${file}: message lacks '${fragment}': ${se}")
-  endif()
-  message(STATUS "ok: ${file} -> ${se}")
+  expect_rejected("features ${file}" "${file};${fragment}" features ${file})
 endfunction()
 
 # Good input: PNG (colour) and the same scene as PGM (gray, BT.601) give the same keypoints.

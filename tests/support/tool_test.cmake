@@ -19,3 +19,30 @@ function(expect_match text regex what)
     message(FATAL_ERROR "${what}: expected /${regex}/ in:\n${text}")
   endif()
 endfunction()
+
+# run_tool(<rc var> <stdout var> <stderr var> <signloc arguments>...): runs
+# `${EMULATOR} ${SIGNLOC} args` and returns its exit code and output without judging them.
+function(run_tool out_rc out_stdout out_stderr)
+  execute_process(COMMAND ${EMULATOR} ${SIGNLOC} ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE so
+                  ERROR_VARIABLE se)
+  set(${out_rc} ${rc} PARENT_SCOPE)
+  set(${out_stdout} "${so}" PARENT_SCOPE)
+  set(${out_stderr} "${se}" PARENT_SCOPE)
+endfunction()
+
+# expect_rejected(<what> <fragments> <signloc arguments>...): the command must exit with 3
+# (kExitBadInput) and its stderr must contain every string of the ;-list <fragments> (the input's
+# name, the problem); <what> names the case in the failure message.
+function(expect_rejected what fragments)
+  run_tool(rc so se ${ARGN})
+  if(NOT rc EQUAL 3)
+    message(FATAL_ERROR "${what}: exit code ${rc}, expected 3\n${so}\n${se}")
+  endif()
+  foreach(fragment IN LISTS fragments)
+    string(FIND "${se}" "${fragment}" at)
+    if(at EQUAL -1)
+      message(FATAL_ERROR "${what}: message lacks '${fragment}': ${se}")
+    endif()
+  endforeach()
+  message(STATUS "ok: ${what} -> ${se}")
+endfunction()
