@@ -65,52 +65,28 @@ int makeKernel(float sigma, float radius_sigmas, float* k) noexcept {
 }
 
 // On x86-64 the row kernels also get an AVX2 build chosen at load time (ifunc): twice the
-// lanes of the SSE2 baseline. Same operations per element, so the same results.
+// lanes of the SSE2 baseline; the kernels over whole image rows (blur, DoG, extremum
+// pre-filter) also an AVX-512 build (x86-64-v4), which does not pay off on the short window rows
+// of the orientation histogram. Same operations per element, so the same results.
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__ELF__)
 #define SIGNLOC_ROW_KERNEL __attribute__((target_clones("avx2", "default")))
+#define SIGNLOC_IMAGE_KERNEL __attribute__((target_clones("arch=x86-64-v4", "avx2", "default")))
 #else
 #define SIGNLOC_ROW_KERNEL
+#define SIGNLOC_IMAGE_KERNEL
 #endif
 
-SIGNLOC_ROW_KERNEL void rowScale(float* __restrict out, const float* __restrict in, float k,
-                                 int n) noexcept {
-  for (int x = 0; x < n; ++x) out[x] = k * in[x];
-}
-
-SIGNLOC_ROW_KERNEL void rowLoad(float* __restrict out, const std::uint16_t* __restrict in, float k,
-                                int n) noexcept {
-  for (int x = 0; x < n; ++x) out[x] = k * static_cast<float>(in[x]);
-}
-
-/// Rounds non-negative values to 8.8 fixed point (round half up; inputs never exceed 65280).
-SIGNLOC_ROW_KERNEL void rowStore(std::uint16_t* __restrict out, const float* __restrict in,
-                                 int n) noexcept {
-  for (int x = 0; x < n; ++x) out[x] = static_cast<std::uint16_t>(static_cast<int>(in[x] + 0.5f));
-}
-
-SIGNLOC_ROW_KERNEL void rowAddPair(float* __restrict acc, const std::uint16_t* __restrict a,
-                                   const std::uint16_t* __restrict b, float k, int n) noexcept {
-  for (int x = 0; x < n; ++x) acc[x] += k * (static_cast<float>(a[x]) + static_cast<float>(b[x]));
-}
-
-SIGNLOC_ROW_KERNEL void rowAddShifted(float* __restrict out, const float* __restrict acc, int t,
-                                      float k, int n) noexcept {
-  const float* __restrict lo = acc - t;
-  const float* __restrict hi = acc + t;
-  for (int x = 0; x < n; ++x) out[x] += k * (lo[x] + hi[x]);
-}
-
-SIGNLOC_ROW_KERNEL void rowDiff(float* __restrict out, const std::uint16_t* __restrict a,
-                                const std::uint16_t* __restrict b, int n) noexcept {
+SIGNLOC_IMAGE_KERNEL void rowDiff(float* __restrict out, const std::uint16_t* __restrict a,
+                                  const std::uint16_t* __restrict b, int n) noexcept {
   for (int x = 0; x < n; ++x) out[x] = static_cast<float>(a[x]) - static_cast<float>(b[x]);
 }
 
 /// m[x] = 1 where c[x] > t_max (< t_min) and >= (<=) its 8 neighbours in up/c/dn rows. The
 /// pointers address x = 0 of the range; x-1 and x+1 must be readable. Branch-free so that it
 /// vectorises.
-SIGNLOC_ROW_KERNEL void candidateMask(std::uint8_t* __restrict m, const float* __restrict up,
-                                      const float* __restrict c, const float* __restrict dn,
-                                      float t_max, float t_min, int n) noexcept {
+SIGNLOC_IMAGE_KERNEL void candidateMask(std::uint8_t* __restrict m, const float* __restrict up,
+                                        const float* __restrict c, const float* __restrict dn,
+                                        float t_max, float t_min, int n) noexcept {
   for (int x = 0; x < n; ++x) {
     const float v = c[x];
     float mx = up[x - 1] > up[x] ? up[x - 1] : up[x];
@@ -133,6 +109,99 @@ SIGNLOC_ROW_KERNEL void candidateMask(std::uint8_t* __restrict m, const float* _
   }
 }
 
+// Blur kernels with the radius as a template parameter: the taps are unrolled inside the loop
+// over x, so each output is summed in a register (one load per tap and no store per tap) and the
+// loop over x vectorises. The operations and their order per element are those of the generic
+// loops below (k0 * centre, then += k_t * (pair) for t = 1 .. r; the pair of uint16 samples is
+// added as integers, which is exact and equals the float sum), so every radius and every vector
+// width gives the same values.
+template <int R>
+inline __attribute__((always_inline)) void columnsFixed(float* __restrict acc,
+                                                        const std::uint16_t* const* up,
+                                                        const std::uint16_t* const* dn,
+                                                        const float* k, int n) noexcept {
+  const std::uint16_t* __restrict u[R + 1];
+  const std::uint16_t* __restrict d[R + 1];
+  float kk[R + 1];
+  for (int t = 0; t <= R; ++t) {
+    u[t] = up[t];
+    d[t] = dn[t];
+    kk[t] = k[t];
+  }
+  for (int x = 0; x < n; ++x) {
+    float s = kk[0] * static_cast<float>(u[0][x]);
+    for (int t = 1; t <= R; ++t)
+      s += kk[t] * static_cast<float>(static_cast<int>(u[t][x]) + static_cast<int>(d[t][x]));
+    acc[x] = s;
+  }
+}
+
+template <int R>
+inline __attribute__((always_inline)) void rowFixed(std::uint16_t* __restrict out,
+                                                    const float* __restrict acc, const float* k,
+                                                    int n) noexcept {
+  float kk[R + 1];
+  for (int t = 0; t <= R; ++t) kk[t] = k[t];
+  for (int x = 0; x < n; ++x) {
+    float s = kk[0] * acc[x];
+    for (int t = 1; t <= R; ++t) s += kk[t] * (acc[x - t] + acc[x + t]);
+    out[x] = static_cast<std::uint16_t>(static_cast<int>(s + 0.5f));
+  }
+}
+
+// Radii with an unrolled kernel (defaults: 4 .. 10); larger ones take the generic loops.
+#define SIGNLOC_FIXED_RADII(X) X(1) X(2) X(3) X(4) X(5) X(6) X(7) X(8) X(9) X(10) X(11) X(12)
+
+/// Vertical pass: acc[x] = k0 * up[0][x] + sum_t k_t * (up[t][x] + dn[t][x]).
+SIGNLOC_IMAGE_KERNEL void blurColumns(float* __restrict acc, const std::uint16_t* const* up,
+                                      const std::uint16_t* const* dn, const float* k, int r,
+                                      int n) noexcept {
+  switch (r) {
+#define SIGNLOC_CASE(R)                 \
+  case R:                               \
+    columnsFixed<R>(acc, up, dn, k, n); \
+    return;
+    SIGNLOC_FIXED_RADII(SIGNLOC_CASE)
+#undef SIGNLOC_CASE
+    default:
+      break;
+  }
+  const std::uint16_t* __restrict c = up[0];
+  for (int x = 0; x < n; ++x) acc[x] = k[0] * static_cast<float>(c[x]);
+  for (int t = 1; t <= r; ++t) {
+    const std::uint16_t* __restrict a = up[t];
+    const std::uint16_t* __restrict b = dn[t];
+    const float kt = k[t];
+    for (int x = 0; x < n; ++x)
+      acc[x] += kt * static_cast<float>(static_cast<int>(a[x]) + static_cast<int>(b[x]));
+  }
+}
+
+/// Horizontal pass over a padded float row (acc[-r] .. acc[n - 1 + r] valid), rounded to 8.8
+/// fixed point (round half up; values never exceed 65280).
+SIGNLOC_IMAGE_KERNEL void blurRow(std::uint16_t* __restrict out, const float* __restrict acc,
+                                  float* __restrict scratch, const float* k, int r,
+                                  int n) noexcept {
+  switch (r) {
+#define SIGNLOC_CASE(R)          \
+  case R:                        \
+    rowFixed<R>(out, acc, k, n); \
+    return;
+    SIGNLOC_FIXED_RADII(SIGNLOC_CASE)
+#undef SIGNLOC_CASE
+    default:
+      break;
+  }
+  // Generic radius: one pass per tap through the float scratch row.
+  float* __restrict s = scratch;
+  for (int x = 0; x < n; ++x) s[x] = k[0] * acc[x];
+  for (int t = 1; t <= r; ++t) {
+    const float kt = k[t];
+    for (int x = 0; x < n; ++x) s[x] += kt * (acc[x - t] + acc[x + t]);
+  }
+  for (int x = 0; x < n; ++x) out[x] = static_cast<std::uint16_t>(static_cast<int>(s[x] + 0.5f));
+}
+
 /// Incremental blur from level i-1 to level i (Lowe; OpenCV's sig[]).
 float incrementalSigma(const SiftParams& p, int i) noexcept {
   const double k = std::pow(2.0, 1.0 / p.intervals);
@@ -140,6 +209,7 @@ float incrementalSigma(const SiftParams& p, int i) noexcept {
   const double total = prev * k;
   return static_cast<float>(std::sqrt(total * total - prev * prev));
 }
+#undef SIGNLOC_FIXED_RADII
 
 /// Orientation votes of one window row: `count` pixels from `row` (x-1 .. x+count and the rows
 /// above / below readable), Gaussian weight ei * wt[m]; linear vote of magnitude x weight into
@@ -231,20 +301,20 @@ void SiftDetector::blur(const Pixel* src, Pixel* dst, int width, int height, flo
   const int r = makeKernel(sigma, params_.kernel_radius_sigmas, k);
   float* acc = row_a_.data() + kMaxKernelRadius;
   const std::ptrdiff_t w = width;
+  const std::uint16_t* up[kMaxKernelRadius + 1];
+  const std::uint16_t* dn[kMaxKernelRadius + 1];
   for (int y = 0; y < height; ++y) {
-    rowLoad(acc, src + y * w, k[0], width);
+    up[0] = dn[0] = src + y * w;
     for (int t = 1; t <= r; ++t) {
-      rowAddPair(acc, src + reflect101(y - t, height) * w, src + reflect101(y + t, height) * w,
-                 k[t], width);
+      up[t] = src + reflect101(y - t, height) * w;
+      dn[t] = src + reflect101(y + t, height) * w;
     }
+    blurColumns(acc, up, dn, k, r, width);
     for (int t = 1; t <= r; ++t) {
       acc[-t] = acc[reflect101(-t, width)];
       acc[width - 1 + t] = acc[reflect101(width - 1 + t, width)];
     }
-    float* out = row_b_.data();
-    rowScale(out, acc, k[0], width);
-    for (int t = 1; t <= r; ++t) rowAddShifted(out, acc, t, k[t], width);
-    rowStore(dst + y * w, out, width);
+    blurRow(dst + y * w, acc, row_b_.data(), k, r, width);
   }
 }
 

@@ -77,6 +77,29 @@ TEST(Sift, BlobOfKnownScaleIsFoundAtItsScale) {
   }
 }
 
+// Two intervals per octave: incremental blurs of sigma up to 4.5 px (kernel radius 14), beyond the
+// unrolled kernels, so the generic blur loops build the scale space. With levels sigma and
+// k sigma (k = 2^(1/s)) the DoG at the centre of a Gaussian blob of sigma_b is proportional to
+// t / ((sigma_b^2 + t) (sigma_b^2 + k^2 t)), t = sigma^2, which peaks at sigma = sigma_b / sqrt(k).
+TEST(Sift, BlobOfKnownScaleIsFoundWithLargeBlurKernels) {
+  for (double sigma_b : {4.0, 7.0, 12.0}) {
+    const double cu = 100.3, cv = 90.6;
+    const TestImage img = test::render(200, 180, [&](double u, double v) {
+      return 40.0 + 180.0 * test::gaussBlob(u, v, cu, cv, sigma_b);
+    });
+    SiftParams p;
+    p.intervals = 2;
+    Fixture f(p);
+    f.run(img);
+    double dist = 0.0;
+    const Keypoint* k = nearest(*f.kps, cu, cv, &dist);
+    ASSERT_NE(k, nullptr) << "sigma " << sigma_b;
+    EXPECT_LT(dist, 0.35 * sigma_b / 2.5) << "sigma " << sigma_b;
+    EXPECT_NEAR(static_cast<double>(k->scale) / sigma_b, std::pow(2.0, -0.25), 0.06)
+        << "sigma " << sigma_b << " found " << k->scale;
+  }
+}
+
 TEST(Sift, DarkBlobIsAMinimum) {
   const TestImage img = test::render(160, 160, [](double u, double v) {
     return 200.0 - 150.0 * test::gaussBlob(u, v, 80, 80, 5.0);
