@@ -479,10 +479,12 @@ constexpr int kGrid = SiftDetector::kDescGrid;
 constexpr int kDescPatchSide = kGrid + 2;  // grid + a one-sample border for central differences
 constexpr int kDescPatchN = kDescPatchSide * kDescPatchSide;
 
-// Four float lanes (GCC/Clang vector extension): SSE2 / NEON registers; lowered to scalar code
-// where the target has no vector unit (armhf's VFP). Lane-wise IEEE operations, so every target
-// computes the same values.
+// Four and eight float lanes (GCC/Clang vector extension): SSE2 / NEON registers (F8: AVX, or
+// two halves); lowered to scalar code where the target has no vector unit (armhf's VFP).
+// Lane-wise IEEE operations, so every target computes the same values. F8 is only used inside
+// functions (never passed by value: that would change the ABI between clones).
 typedef float F4 __attribute__((vector_size(16)));
+typedef float F8 __attribute__((vector_size(32)));
 
 inline F4 load4(const float* p) noexcept {
   F4 v;
@@ -494,15 +496,6 @@ inline void store4(float* p, F4 v) noexcept {
 }
 inline F4 splat4(float x) noexcept {
   return F4{x, x, x, x};
-}
-inline F4 min4(F4 a, F4 b) noexcept {
-  return a < b ? a : b;
-}
-inline F4 max4(F4 a, F4 b) noexcept {
-  return a > b ? a : b;
-}
-inline F4 abs4(F4 a) noexcept {
-  return a < 0.0f ? -a : a;
 }
 
 /// Unnormalised 4 x 4 x 8 descriptor histogram of the patch around (x, y) (steps 1-6 below).
@@ -525,26 +518,33 @@ SIGNLOC_ROW_KERNEL void descriptorHistogram(const std::uint16_t* __restrict g, i
   for (int i = 0; i < np; ++i) {
     const float sx = x + ou[i] * ct - ov[i] * st;
     const float sy = y + ou[i] * st + ov[i] * ct;
-    const float cx = sx < 0.0f ? 0.0f : (sx > xmax ? xmax : sx);
-    const float cy = sy < 0.0f ? 0.0f : (sy > ymax ? ymax : sy);
+    // One select per statement: GCC if-converts (and so vectorises) these in every clone.
+    float cx = sx < 0.0f ? 0.0f : sx;
+    cx = cx > xmax ? xmax : cx;
+    float cy = sy < 0.0f ? 0.0f : sy;
+    cy = cy > ymax ? ymax : cy;
     const std::int32_t ix = static_cast<std::int32_t>(cx);
     const std::int32_t iy = static_cast<std::int32_t>(cy);
     fx[i] = cx - static_cast<float>(ix);
     fy[i] = cy - static_cast<float>(iy);
     base[i] = iy * static_cast<std::int32_t>(width) + ix;
   }
-  // 2. Gather the 2 x 2 neighbourhoods (the only scalar loop), 3. interpolate (vectorised).
-  alignas(32) std::uint16_t q00[np], q01[np], q10[np], q11[np];
+  // 2. Gather the 2 x 2 neighbourhoods (the only scalar loop): each pair of horizontal
+  // neighbours as one 32-bit word (little-endian on every target: low half = left pixel),
+  // 3. interpolate (vectorised).
+  static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "pairs of pixels read as one word");
+  alignas(32) std::uint32_t q0[np], q1[np];
   for (int i = 0; i < np; ++i) {
     const std::uint16_t* p0 = g + base[i];
-    q00[i] = p0[0];
-    q01[i] = p0[1];
-    q10[i] = p0[w];
-    q11[i] = p0[w + 1];
+    std::memcpy(&q0[i], p0, sizeof q0[i]);
+    std::memcpy(&q1[i], p0 + w, sizeof q1[i]);
   }
   alignas(32) float patch[np];
   for (int i = 0; i < np; ++i) {
-    const float a00 = q00[i], a01 = q01[i], a10 = q10[i], a11 = q11[i];
+    const float a00 = static_cast<float>(q0[i] & 0xffffu);
+    const float a01 = static_cast<float>(q0[i] >> 16);
+    const float a10 = static_cast<float>(q1[i] & 0xffffu);
+    const float a11 = static_cast<float>(q1[i] >> 16);
     const float top = a00 + fx[i] * (a01 - a00);
     const float bot = a10 + fx[i] * (a11 - a10);
     patch[i] = top + fy[i] * (bot - top);
@@ -563,52 +563,41 @@ SIGNLOC_ROW_KERNEL void descriptorHistogram(const std::uint16_t* __restrict g, i
     obin[i] = (rel < 0.0f ? rel + kTwoPi : rel) * bins_per_rad;
   }
   // 5. Per-sample orientation vectors: magnitude x circular tent max(0, 1 - distance) over the
-  // 8 bins (two 4-lane halves), 6. spatial tent along columns: cell column j of grid row k gets
-  // samples 3j .. 3j + 5 with weights kTent.
+  // 8 bins (one 8-lane vector: AVX; two 4-lane halves on SSE2 / NEON), 6. spatial tent along
+  // columns: cell column j of grid row k gets samples 3j .. 3j + 5 with weights kTent.
   static_assert(kDescBins == 8 && SiftDetector::kSamplesPerCell == 3, "layout assumed below");
   constexpr float kTent[6] = {1.0f / 6.0f, 0.5f, 5.0f / 6.0f, 5.0f / 6.0f, 0.5f, 1.0f / 6.0f};
-  const F4 bins_lo = {0.0f, 1.0f, 2.0f, 3.0f};
-  const F4 bins_hi = {4.0f, 5.0f, 6.0f, 7.0f};
-  const F4 eight = splat4(8.0f);
-  const F4 one = splat4(1.0f);
-  const F4 zero = splat4(0.0f);
+  const F8 bins = {0.0f, 1.0f, 2.0f, 3.0f, 4.0f, 5.0f, 6.0f, 7.0f};
+  const F8 zero = bins - bins;
   alignas(32) float colh[kGrid * kDescCells * kDescBins];
   for (int k = 0; k < kGrid; ++k) {
-    F4 lo[kGrid];
-    F4 hi[kGrid];
+    F8 v[kGrid];
     const int row = (k + 1) * pg + 1;
     for (int l = 0; l < kGrid; ++l) {
-      const F4 ob = splat4(obin[row + l]);
-      const F4 m = splat4(mag[row + l]);
-      const F4 d_lo = abs4(ob - bins_lo);
-      const F4 d_hi = abs4(ob - bins_hi);
-      lo[l] = m * max4(one - min4(d_lo, eight - d_lo), zero);
-      hi[l] = m * max4(one - min4(d_hi, eight - d_hi), zero);
+      F8 d = obin[row + l] - bins;
+      d = d < 0.0f ? -d : d;
+      const F8 wrapped = 8.0f - d;
+      d = d < wrapped ? d : wrapped;
+      F8 tent = 1.0f - d;
+      tent = tent > 0.0f ? tent : zero;
+      v[l] = mag[row + l] * tent;
     }
     for (int j = 0; j < kDescCells; ++j) {
-      F4 acc_lo = zero;
-      F4 acc_hi = zero;
-      for (int t = 0; t < 6; ++t) {
-        acc_lo += kTent[t] * lo[3 * j + t];
-        acc_hi += kTent[t] * hi[3 * j + t];
-      }
-      float* c = colh + (k * kDescCells + j) * kDescBins;
-      store4(c, acc_lo);
-      store4(c + 4, acc_hi);
+      F8 acc = zero;
+      for (int t = 0; t < 6; ++t) acc += kTent[t] * v[3 * j + t];
+      std::memcpy(colh + (k * kDescCells + j) * kDescBins, &acc, sizeof acc);
     }
   }
   // 7. Spatial tent along rows: cell row i gets grid rows 3i .. 3i + 5.
   for (int i = 0; i < kDescCells; ++i)
     for (int j = 0; j < kDescCells; ++j) {
-      F4 acc_lo = zero;
-      F4 acc_hi = zero;
+      F8 acc = zero;
       for (int t = 0; t < 6; ++t) {
-        const float* c = colh + ((3 * i + t) * kDescCells + j) * kDescBins;
-        acc_lo += kTent[t] * load4(c);
-        acc_hi += kTent[t] * load4(c + 4);
+        F8 c;
+        std::memcpy(&c, colh + ((3 * i + t) * kDescCells + j) * kDescBins, sizeof c);
+        acc += kTent[t] * c;
       }
-      store4(desc + (i * kDescCells + j) * kDescBins, acc_lo);
-      store4(desc + (i * kDescCells + j) * kDescBins + 4, acc_hi);
+      std::memcpy(desc + (i * kDescCells + j) * kDescBins, &acc, sizeof acc);
     }
 }
 
