@@ -211,37 +211,53 @@ float incrementalSigma(const SiftParams& p, int i) noexcept {
 }
 #undef SIGNLOC_FIXED_RADII
 
-/// Orientation votes of one window row: `count` pixels from `row` (x-1 .. x+count and the rows
-/// above / below readable), Gaussian weight ei * wt[m]; linear vote of magnitude x weight into
-/// the two nearest of 36 bins, pixel m into sub-histogram m % 4 (sub = 4 x 36 floats).
-SIGNLOC_ROW_KERNEL void orientationRowVotes(const std::uint16_t* __restrict row, std::ptrdiff_t w,
-                                            int count, float ei, const float* __restrict wt,
-                                            float* __restrict sub) noexcept {
+/// Gradients of `count` consecutive entries of a flattened patch with rows of `pw` entries
+/// (p[-1], p[count] and one row above and below readable): magnitude, the two nearest of the 36
+/// orientation bins and the fraction of the vote that goes to the second. Branch-free; one long
+/// loop over the whole window, so it vectorises well.
+SIGNLOC_IMAGE_KERNEL void orientationGradients(const std::uint16_t* __restrict p, std::ptrdiff_t pw,
+                                               int count, float* __restrict mag,
+                                               float* __restrict frac,
+                                               std::int32_t* __restrict bin0,
+                                               std::int32_t* __restrict bin1) noexcept {
   constexpr int n = SiftDetector::kOrientationBins;
-  const std::uint16_t* __restrict up = row - w;
-  const std::uint16_t* __restrict dn = row + w;
   const float bins_per_rad = static_cast<float>(n) / kTwoPi;
-  float wm[2 * SiftDetector::kMaxKernelRadius + 1];
-  float fb[2 * SiftDetector::kMaxKernelRadius + 1];
-  // Magnitudes and bin positions: branch-free, vectorised.
   for (int m = 0; m < count; ++m) {
-    const float gx = static_cast<float>(row[m + 1]) - static_cast<float>(row[m - 1]);
-    const float gy = static_cast<float>(dn[m]) - static_cast<float>(up[m]);
-    const float mag = std::sqrt(gx * gx + gy * gy);
+    const float gx = static_cast<float>(p[m + 1]) - static_cast<float>(p[m - 1]);
+    const float gy = static_cast<float>(p[m + pw]) - static_cast<float>(p[m - pw]);
+    mag[m] = std::sqrt(gx * gx + gy * gy);
     const float b = fastAtan2(gy, gx) * bins_per_rad;
-    fb[m] = b < 0.0f ? b + static_cast<float>(n) : b;
-    wm[m] = ei * wt[m] * mag;
+    const float fb = b < 0.0f ? b + static_cast<float>(n) : b;
+    std::int32_t b0 = static_cast<std::int32_t>(fb);
+    frac[m] = fb - static_cast<float>(b0);
+    b0 = b0 >= n ? b0 - n : b0;
+    bin0[m] = b0;
+    bin1[m] = b0 + 1 < n ? b0 + 1 : 0;
   }
-  // Linear vote into the two nearest bins (less quantisation noise than nearest-bin).
-  for (int m = 0; m < count; ++m) {
-    int b0 = static_cast<int>(fb[m]);
-    const float frac = fb[m] - static_cast<float>(b0);
-    if (b0 >= n) b0 -= n;
-    const int b1 = b0 + 1 < n ? b0 + 1 : 0;
-    float* hh = sub + (m & 3) * n;
-    hh[b0] += wm[m] - wm[m] * frac;
-    hh[b1] += wm[m] * frac;
+}
+
+/// Orientation votes of one window row of `count` pixels: Gaussian weight ei * wt[m]; linear
+/// vote of magnitude x weight into the two nearest of 36 bins (less quantisation noise than
+/// nearest-bin), pixel m into sub-histogram m % 4 (sub = 4 x 36 floats).
+void orientationRowVotes(const float* __restrict mag, const float* __restrict frac,
+                         const std::int32_t* __restrict bin0, const std::int32_t* __restrict bin1,
+                         int count, float ei, const float* __restrict wt,
+                         float* __restrict sub) noexcept {
+  constexpr int n = SiftDetector::kOrientationBins;
+  const auto vote = [&](int m, float* hh) {
+    const float wm = ei * wt[m] * mag[m];
+    const float w1 = wm * frac[m];
+    hh[bin0[m]] += wm - w1;
+    hh[bin1[m]] += w1;
+  };
+  int m = 0;
+  for (; m + 4 <= count; m += 4) {
+    vote(m, sub);
+    vote(m + 1, sub + n);
+    vote(m + 2, sub + 2 * n);
+    vote(m + 3, sub + 3 * n);
   }
+  for (int k = 0; m < count; ++m, ++k) vote(m, sub + k * n);
 }
 
 }  // namespace
@@ -363,7 +379,7 @@ void SiftDetector::addKeypoint(const Keypoint& kp, IVector<Keypoint>& out) noexc
 }
 
 int SiftDetector::orientations(const Pixel* g, int width, int height, int px, int py,
-                               float sigma_oct, float* angles_rad) const noexcept {
+                               float sigma_oct, float* angles_rad) noexcept {
   constexpr int n = kOrientationBins;
   const float sigma_w = params_.orientation_sigma_factor * sigma_oct;
   // Every pixel of the window (sampling every second pixel of large windows was tried: 30 %
@@ -377,20 +393,42 @@ int SiftDetector::orientations(const Pixel* g, int width, int height, int px, in
   for (int t = -radius; t <= radius; ++t)
     e[t + radius] = std::exp(static_cast<float>(t * t) * inv2s2);
 
+  // The window, clipped to the pixels with both neighbours inside the level.
   const std::ptrdiff_t w = width;
   int j0 = -radius;
   while (px + j0 < 1) j0 += step;
   int j1 = radius;
   while (px + j1 > width - 2) j1 -= step;
-  if (j1 < j0) return 0;
+  int i0 = -radius;
+  while (py + i0 < 1) i0 += step;
+  int i1 = radius;
+  while (py + i1 > height - 2) i1 -= step;
+  if (j1 < j0 || i1 < i0) return 0;
+  // Copy it with a one-pixel border into a contiguous patch, then gradients of the whole square
+  // in one vectorised pass (patch entry (r, c) -> mag / bin entry (r - 1) * pw + c).
+  const int pw = j1 - j0 + 3;
+  const int ph = i1 - i0 + 3;
+  Pixel* patch = ori_patch_.data();
+  for (int r = 0; r < ph; ++r) {
+    // Four pixels per 64-bit move (a memcpy of this run-time size is slow to start up).
+    const Pixel* src = g + (py + i0 - 1 + r) * w + px + j0 - 1;
+    Pixel* dst = patch + r * pw;
+    int c = 0;
+    for (; c + 4 <= pw; c += 4) {
+      std::uint64_t four;
+      std::memcpy(&four, src + c, sizeof four);
+      std::memcpy(dst + c, &four, sizeof four);
+    }
+    for (; c < pw; ++c) dst[c] = src[c];
+  }
+  orientationGradients(patch + pw, pw, (ph - 2) * pw, ori_mag_.data(), ori_frac_.data(),
+                       ori_bin0_.data(), ori_bin1_.data());
   // Four interleaved partial histograms (pixel m votes into sub[m % 4]): neighbouring pixels
   // usually fall into the same bin, and one histogram would chain every vote through a
   // store-to-load dependency. Summed in a fixed order afterwards.
   float sub[4][kOrientationBins] = {};
   const int r2 = radius * radius;
-  for (int i = -radius; i <= radius; i += step) {
-    const int yy = py + i;
-    if (yy <= 0 || yy >= height - 1) continue;
+  for (int i = i0; i <= i1; i += step) {
     // Circular window (VLFeat): the square's corners weigh < e^-4.5 of the centre.
     int half = static_cast<int>(std::sqrt(static_cast<float>(r2 - i * i)));
     while ((half + 1) * (half + 1) <= r2 - i * i) ++half;
@@ -398,7 +436,9 @@ int SiftDetector::orientations(const Pixel* g, int width, int height, int px, in
     const int ja = j0 > -half ? j0 : -half;
     const int jb = j1 < half ? j1 : half;
     if (jb < ja) continue;
-    orientationRowVotes(g + yy * w + px + ja, w, jb - ja + 1, e[i + radius], e + ja + radius,
+    const int at = (i - i0) * pw + (ja - j0 + 1);
+    orientationRowVotes(ori_mag_.data() + at, ori_frac_.data() + at, ori_bin0_.data() + at,
+                        ori_bin1_.data() + at, jb - ja + 1, e[i + radius], e + ja + radius,
                         &sub[0][0]);
   }
   float hist[n + 4];

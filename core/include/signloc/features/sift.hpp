@@ -177,7 +177,7 @@ class SiftDetector {
   void describe(const Pixel* gauss, int width, int height, float x, float y, float sigma_oct,
                 Keypoint& kp) const noexcept;
   int orientations(const Pixel* gauss, int width, int height, int x, int y, float sigma_oct,
-                   float* angles_rad) const noexcept;
+                   float* angles_rad) noexcept;
   std::int64_t now() const noexcept;
   void initDescriptorTables() noexcept;
 
@@ -202,6 +202,14 @@ class SiftDetector {
   std::array<float, kRowScratch> row_b_;
   std::array<std::array<float, limits::kMaxImageWidth>, 3> dog_rows_;  ///< D rows y-1, y, y+1
   std::array<std::uint8_t, limits::kMaxImageWidth> mask_;              ///< extremum candidates
+  /// Orientation window with a one-pixel border, its gradient magnitudes, vote fractions and
+  /// the two nearest bins (only the first (2r + 3)^2 entries are touched for radius r).
+  static constexpr std::size_t kOriPatch = (2 * kMaxKernelRadius + 3) * (2 * kMaxKernelRadius + 3);
+  std::array<Pixel, kOriPatch> ori_patch_;
+  std::array<float, kOriPatch> ori_mag_;
+  std::array<float, kOriPatch> ori_frac_;
+  std::array<std::int32_t, kOriPatch> ori_bin0_;
+  std::array<std::int32_t, kOriPatch> ori_bin1_;
   std::array<std::array<Pixel, limits::kMaxImagePixels>, kLevels> levels_;
 };
 
