@@ -677,36 +677,173 @@ void SiftDetector::describe(const Pixel* g, int width, int height, float x, floa
   }
 }
 
+// The layer being searched, for refine().
+struct SiftDetector::Layer {
+  const Pixel* g[4];  ///< G_{layer-1} .. G_{layer+2}
+  std::ptrdiff_t w;
+  int width, height, octave, layer, border;
+  float contrast, edge_ratio, octave_scale;
+  std::int64_t t_ori = 0;
+  std::int64_t t_desc = 0;
+};
+
+// One 3x3x3 extremum at (x, y) with D = v: refinement, thresholds, orientations, descriptors.
+// Kept out of line so that the scan loop in detectLayer stays in registers.
+__attribute__((noinline)) void SiftDetector::refine(Layer& L, int x, int y, float v,
+                                                    IVector<Keypoint>& out) noexcept {
+  const SiftParams& p = params_;
+  const int s = p.intervals;
+  const int width = L.width;
+  const int height = L.height;
+  const int b = L.border;
+  const int layer = L.layer;
+  const int octave = L.octave;
+  const float contrast = L.contrast;
+  const float edge_ratio = L.edge_ratio;
+  const float octave_scale = L.octave_scale;
+  const Pixel* const* g = L.g;
+  const std::ptrdiff_t w = L.w;
+  // D_{layer-1+l}(x, y) for l = 0, 1, 2.
+  const auto dog = [g, w](int l, int xx, int yy) {
+    const std::ptrdiff_t o = yy * w + xx;
+    return static_cast<float>(g[l + 1][o]) - static_cast<float>(g[l][o]);
+  };
+  // Quadratic refinement: re-centre spatially while the offset exceeds 0.6 px.
+  int xi = x;
+  int yi = y;
+  float off[3] = {0.0f, 0.0f, 0.0f};
+  float grad[3] = {0.0f, 0.0f, 0.0f};
+  float dxx = 0.0f, dyy = 0.0f, dxy = 0.0f, vc = v;
+  bool solved = false;
+  for (int iter = 0; iter < p.max_refine_iterations; ++iter) {
+    vc = dog(1, xi, yi);
+    grad[0] = 0.5f * (dog(1, xi + 1, yi) - dog(1, xi - 1, yi));
+    grad[1] = 0.5f * (dog(1, xi, yi + 1) - dog(1, xi, yi - 1));
+    grad[2] = 0.5f * (dog(2, xi, yi) - dog(0, xi, yi));
+    dxx = dog(1, xi + 1, yi) + dog(1, xi - 1, yi) - 2.0f * vc;
+    dyy = dog(1, xi, yi + 1) + dog(1, xi, yi - 1) - 2.0f * vc;
+    const float dss = dog(2, xi, yi) + dog(0, xi, yi) - 2.0f * vc;
+    dxy = 0.25f * (dog(1, xi + 1, yi + 1) - dog(1, xi - 1, yi + 1) - dog(1, xi + 1, yi - 1) +
+                   dog(1, xi - 1, yi - 1));
+    const float dxs =
+        0.25f * (dog(2, xi + 1, yi) - dog(2, xi - 1, yi) - dog(0, xi + 1, yi) + dog(0, xi - 1, yi));
+    const float dys =
+        0.25f * (dog(2, xi, yi + 1) - dog(2, xi, yi - 1) - dog(0, xi, yi + 1) + dog(0, xi, yi - 1));
+    // Solve H * off = -grad by the adjugate (H symmetric).
+    const float a00 = dyy * dss - dys * dys;
+    const float a01 = dxs * dys - dxy * dss;
+    const float a02 = dxy * dys - dxs * dyy;
+    const float a11 = dxx * dss - dxs * dxs;
+    const float a12 = dxs * dxy - dxx * dys;
+    const float a22 = dxx * dyy - dxy * dxy;
+    const float det = dxx * a00 + dxy * a01 + dxs * a02;
+    if (!(std::fabs(det) > 1e-12f)) {
+      solved = false;
+      break;
+    }
+    const float inv = -1.0f / det;
+    off[0] = inv * (a00 * grad[0] + a01 * grad[1] + a02 * grad[2]);
+    off[1] = inv * (a01 * grad[0] + a11 * grad[1] + a12 * grad[2]);
+    off[2] = inv * (a02 * grad[0] + a12 * grad[1] + a22 * grad[2]);
+    solved = true;
+    const int step_x = (off[0] > 0.6f && xi < width - b - 1) ? 1
+                       : (off[0] < -0.6f && xi > b)          ? -1
+                                                             : 0;
+    const int step_y = (off[1] > 0.6f && yi < height - b - 1) ? 1
+                       : (off[1] < -0.6f && yi > b)           ? -1
+                                                              : 0;
+    if (step_x == 0 && step_y == 0) break;
+    xi += step_x;
+    yi += step_y;
+  }
+  if (!solved ||
+      !(std::fabs(off[0]) < 1.5f && std::fabs(off[1]) < 1.5f && std::fabs(off[2]) < 1.5f)) {
+    ++stats_.rejected_unstable;
+    return;
+  }
+  const float contr = vc + 0.5f * (grad[0] * off[0] + grad[1] * off[1] + grad[2] * off[2]);
+  if (!(std::fabs(contr) >= contrast)) {
+    ++stats_.rejected_contrast;
+    return;
+  }
+  const float tr = dxx + dyy;
+  const float det2 = dxx * dyy - dxy * dxy;
+  if (!(det2 > 0.0f) || !(tr * tr < edge_ratio * det2)) {
+    ++stats_.rejected_edge;
+    return;
+  }
+
+  Keypoint kp;
+  const float xo = static_cast<float>(xi) + off[0];
+  const float yo = static_cast<float>(yi) + off[1];
+  const float sub = static_cast<float>(layer) + off[2];
+  const float sigma_oct = p.sigma0 * std::exp2(sub / static_cast<float>(s));
+  kp.u = xo * octave_scale;
+  kp.v = yo * octave_scale;
+  kp.scale = sigma_oct * octave_scale;
+  kp.response = std::fabs(contr) / (255.0f * kPixelScale);
+  kp.octave = static_cast<std::int16_t>(octave);
+  kp.layer = static_cast<std::int16_t>(layer);
+  // Gaussian level nearest the refined scale: layer-1, layer or layer+1 (all in the ring).
+  int gl = roundToInt(off[2]);
+  if (gl < -1) gl = -1;
+  if (gl > 1) gl = 1;
+  const Pixel* gauss = g[1 + gl];
+  int cx = roundToInt(xo);
+  int cy = roundToInt(yo);
+  if (cx < 1) cx = 1;
+  if (cx > width - 2) cx = width - 2;
+  if (cy < 1) cy = 1;
+  if (cy > height - 2) cy = height - 2;
+  float angles[kOrientationBins];
+  const std::int64_t t0 = now();
+  const int n_ori = orientations(gauss, width, height, cx, cy, sigma_oct, angles);
+  const std::int64_t t1 = now();
+  L.t_ori += t1 - t0;
+  for (int a = 0; a < n_ori; ++a) {
+    kp.orientation_rad = angles[a];
+    if (!wouldKeep(kp.response, out)) {
+      ++stats_.overflow;
+      continue;
+    }
+    describe(gauss, width, height, xo, yo, sigma_oct, kp);
+    addKeypoint(kp, out);
+  }
+  L.t_desc += now() - t1;
+}
+
 void SiftDetector::detectLayer(int octave, int layer, int width, int height, int base_slot,
                                IVector<Keypoint>& out) noexcept {
   const std::int64_t t_start = now();
-  std::int64_t t_ori = 0;
-  std::int64_t t_desc = 0;
   const SiftParams& p = params_;
   const int s = p.intervals;
-  const Pixel* g[4];
-  for (int l = 0; l < 4; ++l) g[l] = level((base_slot + layer - 1 + l) & (kLevels - 1));
+  Layer L;
+  for (int l = 0; l < 4; ++l) L.g[l] = level((base_slot + layer - 1 + l) & (kLevels - 1));
+  const Pixel* const* g = L.g;
   const std::ptrdiff_t w = width;
-  // D_{layer-1+l}(x, y) for l = 0, 1, 2.
-  const auto dog = [&g, w](int l, int x, int y) {
-    const std::ptrdiff_t o = y * w + x;
-    return static_cast<float>(g[l + 1][o]) - static_cast<float>(g[l][o]);
-  };
+  L.w = w;
+  L.width = width;
+  L.height = height;
+  L.octave = octave;
+  L.layer = layer;
+  L.border = p.border_px;
   // Thresholds in level units (intensity x 255 x kPixelScale).
-  const float contrast = p.contrast_threshold / static_cast<float>(s) * 255.0f * kPixelScale;
-  const float prelim = 0.5f * contrast;
+  L.contrast = p.contrast_threshold / static_cast<float>(s) * 255.0f * kPixelScale;
+  const float prelim = 0.5f * L.contrast;
   // Polarity filter: an unreachable threshold switches maxima (dark blobs) or minima off.
   constexpr float kOff = 1e30f;
   const float t_max = p.polarity < 0 ? kOff : prelim;
   const float t_min = p.polarity > 0 ? -kOff : -prelim;
-  const float edge_ratio = (p.edge_threshold + 1.0f) * (p.edge_threshold + 1.0f) / p.edge_threshold;
-  const float octave_scale = std::ldexp(1.0f, octave);  // octave pixel -> input pixel
+  L.edge_ratio = (p.edge_threshold + 1.0f) * (p.edge_threshold + 1.0f) / p.edge_threshold;
+  L.octave_scale = std::ldexp(1.0f, octave);  // octave pixel -> input pixel
   const int b = p.border_px;
 
   float* d_up = dog_rows_[0].data();
   float* d_c = dog_rows_[1].data();
   float* d_dn = dog_rows_[2].data();
   std::uint8_t* mask = mask_.data();
+  // The mask is scanned eight entries at a time: the ones after the searched range stay zero.
+  std::memset(mask + width - b, 0, 8);
   rowDiff(d_c, g[2] + (b - 1) * w, g[1] + (b - 1) * w, width);
   rowDiff(d_dn, g[2] + b * w, g[1] + b * w, width);
   for (int y = b; y < height - b; ++y) {
@@ -718,146 +855,36 @@ void SiftDetector::detectLayer(int octave, int layer, int width, int height, int
     rowDiff(d_dn, g[2] + (y + 1) * w, g[1] + (y + 1) * w, width);
     // Vectorised pre-filter: above threshold and extreme among the 8 same-layer neighbours.
     candidateMask(mask + b, d_up + b, d_c + b, d_dn + b, t_max, t_min, width - 2 * b);
-    for (int x = b; x < width - b; ++x) {
-      if (mask[x] == 0) {
-        // Skip runs of non-candidates eight at a time (most of the image).
-        std::uint64_t word = 0;
-        while (x + 8 < width - b) {
-          std::memcpy(&word, mask + x + 1, sizeof word);
-          if (word != 0) break;
-          x += 8;
-        }
-        continue;
-      }
-      const float v = d_c[x];
-      bool is_ext = true;
-      if (v > 0.0f) {
+    // Candidates in ascending x: eight mask bytes (0 / 1) per word, lowest set bit first.
+    for (int x0 = b; x0 < width - b; x0 += 8) {
+      std::uint64_t word;
+      std::memcpy(&word, mask + x0, sizeof word);
+      while (word != 0) {
+        const int x = x0 + (__builtin_ctzll(word) >> 3);
+        word &= word - 1;
+        // The 18 neighbours in the layers below and above, in integers (DoG values are
+        // differences of 8.8 fixed-point levels, exact in float too: the same decisions).
+        const std::ptrdiff_t o = y * w + x;
+        const int vi = static_cast<int>(g[2][o]) - static_cast<int>(g[1][o]);
+        bool is_ext = true;
         for (int l = 0; l < 3 && is_ext; l += 2)
-          for (int dy = -1; dy <= 1 && is_ext; ++dy)
-            for (int dx = -1; dx <= 1; ++dx)
-              if (dog(l, x + dx, y + dy) > v) {
+          for (int dy = -1; dy <= 1 && is_ext; ++dy) {
+            const std::ptrdiff_t r = o + dy * w;
+            for (int dx = -1; dx <= 1; ++dx) {
+              const int d = static_cast<int>(g[l + 1][r + dx]) - static_cast<int>(g[l][r + dx]);
+              if (vi > 0 ? d > vi : d < vi) {
                 is_ext = false;
                 break;
               }
-      } else {
-        for (int l = 0; l < 3 && is_ext; l += 2)
-          for (int dy = -1; dy <= 1 && is_ext; ++dy)
-            for (int dx = -1; dx <= 1; ++dx)
-              if (dog(l, x + dx, y + dy) < v) {
-                is_ext = false;
-                break;
-              }
+            }
+          }
+        if (is_ext) refine(L, x, y, d_c[x], out);
       }
-      if (!is_ext) continue;
-      ++stats_.extrema;
-
-      // Quadratic refinement: re-centre spatially while the offset exceeds 0.6 px.
-      int xi = x;
-      int yi = y;
-      float off[3] = {0.0f, 0.0f, 0.0f};
-      float grad[3] = {0.0f, 0.0f, 0.0f};
-      float dxx = 0.0f, dyy = 0.0f, dxy = 0.0f, vc = v;
-      bool solved = false;
-      for (int iter = 0; iter < p.max_refine_iterations; ++iter) {
-        vc = dog(1, xi, yi);
-        grad[0] = 0.5f * (dog(1, xi + 1, yi) - dog(1, xi - 1, yi));
-        grad[1] = 0.5f * (dog(1, xi, yi + 1) - dog(1, xi, yi - 1));
-        grad[2] = 0.5f * (dog(2, xi, yi) - dog(0, xi, yi));
-        dxx = dog(1, xi + 1, yi) + dog(1, xi - 1, yi) - 2.0f * vc;
-        dyy = dog(1, xi, yi + 1) + dog(1, xi, yi - 1) - 2.0f * vc;
-        const float dss = dog(2, xi, yi) + dog(0, xi, yi) - 2.0f * vc;
-        dxy = 0.25f * (dog(1, xi + 1, yi + 1) - dog(1, xi - 1, yi + 1) - dog(1, xi + 1, yi - 1) +
-                       dog(1, xi - 1, yi - 1));
-        const float dxs = 0.25f * (dog(2, xi + 1, yi) - dog(2, xi - 1, yi) - dog(0, xi + 1, yi) +
-                                   dog(0, xi - 1, yi));
-        const float dys = 0.25f * (dog(2, xi, yi + 1) - dog(2, xi, yi - 1) - dog(0, xi, yi + 1) +
-                                   dog(0, xi, yi - 1));
-        // Solve H * off = -grad by the adjugate (H symmetric).
-        const float a00 = dyy * dss - dys * dys;
-        const float a01 = dxs * dys - dxy * dss;
-        const float a02 = dxy * dys - dxs * dyy;
-        const float a11 = dxx * dss - dxs * dxs;
-        const float a12 = dxs * dxy - dxx * dys;
-        const float a22 = dxx * dyy - dxy * dxy;
-        const float det = dxx * a00 + dxy * a01 + dxs * a02;
-        if (!(std::fabs(det) > 1e-12f)) {
-          solved = false;
-          break;
-        }
-        const float inv = -1.0f / det;
-        off[0] = inv * (a00 * grad[0] + a01 * grad[1] + a02 * grad[2]);
-        off[1] = inv * (a01 * grad[0] + a11 * grad[1] + a12 * grad[2]);
-        off[2] = inv * (a02 * grad[0] + a12 * grad[1] + a22 * grad[2]);
-        solved = true;
-        const int step_x = (off[0] > 0.6f && xi < width - b - 1) ? 1
-                           : (off[0] < -0.6f && xi > b)          ? -1
-                                                                 : 0;
-        const int step_y = (off[1] > 0.6f && yi < height - b - 1) ? 1
-                           : (off[1] < -0.6f && yi > b)           ? -1
-                                                                  : 0;
-        if (step_x == 0 && step_y == 0) break;
-        xi += step_x;
-        yi += step_y;
-      }
-      if (!solved ||
-          !(std::fabs(off[0]) < 1.5f && std::fabs(off[1]) < 1.5f && std::fabs(off[2]) < 1.5f)) {
-        ++stats_.rejected_unstable;
-        continue;
-      }
-      const float contr = vc + 0.5f * (grad[0] * off[0] + grad[1] * off[1] + grad[2] * off[2]);
-      if (!(std::fabs(contr) >= contrast)) {
-        ++stats_.rejected_contrast;
-        continue;
-      }
-      const float tr = dxx + dyy;
-      const float det2 = dxx * dyy - dxy * dxy;
-      if (!(det2 > 0.0f) || !(tr * tr < edge_ratio * det2)) {
-        ++stats_.rejected_edge;
-        continue;
-      }
-
-      Keypoint kp;
-      const float xo = static_cast<float>(xi) + off[0];
-      const float yo = static_cast<float>(yi) + off[1];
-      const float sub = static_cast<float>(layer) + off[2];
-      const float sigma_oct = p.sigma0 * std::exp2(sub / static_cast<float>(s));
-      kp.u = xo * octave_scale;
-      kp.v = yo * octave_scale;
-      kp.scale = sigma_oct * octave_scale;
-      kp.response = std::fabs(contr) / (255.0f * kPixelScale);
-      kp.octave = static_cast<std::int16_t>(octave);
-      kp.layer = static_cast<std::int16_t>(layer);
-      // Gaussian level nearest the refined scale: layer-1, layer or layer+1 (all in the ring).
-      int gl = roundToInt(off[2]);
-      if (gl < -1) gl = -1;
-      if (gl > 1) gl = 1;
-      const Pixel* gauss = g[1 + gl];
-      int cx = roundToInt(xo);
-      int cy = roundToInt(yo);
-      if (cx < 1) cx = 1;
-      if (cx > width - 2) cx = width - 2;
-      if (cy < 1) cy = 1;
-      if (cy > height - 2) cy = height - 2;
-      float angles[kOrientationBins];
-      const std::int64_t t0 = now();
-      const int n_ori = orientations(gauss, width, height, cx, cy, sigma_oct, angles);
-      const std::int64_t t1 = now();
-      t_ori += t1 - t0;
-      for (int a = 0; a < n_ori; ++a) {
-        kp.orientation_rad = angles[a];
-        if (!wouldKeep(kp.response, out)) {
-          ++stats_.overflow;
-          continue;
-        }
-        describe(gauss, width, height, xo, yo, sigma_oct, kp);
-        addKeypoint(kp, out);
-      }
-      t_desc += now() - t1;
     }
   }
-  timers_.orientation_ns += t_ori;
-  timers_.descriptor_ns += t_desc;
-  timers_.extrema_ns += now() - t_start - t_ori - t_desc;
+  timers_.orientation_ns += L.t_ori;
+  timers_.descriptor_ns += L.t_desc;
+  timers_.extrema_ns += now() - t_start - L.t_ori - L.t_desc;
 }
 
 Status SiftDetector::detect(const GrayView& image, IVector<Keypoint>& out) noexcept {

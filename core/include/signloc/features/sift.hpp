@@ -168,8 +168,10 @@ class SiftDetector {
 
   Pixel* level(int slot) noexcept { return levels_[static_cast<std::size_t>(slot)].data(); }
   void blur(const Pixel* src, Pixel* dst, int width, int height, float sigma) noexcept;
+  struct Layer;
   void detectLayer(int octave, int layer, int width, int height, int base_slot,
                    IVector<Keypoint>& out) noexcept;
+  void refine(Layer& layer, int x, int y, float v, IVector<Keypoint>& out) noexcept;
   void addKeypoint(const Keypoint& kp, IVector<Keypoint>& out) noexcept;
   bool wouldKeep(float response, const IVector<Keypoint>& out) const noexcept;
   static std::size_t budget(const IVector<Keypoint>& out) noexcept;
@@ -201,7 +203,7 @@ class SiftDetector {
   std::array<float, kRowScratch> row_a_;
   std::array<float, kRowScratch> row_b_;
   std::array<std::array<float, limits::kMaxImageWidth>, 3> dog_rows_;  ///< D rows y-1, y, y+1
-  std::array<std::uint8_t, limits::kMaxImageWidth> mask_;              ///< extremum candidates
+  std::array<std::uint8_t, limits::kMaxImageWidth + 8> mask_;          ///< extremum candidates
   /// Orientation window with a one-pixel border, its gradient magnitudes, vote fractions and
   /// the two nearest bins (only the first (2r + 3)^2 entries are touched for radius r).
   static constexpr std::size_t kOriPatch = (2 * kMaxKernelRadius + 3) * (2 * kMaxKernelRadius + 3);
