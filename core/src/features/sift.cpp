@@ -37,6 +37,7 @@ inline float fastAtan2(float y, float x) noexcept {
 
 /// Index of i in [0, n) under reflect-101 borders (OpenCV's default: ... 2 1 | 0 1 2 ... ).
 inline int reflect101(int i, int n) noexcept {
+  if (i >= 0 && i < n) return i;  // the common case, without the division below
   if (n == 1) return 0;
   const int period = 2 * (n - 1);
   i %= period;
@@ -541,11 +542,12 @@ inline F4 splat4(float x) noexcept {
 /// Unnormalised 4 x 4 x 8 descriptor histogram of the patch around (x, y) (steps 1-6 below).
 /// `ou`, `ov`, `wt`: per patch sample offsets (samples) and Gaussian weights (0 on the border);
 /// (ct, st) = (cos, sin) of the orientation times the sample spacing.
-SIGNLOC_ROW_KERNEL void descriptorHistogram(const std::uint16_t* __restrict g, int width,
-                                            int height, float x, float y, float ct, float st,
-                                            const float* __restrict ou, const float* __restrict ov,
-                                            const float* __restrict wt,
-                                            float* __restrict desc) noexcept {
+SIGNLOC_IMAGE_KERNEL void descriptorHistogram(const std::uint16_t* __restrict g, int width,
+                                              int height, float x, float y, float ct, float st,
+                                              const float* __restrict ou,
+                                              const float* __restrict ov,
+                                              const float* __restrict wt,
+                                              float* __restrict desc) noexcept {
   constexpr int pg = kDescPatchSide;
   constexpr int np = kDescPatchN;
   const float xmax = static_cast<float>(width - 1) - 1e-3f;
