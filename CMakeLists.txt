@@ -20,6 +20,8 @@ option(SIGNLOC_BUILD_BENCHMARKS "Build the benchmarks (Google Benchmark)" ON)
 option(SIGNLOC_WITH_LIBCAMERA "Build the libcamera camera backend" ON)
 option(SIGNLOC_WITH_OPENCV_BENCH "Let benchmarks compare against OpenCV when it is installed" ON)
 option(SIGNLOC_SANITIZE "Build everything with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(SIGNLOC_STATIC_THIRD_PARTY
+       "Host: link yaml-cpp, zstd, lz4 (and libstdc++ into signloc) statically (cmake/SignlocDeps.cmake)" ON)
 # Unity builds for the header-heavy firmware executables (signloc_unity_build() in
 # cmake/SignlocFlags.cmake): most of their compile time is code generation for the inline Eigen,
 # CLI11 and yaml-cpp functions that every file instantiates again; merging 8 files

@@ -18,6 +18,9 @@ target_link_libraries(signloc PRIVATE signloc_localizer signloc_platform signloc
 # simulate / localize / render / train / bench use the simulator; defaults point into data/.
 target_link_libraries(signloc PRIVATE signloc_sim)
 target_compile_definitions(signloc PRIVATE SIGNLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+if(SIGNLOC_STATIC_THIRD_PARTY)  # peak memory of the tool, see cmake/SignlocDeps.cmake
+  target_link_options(signloc PRIVATE -static-libstdc++ -static-libgcc)
+endif()
 signloc_unity_build(signloc)
 
 # `signlocd` — the onboard daemon.
