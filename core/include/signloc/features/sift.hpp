@@ -17,7 +17,9 @@
 //
 // Memory: the object holds four 16-bit images of limits::kMaxImageWidth x kMaxImageHeight (a
 // ring of Gaussian levels in 8.8 fixed point; DoG values are formed on the fly) plus row
-// scratch, ~2.5 MB at 640x480. Create it once with std::make_unique. detect() never allocates.
+// scratch, ~2.5 MB at 640x480, and 0.31 MB of orientation-window scratch sized for the largest
+// window, of which only ~33 kB is touched with the default parameters. Create it once with
+// std::make_unique. detect() never allocates.
 //
 // Determinism: the same float operations in the same order on every target (no FMA contraction,
 // own atan2 polynomial), so x86-64, aarch64 and armhf give the same keypoints.
