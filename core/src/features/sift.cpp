@@ -37,6 +37,7 @@ inline float fastAtan2(float y, float x) noexcept {
 
 /// Index of i in [0, n) under reflect-101 borders (OpenCV's default: ... 2 1 | 0 1 2 ... ).
 inline int reflect101(int i, int n) noexcept {
+  if (i >= 0 && i < n) return i;  // the common case, without the division below
   if (n == 1) return 0;
   const int period = 2 * (n - 1);
   i %= period;
@@ -65,52 +66,28 @@ int makeKernel(float sigma, float radius_sigmas, float* k) noexcept {
 }
 
 // On x86-64 the row kernels also get an AVX2 build chosen at load time (ifunc): twice the
-// lanes of the SSE2 baseline. Same operations per element, so the same results.
+// lanes of the SSE2 baseline; the kernels over whole image rows (blur, DoG, extremum
+// pre-filter) also an AVX-512 build (x86-64-v4), which does not pay off on the short window rows
+// of the orientation histogram. Same operations per element, so the same results.
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__ELF__)
 #define SIGNLOC_ROW_KERNEL __attribute__((target_clones("avx2", "default")))
+#define SIGNLOC_IMAGE_KERNEL __attribute__((target_clones("arch=x86-64-v4", "avx2", "default")))
 #else
 #define SIGNLOC_ROW_KERNEL
+#define SIGNLOC_IMAGE_KERNEL
 #endif
 
-SIGNLOC_ROW_KERNEL void rowScale(float* __restrict out, const float* __restrict in, float k,
-                                 int n) noexcept {
-  for (int x = 0; x < n; ++x) out[x] = k * in[x];
-}
-
-SIGNLOC_ROW_KERNEL void rowLoad(float* __restrict out, const std::uint16_t* __restrict in, float k,
-                                int n) noexcept {
-  for (int x = 0; x < n; ++x) out[x] = k * static_cast<float>(in[x]);
-}
-
-/// Rounds non-negative values to 8.8 fixed point (round half up; inputs never exceed 65280).
-SIGNLOC_ROW_KERNEL void rowStore(std::uint16_t* __restrict out, const float* __restrict in,
-                                 int n) noexcept {
-  for (int x = 0; x < n; ++x) out[x] = static_cast<std::uint16_t>(static_cast<int>(in[x] + 0.5f));
-}
-
-SIGNLOC_ROW_KERNEL void rowAddPair(float* __restrict acc, const std::uint16_t* __restrict a,
-                                   const std::uint16_t* __restrict b, float k, int n) noexcept {
-  for (int x = 0; x < n; ++x) acc[x] += k * (static_cast<float>(a[x]) + static_cast<float>(b[x]));
-}
-
-SIGNLOC_ROW_KERNEL void rowAddShifted(float* __restrict out, const float* __restrict acc, int t,
-                                      float k, int n) noexcept {
-  const float* __restrict lo = acc - t;
-  const float* __restrict hi = acc + t;
-  for (int x = 0; x < n; ++x) out[x] += k * (lo[x] + hi[x]);
-}
-
-SIGNLOC_ROW_KERNEL void rowDiff(float* __restrict out, const std::uint16_t* __restrict a,
-                                const std::uint16_t* __restrict b, int n) noexcept {
+SIGNLOC_IMAGE_KERNEL void rowDiff(float* __restrict out, const std::uint16_t* __restrict a,
+                                  const std::uint16_t* __restrict b, int n) noexcept {
   for (int x = 0; x < n; ++x) out[x] = static_cast<float>(a[x]) - static_cast<float>(b[x]);
 }
 
 /// m[x] = 1 where c[x] > t_max (< t_min) and >= (<=) its 8 neighbours in up/c/dn rows. The
 /// pointers address x = 0 of the range; x-1 and x+1 must be readable. Branch-free so that it
 /// vectorises.
-SIGNLOC_ROW_KERNEL void candidateMask(std::uint8_t* __restrict m, const float* __restrict up,
-                                      const float* __restrict c, const float* __restrict dn,
-                                      float t_max, float t_min, int n) noexcept {
+SIGNLOC_IMAGE_KERNEL void candidateMask(std::uint8_t* __restrict m, const float* __restrict up,
+                                        const float* __restrict c, const float* __restrict dn,
+                                        float t_max, float t_min, int n) noexcept {
   for (int x = 0; x < n; ++x) {
     const float v = c[x];
     float mx = up[x - 1] > up[x] ? up[x - 1] : up[x];
@@ -133,6 +110,99 @@ SIGNLOC_ROW_KERNEL void candidateMask(std::uint8_t* __restrict m, const float* _
   }
 }
 
+// Blur kernels with the radius as a template parameter: the taps are unrolled inside the loop
+// over x, so each output is summed in a register (one load per tap and no store per tap) and the
+// loop over x vectorises. The operations and their order per element are those of the generic
+// loops below (k0 * centre, then += k_t * (pair) for t = 1 .. r; the pair of uint16 samples is
+// added as integers, which is exact and equals the float sum), so every radius and every vector
+// width gives the same values.
+template <int R>
+inline __attribute__((always_inline)) void columnsFixed(float* __restrict acc,
+                                                        const std::uint16_t* const* up,
+                                                        const std::uint16_t* const* dn,
+                                                        const float* k, int n) noexcept {
+  const std::uint16_t* __restrict u[R + 1];
+  const std::uint16_t* __restrict d[R + 1];
+  float kk[R + 1];
+  for (int t = 0; t <= R; ++t) {
+    u[t] = up[t];
+    d[t] = dn[t];
+    kk[t] = k[t];
+  }
+  for (int x = 0; x < n; ++x) {
+    float s = kk[0] * static_cast<float>(u[0][x]);
+    for (int t = 1; t <= R; ++t)
+      s += kk[t] * static_cast<float>(static_cast<int>(u[t][x]) + static_cast<int>(d[t][x]));
+    acc[x] = s;
+  }
+}
+
+template <int R>
+inline __attribute__((always_inline)) void rowFixed(std::uint16_t* __restrict out,
+                                                    const float* __restrict acc, const float* k,
+                                                    int n) noexcept {
+  float kk[R + 1];
+  for (int t = 0; t <= R; ++t) kk[t] = k[t];
+  for (int x = 0; x < n; ++x) {
+    float s = kk[0] * acc[x];
+    for (int t = 1; t <= R; ++t) s += kk[t] * (acc[x - t] + acc[x + t]);
+    out[x] = static_cast<std::uint16_t>(static_cast<int>(s + 0.5f));
+  }
+}
+
+// Radii with an unrolled kernel (defaults: 4 .. 10); larger ones take the generic loops.
+#define SIGNLOC_FIXED_RADII(X) X(1) X(2) X(3) X(4) X(5) X(6) X(7) X(8) X(9) X(10) X(11) X(12)
+
+/// Vertical pass: acc[x] = k0 * up[0][x] + sum_t k_t * (up[t][x] + dn[t][x]).
+SIGNLOC_IMAGE_KERNEL void blurColumns(float* __restrict acc, const std::uint16_t* const* up,
+                                      const std::uint16_t* const* dn, const float* k, int r,
+                                      int n) noexcept {
+  switch (r) {
+#define SIGNLOC_CASE(R)                 \
+  case R:                               \
+    columnsFixed<R>(acc, up, dn, k, n); \
+    return;
+    SIGNLOC_FIXED_RADII(SIGNLOC_CASE)
+#undef SIGNLOC_CASE
+    default:
+      break;
+  }
+  const std::uint16_t* __restrict c = up[0];
+  for (int x = 0; x < n; ++x) acc[x] = k[0] * static_cast<float>(c[x]);
+  for (int t = 1; t <= r; ++t) {
+    const std::uint16_t* __restrict a = up[t];
+    const std::uint16_t* __restrict b = dn[t];
+    const float kt = k[t];
+    for (int x = 0; x < n; ++x)
+      acc[x] += kt * static_cast<float>(static_cast<int>(a[x]) + static_cast<int>(b[x]));
+  }
+}
+
+/// Horizontal pass over a padded float row (acc[-r] .. acc[n - 1 + r] valid), rounded to 8.8
+/// fixed point (round half up; values never exceed 65280).
+SIGNLOC_IMAGE_KERNEL void blurRow(std::uint16_t* __restrict out, const float* __restrict acc,
+                                  float* __restrict scratch, const float* k, int r,
+                                  int n) noexcept {
+  switch (r) {
+#define SIGNLOC_CASE(R)          \
+  case R:                        \
+    rowFixed<R>(out, acc, k, n); \
+    return;
+    SIGNLOC_FIXED_RADII(SIGNLOC_CASE)
+#undef SIGNLOC_CASE
+    default:
+      break;
+  }
+  // Generic radius: one pass per tap through the float scratch row.
+  float* __restrict s = scratch;
+  for (int x = 0; x < n; ++x) s[x] = k[0] * acc[x];
+  for (int t = 1; t <= r; ++t) {
+    const float kt = k[t];
+    for (int x = 0; x < n; ++x) s[x] += kt * (acc[x - t] + acc[x + t]);
+  }
+  for (int x = 0; x < n; ++x) out[x] = static_cast<std::uint16_t>(static_cast<int>(s[x] + 0.5f));
+}
+
 /// Incremental blur from level i-1 to level i (Lowe; OpenCV's sig[]).
 float incrementalSigma(const SiftParams& p, int i) noexcept {
   const double k = std::pow(2.0, 1.0 / p.intervals);
@@ -140,38 +210,55 @@ float incrementalSigma(const SiftParams& p, int i) noexcept {
   const double total = prev * k;
   return static_cast<float>(std::sqrt(total * total - prev * prev));
 }
+#undef SIGNLOC_FIXED_RADII
 
-/// Orientation votes of one window row: `count` pixels from `row` (x-1 .. x+count and the rows
-/// above / below readable), Gaussian weight ei * wt[m]; linear vote of magnitude x weight into
-/// the two nearest of 36 bins, pixel m into sub-histogram m % 4 (sub = 4 x 36 floats).
-SIGNLOC_ROW_KERNEL void orientationRowVotes(const std::uint16_t* __restrict row, std::ptrdiff_t w,
-                                            int count, float ei, const float* __restrict wt,
-                                            float* __restrict sub) noexcept {
+/// Gradients of `count` consecutive entries of a flattened patch with rows of `pw` entries
+/// (p[-1], p[count] and one row above and below readable): magnitude, the two nearest of the 36
+/// orientation bins and the fraction of the vote that goes to the second. Branch-free; one long
+/// loop over the whole window, so it vectorises well.
+SIGNLOC_IMAGE_KERNEL void orientationGradients(const std::uint16_t* __restrict p, std::ptrdiff_t pw,
+                                               int count, float* __restrict mag,
+                                               float* __restrict frac,
+                                               std::int32_t* __restrict bin0,
+                                               std::int32_t* __restrict bin1) noexcept {
   constexpr int n = SiftDetector::kOrientationBins;
-  const std::uint16_t* __restrict up = row - w;
-  const std::uint16_t* __restrict dn = row + w;
   const float bins_per_rad = static_cast<float>(n) / kTwoPi;
-  float wm[2 * SiftDetector::kMaxKernelRadius + 1];
-  float fb[2 * SiftDetector::kMaxKernelRadius + 1];
-  // Magnitudes and bin positions: branch-free, vectorised.
   for (int m = 0; m < count; ++m) {
-    const float gx = static_cast<float>(row[m + 1]) - static_cast<float>(row[m - 1]);
-    const float gy = static_cast<float>(dn[m]) - static_cast<float>(up[m]);
-    const float mag = std::sqrt(gx * gx + gy * gy);
+    const float gx = static_cast<float>(p[m + 1]) - static_cast<float>(p[m - 1]);
+    const float gy = static_cast<float>(p[m + pw]) - static_cast<float>(p[m - pw]);
+    mag[m] = std::sqrt(gx * gx + gy * gy);
     const float b = fastAtan2(gy, gx) * bins_per_rad;
-    fb[m] = b < 0.0f ? b + static_cast<float>(n) : b;
-    wm[m] = ei * wt[m] * mag;
+    const float fb = b < 0.0f ? b + static_cast<float>(n) : b;
+    std::int32_t b0 = static_cast<std::int32_t>(fb);
+    frac[m] = fb - static_cast<float>(b0);
+    b0 = b0 >= n ? b0 - n : b0;
+    bin0[m] = b0;
+    bin1[m] = b0 + 1 < n ? b0 + 1 : 0;
   }
-  // Linear vote into the two nearest bins (less quantisation noise than nearest-bin).
-  for (int m = 0; m < count; ++m) {
-    int b0 = static_cast<int>(fb[m]);
-    const float frac = fb[m] - static_cast<float>(b0);
-    if (b0 >= n) b0 -= n;
-    const int b1 = b0 + 1 < n ? b0 + 1 : 0;
-    float* hh = sub + (m & 3) * n;
-    hh[b0] += wm[m] - wm[m] * frac;
-    hh[b1] += wm[m] * frac;
+}
+
+/// Orientation votes of one window row of `count` pixels: Gaussian weight ei * wt[m]; linear
+/// vote of magnitude x weight into the two nearest of 36 bins (less quantisation noise than
+/// nearest-bin), pixel m into sub-histogram m % 4 (sub = 4 x 36 floats).
+void orientationRowVotes(const float* __restrict mag, const float* __restrict frac,
+                         const std::int32_t* __restrict bin0, const std::int32_t* __restrict bin1,
+                         int count, float ei, const float* __restrict wt,
+                         float* __restrict sub) noexcept {
+  constexpr int n = SiftDetector::kOrientationBins;
+  const auto vote = [&](int m, float* hh) {
+    const float wm = ei * wt[m] * mag[m];
+    const float w1 = wm * frac[m];
+    hh[bin0[m]] += wm - w1;
+    hh[bin1[m]] += w1;
+  };
+  int m = 0;
+  for (; m + 4 <= count; m += 4) {
+    vote(m, sub);
+    vote(m + 1, sub + n);
+    vote(m + 2, sub + 2 * n);
+    vote(m + 3, sub + 3 * n);
   }
+  for (int k = 0; m < count; ++m, ++k) vote(m, sub + k * n);
 }
 
 }  // namespace
@@ -231,20 +318,20 @@ void SiftDetector::blur(const Pixel* src, Pixel* dst, int width, int height, flo
   const int r = makeKernel(sigma, params_.kernel_radius_sigmas, k);
   float* acc = row_a_.data() + kMaxKernelRadius;
   const std::ptrdiff_t w = width;
+  const std::uint16_t* up[kMaxKernelRadius + 1];
+  const std::uint16_t* dn[kMaxKernelRadius + 1];
   for (int y = 0; y < height; ++y) {
-    rowLoad(acc, src + y * w, k[0], width);
+    up[0] = dn[0] = src + y * w;
     for (int t = 1; t <= r; ++t) {
-      rowAddPair(acc, src + reflect101(y - t, height) * w, src + reflect101(y + t, height) * w,
-                 k[t], width);
+      up[t] = src + reflect101(y - t, height) * w;
+      dn[t] = src + reflect101(y + t, height) * w;
     }
+    blurColumns(acc, up, dn, k, r, width);
     for (int t = 1; t <= r; ++t) {
       acc[-t] = acc[reflect101(-t, width)];
       acc[width - 1 + t] = acc[reflect101(width - 1 + t, width)];
     }
-    float* out = row_b_.data();
-    rowScale(out, acc, k[0], width);
-    for (int t = 1; t <= r; ++t) rowAddShifted(out, acc, t, k[t], width);
-    rowStore(dst + y * w, out, width);
+    blurRow(dst + y * w, acc, row_b_.data(), k, r, width);
   }
 }
 
@@ -293,7 +380,7 @@ void SiftDetector::addKeypoint(const Keypoint& kp, IVector<Keypoint>& out) noexc
 }
 
 int SiftDetector::orientations(const Pixel* g, int width, int height, int px, int py,
-                               float sigma_oct, float* angles_rad) const noexcept {
+                               float sigma_oct, float* angles_rad) noexcept {
   constexpr int n = kOrientationBins;
   const float sigma_w = params_.orientation_sigma_factor * sigma_oct;
   // Every pixel of the window (sampling every second pixel of large windows was tried: 30 %
@@ -307,20 +394,42 @@ int SiftDetector::orientations(const Pixel* g, int width, int height, int px, in
   for (int t = -radius; t <= radius; ++t)
     e[t + radius] = std::exp(static_cast<float>(t * t) * inv2s2);
 
+  // The window, clipped to the pixels with both neighbours inside the level.
   const std::ptrdiff_t w = width;
   int j0 = -radius;
   while (px + j0 < 1) j0 += step;
   int j1 = radius;
   while (px + j1 > width - 2) j1 -= step;
-  if (j1 < j0) return 0;
+  int i0 = -radius;
+  while (py + i0 < 1) i0 += step;
+  int i1 = radius;
+  while (py + i1 > height - 2) i1 -= step;
+  if (j1 < j0 || i1 < i0) return 0;
+  // Copy it with a one-pixel border into a contiguous patch, then gradients of the whole square
+  // in one vectorised pass (patch entry (r, c) -> mag / bin entry (r - 1) * pw + c).
+  const int pw = j1 - j0 + 3;
+  const int ph = i1 - i0 + 3;
+  Pixel* patch = ori_patch_.data();
+  for (int r = 0; r < ph; ++r) {
+    // Four pixels per 64-bit move (a memcpy of this run-time size is slow to start up).
+    const Pixel* src = g + (py + i0 - 1 + r) * w + px + j0 - 1;
+    Pixel* dst = patch + r * pw;
+    int c = 0;
+    for (; c + 4 <= pw; c += 4) {
+      std::uint64_t four;
+      std::memcpy(&four, src + c, sizeof four);
+      std::memcpy(dst + c, &four, sizeof four);
+    }
+    for (; c < pw; ++c) dst[c] = src[c];
+  }
+  orientationGradients(patch + pw, pw, (ph - 2) * pw, ori_mag_.data(), ori_frac_.data(),
+                       ori_bin0_.data(), ori_bin1_.data());
   // Four interleaved partial histograms (pixel m votes into sub[m % 4]): neighbouring pixels
   // usually fall into the same bin, and one histogram would chain every vote through a
   // store-to-load dependency. Summed in a fixed order afterwards.
   float sub[4][kOrientationBins] = {};
   const int r2 = radius * radius;
-  for (int i = -radius; i <= radius; i += step) {
-    const int yy = py + i;
-    if (yy <= 0 || yy >= height - 1) continue;
+  for (int i = i0; i <= i1; i += step) {
     // Circular window (VLFeat): the square's corners weigh < e^-4.5 of the centre.
     int half = static_cast<int>(std::sqrt(static_cast<float>(r2 - i * i)));
     while ((half + 1) * (half + 1) <= r2 - i * i) ++half;
@@ -328,7 +437,9 @@ int SiftDetector::orientations(const Pixel* g, int width, int height, int px, in
     const int ja = j0 > -half ? j0 : -half;
     const int jb = j1 < half ? j1 : half;
     if (jb < ja) continue;
-    orientationRowVotes(g + yy * w + px + ja, w, jb - ja + 1, e[i + radius], e + ja + radius,
+    const int at = (i - i0) * pw + (ja - j0 + 1);
+    orientationRowVotes(ori_mag_.data() + at, ori_frac_.data() + at, ori_bin0_.data() + at,
+                        ori_bin1_.data() + at, jb - ja + 1, e[i + radius], e + ja + radius,
                         &sub[0][0]);
   }
   float hist[n + 4];
@@ -409,10 +520,12 @@ constexpr int kGrid = SiftDetector::kDescGrid;
 constexpr int kDescPatchSide = kGrid + 2;  // grid + a one-sample border for central differences
 constexpr int kDescPatchN = kDescPatchSide * kDescPatchSide;
 
-// Four float lanes (GCC/Clang vector extension): SSE2 / NEON registers; lowered to scalar code
-// where the target has no vector unit (armhf's VFP). Lane-wise IEEE operations, so every target
-// computes the same values.
+// Four and eight float lanes (GCC/Clang vector extension): SSE2 / NEON registers (F8: AVX, or
+// two halves); lowered to scalar code where the target has no vector unit (armhf's VFP).
+// Lane-wise IEEE operations, so every target computes the same values. F8 is only used inside
+// functions (never passed by value: that would change the ABI between clones).
 typedef float F4 __attribute__((vector_size(16)));
+typedef float F8 __attribute__((vector_size(32)));
 
 inline F4 load4(const float* p) noexcept {
   F4 v;
@@ -425,24 +538,16 @@ inline void store4(float* p, F4 v) noexcept {
 inline F4 splat4(float x) noexcept {
   return F4{x, x, x, x};
 }
-inline F4 min4(F4 a, F4 b) noexcept {
-  return a < b ? a : b;
-}
-inline F4 max4(F4 a, F4 b) noexcept {
-  return a > b ? a : b;
-}
-inline F4 abs4(F4 a) noexcept {
-  return a < 0.0f ? -a : a;
-}
 
 /// Unnormalised 4 x 4 x 8 descriptor histogram of the patch around (x, y) (steps 1-6 below).
 /// `ou`, `ov`, `wt`: per patch sample offsets (samples) and Gaussian weights (0 on the border);
 /// (ct, st) = (cos, sin) of the orientation times the sample spacing.
-SIGNLOC_ROW_KERNEL void descriptorHistogram(const std::uint16_t* __restrict g, int width,
-                                            int height, float x, float y, float ct, float st,
-                                            const float* __restrict ou, const float* __restrict ov,
-                                            const float* __restrict wt,
-                                            float* __restrict desc) noexcept {
+SIGNLOC_IMAGE_KERNEL void descriptorHistogram(const std::uint16_t* __restrict g, int width,
+                                              int height, float x, float y, float ct, float st,
+                                              const float* __restrict ou,
+                                              const float* __restrict ov,
+                                              const float* __restrict wt,
+                                              float* __restrict desc) noexcept {
   constexpr int pg = kDescPatchSide;
   constexpr int np = kDescPatchN;
   const float xmax = static_cast<float>(width - 1) - 1e-3f;
@@ -455,26 +560,33 @@ SIGNLOC_ROW_KERNEL void descriptorHistogram(const std::uint16_t* __restrict g, i
   for (int i = 0; i < np; ++i) {
     const float sx = x + ou[i] * ct - ov[i] * st;
     const float sy = y + ou[i] * st + ov[i] * ct;
-    const float cx = sx < 0.0f ? 0.0f : (sx > xmax ? xmax : sx);
-    const float cy = sy < 0.0f ? 0.0f : (sy > ymax ? ymax : sy);
+    // One select per statement: GCC if-converts (and so vectorises) these in every clone.
+    float cx = sx < 0.0f ? 0.0f : sx;
+    cx = cx > xmax ? xmax : cx;
+    float cy = sy < 0.0f ? 0.0f : sy;
+    cy = cy > ymax ? ymax : cy;
     const std::int32_t ix = static_cast<std::int32_t>(cx);
     const std::int32_t iy = static_cast<std::int32_t>(cy);
     fx[i] = cx - static_cast<float>(ix);
     fy[i] = cy - static_cast<float>(iy);
     base[i] = iy * static_cast<std::int32_t>(width) + ix;
   }
-  // 2. Gather the 2 x 2 neighbourhoods (the only scalar loop), 3. interpolate (vectorised).
-  alignas(32) std::uint16_t q00[np], q01[np], q10[np], q11[np];
+  // 2. Gather the 2 x 2 neighbourhoods (the only scalar loop): each pair of horizontal
+  // neighbours as one 32-bit word (little-endian on every target: low half = left pixel),
+  // 3. interpolate (vectorised).
+  static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "pairs of pixels read as one word");
+  alignas(32) std::uint32_t q0[np], q1[np];
   for (int i = 0; i < np; ++i) {
     const std::uint16_t* p0 = g + base[i];
-    q00[i] = p0[0];
-    q01[i] = p0[1];
-    q10[i] = p0[w];
-    q11[i] = p0[w + 1];
+    std::memcpy(&q0[i], p0, sizeof q0[i]);
+    std::memcpy(&q1[i], p0 + w, sizeof q1[i]);
   }
   alignas(32) float patch[np];
   for (int i = 0; i < np; ++i) {
-    const float a00 = q00[i], a01 = q01[i], a10 = q10[i], a11 = q11[i];
+    const float a00 = static_cast<float>(q0[i] & 0xffffu);
+    const float a01 = static_cast<float>(q0[i] >> 16);
+    const float a10 = static_cast<float>(q1[i] & 0xffffu);
+    const float a11 = static_cast<float>(q1[i] >> 16);
     const float top = a00 + fx[i] * (a01 - a00);
     const float bot = a10 + fx[i] * (a11 - a10);
     patch[i] = top + fy[i] * (bot - top);
@@ -493,52 +605,41 @@ SIGNLOC_ROW_KERNEL void descriptorHistogram(const std::uint16_t* __restrict g, i
     obin[i] = (rel < 0.0f ? rel + kTwoPi : rel) * bins_per_rad;
   }
   // 5. Per-sample orientation vectors: magnitude x circular tent max(0, 1 - distance) over the
-  // 8 bins (two 4-lane halves), 6. spatial tent along columns: cell column j of grid row k gets
-  // samples 3j .. 3j + 5 with weights kTent.
+  // 8 bins (one 8-lane vector: AVX; two 4-lane halves on SSE2 / NEON), 6. spatial tent along
+  // columns: cell column j of grid row k gets samples 3j .. 3j + 5 with weights kTent.
   static_assert(kDescBins == 8 && SiftDetector::kSamplesPerCell == 3, "layout assumed below");
   constexpr float kTent[6] = {1.0f / 6.0f, 0.5f, 5.0f / 6.0f, 5.0f / 6.0f, 0.5f, 1.0f / 6.0f};
-  const F4 bins_lo = {0.0f, 1.0f, 2.0f, 3.0f};
-  const F4 bins_hi = {4.0f, 5.0f, 6.0f, 7.0f};
-  const F4 eight = splat4(8.0f);
-  const F4 one = splat4(1.0f);
-  const F4 zero = splat4(0.0f);
+  const F8 bins = {0.0f, 1.0f, 2.0f, 3.0f, 4.0f, 5.0f, 6.0f, 7.0f};
+  const F8 zero = bins - bins;
   alignas(32) float colh[kGrid * kDescCells * kDescBins];
   for (int k = 0; k < kGrid; ++k) {
-    F4 lo[kGrid];
-    F4 hi[kGrid];
+    F8 v[kGrid];
     const int row = (k + 1) * pg + 1;
     for (int l = 0; l < kGrid; ++l) {
-      const F4 ob = splat4(obin[row + l]);
-      const F4 m = splat4(mag[row + l]);
-      const F4 d_lo = abs4(ob - bins_lo);
-      const F4 d_hi = abs4(ob - bins_hi);
-      lo[l] = m * max4(one - min4(d_lo, eight - d_lo), zero);
-      hi[l] = m * max4(one - min4(d_hi, eight - d_hi), zero);
+      F8 d = obin[row + l] - bins;
+      d = d < 0.0f ? -d : d;
+      const F8 wrapped = 8.0f - d;
+      d = d < wrapped ? d : wrapped;
+      F8 tent = 1.0f - d;
+      tent = tent > 0.0f ? tent : zero;
+      v[l] = mag[row + l] * tent;
     }
     for (int j = 0; j < kDescCells; ++j) {
-      F4 acc_lo = zero;
-      F4 acc_hi = zero;
-      for (int t = 0; t < 6; ++t) {
-        acc_lo += kTent[t] * lo[3 * j + t];
-        acc_hi += kTent[t] * hi[3 * j + t];
-      }
-      float* c = colh + (k * kDescCells + j) * kDescBins;
-      store4(c, acc_lo);
-      store4(c + 4, acc_hi);
+      F8 acc = zero;
+      for (int t = 0; t < 6; ++t) acc += kTent[t] * v[3 * j + t];
+      std::memcpy(colh + (k * kDescCells + j) * kDescBins, &acc, sizeof acc);
     }
   }
   // 7. Spatial tent along rows: cell row i gets grid rows 3i .. 3i + 5.
   for (int i = 0; i < kDescCells; ++i)
     for (int j = 0; j < kDescCells; ++j) {
-      F4 acc_lo = zero;
-      F4 acc_hi = zero;
+      F8 acc = zero;
       for (int t = 0; t < 6; ++t) {
-        const float* c = colh + ((3 * i + t) * kDescCells + j) * kDescBins;
-        acc_lo += kTent[t] * load4(c);
-        acc_hi += kTent[t] * load4(c + 4);
+        F8 c;
+        std::memcpy(&c, colh + ((3 * i + t) * kDescCells + j) * kDescBins, sizeof c);
+        acc += kTent[t] * c;
       }
-      store4(desc + (i * kDescCells + j) * kDescBins, acc_lo);
-      store4(desc + (i * kDescCells + j) * kDescBins + 4, acc_hi);
+      std::memcpy(desc + (i * kDescCells + j) * kDescBins, &acc, sizeof acc);
     }
 }
 
@@ -578,36 +679,173 @@ void SiftDetector::describe(const Pixel* g, int width, int height, float x, floa
   }
 }
 
+// The layer being searched, for refine().
+struct SiftDetector::Layer {
+  const Pixel* g[4];  ///< G_{layer-1} .. G_{layer+2}
+  std::ptrdiff_t w;
+  int width, height, octave, layer, border;
+  float contrast, edge_ratio, octave_scale;
+  std::int64_t t_ori = 0;
+  std::int64_t t_desc = 0;
+};
+
+// One 3x3x3 extremum at (x, y) with D = v: refinement, thresholds, orientations, descriptors.
+// Kept out of line so that the scan loop in detectLayer stays in registers.
+__attribute__((noinline)) void SiftDetector::refine(Layer& L, int x, int y, float v,
+                                                    IVector<Keypoint>& out) noexcept {
+  const SiftParams& p = params_;
+  const int s = p.intervals;
+  const int width = L.width;
+  const int height = L.height;
+  const int b = L.border;
+  const int layer = L.layer;
+  const int octave = L.octave;
+  const float contrast = L.contrast;
+  const float edge_ratio = L.edge_ratio;
+  const float octave_scale = L.octave_scale;
+  const Pixel* const* g = L.g;
+  const std::ptrdiff_t w = L.w;
+  // D_{layer-1+l}(x, y) for l = 0, 1, 2.
+  const auto dog = [g, w](int l, int xx, int yy) {
+    const std::ptrdiff_t o = yy * w + xx;
+    return static_cast<float>(g[l + 1][o]) - static_cast<float>(g[l][o]);
+  };
+  // Quadratic refinement: re-centre spatially while the offset exceeds 0.6 px.
+  int xi = x;
+  int yi = y;
+  float off[3] = {0.0f, 0.0f, 0.0f};
+  float grad[3] = {0.0f, 0.0f, 0.0f};
+  float dxx = 0.0f, dyy = 0.0f, dxy = 0.0f, vc = v;
+  bool solved = false;
+  for (int iter = 0; iter < p.max_refine_iterations; ++iter) {
+    vc = dog(1, xi, yi);
+    grad[0] = 0.5f * (dog(1, xi + 1, yi) - dog(1, xi - 1, yi));
+    grad[1] = 0.5f * (dog(1, xi, yi + 1) - dog(1, xi, yi - 1));
+    grad[2] = 0.5f * (dog(2, xi, yi) - dog(0, xi, yi));
+    dxx = dog(1, xi + 1, yi) + dog(1, xi - 1, yi) - 2.0f * vc;
+    dyy = dog(1, xi, yi + 1) + dog(1, xi, yi - 1) - 2.0f * vc;
+    const float dss = dog(2, xi, yi) + dog(0, xi, yi) - 2.0f * vc;
+    dxy = 0.25f * (dog(1, xi + 1, yi + 1) - dog(1, xi - 1, yi + 1) - dog(1, xi + 1, yi - 1) +
+                   dog(1, xi - 1, yi - 1));
+    const float dxs =
+        0.25f * (dog(2, xi + 1, yi) - dog(2, xi - 1, yi) - dog(0, xi + 1, yi) + dog(0, xi - 1, yi));
+    const float dys =
+        0.25f * (dog(2, xi, yi + 1) - dog(2, xi, yi - 1) - dog(0, xi, yi + 1) + dog(0, xi, yi - 1));
+    // Solve H * off = -grad by the adjugate (H symmetric).
+    const float a00 = dyy * dss - dys * dys;
+    const float a01 = dxs * dys - dxy * dss;
+    const float a02 = dxy * dys - dxs * dyy;
+    const float a11 = dxx * dss - dxs * dxs;
+    const float a12 = dxs * dxy - dxx * dys;
+    const float a22 = dxx * dyy - dxy * dxy;
+    const float det = dxx * a00 + dxy * a01 + dxs * a02;
+    if (!(std::fabs(det) > 1e-12f)) {
+      solved = false;
+      break;
+    }
+    const float inv = -1.0f / det;
+    off[0] = inv * (a00 * grad[0] + a01 * grad[1] + a02 * grad[2]);
+    off[1] = inv * (a01 * grad[0] + a11 * grad[1] + a12 * grad[2]);
+    off[2] = inv * (a02 * grad[0] + a12 * grad[1] + a22 * grad[2]);
+    solved = true;
+    const int step_x = (off[0] > 0.6f && xi < width - b - 1) ? 1
+                       : (off[0] < -0.6f && xi > b)          ? -1
+                                                             : 0;
+    const int step_y = (off[1] > 0.6f && yi < height - b - 1) ? 1
+                       : (off[1] < -0.6f && yi > b)           ? -1
+                                                              : 0;
+    if (step_x == 0 && step_y == 0) break;
+    xi += step_x;
+    yi += step_y;
+  }
+  if (!solved ||
+      !(std::fabs(off[0]) < 1.5f && std::fabs(off[1]) < 1.5f && std::fabs(off[2]) < 1.5f)) {
+    ++stats_.rejected_unstable;
+    return;
+  }
+  const float contr = vc + 0.5f * (grad[0] * off[0] + grad[1] * off[1] + grad[2] * off[2]);
+  if (!(std::fabs(contr) >= contrast)) {
+    ++stats_.rejected_contrast;
+    return;
+  }
+  const float tr = dxx + dyy;
+  const float det2 = dxx * dyy - dxy * dxy;
+  if (!(det2 > 0.0f) || !(tr * tr < edge_ratio * det2)) {
+    ++stats_.rejected_edge;
+    return;
+  }
+
+  Keypoint kp;
+  const float xo = static_cast<float>(xi) + off[0];
+  const float yo = static_cast<float>(yi) + off[1];
+  const float sub = static_cast<float>(layer) + off[2];
+  const float sigma_oct = p.sigma0 * std::exp2(sub / static_cast<float>(s));
+  kp.u = xo * octave_scale;
+  kp.v = yo * octave_scale;
+  kp.scale = sigma_oct * octave_scale;
+  kp.response = std::fabs(contr) / (255.0f * kPixelScale);
+  kp.octave = static_cast<std::int16_t>(octave);
+  kp.layer = static_cast<std::int16_t>(layer);
+  // Gaussian level nearest the refined scale: layer-1, layer or layer+1 (all in the ring).
+  int gl = roundToInt(off[2]);
+  if (gl < -1) gl = -1;
+  if (gl > 1) gl = 1;
+  const Pixel* gauss = g[1 + gl];
+  int cx = roundToInt(xo);
+  int cy = roundToInt(yo);
+  if (cx < 1) cx = 1;
+  if (cx > width - 2) cx = width - 2;
+  if (cy < 1) cy = 1;
+  if (cy > height - 2) cy = height - 2;
+  float angles[kOrientationBins];
+  const std::int64_t t0 = now();
+  const int n_ori = orientations(gauss, width, height, cx, cy, sigma_oct, angles);
+  const std::int64_t t1 = now();
+  L.t_ori += t1 - t0;
+  for (int a = 0; a < n_ori; ++a) {
+    kp.orientation_rad = angles[a];
+    if (!wouldKeep(kp.response, out)) {
+      ++stats_.overflow;
+      continue;
+    }
+    describe(gauss, width, height, xo, yo, sigma_oct, kp);
+    addKeypoint(kp, out);
+  }
+  L.t_desc += now() - t1;
+}
+
 void SiftDetector::detectLayer(int octave, int layer, int width, int height, int base_slot,
                                IVector<Keypoint>& out) noexcept {
   const std::int64_t t_start = now();
-  std::int64_t t_ori = 0;
-  std::int64_t t_desc = 0;
   const SiftParams& p = params_;
   const int s = p.intervals;
-  const Pixel* g[4];
-  for (int l = 0; l < 4; ++l) g[l] = level((base_slot + layer - 1 + l) & (kLevels - 1));
+  Layer L;
+  for (int l = 0; l < 4; ++l) L.g[l] = level((base_slot + layer - 1 + l) & (kLevels - 1));
+  const Pixel* const* g = L.g;
   const std::ptrdiff_t w = width;
-  // D_{layer-1+l}(x, y) for l = 0, 1, 2.
-  const auto dog = [&g, w](int l, int x, int y) {
-    const std::ptrdiff_t o = y * w + x;
-    return static_cast<float>(g[l + 1][o]) - static_cast<float>(g[l][o]);
-  };
+  L.w = w;
+  L.width = width;
+  L.height = height;
+  L.octave = octave;
+  L.layer = layer;
+  L.border = p.border_px;
   // Thresholds in level units (intensity x 255 x kPixelScale).
-  const float contrast = p.contrast_threshold / static_cast<float>(s) * 255.0f * kPixelScale;
-  const float prelim = 0.5f * contrast;
+  L.contrast = p.contrast_threshold / static_cast<float>(s) * 255.0f * kPixelScale;
+  const float prelim = 0.5f * L.contrast;
   // Polarity filter: an unreachable threshold switches maxima (dark blobs) or minima off.
   constexpr float kOff = 1e30f;
   const float t_max = p.polarity < 0 ? kOff : prelim;
   const float t_min = p.polarity > 0 ? -kOff : -prelim;
-  const float edge_ratio = (p.edge_threshold + 1.0f) * (p.edge_threshold + 1.0f) / p.edge_threshold;
-  const float octave_scale = std::ldexp(1.0f, octave);  // octave pixel -> input pixel
+  L.edge_ratio = (p.edge_threshold + 1.0f) * (p.edge_threshold + 1.0f) / p.edge_threshold;
+  L.octave_scale = std::ldexp(1.0f, octave);  // octave pixel -> input pixel
   const int b = p.border_px;
 
   float* d_up = dog_rows_[0].data();
   float* d_c = dog_rows_[1].data();
   float* d_dn = dog_rows_[2].data();
   std::uint8_t* mask = mask_.data();
+  // The mask is scanned eight entries at a time: the ones after the searched range stay zero.
+  std::memset(mask + width - b, 0, 8);
   rowDiff(d_c, g[2] + (b - 1) * w, g[1] + (b - 1) * w, width);
   rowDiff(d_dn, g[2] + b * w, g[1] + b * w, width);
   for (int y = b; y < height - b; ++y) {
@@ -619,146 +857,36 @@ void SiftDetector::detectLayer(int octave, int layer, int width, int height, int
     rowDiff(d_dn, g[2] + (y + 1) * w, g[1] + (y + 1) * w, width);
     // Vectorised pre-filter: above threshold and extreme among the 8 same-layer neighbours.
     candidateMask(mask + b, d_up + b, d_c + b, d_dn + b, t_max, t_min, width - 2 * b);
-    for (int x = b; x < width - b; ++x) {
-      if (mask[x] == 0) {
-        // Skip runs of non-candidates eight at a time (most of the image).
-        std::uint64_t word = 0;
-        while (x + 8 < width - b) {
-          std::memcpy(&word, mask + x + 1, sizeof word);
-          if (word != 0) break;
-          x += 8;
-        }
-        continue;
-      }
-      const float v = d_c[x];
-      bool is_ext = true;
-      if (v > 0.0f) {
+    // Candidates in ascending x: eight mask bytes (0 / 1) per word, lowest set bit first.
+    for (int x0 = b; x0 < width - b; x0 += 8) {
+      std::uint64_t word;
+      std::memcpy(&word, mask + x0, sizeof word);
+      while (word != 0) {
+        const int x = x0 + (__builtin_ctzll(word) >> 3);
+        word &= word - 1;
+        // The 18 neighbours in the layers below and above, in integers (DoG values are
+        // differences of 8.8 fixed-point levels, exact in float too: the same decisions).
+        const std::ptrdiff_t o = y * w + x;
+        const int vi = static_cast<int>(g[2][o]) - static_cast<int>(g[1][o]);
+        bool is_ext = true;
         for (int l = 0; l < 3 && is_ext; l += 2)
-          for (int dy = -1; dy <= 1 && is_ext; ++dy)
-            for (int dx = -1; dx <= 1; ++dx)
-              if (dog(l, x + dx, y + dy) > v) {
+          for (int dy = -1; dy <= 1 && is_ext; ++dy) {
+            const std::ptrdiff_t r = o + dy * w;
+            for (int dx = -1; dx <= 1; ++dx) {
+              const int d = static_cast<int>(g[l + 1][r + dx]) - static_cast<int>(g[l][r + dx]);
+              if (vi > 0 ? d > vi : d < vi) {
                 is_ext = false;
                 break;
               }
-      } else {
-        for (int l = 0; l < 3 && is_ext; l += 2)
-          for (int dy = -1; dy <= 1 && is_ext; ++dy)
-            for (int dx = -1; dx <= 1; ++dx)
-              if (dog(l, x + dx, y + dy) < v) {
-                is_ext = false;
-                break;
-              }
+            }
+          }
+        if (is_ext) refine(L, x, y, d_c[x], out);
       }
-      if (!is_ext) continue;
-      ++stats_.extrema;
-
-      // Quadratic refinement: re-centre spatially while the offset exceeds 0.6 px.
-      int xi = x;
-      int yi = y;
-      float off[3] = {0.0f, 0.0f, 0.0f};
-      float grad[3] = {0.0f, 0.0f, 0.0f};
-      float dxx = 0.0f, dyy = 0.0f, dxy = 0.0f, vc = v;
-      bool solved = false;
-      for (int iter = 0; iter < p.max_refine_iterations; ++iter) {
-        vc = dog(1, xi, yi);
-        grad[0] = 0.5f * (dog(1, xi + 1, yi) - dog(1, xi - 1, yi));
-        grad[1] = 0.5f * (dog(1, xi, yi + 1) - dog(1, xi, yi - 1));
-        grad[2] = 0.5f * (dog(2, xi, yi) - dog(0, xi, yi));
-        dxx = dog(1, xi + 1, yi) + dog(1, xi - 1, yi) - 2.0f * vc;
-        dyy = dog(1, xi, yi + 1) + dog(1, xi, yi - 1) - 2.0f * vc;
-        const float dss = dog(2, xi, yi) + dog(0, xi, yi) - 2.0f * vc;
-        dxy = 0.25f * (dog(1, xi + 1, yi + 1) - dog(1, xi - 1, yi + 1) - dog(1, xi + 1, yi - 1) +
-                       dog(1, xi - 1, yi - 1));
-        const float dxs = 0.25f * (dog(2, xi + 1, yi) - dog(2, xi - 1, yi) - dog(0, xi + 1, yi) +
-                                   dog(0, xi - 1, yi));
-        const float dys = 0.25f * (dog(2, xi, yi + 1) - dog(2, xi, yi - 1) - dog(0, xi, yi + 1) +
-                                   dog(0, xi, yi - 1));
-        // Solve H * off = -grad by the adjugate (H symmetric).
-        const float a00 = dyy * dss - dys * dys;
-        const float a01 = dxs * dys - dxy * dss;
-        const float a02 = dxy * dys - dxs * dyy;
-        const float a11 = dxx * dss - dxs * dxs;
-        const float a12 = dxs * dxy - dxx * dys;
-        const float a22 = dxx * dyy - dxy * dxy;
-        const float det = dxx * a00 + dxy * a01 + dxs * a02;
-        if (!(std::fabs(det) > 1e-12f)) {
-          solved = false;
-          break;
-        }
-        const float inv = -1.0f / det;
-        off[0] = inv * (a00 * grad[0] + a01 * grad[1] + a02 * grad[2]);
-        off[1] = inv * (a01 * grad[0] + a11 * grad[1] + a12 * grad[2]);
-        off[2] = inv * (a02 * grad[0] + a12 * grad[1] + a22 * grad[2]);
-        solved = true;
-        const int step_x = (off[0] > 0.6f && xi < width - b - 1) ? 1
-                           : (off[0] < -0.6f && xi > b)          ? -1
-                                                                 : 0;
-        const int step_y = (off[1] > 0.6f && yi < height - b - 1) ? 1
-                           : (off[1] < -0.6f && yi > b)           ? -1
-                                                                  : 0;
-        if (step_x == 0 && step_y == 0) break;
-        xi += step_x;
-        yi += step_y;
-      }
-      if (!solved ||
-          !(std::fabs(off[0]) < 1.5f && std::fabs(off[1]) < 1.5f && std::fabs(off[2]) < 1.5f)) {
-        ++stats_.rejected_unstable;
-        continue;
-      }
-      const float contr = vc + 0.5f * (grad[0] * off[0] + grad[1] * off[1] + grad[2] * off[2]);
-      if (!(std::fabs(contr) >= contrast)) {
-        ++stats_.rejected_contrast;
-        continue;
-      }
-      const float tr = dxx + dyy;
-      const float det2 = dxx * dyy - dxy * dxy;
-      if (!(det2 > 0.0f) || !(tr * tr < edge_ratio * det2)) {
-        ++stats_.rejected_edge;
-        continue;
-      }
-
-      Keypoint kp;
-      const float xo = static_cast<float>(xi) + off[0];
-      const float yo = static_cast<float>(yi) + off[1];
-      const float sub = static_cast<float>(layer) + off[2];
-      const float sigma_oct = p.sigma0 * std::exp2(sub / static_cast<float>(s));
-      kp.u = xo * octave_scale;
-      kp.v = yo * octave_scale;
-      kp.scale = sigma_oct * octave_scale;
-      kp.response = std::fabs(contr) / (255.0f * kPixelScale);
-      kp.octave = static_cast<std::int16_t>(octave);
-      kp.layer = static_cast<std::int16_t>(layer);
-      // Gaussian level nearest the refined scale: layer-1, layer or layer+1 (all in the ring).
-      int gl = roundToInt(off[2]);
-      if (gl < -1) gl = -1;
-      if (gl > 1) gl = 1;
-      const Pixel* gauss = g[1 + gl];
-      int cx = roundToInt(xo);
-      int cy = roundToInt(yo);
-      if (cx < 1) cx = 1;
-      if (cx > width - 2) cx = width - 2;
-      if (cy < 1) cy = 1;
-      if (cy > height - 2) cy = height - 2;
-      float angles[kOrientationBins];
-      const std::int64_t t0 = now();
-      const int n_ori = orientations(gauss, width, height, cx, cy, sigma_oct, angles);
-      const std::int64_t t1 = now();
-      t_ori += t1 - t0;
-      for (int a = 0; a < n_ori; ++a) {
-        kp.orientation_rad = angles[a];
-        if (!wouldKeep(kp.response, out)) {
-          ++stats_.overflow;
-          continue;
-        }
-        describe(gauss, width, height, xo, yo, sigma_oct, kp);
-        addKeypoint(kp, out);
-      }
-      t_desc += now() - t1;
     }
   }
-  timers_.orientation_ns += t_ori;
-  timers_.descriptor_ns += t_desc;
-  timers_.extrema_ns += now() - t_start - t_ori - t_desc;
+  timers_.orientation_ns += L.t_ori;
+  timers_.descriptor_ns += L.t_desc;
+  timers_.extrema_ns += now() - t_start - L.t_ori - L.t_desc;
 }
 
 Status SiftDetector::detect(const GrayView& image, IVector<Keypoint>& out) noexcept {

@@ -17,7 +17,9 @@
 //
 // Memory: the object holds four 16-bit images of limits::kMaxImageWidth x kMaxImageHeight (a
 // ring of Gaussian levels in 8.8 fixed point; DoG values are formed on the fly) plus row
-// scratch, ~2.5 MB at 640x480. Create it once with std::make_unique. detect() never allocates.
+// scratch, ~2.5 MB at 640x480, and 0.31 MB of orientation-window scratch sized for the largest
+// window, of which only ~33 kB is touched with the default parameters. Create it once with
+// std::make_unique. detect() never allocates.
 //
 // Determinism: the same float operations in the same order on every target (no FMA contraction,
 // own atan2 polynomial), so x86-64, aarch64 and armhf give the same keypoints.
@@ -168,8 +170,10 @@ class SiftDetector {
 
   Pixel* level(int slot) noexcept { return levels_[static_cast<std::size_t>(slot)].data(); }
   void blur(const Pixel* src, Pixel* dst, int width, int height, float sigma) noexcept;
+  struct Layer;
   void detectLayer(int octave, int layer, int width, int height, int base_slot,
                    IVector<Keypoint>& out) noexcept;
+  void refine(Layer& layer, int x, int y, float v, IVector<Keypoint>& out) noexcept;
   void addKeypoint(const Keypoint& kp, IVector<Keypoint>& out) noexcept;
   bool wouldKeep(float response, const IVector<Keypoint>& out) const noexcept;
   static std::size_t budget(const IVector<Keypoint>& out) noexcept;
@@ -177,7 +181,7 @@ class SiftDetector {
   void describe(const Pixel* gauss, int width, int height, float x, float y, float sigma_oct,
                 Keypoint& kp) const noexcept;
   int orientations(const Pixel* gauss, int width, int height, int x, int y, float sigma_oct,
-                   float* angles_rad) const noexcept;
+                   float* angles_rad) noexcept;
   std::int64_t now() const noexcept;
   void initDescriptorTables() noexcept;
 
@@ -201,7 +205,15 @@ class SiftDetector {
   std::array<float, kRowScratch> row_a_;
   std::array<float, kRowScratch> row_b_;
   std::array<std::array<float, limits::kMaxImageWidth>, 3> dog_rows_;  ///< D rows y-1, y, y+1
-  std::array<std::uint8_t, limits::kMaxImageWidth> mask_;              ///< extremum candidates
+  std::array<std::uint8_t, limits::kMaxImageWidth + 8> mask_;          ///< extremum candidates
+  /// Orientation window with a one-pixel border, its gradient magnitudes, vote fractions and
+  /// the two nearest bins (only the first (2r + 3)^2 entries are touched for radius r).
+  static constexpr std::size_t kOriPatch = (2 * kMaxKernelRadius + 3) * (2 * kMaxKernelRadius + 3);
+  std::array<Pixel, kOriPatch> ori_patch_;
+  std::array<float, kOriPatch> ori_mag_;
+  std::array<float, kOriPatch> ori_frac_;
+  std::array<std::int32_t, kOriPatch> ori_bin0_;
+  std::array<std::int32_t, kOriPatch> ori_bin1_;
   std::array<std::array<Pixel, limits::kMaxImagePixels>, kLevels> levels_;
 };
 
