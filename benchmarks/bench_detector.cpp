@@ -4,7 +4,10 @@
 // whole-frame time. Plain main, figures only (never fails on a slow machine).
 //
 //   build/host-release/benchmarks/bench_detector [--frames N] [--photo-frames M] [--seed S]
-//       [--weights data/detector/perceptron.txt] [--photos DIR]
+//       [--weights data/detector/perceptron.txt] [--photos DIR] [--show-pose-failures K]
+//       [--show-misses K] [--perceptron-threshold T] [--seed-search-scales S] [--refine-passes P]
+// --show-misses prints, for missed signs without a keypoint on the E, the keypoints within one
+// E height (offset and scale in E heights, octave, perceptron score).
 // Held-out: the scene seed differs from `signloc train`'s, and backgrounds use the odd-indexed
 // opencv-doc photos (training uses the even ones) plus procedural textures.
 #include <algorithm>
@@ -12,6 +15,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -42,7 +46,8 @@ struct Bucket {
 }  // namespace
 
 int main(int argc, char** argv) {
-  int frames = 1000, photo_frames = 1000, show_pose_failures = 0;
+  int frames = 1000, photo_frames = 1000, show_pose_failures = 0, show_misses = 0;
+  DetectorConfig config;  // defaults; --perceptron-threshold / --seed-search-scales override
   std::uint64_t seed = 20261214;
   std::string weights = std::string(SIGNLOC_BENCH_SOURCE_DIR) + "/data/detector/perceptron.txt";
   std::string spec_path = std::string(SIGNLOC_BENCH_SOURCE_DIR) + "/data/signs/parking-e.yaml";
@@ -58,6 +63,14 @@ int main(int argc, char** argv) {
       weights = argv[i + 1];
     else if (!std::strcmp(argv[i], "--show-pose-failures"))
       show_pose_failures = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--perceptron-threshold"))
+      config.perceptron_threshold = static_cast<float>(std::atof(argv[i + 1]));
+    else if (!std::strcmp(argv[i], "--seed-search-scales"))
+      config.seed_search_scales = static_cast<float>(std::atof(argv[i + 1]));
+    else if (!std::strcmp(argv[i], "--refine-passes"))
+      config.verifier.refine_passes = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--show-misses"))
+      show_misses = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--photos"))
       photos_dir = argv[i + 1];
   }
@@ -79,7 +92,7 @@ int main(int argc, char** argv) {
   dc.cx = cam.cx;
   dc.cy = cam.cy;
   auto det = std::make_unique<Detector>();
-  if (!det->configure(spec.spec, dc, DetectorConfig{}, w.perceptron, nullptr)) return 1;
+  if (!det->configure(spec.spec, dc, config, w.perceptron, nullptr)) return 1;
   auto found = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
 
   sim::SceneRanges ranges;
@@ -92,6 +105,7 @@ int main(int argc, char** argv) {
   double se = 0.0;
   int ncorners = 0, true_det = 0, pose_ok = 0, false_in_sign_frames = 0;
   std::vector<double> times_ms;
+  std::map<std::string, int> miss_reasons;  // missed signs >= 10 px, <= 50 deg
   std::vector<double> pose_disp2;
   std::vector<double> other_disp2;  // the other solutions of each true detection, px^2  // per true
                                     // detection: 0 when strictly correct, else px^2
@@ -168,6 +182,56 @@ int main(int argc, char** argv) {
       }
     }
     const bool frontal = gt.view_angle_deg <= 50.0;
+    if (!hit && frontal && gt.e_height_px >= 10.0) {
+      // Why was it missed? The best-scoring perceptron candidate on the E (if any) is verified
+      // again (same ROI rule as the detector) and the verifier's reason counted.
+      const auto& kps = det->keypoints();
+      int near = 0;
+      float best_score = -1e30f;
+      const Keypoint* best = nullptr;
+      for (const Keypoint& kp : kps) {
+        if ((Eigen::Vector2d(kp.u, kp.v) - gt.centre_px).norm() > 0.3 * gt.e_height_px) continue;
+        ++near;
+        const float sc = w.perceptron.score(kp.descriptor);
+        if (sc > best_score) {
+          best_score = sc;
+          best = &kp;
+        }
+      }
+      std::string reason;
+      if (near == 0) {
+        double nearest = 1e9;
+        for (const Keypoint& kp : kps)
+          nearest = std::min(nearest, (Eigen::Vector2d(kp.u, kp.v) - gt.centre_px).norm());
+        const double rel = nearest / gt.e_height_px;
+        if (show_misses > 0) {
+          --show_misses;
+          std::printf("miss f%d E %.1f px view %.0f:", f, gt.e_height_px, gt.view_angle_deg);
+          for (const Keypoint& kp : kps) {
+            const Eigen::Vector2d dd = Eigen::Vector2d(kp.u, kp.v) - gt.centre_px;
+            if (dd.norm() > gt.e_height_px) continue;
+            std::printf(" [%.2f,%.2f s%.2f o%d sc%.1f]", dd.x() / gt.e_height_px,
+                        dd.y() / gt.e_height_px, static_cast<double>(kp.scale) / gt.e_height_px,
+                        kp.octave, static_cast<double>(w.perceptron.score(kp.descriptor)));
+          }
+          std::printf("\n");
+        }
+        reason = rel < 1.0 ? "no keypoint on the E (nearest within 1 E height)"
+                           : "no keypoint on the E (none within 1 E height)";
+      } else if (!(best_score > config.perceptron_threshold)) {
+        reason = "perceptron rejects every keypoint on the E";
+      } else {
+        Detection d;
+        const int roi = det->roiHalfFor(best->scale);
+        Status vs = det->verifier().verify(img.view(), best->u, best->v, roi, d);
+        if (!vs && roi < config.roi_max_half_px && vs.code() == StatusCode::kNotFound &&
+            det->verifier().lastBlobTouchedRoiEdge())
+          vs = det->verifier().verify(img.view(), best->u, best->v, config.roi_max_half_px, d);
+        reason = vs ? std::string("verified alone (lost to candidate cap / duplicate / corners)")
+                    : std::string("verifier: ") + vs.message();
+      }
+      ++miss_reasons[reason];
+    }
     if (!frontal) {
       ++wide_total;
       wide_found += hit;
@@ -217,6 +281,8 @@ int main(int argc, char** argv) {
               pct(found16, total16), found16, total16);
   std::printf("recall E >= 10 px, <= 50 deg : %6.2f %%  (%d / %d)   target >= 80 %%\n",
               pct(found10, total10), found10, total10);
+  std::printf("missed signs E >= 10 px, <= 50 deg, by reason (best candidate on the E):\n");
+  for (const auto& m : miss_reasons) std::printf("  %4d  %s\n", m.second, m.first.c_str());
   std::printf("recall beyond 50 deg (info) : %6.2f %%  (%d / %d)\n", pct(wide_found, wide_total),
               wide_found, wide_total);
   std::printf("corner RMS (true detections): %.3f px  target <= 0.7 px\n",

@@ -207,17 +207,25 @@ int refineCorners(const GrayView& image, Quad& quad) noexcept {
     if (n.dot(0.5f * (a + b) - centre) < 0.0f) n = -n;
     return n;
   };
-  static constexpr float kFull[] = {0.1f, 0.2f, 0.3f, 0.4f, 0.5f, 0.6f, 0.7f, 0.8f, 0.9f};
+  static constexpr float kFull[] = {0.08f, 0.13f, 0.18f, 0.23f, 0.28f, 0.33f, 0.38f, 0.43f, 0.48f,
+                                    0.53f, 0.58f, 0.63f, 0.68f, 0.73f, 0.78f, 0.83f, 0.88f, 0.92f};
   // Right side: only the arm ends (each 0.1875 of the E height) are ink edges.
-  static constexpr float kRight[] = {0.04f, 0.09f, 0.14f, 0.86f, 0.91f, 0.96f};
+  static constexpr float kRight[] = {0.04f, 0.065f, 0.09f, 0.115f, 0.14f,
+                                     0.86f, 0.885f, 0.91f, 0.935f, 0.96f};
+  constexpr int kNumFull = static_cast<int>(sizeof kFull / sizeof kFull[0]);
+  constexpr int kNumRight = static_cast<int>(sizeof kRight / sizeof kRight[0]);
   // Profiles start inside the ink by at most ~80 % of the stroke (0.19 of the E height).
   const float e_height = 0.5f * ((quad[0] - quad[2]).norm() + (quad[1] - quad[3]).norm());
   float inward = 0.15f * e_height + 1.0f;
   if (inward > 6.0f) inward = 6.0f;
-  const Line top = fitEdge(image, quad[0], quad[1], outward(quad[0], quad[1]), kFull, 9, inward);
-  const Line bottom = fitEdge(image, quad[2], quad[3], outward(quad[2], quad[3]), kFull, 9, inward);
-  const Line left = fitEdge(image, quad[0], quad[2], outward(quad[0], quad[2]), kFull, 9, inward);
-  const Line right = fitEdge(image, quad[1], quad[3], outward(quad[1], quad[3]), kRight, 6, inward);
+  const Line top =
+      fitEdge(image, quad[0], quad[1], outward(quad[0], quad[1]), kFull, kNumFull, inward);
+  const Line bottom =
+      fitEdge(image, quad[2], quad[3], outward(quad[2], quad[3]), kFull, kNumFull, inward);
+  const Line left =
+      fitEdge(image, quad[0], quad[2], outward(quad[0], quad[2]), kFull, kNumFull, inward);
+  const Line right =
+      fitEdge(image, quad[1], quad[3], outward(quad[1], quad[3]), kRight, kNumRight, inward);
   const Line* pairs[4][2] = {{&top, &left}, {&top, &right}, {&bottom, &left}, {&bottom, &right}};
   int refined = 0;
   for (int i = 0; i < 4; ++i) {

@@ -1,6 +1,7 @@
 #include "signloc/detector/detector.hpp"
 
 #include <cmath>
+#include <cstdlib>
 
 namespace signloc {
 
@@ -16,6 +17,9 @@ Status Detector::configure(const SignSpec& spec, const DetectorCamera& camera,
   if (!(config.roi_scale_factor > 0.0f) || config.roi_min_half_px < 2 ||
       config.roi_max_half_px < config.roi_min_half_px)
     return Status(StatusCode::kInvalidArgument, "bad detector ROI settings");
+  if (!(config.seed_search_scales >= 0.0f) || !std::isfinite(config.seed_search_scales) ||
+      !(config.seed_search_max_px >= 1.0f) || !std::isfinite(config.seed_search_max_px))
+    return Status(StatusCode::kInvalidArgument, "bad detector seed search settings");
   SIGNLOC_RETURN_IF_ERROR(verifier_.configure(spec, camera, config.verifier, perf));
   config_ = config;
   perceptron_ = perceptron;
@@ -52,6 +56,51 @@ Status Detector::detect(const GrayView& image, IVector<Detection>& out) noexcept
   return detectFromKeypoints(image, keypoints_.span(), out);
 }
 
+Status Detector::verifyWithRoiRetry(const GrayView& image, float u, float v, int roi,
+                                    Detection& d) noexcept {
+  Status s = verifier_.verify(image, u, v, roi, d);
+  // A blob touching the ROI's edge may be a sign larger than the keypoint's scale suggests.
+  if (!s && roi < config_.roi_max_half_px && s.code() == StatusCode::kNotFound &&
+      verifier_.lastBlobTouchedRoiEdge())
+    s = verifier_.verify(image, u, v, config_.roi_max_half_px, d);
+  return s;
+}
+
+bool Detector::blobFailedAtSeed() const noexcept {
+  const Blob& b = verifier_.lastBlob();
+  return !(b.g_l < b.threshold) || b.pixel_count < config_.verifier.blob.min_pixels;
+}
+
+bool Detector::darkestNear(const GrayView& image, float u, float v, float radius, float& out_u,
+                           float& out_v) const noexcept {
+  if (!(radius >= 1.0f)) return false;
+  if (radius > config_.seed_search_max_px) radius = config_.seed_search_max_px;
+  const int cu = static_cast<int>(std::lround(u)), cv = static_cast<int>(std::lround(v));
+  const int r = static_cast<int>(radius);
+  const float r2 = radius * radius;
+  int best = 256, bu = cu, bv = cv;
+  for (int dv = -r; dv <= r; ++dv) {
+    const int y = cv + dv;
+    if (y < 0 || y >= image.height) continue;
+    for (int du = -r; du <= r; ++du) {
+      const int x = cu + du;
+      if (x < 0 || x >= image.width) continue;
+      if (static_cast<float>(du * du + dv * dv) > r2) continue;
+      const int g = image.at(x, y);
+      if (g < best) {
+        best = g;
+        bu = x;
+        bv = y;
+      }
+    }
+  }
+  // Only a different place is worth a second verification.
+  if (std::abs(bu - cu) <= 1 && std::abs(bv - cv) <= 1) return false;
+  out_u = static_cast<float>(bu);
+  out_v = static_cast<float>(bv);
+  return true;
+}
+
 namespace {
 bool insideQuad(const Quad& q, const Eigen::Vector2f& p) noexcept {
   // Clockwise p0, p1, p3, p2 in the image (v down): inside when on the right of every edge.
@@ -62,6 +111,11 @@ bool insideQuad(const Quad& q, const Eigen::Vector2f& p) noexcept {
     if (e.x() * d.y() - e.y() * d.x() < 0.0f) return false;
   }
   return true;
+}
+bool insideAny(const IVector<Detection>& found, const Eigen::Vector2f& p) noexcept {
+  for (const Detection& d : found)
+    if (insideQuad(d.corners, p)) return true;
+  return false;
 }
 }  // namespace
 
@@ -101,21 +155,32 @@ Status Detector::detectFromKeypoints(const GrayView& image, Span<const Keypoint>
   }
   for (const Candidate& c : candidates_) {
     const Keypoint& kp = keypoints[c.index];
-    const Eigen::Vector2f p(kp.u, kp.v);
-    bool duplicate = false;
-    for (const Detection& d : out)
-      if (insideQuad(d.corners, p)) duplicate = true;
-    if (duplicate) {
+    if (insideAny(out, Eigen::Vector2f(kp.u, kp.v))) {
       ++stats_.duplicates;
       continue;
     }
     ++stats_.verified;
     Detection d;
     const int roi = roiHalfFor(kp.scale);
-    Status s = verifier_.verify(image, kp.u, kp.v, roi, d);
-    if (!s && roi < config_.roi_max_half_px && s.code() == StatusCode::kNotFound &&
-        verifier_.lastBlobTouchedRoiEdge())
-      s = verifier_.verify(image, kp.u, kp.v, config_.roi_max_half_px, d);
+    Status s = verifyWithRoiRetry(image, kp.u, kp.v, roi, d);
+    // A perceptron candidate that is not on the E itself (measured: for E heights 10-16 px the
+    // accepted keypoint is often the bright gap right of the E, ~0.5 E heights = 2 keypoint
+    // scales from its centre) fails at the blob's seed. Retry once from the darkest pixel
+    // within seed_search_scales keypoint scales; the corner, shape and NCC checks are unchanged.
+    if (!s && s.code() == StatusCode::kNotFound && config_.seed_search_scales > 0.0f &&
+        blobFailedAtSeed()) {
+      float su = kp.u, sv = kp.v;
+      if (darkestNear(image, kp.u, kp.v, config_.seed_search_scales * kp.scale, su, sv)) {
+        ++stats_.seed_retries;
+        s = verifyWithRoiRetry(image, su, sv, roi, d);
+        // The keypoint was outside the E, so the duplicate test above did not see this E.
+        if (s &&
+            insideAny(out, 0.25f * (d.corners[0] + d.corners[1] + d.corners[2] + d.corners[3]))) {
+          ++stats_.duplicates;
+          continue;
+        }
+      }
+    }
     if (!s) {
       ++stats_.rejected;
       continue;

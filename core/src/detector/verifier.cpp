@@ -43,7 +43,9 @@ Status SignVerifier::verify(const GrayView& image, float centre_u, float centre_
   {
     PerfScope scope(perf_corners_);
     SIGNLOC_RETURN_IF_ERROR(findCorners(blob_, out.centre, config_.corners, out.corners));
-    if (config_.refine_corners) refineCorners(image, out.corners);
+    if (config_.refine_corners) {
+      for (int pass = 0; pass < config_.refine_passes; ++pass) refineCorners(image, out.corners);
+    }
   }
   const float e_height =
       0.5f * ((out.corners[0] - out.corners[2]).norm() + (out.corners[1] - out.corners[3]).norm());

@@ -8,6 +8,7 @@
 #include "alloc_counter.hpp"
 #include "signloc/detector/blob.hpp"
 #include "signloc/detector/corners.hpp"
+#include "signloc/detector/detector.hpp"
 #include "signloc/detector/sign_spec.hpp"
 #include "signloc/detector/verify.hpp"
 
@@ -175,4 +176,50 @@ TEST(DetectorStages, NoHeapAllocation) {
     }
   });
   EXPECT_GT(ncc, 0.95f);
+}
+
+// A perceptron candidate beside the E (as SIFT finds on the bright gap right of small Es) fails
+// at the blob's seed; the detector then verifies from the darkest pixel nearby (seed search).
+TEST(DetectorSeedSearch, CandidateBesideTheEIsVerifiedFromADarkerSeed) {
+  std::vector<std::uint8_t> img;
+  const Quad truth = drawE(img, 200, 160, 100.0f, 80.0f, 40.0f, 0.0f);
+  const GrayView view(img.data(), 200, 160);
+  Perceptron accept_all;  // zero weights: score = bias > 0 for every descriptor
+  accept_all.bias = 1.0f;
+  auto kps = std::make_unique<KeypointVector>();
+  Keypoint beside;  // 0.5 E heights right of the centre, on paper, scale 0.25 E heights
+  beside.u = 120.0f;
+  beside.v = 80.0f;
+  beside.scale = 10.0f;
+  ASSERT_TRUE(kps->push_back(beside));
+  auto found = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
+  for (const float scales : {0.0f, 3.0f}) {
+    DetectorConfig config;
+    config.seed_search_scales = scales;
+    auto det = std::make_unique<Detector>();
+    ASSERT_TRUE(det->configure(SignSpec{}, DetectorCamera{}, config, accept_all, nullptr).isOk());
+    ASSERT_TRUE(det->detectFromKeypoints(view, kps->span(), *found).isOk());
+    if (scales == 0.0f) {
+      EXPECT_EQ(found->size(), 0u);  // the seed on paper is not darker than the threshold
+      EXPECT_EQ(det->stats().seed_retries, 0u);
+      continue;
+    }
+    EXPECT_EQ(det->stats().seed_retries, 1u);
+    ASSERT_EQ(found->size(), 1u);
+    for (int i = 0; i < 4; ++i) EXPECT_LT(((*found)[0].corners[i] - truth[i]).norm(), 0.35f) << i;
+  }
+  // A candidate with nothing dark nearby stays rejected.
+  Keypoint far;
+  far.u = 20.0f;
+  far.v = 20.0f;
+  far.scale = 3.0f;
+  (*kps)[0] = far;
+  auto det = std::make_unique<Detector>();
+  ASSERT_TRUE(
+      det->configure(SignSpec{}, DetectorCamera{}, DetectorConfig{}, accept_all, nullptr).isOk());
+  ASSERT_TRUE(det->detectFromKeypoints(view, kps->span(), *found).isOk());
+  EXPECT_EQ(found->size(), 0u);
+  DetectorConfig bad;
+  bad.seed_search_scales = -1.0f;
+  EXPECT_FALSE(det->configure(SignSpec{}, DetectorCamera{}, bad, accept_all, nullptr).isOk());
 }

@@ -31,6 +31,12 @@ struct DetectorConfig {
   float roi_scale_factor = 12.0f;
   int roi_min_half_px = 16;
   int roi_max_half_px = (limits::kMaxBlobRoiSide - 1) / 2;
+  /// A candidate whose blob fails at the seed (centre not dark, blob too small) is verified
+  /// once more from the darkest pixel within this many keypoint scales (at most
+  /// seed_search_max_px): small Es are often found by a keypoint on the bright gap beside the
+  /// E rather than on it (docs/detector.md). 0 disables the retry.
+  float seed_search_scales = 3.0f;
+  float seed_search_max_px = 12.0f;
 };
 
 /// What happened to the candidates of the last frame (evaluation / debugging).
@@ -42,6 +48,7 @@ struct DetectorStats {
   std::uint32_t rejected = 0;            ///< verifier said "not a sign"
   std::uint32_t duplicates = 0;          ///< inside an already detected sign
   std::uint32_t detections_dropped = 0;  ///< beyond the output's capacity
+  std::uint32_t seed_retries = 0;        ///< candidates verified again from a darker seed
 };
 
 class Detector {
@@ -70,6 +77,11 @@ class Detector {
   int roiHalfFor(float keypoint_scale) const noexcept;
 
  private:
+  [[nodiscard]] Status verifyWithRoiRetry(const GrayView& image, float u, float v, int roi,
+                                          Detection& d) noexcept;
+  bool blobFailedAtSeed() const noexcept;
+  bool darkestNear(const GrayView& image, float u, float v, float radius, float& out_u,
+                   float& out_v) const noexcept;
   DetectorConfig config_;
   Perceptron perceptron_;
   DetectorStats stats_;

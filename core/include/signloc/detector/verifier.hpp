@@ -28,6 +28,8 @@ struct VerifierConfig {
   /// Implausible E heights (mean of |p0p2|, |p1p3|, pixels) are rejected before resampling.
   float min_e_height_px = 5.0f;
   bool refine_corners = true;
+  /// Refinement passes; each places its edge profiles on the previous pass's corners.
+  int refine_passes = 2;
   /// Run P3P on accepted signs (needs the geometry module; see poseSolverAvailable()).
   bool solve_pose = true;
 };
