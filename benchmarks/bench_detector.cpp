@@ -38,6 +38,9 @@ std::int64_t threadCpuNs() {
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
   return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
 }
+std::int64_t threadCpuClock() noexcept {
+  return threadCpuNs();
+}
 struct Bucket {
   const char* name;
   double lo, hi;
@@ -92,7 +95,11 @@ int main(int argc, char** argv) {
   dc.cx = cam.cx;
   dc.cy = cam.cy;
   auto det = std::make_unique<Detector>();
-  if (!det->configure(spec.spec, dc, config, w.perceptron, nullptr)) return 1;
+  // Stage timers (thread CPU time): the detector's perf counters, reported per frame below.
+  auto perf = std::make_unique<PerfRegistry>(&threadCpuClock);
+  if (!det->configure(spec.spec, dc, config, w.perceptron, perf.get())) return 1;
+  auto diag = std::make_unique<SignVerifier>();  // miss diagnosis, outside the stage timers
+  if (!diag->configure(spec.spec, dc, config.verifier, nullptr)) return 1;
   auto found = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
 
   sim::SceneRanges ranges;
@@ -223,10 +230,10 @@ int main(int argc, char** argv) {
       } else {
         Detection d;
         const int roi = det->roiHalfFor(best->scale);
-        Status vs = det->verifier().verify(img.view(), best->u, best->v, roi, d);
+        Status vs = diag->verify(img.view(), best->u, best->v, roi, d);
         if (!vs && roi < config.roi_max_half_px && vs.code() == StatusCode::kNotFound &&
-            det->verifier().lastBlobTouchedRoiEdge())
-          vs = det->verifier().verify(img.view(), best->u, best->v, config.roi_max_half_px, d);
+            diag->lastBlobTouchedRoiEdge())
+          vs = diag->verify(img.view(), best->u, best->v, config.roi_max_half_px, d);
         reason = vs ? std::string("verified alone (lost to candidate cap / duplicate / corners)")
                     : std::string("verifier: ") + vs.message();
       }
@@ -317,5 +324,18 @@ int main(int argc, char** argv) {
       "   target <= 5 ms\n",
       times_ms.empty() ? 0.0 : times_ms[times_ms.size() / 2],
       times_ms.empty() ? 0.0 : times_ms[times_ms.size() * 9 / 10]);
+  {
+    const double n_frames = static_cast<double>(times_ms.size());
+    auto scratch = std::make_unique<std::array<std::int64_t, PerfCounter::kWindow>>();
+    std::printf("stage thread CPU time per frame (mean over %zu frames; calls per frame):\n",
+                times_ms.size());
+    for (std::size_t i = 0; i < perf->size() && n_frames > 0.0; ++i) {
+      const PerfCounter& c = (*perf)[i];
+      const PerfStats st = c.stats(*scratch);
+      std::printf("  %-20s %8.3f ms  (%.2f calls)\n", c.name(),
+                  st.mean_ns * static_cast<double>(st.count) / n_frames * 1e-6,
+                  static_cast<double>(st.count) / n_frames);
+    }
+  }
   return 0;
 }

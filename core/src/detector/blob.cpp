@@ -56,6 +56,29 @@ Status BlobExtractor::extract(const GrayView& image, float centre_u, float centr
   if (!(static_cast<float>(g_min) < th))
     return Status(StatusCode::kNotFound, "candidate centre is not darker than the threshold");
 
+  const int ith = static_cast<int>(std::ceil(th));  // gray < th  <=>  gray < ceil(th) for ints
+  // Cheap exact pre-test: when the seed's row or column is below the threshold all the way to
+  // the ROI's edge, the blob touches it (those pixels are 4-connected to the seed), so it is
+  // rejected without clearing the mask or filling a (typically large, dark background) region.
+  {
+    bool reach = false;
+    int u = su;
+    while (u > u0 && image.at(u - 1, sv) < ith) --u;
+    reach |= u == u0;
+    u = su;
+    while (u < u1 && image.at(u + 1, sv) < ith) ++u;
+    reach |= u == u1;
+    int v = sv;
+    while (v > v0 && image.at(su, v - 1) < ith) --v;
+    reach |= v == v0;
+    v = sv;
+    while (v < v1 && image.at(su, v + 1) < ith) ++v;
+    reach |= v == v1;
+    if (reach) {
+      out.touches_roi_edge = true;
+      return Status(StatusCode::kNotFound, "blob touches the region of interest edge");
+    }
+  }
   for (int y = 0; y < roi_h_; ++y) {
     std::uint8_t* m = &mask_[static_cast<std::size_t>(y) * kMaxRoiSide];
     for (int x = 0; x < roi_w_; ++x) m[x] = 0;
@@ -70,10 +93,14 @@ Status BlobExtractor::extract(const GrayView& image, float centre_u, float centr
   };
   mark(su, sv);
   bool touches = false;
-  const int ith = static_cast<int>(std::ceil(th));  // gray < th  <=>  gray < ceil(th) for ints
   for (std::size_t head = 0; head < count_; ++head) {
     const int u = queue_[head].u, v = queue_[head].v;
-    if (u == u0 || u == u1 || v == v0 || v == v1) touches = true;
+    // A blob reaching the ROI's edge is rejected whatever else it contains: stop filling (the
+    // fill of a dark background region was the detector's most expensive non-SIFT step).
+    if (u == u0 || u == u1 || v == v0 || v == v1) {
+      touches = true;
+      break;
+    }
     const int nu[4] = {u + 1, u - 1, u, u};
     const int nv[4] = {v, v, v + 1, v - 1};
     for (int k = 0; k < 4; ++k) {

@@ -68,6 +68,7 @@ Status Detector::verifyWithRoiRetry(const GrayView& image, float u, float v, int
 
 bool Detector::blobFailedAtSeed() const noexcept {
   const Blob& b = verifier_.lastBlob();
+  if (b.touches_roi_edge) return false;  // a real blob, too large for its ROI
   return !(b.g_l < b.threshold) || b.pixel_count < config_.verifier.blob.min_pixels;
 }
 

@@ -39,7 +39,7 @@ struct Blob {
   int seed_u = 0, seed_v = 0;                        ///< darkest pixel of the 3x3 at p_c
   float g_l = 0.0f;                                  ///< gray at the seed
   float threshold = 0.0f;                            ///< th actually used
-  int pixel_count = 0;
+  int pixel_count = 0;  ///< partial when touches_roi_edge (the fill stops at the edge)
   bool touches_roi_edge = false;
 };
 
