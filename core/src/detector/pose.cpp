@@ -3,6 +3,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 #include <cmath>
+#include <limits>
 
 #include "signloc/geometry/p3p.hpp"
 
@@ -80,39 +81,41 @@ bool refinePoseOnFourCorners(const std::array<Eigen::Vector3d, 4>& X,
 
 }  // namespace
 
+namespace {
+Expected<CameraModel> createModel(const DetectorCamera& c) noexcept {
+  return CameraModel::create(c.width, c.height, PinholeIntrinsics{c.fx, c.fy, c.cx, c.cy},
+                             PlumbBobDistortion{c.k1, c.k2, c.p1, c.p2, c.k3});
+}
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+Eigen::Vector2d projectWith(const CameraModel& m, const Eigen::Vector3d& X) noexcept {
+  double u = kNaN, v = kNaN;
+  if (!m.bearingToPixel(X, u, v)) return Eigen::Vector2d(kNaN, kNaN);
+  return Eigen::Vector2d(u, v);
+}
+
+Eigen::Vector3d bearingWith(const CameraModel& m, const Eigen::Vector2d& px) noexcept {
+  Eigen::Vector3d b;
+  if (!m.pixelToBearing(px.x(), px.y(), b)) return Eigen::Vector3d(kNaN, kNaN, kNaN);
+  return b;
+}
+}  // namespace
+
 Status DetectorCamera::validate() const noexcept {
-  const double v[] = {fx, fy, cx, cy, k1, k2, p1, p2, k3};
-  for (double x : v)
-    if (!std::isfinite(x))
-      return Status(StatusCode::kInvalidArgument, "camera has a non-finite parameter");
-  if (fx <= 0.0 || fy <= 0.0)
-    return Status(StatusCode::kInvalidArgument, "camera focal length must be positive");
-  if (width <= 0 || height <= 0)
-    return Status(StatusCode::kInvalidArgument, "camera image size must be positive");
-  return Status::ok();
+  return createModel(*this).status();
+}
+
+CameraModel DetectorCamera::model() const noexcept {
+  const Expected<CameraModel> m = createModel(*this);
+  return m ? m.value() : CameraModel();
 }
 
 Eigen::Vector2d DetectorCamera::project(const Eigen::Vector3d& X) const noexcept {
-  const double x = X.x() / X.z(), y = X.y() / X.z();
-  const double r2 = x * x + y * y;
-  const double radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
-  const double xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
-  const double yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
-  return Eigen::Vector2d(fx * xd + cx, fy * yd + cy);
+  return projectWith(model(), X);
 }
 
 Eigen::Vector3d DetectorCamera::bearing(const Eigen::Vector2d& px) const noexcept {
-  const double xd = (px.x() - cx) / fx, yd = (px.y() - cy) / fy;
-  double x = xd, y = yd;
-  for (int i = 0; i < 20; ++i) {
-    const double r2 = x * x + y * y;
-    const double radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
-    const double dx = 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
-    const double dy = p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
-    x = (xd - dx) / radial;
-    y = (yd - dy) / radial;
-  }
-  return Eigen::Vector3d(x, y, 1.0).normalized();
+  return bearingWith(model(), px);
 }
 
 bool poseSolverAvailable() noexcept {
@@ -123,12 +126,14 @@ Status solveSignPose(const SignSpec& spec, const DetectorCamera& camera, const Q
                      PoseSolutions& out) noexcept {
   out.count = 0;
   const auto X = spec.corners();
+  const CameraModel model = camera.model();
   std::array<Eigen::Vector3d, 3> bearings;
   std::array<Eigen::Vector3d, 3> points;
   std::array<Eigen::Vector2d, 4> normalised;  // undistorted, z = 1 (for the 4-corner refinement)
   std::array<Eigen::Vector3d, 4> X4;
   for (int i = 0; i < 4; ++i) {
-    const Eigen::Vector3d b = camera.bearing(corners[static_cast<std::size_t>(i)].cast<double>());
+    const Eigen::Vector3d b =
+        bearingWith(model, corners[static_cast<std::size_t>(i)].cast<double>());
     normalised[static_cast<std::size_t>(i)] = b.head<2>() / b.z();
     X4[static_cast<std::size_t>(i)] = X[static_cast<std::size_t>(i)];
     if (i < 3) {
@@ -145,7 +150,8 @@ Status solveSignPose(const SignSpec& spec, const DetectorCamera& camera, const Q
     (void)refinePoseOnFourCorners(X4, normalised, s.R, s.t);
     const Eigen::Vector3d X3 = s.R * X[3] + s.t;
     s.p3_reprojection_px =
-        X3.z() > 0.0 ? (camera.project(X3) - corners[3].cast<double>()).norm() : 1e9;
+        X3.z() > 0.0 ? (projectWith(model, X3) - corners[3].cast<double>()).norm() : 1e9;
+    if (!std::isfinite(s.p3_reprojection_px)) s.p3_reprojection_px = 1e9;
     ++out.count;
   }
   if (out.count == 0) return Status(StatusCode::kNotFound, "P3P found no solution");

@@ -95,3 +95,36 @@ TEST(DetectorPose, FourCornerRefinementIsAccurateOnTheDangerCylinder) {
 
 }  // namespace
 }  // namespace signloc
+
+namespace signloc {
+
+// DetectorCamera is configuration only: its projection and undistortion are the geometry
+// module's CameraModel (same pixels, same bearings, same validation).
+TEST(DetectorCamera, IsTheGeometryCameraModel) {
+  DetectorCamera cam;
+  cam.k1 = -0.21;
+  cam.k2 = 0.05;
+  cam.p1 = 1e-3;
+  cam.p2 = -5e-4;
+  cam.k3 = -0.004;
+  ASSERT_TRUE(cam.validate().isOk());
+  const CameraModel model = cam.model();
+  for (const Eigen::Vector3d& X : {Eigen::Vector3d(0.3, -0.2, 2.0), Eigen::Vector3d(-1.0, 0.7, 3.0),
+                                   Eigen::Vector3d(0.0, 0.0, 1.0)}) {
+    double u = 0.0, v = 0.0;
+    ASSERT_TRUE(model.bearingToPixel(X, u, v));
+    const Eigen::Vector2d px = cam.project(X);
+    EXPECT_EQ(px.x(), u);
+    EXPECT_EQ(px.y(), v);
+    EXPECT_LT((cam.bearing(px) - X.normalized()).norm(), 1e-9);
+  }
+  EXPECT_FALSE(cam.project(Eigen::Vector3d(0.0, 0.0, -1.0)).allFinite());  // behind
+  DetectorCamera bad = cam;
+  bad.fx = 0.0;
+  EXPECT_FALSE(bad.validate().isOk());
+  bad = cam;
+  bad.k2 = std::nan("");
+  EXPECT_FALSE(bad.validate().isOk());
+}
+
+}  // namespace signloc

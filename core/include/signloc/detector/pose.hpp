@@ -10,24 +10,31 @@
 
 #include "signloc/detector/corners.hpp"
 #include "signloc/detector/sign_spec.hpp"
+#include "signloc/geometry/camera_model.hpp"
 #include "signloc/limits.hpp"
 #include "signloc/status.hpp"
 
 namespace signloc {
 
-/// Pinhole + plumb_bob (k1, k2, p1, p2, k3; OpenCV / ROS) camera used by the detector. Pixels in
-/// the sign.md convention. (Kept local to the detector; converts from the geometry module's
-/// camera model where that is available.)
+/// Pinhole + plumb_bob (k1, k2, p1, p2, k3; OpenCV / ROS) camera parameters of the detector, a
+/// plain aggregate for configuration. Pixels in the sign.md convention. The model itself (the
+/// distortion, the undistortion and their validation) is the geometry module's CameraModel:
+/// validate(), project() and bearing() go through model().
 struct DetectorCamera {
   int width = 640;
   int height = 480;
   double fx = 500.0, fy = 500.0, cx = 319.5, cy = 239.5;
   double k1 = 0.0, k2 = 0.0, p1 = 0.0, p2 = 0.0, k3 = 0.0;
 
+  /// CameraModel::create's checks (errors name the field).
   [[nodiscard]] Status validate() const noexcept;
-  /// Camera-frame point (z > 0) -> distorted pixel.
+  /// The geometry module's camera model of these parameters (validate() first: invalid
+  /// parameters give CameraModel's placeholder).
+  CameraModel model() const noexcept;
+  /// Camera-frame point (z > 0) -> distorted pixel; NaN when it is not in front of the camera.
   Eigen::Vector2d project(const Eigen::Vector3d& X_cam) const noexcept;
-  /// Distorted pixel -> unit bearing (fixed 20 fixed-point undistortion iterations).
+  /// Distorted pixel -> unit bearing (CameraModel's undistortion); NaN when it does not
+  /// converge (beyond the distortion's fold) or the pixel is not finite.
   Eigen::Vector3d bearing(const Eigen::Vector2d& pixel) const noexcept;
 };
 
