@@ -52,8 +52,9 @@ class BlobExtractor {
 
   /// Grows the blob around (centre_u, centre_v) inside the ROI of half-size roi_half_px
   /// (clipped to the image and to kMaxRoiSide). Fails with kNotFound when the seed is not darker
-  /// than the threshold, or the blob is smaller than min_pixels or touches the ROI edge (the
-  /// blob is still filled in for debugging).
+  /// than the threshold, or the blob is smaller than min_pixels or touches the ROI edge (then
+  /// the fill stops at the first edge pixel, or does not start when the seed's row or column
+  /// already reaches the edge: pixels() is partial).
   [[nodiscard]] Status extract(const GrayView& image, float centre_u, float centre_v,
                                int roi_half_px, const BlobConfig& config, Blob& out) noexcept;
 
