@@ -6,6 +6,7 @@
 //   build/host-release/benchmarks/bench_detector [--frames N] [--photo-frames M] [--seed S]
 //       [--weights data/detector/perceptron.txt] [--photos DIR] [--show-pose-failures K]
 //       [--show-misses K] [--perceptron-threshold T] [--seed-search-scales S] [--refine-passes P]
+//       [--rim 0|1]
 // --show-misses prints, for missed signs without a keypoint on the E, the keypoints within one
 // E height (offset and scale in E heights, octave, perceptron score).
 // Held-out: the scene seed differs from `signloc train`'s, and backgrounds use the odd-indexed
@@ -70,6 +71,8 @@ int main(int argc, char** argv) {
       config.perceptron_threshold = static_cast<float>(std::atof(argv[i + 1]));
     else if (!std::strcmp(argv[i], "--seed-search-scales"))
       config.seed_search_scales = static_cast<float>(std::atof(argv[i + 1]));
+    else if (!std::strcmp(argv[i], "--rim"))
+      config.verifier.refine_pose_on_rim = std::atoi(argv[i + 1]) != 0;
     else if (!std::strcmp(argv[i], "--refine-passes"))
       config.verifier.refine_passes = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--show-misses"))

@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -99,6 +100,157 @@ Eigen::Vector3d bearingWith(const CameraModel& m, const Eigen::Vector2d& px) noe
   if (!m.pixelToBearing(px.x(), px.y(), b)) return Eigen::Vector3d(kNaN, kNaN, kNaN);
   return b;
 }
+constexpr int kRimProfiles = 48;
+
+float sampleBilinear(const GrayView& img, double x, double y) noexcept {
+  if (!(x >= 0.0) || !(y >= 0.0) || !(x <= img.width - 1.001) || !(y <= img.height - 1.001))
+    return -1.0f;
+  const int ix = static_cast<int>(x), iy = static_cast<int>(y);
+  const float ax = static_cast<float>(x - ix), ay = static_cast<float>(y - iy);
+  const float g00 = img.at(ix, iy), g10 = img.at(ix + 1, iy), g01 = img.at(ix, iy + 1),
+              g11 = img.at(ix + 1, iy + 1);
+  return (1.0f - ay) * ((1.0f - ax) * g00 + ax * g10) + ay * ((1.0f - ax) * g01 + ax * g11);
+}
+
+// Edge points of the white disc's rim (white -> red ring going outward), as undistorted
+// normalised coordinates, searched along radial profiles within +-w px of the rim projected with
+// (R, t). Returns how many were found.
+int findRimEdges(const GrayView& img, const CameraModel& model, double radius,
+                 const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                 std::array<Eigen::Vector2d, kRimProfiles>& out) noexcept {
+  double cu = 0.0, cv = 0.0;
+  if (!model.bearingToPixel(t, cu, cv)) return 0;
+  int n = 0;
+  for (int k = 0; k < kRimProfiles; ++k) {
+    const double phi = 2.0 * M_PI * k / kRimProfiles;
+    const Eigen::Vector3d X =
+        R * Eigen::Vector3d(radius * std::cos(phi), radius * std::sin(phi), 0.0) + t;
+    double qu = 0.0, qv = 0.0;
+    if (!model.bearingToPixel(X, qu, qv)) continue;
+    Eigen::Vector2d d(qu - cu, qv - cv);
+    const double rpx = d.norm();
+    if (!(rpx > 4.0)) return 0;  // too small to sample
+    d /= rpx;
+    const double half = std::min(3.0, 0.25 * rpx);
+    constexpr double kStep = 0.25;
+    const int ns = static_cast<int>(2.0 * half / kStep);
+    float g[32];
+    if (ns + 1 > 32) continue;
+    float hi = 0.0f, lo = 255.0f;
+    bool inside = true;
+    for (int i = 0; i <= ns; ++i) {
+      const double off = -half + kStep * i;
+      g[i] = sampleBilinear(img, qu + off * d.x(), qv + off * d.y());
+      if (g[i] < 0.0f) inside = false;
+      hi = std::max(hi, g[i]);
+      lo = std::min(lo, g[i]);
+    }
+    if (!inside || hi - lo < 20.0f) continue;
+    const float level = 0.5f * (hi + lo);
+    double best = 1e9;
+    for (int i = 0; i < ns; ++i) {
+      if (g[i] >= level && g[i + 1] < level) {
+        const double off =
+            -half + kStep * (i + static_cast<double>((g[i] - level) / (g[i] - g[i + 1])));
+        if (std::fabs(off) < std::fabs(best)) best = off;
+      }
+    }
+    if (!(std::fabs(best) <= half)) continue;
+    Eigen::Vector3d b;
+    if (!model.pixelToBearing(qu + best * d.x(), qv + best * d.y(), b)) continue;
+    out[static_cast<std::size_t>(n++)] = b.head<2>() / b.z();
+  }
+  return n;
+}
+
+// Residuals in normalised image units: the four corners' reprojection errors (8) and, per rim
+// point, (distance from the sign's centre of the rim ray's intersection with the sign plane -
+// radius) / depth. False when a point is behind the camera or the plane.
+bool jointResiduals(const std::array<Eigen::Vector3d, 4>& X,
+                    const std::array<Eigen::Vector2d, 4>& m, const Eigen::Vector2d* rim, int n_rim,
+                    double radius, const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                    double* r) noexcept {
+  for (int k = 0; k < 4; ++k) {
+    const Eigen::Vector3d Xc = R * X[static_cast<std::size_t>(k)] + t;
+    if (!(Xc.z() > 1e-9)) return false;
+    r[2 * k] = Xc.x() / Xc.z() - m[static_cast<std::size_t>(k)].x();
+    r[2 * k + 1] = Xc.y() / Xc.z() - m[static_cast<std::size_t>(k)].y();
+  }
+  const Eigen::Vector3d nrm = R.col(2);
+  const double nt = nrm.dot(t);
+  for (int j = 0; j < n_rim; ++j) {
+    const Eigen::Vector3d b(rim[j].x(), rim[j].y(), 1.0);
+    const double nb = nrm.dot(b);
+    if (!(std::fabs(nb) > 1e-12)) return false;
+    const double lambda = nt / nb;
+    if (!(lambda > 0.0)) return false;
+    const Eigen::Vector3d Xs = R.transpose() * (lambda * b - t);
+    r[8 + j] = (Xs.head<2>().norm() - radius) / t.z();
+  }
+  return true;
+}
+
+// Gauss-Newton (numeric Jacobian) on jointResiduals; a step is kept only if it lowers the cost.
+void refinePoseWithRim(const std::array<Eigen::Vector3d, 4>& X,
+                       const std::array<Eigen::Vector2d, 4>& m, const Eigen::Vector2d* rim,
+                       int n_rim, double radius, Eigen::Matrix3d& R, Eigen::Vector3d& t) noexcept {
+  constexpr int kN = 8 + kRimProfiles;
+  const int n = 8 + n_rim;
+  double r0[kN], r1[kN], J[kN][6];
+  auto cost = [&](const double* r) {
+    double c = 0.0;
+    for (int i = 0; i < n; ++i) c += r[i] * r[i];
+    return c;
+  };
+  auto perturbed = [&](const Eigen::Matrix<double, 6, 1>& x, Eigen::Matrix3d& Rp,
+                       Eigen::Vector3d& tp) {
+    const Eigen::Vector3d w = x.head<3>();
+    const double a = w.norm();
+    Rp = (a > 0.0 ? Eigen::AngleAxisd(a, w / a).toRotationMatrix() : Eigen::Matrix3d::Identity()) *
+         R;
+    tp = t + x.tail<3>();
+  };
+  if (!jointResiduals(X, m, rim, n_rim, radius, R, t, r0)) return;
+  double c0 = cost(r0);
+  for (int it = 0; it < 5; ++it) {
+    const double h[6] = {1e-6, 1e-6, 1e-6, 1e-6 * t.norm(), 1e-6 * t.norm(), 1e-6 * t.norm()};
+    bool ok = true;
+    for (int p = 0; p < 6 && ok; ++p) {
+      Eigen::Matrix<double, 6, 1> x = Eigen::Matrix<double, 6, 1>::Zero();
+      x[p] = h[p];
+      Eigen::Matrix3d Rp;
+      Eigen::Vector3d tp;
+      perturbed(x, Rp, tp);
+      ok = jointResiduals(X, m, rim, n_rim, radius, Rp, tp, r1);
+      for (int i = 0; i < n && ok; ++i) J[i][p] = (r1[i] - r0[i]) / h[p];
+    }
+    if (!ok) return;
+    Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Map<const Eigen::Matrix<double, 6, 1>> Ji(J[i]);
+      H.noalias() += Ji * Ji.transpose();
+      g.noalias() += Ji * r0[i];
+    }
+    const Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(H);
+    if (ldlt.info() != Eigen::Success) return;
+    const Eigen::Matrix<double, 6, 1> step = -ldlt.solve(g);
+    if (!step.allFinite()) return;
+    Eigen::Matrix3d R1;
+    Eigen::Vector3d t1;
+    perturbed(step, R1, t1);
+    if (!jointResiduals(X, m, rim, n_rim, radius, R1, t1, r1)) return;
+    const double c1 = cost(r1);
+    if (!(c1 < c0)) return;
+    R = R1;
+    t = t1;
+    for (int i = 0; i < n; ++i) r0[i] = r1[i];
+    const bool converged = c0 - c1 <= 1e-12 * c0;
+    c0 = c1;
+    if (converged) return;
+  }
+}
+
 }  // namespace
 
 Status DetectorCamera::validate() const noexcept {
@@ -123,7 +275,7 @@ bool poseSolverAvailable() noexcept {
 }
 
 Status solveSignPose(const SignSpec& spec, const DetectorCamera& camera, const Quad& corners,
-                     PoseSolutions& out) noexcept {
+                     PoseSolutions& out, const GrayView* image) noexcept {
   out.count = 0;
   const auto X = spec.corners();
   const CameraModel model = camera.model();
@@ -148,6 +300,12 @@ Status solveSignPose(const SignSpec& spec, const DetectorCamera& camera, const Q
     s.R = sols[static_cast<std::size_t>(i)].R;
     s.t = sols[static_cast<std::size_t>(i)].t;
     (void)refinePoseOnFourCorners(X4, normalised, s.R, s.t);
+    if (image != nullptr) {
+      std::array<Eigen::Vector2d, kRimProfiles> rim;
+      const int n_rim = findRimEdges(*image, model, spec.white_radius_m, s.R, s.t, rim);
+      if (n_rim >= kRimProfiles / 2)
+        refinePoseWithRim(X4, normalised, rim.data(), n_rim, spec.white_radius_m, s.R, s.t);
+    }
     const Eigen::Vector3d X3 = s.R * X[3] + s.t;
     s.p3_reprojection_px =
         X3.z() > 0.0 ? (projectWith(model, X3) - corners[3].cast<double>()).norm() : 1e9;

@@ -63,7 +63,8 @@ Status SignVerifier::verify(const GrayView& image, float centre_u, float centre_
     return Status(StatusCode::kNotFound, "patch does not match the template (NCC)");
   if (config_.solve_pose && poseSolverAvailable()) {
     PerfScope scope(perf_pose_);
-    const Status s = solveSignPose(spec_, camera_, out.corners, out.pose);
+    const Status s = solveSignPose(spec_, camera_, out.corners, out.pose,
+                                   config_.refine_pose_on_rim ? &image : nullptr);
     if (!s) return s;
   }
   return Status::ok();

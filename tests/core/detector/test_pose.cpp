@@ -5,7 +5,9 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <cstdio>
 #include <random>
+#include <vector>
 
 namespace signloc {
 namespace {
@@ -56,12 +58,21 @@ double bestRotationErrorDeg(const PoseSolutions& s, const Eigen::Matrix3d& R) {
   return best;
 }
 
-TEST(DetectorPose, NoiseFreeCornersGiveTheTruePose) {
-  const SignSpec spec;
-  const DetectorCamera cam = testCamera();
+// The sign, the test camera and the camera's pose for one view (viewOfSign).
+struct SignView {
+  SignSpec spec;
+  DetectorCamera cam = testCamera();
   Eigen::Matrix3d R;
   Eigen::Vector3d t;
-  viewOfSign(4.0, 25.0, R, t);
+  SignView(double range_m, double offset_deg) { viewOfSign(range_m, offset_deg, R, t); }
+};
+
+TEST(DetectorPose, NoiseFreeCornersGiveTheTruePose) {
+  const SignView sv(4.0, 25.0);
+  const SignSpec& spec = sv.spec;
+  const DetectorCamera& cam = sv.cam;
+  const Eigen::Matrix3d& R = sv.R;
+  const Eigen::Vector3d& t = sv.t;
   const Quad q = cornersSeen(cam, spec, R, t, [] { return 0.0; });
   PoseSolutions s;
   ASSERT_TRUE(solveSignPose(spec, cam, q, s));
@@ -97,6 +108,57 @@ TEST(DetectorPose, FourCornerRefinementIsAccurateOnTheDangerCylinder) {
 }  // namespace signloc
 
 namespace signloc {
+
+// The sign's gray levels (SignSpec::grayAt) seen by `cam` from (R, t), 4x4 supersampled, on a
+// background of 128; no blur or noise.
+std::vector<std::uint8_t> renderSignGray(const DetectorCamera& cam, const SignSpec& spec,
+                                         const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
+  std::vector<std::uint8_t> img(static_cast<std::size_t>(cam.width) * cam.height, 128);
+  const Eigen::Vector3d n = R.col(2);
+  for (int v = 0; v < cam.height; ++v)
+    for (int u = 0; u < cam.width; ++u) {
+      double sum = 0.0;
+      for (int a = 0; a < 4; ++a)
+        for (int b = 0; b < 4; ++b) {
+          const Eigen::Vector3d ray((u - 0.375 + 0.25 * b - cam.cx) / cam.fx,
+                                    (v - 0.375 + 0.25 * a - cam.cy) / cam.fy, 1.0);
+          const Eigen::Vector3d Xs = R.transpose() * (n.dot(t) / n.dot(ray) * ray - t);
+          const float g = spec.grayAt(Xs.x(), Xs.y());
+          sum += g < 0.0f ? 128.0 : static_cast<double>(g);
+        }
+      img[static_cast<std::size_t>(v) * cam.width + u] =
+          static_cast<std::uint8_t>(std::lround(sum / 16.0));
+    }
+  return img;
+}
+
+// Near frontal the tilt is weakly determined by four noisy corners; the white disc's rim (1.4x
+// the corners' distance from the centre, 48 edge points) pins it down (docs/detector.md).
+TEST(DetectorPose, RimEdgesSharpenTheTiltNearFrontal) {
+  const SignView sv(6.0, 6.0);  // E ~ 20 px tall
+  const SignSpec& spec = sv.spec;
+  const DetectorCamera& cam = sv.cam;
+  const Eigen::Matrix3d& R = sv.R;
+  const Eigen::Vector3d& t = sv.t;
+  const std::vector<std::uint8_t> img = renderSignGray(cam, spec, R, t);
+  const GrayView view(img.data(), cam.width, cam.height);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 0.15);
+  double sum_corners = 0.0, sum_rim = 0.0;
+  constexpr int kTrials = 20;
+  for (int trial = 0; trial < kTrials; ++trial) {
+    const Quad q = cornersSeen(cam, spec, R, t, [&] { return noise(rng); });
+    PoseSolutions plain, rim;
+    ASSERT_TRUE(solveSignPose(spec, cam, q, plain));
+    ASSERT_TRUE(solveSignPose(spec, cam, q, rim, &view));
+    sum_corners += bestRotationErrorDeg(plain, R);
+    sum_rim += bestRotationErrorDeg(rim, R);
+  }
+  std::printf("mean best rotation error: corners only %.2f deg, with rim %.2f deg\n",
+              sum_corners / kTrials, sum_rim / kTrials);
+  EXPECT_LT(sum_rim, 0.6 * sum_corners);
+  EXPECT_LT(sum_rim / kTrials, 4.0);  // measured 2.65 deg (corners only: 7.03 deg)
+}
 
 // DetectorCamera is configuration only: its projection and undistortion are the geometry
 // module's CameraModel (same pixels, same bearings, same validation).

@@ -11,6 +11,7 @@
 #include "signloc/detector/corners.hpp"
 #include "signloc/detector/sign_spec.hpp"
 #include "signloc/geometry/camera_model.hpp"
+#include "signloc/image.hpp"
 #include "signloc/limits.hpp"
 #include "signloc/status.hpp"
 
@@ -53,8 +54,11 @@ struct PoseSolutions {
 bool poseSolverAvailable() noexcept;
 
 /// Undistorts the corners, solves P3P on p0, p1, p2 and scores each solution with p3. Returns
-/// kNotFound when P3P has no solution.
+/// kNotFound when P3P has no solution. With `image`, each solution is refined once more on the
+/// four corners together with edge points of the white disc's rim (radius white_radius_m)
+/// found along radial profiles around the solution's projected rim (docs/detector.md).
 [[nodiscard]] Status solveSignPose(const SignSpec& spec, const DetectorCamera& camera,
-                                   const Quad& corners, PoseSolutions& out) noexcept;
+                                   const Quad& corners, PoseSolutions& out,
+                                   const GrayView* image = nullptr) noexcept;
 
 }  // namespace signloc

@@ -32,6 +32,9 @@ struct VerifierConfig {
   int refine_passes = 2;
   /// Run P3P on accepted signs (needs the geometry module; see poseSolverAvailable()).
   bool solve_pose = true;
+  /// Refine each P3P solution on the four corners plus the white disc's rim edge points
+  /// (solveSignPose with the image; docs/detector.md, session 3).
+  bool refine_pose_on_rim = true;
 };
 
 struct Detection {
