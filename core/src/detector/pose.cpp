@@ -122,7 +122,8 @@ int findRimEdges(const GrayView& img, const CameraModel& model, double radius,
   if (!model.bearingToPixel(t, cu, cv)) return 0;
   int n = 0;
   for (int k = 0; k < kRimProfiles; ++k) {
-    const double phi = 2.0 * M_PI * k / kRimProfiles;
+    constexpr double kTwoPi = 6.283185307179586;
+    const double phi = kTwoPi * k / kRimProfiles;
     const Eigen::Vector3d X =
         R * Eigen::Vector3d(radius * std::cos(phi), radius * std::sin(phi), 0.0) + t;
     double qu = 0.0, qv = 0.0;
