@@ -43,7 +43,9 @@ Status SignVerifier::verify(const GrayView& image, float centre_u, float centre_
   {
     PerfScope scope(perf_corners_);
     SIGNLOC_RETURN_IF_ERROR(findCorners(blob_, out.centre, config_.corners, out.corners));
-    if (config_.refine_corners) refineCorners(image, out.corners);
+    if (config_.refine_corners) {
+      for (int pass = 0; pass < config_.refine_passes; ++pass) refineCorners(image, out.corners);
+    }
   }
   const float e_height =
       0.5f * ((out.corners[0] - out.corners[2]).norm() + (out.corners[1] - out.corners[3]).norm());
@@ -61,7 +63,8 @@ Status SignVerifier::verify(const GrayView& image, float centre_u, float centre_
     return Status(StatusCode::kNotFound, "patch does not match the template (NCC)");
   if (config_.solve_pose && poseSolverAvailable()) {
     PerfScope scope(perf_pose_);
-    const Status s = solveSignPose(spec_, camera_, out.corners, out.pose);
+    const Status s = solveSignPose(spec_, camera_, out.corners, out.pose,
+                                   config_.refine_pose_on_rim ? &image : nullptr);
     if (!s) return s;
   }
   return Status::ok();

@@ -28,8 +28,13 @@ struct VerifierConfig {
   /// Implausible E heights (mean of |p0p2|, |p1p3|, pixels) are rejected before resampling.
   float min_e_height_px = 5.0f;
   bool refine_corners = true;
+  /// Refinement passes; each places its edge profiles on the previous pass's corners.
+  int refine_passes = 2;
   /// Run P3P on accepted signs (needs the geometry module; see poseSolverAvailable()).
   bool solve_pose = true;
+  /// Refine each P3P solution on the four corners plus the white disc's rim edge points
+  /// (solveSignPose with the image; docs/detector.md, session 3).
+  bool refine_pose_on_rim = true;
 };
 
 struct Detection {
