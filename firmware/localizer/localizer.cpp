@@ -90,6 +90,8 @@ std::string Localizer::configure(const LocalizerFiles& files, const LocalizerOpt
   fc.sigma_heading_rad = o.sigma_heading_rad;
   fc.likelihood_floor = 0.01;  // an outlier detection never wipes out the right particles
   // Augmented MCL (kidnapping): new particles inside the area the signs surround.
+  fc.unseen_likelihood = o.unseen_likelihood;
+  fc.unseen_max_range_m = o.unseen_range_m;
   fc.alpha_slow = o.alpha_slow;
   fc.alpha_fast = o.alpha_fast;
   fc.injection_region = {map_.signs[0].x_m, map_.signs[0].y_m, map_.signs[0].x_m,
@@ -231,6 +233,12 @@ std::size_t Localizer::onFrame(std::int64_t stamp_ns, GrayView image) {
       observer_(report);
     }
   }
+  // Negative information: the signs each particle should have seen in this frame beyond the
+  // detector's findings (every detection counts as a seen sign, even one whose P3P solutions
+  // were all rejected).
+  const auto u =
+      pf_->correctUnseen(Span<const Pose2>(beacons_.data(), beacons_.size()), found_->size());
+  if (u.isOk() && u.value().applied && pf_->resampleIfNeeded(false)) ++counters_.resamples;
   return used;
 }
 

@@ -59,6 +59,11 @@ struct LocalizerOptions {
   /// around the poses the latest detection allows (ParticleFilter::setInjectionPoses).
   double alpha_slow = 0.0;
   double alpha_fast = 0.0;
+  /// Negative information (ParticleFilterConfig::unseen_likelihood; 1 = off): the weight factor
+  /// per frame for a particle that should see a sign (within unseen_range_m, the detector's
+  /// sure range) and the frame shows none.
+  double unseen_likelihood = 1.0;
+  double unseen_range_m = ParticleFilterConfig{}.unseen_max_range_m;
 };
 
 /// Counts of what the pipeline did (for the summary and signlocd's status line).

@@ -228,6 +228,14 @@ Status ParticleFilter::configure(const ParticleFilterConfig& c) noexcept {
   if (c.alpha_slow > 0.0 && !validRegion(c.injection_region))
     return {StatusCode::kInvalidArgument,
             "particle filter: injection_region must be finite with max >= min"};
+  if (!positiveFinite(c.unseen_likelihood) || c.unseen_likelihood > 1.0 ||
+      !nonNegativeFinite(c.unseen_min_range_m) || !positiveFinite(c.unseen_max_range_m) ||
+      c.unseen_min_range_m >= c.unseen_max_range_m || !positiveFinite(c.unseen_half_fov_rad) ||
+      !(c.unseen_half_fov_rad < det::kHalfPi) || !positiveFinite(c.unseen_max_incidence_rad) ||
+      !(c.unseen_max_incidence_rad < det::kHalfPi))
+    return {StatusCode::kInvalidArgument,
+            "particle filter: need 0 < unseen_likelihood <= 1, 0 <= unseen_min_range_m < "
+            "unseen_max_range_m and unseen angles in (0, pi/2)"};
   if (!positiveFinite(c.cluster_cell_m) || c.cluster_heading_bins < 1 ||
       c.cluster_heading_bins > 3600)
     return {StatusCode::kInvalidArgument,
@@ -439,13 +447,8 @@ Expected<CorrectionResult> ParticleFilter::correct(Span<const Pose2> beacons,
   // Beacon candidates: those within max_range of the particle cloud's bounding box. Beacons
   // farther away cannot pass the per-particle range gate, so the per-particle cost depends on
   // the beacons near the belief, not on the size of the map.
-  double min_x = x_[0], max_x = x_[0], min_y = y_[0], max_y = y_[0];
-  for (std::size_t i = 1; i < n_; ++i) {
-    min_x = x_[i] < min_x ? x_[i] : min_x;
-    max_x = x_[i] > max_x ? x_[i] : max_x;
-    min_y = y_[i] < min_y ? y_[i] : min_y;
-    max_y = y_[i] > max_y ? y_[i] : max_y;
-  }
+  const Region2 box = cloudBox();
+  const double min_x = box.min_x_m, max_x = box.max_x_m, min_y = box.min_y_m, max_y = box.max_y_m;
   const double reach = config_.max_range_m;
   if (beacons.size() > limits::kMaxBeacons)
     counters_.ignored_beacons += beacons.size() - limits::kMaxBeacons;
@@ -581,6 +584,101 @@ Expected<CorrectionResult> ParticleFilter::correct(Span<const Pose2> beacons,
   return result;
 }
 
+Region2 ParticleFilter::cloudBox() const noexcept {
+  Region2 r{x_[0], y_[0], x_[0], y_[0]};
+  for (std::size_t i = 1; i < n_; ++i) {
+    r.min_x_m = x_[i] < r.min_x_m ? x_[i] : r.min_x_m;
+    r.max_x_m = x_[i] > r.max_x_m ? x_[i] : r.max_x_m;
+    r.min_y_m = y_[i] < r.min_y_m ? y_[i] : r.min_y_m;
+    r.max_y_m = y_[i] > r.max_y_m ? y_[i] : r.max_y_m;
+  }
+  return r;
+}
+
+Expected<CorrectionResult> ParticleFilter::correctUnseen(Span<const Pose2> beacons,
+                                                         std::size_t detections) noexcept {
+  if (!configured_ || n_ == 0)
+    return Status(StatusCode::kInvalidArgument, "particle filter: not initialised");
+  CorrectionResult result;
+  result.ess = ess_;
+  if (!(config_.unseen_likelihood < 1.0) || beacons.empty()) return result;
+  PerfScope scope(perf_correct_);
+  // Candidates: beacons within reach of the cloud's bounding box (as in correct()).
+  const Region2 box = cloudBox();
+  const double min_x = box.min_x_m, max_x = box.max_x_m, min_y = box.min_y_m, max_y = box.max_y_m;
+  const double reach = config_.unseen_max_range_m;
+  struct Near {
+    double x, y, c, s;
+  };
+  std::array<Near, 32> near{};  // per call: chunks of 32 candidates
+  const std::size_t nb =
+      beacons.size() < limits::kMaxBeacons ? beacons.size() : limits::kMaxBeacons;
+  const double r2_min = config_.unseen_min_range_m * config_.unseen_min_range_m;
+  const double r2_max = config_.unseen_max_range_m * config_.unseen_max_range_m;
+  // Angle gates without trigonometry: |atan2(b, a)| <= g  <=>  a > 0 and |b| <= tan(g) a.
+  double sf;
+  double cf;
+  double si;
+  double ci;
+  det::detSinCos(config_.unseen_half_fov_rad, &sf, &cf);
+  det::detSinCos(config_.unseen_max_incidence_rad, &si, &ci);
+  const double tan_fov = sf / cf;
+  const double tan_inc = si / ci;
+  float* expected = fq_.data();  // signs expected per particle
+  for (std::size_t i = 0; i < n_; ++i) expected[i] = 0.0f;
+  std::size_t b = 0;
+  while (b < nb) {
+    std::size_t m = 0;
+    for (; b < nb && m < near.size(); ++b) {
+      const Pose2& p = beacons[b];
+      if (!finite(p.x_m) || !finite(p.y_m) || !finite(p.yaw_rad)) continue;
+      if (p.x_m < min_x - reach || p.x_m > max_x + reach || p.y_m < min_y - reach ||
+          p.y_m > max_y + reach)
+        continue;
+      double bs;
+      double bc;
+      det::detSinCos(p.yaw_rad, &bs, &bc);
+      near[m++] = Near{p.x_m, p.y_m, bc, bs};
+    }
+    result.candidate_beacons += m;
+    for (std::size_t i = 0; i < n_ && m > 0; ++i) {
+      double s;
+      double c;
+      det::detSinCos(yaw_[i], &s, &c);
+      float v = 0.0f;
+      for (std::size_t j = 0; j < m; ++j) {
+        const double dx = near[j].x - x_[i];
+        const double dy = near[j].y - y_[i];
+        const double r2 = dx * dx + dy * dy;
+        const double fwd = c * dx + s * dy;  // the sign in {R}
+        const double side = c * dy - s * dx;
+        const double xb = -(near[j].c * dx + near[j].s * dy);  // the particle in {B}
+        const double yb = -(near[j].c * dy - near[j].s * dx);
+        const bool in_zone = (r2 >= r2_min) & (r2 <= r2_max) & (fwd > 0.0) &
+                             (std::fabs(side) <= tan_fov * fwd) & (xb > 0.0) &
+                             (std::fabs(yb) <= tan_inc * xb);
+        v += in_zone ? 1.0f : 0.0f;
+      }
+      expected[i] += v;
+    }
+  }
+  const float seen = static_cast<float>(detections);
+  bool differs = false;
+  for (std::size_t i = 0; i < n_; ++i) {
+    expected[i] = expected[i] > seen ? expected[i] - seen : 0.0f;  // unseen signs
+    differs = differs || expected[i] != expected[0];
+  }
+  if (!differs) return result;  // the same factor for every particle: no information
+  const double log_l = det::detLog(config_.unseen_likelihood);
+  double* lw = best_ll_.data();
+  for (std::size_t i = 0; i < n_; ++i) lw[i] = log_w_[i] + static_cast<double>(expected[i]) * log_l;
+  if (const Status st = setLogWeights(Span<const double>(lw, n_)); !st) return st;
+  ++counters_.unseen_corrections;
+  result.applied = true;
+  result.ess = ess_;
+  return result;
+}
+
 Status ParticleFilter::setLogWeights(Span<const double> log_weights) noexcept {
   if (n_ == 0 || log_weights.size() != n_)
     return {StatusCode::kInvalidArgument, "particle filter: need one log-weight per particle"};
@@ -620,14 +718,14 @@ double ParticleFilter::injectionProbability() const noexcept {
   return p > 0.0 ? p : 0.0;
 }
 
-bool ParticleFilter::resampleIfNeeded() noexcept {
+bool ParticleFilter::resampleIfNeeded(bool allow_injection) noexcept {
   if (n_ == 0) return false;
   const bool low_ess = ess_ < config_.resample_ess_fraction * static_cast<double>(n_);
   const double p_inject = injectionProbability();
-  const bool inject =
-      config_.alpha_slow > 0.0 && p_inject > 0.0 && p_inject >= config_.injection_trigger;
+  const bool inject = allow_injection && config_.alpha_slow > 0.0 && p_inject > 0.0 &&
+                      p_inject >= config_.injection_trigger;
   if (!low_ess && !inject) return false;
-  resample();
+  resample(allow_injection);
   return true;
 }
 
@@ -696,11 +794,11 @@ void ParticleFilter::buildAlias() noexcept {
   while (ns > 0) prob[small_[--ns]] = 1.0;
 }
 
-void ParticleFilter::resample() noexcept {
+void ParticleFilter::resample(bool allow_injection) noexcept {
   if (n_ == 0) return;
   PerfScope scope(perf_resample_);
   const double p_inject = injectionProbability();
-  const bool injecting = config_.alpha_slow > 0.0 && p_inject > 0.0;
+  const bool injecting = allow_injection && config_.alpha_slow > 0.0 && p_inject > 0.0;
   const double n = static_cast<double>(n_);
   if (config_.resample_method == ResampleMethod::kMultinomial) {
     buildAlias();

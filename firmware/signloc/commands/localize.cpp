@@ -292,6 +292,12 @@ void registerLocalizeCommand(CLI::App& app, ToolContext& ctx) {
                   "Augmented MCL: slow average rate of the likelihood (0 = no injection)");
   cmd->add_option("--alpha-fast", o.pipeline.alpha_fast,
                   "Augmented MCL: fast average rate (> slow)");
+  cmd->add_option("--unseen-likelihood", o.pipeline.unseen_likelihood,
+                  "Negative information: weight factor per frame for a particle that should see "
+                  "a sign the frame does not show (1 = off)")
+      ->check(CLI::Range(1e-6, 1.0));
+  cmd->add_option("--unseen-range", o.pipeline.unseen_range_m,
+                  "Negative information: the detector's sure range [m]");
   cmd->add_option("--sigma-range", o.pipeline.sigma_range_m, "Correction: range sigma [m]");
   cmd->add_option("--sigma-bearing", o.pipeline.sigma_bearing_rad,
                   "Correction: bearing sigma [rad]");

@@ -68,6 +68,11 @@ TEST(ParticleFilterConfig, RejectsEachInvalidField) {
     c.alpha_slow = 0.01, c.alpha_fast = 0.1, c.injection_region = {1.0, 0.0, 0.0, 1.0};
   });
   expectBad([](ParticleFilterConfig& c) { c.cluster_heading_bins = 0; });
+  expectBad([](ParticleFilterConfig& c) { c.unseen_likelihood = 0.0; });
+  expectBad([](ParticleFilterConfig& c) { c.unseen_likelihood = 1.5; });
+  expectBad([](ParticleFilterConfig& c) { c.unseen_min_range_m = 7.0; });
+  expectBad([](ParticleFilterConfig& c) { c.unseen_half_fov_rad = 2.0; });
+  expectBad([](ParticleFilterConfig& c) { c.unseen_max_incidence_rad = NAN; });
 }
 
 TEST(ParticleFilterInit, RejectsBadInitialisation) {
@@ -630,6 +635,108 @@ TEST(ParticleFilterRobustness, WithoutInjectionTheKidnappedFilterStaysLost) {
 
 // --- allocation ---------------------------------------------------------------------------------
 
+// --- negative information (correctUnseen: an addition to the paper's filter) ---------------------
+
+// One particle per pose, equal weights; then one frame showing `detections` signs.
+std::unique_ptr<ParticleFilter> unseenFilter(const Pose2* poses, std::size_t n, double likelihood) {
+  auto pf = std::make_unique<ParticleFilter>();
+  ParticleFilterConfig c;
+  c.unseen_likelihood = likelihood;
+  EXPECT_TRUE(pf->configure(c).isOk());
+  EXPECT_TRUE(pf->initFromSet(Span<const Pose2>(poses, n)).isOk());
+  return pf;
+}
+
+TEST(ParticleFilterUnseen, ParticlesThatShouldSeeASignLoseWeightOthersDoNot) {
+  const Pose2 sign{0.0, 0.0, 0.0};  // faces +x
+  const Pose2 poses[6] = {
+      facing(sign, 3.0, 0.3),              // in the zone
+      facing(sign, 5.5, -0.5),             // in the zone
+      {3.0, 0.0, 0.0},                     // 3 m in front, looking away
+      facing(sign, 7.0, 0.0),              // beyond unseen_max_range_m (6 m)
+      facing(sign, 3.0, 1.2),              // incidence 1.2 rad > 1.0
+      {3.0, 0.0, test::wrap(M_PI + 0.6)},  // the sign 0.6 rad off the axis (> 0.45)
+  };
+  auto pf = unseenFilter(poses, 6, 0.25);
+  const auto r = pf->correctUnseen(Span<const Pose2>(&sign, 1), 0);
+  ASSERT_TRUE(r.isOk());
+  EXPECT_TRUE(r.value().applied);
+  EXPECT_EQ(r.value().candidate_beacons, 1u);
+  for (int i = 2; i < 6; ++i) {
+    EXPECT_NEAR(pf->weight(0) / pf->weight(i), 0.25, 1e-12) << i;
+    EXPECT_NEAR(pf->weight(1) / pf->weight(i), 0.25, 1e-12) << i;
+  }
+  EXPECT_NEAR(pf->weight(0) * 2.0 + pf->weight(2) * 4.0, 1.0, 1e-12);
+  EXPECT_EQ(pf->counters().unseen_corrections, 1u);
+  // The ESS follows the new weights: 1 / (2 (1/18)^2 + 4 (4/18)^2) = 324 / 66.
+  EXPECT_NEAR(pf->ess(), 324.0 / 66.0, 1e-9);
+}
+
+TEST(ParticleFilterUnseen, ADetectionInTheFrameExplainsOneExpectedSign) {
+  const Pose2 signs[2] = {{0.0, 0.0, 0.0}, {0.0, 1.0, 0.0}};
+  // Particle 0 expects both signs (3.0 m away, in view); particle 1 only the first (5.7 m; the
+  // second is 6.04 m away, beyond unseen_max_range_m); particle 2 neither (looking away).
+  const Pose2 poses[3] = {{3.0, 0.5, M_PI}, {5.5, -1.5, std::atan2(1.5, -5.5)}, {3.0, 0.5, 0.0}};
+  auto pf = unseenFilter(poses, 3, 0.5);
+  // One sign seen: only particle 0 misses one.
+  const auto r = pf->correctUnseen(Span<const Pose2>(signs, 2), 1);
+  ASSERT_TRUE(r.isOk());
+  EXPECT_TRUE(r.value().applied);
+  EXPECT_NEAR(pf->weight(0) / pf->weight(1), 0.5, 1e-12);
+  EXPECT_NEAR(pf->weight(1) / pf->weight(2), 1.0, 1e-12);
+  // Two signs seen: nobody misses one, nothing changes (bit for bit).
+  const std::uint64_t h = pf->stateHash();
+  const auto r2 = pf->correctUnseen(Span<const Pose2>(signs, 2), 2);
+  ASSERT_TRUE(r2.isOk());
+  EXPECT_FALSE(r2.value().applied);
+  EXPECT_EQ(pf->stateHash(), h);
+}
+
+TEST(ParticleFilterUnseen, NoInformationOrDisabledLeavesTheWeightsUntouched) {
+  const Pose2 sign{0.0, 0.0, 0.0};
+  const Pose2 all_in[2] = {facing(sign, 3.0, 0.1), facing(sign, 4.0, -0.1)};
+  auto pf = unseenFilter(all_in, 2, 0.3);
+  std::uint64_t h = pf->stateHash();
+  auto r = pf->correctUnseen(Span<const Pose2>(&sign, 1), 0);  // both miss it: same factor
+  ASSERT_TRUE(r.isOk());
+  EXPECT_FALSE(r.value().applied);
+  EXPECT_EQ(pf->stateHash(), h);
+  const Pose2 mixed[2] = {facing(sign, 3.0, 0.1), {3.0, 0.0, 0.0}};
+  auto off = unseenFilter(mixed, 2, 1.0);  // disabled
+  h = off->stateHash();
+  r = off->correctUnseen(Span<const Pose2>(&sign, 1), 0);
+  ASSERT_TRUE(r.isOk());
+  EXPECT_FALSE(r.value().applied);
+  EXPECT_EQ(off->stateHash(), h);
+  EXPECT_EQ(off->counters().unseen_corrections, 0u);
+  auto empty = std::make_unique<ParticleFilter>();
+  EXPECT_TRUE(empty->configure(ParticleFilterConfig{}).isOk());
+  EXPECT_FALSE(empty->correctUnseen(Span<const Pose2>(&sign, 1), 0).isOk());
+}
+
+TEST(ParticleFilterUnseen, ResamplingWithoutInjectionInjectsNothing) {
+  MirrorScene s;
+  auto pf = std::make_unique<ParticleFilter>();
+  ParticleFilterConfig c;
+  c.num_particles = 500;
+  c.alpha_slow = 0.05, c.alpha_fast = 0.5, c.injection_region = {-8, -8, 8, 8};
+  ASSERT_TRUE(pf->configure(c).isOk());
+  ASSERT_TRUE(pf->initAtPose(s.truth, 0.1, 0.05).isOk());
+  for (int k = 0; k < 100; ++k) {  // w_slow settles on the tracking likelihood
+    (void)pf->correct(s.beacons(), Span<const PolarPose>(s.sol_a, 2));
+    (void)pf->resampleIfNeeded();
+  }
+  // Far from the truth: the likelihood collapses and the injection probability rises.
+  ASSERT_TRUE(pf->initAtPose({7.0, 7.0, 0.0}, 0.1, 0.05).isOk());
+  for (int k = 0; k < 2; ++k) (void)pf->correct(s.beacons(), Span<const PolarPose>(s.sol_a, 2));
+  ASSERT_GT(pf->injectionProbability(), 0.1);
+  pf->resample(false);
+  EXPECT_EQ(pf->counters().injected_particles, 0u);
+  EXPECT_GT(pf->injectionProbability(), 0.1);  // still pending for the next detection
+  EXPECT_TRUE(pf->resampleIfNeeded(true));
+  EXPECT_GT(pf->counters().injected_particles, 0u);
+}
+
 TEST(ParticleFilterAlloc, FullStepAllocatesNothing) {
   MirrorScene s;
   auto pf = std::make_unique<ParticleFilter>();
@@ -645,6 +752,7 @@ TEST(ParticleFilterAlloc, FullStepAllocatesNothing) {
     (void)pf->predict({0.0, 0.0, t}, OdometrySource::kWheel);
     (void)pf->correct(s.beacons(), Span<const PolarPose>(s.sol_a, 2));
     (void)pf->resampleIfNeeded();
+    (void)pf->correctUnseen(s.beacons(), 1);
     pf->resample();
     (void)pf->estimate(&e);
   });

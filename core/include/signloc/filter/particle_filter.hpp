@@ -85,6 +85,21 @@ struct ParticleFilterConfig {
   /// the correction is not applied (prior kept) and the event counted. ~log(DBL_MIN) = -708.
   double underflow_log_threshold = -700.0;
 
+  // Negative information (an ADDITION to the paper's filter, which only uses detections): a
+  // particle that should see a sign in a frame that shows none is less likely. The "should see"
+  // zone is where the detector is known to find a sign nearly always (docs/localize.md measures
+  // it: 92 % of the frames with a sign within 6 m, 0.45 rad of the optical axis and 1.0 rad
+  // incidence have a detection): range in [unseen_min_range_m, unseen_max_range_m], the sign
+  // within unseen_half_fov_rad of x_R and the particle within unseen_max_incidence_rad of the
+  // sign's normal. correctUnseen() multiplies each particle's weight by unseen_likelihood per
+  // sign in its zone beyond the number of detections of the frame (the detections are not
+  // associated with signs: identical signs). unseen_likelihood = 1 disables it.
+  double unseen_likelihood = 1.0;
+  double unseen_min_range_m = 1.0;
+  double unseen_max_range_m = 6.0;
+  double unseen_half_fov_rad = 0.45;
+  double unseen_max_incidence_rad = 1.0;
+
   // Resampling.
   double resample_ess_fraction = 0.5;  ///< resample when ESS < fraction * N, in [0, 1]
   ResampleMethod resample_method = ResampleMethod::kMultinomial;
@@ -114,6 +129,7 @@ struct FilterCounters {
   std::uint64_t underflow_events = 0;    ///< corrections rejected because all weights vanished
   std::uint64_t resamples = 0;
   std::uint64_t injected_particles = 0;  ///< random particles injected (augmented MCL)
+  std::uint64_t unseen_corrections = 0;  ///< frames whose unseen signs changed the weights
   std::uint64_t cluster_overflow = 0;    ///< particles not binned (cluster table full)
   std::uint64_t ignored_solutions = 0;   ///< solutions beyond kMaxP3PSolutions or non-finite
   std::uint64_t ignored_beacons = 0;     ///< beacons beyond kMaxBeacons or non-finite
@@ -178,6 +194,15 @@ class ParticleFilter {
   Expected<CorrectionResult> correct(Span<const Pose2> beacons,
                                      Span<const PolarPose> solutions) noexcept;
 
+  /// Negative information for one frame that showed `detections` signs (see
+  /// ParticleFilterConfig::unseen_likelihood): w_i <- w_i * unseen_likelihood^max(0, V_i -
+  /// detections), V_i = the beacons inside particle i's sure-detection zone. applied = true when
+  /// the weights changed (some particles expected more signs than others); when every particle
+  /// expects the same excess (e.g. none: the usual case) nothing is touched. Disabled
+  /// (unseen_likelihood = 1) or no beacons: ok, not applied. Errors: no particles.
+  Expected<CorrectionResult> correctUnseen(Span<const Pose2> beacons,
+                                           std::size_t detections) noexcept;
+
   /// Replaces the weights (one log-weight per particle, any offset; e.g. an external weighting
   /// or a replay). Normalises them and updates the ESS. Non-finite values or a wrong count are
   /// rejected; -inf is allowed for zero weight as long as one weight is finite.
@@ -188,10 +213,11 @@ class ParticleFilter {
   /// Probability of injecting a random particle at the next resampling (augmented MCL).
   double injectionProbability() const noexcept;
   /// Resamples if ESS < resample_ess_fraction * N or the injection probability reaches
-  /// injection_trigger; returns whether it did.
-  bool resampleIfNeeded() noexcept;
-  /// Resamples now (with augmented-MCL injection when enabled).
-  void resample() noexcept;
+  /// injection_trigger; returns whether it did. allow_injection = false: only on a low ESS, and
+  /// without injection (e.g. after correctUnseen, which has no poses to inject from).
+  bool resampleIfNeeded(bool allow_injection = true) noexcept;
+  /// Resamples now (with augmented-MCL injection when enabled and allowed).
+  void resample(bool allow_injection = true) noexcept;
   /// Sensor-resetting injection (Lenser & Veloso 2000): robot poses in {M} consistent with the
   /// latest detection (each beacon composed with each P3P solution). While set, the augmented-MCL
   /// injection draws each new particle from one of them (uniformly chosen) plus N(0, sigma_xy_m^2)
@@ -231,6 +257,8 @@ class ParticleFilter {
   static constexpr std::size_t kClusterCapacity = limits::kMaxClusterCells;
 
   void setUniformWeights() noexcept;
+  /// The particles' bounding box (n_ >= 1).
+  Region2 cloudBox() const noexcept;
   void integrate(double v_mps, double omega_radps, double dt_s, const MotionNoise& noise) noexcept;
   void randomPose(std::size_t i, double* x, double* y, double* yaw) noexcept;
   void buildAlias() noexcept;
