@@ -90,6 +90,11 @@ std::string Localizer::configure(const LocalizerFiles& files, const LocalizerOpt
   fc.sigma_heading_rad = o.sigma_heading_rad;
   fc.likelihood_floor = 0.01;  // an outlier detection never wipes out the right particles
   // Augmented MCL (kidnapping): new particles inside the area the signs surround.
+  if (!std::isfinite(o.kidnap_sigma_m) || o.kidnap_sigma_m < 0.0 ||
+      !std::isfinite(o.kidnap_floor) || o.kidnap_floor < 0.0)
+    return "localizer: kidnap_sigma_m and kidnap_floor must be >= 0";
+  if (o.inject_after_collapses < 1 || !(o.collapse_fraction > 0.0 && o.collapse_fraction <= 1.0))
+    return "localizer: inject_after_collapses must be >= 1 and collapse_fraction in (0, 1]";
   fc.unseen_likelihood = o.unseen_likelihood;
   fc.unseen_max_range_m = o.unseen_range_m;
   fc.alpha_slow = o.alpha_slow;
@@ -145,6 +150,11 @@ std::string Localizer::configure(const LocalizerFiles& files, const LocalizerOpt
   }
   injection_poses_.clear();
   injection_poses_.reserve(beacons_.size() * limits::kMaxP3PSolutions);
+  injection_weights_.clear();
+  injection_weights_.reserve(beacons_.size() * limits::kMaxP3PSolutions);
+  anchor_ = robot_.initial_pose;
+  confident_ = true;
+  collapses_ = 0;
   c_frame_ = perf != nullptr ? perf->add("localize.frame", PerfKind::kElapsed) : nullptr;
   configured_ = true;
   return "";
@@ -183,8 +193,36 @@ void Localizer::setInjectionPoses(const FixedVector<Pose2, limits::kMaxP3PSoluti
       if (m.x_m >= a.min_x_m && m.x_m <= a.max_x_m && m.y_m >= a.min_y_m && m.y_m <= a.max_y_m)
         injection_poses_.push_back(m);
     }
-  (void)pf_->setInjectionPoses(Span<const Pose2>(injection_poses_.data(), injection_poses_.size()),
-                               0.2, 0.05);
+  const Span<const Pose2> poses(injection_poses_.data(), injection_poses_.size());
+  if (!(options_.kidnap_sigma_m > 0.0)) {
+    (void)pf_->setInjectionPoses(poses, 0.2, 0.05);
+    return;
+  }
+  // The kidnap prior, centred on the belief while it was last unimodal (LocalizerOptions).
+  FilterEstimate est;
+  if (confident_ && estimate(&est)) anchor_ = est.mode.pose;
+  injection_weights_.clear();
+  const double k = 0.5 / (options_.kidnap_sigma_m * options_.kidnap_sigma_m);
+  for (const Pose2& m : injection_poses_) {
+    const double d2 = (m.x_m - anchor_.x_m) * (m.x_m - anchor_.x_m) +
+                      (m.y_m - anchor_.y_m) * (m.y_m - anchor_.y_m);
+    injection_weights_.push_back(std::exp(-k * d2) + options_.kidnap_floor);
+  }
+  (void)pf_->setInjectionPoses(
+      poses, Span<const double>(injection_weights_.data(), injection_weights_.size()), 0.2, 0.05);
+}
+
+bool Localizer::unimodal() {
+  FilterEstimate est;
+  if (!estimate(&est)) return false;
+  double near = 0.0;
+  for (std::size_t i = 0; i < pf_->size(); ++i) {
+    const Pose2 p = pf_->particle(i);
+    if (std::hypot(p.x_m - est.mode.pose.x_m, p.y_m - est.mode.pose.y_m) <= 2.0 &&
+        std::fabs(wrapAngle(p.yaw_rad - est.mode.pose.yaw_rad)) <= 0.6)
+      near += pf_->weight(i);
+  }
+  return near >= 0.8;
 }
 
 std::size_t Localizer::onFrame(std::int64_t stamp_ns, GrayView image) {
@@ -222,8 +260,16 @@ std::size_t Localizer::onFrame(std::int64_t stamp_ns, GrayView image) {
       ++counters_.corrections;
       counters_.solutions_used += r.value().solutions_used;
     }
-    if (options_.alpha_slow > 0.0) setInjectionPoses(in_beacon);
-    if (pf_->resampleIfNeeded()) ++counters_.resamples;
+    bool allow_injection = false;
+    if (options_.alpha_slow > 0.0) {
+      const bool collapsed = r.isOk() && std::exp(r.value().log_mean_likelihood) <
+                                             options_.collapse_fraction * pf_->wSlow();
+      collapses_ = collapsed ? collapses_ + 1 : 0;
+      allow_injection = collapses_ >= options_.inject_after_collapses;
+      if (allow_injection) setInjectionPoses(in_beacon);
+    }
+    if (pf_->resampleIfNeeded(allow_injection)) ++counters_.resamples;
+    if (options_.alpha_slow > 0.0 && options_.kidnap_sigma_m > 0.0) confident_ = unimodal();
     if (observer_) {
       FilterEstimate after{};
       (void)pf_->estimate(&after);

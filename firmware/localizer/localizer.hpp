@@ -55,14 +55,30 @@ struct LocalizerOptions {
   /// Predict with the wheel odometry calibrated online against the visual odometry
   /// (filter/odometry_calibration.hpp); false = the nominal geometry (the paper's plain policy).
   bool calibrate_odometry = true;
-  /// Augmented MCL (kidnapping; 0 = off): see ParticleFilterConfig. Injected particles are drawn
-  /// around the poses the latest detection allows (ParticleFilter::setInjectionPoses).
-  double alpha_slow = 0.0;
-  double alpha_fast = 0.0;
+  /// Augmented MCL (kidnapping; alpha_slow = 0: off): see ParticleFilterConfig. Injected
+  /// particles are drawn around the poses the latest detection allows
+  /// (ParticleFilter::setInjectionPoses), weighted by the kidnap prior below. On by default since
+  /// session 3: the 20 paper-5 seeds give the same errors with it (docs/localize.md), and without
+  /// it a kidnapped robot stays lost.
+  double alpha_slow = 0.05;
+  double alpha_fast = 0.5;
   /// Negative information (ParticleFilterConfig::unseen_likelihood; 1 = off): the weight factor
   /// per frame for a particle that should see a sign (within unseen_range_m, the detector's
   /// sure range) and the frame shows none.
   double unseen_likelihood = 1.0;
+  /// Kidnap prior for the injection (augmented MCL only; 0 = every pose the detection allows is
+  /// equally likely): a pose at distance d from the belief just before the likelihood collapsed
+  /// gets prior weight exp(-d^2 / 2 sigma^2) + kidnap_floor, i.e. a robot carried away is
+  /// assumed more likely to be put down near where it was (the floor keeps every pose possible).
+  /// An assumption, not a measurement: docs/localize.md, "Kidnapping".
+  double kidnap_sigma_m = 5.0;
+  double kidnap_floor = 0.02;
+  /// Augmented MCL injects only after this many consecutive collapsed detections (mean
+  /// likelihood below collapse_fraction x the filter's w_slow): one outlier detection (a false
+  /// or badly solved sign) collapses the likelihood too, and injecting then replaces half of a
+  /// correct cloud; a kidnap keeps collapsing until the injection. 1 = Thrun's augmented MCL.
+  int inject_after_collapses = 2;
+  double collapse_fraction = 0.1;
   double unseen_range_m = ParticleFilterConfig{}.unseen_max_range_m;
 };
 
@@ -145,6 +161,8 @@ class Localizer {
 
  private:
   void setInjectionPoses(const FixedVector<Pose2, limits::kMaxP3PSolutions>& in_beacon);
+  /// Whether >= 80 % of the weight lies within 2 m / 0.6 rad of the estimate.
+  bool unimodal();
 
   LocalizerOptions options_{};
   platform::RobotDescription robot_;
@@ -158,7 +176,13 @@ class Localizer {
   OdometryCalibrator calibrator_;
   CameraExtrinsics extrinsics_{};
   std::vector<Pose2> beacons_;
-  std::vector<Pose2> injection_poses_;  ///< capacity reserved in configure (no per-frame alloc)
+  std::vector<Pose2> injection_poses_;     ///< capacity reserved in configure (no per-frame alloc)
+  std::vector<double> injection_weights_;  ///< the kidnap prior per pose (same capacity)
+  /// The belief's pose when it was last unimodal (>= 80 % of the weight within 2 m / 0.6 rad of
+  /// the estimate), taken at each detection while it is: the kidnap prior's centre.
+  Pose2 anchor_{};
+  bool confident_ = true;
+  int collapses_ = 0;  ///< consecutive collapsed detections
   double sign_height_m_ = 0.0;
   PerfCounter* c_frame_ = nullptr;
   LocalizerCounters counters_;

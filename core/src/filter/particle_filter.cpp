@@ -731,6 +731,23 @@ bool ParticleFilter::resampleIfNeeded(bool allow_injection) noexcept {
 
 Status ParticleFilter::setInjectionPoses(Span<const Pose2> poses, double sigma_xy_m,
                                          double sigma_yaw_rad) noexcept {
+  return setInjectionPoses(poses, Span<const double>(), sigma_xy_m, sigma_yaw_rad);
+}
+
+Status ParticleFilter::setInjectionPoses(Span<const Pose2> poses, Span<const double> weights,
+                                         double sigma_xy_m, double sigma_yaw_rad) noexcept {
+  if (!weights.empty()) {
+    if (weights.size() != poses.size())
+      return {StatusCode::kInvalidArgument, "particle filter: one weight per injection pose"};
+    double total = 0.0;
+    for (double w : weights) {
+      if (!std::isfinite(w) || w < 0.0)
+        return {StatusCode::kInvalidArgument, "particle filter: injection weights must be >= 0"};
+      total += w;
+    }
+    if (!(total > 0.0))
+      return {StatusCode::kInvalidArgument, "particle filter: injection weights are all 0"};
+  }
   if (poses.size() > inject_poses_.size())
     return {StatusCode::kInvalidArgument, "particle filter: too many injection poses"};
   if (!std::isfinite(sigma_xy_m) || sigma_xy_m < 0.0 || !std::isfinite(sigma_yaw_rad) ||
@@ -739,8 +756,14 @@ Status ParticleFilter::setInjectionPoses(Span<const Pose2> poses, double sigma_x
   for (const Pose2& p : poses)
     if (!std::isfinite(p.x_m) || !std::isfinite(p.y_m) || !std::isfinite(p.yaw_rad))
       return {StatusCode::kInvalidArgument, "particle filter: non-finite injection pose"};
-  for (std::size_t i = 0; i < poses.size(); ++i) inject_poses_[i] = poses[i];
+  double cum = 0.0;
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    inject_poses_[i] = poses[i];
+    cum += weights.empty() ? 1.0 : weights[i];
+    inject_cum_[i] = cum;
+  }
   inject_count_ = poses.size();
+  inject_weighted_ = !weights.empty();
   inject_sigma_xy_m_ = sigma_xy_m;
   inject_sigma_yaw_rad_ = sigma_yaw_rad;
   return Status::ok();
@@ -748,7 +771,14 @@ Status ParticleFilter::setInjectionPoses(Span<const Pose2> poses, double sigma_x
 
 void ParticleFilter::randomPose(std::size_t i, double* x, double* y, double* yaw) noexcept {
   if (inject_count_ > 0) {
-    const Pose2& p = inject_poses_[rng_.below(static_cast<std::uint32_t>(inject_count_))];
+    std::size_t k = 0;
+    if (inject_weighted_) {
+      const double u = rng_.uniform01() * inject_cum_[inject_count_ - 1];
+      while (k + 1 < inject_count_ && !(u < inject_cum_[k])) ++k;
+    } else {
+      k = rng_.below(static_cast<std::uint32_t>(inject_count_));
+    }
+    const Pose2& p = inject_poses_[k];
     x[i] = p.x_m + inject_sigma_xy_m_ * rng_.normal();
     y[i] = p.y_m + inject_sigma_xy_m_ * rng_.normal();
     yaw[i] = det::wrapAngle(p.yaw_rad + inject_sigma_yaw_rad_ * rng_.normal());

@@ -288,8 +288,9 @@ void registerLocalizeCommand(CLI::App& app, ToolContext& ctx) {
       ->check(CLI::Range(1, 20000));
   cmd->add_option("--noise-scale", o.pipeline.noise_scale,
                   "Prediction noise = this x robot.yaml's odometry sigmas");
-  cmd->add_option("--alpha-slow", o.pipeline.alpha_slow,
-                  "Augmented MCL: slow average rate of the likelihood (0 = no injection)");
+  cmd->add_option(
+      "--alpha-slow", o.pipeline.alpha_slow,
+      "Augmented MCL: slow average rate of the likelihood (default 0.05; 0 = no injection)");
   cmd->add_option("--alpha-fast", o.pipeline.alpha_fast,
                   "Augmented MCL: fast average rate (> slow)");
   cmd->add_option("--unseen-likelihood", o.pipeline.unseen_likelihood,
@@ -298,6 +299,13 @@ void registerLocalizeCommand(CLI::App& app, ToolContext& ctx) {
       ->check(CLI::Range(1e-6, 1.0));
   cmd->add_option("--unseen-range", o.pipeline.unseen_range_m,
                   "Negative information: the detector's sure range [m]");
+  cmd->add_option("--kidnap-sigma", o.pipeline.kidnap_sigma_m,
+                  "Augmented MCL: prior on where a kidnapped robot is put down, sigma [m] around "
+                  "its last unimodal belief (0 = uniform over the detection's poses)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--inject-after", o.pipeline.inject_after_collapses,
+                  "Augmented MCL: inject only after this many consecutive collapsed detections")
+      ->check(CLI::Range(1, 100));
   cmd->add_option("--sigma-range", o.pipeline.sigma_range_m, "Correction: range sigma [m]");
   cmd->add_option("--sigma-bearing", o.pipeline.sigma_bearing_rad,
                   "Correction: bearing sigma [rad]");

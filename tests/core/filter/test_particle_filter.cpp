@@ -714,27 +714,59 @@ TEST(ParticleFilterUnseen, NoInformationOrDisabledLeavesTheWeightsUntouched) {
   EXPECT_FALSE(empty->correctUnseen(Span<const Pose2>(&sign, 1), 0).isOk());
 }
 
-TEST(ParticleFilterUnseen, ResamplingWithoutInjectionInjectsNothing) {
-  MirrorScene s;
+// A filter that tracked the mirror scene's truth (w_slow settled), then lost it: the injection
+// probability is high.
+std::unique_ptr<ParticleFilter> collapsedFilter(const MirrorScene& s) {
   auto pf = std::make_unique<ParticleFilter>();
   ParticleFilterConfig c;
-  c.num_particles = 500;
+  c.num_particles = 2000;
   c.alpha_slow = 0.05, c.alpha_fast = 0.5, c.injection_region = {-8, -8, 8, 8};
-  ASSERT_TRUE(pf->configure(c).isOk());
-  ASSERT_TRUE(pf->initAtPose(s.truth, 0.1, 0.05).isOk());
+  EXPECT_TRUE(pf->configure(c).isOk());
+  EXPECT_TRUE(pf->initAtPose(s.truth, 0.1, 0.05).isOk());
   for (int k = 0; k < 100; ++k) {  // w_slow settles on the tracking likelihood
     (void)pf->correct(s.beacons(), Span<const PolarPose>(s.sol_a, 2));
     (void)pf->resampleIfNeeded();
   }
-  // Far from the truth: the likelihood collapses and the injection probability rises.
-  ASSERT_TRUE(pf->initAtPose({7.0, 7.0, 0.0}, 0.1, 0.05).isOk());
+  EXPECT_TRUE(pf->initAtPose({7.0, 7.0, 0.0}, 0.1, 0.05).isOk());
   for (int k = 0; k < 2; ++k) (void)pf->correct(s.beacons(), Span<const PolarPose>(s.sol_a, 2));
-  ASSERT_GT(pf->injectionProbability(), 0.1);
+  EXPECT_GT(pf->injectionProbability(), 0.3);
+  return pf;
+}
+
+TEST(ParticleFilterUnseen, ResamplingWithoutInjectionInjectsNothing) {
+  MirrorScene s;
+  auto pf = collapsedFilter(s);
   pf->resample(false);
   EXPECT_EQ(pf->counters().injected_particles, 0u);
   EXPECT_GT(pf->injectionProbability(), 0.1);  // still pending for the next detection
   EXPECT_TRUE(pf->resampleIfNeeded(true));
   EXPECT_GT(pf->counters().injected_particles, 0u);
+}
+
+TEST(ParticleFilterRobustness, WeightedInjectionPosesAreDrawnInProportion) {
+  MirrorScene s;
+  auto pf = collapsedFilter(s);
+  const Pose2 poses[3] = {{-5.0, 0.0, 0.0}, {0.0, -5.0, 1.0}, {5.0, -5.0, 2.0}};
+  const double weights[3] = {3.0, 1.0, 0.0};
+  const double bad_count[2] = {1.0, 1.0};
+  const double bad_negative[3] = {1.0, -1.0, 1.0};
+  const double all_zero[3] = {0.0, 0.0, 0.0};
+  const Span<const Pose2> ps(poses, 3);
+  EXPECT_FALSE(pf->setInjectionPoses(ps, Span<const double>(bad_count, 2), 0.1, 0.05).isOk());
+  EXPECT_FALSE(pf->setInjectionPoses(ps, Span<const double>(bad_negative, 3), 0.1, 0.05).isOk());
+  EXPECT_FALSE(pf->setInjectionPoses(ps, Span<const double>(all_zero, 3), 0.1, 0.05).isOk());
+  ASSERT_TRUE(pf->setInjectionPoses(ps, Span<const double>(weights, 3), 0.1, 0.05).isOk());
+  pf->resample();
+  const double injected = static_cast<double>(pf->counters().injected_particles);
+  ASSERT_GT(injected, 400.0);
+  double near[3] = {0.0, 0.0, 0.0};
+  for (std::size_t i = 0; i < pf->size(); ++i)
+    for (int k = 0; k < 3; ++k)
+      if (dist(pf->particle(i), poses[k]) < 0.6) near[k] += 1.0;
+  // 3 : 1 : 0 within binomial noise (sd of the first share ~ sqrt(0.1875 / injected) < 0.022).
+  EXPECT_NEAR(near[0] / injected, 0.75, 0.07);
+  EXPECT_NEAR(near[1] / injected, 0.25, 0.07);
+  EXPECT_EQ(near[2], 0.0);
 }
 
 TEST(ParticleFilterAlloc, FullStepAllocatesNothing) {

@@ -228,6 +228,11 @@ class ParticleFilter {
   /// stored).
   [[nodiscard]] Status setInjectionPoses(Span<const Pose2> poses, double sigma_xy_m,
                                          double sigma_yaw_rad) noexcept;
+  /// The same with a prior weight per pose (>= 0, finite, not all 0; same count as poses): each
+  /// injected particle picks pose k with probability weights[k] / sum (e.g. a prior on where a
+  /// kidnapped robot was put down, firmware/localizer). Bad weights: kInvalidArgument.
+  [[nodiscard]] Status setInjectionPoses(Span<const Pose2> poses, Span<const double> weights,
+                                         double sigma_xy_m, double sigma_yaw_rad) noexcept;
 
   /// Mean and mode with covariances. Fails only when there are no particles.
   [[nodiscard]] Status estimate(FilterEstimate* out) noexcept;
@@ -299,7 +304,9 @@ class ParticleFilter {
   std::array<ClusterCell, kClusterCapacity> cells_{};
   std::uint32_t generation_ = 0;
   std::array<Pose2, limits::kMaxBeacons * limits::kMaxP3PSolutions> inject_poses_{};
+  std::array<double, limits::kMaxBeacons * limits::kMaxP3PSolutions> inject_cum_{};  ///< weights
   std::size_t inject_count_ = 0;
+  bool inject_weighted_ = false;
   double inject_sigma_xy_m_ = 0.0;
   double inject_sigma_yaw_rad_ = 0.0;
 
