@@ -119,3 +119,32 @@ expect_match("${err}" "missing.tum" "missing poses named")
 file(WRITE ${WORK_DIR}/bad.tum "0.0 1.0 oops\n")
 run(3 map ${RUN}/log.mcap --poses ${WORK_DIR}/bad.tum -o ${WORK_DIR}/x.yaml)
 expect_match("${err}" "bad.tum" "malformed poses named")
+
+# ---- kidnap recovery (augmented MCL, localize's default) -----------------------------------------
+# tiny-kidnapped: carried 2.8 m after C. With the defaults the filter re-localises (the kidnap line
+# names the detection, not -1) and is back under 0.5 m at D; with injection off it stays lost
+# there (> 1 m), so the check can fail.
+set(KID ${WORK_DIR}/kid)
+run(0 simulate ${SOURCE_DIR}/tests/data/localize/tiny-kidnapped.yaml --renderer sign --seed 3 -q
+    -o ${KID})
+set(KARGS --map ${KID}/map.yaml --calib ${KID}/calib.yaml --robot ${KID}/robot.yaml
+          --weights ${WEIGHTS} --no-progress)
+function(error_at_d csv result)
+  file(STRINGS ${csv} rows REGEX "^D,")
+  string(REPLACE "," ";" cols "${rows}")
+  list(GET cols 2 e)
+  set(${result} ${e} PARENT_SCOPE)
+endfunction()
+run(0 localize ${KID}/log.mcap ${KARGS} -o ${WORK_DIR}/kid-out)
+expect_match("${out}" "kidnap at t=[0-9.]+ s .*error < 0.4 m after [1-9][0-9]* sign detection"
+             "kidnap recovered")
+error_at_d(${WORK_DIR}/kid-out/control_points.csv e_d)
+if(e_d GREATER 0.5)
+  message(FATAL_ERROR "kidnapped: filter error at D ${e_d} m > 0.5 m (recovery expected)")
+endif()
+run(0 localize ${KID}/log.mcap ${KARGS} --alpha-slow 0 -o ${WORK_DIR}/kid-off)
+expect_match("${out}" "after -1 sign detection" "without injection the kidnap is not recovered")
+error_at_d(${WORK_DIR}/kid-off/control_points.csv e_off)
+if(NOT e_off GREATER 1.0)
+  message(FATAL_ERROR "kidnapped without injection: error at D ${e_off} m <= 1 m (expected lost)")
+endif()
