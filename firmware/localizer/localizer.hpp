@@ -77,7 +77,9 @@ struct LocalizerOptions {
   /// likelihood below collapse_fraction x the filter's w_slow): one outlier detection (a false
   /// or badly solved sign) collapses the likelihood too, and injecting then replaces half of a
   /// correct cloud; a kidnap keeps collapsing until the injection. 1 = Thrun's augmented MCL.
-  int inject_after_collapses = 2;
+  /// 3, not 2: paper-5-kidnapped seed 2 has two consecutive P3P outliers at 247 s (0.5 rad off)
+  /// and with 2 its estimate jumped 2 m for 0.2 s (docs/localize.md, "Kidnapping").
+  int inject_after_collapses = 3;
   double collapse_fraction = 0.1;
   double unseen_range_m = ParticleFilterConfig{}.unseen_max_range_m;
 };
