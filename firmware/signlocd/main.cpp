@@ -184,6 +184,8 @@ int main(int argc, char** argv) {
     lo.calibrate_odometry = l.odometry_calibration;
     lo.alpha_slow = l.alpha_slow;
     lo.alpha_fast = l.alpha_fast;
+    lo.kidnap_sigma_m = l.kidnap_sigma_m;
+    lo.inject_after_collapses = l.inject_after_collapses;
     localizer = std::make_unique<signloc::firmware::Localizer>();
     const std::string err =
         localizer->configure({l.map, l.calib, l.robot, l.sign, l.weights}, lo, &perf);

@@ -47,8 +47,10 @@ recording:
 #  seed: 1
 #  noise_scale: 2           # prediction noise = robot.yaml's odometry sigmas x this
 #  odometry_calibration: true  # fit the wheel odometry online against visual odometry
-#  alpha_slow: 0            # augmented MCL (kidnapping): 0 = off; eval-e2e uses 0.05 / 0.5
-#  alpha_fast: 0
+#  alpha_slow: 0.05         # augmented MCL (kidnap recovery): 0 = off (docs/localize.md)
+#  alpha_fast: 0.5
+#  kidnap_sigma_m: 5        # injected poses weighted by distance to the last belief (0 = uniform)
+#  inject_after_collapses: 3  # consecutive collapsed detections before injecting
 #  wheel_period_ms: 10      # at most one wheel reading per this interval into the filter
 #  max_frame_age_ms: 500    # older frames are not detected (counted stale): the loop catches up
 # Replay backends (no hardware): a recording (`signloc simulate`'s DIR/log.mcap, or one this

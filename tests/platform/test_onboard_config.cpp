@@ -88,8 +88,10 @@ localization:
   particles: 500
   wheel_period_ms: 20
   odometry_calibration: false
-  alpha_slow: 0.05
-  alpha_fast: 0.5
+  alpha_slow: 0.02
+  alpha_fast: 0.4
+  kidnap_sigma_m: 0
+  inject_after_collapses: 1
 )",
                                             "/etc/signloc/onboard.yaml", c);
   ASSERT_TRUE(s) << s.message;
@@ -105,15 +107,20 @@ localization:
   EXPECT_EQ(c.localization.particles, 500);
   EXPECT_DOUBLE_EQ(c.localization.wheel_period_ms, 20.0);
   EXPECT_FALSE(c.localization.odometry_calibration);
-  EXPECT_DOUBLE_EQ(c.localization.alpha_slow, 0.05);
-  EXPECT_DOUBLE_EQ(c.localization.alpha_fast, 0.5);
+  EXPECT_DOUBLE_EQ(c.localization.alpha_slow, 0.02);
+  EXPECT_DOUBLE_EQ(c.localization.alpha_fast, 0.4);
+  EXPECT_DOUBLE_EQ(c.localization.kidnap_sigma_m, 0.0);
+  EXPECT_EQ(c.localization.inject_after_collapses, 1);
   OnboardConfig none;
   ASSERT_TRUE(parseOnboardConfig("camera: {backend: none}", "x.yaml", none));
   EXPECT_FALSE(none.localization.enabled);
   // The defaults are `signloc localize`'s (firmware::LocalizerOptions).
   EXPECT_DOUBLE_EQ(none.localization.noise_scale, 2.0);
   EXPECT_TRUE(none.localization.odometry_calibration);
-  EXPECT_DOUBLE_EQ(none.localization.alpha_slow, 0.0);
+  EXPECT_DOUBLE_EQ(none.localization.alpha_slow, 0.05);
+  EXPECT_DOUBLE_EQ(none.localization.alpha_fast, 0.5);
+  EXPECT_DOUBLE_EQ(none.localization.kidnap_sigma_m, 5.0);
+  EXPECT_EQ(none.localization.inject_after_collapses, 3);
   EXPECT_FALSE(none.replay.present);
 }
 
@@ -137,6 +144,11 @@ TEST(OnboardConfig, BadReplayOrLocalizationIsAClearError) {
       "localization.alpha_fast: must be greater than alpha_slow");
   expectError("localization: {map: m, calib: c, robot: r, sign: s, weights: w, alpha_slow: 2}",
               "localization.alpha_slow: 2 is outside");
+  expectError(
+      "localization: {map: m, calib: c, robot: r, sign: s, weights: w, inject_after_collapses: 0}",
+      "localization.inject_after_collapses: 0 is outside");
+  expectError("localization: {map: m, calib: c, robot: r, sign: s, weights: w, kidnap_sigma_m: -1}",
+              "localization.kidnap_sigma_m: -1 is outside");
   expectError(
       "localization: {map: m, calib: c, robot: r, sign: s, weights: w, "
       "odometry_calibration: maybe}",

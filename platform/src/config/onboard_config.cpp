@@ -185,10 +185,10 @@ void parseReplay(const YAML::Node& n, const std::string& config_dir, OnboardRepl
 
 void parseLocalization(const YAML::Node& n, const std::string& config_dir, OnboardLocalization& l) {
   const std::string p = "localization";
-  checkKeys(
-      n, p,
-      {"map", "calib", "robot", "sign", "weights", "seed", "particles", "noise_scale",
-       "odometry_calibration", "alpha_slow", "alpha_fast", "wheel_period_ms", "max_frame_age_ms"});
+  checkKeys(n, p,
+            {"map", "calib", "robot", "sign", "weights", "seed", "particles", "noise_scale",
+             "odometry_calibration", "alpha_slow", "alpha_fast", "kidnap_sigma_m",
+             "inject_after_collapses", "wheel_period_ms", "max_frame_age_ms"});
   l.enabled = true;
   l.map = getPath(n, "map", p, config_dir);
   l.calib = getPath(n, "calib", p, config_dir);
@@ -200,8 +200,11 @@ void parseLocalization(const YAML::Node& n, const std::string& config_dir, Onboa
       getInt(n, "particles", p, 1000, 1, static_cast<long long>(limits::kMaxParticles)));
   l.noise_scale = getDouble(n, "noise_scale", p, 2.0, 0.01, 1000.0);
   l.odometry_calibration = getBool(n, "odometry_calibration", p, true);
-  l.alpha_slow = getDouble(n, "alpha_slow", p, 0.0, 0.0, 1.0);
-  l.alpha_fast = getDouble(n, "alpha_fast", p, 0.0, 0.0, 1.0);
+  l.alpha_slow = getDouble(n, "alpha_slow", p, 0.05, 0.0, 1.0);
+  l.alpha_fast = getDouble(n, "alpha_fast", p, 0.5, 0.0, 1.0);
+  l.kidnap_sigma_m = getDouble(n, "kidnap_sigma_m", p, 5.0, 0.0, 1e6);
+  l.inject_after_collapses =
+      static_cast<int>(getInt(n, "inject_after_collapses", p, 3, 1, 1000000));
   if (l.alpha_slow > 0.0 && !(l.alpha_fast > l.alpha_slow))
     throw ConfigError{p + ".alpha_fast: must be greater than alpha_slow" + where(n)};
   l.wheel_period_ms = getDouble(n, "wheel_period_ms", p, 10.0, 0.0, 10000.0);

@@ -50,8 +50,12 @@ struct OnboardLocalization {
   int particles = 1000;
   double noise_scale = 2.0;          ///< firmware::LocalizerOptions (the same defaults as localize)
   bool odometry_calibration = true;  ///< wheel odometry fitted online against visual odometry
-  double alpha_slow = 0.0;           ///< augmented MCL (0 = off; then alpha_fast > alpha_slow)
-  double alpha_fast = 0.0;
+  double alpha_slow = 0.05;          ///< augmented MCL (0 = off; else alpha_fast > alpha_slow)
+  double alpha_fast = 0.5;
+  /// Kidnap prior of the injection, m (0 = every pose the detection allows equally likely).
+  double kidnap_sigma_m = 5.0;
+  /// Inject only after this many consecutive collapsed detections (1 = Thrun's rule).
+  int inject_after_collapses = 3;
   /// Minimum interval between two wheel readings fed to the filter: the encoder threads publish
   /// per batch of edges (kHz when fast); the filter integrates at <= 1 / wheel_period.
   double wheel_period_ms = 10.0;
