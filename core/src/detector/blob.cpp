@@ -60,24 +60,20 @@ Status BlobExtractor::extract(const GrayView& image, float centre_u, float centr
   // Cheap exact pre-test: when the seed's row or column is below the threshold all the way to
   // the ROI's edge, the blob touches it (those pixels are 4-connected to the seed), so it is
   // rejected without clearing the mask or filling a (typically large, dark background) region.
-  {
-    bool reach = false;
-    int u = su;
-    while (u > u0 && image.at(u - 1, sv) < ith) --u;
-    reach |= u == u0;
-    u = su;
-    while (u < u1 && image.at(u + 1, sv) < ith) ++u;
-    reach |= u == u1;
-    int v = sv;
-    while (v > v0 && image.at(su, v - 1) < ith) --v;
-    reach |= v == v0;
-    v = sv;
-    while (v < v1 && image.at(su, v + 1) < ith) ++v;
-    reach |= v == v1;
-    if (reach) {
-      out.touches_roi_edge = true;
-      return Status(StatusCode::kNotFound, "blob touches the region of interest edge");
+  // Whether the dark run from the seed in direction (du, dv) reaches that side of the ROI.
+  const auto runReachesEdge = [&](int du, int dv) {
+    int u = su, v = sv;
+    while (u + du >= u0 && u + du <= u1 && v + dv >= v0 && v + dv <= v1 &&
+           image.at(u + du, v + dv) < ith) {
+      u += du;
+      v += dv;
     }
+    return (du < 0 && u == u0) || (du > 0 && u == u1) || (dv < 0 && v == v0) || (dv > 0 && v == v1);
+  };
+  if (runReachesEdge(-1, 0) || runReachesEdge(1, 0) || runReachesEdge(0, -1) ||
+      runReachesEdge(0, 1)) {
+    out.touches_roi_edge = true;
+    return Status(StatusCode::kNotFound, "blob touches the region of interest edge");
   }
   for (int y = 0; y < roi_h_; ++y) {
     std::uint8_t* m = &mask_[static_cast<std::size_t>(y) * kMaxRoiSide];

@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "signloc/geometry/p3p.hpp"
+#include "signloc/math/det_math.hpp"
 
 namespace signloc {
 
@@ -122,8 +123,7 @@ int findRimEdges(const GrayView& img, const CameraModel& model, double radius,
   if (!model.bearingToPixel(t, cu, cv)) return 0;
   int n = 0;
   for (int k = 0; k < kRimProfiles; ++k) {
-    constexpr double kTwoPi = 6.283185307179586;
-    const double phi = kTwoPi * k / kRimProfiles;
+    const double phi = det::kTwoPi * k / kRimProfiles;
     const Eigen::Vector3d X =
         R * Eigen::Vector3d(radius * std::cos(phi), radius * std::sin(phi), 0.0) + t;
     double qu = 0.0, qv = 0.0;
