@@ -89,14 +89,14 @@ std::string Localizer::configure(const LocalizerFiles& files, const LocalizerOpt
   fc.sigma_bearing_rad = o.sigma_bearing_rad;
   fc.sigma_heading_rad = o.sigma_heading_rad;
   fc.likelihood_floor = 0.01;  // an outlier detection never wipes out the right particles
+  fc.unseen_likelihood = o.unseen_likelihood;
+  fc.unseen_max_range_m = o.unseen_range_m;
   // Augmented MCL (kidnapping): new particles inside the area the signs surround.
   if (!std::isfinite(o.kidnap_sigma_m) || o.kidnap_sigma_m < 0.0 ||
       !std::isfinite(o.kidnap_floor) || o.kidnap_floor < 0.0)
     return "localizer: kidnap_sigma_m and kidnap_floor must be >= 0";
   if (o.inject_after_collapses < 1 || !(o.collapse_fraction > 0.0 && o.collapse_fraction <= 1.0))
     return "localizer: inject_after_collapses must be >= 1 and collapse_fraction in (0, 1]";
-  fc.unseen_likelihood = o.unseen_likelihood;
-  fc.unseen_max_range_m = o.unseen_range_m;
   fc.alpha_slow = o.alpha_slow;
   fc.alpha_fast = o.alpha_fast;
   fc.injection_region = {map_.signs[0].x_m, map_.signs[0].y_m, map_.signs[0].x_m,

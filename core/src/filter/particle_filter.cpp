@@ -610,9 +610,9 @@ Expected<CorrectionResult> ParticleFilter::correctUnseen(Span<const Pose2> beaco
   struct Near {
     double x, y, c, s;
   };
-  std::array<Near, 32> near{};  // per call: chunks of 32 candidates
-  const std::size_t nb =
-      beacons.size() < limits::kMaxBeacons ? beacons.size() : limits::kMaxBeacons;
+  // Candidates go through in chunks of 32, so every beacon counts (no capacity to overflow).
+  std::array<Near, 32> near{};
+  const std::size_t nb = beacons.size();
   const double r2_min = config_.unseen_min_range_m * config_.unseen_min_range_m;
   const double r2_max = config_.unseen_max_range_m * config_.unseen_max_range_m;
   // Angle gates without trigonometry: |atan2(b, a)| <= g  <=>  a > 0 and |b| <= tan(g) a.
