@@ -1039,4 +1039,19 @@ std::uint64_t ParticleFilter::stateHash() const noexcept {
   return h;
 }
 
+PolarPose detPolarOf(const Pose2& robot_in_map, const Pose2& beacon_in_map) noexcept {
+  double s;
+  double c;
+  det::detSinCos(beacon_in_map.yaw_rad, &s, &c);
+  const double dx = robot_in_map.x_m - beacon_in_map.x_m;
+  const double dy = robot_in_map.y_m - beacon_in_map.y_m;
+  const double xb = c * dx + s * dy;
+  const double yb = c * dy - s * dx;
+  PolarPose p;
+  p.range_m = std::sqrt(xb * xb + yb * yb);
+  p.bearing_rad = det::detAtan2(yb, xb);
+  p.heading_rad = det::wrapAngle(robot_in_map.yaw_rad - beacon_in_map.yaw_rad);
+  return p;
+}
+
 }  // namespace signloc

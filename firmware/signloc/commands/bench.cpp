@@ -44,21 +44,6 @@ struct PfBenchResult {
   std::uint64_t hash = 0;
 };
 
-PolarPose polarOf(const Pose2& robot, const Pose2& beacon) {
-  double s;
-  double c;
-  det::detSinCos(beacon.yaw_rad, &s, &c);
-  const double dx = robot.x_m - beacon.x_m;
-  const double dy = robot.y_m - beacon.y_m;
-  const double xb = c * dx + s * dy;
-  const double yb = c * dy - s * dx;
-  PolarPose p;
-  p.range_m = std::sqrt(xb * xb + yb * yb);
-  p.bearing_rad = det::detAtan2(yb, xb);
-  p.heading_rad = det::wrapAngle(robot.yaw_rad - beacon.yaw_rad);
-  return p;
-}
-
 // Synthetic scene: beacons on a ring of radius 6 m facing its centre; the robot drives a circle
 // of radius 1 m inside it. Every beacon stays within max_range of the cloud, so each is a
 // candidate for every particle (the full B x K cost is measured).
@@ -107,11 +92,11 @@ bool runPfBench(const PfBenchOptions& o, ParticleFilter& pf, PerfRegistry* perf,
     std::size_t seen = 0;
     double best_view = 1e9;
     for (std::size_t b = 0; b < beacons.size(); ++b) {
-      const PolarPose p = polarOf(truth, beacons[b]);
+      const PolarPose p = detPolarOf(truth, beacons[b]);
       const double view = std::fabs(det::wrapAngle(p.bearing_rad + det::kPi - p.heading_rad));
       if (view < best_view) best_view = view, seen = b;
     }
-    const PolarPose p = polarOf(truth, beacons[seen]);
+    const PolarPose p = detPolarOf(truth, beacons[seen]);
     sol[0] = p;
     sol[1] = PolarPose{p.range_m * 1.02, -p.bearing_rad, -p.heading_rad};
     sol[2] = PolarPose{p.range_m * 0.97, p.bearing_rad + 0.2, p.heading_rad - 0.3};

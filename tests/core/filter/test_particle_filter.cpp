@@ -40,6 +40,24 @@ bool allFinite(const ParticleFilter& pf) {
 
 // --- configuration and bad input -------------------------------------------------------------
 
+// detPolarOf (det_math, same bits on every target) agrees with the libm reference, including
+// the heading wrap across +-pi and a beacon that faces away from the map axes.
+TEST(ParticleFilterPolar, DeterministicPolarMatchesLibm) {
+  const Pose2 beacons[] = {{0.0, 0.0, 0.0}, {3.0, -2.0, 2.5}, {-1.5, 4.0, -3.0}};
+  const Pose2 robots[] = {{5.0, 1.0, 3.1}, {-2.0, -7.0, -3.1}, {0.2, 0.1, 0.0}, {10.0, 10.0, 1.0}};
+  for (const Pose2& b : beacons) {
+    for (const Pose2& r : robots) {
+      const PolarPose d = detPolarOf(r, b);
+      const PolarPose ref = polarOf(r, b);
+      EXPECT_NEAR(d.range_m, ref.range_m, 1e-12);
+      EXPECT_NEAR(d.bearing_rad, ref.bearing_rad, 1e-12);
+      EXPECT_NEAR(std::remainder(d.heading_rad - ref.heading_rad, 2.0 * M_PI), 0.0, 1e-12);
+      EXPECT_GT(d.heading_rad, -M_PI - 1e-12);
+      EXPECT_LE(d.heading_rad, M_PI + 1e-12);
+    }
+  }
+}
+
 TEST(ParticleFilterConfig, RejectsEachInvalidField) {
   auto pf = std::make_unique<ParticleFilter>();
   EXPECT_TRUE(pf->configure(ParticleFilterConfig{}).isOk());

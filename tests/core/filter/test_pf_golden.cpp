@@ -31,18 +31,6 @@ std::uint64_t mixD(std::uint64_t h, double d) {
   return mix(h, u);
 }
 
-PolarPose detPolarOf(const Pose2& robot, const Pose2& beacon) {
-  double s;
-  double c;
-  det::detSinCos(beacon.yaw_rad, &s, &c);
-  const double dx = robot.x_m - beacon.x_m;
-  const double dy = robot.y_m - beacon.y_m;
-  const double xb = c * dx + s * dy;
-  const double yb = c * dy - s * dx;
-  return {std::sqrt(xb * xb + yb * yb), det::detAtan2(yb, xb),
-          det::wrapAngle(robot.yaw_rad - beacon.yaw_rad)};
-}
-
 bool sees(const PolarPose& p) {
   const double view = det::wrapAngle(p.bearing_rad + det::kPi - p.heading_rad);
   return p.range_m < 20.0 && std::fabs(p.bearing_rad) < 1.3 && std::fabs(view) < 0.6;

@@ -324,4 +324,10 @@ class ParticleFilter {
   PerfCounter* perf_estimate_ = nullptr;
 };
 
+/// PolarPose of `robot_in_map` in the planar frame {B} of `beacon_in_map` (types.hpp), computed
+/// with det_math only, so the same bits on every target: what seeded simulations, benchmarks
+/// and golden tests feed to correct() when they must reproduce a state hash across
+/// architectures (geometry's polarInSign uses libm).
+PolarPose detPolarOf(const Pose2& robot_in_map, const Pose2& beacon_in_map) noexcept;
+
 }  // namespace signloc
