@@ -199,7 +199,7 @@ int solveP3P(const std::array<Eigen::Vector3d, 3>& bearings,
       const double GyD = G + y * D;   // -(X - Y) D
       const double N = G * G + A * D * uD + Q02 * D * D + GyD * GyD + C * v * D * uD;
       if (!(N > 0.0)) continue;
-      const double w = K / std::sqrt(N);
+      const double w = (K / N) * std::sqrt(N);  // = K / sqrt(N), division parallel to sqrt
       Candidate& c = cand[n_seed];
       c.s[0] = std::fabs(D) * w;
       c.s[1] = (D > 0.0 ? uD : -uD) * w;
@@ -215,7 +215,7 @@ int solveP3P(const std::array<Eigen::Vector3d, 3>& bearings,
         const double qsum = x * x + A * u + Q02 + (x - y) * (x - y) + C * u * v;
         if (!(qsum > 0.0)) continue;
         Candidate& c = cand[n_seed];
-        c.s[0] = K / std::sqrt(qsum);
+        c.s[0] = (K / qsum) * std::sqrt(qsum);
         c.s[1] = c.s[0] * u;
         c.s[2] = c.s[0] * v;
         ++n_seed;

@@ -61,6 +61,38 @@ inline double cubeRootNonNegative(double x) noexcept {
   return y * scale;
 }
 
+// x^(-1/3) for x > 0 without any division (the hot path of largestRootOfMonicCubic, where
+// Cardano needs both x^(1/3) = x z^2 and its reciprocal z): a bit estimate
+// I(z) = K - I(x)/3 (K tuned for the smallest maximum relative error, 3.4e-2) and NEWTON_STEPS
+// division-free Newton steps z <- z (4 - x z^3) / 3 (error -2 e^2 per step: 2.3e-3, 1.1e-5,
+// 2.3e-10, then rounding level). x z^3 is formed as (x z) z^2 so that neither factor overflows
+// for x in [1e-300, 1e300]; x outside is rescaled by exact powers of two (2^300 -> 2^-100).
+// Non-positive or NaN x gives 0; +inf gives 0 (as x^(-1/3)).
+template <int kNewtonSteps>
+inline double inverseCubeRootPositive(double x) noexcept {
+  if (!(x > 0.0)) return 0.0;
+  double scale = 1.0;
+  if (x < 1e-300) {
+    x *= 0x1p300;
+    scale = 0x1p100;
+  } else if (x > 1e300) {
+    x *= 0x1p-300;
+    scale = 0x1p-100;
+  }
+  if (!(x < 1e300)) return 0.0;  // +inf
+  std::uint64_t u;
+  std::memcpy(&u, &x, sizeof u);
+  u = 0x553EF0FDDEB851ECULL - u / 3;
+  double z;
+  std::memcpy(&z, &u, sizeof z);
+  constexpr double kThird = 1.0 / 3.0, kFourThirds = 4.0 / 3.0;
+  for (int i = 0; i < kNewtonSteps; ++i) {
+    const double xz3 = (x * z) * (z * z);
+    z = z * (kFourThirds - kThird * xz3);
+  }
+  return z * scale;
+}
+
 inline double cubicValue(double a, double b, double c, double d, double x) noexcept {
   return ((a * x + b) * x + c) * x + d;
 }
@@ -137,6 +169,7 @@ int solveQuadratic(double a, double b, double c, std::array<double, 2>& roots) n
 }
 
 double largestRootOfMonicCubic(double b, double c, double d) noexcept {
+  constexpr int kInverseCubeRootSteps = 3;
   if (!allFinite(b, c, d)) return 0.0;
   // x = t - b/3: t^3 + P t + Q = 0.
   constexpr double kThird = 1.0 / 3.0;
@@ -149,9 +182,12 @@ double largestRootOfMonicCubic(double b, double c, double d) noexcept {
   double t;
   if (disc > 0.0) {
     // One real root; the cube root of the larger-magnitude term avoids cancellation.
-    const double A =
-        -cubeRootNonNegative(std::fabs(half_q) + std::sqrt(disc)) * (half_q >= 0.0 ? 1.0 : -1.0);
-    t = A != 0.0 ? A - third_p / A : 0.0;
+    // t = A - (P/3)/A with A = -sgn(Q) w^(1/3), w = |Q/2| + sqrt(disc): with z = w^(-1/3),
+    // A = -sgn(Q) w z^2 and 1/A = -sgn(Q) z, so t = -sgn(Q) z (w z - P/3) needs no division.
+    const double w = std::fabs(half_q) + std::sqrt(disc);
+    const double z = inverseCubeRootPositive<kInverseCubeRootSteps>(w);
+    const double tz = z * (w * z - third_p);
+    t = half_q >= 0.0 ? -tz : tz;
   } else if (third_p < 0.0) {
     const double rho = std::sqrt(-third_p);
     double cos_phi = -half_q / (rho * rho * rho);
@@ -276,7 +312,7 @@ int solveQuartic(double a, double b, double c, double d, double e, std::array<do
   // s = |p| + sqrt|r|; compared squared (s^2 ~ p^2 + |r| within a factor 2) to avoid a sqrt.
   double diff;  // G - B
   if (alpha > 0.0 && m * m * (p * p + std::fabs(r)) >= disc_t * disc_t) {
-    diff = q / alpha;
+    diff = (q / m) * alpha;  // = q / alpha; the division runs in parallel with the sqrt
   } else {
     diff = std::copysign(std::sqrt(std::max(0.0, disc_t)), q);
   }
