@@ -28,3 +28,7 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/signloc/build_config.hpp
 # handling and FP-trap semantics (nobody enables traps) they vectorise. Results are unchanged:
 # both flags only drop errno/trap side effects, no rounding or reassociation.
 set_source_files_properties(src/features/sift.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
+# P3P and its polynomial solvers: without errno handling GCC emits sqrtsd inline; with it, the
+# square roots on the solver's critical path became calls to libm's sqrt (with every xmm
+# register spilled around them). Results are unchanged: no rounding or reassociation.
+set_source_files_properties(src/geometry/p3p.cpp src/geometry/polynomial.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno")
