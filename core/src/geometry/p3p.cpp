@@ -265,20 +265,41 @@ int solveP3P(const std::array<Eigen::Vector3d, 3>& bearings,
   const Eigen::Vector3d r2 = pn * inv_pn2;
   constexpr double kThird = 1.0 / 3.0;
   const Eigen::Vector3d p_mean = (points[0] + points[1] + points[2]) * kThird;
+  // Scalar code, every output written once and never read back: with Eigen expressions the
+  // product went through a stack temporary and t re-read pose.R, and those 16-byte loads of
+  // data just written by 8-byte stores defeat store-to-load forwarding (measured: the poses
+  // cost ~50 ns per solve that way).
+  const double rows[3][3] = {
+      {r0.x(), r0.y(), r0.z()}, {r1.x(), r1.y(), r1.z()}, {r2.x(), r2.y(), r2.z()}};
   int n_out = 0;
   for (int i = 0; i < n_unique; ++i) {
-    const Eigen::Vector3d c0 = cand[i].s[0] * f[0];
-    const Eigen::Vector3d c1 = cand[i].s[1] * f[1];
-    const Eigen::Vector3d c2 = cand[i].s[2] * f[2];
-    const Eigen::Vector3d e1 = c1 - c0;
-    const Eigen::Vector3d e2 = c2 - c0;
-    const Eigen::Vector3d nc = e1.cross(e2);
-    CameraPose& pose = solutions[static_cast<std::size_t>(n_out)];
-    pose.R = e1 * r0.transpose() + e2 * r1.transpose() + nc * r2.transpose();
-    pose.t = (c0 + c1 + c2) * kThird - pose.R * p_mean;
+    double c[3][3];  // c[k] = s_k f_k, camera-frame points
+    for (int k = 0; k < 3; ++k)
+      for (int a = 0; a < 3; ++a) c[k][a] = cand[i].s[k] * f[k][a];
+    double cols[3][3];  // e1 = c1 - c0, e2 = c2 - c0, n_c = e1 x e2
+    for (int a = 0; a < 3; ++a) {
+      cols[0][a] = c[1][a] - c[0][a];
+      cols[1][a] = c[2][a] - c[0][a];
+    }
+    cols[2][0] = cols[0][1] * cols[1][2] - cols[0][2] * cols[1][1];
+    cols[2][1] = cols[0][2] * cols[1][0] - cols[0][0] * cols[1][2];
+    cols[2][2] = cols[0][0] * cols[1][1] - cols[0][1] * cols[1][0];
+    double R[3][3], t[3];
+    double nf = 0.0;
+    for (int a = 0; a < 3; ++a) {
+      for (int b = 0; b < 3; ++b)
+        R[a][b] = cols[0][a] * rows[0][b] + cols[1][a] * rows[1][b] + cols[2][a] * rows[2][b];
+      t[a] = (c[0][a] + c[1][a] + c[2][a]) * kThird -
+             (R[a][0] * p_mean.x() + R[a][1] * p_mean.y() + R[a][2] * p_mean.z());
+      nf += R[a][0] + R[a][1] + R[a][2] + t[a];
+    }
     // One finiteness test for the 12 entries (x * 0 is 0 for finite x, NaN otherwise).
-    const double nf = (pose.R.sum() + pose.t.sum()) * 0.0;
-    if (nf == 0.0) ++n_out;
+    if (!(nf * 0.0 == 0.0)) continue;
+    CameraPose& pose = solutions[static_cast<std::size_t>(n_out++)];
+    for (int a = 0; a < 3; ++a) {
+      for (int b = 0; b < 3; ++b) pose.R(a, b) = R[a][b];
+      pose.t(a) = t[a];
+    }
   }
   return n_out;
 }
