@@ -223,37 +223,43 @@ int solveP3P(const std::array<Eigen::Vector3d, 3>& bearings,
     }
   }
   // ---- Refinement on the distance equations ----------------------------------------------
+  // Candidates stay where the seed loop wrote them; the later stages pass indices. (Copying a
+  // Candidate moves 16 bytes at a time over fields just written by separate 8-byte stores,
+  // which defeats store-to-load forwarding and stalls every copy.)
+  int accepted[8];
   int n_cand = 0;
   for (int i = 0; i < n_seed; ++i) {
-    Candidate c = cand[i];
+    Candidate& c = cand[i];
     c.residual = refineDepths(sys, c.s);
     if (!(c.residual <= kAcceptResidual)) continue;
     if (!(c.s[0] > 0.0 && c.s[1] > 0.0 && c.s[2] > 0.0)) continue;
-    cand[n_cand++] = c;
+    accepted[n_cand++] = i;
   }
 
   // ---- Merge duplicates (keep the smaller residual), at most four ------------------------
   const double dup_tol = kDuplicateDepth * root_sum_d2;
+  int unique[8];
   int n_unique = 0;
   for (int i = 0; i < n_cand; ++i) {
+    const Candidate& ci = cand[accepted[i]];
     bool merged = false;
     for (int j = 0; j < n_unique; ++j) {
-      if (std::fabs(cand[i].s[0] - cand[j].s[0]) <= dup_tol &&
-          std::fabs(cand[i].s[1] - cand[j].s[1]) <= dup_tol &&
-          std::fabs(cand[i].s[2] - cand[j].s[2]) <= dup_tol) {
-        if (cand[i].residual < cand[j].residual) cand[j] = cand[i];
+      const Candidate& cj = cand[unique[j]];
+      if (std::fabs(ci.s[0] - cj.s[0]) <= dup_tol && std::fabs(ci.s[1] - cj.s[1]) <= dup_tol &&
+          std::fabs(ci.s[2] - cj.s[2]) <= dup_tol) {
+        if (ci.residual < cj.residual) unique[j] = accepted[i];
         merged = true;
         break;
       }
     }
-    if (!merged) cand[n_unique++] = cand[i];
+    if (!merged) unique[n_unique++] = accepted[i];
   }
   if (n_unique > 4) {  // more than four survivors cannot all be exact: keep the best residuals
     for (int i = 1; i < n_unique; ++i) {
-      for (int j = i; j > 0 && cand[j].residual < cand[j - 1].residual; --j) {
-        const Candidate tmp = cand[j];
-        cand[j] = cand[j - 1];
-        cand[j - 1] = tmp;
+      for (int j = i; j > 0 && cand[unique[j]].residual < cand[unique[j - 1]].residual; --j) {
+        const int tmp = unique[j];
+        unique[j] = unique[j - 1];
+        unique[j - 1] = tmp;
       }
     }
     n_unique = 4;
@@ -275,7 +281,7 @@ int solveP3P(const std::array<Eigen::Vector3d, 3>& bearings,
   for (int i = 0; i < n_unique; ++i) {
     double c[3][3];  // c[k] = s_k f_k, camera-frame points
     for (int k = 0; k < 3; ++k)
-      for (int a = 0; a < 3; ++a) c[k][a] = cand[i].s[k] * f[k][a];
+      for (int a = 0; a < 3; ++a) c[k][a] = cand[unique[i]].s[k] * f[k][a];
     double cols[3][3];  // e1 = c1 - c0, e2 = c2 - c0, n_c = e1 x e2
     for (int a = 0; a < 3; ++a) {
       cols[0][a] = c[1][a] - c[0][a];
