@@ -142,6 +142,43 @@ inline int monicQuadraticRoots(double s, double t, double tolerance, double* out
   return 0;
 }
 
+// The closed-form largest root of the monic cubic x^3 + b x^2 + c x + d before any Newton
+// step (callers polish: largestRootOfMonicCubic in the usual way, the quartic's factorisation
+// with its square root in parallel). Finite input assumed. Kept out of line: inlined into
+// solveQuartic, GCC laid this branch out as cold code (a 64-bit DIV for the bit estimate,
+// selects instead of predicted branches) and the quartic measured slower.
+[[gnu::noinline]] double largestRootUnpolished(double b, double c, double d) noexcept {
+  constexpr int kInverseCubeRootSteps = 3;
+  // x = t - b/3: t^3 + P t + Q = 0.
+  constexpr double kThird = 1.0 / 3.0;
+  const double b3 = b * kThird;
+  const double P = c - b * b3;
+  const double Q = (2.0 * b3 * b3 - c) * b3 + d;
+  const double half_q = 0.5 * Q;
+  const double third_p = P * kThird;
+  const double disc = half_q * half_q + third_p * third_p * third_p;
+  double t;
+  if (disc > 0.0) {
+    // One real root; the cube root of the larger-magnitude term avoids cancellation.
+    // t = A - (P/3)/A with A = -sgn(Q) w^(1/3), w = |Q/2| + sqrt(disc): with z = w^(-1/3),
+    // A = -sgn(Q) w z^2 and 1/A = -sgn(Q) z, so t = -sgn(Q) z (w z - P/3) needs no division.
+    const double w = std::fabs(half_q) + std::sqrt(disc);
+    const double z = inverseCubeRootPositive<kInverseCubeRootSteps>(w);
+    const double tz = z * (w * z - third_p);
+    t = half_q >= 0.0 ? -tz : tz;
+  } else if (third_p < 0.0) {
+    // cos(phi) = -(Q/2) / rho^3 with rho = sqrt(-P/3), written -(Q/2) rho / (P/3)^2 so that
+    // the division runs in parallel with the square root.
+    const double rho = std::sqrt(-third_p);
+    double cos_phi = (-half_q / (third_p * third_p)) * rho;
+    cos_phi = std::min(1.0, std::max(-1.0, cos_phi));
+    t = 2.0 * rho * cosThirdOfAcos(cos_phi);
+  } else {
+    t = 0.0;  // P == 0 and Q == 0: triple root
+  }
+  return t - b3;
+}
+
 }  // namespace
 
 int solveQuadratic(double a, double b, double c, std::array<double, 2>& roots) noexcept {
@@ -169,34 +206,8 @@ int solveQuadratic(double a, double b, double c, std::array<double, 2>& roots) n
 }
 
 double largestRootOfMonicCubic(double b, double c, double d) noexcept {
-  constexpr int kInverseCubeRootSteps = 3;
   if (!allFinite(b, c, d)) return 0.0;
-  // x = t - b/3: t^3 + P t + Q = 0.
-  constexpr double kThird = 1.0 / 3.0;
-  const double b3 = b * kThird;
-  const double P = c - b * b3;
-  const double Q = (2.0 * b3 * b3 - c) * b3 + d;
-  const double half_q = 0.5 * Q;
-  const double third_p = P * kThird;
-  const double disc = half_q * half_q + third_p * third_p * third_p;
-  double t;
-  if (disc > 0.0) {
-    // One real root; the cube root of the larger-magnitude term avoids cancellation.
-    // t = A - (P/3)/A with A = -sgn(Q) w^(1/3), w = |Q/2| + sqrt(disc): with z = w^(-1/3),
-    // A = -sgn(Q) w z^2 and 1/A = -sgn(Q) z, so t = -sgn(Q) z (w z - P/3) needs no division.
-    const double w = std::fabs(half_q) + std::sqrt(disc);
-    const double z = inverseCubeRootPositive<kInverseCubeRootSteps>(w);
-    const double tz = z * (w * z - third_p);
-    t = half_q >= 0.0 ? -tz : tz;
-  } else if (third_p < 0.0) {
-    const double rho = std::sqrt(-third_p);
-    double cos_phi = -half_q / (rho * rho * rho);
-    cos_phi = std::min(1.0, std::max(-1.0, cos_phi));
-    t = 2.0 * rho * cosThirdOfAcos(cos_phi);
-  } else {
-    t = 0.0;  // P == 0 and Q == 0: triple root
-  }
-  const double x = polishCubicRoot(1.0, b, c, d, t - b3);
+  const double x = polishCubicRoot(1.0, b, c, d, largestRootUnpolished(b, c, d));
   return std::isfinite(x) ? x : 0.0;
 }
 
@@ -302,17 +313,36 @@ int solveQuartic(double a, double b, double c, double d, double e, std::array<do
   const double p = cn - 6.0 * b4sq;
   const double q = dn - 2.0 * cn * b4 + 8.0 * b4sq * b4;
   const double r = en - dn * b4 + cn * b4sq - 3.0 * b4sq * b4sq;
-  // Resolvent: m = alpha^2 >= 0, the largest root.
-  double m = largestRootOfMonicCubic(2.0 * p, p * p - 4.0 * r, -q * q);
-  if (!(m > 0.0)) m = 0.0;
-  const double alpha = std::sqrt(m);
+  // Resolvent: m = alpha^2 >= 0, the largest root, polished by one Newton step. The step is
+  // not waited for: sqrt(m0) and 1/m0 of the closed-form root m0 run in parallel with it and
+  // are corrected to second order in rel = step/m0 (|rel| <= 1e-6, so the neglected terms are
+  // <= 1e-18 relative); otherwise (m0 <= 0, a large step) the usual guarded step and sqrt.
+  // The step is kept without re-evaluating the resolvent (from 1e-6 of a root Newton improves
+  // it or stays at rounding level).
+  const double rb = 2.0 * p, rc = p * p - 4.0 * r, rd = -q * q;
+  const double m0 = largestRootUnpolished(rb, rc, rd);
+  const double step = (((m0 + rb) * m0 + rc) * m0 + rd) / ((3.0 * m0 + 2.0 * rb) * m0 + rc);
+  const double sqrt_m0 = std::sqrt(std::fabs(m0));
+  const double inv_m0 = 1.0 / m0;
+  const double rel = step * inv_m0;
+  double m, alpha, q_over_m;
+  if (m0 > 0.0 && std::fabs(rel) <= 1e-6) {
+    m = m0 - step;
+    alpha = sqrt_m0 * (1.0 - rel * (0.5 + 0.125 * rel));  // sqrt(m0 (1 - rel))
+    q_over_m = q * inv_m0 * (1.0 + rel * (1.0 + rel));    // q / (m0 (1 - rel))
+  } else {
+    m = polishCubicRoot(1.0, rb, rc, rd, m0);
+    if (!(m > 0.0)) m = 0.0;  // also NaN
+    alpha = std::sqrt(m);
+    q_over_m = m > 0.0 ? q / m : 0.0;
+  }
   const double sum = p + m;  // G + B
   const double disc_t = sum * sum - 4.0 * r;
   // Error estimates (header): q/alpha is the better difference when m * s >= (G - B)^2 with
   // s = |p| + sqrt|r|; compared squared (s^2 ~ p^2 + |r| within a factor 2) to avoid a sqrt.
   double diff;  // G - B
   if (alpha > 0.0 && m * m * (p * p + std::fabs(r)) >= disc_t * disc_t) {
-    diff = (q / m) * alpha;  // = q / alpha; the division runs in parallel with the sqrt
+    diff = q_over_m * alpha;  // = q / alpha
   } else {
     diff = std::copysign(std::sqrt(std::max(0.0, disc_t)), q);
   }
