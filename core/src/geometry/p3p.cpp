@@ -197,7 +197,8 @@ int solveP3P(const std::array<Eigen::Vector3d, 3>& bearings,
       const double G = (G2 * y + G1) * y + G0;
       const double uD = D - eps * G;  // (1 + eps X) D
       const double GyD = G + y * D;   // -(X - Y) D
-      const double N = G * G + A * D * uD + Q02 * D * D + GyD * GyD + C * v * D * uD;
+      // (A + C v) D is formed while G is still being evaluated: two multiplications fewer.
+      const double N = (G * G + GyD * GyD) + Q02 * D * D + ((A + C * v) * D) * uD;
       if (!(N > 0.0)) continue;
       const double w = (K / N) * std::sqrt(N);  // = K / sqrt(N), division parallel to sqrt
       Candidate& c = cand[n_seed];
