@@ -32,12 +32,12 @@ inline double cosThirdOfAcos(double c) noexcept {
   return lo + hi * s8;
 }
 
-// Cube root of x >= 0 without libm's cbrt (which goes through frexp/ldexp calls and dominated
-// the resolvent's one-real-root branch): an exponent-divided-by-three bit estimate (relative
-// error < 4 %) and two Halley steps y <- y (y^3 + 2x) / (2y^3 + x) (cubic convergence: < 7e-15
-// relative, measured on 1e7 values over 2^-900..2^900). Callers polish the cubic
-// root with a Newton step afterwards, so the last bits do not matter. Subnormal and huge x are
-// rescaled by exact powers of two (2^300 -> 2^100) first. Non-positive or NaN x gives 0.
+// Cube root of x >= 0 for solveCubic (not on P3P's path, which uses inverseCubeRootPositive)
+// without libm's cbrt (which goes through frexp/ldexp calls): an exponent-divided-by-three bit
+// estimate (relative error < 4 %) and two Halley steps y <- y (y^3 + 2x) / (2y^3 + x) (cubic
+// convergence: < 7e-15 relative, measured on 1e7 values over 2^-900..2^900). Callers polish the
+// cubic root with a Newton step afterwards, so the last bits do not matter. Subnormal and huge x
+// are rescaled by exact powers of two (2^300 -> 2^100) first. Non-positive or NaN x gives 0.
 inline double cubeRootNonNegative(double x) noexcept {
   if (!(x > 0.0)) return 0.0;
   double scale = 1.0;
@@ -61,13 +61,15 @@ inline double cubeRootNonNegative(double x) noexcept {
   return y * scale;
 }
 
-// x^(-1/3) for x > 0 without any division (the hot path of largestRootOfMonicCubic, where
-// Cardano needs both x^(1/3) = x z^2 and its reciprocal z): a bit estimate
-// I(z) = K - I(x)/3 (K tuned for the smallest maximum relative error, 3.4e-2) and NEWTON_STEPS
+// x^(-1/3) for x > 0 without any division (the hot path of largestRootUnpolished, where
+// Cardano needs both x^(1/3) = x z^2 and its reciprocal z; the Halley steps of
+// cubeRootNonNegative and Cardano's P/(3A) were three divisions in a row): a bit estimate
+// I(z) = K - I(x)/3 (K tuned for the smallest maximum relative error, 3.4e-2) and kNewtonSteps
 // division-free Newton steps z <- z (4 - x z^3) / 3 (error -2 e^2 per step: 2.3e-3, 1.1e-5,
-// 2.3e-10, then rounding level). x z^3 is formed as (x z) z^2 so that neither factor overflows
-// for x in [1e-300, 1e300]; x outside is rescaled by exact powers of two (2^300 -> 2^-100).
-// Non-positive or NaN x gives 0; +inf gives 0 (as x^(-1/3)).
+// 2.3e-10, then rounding level; P3P takes 3 and leaves the rest to the Newton step on the cubic
+// that follows). x z^3 is formed as (x z) z^2 so that neither factor overflows for x in
+// [1e-300, 1e300]; x outside is rescaled by 2^300 or 2^-300 first (exact; the result by 2^100
+// or 2^-100). Non-positive or NaN x gives 0; +inf gives 0 (as x^(-1/3)).
 template <int kNewtonSteps>
 inline double inverseCubeRootPositive(double x) noexcept {
   if (!(x > 0.0)) return 0.0;

@@ -15,8 +15,9 @@
 // - Quartic: made monic and depressed (y = w - b/4) to w^4 + p w^2 + q w + r, then factored into
 //   two REAL quadratics (w^2 + a w + B)(w^2 - a w + G) with a^2 = m, the largest root of the
 //   resolvent cubic m^3 + 2p m^2 + (p^2 - 4r) m - q^2 (always >= 0 because the resolvent is
-//   -q^2 <= 0 at m = 0), polished by one Newton step. No discriminant of the quartic is ever
-//   tested: Ferrari's case analysis is what drops clustered roots (see below).
+//   -q^2 <= 0 at m = 0), polished by one Newton step (with sqrt(m) and 1/m computed in parallel
+//   with it and corrected to second order when the step is small). No discriminant of the quartic
+//   is ever tested: Ferrari's case analysis is what drops clustered roots (see below).
 //
 // Conditioning analysis (why this is written the way it is)
 // - A root of multiplicity k moves by O(eps^(1/k)) under a relative coefficient perturbation eps
@@ -65,8 +66,10 @@ int solveCubic(double a, double b, double c, double d, std::array<double, 3>& ro
 /// step). A monic cubic always has one; the result is 0 for non-finite input. In the
 /// three-real-roots case the factor cos(acos(c)/3) is evaluated by a degree-10 polynomial in
 /// sqrt((1 + c)/2) (max error 7e-11, in which it is analytic) instead of libm's acos and cos; in
-/// the one-real-root case the cube root is a bit estimate + two Halley steps instead of libm's
-/// cbrt; the Newton step brings the root to rounding level (this is the hot path of P3P).
+/// the one-real-root case Cardano takes w^(-1/3) by a bit estimate + three division-free Newton
+/// steps (w^(1/3) = w z^2 and its reciprocal z both follow) instead of libm's cbrt; the Newton
+/// step brings the root to rounding level. (The quartic uses the same closed form with its own
+/// polish, see solveQuartic's comments in polynomial.cpp; it is the hot path of P3P.)
 double largestRootOfMonicCubic(double b, double c, double d) noexcept;
 
 struct QuarticOptions {
