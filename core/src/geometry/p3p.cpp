@@ -197,9 +197,10 @@ int solveP3P(const std::array<Eigen::Vector3d, 3>& bearings,
       const double G = (G2 * y + G1) * y + G0;
       const double uD = D - eps * G;  // (1 + eps X) D
       const double GyD = G + y * D;   // -(X - Y) D
-      const double N = G * G + A * D * uD + Q02 * D * D + GyD * GyD + C * v * D * uD;
+      // (A + C v) D is formed while G is still being evaluated: two multiplications fewer.
+      const double N = (G * G + GyD * GyD) + Q02 * D * D + ((A + C * v) * D) * uD;
       if (!(N > 0.0)) continue;
-      const double w = K / std::sqrt(N);
+      const double w = (K / N) * std::sqrt(N);  // = K / sqrt(N), division parallel to sqrt
       Candidate& c = cand[n_seed];
       c.s[0] = std::fabs(D) * w;
       c.s[1] = (D > 0.0 ? uD : -uD) * w;
@@ -215,7 +216,7 @@ int solveP3P(const std::array<Eigen::Vector3d, 3>& bearings,
         const double qsum = x * x + A * u + Q02 + (x - y) * (x - y) + C * u * v;
         if (!(qsum > 0.0)) continue;
         Candidate& c = cand[n_seed];
-        c.s[0] = K / std::sqrt(qsum);
+        c.s[0] = (K / qsum) * std::sqrt(qsum);
         c.s[1] = c.s[0] * u;
         c.s[2] = c.s[0] * v;
         ++n_seed;
@@ -223,37 +224,43 @@ int solveP3P(const std::array<Eigen::Vector3d, 3>& bearings,
     }
   }
   // ---- Refinement on the distance equations ----------------------------------------------
+  // Candidates stay where the seed loop wrote them; the later stages pass indices. (Copying a
+  // Candidate moves 16 bytes at a time over fields just written by separate 8-byte stores,
+  // which defeats store-to-load forwarding and stalls every copy.)
+  int accepted[8];
   int n_cand = 0;
   for (int i = 0; i < n_seed; ++i) {
-    Candidate c = cand[i];
+    Candidate& c = cand[i];
     c.residual = refineDepths(sys, c.s);
     if (!(c.residual <= kAcceptResidual)) continue;
     if (!(c.s[0] > 0.0 && c.s[1] > 0.0 && c.s[2] > 0.0)) continue;
-    cand[n_cand++] = c;
+    accepted[n_cand++] = i;
   }
 
   // ---- Merge duplicates (keep the smaller residual), at most four ------------------------
   const double dup_tol = kDuplicateDepth * root_sum_d2;
+  int unique[8];
   int n_unique = 0;
   for (int i = 0; i < n_cand; ++i) {
+    const Candidate& ci = cand[accepted[i]];
     bool merged = false;
     for (int j = 0; j < n_unique; ++j) {
-      if (std::fabs(cand[i].s[0] - cand[j].s[0]) <= dup_tol &&
-          std::fabs(cand[i].s[1] - cand[j].s[1]) <= dup_tol &&
-          std::fabs(cand[i].s[2] - cand[j].s[2]) <= dup_tol) {
-        if (cand[i].residual < cand[j].residual) cand[j] = cand[i];
+      const Candidate& cj = cand[unique[j]];
+      if (std::fabs(ci.s[0] - cj.s[0]) <= dup_tol && std::fabs(ci.s[1] - cj.s[1]) <= dup_tol &&
+          std::fabs(ci.s[2] - cj.s[2]) <= dup_tol) {
+        if (ci.residual < cj.residual) unique[j] = accepted[i];
         merged = true;
         break;
       }
     }
-    if (!merged) cand[n_unique++] = cand[i];
+    if (!merged) unique[n_unique++] = accepted[i];
   }
   if (n_unique > 4) {  // more than four survivors cannot all be exact: keep the best residuals
     for (int i = 1; i < n_unique; ++i) {
-      for (int j = i; j > 0 && cand[j].residual < cand[j - 1].residual; --j) {
-        const Candidate tmp = cand[j];
-        cand[j] = cand[j - 1];
-        cand[j - 1] = tmp;
+      for (int j = i; j > 0 && cand[unique[j]].residual < cand[unique[j - 1]].residual; --j) {
+        const int tmp = unique[j];
+        unique[j] = unique[j - 1];
+        unique[j - 1] = tmp;
       }
     }
     n_unique = 4;
@@ -265,20 +272,41 @@ int solveP3P(const std::array<Eigen::Vector3d, 3>& bearings,
   const Eigen::Vector3d r2 = pn * inv_pn2;
   constexpr double kThird = 1.0 / 3.0;
   const Eigen::Vector3d p_mean = (points[0] + points[1] + points[2]) * kThird;
+  // Scalar code, every output written once and never read back: with Eigen expressions the
+  // product went through a stack temporary and t re-read pose.R, and those 16-byte loads of
+  // data just written by 8-byte stores defeat store-to-load forwarding (measured: the poses
+  // cost ~50 ns per solve that way).
+  const double rows[3][3] = {
+      {r0.x(), r0.y(), r0.z()}, {r1.x(), r1.y(), r1.z()}, {r2.x(), r2.y(), r2.z()}};
   int n_out = 0;
   for (int i = 0; i < n_unique; ++i) {
-    const Eigen::Vector3d c0 = cand[i].s[0] * f[0];
-    const Eigen::Vector3d c1 = cand[i].s[1] * f[1];
-    const Eigen::Vector3d c2 = cand[i].s[2] * f[2];
-    const Eigen::Vector3d e1 = c1 - c0;
-    const Eigen::Vector3d e2 = c2 - c0;
-    const Eigen::Vector3d nc = e1.cross(e2);
-    CameraPose& pose = solutions[static_cast<std::size_t>(n_out)];
-    pose.R = e1 * r0.transpose() + e2 * r1.transpose() + nc * r2.transpose();
-    pose.t = (c0 + c1 + c2) * kThird - pose.R * p_mean;
+    double c[3][3];  // c[k] = s_k f_k, camera-frame points
+    for (int k = 0; k < 3; ++k)
+      for (int a = 0; a < 3; ++a) c[k][a] = cand[unique[i]].s[k] * f[k][a];
+    double cols[3][3];  // e1 = c1 - c0, e2 = c2 - c0, n_c = e1 x e2
+    for (int a = 0; a < 3; ++a) {
+      cols[0][a] = c[1][a] - c[0][a];
+      cols[1][a] = c[2][a] - c[0][a];
+    }
+    cols[2][0] = cols[0][1] * cols[1][2] - cols[0][2] * cols[1][1];
+    cols[2][1] = cols[0][2] * cols[1][0] - cols[0][0] * cols[1][2];
+    cols[2][2] = cols[0][0] * cols[1][1] - cols[0][1] * cols[1][0];
+    double R[3][3], t[3];
+    double nf = 0.0;
+    for (int a = 0; a < 3; ++a) {
+      for (int b = 0; b < 3; ++b)
+        R[a][b] = cols[0][a] * rows[0][b] + cols[1][a] * rows[1][b] + cols[2][a] * rows[2][b];
+      t[a] = (c[0][a] + c[1][a] + c[2][a]) * kThird -
+             (R[a][0] * p_mean.x() + R[a][1] * p_mean.y() + R[a][2] * p_mean.z());
+      nf += R[a][0] + R[a][1] + R[a][2] + t[a];
+    }
     // One finiteness test for the 12 entries (x * 0 is 0 for finite x, NaN otherwise).
-    const double nf = (pose.R.sum() + pose.t.sum()) * 0.0;
-    if (nf == 0.0) ++n_out;
+    if (!(nf * 0.0 == 0.0)) continue;
+    CameraPose& pose = solutions[static_cast<std::size_t>(n_out++)];
+    for (int a = 0; a < 3; ++a) {
+      for (int b = 0; b < 3; ++b) pose.R(a, b) = R[a][b];
+      pose.t(a) = t[a];
+    }
   }
   return n_out;
 }
