@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -50,7 +51,16 @@ struct Result {
   long solutions = 0;
   double median_ns = 0.0;
   double p10_ns = 0.0;  // 10th percentile: what an otherwise idle core gives on a shared machine
+  // FNV-1a over every returned count and the bits of every solution's R and t, in problem
+  // order: equal hashes = bit-identical output (across targets, builds or CPU dispatch).
+  std::uint64_t hash = 1469598103934665603ULL;
 };
+
+std::uint64_t mixBits(std::uint64_t h, const void* data, std::size_t bytes) {
+  const auto* p = static_cast<const unsigned char*>(data);
+  for (std::size_t i = 0; i < bytes; ++i) h = (h ^ p[i]) * 1099511628211ULL;
+  return h;
+}
 
 double quantileOf(std::vector<double>& v, double q) {
   if (v.empty()) return 0.0;
@@ -113,6 +123,12 @@ Result runSignloc(const char* set, const Options& opt, Make make) {
       r.found += ok ? 1 : 0;
       r.empty += c == 0 ? 1 : 0;
       r.solutions += c;
+      r.hash = mixBits(r.hash, &c, sizeof c);
+      for (int i = 0; i < c; ++i) {
+        const CameraPose& pose = sols[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)];
+        r.hash = mixBits(r.hash, pose.R.data(), sizeof(double) * 9);
+        r.hash = mixBits(r.hash, pose.t.data(), sizeof(double) * 3);
+      }
       if (!ok && shown < opt.show_failures) {
         printFailure(set, done + k, p, sols[static_cast<std::size_t>(k)].data(), c);
         ++shown;
@@ -130,10 +146,10 @@ void printResult(const char* solver, const char* set, const Result& r) {
   const double np = static_cast<double>(r.problems);
   std::printf(
       "%-22s %-8s problems %8ld  ground truth %9.5f %% (%ld missed)  mean solutions %.3f  "
-      "empty %.5f %%  median %8.1f ns/solve (p10 %8.1f)\n",
+      "empty %.5f %%  median %8.1f ns/solve (p10 %8.1f)  output hash %016llx\n",
       solver, set, r.problems, 100.0 * static_cast<double>(r.found) / np, r.problems - r.found,
       static_cast<double>(r.solutions) / np, 100.0 * static_cast<double>(r.empty) / np, r.median_ns,
-      r.p10_ns);
+      r.p10_ns, static_cast<unsigned long long>(r.hash));
 }
 
 #if defined(SIGNLOC_HAVE_OPENCV)

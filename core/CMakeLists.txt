@@ -9,6 +9,8 @@ target_include_directories(signloc_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+# Private headers shared by core's sources (e.g. target_clones.hpp); never installed.
+target_include_directories(signloc_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_features(signloc_core PUBLIC cxx_std_17)
 target_link_libraries(signloc_core PUBLIC Eigen3::Eigen PRIVATE $<BUILD_INTERFACE:signloc_warnings>
                       $<BUILD_INTERFACE:signloc_realtime>)

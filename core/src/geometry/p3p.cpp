@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "signloc/geometry/polynomial.hpp"
+#include "target_clones.hpp"
 
 namespace signloc {
 namespace {
@@ -93,8 +94,9 @@ inline double refineDepths(const DistanceSystem& sys, double s[3]) noexcept {
 
 }  // namespace
 
-int solveP3P(const std::array<Eigen::Vector3d, 3>& bearings,
-             const std::array<Eigen::Vector3d, 3>& points, std::array<CameraPose, 4>& solutions) {
+SIGNLOC_SCALAR_KERNEL int solveP3P(const std::array<Eigen::Vector3d, 3>& bearings,
+                                   const std::array<Eigen::Vector3d, 3>& points,
+                                   std::array<CameraPose, 4>& solutions) {
   // ---- Input checks and normalised bearings ------------------------------------------------
   // One finiteness test for all 18 inputs: x * 0 is 0 for finite x and NaN for NaN / Inf.
   double nonfinite = 0.0;

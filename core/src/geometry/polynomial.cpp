@@ -5,6 +5,8 @@
 #include <cstdint>
 #include <cstring>
 
+#include "target_clones.hpp"
+
 namespace signloc {
 namespace {
 
@@ -149,7 +151,8 @@ inline int monicQuadraticRoots(double s, double t, double tolerance, double* out
 // with its square root in parallel). Finite input assumed. Kept out of line: inlined into
 // solveQuartic, GCC laid this branch out as cold code (a 64-bit DIV for the bit estimate,
 // selects instead of predicted branches) and the quartic measured slower.
-[[gnu::noinline]] double largestRootUnpolished(double b, double c, double d) noexcept {
+[[gnu::noinline]] SIGNLOC_SCALAR_KERNEL double largestRootUnpolished(double b, double c,
+                                                                     double d) noexcept {
   constexpr int kInverseCubeRootSteps = 3;
   // x = t - b/3: t^3 + P t + Q = 0.
   constexpr double kThird = 1.0 / 3.0;
@@ -269,8 +272,9 @@ int solveCubic(double a, double b, double c, double d, std::array<double, 3>& ro
   return kept;
 }
 
-int solveQuartic(double a, double b, double c, double d, double e, std::array<double, 4>& roots,
-                 const QuarticOptions& options) noexcept {
+SIGNLOC_SCALAR_KERNEL int solveQuartic(double a, double b, double c, double d, double e,
+                                       std::array<double, 4>& roots,
+                                       const QuarticOptions& options) noexcept {
   if (!allFinite(a, b, c, d, e)) return 0;
   const double scale =
       std::max(std::max(std::fabs(b), std::fabs(c)), std::max(std::fabs(d), std::fabs(e)));

@@ -1,0 +1,21 @@
+// Function multi-versioning for the hot kernels of core (private header).
+//
+// On x86-64 with GCC and ELF, a function marked with one of these macros is compiled several
+// times and the best version for the running CPU is chosen once at load time (ifunc); elsewhere
+// (aarch64, armhf, other compilers) the macros are empty and the portable baseline is built.
+// Why this is safe for the cross-target determinism the project relies on: the project builds
+// with -ffp-contract=off and without -ffast-math, so a wider instruction set changes neither
+// the operations nor their order (no FMA contraction, no reassociation): every version returns
+// the same bits as the baseline.
+#pragma once
+
+// -DSIGNLOC_NO_TARGET_CLONES builds the baseline only (A/B comparisons, output-hash checks).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__ELF__) && \
+    !defined(SIGNLOC_NO_TARGET_CLONES)
+/// Scalar double-precision code with long dependency chains (P3P, the quartic): the
+/// x86-64-v3 build uses VEX three-operand encodings (no register copies before each
+/// destructive SSE2 operation) and AVX for the few vectorised expressions.
+#define SIGNLOC_SCALAR_KERNEL __attribute__((target_clones("arch=x86-64-v3", "default")))
+#else
+#define SIGNLOC_SCALAR_KERNEL
+#endif
