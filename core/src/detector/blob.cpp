@@ -8,6 +8,7 @@ Status BlobExtractor::extract(const GrayView& image, float centre_u, float centr
                               int roi_half_px, const BlobConfig& config, Blob& out) noexcept {
   count_ = 0;
   roi_w_ = roi_h_ = 0;
+  in_blob_ = kNoStamp;  // contains() is false until this call's blob is listed
   out = Blob{};
   SIGNLOC_RETURN_IF_ERROR(checkImage(image));
   if (!std::isfinite(centre_u) || !std::isfinite(centre_v))
@@ -75,24 +76,33 @@ Status BlobExtractor::extract(const GrayView& image, float centre_u, float centr
     out.touches_roi_edge = true;
     return Status(StatusCode::kNotFound, "blob touches the region of interest edge");
   }
-  for (int y = 0; y < roi_h_; ++y) {
-    std::uint8_t* m = &mask_[static_cast<std::size_t>(y) * kMaxRoiSide];
-    for (int x = 0; x < roi_w_; ++x) m[x] = 0;
+  // The mask is not cleared: each call owns three fresh stamp values (pending < visited <
+  // in_blob), and any value below `pending` is an older call's, i.e. unvisited.
+  if (next_stamp_ > kMaxStamp) {
+    mask_.fill(0);
+    next_stamp_ = 1;
   }
-  // Breadth-first flood fill; every ROI pixel is enqueued at most once (marked when pushed).
-  auto mark = [&](int u, int v) noexcept {
-    mask_[static_cast<std::size_t>(v - v0) * kMaxRoiSide + (u - u0)] = kInBlob;
-    queue_[count_++] = Pixel{static_cast<std::int16_t>(u), static_cast<std::int16_t>(v)};
-  };
-  auto state = [&](int u, int v) noexcept -> std::uint8_t& {
+  const std::uint16_t pending = next_stamp_, visited = next_stamp_ + 1;
+  in_blob_ = static_cast<std::uint16_t>(next_stamp_ + 2);
+  next_stamp_ = static_cast<std::uint16_t>(next_stamp_ + 3);
+  auto state = [&](int u, int v) noexcept -> std::uint16_t& {
     return mask_[static_cast<std::size_t>(v - v0) * kMaxRoiSide + (u - u0)];
   };
-  mark(su, sv);
+  auto pixel = [](int u, int v) noexcept {
+    return Pixel{static_cast<std::int16_t>(u), static_cast<std::int16_t>(v)};
+  };
+  // Pass 1, depth first (queue_ is the stack): does the 4-connected dark component of the seed
+  // reach the ROI's edge? A blob reaching it is rejected whatever else it contains, and a depth
+  // first walk reaches the edge of a large dark background region after about the distance to
+  // it, where a breadth first fill visits about its square (the fill of such regions was the
+  // detector's most expensive non-SIFT step). Every ROI pixel is pushed at most once.
+  std::size_t top = 0, component = 1;
+  state(su, sv) = pending;
+  queue_[top++] = pixel(su, sv);
   bool touches = false;
-  for (std::size_t head = 0; head < count_; ++head) {
-    const int u = queue_[head].u, v = queue_[head].v;
-    // A blob reaching the ROI's edge is rejected whatever else it contains: stop filling (the
-    // fill of a dark background region was the detector's most expensive non-SIFT step).
+  while (top > 0) {
+    const Pixel p = queue_[--top];
+    const int u = p.u, v = p.v;
     if (u == u0 || u == u1 || v == v0 || v == v1) {
       touches = true;
       break;
@@ -100,19 +110,40 @@ Status BlobExtractor::extract(const GrayView& image, float centre_u, float centr
     const int nu[4] = {u + 1, u - 1, u, u};
     const int nv[4] = {v, v, v + 1, v - 1};
     for (int k = 0; k < 4; ++k) {
-      if (nu[k] < u0 || nu[k] > u1 || nv[k] < v0 || nv[k] > v1) continue;
-      std::uint8_t& s = state(nu[k], nv[k]);
-      if (s != 0) continue;
+      std::uint16_t& s = state(nu[k], nv[k]);  // inside the ROI: (u, v) is not on its edge
+      if (s >= pending) continue;
       if (image.at(nu[k], nv[k]) < ith) {
-        mark(nu[k], nv[k]);
+        s = pending;
+        queue_[top++] = pixel(nu[k], nv[k]);
+        ++component;
       } else {
-        s = kVisited;
+        s = visited;
       }
     }
   }
+  count_ = 0;
+  if (touches) {
+    out.pixel_count = static_cast<int>(component);
+    out.touches_roi_edge = true;
+    return Status(StatusCode::kNotFound, "blob touches the region of interest edge");
+  }
+  // Pass 2: the component is now exactly the `pending` pixels. List them in breadth first order
+  // from the seed (neighbours +u, -u, +v, -v): the order the corner stage's farthest-point
+  // searches break ties by, unchanged from the single-pass breadth first fill.
+  state(su, sv) = in_blob_;
+  queue_[count_++] = pixel(su, sv);
+  for (std::size_t head = 0; head < count_; ++head) {
+    const int u = queue_[head].u, v = queue_[head].v;
+    const int nu[4] = {u + 1, u - 1, u, u};
+    const int nv[4] = {v, v, v + 1, v - 1};
+    for (int k = 0; k < 4; ++k) {
+      std::uint16_t& s = state(nu[k], nv[k]);
+      if (s != pending) continue;
+      s = in_blob_;
+      queue_[count_++] = pixel(nu[k], nv[k]);
+    }
+  }
   out.pixel_count = static_cast<int>(count_);
-  out.touches_roi_edge = touches;
-  if (touches) return Status(StatusCode::kNotFound, "blob touches the region of interest edge");
   if (out.pixel_count < config.min_pixels)
     return Status(StatusCode::kNotFound, "blob too small to be an E");
   return Status::ok();

@@ -1,8 +1,10 @@
 // Each detector stage on its own, on synthetic images drawn here (no renderer).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "alloc_counter.hpp"
@@ -81,6 +83,103 @@ TEST(DetectorBlob, RejectsSeedOnPaperAndRoiEdge) {
   EXPECT_FALSE(blob->extract(GrayView(), 1.0f, 1.0f, 10, BlobConfig{}, b).isOk());
   EXPECT_FALSE(
       blob->extract(GrayView(img.data(), 160, 120), NAN, 1.0f, 10, BlobConfig{}, b).isOk());
+}
+
+// The reference the extractor must reproduce exactly: one breadth-first fill from the seed
+// (neighbours +u, -u, +v, -v) over gray < ceil(th) inside the ROI, rejected at the first edge
+// pixel dequeued. Returns the status code; `order` gets the blob's pixels in visiting order.
+StatusCode referenceBlob(const GrayView& img, int cu, int cv, int half, const BlobConfig& c,
+                         std::vector<std::pair<int, int>>& order) {
+  order.clear();
+  const int u0 = std::max(0, cu - half), v0 = std::max(0, cv - half);
+  const int u1 = std::min(img.width - 1, cu + half), v1 = std::min(img.height - 1, cv + half);
+  int su = cu, sv = cv, g = 256;
+  for (int dv = -1; dv <= 1; ++dv)
+    for (int du = -1; du <= 1; ++du)
+      if (cu + du >= u0 && cu + du <= u1 && cv + dv >= v0 && cv + dv <= v1 &&
+          img.at(cu + du, cv + dv) < g) {
+        g = img.at(cu + du, cv + dv);
+        su = cu + du;
+        sv = cv + dv;
+      }
+  const float th = std::min(c.threshold_max, std::max(c.threshold_min, c.alpha * g));
+  if (!(static_cast<float>(g) < th)) return StatusCode::kNotFound;
+  const int ith = static_cast<int>(std::ceil(th));
+  std::vector<char> seen(static_cast<std::size_t>(img.width) * img.height, 0);
+  seen[static_cast<std::size_t>(sv) * img.width + su] = 1;
+  order.emplace_back(su, sv);
+  for (std::size_t head = 0; head < order.size(); ++head) {
+    const int u = order[head].first, v = order[head].second;
+    if (u == u0 || u == u1 || v == v0 || v == v1) {
+      order.clear();
+      return StatusCode::kNotFound;
+    }
+    const int nu[4] = {u + 1, u - 1, u, u}, nv[4] = {v, v, v + 1, v - 1};
+    for (int k = 0; k < 4; ++k) {
+      char& s = seen[static_cast<std::size_t>(nv[k]) * img.width + nu[k]];
+      if (s || img.at(nu[k], nv[k]) >= ith) continue;
+      s = 1;
+      order.emplace_back(nu[k], nv[k]);
+    }
+  }
+  if (static_cast<int>(order.size()) < c.min_pixels) return StatusCode::kNotFound;
+  return StatusCode::kOk;
+}
+
+TEST(DetectorBlob, MatchesABreadthFirstFillOnRandomImages) {
+  // Random dark blobs on a noisy background, random centres and ROI sizes: the extractor's
+  // verdict, pixel count, pixel order and contains() equal the reference fill's. More calls than
+  // the extractor has mask stamps, so the stamp reset is exercised too.
+  const int w = 96, h = 80;
+  std::vector<std::uint8_t> img(static_cast<std::size_t>(w) * h);
+  std::uint32_t rng = 12345u;
+  auto next = [&rng](int n) {
+    rng = rng * 1664525u + 1013904223u;
+    return static_cast<int>((rng >> 8) % static_cast<std::uint32_t>(n));
+  };
+  auto blob = std::make_unique<BlobExtractor>();
+  std::vector<std::pair<int, int>> order;
+  int ok = 0, touched = 0, compared = 0;
+  for (int image = 0; image < 60; ++image) {
+    for (std::uint8_t& p : img) p = static_cast<std::uint8_t>(120 + next(120));
+    for (int k = 0; k < 12; ++k) {  // dark discs and bars of random size and ink
+      const int cu = next(w), cv = next(h), r = 2 + next(14), ink = next(70);
+      const bool bar = next(2) == 1;
+      for (int v = 0; v < h; ++v)
+        for (int u = 0; u < w; ++u)
+          if (bar ? (std::abs(u - cu) <= r && std::abs(v - cv) <= 2)
+                  : ((u - cu) * (u - cu) + (v - cv) * (v - cv) <= r * r))
+            img[static_cast<std::size_t>(v) * w + u] = static_cast<std::uint8_t>(ink + next(30));
+    }
+    const GrayView view(img.data(), w, h);
+    for (int call = 0; call < 400; ++call) {
+      const int cu = next(w), cv = next(h), half = 2 + next(40);
+      Blob b;
+      const Status s = blob->extract(view, static_cast<float>(cu), static_cast<float>(cv), half,
+                                     BlobConfig{}, b);
+      const StatusCode want = referenceBlob(view, cu, cv, half, BlobConfig{}, order);
+      ASSERT_EQ(s.code(), want) << image << " " << call;
+      ++compared;
+      if (b.touches_roi_edge) ++touched;
+      if (!order.empty()) {
+        ASSERT_EQ(blob->pixels().size(), order.size());
+        for (std::size_t i = 0; i < order.size(); ++i) {
+          ASSERT_EQ(blob->pixels()[i].u, order[i].first);
+          ASSERT_EQ(blob->pixels()[i].v, order[i].second);
+        }
+        int inside = 0;
+        for (int v = 0; v < h; ++v)
+          for (int u = 0; u < w; ++u) inside += blob->contains(u, v) ? 1 : 0;
+        ASSERT_EQ(inside, static_cast<int>(order.size()));
+        ok += s.isOk() ? 1 : 0;
+      } else {
+        ASSERT_TRUE(blob->pixels().empty());
+      }
+    }
+  }
+  EXPECT_GT(compared, 0xFFFF / 3);  // more calls than stamps
+  EXPECT_GT(ok, 1000);
+  EXPECT_GT(touched, 1000);
 }
 
 TEST(DetectorCorners, OrderIsKeptUnderInPlaneRotation) {

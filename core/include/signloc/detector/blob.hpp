@@ -14,7 +14,7 @@
 //
 // The blob is grown 4-connected inside a square ROI centred on p_c, with a fixed-capacity queue
 // that can hold every ROI pixel (so it never overflows). Heap-free; the extractor is large
-// (~320 KiB): create it at initialisation, not on the stack.
+// (~384 KiB): create it at initialisation, not on the stack.
 #pragma once
 
 #include <array>
@@ -39,7 +39,7 @@ struct Blob {
   int seed_u = 0, seed_v = 0;                        ///< darkest pixel of the 3x3 at p_c
   float g_l = 0.0f;                                  ///< gray at the seed
   float threshold = 0.0f;                            ///< th actually used
-  int pixel_count = 0;  ///< partial when touches_roi_edge (the fill stops at the edge)
+  int pixel_count = 0;  ///< partial when touches_roi_edge (the search stops at the edge)
   bool touches_roi_edge = false;
 };
 
@@ -54,7 +54,8 @@ class BlobExtractor {
   /// (clipped to the image and to kMaxRoiSide). Fails with kNotFound when the seed is not darker
   /// than the threshold, or the blob is smaller than min_pixels or touches the ROI edge (then
   /// the fill stops at the first edge pixel, or does not start when the seed's row or column
-  /// already reaches the edge: pixels() is partial).
+  /// already reaches the edge: pixels() is then empty). pixels() lists a blob breadth first from
+  /// the seed (neighbours +u, -u, +v, -v).
   [[nodiscard]] Status extract(const GrayView& image, float centre_u, float centre_v,
                                int roi_half_px, const BlobConfig& config, Blob& out) noexcept;
 
@@ -62,15 +63,18 @@ class BlobExtractor {
   bool contains(int u, int v) const noexcept {
     const int x = u - roi_u0_, y = v - roi_v0_;
     if (x < 0 || y < 0 || x >= roi_w_ || y >= roi_h_) return false;
-    return mask_[static_cast<std::size_t>(y) * kMaxRoiSide + x] == kInBlob;
+    return mask_[static_cast<std::size_t>(y) * kMaxRoiSide + x] == in_blob_;
   }
   /// Pixels of the last blob, in visiting order.
   Span<const Pixel> pixels() const noexcept { return Span<const Pixel>(queue_.data(), count_); }
 
  private:
-  static constexpr std::uint8_t kInBlob = 1;
-  static constexpr std::uint8_t kVisited = 2;
-  std::array<std::uint8_t, static_cast<std::size_t>(kMaxRoiSide) * kMaxRoiSide> mask_{};
+  /// Per-call mask stamps (see extract()): the mask is cleared only when they run out.
+  static constexpr std::uint16_t kMaxStamp = 0xFFFF - 3;
+  std::array<std::uint16_t, static_cast<std::size_t>(kMaxRoiSide) * kMaxRoiSide> mask_{};
+  std::uint16_t next_stamp_ = 1;
+  static constexpr std::uint16_t kNoStamp = 0xFFFF;  ///< never a stamp
+  std::uint16_t in_blob_ = kNoStamp;
   std::array<Pixel, static_cast<std::size_t>(kMaxRoiSide) * kMaxRoiSide> queue_{};
   std::size_t count_ = 0;
   int roi_u0_ = 0, roi_v0_ = 0, roi_w_ = 0, roi_h_ = 0;
