@@ -3,10 +3,16 @@
 // is among the P3P solutions, false detections per 1000 sign-free photo frames, and the median
 // whole-frame time. Plain main, figures only (never fails on a slow machine).
 //
+// The whole-frame time is measured on a detector without perf counters: the counters read the
+// thread CPU clock, a system call of ~1.4 us on the 2-vCPU build VM, and SIFT reads it three
+// times per keypoint, i.e. ~1.6 ms per frame of instrumentation (measured: median 5.60 vs
+// 3.98 ms). The per-stage table comes from a second, instrumented detector run on the same
+// frames outside that timer (--stage-times 0 skips it; its whole-frame median is printed too).
+//
 //   build/host-release/benchmarks/bench_detector [--frames N] [--photo-frames M] [--seed S]
 //       [--weights data/detector/perceptron.txt] [--photos DIR] [--show-pose-failures K]
 //       [--show-misses K] [--perceptron-threshold T] [--seed-search-scales S] [--refine-passes P]
-//       [--rim 0|1]
+//       [--rim 0|1] [--stage-times 0|1]
 // --show-misses prints, for missed signs without a keypoint on the E, the keypoints within one
 // E height (offset and scale in E heights, octave, perceptron score).
 // Held-out: the scene seed differs from `signloc train`'s, and backgrounds use the odd-indexed
@@ -51,6 +57,7 @@ struct Bucket {
 
 int main(int argc, char** argv) {
   int frames = 1000, photo_frames = 1000, show_pose_failures = 0, show_misses = 0;
+  bool stage_times = true;
   DetectorConfig config;  // defaults; --perceptron-threshold / --seed-search-scales override
   std::uint64_t seed = 20261214;
   std::string weights = std::string(SIGNLOC_BENCH_SOURCE_DIR) + "/data/detector/perceptron.txt";
@@ -77,6 +84,8 @@ int main(int argc, char** argv) {
       config.verifier.refine_passes = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--show-misses"))
       show_misses = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--stage-times"))
+      stage_times = std::atoi(argv[i + 1]) != 0;
     else if (!std::strcmp(argv[i], "--photos"))
       photos_dir = argv[i + 1];
   }
@@ -97,10 +106,20 @@ int main(int argc, char** argv) {
   dc.fy = cam.fy;
   dc.cx = cam.cx;
   dc.cy = cam.cy;
-  auto det = std::make_unique<Detector>();
-  // Stage timers (thread CPU time): the detector's perf counters, reported per frame below.
+  auto det = std::make_unique<Detector>();  // timed, no perf counters (see the header comment)
+  if (!det->configure(spec.spec, dc, config, w.perceptron, nullptr)) return 1;
+  // Stage timers (thread CPU time): a second detector's perf counters, reported per frame below.
   auto perf = std::make_unique<PerfRegistry>(&threadCpuClock);
-  if (!det->configure(spec.spec, dc, config, w.perceptron, perf.get())) return 1;
+  auto prof = std::make_unique<Detector>();
+  if (!prof->configure(spec.spec, dc, config, w.perceptron, perf.get())) return 1;
+  auto prof_found = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
+  std::vector<double> prof_times_ms;
+  const auto profile = [&](const GrayView& view) {
+    if (!stage_times) return;
+    const std::int64_t t0 = threadCpuNs();
+    (void)prof->detect(view, *prof_found);
+    prof_times_ms.push_back(static_cast<double>(threadCpuNs() - t0) * 1e-6);
+  };
   auto diag = std::make_unique<SignVerifier>();  // miss diagnosis, outside the stage timers
   if (!diag->configure(spec.spec, dc, config.verifier, nullptr)) return 1;
   auto found = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
@@ -127,6 +146,7 @@ int main(int argc, char** argv) {
     const std::int64_t t0 = threadCpuNs();
     const Status st = det->detect(img.view(), *found);
     times_ms.push_back(static_cast<double>(threadCpuNs() - t0) * 1e-6);
+    profile(img.view());
     if (!st) continue;
     bool hit = false;
     for (const Detection& d : *found) {
@@ -272,12 +292,14 @@ int main(int argc, char** argv) {
       const std::int64_t t0 = threadCpuNs();
       const Status st = det->detect(s.background.view(), *found);
       times_ms.push_back(static_cast<double>(threadCpuNs() - t0) * 1e-6);
+      profile(s.background.view());
       if (!st) continue;
       ++photo_n;
       false_photo += static_cast<int>(found->size());
     }
   }
   std::sort(times_ms.begin(), times_ms.end());
+  std::sort(prof_times_ms.begin(), prof_times_ms.end());
   auto pct = [&](int a, int b) { return b ? 100.0 * a / b : 0.0; };
   std::printf(
       "bench_detector: %d rendered frames (seed %llu), %d sign-free photo frames from %zu "
@@ -327,11 +349,17 @@ int main(int argc, char** argv) {
       "   target <= 5 ms\n",
       times_ms.empty() ? 0.0 : times_ms[times_ms.size() / 2],
       times_ms.empty() ? 0.0 : times_ms[times_ms.size() * 9 / 10]);
+  if (!prof_times_ms.empty())
+    std::printf(
+        "  (info: the instrumented detector of the table below: median %.3f ms, p90 %.3f ms)\n",
+        prof_times_ms[prof_times_ms.size() / 2], prof_times_ms[prof_times_ms.size() * 9 / 10]);
   {
-    const double n_frames = static_cast<double>(times_ms.size());
+    const double n_frames = static_cast<double>(prof_times_ms.size());
     auto scratch = std::make_unique<std::array<std::int64_t, PerfCounter::kWindow>>();
-    std::printf("stage thread CPU time per frame (mean over %zu frames; calls per frame):\n",
-                times_ms.size());
+    std::printf(
+        "stage thread CPU time per frame, instrumented detector (mean over %zu frames; calls per "
+        "frame):\n",
+        prof_times_ms.size());
     for (std::size_t i = 0; i < perf->size() && n_frames > 0.0; ++i) {
       const PerfCounter& c = (*perf)[i];
       const PerfStats st = c.stats(*scratch);
