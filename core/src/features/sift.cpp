@@ -786,6 +786,10 @@ __attribute__((noinline)) void SiftDetector::refine(Layer& L, int x, int y, floa
   kp.response = std::fabs(contr) / (255.0f * kPixelScale);
   kp.octave = static_cast<std::int16_t>(octave);
   kp.layer = static_cast<std::int16_t>(layer);
+  if (filter_ != nullptr && !filter_(filter_context_, kp)) {
+    ++stats_.rejected_filter;
+    return;
+  }
   // Gaussian level nearest the refined scale: layer-1, layer or layer+1 (all in the ring).
   int gl = roundToInt(off[2]);
   if (gl < -1) gl = -1;

@@ -113,10 +113,17 @@ struct SiftStats {
   std::uint32_t rejected_unstable = 0;  ///< refinement left the image or did not converge
   std::uint32_t rejected_contrast = 0;
   std::uint32_t rejected_edge = 0;
-  std::uint32_t keypoints = 0;  ///< in the output (incl. extra orientations)
+  std::uint32_t rejected_filter = 0;  ///< refused by the keypoint filter (setKeypointFilter)
+  std::uint32_t keypoints = 0;        ///< in the output (incl. extra orientations)
   /// Keypoints that did not fit into the output's capacity; the weakest were the ones dropped.
   std::uint32_t overflow = 0;
 };
+
+/// Optional keypoint filter (SiftDetector::setKeypointFilter): called once per refined keypoint
+/// that passed the contrast and edge tests, with u, v, scale, response, octave and layer set
+/// (orientation and descriptor not yet computed). Returns false to drop the keypoint before its
+/// orientations and descriptors are computed. Must not allocate.
+using SiftKeypointFilter = bool (*)(void* context, const Keypoint& keypoint) noexcept;
 
 class SiftDetector {
  public:
@@ -145,6 +152,14 @@ class SiftDetector {
   /// parameters, empty image, image above the build's maximum (or above half of it with
   /// upsampling), image smaller than 16 x 16 px. No heap allocation.
   [[nodiscard]] Status detect(const GrayView& image, IVector<Keypoint>& out) noexcept;
+
+  /// Installs (or, with nullptr, removes) the keypoint filter; `context` is passed to it. Off by
+  /// default. A dropped keypoint costs no orientation or descriptor and is not in the output
+  /// (nor in the overflow budget).
+  void setKeypointFilter(SiftKeypointFilter filter, void* context) noexcept {
+    filter_ = filter;
+    filter_context_ = context;
+  }
 
   const SiftParams& params() const noexcept { return params_; }
   const SiftStats& stats() const noexcept { return stats_; }
@@ -194,6 +209,8 @@ class SiftDetector {
   PerfCounter* perf_extrema_ = nullptr;
   PerfCounter* perf_orientation_ = nullptr;
   PerfCounter* perf_descriptor_ = nullptr;
+  SiftKeypointFilter filter_ = nullptr;
+  void* filter_context_ = nullptr;
   bool heap_built_ = false;  ///< overflow min-heap over `out` (by response) is valid
   static constexpr int kDescPatch = (kDescGrid + 2) * (kDescGrid + 2);  ///< grid + 1-sample border
   std::array<float, kDescPatch> desc_off_u_{};   ///< patch sample offset from the centre, samples
