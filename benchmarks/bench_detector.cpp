@@ -12,7 +12,7 @@
 //   build/host-release/benchmarks/bench_detector [--frames N] [--photo-frames M] [--seed S]
 //       [--weights data/detector/perceptron.txt] [--photos DIR] [--show-pose-failures K]
 //       [--show-misses K] [--perceptron-threshold T] [--seed-search-scales S] [--refine-passes P]
-//       [--rim 0|1] [--stage-times 0|1]
+//       [--rim 0|1] [--stage-times 0|1] [--prefilter 0|1]
 // --show-misses prints, for missed signs without a keypoint on the E, the keypoints within one
 // E height (offset and scale in E heights, octave, perceptron score).
 // Held-out: the scene seed differs from `signloc train`'s, and backgrounds use the odd-indexed
@@ -84,6 +84,10 @@ int main(int argc, char** argv) {
       config.verifier.refine_passes = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--show-misses"))
       show_misses = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--prefilter"))
+      config.prefilter_keypoints = std::atoi(argv[i + 1]) != 0;
+    else if (!std::strcmp(argv[i], "--prefilter-max-pixels"))
+      config.prefilter_max_pixels = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--stage-times"))
       stage_times = std::atoi(argv[i + 1]) != 0;
     else if (!std::strcmp(argv[i], "--photos"))
@@ -123,6 +127,8 @@ int main(int argc, char** argv) {
   auto diag = std::make_unique<SignVerifier>();  // miss diagnosis, outside the stage timers
   if (!diag->configure(spec.spec, dc, config.verifier, nullptr)) return 1;
   auto found = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
+  auto diag_sift = std::make_unique<SiftDetector>(config.sift);  // no keypoint filter
+  auto diag_kps = std::make_unique<KeypointVector>();
 
   sim::SceneRanges ranges;
   ranges.e_height_min_px = 8.0;
@@ -134,6 +140,8 @@ int main(int argc, char** argv) {
   double se = 0.0;
   int ncorners = 0, true_det = 0, pose_ok = 0, false_in_sign_frames = 0;
   std::vector<double> times_ms;
+  double kp_total = 0.0, kp_dropped = 0.0,
+         cand_capped = 0.0;                 // SIFT keypoints out / dropped by the prefilter
   std::map<std::string, int> miss_reasons;  // missed signs >= 10 px, <= 50 deg
   std::vector<double> pose_disp2;
   std::vector<double> other_disp2;  // the other solutions of each true detection, px^2  // per true
@@ -147,6 +155,9 @@ int main(int argc, char** argv) {
     const Status st = det->detect(img.view(), *found);
     times_ms.push_back(static_cast<double>(threadCpuNs() - t0) * 1e-6);
     profile(img.view());
+    kp_total += det->stats().keypoints;
+    kp_dropped += det->stats().prefiltered;
+    cand_capped += det->stats().candidates_dropped;
     if (!st) continue;
     bool hit = false;
     for (const Detection& d : *found) {
@@ -215,7 +226,9 @@ int main(int argc, char** argv) {
     if (!hit && frontal && gt.e_height_px >= 10.0) {
       // Why was it missed? The best-scoring perceptron candidate on the E (if any) is verified
       // again (same ROI rule as the detector) and the verifier's reason counted.
-      const auto& kps = det->keypoints();
+      // All of SIFT's keypoints (the detector's own list lacks those its prefilter dropped).
+      if (!diag_sift->detect(img.view(), *diag_kps)) diag_kps->clear();
+      const auto& kps = *diag_kps;
       int near = 0;
       float best_score = -1e30f;
       const Keypoint* best = nullptr;
@@ -293,6 +306,9 @@ int main(int argc, char** argv) {
       const Status st = det->detect(s.background.view(), *found);
       times_ms.push_back(static_cast<double>(threadCpuNs() - t0) * 1e-6);
       profile(s.background.view());
+      kp_total += det->stats().keypoints;
+      kp_dropped += det->stats().prefiltered;
+      cand_capped += det->stats().candidates_dropped;
       if (!st) continue;
       ++photo_n;
       false_photo += static_cast<int>(found->size());
@@ -349,6 +365,14 @@ int main(int argc, char** argv) {
       "   target <= 5 ms\n",
       times_ms.empty() ? 0.0 : times_ms[times_ms.size() / 2],
       times_ms.empty() ? 0.0 : times_ms[times_ms.size() * 9 / 10]);
+  std::printf(
+      "SIFT keypoints per frame: %.1f described, %.1f dropped before description by the "
+      "prefilter\n",
+      times_ms.empty() ? 0.0 : kp_total / static_cast<double>(times_ms.size()),
+      times_ms.empty() ? 0.0 : kp_dropped / static_cast<double>(times_ms.size()));
+  std::printf("perceptron candidates beyond the per-frame cap (%zu), per frame: %.2f\n",
+              limits::kMaxCandidatesPerFrame,
+              times_ms.empty() ? 0.0 : cand_capped / static_cast<double>(times_ms.size()));
   if (!prof_times_ms.empty())
     std::printf(
         "  (info: the instrumented detector of the table below: median %.3f ms, p90 %.3f ms)\n",

@@ -6,6 +6,18 @@ namespace signloc {
 
 Status BlobExtractor::extract(const GrayView& image, float centre_u, float centre_v,
                               int roi_half_px, const BlobConfig& config, Blob& out) noexcept {
+  return grow(image, centre_u, centre_v, roi_half_px, config, 0, out);
+}
+
+Status BlobExtractor::probe(const GrayView& image, float centre_u, float centre_v, int roi_half_px,
+                            const BlobConfig& config, int max_pixels, Blob& out) noexcept {
+  return grow(image, centre_u, centre_v, roi_half_px, config, max_pixels > 0 ? max_pixels : -1,
+              out);
+}
+
+Status BlobExtractor::grow(const GrayView& image, float centre_u, float centre_v, int roi_half_px,
+                           const BlobConfig& config, int probe_pixels, Blob& out) noexcept {
+  const bool list_pixels = probe_pixels == 0;
   count_ = 0;
   roi_w_ = roi_h_ = 0;
   in_blob_ = kNoStamp;  // contains() is false until this call's blob is listed
@@ -58,21 +70,42 @@ Status BlobExtractor::extract(const GrayView& image, float centre_u, float centr
     return Status(StatusCode::kNotFound, "candidate centre is not darker than the threshold");
 
   const int ith = static_cast<int>(std::ceil(th));  // gray < th  <=>  gray < ceil(th) for ints
-  // Cheap exact pre-test: when the seed's row or column is below the threshold all the way to
-  // the ROI's edge, the blob touches it (those pixels are 4-connected to the seed), so it is
-  // rejected without clearing the mask or filling a (typically large, dark background) region.
-  // Whether the dark run from the seed in direction (du, dv) reaches that side of the ROI.
-  const auto runReachesEdge = [&](int du, int dv) {
-    int u = su, v = sv;
-    while (u + du >= u0 && u + du <= u1 && v + dv >= v0 && v + dv <= v1 &&
-           image.at(u + du, v + dv) < ith) {
-      u += du;
-      v += dv;
+  // Cheap exact pre-test: when a walk from the seed over dark pixels, each step to a
+  // 4-neighbour, reaches the ROI's edge, the blob touches it (the walked pixels are 4-connected
+  // to the seed), so it is rejected without filling a (typically large, dark background)
+  // region. Walks: the seed's row and column (straight runs), then monotone staircases (a step
+  // along d1 when that pixel is dark, else along d2) into each quadrant. n1, n2: steps from the
+  // seed to the ROI's edge along d1, d2.
+  const std::uint8_t* const seed_px = &image.at(su, sv);
+  const std::ptrdiff_t up = -image.stride, down = image.stride;
+  const int to_l = su - u0, to_r = u1 - su, to_u = sv - v0, to_d = v1 - sv;
+  const auto run = [&](std::ptrdiff_t d, int n) {
+    const std::uint8_t* p = seed_px;
+    while (n > 0 && p[d] < ith) {
+      p += d;
+      --n;
     }
-    return (du < 0 && u == u0) || (du > 0 && u == u1) || (dv < 0 && v == v0) || (dv > 0 && v == v1);
+    return n == 0;
   };
-  if (runReachesEdge(-1, 0) || runReachesEdge(1, 0) || runReachesEdge(0, -1) ||
-      runReachesEdge(0, 1)) {
+  const auto stair = [&](std::ptrdiff_t d1, int n1, std::ptrdiff_t d2, int n2) {
+    const std::uint8_t* p = seed_px;
+    while (n1 > 0 && n2 > 0) {
+      if (p[d1] < ith) {
+        p += d1;
+        --n1;
+      } else if (p[d2] < ith) {
+        p += d2;
+        --n2;
+      } else {
+        return false;
+      }
+    }
+    return true;
+  };
+  if (run(-1, to_l) || run(1, to_r) || run(up, to_u) || run(down, to_d) ||
+      stair(1, to_r, down, to_d) || stair(down, to_d, -1, to_l) || stair(-1, to_l, up, to_u) ||
+      stair(up, to_u, 1, to_r) || stair(1, to_r, up, to_u) || stair(up, to_u, -1, to_l) ||
+      stair(-1, to_l, down, to_d) || stair(down, to_d, 1, to_r)) {
     out.touches_roi_edge = true;
     return Status(StatusCode::kNotFound, "blob touches the region of interest edge");
   }
@@ -96,26 +129,45 @@ Status BlobExtractor::extract(const GrayView& image, float centre_u, float centr
   // first walk reaches the edge of a large dark background region after about the distance to
   // it, where a breadth first fill visits about its square (the fill of such regions was the
   // detector's most expensive non-SIFT step). Every ROI pixel is pushed at most once.
+  // The neighbour toward the nearest ROI edge is pushed last, i.e. walked first. A dark pixel on
+  // the edge ends the walk when it is found (it belongs to the component).
+  int du[4] = {1, -1, 0, 0}, dv[4] = {0, 0, 1, -1};
+  {
+    const int dist[4] = {u1 - su, su - u0, v1 - sv, sv - v0};
+    int nearest = 0;
+    for (int k = 1; k < 4; ++k)
+      if (dist[k] < dist[nearest]) nearest = k;
+    const int tu = du[nearest], tv = dv[nearest];
+    du[nearest] = du[3];
+    dv[nearest] = dv[3];
+    du[3] = tu;
+    dv[3] = tv;
+  }
   std::size_t top = 0, component = 1;
   state(su, sv) = pending;
   queue_[top++] = pixel(su, sv);
-  bool touches = false;
-  while (top > 0) {
-    const Pixel p = queue_[--top];
-    const int u = p.u, v = p.v;
-    if (u == u0 || u == u1 || v == v0 || v == v1) {
-      touches = true;
-      break;
+  bool touches = su == u0 || su == u1 || sv == v0 || sv == v1;
+  const std::size_t budget =
+      probe_pixels > 0 ? static_cast<std::size_t>(probe_pixels) : ~std::size_t{0};
+  while (top > 0 && !touches) {
+    if (component > budget) {  // probe gave up: undecided, reported as "may pass"
+      count_ = 0;
+      out.pixel_count = static_cast<int>(component);
+      return Status::ok();
     }
-    const int nu[4] = {u + 1, u - 1, u, u};
-    const int nv[4] = {v, v, v + 1, v - 1};
+    const Pixel p = queue_[--top];
     for (int k = 0; k < 4; ++k) {
-      std::uint16_t& s = state(nu[k], nv[k]);  // inside the ROI: (u, v) is not on its edge
+      const int u = p.u + du[k], v = p.v + dv[k];
+      std::uint16_t& s = state(u, v);  // inside the ROI: p is not on its edge
       if (s >= pending) continue;
-      if (image.at(nu[k], nv[k]) < ith) {
+      if (image.at(u, v) < ith) {
         s = pending;
-        queue_[top++] = pixel(nu[k], nv[k]);
+        queue_[top++] = pixel(u, v);
         ++component;
+        if (u == u0 || u == u1 || v == v0 || v == v1) {
+          touches = true;
+          break;
+        }
       } else {
         s = visited;
       }
@@ -126,6 +178,12 @@ Status BlobExtractor::extract(const GrayView& image, float centre_u, float centr
     out.pixel_count = static_cast<int>(component);
     out.touches_roi_edge = true;
     return Status(StatusCode::kNotFound, "blob touches the region of interest edge");
+  }
+  if (!list_pixels) {
+    out.pixel_count = static_cast<int>(component);
+    if (out.pixel_count < config.min_pixels)
+      return Status(StatusCode::kNotFound, "blob too small to be an E");
+    return Status::ok();
   }
   // Pass 2: the component is now exactly the `pending` pixels. List them in breadth first order
   // from the seed (neighbours +u, -u, +v, -v): the order the corner stage's farthest-point

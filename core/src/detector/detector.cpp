@@ -26,6 +26,7 @@ Status Detector::configure(const SignSpec& spec, const DetectorCamera& camera,
   // SiftDetector has no setter for its parameters: rebuild it in place (no allocation).
   sift_.~SiftDetector();
   new (&sift_) SiftDetector(config.sift, perf);
+  if (config.prefilter_keypoints) sift_.setKeypointFilter(&Detector::keepKeypoint, this);
   if (perf != nullptr) {
     perf_total_ = perf->add("detector.total", PerfKind::kElapsed);
     perf_sift_ = perf->add("detector.sift", PerfKind::kElapsed);
@@ -51,25 +52,68 @@ Status Detector::detect(const GrayView& image, IVector<Detection>& out) noexcept
   SIGNLOC_RETURN_IF_ERROR(checkImage(image));
   {
     PerfScope scope(perf_sift_);
-    SIGNLOC_RETURN_IF_ERROR(sift_.detect(image, keypoints_));
+    frame_ = image;
+    const Status s = sift_.detect(image, keypoints_);
+    frame_ = GrayView();
+    SIGNLOC_RETURN_IF_ERROR(s);
   }
-  return detectFromKeypoints(image, keypoints_.span(), out);
-}
-
-Status Detector::verifyWithRoiRetry(const GrayView& image, float u, float v, int roi,
-                                    Detection& d) noexcept {
-  Status s = verifier_.verify(image, u, v, roi, d);
-  // A blob touching the ROI's edge may be a sign larger than the keypoint's scale suggests.
-  if (!s && roi < config_.roi_max_half_px && s.code() == StatusCode::kNotFound &&
-      verifier_.lastBlobTouchedRoiEdge())
-    s = verifier_.verify(image, u, v, config_.roi_max_half_px, d);
+  const Status s = detectFromKeypoints(image, keypoints_.span(), out);
+  stats_.prefiltered = sift_.stats().rejected_filter;
   return s;
 }
 
-bool Detector::blobFailedAtSeed() const noexcept {
-  const Blob& b = verifier_.lastBlob();
+Status Detector::attempt(const GrayView& image, float u, float v, int roi, Detection* d,
+                         const Blob*& blob) noexcept {
+  if (d == nullptr) {
+    // The blob stage's verdict after the ROI retry is the largest ROI's: a blob inside the
+    // smaller ROI is the same blob there, and one touching it is tried there anyway.
+    blob = &probe_blob_;
+    return verifier_.probeBlob(image, u, v, config_.roi_max_half_px, config_.prefilter_max_pixels,
+                               probe_blob_);
+  }
+  const auto once = [&](int r) {
+    const Status s = verifier_.verify(image, u, v, r, *d);
+    blob = &verifier_.lastBlob();
+    return s;
+  };
+  Status s = once(roi);
+  // A blob touching the ROI's edge may be a sign larger than the keypoint's scale suggests.
+  if (!s && roi < config_.roi_max_half_px && s.code() == StatusCode::kNotFound &&
+      blob->touches_roi_edge)
+    s = once(config_.roi_max_half_px);
+  return s;
+}
+
+Status Detector::verifyKeypoint(const GrayView& image, const Keypoint& kp, Detection* d,
+                                bool& retried) noexcept {
+  retried = false;
+  const int roi = roiHalfFor(kp.scale);
+  const Blob* blob = nullptr;
+  Status s = attempt(image, kp.u, kp.v, roi, d, blob);
+  // A perceptron candidate that is not on the E itself (measured: for E heights 10-16 px the
+  // accepted keypoint is often the bright gap right of the E, ~0.5 E heights = 2 keypoint
+  // scales from its centre) fails at the blob's seed. Retry once from the darkest pixel
+  // within seed_search_scales keypoint scales; the corner, shape and NCC checks are unchanged.
+  if (!s && s.code() == StatusCode::kNotFound && config_.seed_search_scales > 0.0f &&
+      blobFailedAtSeed(*blob)) {
+    float su = kp.u, sv = kp.v;
+    if (darkestNear(image, kp.u, kp.v, config_.seed_search_scales * kp.scale, su, sv)) {
+      retried = true;
+      s = attempt(image, su, sv, roi, d, blob);
+    }
+  }
+  return s;
+}
+
+bool Detector::blobFailedAtSeed(const Blob& b) const noexcept {
   if (b.touches_roi_edge) return false;  // a real blob, too large for its ROI
   return !(b.g_l < b.threshold) || b.pixel_count < config_.verifier.blob.min_pixels;
+}
+
+bool Detector::keepKeypoint(void* self, const Keypoint& kp) noexcept {
+  Detector& det = *static_cast<Detector*>(self);
+  bool retried = false;
+  return det.verifyKeypoint(det.frame_, kp, nullptr, retried).isOk();
 }
 
 bool Detector::darkestNear(const GrayView& image, float u, float v, float radius, float& out_u,
@@ -83,13 +127,15 @@ bool Detector::darkestNear(const GrayView& image, float u, float v, float radius
   for (int dv = -r; dv <= r; ++dv) {
     const int y = cv + dv;
     if (y < 0 || y >= image.height) continue;
-    for (int du = -r; du <= r; ++du) {
-      const int x = cu + du;
-      if (x < 0 || x >= image.width) continue;
-      if (static_cast<float>(du * du + dv * dv) > r2) continue;
-      const int g = image.at(x, y);
-      if (g < best) {
-        best = g;
+    // The row's part of the disc: |du| <= m (du^2 + dv^2 <= r^2 is monotone in |du|).
+    int m = r;
+    while (m >= 0 && static_cast<float>(m * m + dv * dv) > r2) --m;
+    const int x0 = cu - m < 0 ? 0 : cu - m;
+    const int x1 = cu + m > image.width - 1 ? image.width - 1 : cu + m;
+    const std::uint8_t* row = image.row(y);
+    for (int x = x0; x <= x1; ++x) {
+      if (row[x] < best) {  // first darkest in raster order
+        best = row[x];
         bu = x;
         bv = y;
       }
@@ -162,24 +208,15 @@ Status Detector::detectFromKeypoints(const GrayView& image, Span<const Keypoint>
     }
     ++stats_.verified;
     Detection d;
-    const int roi = roiHalfFor(kp.scale);
-    Status s = verifyWithRoiRetry(image, kp.u, kp.v, roi, d);
-    // A perceptron candidate that is not on the E itself (measured: for E heights 10-16 px the
-    // accepted keypoint is often the bright gap right of the E, ~0.5 E heights = 2 keypoint
-    // scales from its centre) fails at the blob's seed. Retry once from the darkest pixel
-    // within seed_search_scales keypoint scales; the corner, shape and NCC checks are unchanged.
-    if (!s && s.code() == StatusCode::kNotFound && config_.seed_search_scales > 0.0f &&
-        blobFailedAtSeed()) {
-      float su = kp.u, sv = kp.v;
-      if (darkestNear(image, kp.u, kp.v, config_.seed_search_scales * kp.scale, su, sv)) {
-        ++stats_.seed_retries;
-        s = verifyWithRoiRetry(image, su, sv, roi, d);
-        // The keypoint was outside the E, so the duplicate test above did not see this E.
-        if (s &&
-            insideAny(out, 0.25f * (d.corners[0] + d.corners[1] + d.corners[2] + d.corners[3]))) {
-          ++stats_.duplicates;
-          continue;
-        }
+    bool retried = false;
+    const Status s = verifyKeypoint(image, kp, &d, retried);
+    if (retried) {
+      ++stats_.seed_retries;
+      // The keypoint was outside the E, so the duplicate test above did not see this E.
+      if (s &&
+          insideAny(out, 0.25f * (d.corners[0] + d.corners[1] + d.corners[2] + d.corners[3]))) {
+        ++stats_.duplicates;
+        continue;
       }
     }
     if (!s) {

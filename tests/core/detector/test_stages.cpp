@@ -322,3 +322,93 @@ TEST(DetectorSeedSearch, CandidateBesideTheEIsVerifiedFromADarkerSeed) {
   bad.seed_search_scales = -1.0f;
   EXPECT_FALSE(det->configure(SignSpec{}, DetectorCamera{}, bad, accept_all, nullptr).isOk());
 }
+
+namespace {
+bool sameKeypoint(const Keypoint& a, const Keypoint& b) {
+  return a.u == b.u && a.v == b.v && a.scale == b.scale && a.orientation_rad == b.orientation_rad &&
+         a.octave == b.octave && a.layer == b.layer && a.descriptor == b.descriptor;
+}
+}  // namespace
+
+// DetectorConfig::prefilter_keypoints drops keypoints inside SIFT whose blob stage cannot pass.
+// It must never drop a keypoint the verifier would accept (e.g. a true E centre, also one whose
+// blob needs the larger ROI or the seed search): each keypoint of the unfiltered run is
+// verified on its own, and every one that verifies must be among the prefiltered keypoints.
+TEST(DetectorPrefilter, NeverDropsAKeypointTheVerifierAccepts) {
+  const int w = 320, h = 240;
+  std::vector<std::uint8_t> a, b;
+  drawE(a, w, h, 110.0f, 120.0f, 60.0f, 0.2f);
+  drawE(b, w, h, 250.0f, 70.0f, 22.0f, -0.4f);
+  std::vector<std::uint8_t> img(a.size());
+  std::uint32_t rng = 77u;
+  auto next = [&rng](int n) {
+    rng = rng * 1664525u + 1013904223u;
+    return static_cast<int>((rng >> 8) % static_cast<std::uint32_t>(n));
+  };
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v) * w + u;
+      const bool paper =
+          std::hypot(u - 110.0, v - 120.0) < 54.0 || std::hypot(u - 250.0, v - 70.0) < 20.0;
+      // Outside the two signs' paper: a smooth grey texture with noise (keypoints whose blob
+      // touches the ROI's edge or whose seed is not dark).
+      const double t =
+          128.0 + 70.0 * std::sin(0.35 * u + 0.8 * std::sin(0.07 * v)) * std::cos(0.23 * v);
+      img[i] =
+          paper ? std::min(a[i], b[i]) : static_cast<std::uint8_t>(std::lround(t) + next(21) - 10);
+    }
+  for (int k = 0; k < 25; ++k) {  // dark specks and discs on the texture (small blobs)
+    const int cu = next(w), cv = next(h), r = 1 + next(7), ink = 10 + next(50);
+    if (std::hypot(cu - 110.0, cv - 120.0) < 60.0 || std::hypot(cu - 250.0, cv - 70.0) < 26.0)
+      continue;
+    for (int v = std::max(0, cv - r); v <= std::min(h - 1, cv + r); ++v)
+      for (int u = std::max(0, cu - r); u <= std::min(w - 1, cu + r); ++u)
+        if ((u - cu) * (u - cu) + (v - cv) * (v - cv) <= r * r)
+          img[static_cast<std::size_t>(v) * w + u] = static_cast<std::uint8_t>(ink);
+  }
+  const GrayView view(img.data(), w, h);
+  Perceptron accept_all;  // zero weights: score = bias > 0 for every descriptor
+  accept_all.bias = 1.0f;
+  DetectorConfig off;
+  off.prefilter_keypoints = false;
+  auto det_off = std::make_unique<Detector>();
+  auto det_on = std::make_unique<Detector>();
+  ASSERT_TRUE(det_off->configure(SignSpec{}, DetectorCamera{}, off, accept_all, nullptr).isOk());
+  ASSERT_TRUE(det_on->configure(SignSpec{}, DetectorCamera{}, DetectorConfig{}, accept_all, nullptr)
+                  .isOk());
+  auto found = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
+  auto found_on = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
+  ASSERT_TRUE(det_off->detect(view, *found).isOk());
+  EXPECT_EQ(det_off->stats().prefiltered, 0u);
+  ASSERT_TRUE(det_on->detect(view, *found_on).isOk());
+  const KeypointVector& all = det_off->keypoints();
+  const KeypointVector& kept = det_on->keypoints();
+  EXPECT_GT(det_on->stats().prefiltered, 0u);
+  EXPECT_LT(kept.size(), all.size() / 2);  // most keypoints of this frame cannot verify
+  // Every detection without the prefilter is found with it (more may be: fewer candidates
+  // compete for the candidate cap).
+  for (const Detection& d : *found) {
+    bool present = false;
+    for (const Detection& e : *found_on) present = present || d.corners == e.corners;
+    EXPECT_TRUE(present);
+  }
+  // The prefiltered keypoints are a subsequence of the unfiltered ones.
+  std::size_t j = 0;
+  for (const Keypoint& k : all)
+    if (j < kept.size() && sameKeypoint(k, kept[j])) ++j;
+  EXPECT_EQ(j, kept.size());
+  // Every keypoint that verifies on its own survived the prefilter.
+  int verifying = 0, retried = 0;
+  for (const Keypoint& k : all) {
+    ASSERT_TRUE(det_off->detectFromKeypoints(view, Span<const Keypoint>(&k, 1), *found).isOk());
+    if (found->empty()) continue;
+    ++verifying;
+    retried += static_cast<int>(det_off->stats().seed_retries);
+    bool present = false;
+    for (const Keypoint& q : kept) present = present || sameKeypoint(k, q);
+    EXPECT_TRUE(present) << "verifying keypoint dropped at (" << k.u << ", " << k.v << ") scale "
+                         << k.scale;
+  }
+  EXPECT_GT(verifying, 2);
+  EXPECT_GT(retried, 0);  // some verify only through the seed search: the prefilter follows it
+}

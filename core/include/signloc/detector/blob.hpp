@@ -58,6 +58,13 @@ class BlobExtractor {
   /// the seed (neighbours +u, -u, +v, -v).
   [[nodiscard]] Status extract(const GrayView& image, float centre_u, float centre_v,
                                int roi_half_px, const BlobConfig& config, Blob& out) noexcept;
+  /// The verdict of extract() (same status and `out`, except pixel_count when the blob touches
+  /// the ROI's edge) without listing the blob: pixels() is empty and contains() false
+  /// afterwards. Cheaper; for rejecting candidates early. max_pixels > 0: gives up after
+  /// finding more blob pixels than that without reaching the edge and returns kOk (undecided,
+  /// i.e. "may pass"); <= 0: no limit.
+  [[nodiscard]] Status probe(const GrayView& image, float centre_u, float centre_v, int roi_half_px,
+                             const BlobConfig& config, int max_pixels, Blob& out) noexcept;
 
   /// True when image pixel (u, v) belongs to the last blob.
   bool contains(int u, int v) const noexcept {
@@ -69,6 +76,8 @@ class BlobExtractor {
   Span<const Pixel> pixels() const noexcept { return Span<const Pixel>(queue_.data(), count_); }
 
  private:
+  Status grow(const GrayView& image, float centre_u, float centre_v, int roi_half_px,
+              const BlobConfig& config, int probe_pixels, Blob& out) noexcept;
   /// Per-call mask stamps (see extract()): the mask is cleared only when they run out.
   static constexpr std::uint16_t kMaxStamp = 0xFFFF - 3;
   std::array<std::uint16_t, static_cast<std::size_t>(kMaxRoiSide) * kMaxRoiSide> mask_{};

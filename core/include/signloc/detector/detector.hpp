@@ -40,6 +40,14 @@ struct DetectorConfig {
   /// E rather than on it (docs/detector.md). 0 disables the retry.
   float seed_search_scales = 3.0f;
   float seed_search_max_px = 12.0f;
+  /// Drop a keypoint inside SIFT, before its orientations and descriptors are computed, when
+  /// its blob stage cannot pass (from the keypoint or from the seed search's darker pixel; the
+  /// same rules as the verification below). Exact: every keypoint it drops would have been
+  /// rejected by the verifier whatever its perceptron score, so detections are unchanged.
+  bool prefilter_keypoints = true;
+  /// The prefilter's blob walk gives up (keeps the keypoint) after this many blob pixels
+  /// without reaching the ROI's edge; <= 0: no limit.
+  int prefilter_max_pixels = 32;
 };
 
 /// What happened to the candidates of the last frame (evaluation / debugging).
@@ -52,6 +60,7 @@ struct DetectorStats {
   std::uint32_t duplicates = 0;          ///< inside an already detected sign
   std::uint32_t detections_dropped = 0;  ///< beyond the output's capacity
   std::uint32_t seed_retries = 0;        ///< candidates verified again from a darker seed
+  std::uint32_t prefiltered = 0;         ///< keypoints dropped inside SIFT (prefilter_keypoints)
 };
 
 class Detector {
@@ -80,14 +89,25 @@ class Detector {
   int roiHalfFor(float keypoint_scale) const noexcept;
 
  private:
-  [[nodiscard]] Status verifyWithRoiRetry(const GrayView& image, float u, float v, int roi,
-                                          Detection& d) noexcept;
-  bool blobFailedAtSeed() const noexcept;
+  /// One verification attempt from (u, v) with the ROI half-size `roi`, retried once with the
+  /// largest ROI when the blob touched its ROI's edge. d == nullptr: the blob stage only
+  /// (SignVerifier::probeBlob). `blob` is set to the attempt's last blob.
+  [[nodiscard]] Status attempt(const GrayView& image, float u, float v, int roi, Detection* d,
+                               const Blob*& blob) noexcept;
+  /// The keypoint's attempt, then, when its blob failed at the seed, the seed search's attempt
+  /// from the darkest pixel near it (d as in attempt()).
+  [[nodiscard]] Status verifyKeypoint(const GrayView& image, const Keypoint& kp, Detection* d,
+                                      bool& retried) noexcept;
+  bool blobFailedAtSeed(const Blob& b) const noexcept;
+  /// SiftKeypointFilter of prefilter_keypoints: the blob stage of verifyKeypoint() on `frame_`.
+  static bool keepKeypoint(void* self, const Keypoint& kp) noexcept;
   bool darkestNear(const GrayView& image, float u, float v, float radius, float& out_u,
                    float& out_v) const noexcept;
   DetectorConfig config_;
   Perceptron perceptron_;
   DetectorStats stats_;
+  GrayView frame_;  ///< the frame SIFT is working on (for keepKeypoint)
+  Blob probe_blob_;
   bool configured_ = false;
   PerfCounter* perf_total_ = nullptr;
   PerfCounter* perf_sift_ = nullptr;

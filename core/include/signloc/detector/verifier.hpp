@@ -62,6 +62,13 @@ class SignVerifier {
   [[nodiscard]] Status verify(const GrayView& image, float centre_u, float centre_v,
                               int roi_half_px, Detection& out) noexcept;
 
+  /// Only the blob stage of verify() (BlobExtractor::probe with this verifier's BlobConfig and
+  /// that max_pixels): kOk when verify() might get past it. Leaves lastBlob() alone;
+  /// blob().pixels() is empty afterwards (until the next verify()).
+  [[nodiscard]] Status probeBlob(const GrayView& image, float centre_u, float centre_v,
+                                 int roi_half_px, int max_pixels, Blob& out) noexcept {
+    return blob_.probe(image, centre_u, centre_v, roi_half_px, config_.blob, max_pixels, out);
+  }
   const BlobExtractor& blob() const noexcept { return blob_; }
   /// The last verify() stopped because the blob reached its ROI's edge (try a larger ROI).
   bool lastBlobTouchedRoiEdge() const noexcept { return last_blob_.touches_roi_edge; }
