@@ -1,7 +1,8 @@
 // The whole sign detector of the paper's §3.1 on one frame, heap-free, every stage timed:
-//   SIFT keypoints -> perceptron "centre of the E?" on each descriptor -> the best candidates
-//   (by score, at most limits::kMaxCandidatesPerFrame) -> SignVerifier (blob at th = alpha g_L,
-//   corners, 64 x 64 bicubic resample, NCC, P3P with the p3 check).
+//   SIFT keypoints (prefiltered inside SIFT by the blob stage below, before their descriptors:
+//   DetectorConfig::prefilter_keypoints) -> perceptron "centre of the E?" on each descriptor ->
+//   the best candidates (by score, at most limits::kMaxCandidatesPerFrame) -> SignVerifier
+//   (blob at th = alpha g_L, corners, 64 x 64 bicubic resample, NCC, P3P with the p3 check).
 //
 //   auto det = std::make_unique<signloc::Detector>();      // init (~6 MB: SIFT pyramid, blob)
 //   det->configure(spec, camera, config, perceptron, &perf);
