@@ -1,8 +1,10 @@
 // Each detector stage on its own, on synthetic images drawn here (no renderer).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "alloc_counter.hpp"
@@ -81,6 +83,103 @@ TEST(DetectorBlob, RejectsSeedOnPaperAndRoiEdge) {
   EXPECT_FALSE(blob->extract(GrayView(), 1.0f, 1.0f, 10, BlobConfig{}, b).isOk());
   EXPECT_FALSE(
       blob->extract(GrayView(img.data(), 160, 120), NAN, 1.0f, 10, BlobConfig{}, b).isOk());
+}
+
+// The reference the extractor must reproduce exactly: one breadth-first fill from the seed
+// (neighbours +u, -u, +v, -v) over gray < ceil(th) inside the ROI, rejected at the first edge
+// pixel dequeued. Returns the status code; `order` gets the blob's pixels in visiting order.
+StatusCode referenceBlob(const GrayView& img, int cu, int cv, int half, const BlobConfig& c,
+                         std::vector<std::pair<int, int>>& order) {
+  order.clear();
+  const int u0 = std::max(0, cu - half), v0 = std::max(0, cv - half);
+  const int u1 = std::min(img.width - 1, cu + half), v1 = std::min(img.height - 1, cv + half);
+  int su = cu, sv = cv, g = 256;
+  for (int dv = -1; dv <= 1; ++dv)
+    for (int du = -1; du <= 1; ++du)
+      if (cu + du >= u0 && cu + du <= u1 && cv + dv >= v0 && cv + dv <= v1 &&
+          img.at(cu + du, cv + dv) < g) {
+        g = img.at(cu + du, cv + dv);
+        su = cu + du;
+        sv = cv + dv;
+      }
+  const float th = std::min(c.threshold_max, std::max(c.threshold_min, c.alpha * g));
+  if (!(static_cast<float>(g) < th)) return StatusCode::kNotFound;
+  const int ith = static_cast<int>(std::ceil(th));
+  std::vector<char> seen(static_cast<std::size_t>(img.width) * img.height, 0);
+  seen[static_cast<std::size_t>(sv) * img.width + su] = 1;
+  order.emplace_back(su, sv);
+  for (std::size_t head = 0; head < order.size(); ++head) {
+    const int u = order[head].first, v = order[head].second;
+    if (u == u0 || u == u1 || v == v0 || v == v1) {
+      order.clear();
+      return StatusCode::kNotFound;
+    }
+    const int nu[4] = {u + 1, u - 1, u, u}, nv[4] = {v, v, v + 1, v - 1};
+    for (int k = 0; k < 4; ++k) {
+      char& s = seen[static_cast<std::size_t>(nv[k]) * img.width + nu[k]];
+      if (s || img.at(nu[k], nv[k]) >= ith) continue;
+      s = 1;
+      order.emplace_back(nu[k], nv[k]);
+    }
+  }
+  if (static_cast<int>(order.size()) < c.min_pixels) return StatusCode::kNotFound;
+  return StatusCode::kOk;
+}
+
+TEST(DetectorBlob, MatchesABreadthFirstFillOnRandomImages) {
+  // Random dark blobs on a noisy background, random centres and ROI sizes: the extractor's
+  // verdict, pixel count, pixel order and contains() equal the reference fill's. More calls than
+  // the extractor has mask stamps, so the stamp reset is exercised too.
+  const int w = 96, h = 80;
+  std::vector<std::uint8_t> img(static_cast<std::size_t>(w) * h);
+  std::uint32_t rng = 12345u;
+  auto next = [&rng](int n) {
+    rng = rng * 1664525u + 1013904223u;
+    return static_cast<int>((rng >> 8) % static_cast<std::uint32_t>(n));
+  };
+  auto blob = std::make_unique<BlobExtractor>();
+  std::vector<std::pair<int, int>> order;
+  int ok = 0, touched = 0, compared = 0;
+  for (int image = 0; image < 60; ++image) {
+    for (std::uint8_t& p : img) p = static_cast<std::uint8_t>(120 + next(120));
+    for (int k = 0; k < 12; ++k) {  // dark discs and bars of random size and ink
+      const int cu = next(w), cv = next(h), r = 2 + next(14), ink = next(70);
+      const bool bar = next(2) == 1;
+      for (int v = 0; v < h; ++v)
+        for (int u = 0; u < w; ++u)
+          if (bar ? (std::abs(u - cu) <= r && std::abs(v - cv) <= 2)
+                  : ((u - cu) * (u - cu) + (v - cv) * (v - cv) <= r * r))
+            img[static_cast<std::size_t>(v) * w + u] = static_cast<std::uint8_t>(ink + next(30));
+    }
+    const GrayView view(img.data(), w, h);
+    for (int call = 0; call < 400; ++call) {
+      const int cu = next(w), cv = next(h), half = 2 + next(40);
+      Blob b;
+      const Status s = blob->extract(view, static_cast<float>(cu), static_cast<float>(cv), half,
+                                     BlobConfig{}, b);
+      const StatusCode want = referenceBlob(view, cu, cv, half, BlobConfig{}, order);
+      ASSERT_EQ(s.code(), want) << image << " " << call;
+      ++compared;
+      if (b.touches_roi_edge) ++touched;
+      if (!order.empty()) {
+        ASSERT_EQ(blob->pixels().size(), order.size());
+        for (std::size_t i = 0; i < order.size(); ++i) {
+          ASSERT_EQ(blob->pixels()[i].u, order[i].first);
+          ASSERT_EQ(blob->pixels()[i].v, order[i].second);
+        }
+        int inside = 0;
+        for (int v = 0; v < h; ++v)
+          for (int u = 0; u < w; ++u) inside += blob->contains(u, v) ? 1 : 0;
+        ASSERT_EQ(inside, static_cast<int>(order.size()));
+        ok += s.isOk() ? 1 : 0;
+      } else {
+        ASSERT_TRUE(blob->pixels().empty());
+      }
+    }
+  }
+  EXPECT_GT(compared, 0xFFFF / 3);  // more calls than stamps
+  EXPECT_GT(ok, 1000);
+  EXPECT_GT(touched, 1000);
 }
 
 TEST(DetectorCorners, OrderIsKeptUnderInPlaneRotation) {
@@ -222,4 +321,94 @@ TEST(DetectorSeedSearch, CandidateBesideTheEIsVerifiedFromADarkerSeed) {
   DetectorConfig bad;
   bad.seed_search_scales = -1.0f;
   EXPECT_FALSE(det->configure(SignSpec{}, DetectorCamera{}, bad, accept_all, nullptr).isOk());
+}
+
+namespace {
+bool sameKeypoint(const Keypoint& a, const Keypoint& b) {
+  return a.u == b.u && a.v == b.v && a.scale == b.scale && a.orientation_rad == b.orientation_rad &&
+         a.octave == b.octave && a.layer == b.layer && a.descriptor == b.descriptor;
+}
+}  // namespace
+
+// DetectorConfig::prefilter_keypoints drops keypoints inside SIFT whose blob stage cannot pass.
+// It must never drop a keypoint the verifier would accept (e.g. a true E centre, also one whose
+// blob needs the larger ROI or the seed search): each keypoint of the unfiltered run is
+// verified on its own, and every one that verifies must be among the prefiltered keypoints.
+TEST(DetectorPrefilter, NeverDropsAKeypointTheVerifierAccepts) {
+  const int w = 320, h = 240;
+  std::vector<std::uint8_t> a, b;
+  drawE(a, w, h, 110.0f, 120.0f, 60.0f, 0.2f);
+  drawE(b, w, h, 250.0f, 70.0f, 22.0f, -0.4f);
+  std::vector<std::uint8_t> img(a.size());
+  std::uint32_t rng = 77u;
+  auto next = [&rng](int n) {
+    rng = rng * 1664525u + 1013904223u;
+    return static_cast<int>((rng >> 8) % static_cast<std::uint32_t>(n));
+  };
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v) * w + u;
+      const bool paper =
+          std::hypot(u - 110.0, v - 120.0) < 54.0 || std::hypot(u - 250.0, v - 70.0) < 20.0;
+      // Outside the two signs' paper: a smooth grey texture with noise (keypoints whose blob
+      // touches the ROI's edge or whose seed is not dark).
+      const double t =
+          128.0 + 70.0 * std::sin(0.35 * u + 0.8 * std::sin(0.07 * v)) * std::cos(0.23 * v);
+      img[i] =
+          paper ? std::min(a[i], b[i]) : static_cast<std::uint8_t>(std::lround(t) + next(21) - 10);
+    }
+  for (int k = 0; k < 25; ++k) {  // dark specks and discs on the texture (small blobs)
+    const int cu = next(w), cv = next(h), r = 1 + next(7), ink = 10 + next(50);
+    if (std::hypot(cu - 110.0, cv - 120.0) < 60.0 || std::hypot(cu - 250.0, cv - 70.0) < 26.0)
+      continue;
+    for (int v = std::max(0, cv - r); v <= std::min(h - 1, cv + r); ++v)
+      for (int u = std::max(0, cu - r); u <= std::min(w - 1, cu + r); ++u)
+        if ((u - cu) * (u - cu) + (v - cv) * (v - cv) <= r * r)
+          img[static_cast<std::size_t>(v) * w + u] = static_cast<std::uint8_t>(ink);
+  }
+  const GrayView view(img.data(), w, h);
+  Perceptron accept_all;  // zero weights: score = bias > 0 for every descriptor
+  accept_all.bias = 1.0f;
+  DetectorConfig off;
+  off.prefilter_keypoints = false;
+  auto det_off = std::make_unique<Detector>();
+  auto det_on = std::make_unique<Detector>();
+  ASSERT_TRUE(det_off->configure(SignSpec{}, DetectorCamera{}, off, accept_all, nullptr).isOk());
+  ASSERT_TRUE(det_on->configure(SignSpec{}, DetectorCamera{}, DetectorConfig{}, accept_all, nullptr)
+                  .isOk());
+  auto found = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
+  auto found_on = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
+  ASSERT_TRUE(det_off->detect(view, *found).isOk());
+  EXPECT_EQ(det_off->stats().prefiltered, 0u);
+  ASSERT_TRUE(det_on->detect(view, *found_on).isOk());
+  const KeypointVector& all = det_off->keypoints();
+  const KeypointVector& kept = det_on->keypoints();
+  EXPECT_GT(det_on->stats().prefiltered, 0u);
+  EXPECT_LT(kept.size(), all.size() / 2);  // most keypoints of this frame cannot verify
+  // Every detection without the prefilter is found with it (more may be: fewer candidates
+  // compete for the candidate cap).
+  for (const Detection& d : *found) {
+    bool present = false;
+    for (const Detection& e : *found_on) present = present || d.corners == e.corners;
+    EXPECT_TRUE(present);
+  }
+  // The prefiltered keypoints are a subsequence of the unfiltered ones.
+  std::size_t j = 0;
+  for (const Keypoint& k : all)
+    if (j < kept.size() && sameKeypoint(k, kept[j])) ++j;
+  EXPECT_EQ(j, kept.size());
+  // Every keypoint that verifies on its own survived the prefilter.
+  int verifying = 0, retried = 0;
+  for (const Keypoint& k : all) {
+    ASSERT_TRUE(det_off->detectFromKeypoints(view, Span<const Keypoint>(&k, 1), *found).isOk());
+    if (found->empty()) continue;
+    ++verifying;
+    retried += static_cast<int>(det_off->stats().seed_retries);
+    bool present = false;
+    for (const Keypoint& q : kept) present = present || sameKeypoint(k, q);
+    EXPECT_TRUE(present) << "verifying keypoint dropped at (" << k.u << ", " << k.v << ") scale "
+                         << k.scale;
+  }
+  EXPECT_GT(verifying, 2);
+  EXPECT_GT(retried, 0);  // some verify only through the seed search: the prefilter follows it
 }
