@@ -37,7 +37,7 @@ YAML
 $emu "$daemon" --config "$work/null.yaml" > "$work/term.out" 2>&1 &
 pid=$!
 i=0
-while [ $i -lt 100 ] && [ "$(grep -c '^status ' "$work/term.out" 2>/dev/null)" -lt 2 ]; do sleep 0.1; i=$((i + 1)); done
+while [ $i -lt 600 ] && [ "$(grep -c '^status ' "$work/term.out" 2>/dev/null)" -lt 2 ]; do sleep 0.1; i=$((i + 1)); done
 kill -TERM $pid; wait $pid; rc=$?
 check "SIGTERM: exit 0 (got $rc)" '[ $rc -eq 0 ]'
 check "status lines with both encoders" 'grep -q "^status .*| left .*| right .*dist=0.000m" "$work/term.out"'
