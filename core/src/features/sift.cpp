@@ -520,12 +520,14 @@ constexpr int kGrid = SiftDetector::kDescGrid;
 constexpr int kDescPatchSide = kGrid + 2;  // grid + a one-sample border for central differences
 constexpr int kDescPatchN = kDescPatchSide * kDescPatchSide;
 
-// Four and eight float lanes (GCC/Clang vector extension): SSE2 / NEON registers (F8: AVX, or
-// two halves); lowered to scalar code where the target has no vector unit (armhf's VFP).
-// Lane-wise IEEE operations, so every target computes the same values. F8 is only used inside
-// functions (never passed by value: that would change the ABI between clones).
+// Four, eight and sixteen float lanes (GCC/Clang vector extension): F4 an SSE2 / NEON register,
+// F8 an AVX register (two halves on SSE2 / NEON), F16 an AVX-512 register; lowered to scalar
+// code where the target has no vector unit (armhf's VFP). Lane-wise IEEE operations, so every
+// target computes the same values. F8 / F16 are only used inside functions (never passed by
+// value: that would change the ABI between clones).
 typedef float F4 __attribute__((vector_size(16)));
 typedef float F8 __attribute__((vector_size(32)));
+typedef float F16 __attribute__((vector_size(64)));
 
 inline F4 load4(const float* p) noexcept {
   F4 v;
@@ -539,15 +541,17 @@ inline F4 splat4(float x) noexcept {
   return F4{x, x, x, x};
 }
 
-/// Unnormalised 4 x 4 x 8 descriptor histogram of the patch around (x, y) (steps 1-6 below).
+/// Unnormalised 4 x 4 x 8 descriptor histogram of the patch around (x, y) (steps 1-7 below).
 /// `ou`, `ov`, `wt`: per patch sample offsets (samples) and Gaussian weights (0 on the border);
-/// (ct, st) = (cos, sin) of the orientation times the sample spacing.
-SIGNLOC_IMAGE_KERNEL void descriptorHistogram(const std::uint16_t* __restrict g, int width,
-                                              int height, float x, float y, float ct, float st,
-                                              const float* __restrict ou,
-                                              const float* __restrict ov,
-                                              const float* __restrict wt,
-                                              float* __restrict desc) noexcept {
+/// (ct, st) = (cos, sin) of the orientation times the sample spacing. V: the vector type of the
+/// tents, 8 lanes per grid row (F8) or two grid rows per vector (F16, kRows = 2); the same
+/// operations per lane either way.
+template <typename V, int kRows>
+inline __attribute__((always_inline)) void descriptorHistogramImpl(
+    const std::uint16_t* __restrict g, int width, int height, float x, float y, float ct, float st,
+    const float* __restrict ou, const float* __restrict ov, const float* __restrict wt,
+    float* __restrict desc) noexcept {
+  static_assert(sizeof(V) == kRows * 8 * sizeof(float), "8 lanes (one bin each) per grid row");
   constexpr int pg = kDescPatchSide;
   constexpr int np = kDescPatchN;
   const float xmax = static_cast<float>(width - 1) - 1e-3f;
@@ -605,43 +609,99 @@ SIGNLOC_IMAGE_KERNEL void descriptorHistogram(const std::uint16_t* __restrict g,
     obin[i] = (rel < 0.0f ? rel + kTwoPi : rel) * bins_per_rad;
   }
   // 5. Per-sample orientation vectors: magnitude x circular tent max(0, 1 - distance) over the
-  // 8 bins (one 8-lane vector: AVX; two 4-lane halves on SSE2 / NEON), 6. spatial tent along
-  // columns: cell column j of grid row k gets samples 3j .. 3j + 5 with weights kTent.
+  // 8 bins, 6. spatial tent along columns: cell column j of grid row k gets samples
+  // 3j .. 3j + 5 with weights kTent. kRows grid rows (k, k + 1, ...) at a time, 8 lanes each
+  // (with kRows = 2 one AVX-512 register). With kRows = 2 the last pair's second row (k = 15)
+  // reads the patch's last row (magnitude 0) into a spare row of colh, never used.
   static_assert(kDescBins == 8 && SiftDetector::kSamplesPerCell == 3, "layout assumed below");
+  static_assert(kRows == 1 || (kRows == 2 && kGrid % 2 == 1), "row pairs end on the border row");
   constexpr float kTent[6] = {1.0f / 6.0f, 0.5f, 5.0f / 6.0f, 5.0f / 6.0f, 0.5f, 1.0f / 6.0f};
-  const F8 bins = {0.0f, 1.0f, 2.0f, 3.0f, 4.0f, 5.0f, 6.0f, 7.0f};
-  const F8 zero = bins - bins;
-  alignas(32) float colh[kGrid * kDescCells * kDescBins];
-  for (int k = 0; k < kGrid; ++k) {
-    F8 v[kGrid];
+  V bins;
+  for (int i = 0; i < 8 * kRows; ++i) bins[i] = static_cast<float>(i % 8);
+  const V zero = bins - bins;
+  constexpr int kColStride = kDescCells * kDescBins;  // floats per grid row of colh
+  alignas(64) float colh[(kGrid + kRows - 1) * kColStride];
+  for (int k = 0; k < kGrid; k += kRows) {
     const int row = (k + 1) * pg + 1;
-    for (int l = 0; l < kGrid; ++l) {
-      F8 d = obin[row + l] - bins;
+    const auto sampleVector = [&](int l, V& v) {  // by reference: no wide vector in the ABI
+      const float o0 = obin[row + l];
+      const float m0 = mag[row + l];
+      V d, mg;
+      if constexpr (kRows == 1) {
+        d = o0 - bins;
+      } else {
+        const float o1 = obin[row + pg + l];
+        const float m1 = mag[row + pg + l];
+        const V ob = {o0, o0, o0, o0, o0, o0, o0, o0, o1, o1, o1, o1, o1, o1, o1, o1};
+        mg = V{m0, m0, m0, m0, m0, m0, m0, m0, m1, m1, m1, m1, m1, m1, m1, m1};
+        d = ob - bins;
+      }
       d = d < 0.0f ? -d : d;
-      const F8 wrapped = 8.0f - d;
+      const V wrapped = 8.0f - d;
       d = d < wrapped ? d : wrapped;
-      F8 tent = 1.0f - d;
+      V tent = 1.0f - d;
       tent = tent > 0.0f ? tent : zero;
-      v[l] = mag[row + l] * tent;
-    }
+      if constexpr (kRows == 1) {
+        v = m0 * tent;
+      } else {
+        v = mg * tent;
+      }
+    };
+    const auto store = [&](int j, const V& acc) {
+      if constexpr (kRows == 1) {
+        std::memcpy(colh + k * kColStride + j * kDescBins, &acc, sizeof acc);
+      } else {
+        float lanes[8 * kRows];
+        std::memcpy(lanes, &acc, sizeof lanes);
+        for (int r = 0; r < kRows; ++r)
+          std::memcpy(colh + (k + r) * kColStride + j * kDescBins, lanes + 8 * r,
+                      8 * sizeof(float));
+      }
+    };
+    V v[kGrid];
+    for (int l = 0; l < kGrid; ++l) sampleVector(l, v[l]);
     for (int j = 0; j < kDescCells; ++j) {
-      F8 acc = zero;
+      V acc = zero;
       for (int t = 0; t < 6; ++t) acc += kTent[t] * v[3 * j + t];
-      std::memcpy(colh + (k * kDescCells + j) * kDescBins, &acc, sizeof acc);
+      store(j, acc);
     }
   }
-  // 7. Spatial tent along rows: cell row i gets grid rows 3i .. 3i + 5.
+  // 7. Spatial tent along rows: cell row i gets grid rows 3i .. 3i + 5; kRows neighbouring
+  // cells (j, j + 1, ...: adjacent in colh and desc) per vector.
   for (int i = 0; i < kDescCells; ++i)
-    for (int j = 0; j < kDescCells; ++j) {
-      F8 acc = zero;
+    for (int j = 0; j < kDescCells; j += kRows) {
+      V acc = zero;
       for (int t = 0; t < 6; ++t) {
-        F8 c;
-        std::memcpy(&c, colh + ((3 * i + t) * kDescCells + j) * kDescBins, sizeof c);
+        V c;
+        std::memcpy(&c, colh + (3 * i + t) * kColStride + j * kDescBins, sizeof c);
         acc += kTent[t] * c;
       }
       std::memcpy(desc + (i * kDescCells + j) * kDescBins, &acc, sizeof acc);
     }
 }
+
+// The AVX-512 build pairs two grid rows per 16-lane register; elsewhere 8 lanes per row (wider
+// generic vectors than the target's registers are lowered lane by lane for the selects).
+#define SIGNLOC_DESC_ARGS                                                                         \
+  const std::uint16_t *__restrict g, int width, int height, float x, float y, float ct, float st, \
+      const float *__restrict ou, const float *__restrict ov, const float *__restrict wt,         \
+      float *__restrict desc
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__ELF__)
+__attribute__((target("arch=x86-64-v4"))) void descriptorHistogram(SIGNLOC_DESC_ARGS) noexcept {
+  descriptorHistogramImpl<F16, 2>(g, width, height, x, y, ct, st, ou, ov, wt, desc);
+}
+__attribute__((target("avx2"))) void descriptorHistogram(SIGNLOC_DESC_ARGS) noexcept {
+  descriptorHistogramImpl<F8, 1>(g, width, height, x, y, ct, st, ou, ov, wt, desc);
+}
+__attribute__((target("default"))) void descriptorHistogram(SIGNLOC_DESC_ARGS) noexcept {
+  descriptorHistogramImpl<F8, 1>(g, width, height, x, y, ct, st, ou, ov, wt, desc);
+}
+#else
+void descriptorHistogram(SIGNLOC_DESC_ARGS) noexcept {
+  descriptorHistogramImpl<F8, 1>(g, width, height, x, y, ct, st, ou, ov, wt, desc);
+}
+#endif
+#undef SIGNLOC_DESC_ARGS
 
 }  // namespace
 
