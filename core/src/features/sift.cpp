@@ -8,6 +8,7 @@
 #include "signloc/features/sift.hpp"
 
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 
 namespace signloc {
@@ -259,6 +260,36 @@ void orientationRowVotes(const float* __restrict mag, const float* __restrict fr
     vote(m + 3, sub + 3 * n);
   }
   for (int k = 0; m < count; ++m, ++k) vote(m, sub + k * n);
+}
+
+/// True when no DoG neighbour of the centre o in the layers below and above (3 x 3 each) is
+/// beyond vi (greater for a maximum, vi > 0; smaller for a minimum, vi < 0): the 18 exact integer
+/// differences of the 8.8 levels g[0..3], compared branch-free (one branch per candidate instead
+/// of a data-dependent early exit). Reads the levels at x - 1 - shift .. x + 2 - shift of rows
+/// y - 1 .. y + 1 (shift 0 or 1).
+inline bool neighboursBelowAndAboveAgree(const std::uint16_t* const* g, std::ptrdiff_t o,
+                                         std::ptrdiff_t w, int vi, int shift) noexcept {
+  typedef std::uint16_t U4 __attribute__((vector_size(8)));
+  typedef std::int32_t I4 __attribute__((vector_size(16)));
+  // Maxima and minima as one test: sgn * d <= sgn * vi for every neighbour d (sgn = +-1; the
+  // negation as (d ^ neg) - neg, neg = 0 or -1, cheaper than a multiply on SSE2).
+  const std::int32_t neg = vi > 0 ? 0 : -1;
+  I4 worst = {INT32_MIN, INT32_MIN, INT32_MIN, INT32_MIN};
+  for (int l = 0; l < 3; l += 2)
+    for (int dy = -1; dy <= 1; ++dy) {
+      const std::ptrdiff_t at = o + dy * w - 1 - shift;
+      U4 hi, lo;
+      std::memcpy(&hi, g[l + 1] + at, sizeof hi);
+      std::memcpy(&lo, g[l] + at, sizeof lo);
+      const I4 d =
+          ((__builtin_convertvector(hi, I4) - __builtin_convertvector(lo, I4)) ^ neg) - neg;
+      worst = worst > d ? worst : d;
+    }
+  // Lanes shift .. shift + 2 are x - 1 .. x + 1; the fourth is not a neighbour.
+  const std::int32_t edge = shift == 0 ? worst[0] : worst[3];
+  std::int32_t m = worst[1] > worst[2] ? worst[1] : worst[2];
+  m = m > edge ? m : edge;
+  return m <= ((vi ^ neg) - neg);
 }
 
 }  // namespace
@@ -928,18 +959,9 @@ void SiftDetector::detectLayer(int octave, int layer, int width, int height, int
         // differences of 8.8 fixed-point levels, exact in float too: the same decisions).
         const std::ptrdiff_t o = y * w + x;
         const int vi = static_cast<int>(g[2][o]) - static_cast<int>(g[1][o]);
-        bool is_ext = true;
-        for (int l = 0; l < 3 && is_ext; l += 2)
-          for (int dy = -1; dy <= 1 && is_ext; ++dy) {
-            const std::ptrdiff_t r = o + dy * w;
-            for (int dx = -1; dx <= 1; ++dx) {
-              const int d = static_cast<int>(g[l + 1][r + dx]) - static_cast<int>(g[l][r + dx]);
-              if (vi > 0 ? d > vi : d < vi) {
-                is_ext = false;
-                break;
-              }
-            }
-          }
+        // Four pixels per row read from x - 1, or from x - 2 at the right edge (x + 2 is the
+        // row's end there; x - 2 >= 1 since width >= 2 border + 3).
+        const bool is_ext = neighboursBelowAndAboveAgree(g, o, w, vi, x + 2 < width ? 0 : 1);
         if (is_ext) refine(L, x, y, d_c[x], out);
       }
     }
