@@ -138,6 +138,32 @@ inline __attribute__((always_inline)) void columnsFixed(float* __restrict acc,
   }
 }
 
+// Two output rows y, y + 1 at once from the 2R + 2 source rows p[0 .. 2R + 1] = y - R ..
+// y + 1 + R: each source sample is loaded and widened once for both outputs (the rows overlap in
+// 2R of their 2R + 1 taps); each output's operations and order are those of columnsFixed.
+template <int R>
+inline __attribute__((always_inline)) void columnsFixedPair(float* __restrict acc0,
+                                                            float* __restrict acc1,
+                                                            const std::uint16_t* const* rows,
+                                                            const float* k, int n) noexcept {
+  const std::uint16_t* __restrict p[2 * R + 2];
+  float kk[R + 1];
+  for (int i = 0; i < 2 * R + 2; ++i) p[i] = rows[i];
+  for (int t = 0; t <= R; ++t) kk[t] = k[t];
+  for (int x = 0; x < n; ++x) {
+    float s0 = kk[0] * static_cast<float>(p[R][x]);
+    float s1 = kk[0] * static_cast<float>(p[R + 1][x]);
+    for (int t = 1; t <= R; ++t) {
+      s0 +=
+          kk[t] * static_cast<float>(static_cast<int>(p[R - t][x]) + static_cast<int>(p[R + t][x]));
+      s1 += kk[t] * static_cast<float>(static_cast<int>(p[R + 1 - t][x]) +
+                                       static_cast<int>(p[R + 1 + t][x]));
+    }
+    acc0[x] = s0;
+    acc1[x] = s1;
+  }
+}
+
 template <int R>
 inline __attribute__((always_inline)) void rowFixed(std::uint16_t* __restrict out,
                                                     const float* __restrict acc, const float* k,
@@ -176,6 +202,23 @@ SIGNLOC_IMAGE_KERNEL void blurColumns(float* __restrict acc, const std::uint16_t
     const float kt = k[t];
     for (int x = 0; x < n; ++x)
       acc[x] += kt * static_cast<float>(static_cast<int>(a[x]) + static_cast<int>(b[x]));
+  }
+}
+
+/// Vertical pass of two rows (see columnsFixedPair); only for the unrolled radii (returns false
+/// for the others: the caller takes blurColumns row by row).
+SIGNLOC_IMAGE_KERNEL bool blurColumnsPair(float* __restrict acc0, float* __restrict acc1,
+                                          const std::uint16_t* const* rows, const float* k, int r,
+                                          int n) noexcept {
+  switch (r) {
+#define SIGNLOC_CASE(R)                          \
+  case R:                                        \
+    columnsFixedPair<R>(acc0, acc1, rows, k, n); \
+    return true;
+    SIGNLOC_FIXED_RADII(SIGNLOC_CASE)
+#undef SIGNLOC_CASE
+    default:
+      return false;
   }
 }
 
@@ -351,18 +394,32 @@ void SiftDetector::blur(const Pixel* src, Pixel* dst, int width, int height, flo
   const std::ptrdiff_t w = width;
   const std::uint16_t* up[kMaxKernelRadius + 1];
   const std::uint16_t* dn[kMaxKernelRadius + 1];
-  for (int y = 0; y < height; ++y) {
+  const auto padAndRow = [&](float* a, int y) {
+    for (int t = 1; t <= r; ++t) {
+      a[-t] = a[reflect101(-t, width)];
+      a[width - 1 + t] = a[reflect101(width - 1 + t, width)];
+    }
+    blurRow(dst + y * w, a, row_b_.data(), k, r, width);
+  };
+  // Rows in pairs where the radius is unrolled (the second row's buffer is row_b_, which only
+  // the generic radii use as scratch).
+  float* acc1 = row_b_.data() + kMaxKernelRadius;
+  const std::uint16_t* rows[2 * kMaxKernelRadius + 2];
+  int y = 0;
+  for (; y + 1 < height; y += 2) {
+    for (int i = 0; i < 2 * r + 2; ++i) rows[i] = src + reflect101(y - r + i, height) * w;
+    if (!blurColumnsPair(acc, acc1, rows, k, r, width)) break;
+    padAndRow(acc, y);
+    padAndRow(acc1, y + 1);
+  }
+  for (; y < height; ++y) {
     up[0] = dn[0] = src + y * w;
     for (int t = 1; t <= r; ++t) {
       up[t] = src + reflect101(y - t, height) * w;
       dn[t] = src + reflect101(y + t, height) * w;
     }
     blurColumns(acc, up, dn, k, r, width);
-    for (int t = 1; t <= r; ++t) {
-      acc[-t] = acc[reflect101(-t, width)];
-      acc[width - 1 + t] = acc[reflect101(width - 1 + t, width)];
-    }
-    blurRow(dst + y * w, acc, row_b_.data(), k, r, width);
+    padAndRow(acc, y);
   }
 }
 
