@@ -138,29 +138,39 @@ inline __attribute__((always_inline)) void columnsFixed(float* __restrict acc,
   }
 }
 
-// Two output rows y, y + 1 at once from the 2R + 2 source rows p[0 .. 2R + 1] = y - R ..
-// y + 1 + R: each source sample is loaded and widened once for both outputs (the rows overlap in
-// 2R of their 2R + 1 taps); each output's operations and order are those of columnsFixed.
+// Four output rows y .. y + 3 at once from the 2R + 4 source rows p[0 .. 2R + 3] = y - R ..
+// y + 3 + R: each source sample is loaded and widened once for all four (neighbouring outputs
+// share 2R of their 2R + 1 taps); each output's operations and order are those of columnsFixed.
 template <int R>
-inline __attribute__((always_inline)) void columnsFixedPair(float* __restrict acc0,
-                                                            float* __restrict acc1,
-                                                            const std::uint16_t* const* rows,
-                                                            const float* k, int n) noexcept {
-  const std::uint16_t* __restrict p[2 * R + 2];
+inline __attribute__((always_inline)) void columnsFixedQuad(
+    float* __restrict a0, float* __restrict a1, float* __restrict a2, float* __restrict a3,
+    const std::uint16_t* const* rows, const float* k, int n) noexcept {
+  const std::uint16_t* __restrict p[2 * R + 4];
   float kk[R + 1];
-  for (int i = 0; i < 2 * R + 2; ++i) p[i] = rows[i];
+  for (int i = 0; i < 2 * R + 4; ++i) p[i] = rows[i];
   for (int t = 0; t <= R; ++t) kk[t] = k[t];
   for (int x = 0; x < n; ++x) {
+    // Tap t of output j: the pair of source rows y + j - t, y + j + t.
+    const auto tap = [&](int t, int j) {
+      return kk[t] * static_cast<float>(static_cast<int>(p[R + j - t][x]) +
+                                        static_cast<int>(p[R + j + t][x]));
+    };
     float s0 = kk[0] * static_cast<float>(p[R][x]);
     float s1 = kk[0] * static_cast<float>(p[R + 1][x]);
+    float s2 = kk[0] * static_cast<float>(p[R + 2][x]);
+    float s3 = kk[0] * static_cast<float>(p[R + 3][x]);
+    // Fully unrolled (GCC's own limit would stop short, and the loop over x then stays scalar).
+#pragma GCC unroll 16
     for (int t = 1; t <= R; ++t) {
-      s0 +=
-          kk[t] * static_cast<float>(static_cast<int>(p[R - t][x]) + static_cast<int>(p[R + t][x]));
-      s1 += kk[t] * static_cast<float>(static_cast<int>(p[R + 1 - t][x]) +
-                                       static_cast<int>(p[R + 1 + t][x]));
+      s0 += tap(t, 0);
+      s1 += tap(t, 1);
+      s2 += tap(t, 2);
+      s3 += tap(t, 3);
     }
-    acc0[x] = s0;
-    acc1[x] = s1;
+    a0[x] = s0;
+    a1[x] = s1;
+    a2[x] = s2;
+    a3[x] = s3;
   }
 }
 
@@ -205,15 +215,17 @@ SIGNLOC_IMAGE_KERNEL void blurColumns(float* __restrict acc, const std::uint16_t
   }
 }
 
-/// Vertical pass of two rows (see columnsFixedPair); only for the unrolled radii (returns false
-/// for the others: the caller takes blurColumns row by row).
-SIGNLOC_IMAGE_KERNEL bool blurColumnsPair(float* __restrict acc0, float* __restrict acc1,
-                                          const std::uint16_t* const* rows, const float* k, int r,
-                                          int n) noexcept {
+/// Largest radius with an unrolled kernel (SIGNLOC_FIXED_RADII).
+constexpr int kMaxFixedRadius = 12;
+
+/// Vertical pass of four rows (see columnsFixedQuad) into acc[0..3]; only for the unrolled radii
+/// (returns false for the others: the caller takes blurColumns row by row).
+SIGNLOC_IMAGE_KERNEL bool blurColumnsQuad(float* const* acc, const std::uint16_t* const* rows,
+                                          const float* k, int r, int n) noexcept {
   switch (r) {
-#define SIGNLOC_CASE(R)                          \
-  case R:                                        \
-    columnsFixedPair<R>(acc0, acc1, rows, k, n); \
+#define SIGNLOC_CASE(R)                                              \
+  case R:                                                            \
+    columnsFixedQuad<R>(acc[0], acc[1], acc[2], acc[3], rows, k, n); \
     return true;
     SIGNLOC_FIXED_RADII(SIGNLOC_CASE)
 #undef SIGNLOC_CASE
@@ -385,8 +397,8 @@ Status SiftDetector::checkParams(const SiftParams& p) noexcept {
 }
 
 // Separable blur, both passes fused per output row: the vertical pass accumulates 2r+1 source
-// rows into a padded row buffer (L1-resident), the horizontal pass reads that buffer. No
-// full-size temporary image. Borders: reflect-101.
+// rows into a padded row buffer (L1-resident; four output rows per pass for the unrolled radii),
+// the horizontal pass reads that buffer. No full-size temporary image. Borders: reflect-101.
 void SiftDetector::blur(const Pixel* src, Pixel* dst, int width, int height, float sigma) noexcept {
   float k[kMaxKernelRadius + 1];
   const int r = makeKernel(sigma, params_.kernel_radius_sigmas, k);
@@ -401,16 +413,21 @@ void SiftDetector::blur(const Pixel* src, Pixel* dst, int width, int height, flo
     }
     blurRow(dst + y * w, a, row_b_.data(), k, r, width);
   };
-  // Rows in pairs where the radius is unrolled (the second row's buffer is row_b_, which only
-  // the generic radii use as scratch).
-  float* acc1 = row_b_.data() + kMaxKernelRadius;
-  const std::uint16_t* rows[2 * kMaxKernelRadius + 2];
+  // Rows in fours where the radius is unrolled: two padded rows (radius <= kMaxFixedRadius) in
+  // each of row_a_ and row_b_ (row_b_ is the generic radii's scratch, unused here).
+  constexpr std::ptrdiff_t kQuadStride = limits::kMaxImageWidth + 2 * kMaxFixedRadius;
+  static_assert(2 * kQuadStride <= static_cast<std::ptrdiff_t>(kRowScratch), "two rows per buffer");
+  float* const quad[4] = {
+      row_a_.data() + kMaxFixedRadius, row_a_.data() + kMaxFixedRadius + kQuadStride,
+      row_b_.data() + kMaxFixedRadius, row_b_.data() + kMaxFixedRadius + kQuadStride};
+  const std::uint16_t* rows[2 * kMaxFixedRadius + 4];
   int y = 0;
-  for (; y + 1 < height; y += 2) {
-    for (int i = 0; i < 2 * r + 2; ++i) rows[i] = src + reflect101(y - r + i, height) * w;
-    if (!blurColumnsPair(acc, acc1, rows, k, r, width)) break;
-    padAndRow(acc, y);
-    padAndRow(acc1, y + 1);
+  if (r <= kMaxFixedRadius) {
+    for (; y + 4 <= height; y += 4) {
+      for (int i = 0; i < 2 * r + 4; ++i) rows[i] = src + reflect101(y - r + i, height) * w;
+      if (!blurColumnsQuad(quad, rows, k, r, width)) break;
+      for (int j = 0; j < 4; ++j) padAndRow(quad[j], y + j);
+    }
   }
   for (; y < height; ++y) {
     up[0] = dn[0] = src + y * w;
