@@ -690,7 +690,8 @@ inline __attribute__((always_inline)) void descriptorHistogramImpl(
     std::memcpy(&q0[i], p0, sizeof q0[i]);
     std::memcpy(&q1[i], p0 + w, sizeof q1[i]);
   }
-  alignas(32) float patch[np];
+  // One spare entry (0) after the patch: step 4 runs 16 x 16 entries, one past the interior.
+  alignas(32) float patch[np + 1];
   for (int i = 0; i < np; ++i) {
     const float a00 = static_cast<float>(q0[i] & 0xffffu);
     const float a01 = static_cast<float>(q0[i] >> 16);
@@ -700,19 +701,24 @@ inline __attribute__((always_inline)) void descriptorHistogramImpl(
     const float bot = a10 + fx[i] * (a11 - a10);
     patch[i] = top + fy[i] * (bot - top);
   }
+  patch[np] = 0.0f;
   // 4. Gradients in the rotated frame over the flattened patch (border entries get weight 0),
-  // magnitude x Gaussian weight, and orientation in bins [0, 8].
+  // magnitude x Gaussian weight, and orientation in bins [0, 8]. The interior is entries
+  // pg .. np - pg - 1 (255); the loop runs over 256 = 16 x 16 so that no vector width leaves a
+  // scalar remainder (the extra entry np - pg, a border entry, is re-zeroed below).
   const float bins_per_rad = static_cast<float>(kDescBins) / kTwoPi;
+  constexpr int kGradN = 256;
+  static_assert(np - 2 * pg <= kGradN && pg + kGradN + pg <= np + 1, "gradient loop range");
   alignas(32) float mag[np];
   alignas(32) float obin[np];
-  for (int i = 0; i < pg; ++i) mag[i] = obin[i] = mag[np - 1 - i] = obin[np - 1 - i] = 0.0f;
-  for (int i = pg; i < np - pg; ++i) {
+  for (int i = pg; i < pg + kGradN; ++i) {
     const float gc = patch[i + 1] - patch[i - 1];
     const float gr = patch[i + pg] - patch[i - pg];
     mag[i] = std::sqrt(gc * gc + gr * gr) * wt[i];
     const float rel = fastAtan2(gr, gc);
     obin[i] = (rel < 0.0f ? rel + kTwoPi : rel) * bins_per_rad;
   }
+  for (int i = 0; i < pg; ++i) mag[i] = obin[i] = mag[np - 1 - i] = obin[np - 1 - i] = 0.0f;
   // 5. Per-sample orientation vectors: magnitude x circular tent max(0, 1 - distance) over the
   // 8 bins, 6. spatial tent along columns: cell column j of grid row k gets samples
   // 3j .. 3j + 5 with weights kTent. kRows grid rows (k, k + 1, ...) at a time, 8 lanes each
