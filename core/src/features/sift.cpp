@@ -527,8 +527,17 @@ int SiftDetector::orientations(const Pixel* g, int width, int height, int px, in
     }
     for (; c < pw; ++c) dst[c] = src[c];
   }
-  orientationGradients(patch + pw, pw, (ph - 2) * pw, ori_mag_.data(), ori_frac_.data(),
-                       ori_bin0_.data(), ori_bin1_.data());
+  // Gradients of a multiple of 16 entries where the scratch has room, so that no vector width
+  // leaves a scalar remainder: the extra entries (past the last window row, from a zeroed tail
+  // of the patch) are never voted.
+  int n_grad = (ph - 2) * pw;
+  const int padded = (n_grad + 15) & ~15;
+  if (static_cast<std::size_t>(ph * pw + padded - n_grad) <= kOriPatch) {
+    for (int t = ph * pw; t < ph * pw + padded - n_grad; ++t) patch[t] = 0;
+    n_grad = padded;
+  }
+  orientationGradients(patch + pw, pw, n_grad, ori_mag_.data(), ori_frac_.data(), ori_bin0_.data(),
+                       ori_bin1_.data());
   // Four interleaved partial histograms (pixel m votes into sub[m % 4]): neighbouring pixels
   // usually fall into the same bin, and one histogram would chain every vote through a
   // store-to-load dependency. Summed in a fixed order afterwards.
