@@ -496,8 +496,8 @@ int SiftDetector::orientations(const Pixel* g, int width, int height, int px, in
   if (radius < 1) radius = 1;
   float e[kTableSize];
   const float inv2s2 = -1.0f / (2.0f * sigma_w * sigma_w);
-  for (int t = -radius; t <= radius; ++t)
-    e[t + radius] = std::exp(static_cast<float>(t * t) * inv2s2);
+  for (int t = 0; t <= radius; ++t)  // symmetric: one exp per |t|
+    e[radius + t] = e[radius - t] = std::exp(static_cast<float>(t * t) * inv2s2);
 
   // The window, clipped to the pixels with both neighbours inside the level.
   const std::ptrdiff_t w = width;
