@@ -111,6 +111,21 @@ SIGNLOC_IMAGE_KERNEL void candidateMask(std::uint8_t* __restrict m, const float*
   }
 }
 
+/// candidateMask over n entries without a scalar remainder where n >= 64: the vector loops
+/// take 64 entries per step (byte output) in the AVX-512 build, and the remainder would run one
+/// scalar entry at a time; instead the last 64 entries are redone as one block (the mask is a
+/// pure function of the rows, so the overlap writes the same values).
+inline void candidateMaskRow(std::uint8_t* m, const float* up, const float* c, const float* dn,
+                             float t_max, float t_min, int n) noexcept {
+  constexpr int kBlock = 64;
+  const int head = n >= kBlock ? n - n % kBlock : n;
+  candidateMask(m, up, c, dn, t_max, t_min, head);
+  if (head < n) {
+    const int at = n - kBlock;
+    candidateMask(m + at, up + at, c + at, dn + at, t_max, t_min, kBlock);
+  }
+}
+
 // Blur kernels with the radius as a template parameter: the taps are unrolled inside the loop
 // over x, so each output is summed in a register (one load per tap and no store per tap) and the
 // loop over x vectorises. The operations and their order per element are those of the generic
@@ -1036,7 +1051,7 @@ void SiftDetector::detectLayer(int octave, int layer, int width, int height, int
     d_dn = recycled;
     rowDiff(d_dn, g[2] + (y + 1) * w, g[1] + (y + 1) * w, width);
     // Vectorised pre-filter: above threshold and extreme among the 8 same-layer neighbours.
-    candidateMask(mask + b, d_up + b, d_c + b, d_dn + b, t_max, t_min, width - 2 * b);
+    candidateMaskRow(mask + b, d_up + b, d_c + b, d_dn + b, t_max, t_min, width - 2 * b);
     // Candidates in ascending x: eight mask bytes (0 / 1) per word, lowest set bit first.
     for (int x0 = b; x0 < width - b; x0 += 8) {
       std::uint64_t word;
