@@ -154,8 +154,10 @@ inline __attribute__((always_inline)) void columnsFixed(float* __restrict acc,
 }
 
 // Four output rows y .. y + 3 at once from the 2R + 4 source rows p[0 .. 2R + 3] = y - R ..
-// y + 3 + R: each source sample is loaded and widened once for all four (neighbouring outputs
-// share 2R of their 2R + 1 taps); each output's operations and order are those of columnsFixed.
+// y + 3 + R: each source sample is loaded and converted to float once for all four
+// (neighbouring outputs share 2R of their 2R + 1 taps); each output's operations and order are
+// those of columnsFixed, except that the pair is added in float after the conversion: both are
+// integers below 2^16, so the float sum is exact and equals the converted integer sum.
 template <int R>
 inline __attribute__((always_inline)) void columnsFixedQuad(
     float* __restrict a0, float* __restrict a1, float* __restrict a2, float* __restrict a3,
@@ -167,8 +169,7 @@ inline __attribute__((always_inline)) void columnsFixedQuad(
   for (int x = 0; x < n; ++x) {
     // Tap t of output j: the pair of source rows y + j - t, y + j + t.
     const auto tap = [&](int t, int j) {
-      return kk[t] * static_cast<float>(static_cast<int>(p[R + j - t][x]) +
-                                        static_cast<int>(p[R + j + t][x]));
+      return kk[t] * (static_cast<float>(p[R + j - t][x]) + static_cast<float>(p[R + j + t][x]));
     };
     float s0 = kk[0] * static_cast<float>(p[R][x]);
     float s1 = kk[0] * static_cast<float>(p[R + 1][x]);
