@@ -40,6 +40,8 @@ inline float fastAtan2(float y, float x) noexcept {
 inline int reflect101(int i, int n) noexcept {
   if (i >= 0 && i < n) return i;  // the common case, without the division below
   if (n == 1) return 0;
+  if (i < 0 && i > -n) return -i;  // one reflection (the blur's borders)
+  if (i >= n && i < 2 * n - 1) return 2 * n - 2 - i;
   const int period = 2 * (n - 1);
   i %= period;
   if (i < 0) i += period;
