@@ -561,11 +561,17 @@ int SiftDetector::orientations(const Pixel* g, int width, int height, int px, in
   // store-to-load dependency. Summed in a fixed order afterwards.
   float sub[4][kOrientationBins] = {};
   const int r2 = radius * radius;
+  // Half-widths of the circle's rows, floor(sqrt(r^2 - i^2)), by |i| (the rows are symmetric).
+  int halves[kMaxKernelRadius + 1];
+  for (int a = 0; a <= radius; ++a) {
+    int hw = static_cast<int>(std::sqrt(static_cast<float>(r2 - a * a)));
+    while ((hw + 1) * (hw + 1) <= r2 - a * a) ++hw;
+    while (hw * hw > r2 - a * a) --hw;
+    halves[a] = hw;
+  }
   for (int i = i0; i <= i1; i += step) {
     // Circular window (VLFeat): the square's corners weigh < e^-4.5 of the centre.
-    int half = static_cast<int>(std::sqrt(static_cast<float>(r2 - i * i)));
-    while ((half + 1) * (half + 1) <= r2 - i * i) ++half;
-    while (half * half > r2 - i * i) --half;
+    const int half = halves[i < 0 ? -i : i];
     const int ja = j0 > -half ? j0 : -half;
     const int jb = j1 < half ? j1 : half;
     if (jb < ja) continue;
