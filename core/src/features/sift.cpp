@@ -8,6 +8,7 @@
 #include "signloc/features/sift.hpp"
 
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 
 namespace signloc {
@@ -39,6 +40,8 @@ inline float fastAtan2(float y, float x) noexcept {
 inline int reflect101(int i, int n) noexcept {
   if (i >= 0 && i < n) return i;  // the common case, without the division below
   if (n == 1) return 0;
+  if (i < 0 && i > -n) return -i;  // one reflection (the blur's borders)
+  if (i >= n && i < 2 * n - 1) return 2 * n - 2 - i;
   const int period = 2 * (n - 1);
   i %= period;
   if (i < 0) i += period;
@@ -110,6 +113,21 @@ SIGNLOC_IMAGE_KERNEL void candidateMask(std::uint8_t* __restrict m, const float*
   }
 }
 
+/// candidateMask over n entries without a scalar remainder where n >= 64: the vector loops
+/// take 64 entries per step (byte output) in the AVX-512 build, and the remainder would run one
+/// scalar entry at a time; instead the last 64 entries are redone as one block (the mask is a
+/// pure function of the rows, so the overlap writes the same values).
+inline void candidateMaskRow(std::uint8_t* m, const float* up, const float* c, const float* dn,
+                             float t_max, float t_min, int n) noexcept {
+  constexpr int kBlock = 64;
+  const int head = n >= kBlock ? n - n % kBlock : n;
+  candidateMask(m, up, c, dn, t_max, t_min, head);
+  if (head < n) {
+    const int at = n - kBlock;
+    candidateMask(m + at, up + at, c + at, dn + at, t_max, t_min, kBlock);
+  }
+}
+
 // Blur kernels with the radius as a template parameter: the taps are unrolled inside the loop
 // over x, so each output is summed in a register (one load per tap and no store per tap) and the
 // loop over x vectorises. The operations and their order per element are those of the generic
@@ -134,6 +152,43 @@ inline __attribute__((always_inline)) void columnsFixed(float* __restrict acc,
     for (int t = 1; t <= R; ++t)
       s += kk[t] * static_cast<float>(static_cast<int>(u[t][x]) + static_cast<int>(d[t][x]));
     acc[x] = s;
+  }
+}
+
+// Four output rows y .. y + 3 at once from the 2R + 4 source rows p[0 .. 2R + 3] = y - R ..
+// y + 3 + R: each source sample is loaded and converted to float once for all four
+// (neighbouring outputs share 2R of their 2R + 1 taps); each output's operations and order are
+// those of columnsFixed, except that the pair is added in float after the conversion: both are
+// integers below 2^16, so the float sum is exact and equals the converted integer sum.
+template <int R>
+inline __attribute__((always_inline)) void columnsFixedQuad(
+    float* __restrict a0, float* __restrict a1, float* __restrict a2, float* __restrict a3,
+    const std::uint16_t* const* rows, const float* k, int n) noexcept {
+  const std::uint16_t* __restrict p[2 * R + 4];
+  float kk[R + 1];
+  for (int i = 0; i < 2 * R + 4; ++i) p[i] = rows[i];
+  for (int t = 0; t <= R; ++t) kk[t] = k[t];
+  for (int x = 0; x < n; ++x) {
+    // Tap t of output j: the pair of source rows y + j - t, y + j + t.
+    const auto tap = [&](int t, int j) {
+      return kk[t] * (static_cast<float>(p[R + j - t][x]) + static_cast<float>(p[R + j + t][x]));
+    };
+    float s0 = kk[0] * static_cast<float>(p[R][x]);
+    float s1 = kk[0] * static_cast<float>(p[R + 1][x]);
+    float s2 = kk[0] * static_cast<float>(p[R + 2][x]);
+    float s3 = kk[0] * static_cast<float>(p[R + 3][x]);
+    // Fully unrolled (GCC's own limit would stop short, and the loop over x then stays scalar).
+#pragma GCC unroll 16
+    for (int t = 1; t <= R; ++t) {
+      s0 += tap(t, 0);
+      s1 += tap(t, 1);
+      s2 += tap(t, 2);
+      s3 += tap(t, 3);
+    }
+    a0[x] = s0;
+    a1[x] = s1;
+    a2[x] = s2;
+    a3[x] = s3;
   }
 }
 
@@ -175,6 +230,25 @@ SIGNLOC_IMAGE_KERNEL void blurColumns(float* __restrict acc, const std::uint16_t
     const float kt = k[t];
     for (int x = 0; x < n; ++x)
       acc[x] += kt * static_cast<float>(static_cast<int>(a[x]) + static_cast<int>(b[x]));
+  }
+}
+
+/// Largest radius with an unrolled kernel (SIGNLOC_FIXED_RADII).
+constexpr int kMaxFixedRadius = 12;
+
+/// Vertical pass of four rows (see columnsFixedQuad) into acc[0..3]; only for the unrolled radii
+/// (returns false for the others: the caller takes blurColumns row by row).
+SIGNLOC_IMAGE_KERNEL bool blurColumnsQuad(float* const* acc, const std::uint16_t* const* rows,
+                                          const float* k, int r, int n) noexcept {
+  switch (r) {
+#define SIGNLOC_CASE(R)                                              \
+  case R:                                                            \
+    columnsFixedQuad<R>(acc[0], acc[1], acc[2], acc[3], rows, k, n); \
+    return true;
+    SIGNLOC_FIXED_RADII(SIGNLOC_CASE)
+#undef SIGNLOC_CASE
+    default:
+      return false;
   }
 }
 
@@ -261,6 +335,36 @@ void orientationRowVotes(const float* __restrict mag, const float* __restrict fr
   for (int k = 0; m < count; ++m, ++k) vote(m, sub + k * n);
 }
 
+/// True when no DoG neighbour of the centre o in the layers below and above (3 x 3 each) is
+/// beyond vi (greater for a maximum, vi > 0; smaller for a minimum, vi < 0): the 18 exact integer
+/// differences of the 8.8 levels g[0..3], compared branch-free (one branch per candidate instead
+/// of a data-dependent early exit). Reads the levels at x - 1 - shift .. x + 2 - shift of rows
+/// y - 1 .. y + 1 (shift 0 or 1).
+inline bool neighboursBelowAndAboveAgree(const std::uint16_t* const* g, std::ptrdiff_t o,
+                                         std::ptrdiff_t w, int vi, int shift) noexcept {
+  typedef std::uint16_t U4 __attribute__((vector_size(8)));
+  typedef std::int32_t I4 __attribute__((vector_size(16)));
+  // Maxima and minima as one test: sgn * d <= sgn * vi for every neighbour d (sgn = +-1; the
+  // negation as (d ^ neg) - neg, neg = 0 or -1, cheaper than a multiply on SSE2).
+  const std::int32_t neg = vi > 0 ? 0 : -1;
+  I4 worst = {INT32_MIN, INT32_MIN, INT32_MIN, INT32_MIN};
+  for (int l = 0; l < 3; l += 2)
+    for (int dy = -1; dy <= 1; ++dy) {
+      const std::ptrdiff_t at = o + dy * w - 1 - shift;
+      U4 hi, lo;
+      std::memcpy(&hi, g[l + 1] + at, sizeof hi);
+      std::memcpy(&lo, g[l] + at, sizeof lo);
+      const I4 d =
+          ((__builtin_convertvector(hi, I4) - __builtin_convertvector(lo, I4)) ^ neg) - neg;
+      worst = worst > d ? worst : d;
+    }
+  // Lanes shift .. shift + 2 are x - 1 .. x + 1; the fourth is not a neighbour.
+  const std::int32_t edge = shift == 0 ? worst[0] : worst[3];
+  std::int32_t m = worst[1] > worst[2] ? worst[1] : worst[2];
+  m = m > edge ? m : edge;
+  return m <= ((vi ^ neg) - neg);
+}
+
 }  // namespace
 
 SiftDetector::SiftDetector(const SiftParams& params, PerfRegistry* perf) noexcept
@@ -311,8 +415,8 @@ Status SiftDetector::checkParams(const SiftParams& p) noexcept {
 }
 
 // Separable blur, both passes fused per output row: the vertical pass accumulates 2r+1 source
-// rows into a padded row buffer (L1-resident), the horizontal pass reads that buffer. No
-// full-size temporary image. Borders: reflect-101.
+// rows into a padded row buffer (L1-resident; four output rows per pass for the unrolled radii),
+// the horizontal pass reads that buffer. No full-size temporary image. Borders: reflect-101.
 void SiftDetector::blur(const Pixel* src, Pixel* dst, int width, int height, float sigma) noexcept {
   float k[kMaxKernelRadius + 1];
   const int r = makeKernel(sigma, params_.kernel_radius_sigmas, k);
@@ -320,18 +424,37 @@ void SiftDetector::blur(const Pixel* src, Pixel* dst, int width, int height, flo
   const std::ptrdiff_t w = width;
   const std::uint16_t* up[kMaxKernelRadius + 1];
   const std::uint16_t* dn[kMaxKernelRadius + 1];
-  for (int y = 0; y < height; ++y) {
+  const auto padAndRow = [&](float* a, int y) {
+    for (int t = 1; t <= r; ++t) {
+      a[-t] = a[reflect101(-t, width)];
+      a[width - 1 + t] = a[reflect101(width - 1 + t, width)];
+    }
+    blurRow(dst + y * w, a, row_b_.data(), k, r, width);
+  };
+  // Rows in fours where the radius is unrolled: two padded rows (radius <= kMaxFixedRadius) in
+  // each of row_a_ and row_b_ (row_b_ is the generic radii's scratch, unused here).
+  constexpr std::ptrdiff_t kQuadStride = limits::kMaxImageWidth + 2 * kMaxFixedRadius;
+  static_assert(2 * kQuadStride <= static_cast<std::ptrdiff_t>(kRowScratch), "two rows per buffer");
+  float* const quad[4] = {
+      row_a_.data() + kMaxFixedRadius, row_a_.data() + kMaxFixedRadius + kQuadStride,
+      row_b_.data() + kMaxFixedRadius, row_b_.data() + kMaxFixedRadius + kQuadStride};
+  const std::uint16_t* rows[2 * kMaxFixedRadius + 4];
+  int y = 0;
+  if (r <= kMaxFixedRadius) {
+    for (; y + 4 <= height; y += 4) {
+      for (int i = 0; i < 2 * r + 4; ++i) rows[i] = src + reflect101(y - r + i, height) * w;
+      if (!blurColumnsQuad(quad, rows, k, r, width)) break;
+      for (int j = 0; j < 4; ++j) padAndRow(quad[j], y + j);
+    }
+  }
+  for (; y < height; ++y) {
     up[0] = dn[0] = src + y * w;
     for (int t = 1; t <= r; ++t) {
       up[t] = src + reflect101(y - t, height) * w;
       dn[t] = src + reflect101(y + t, height) * w;
     }
     blurColumns(acc, up, dn, k, r, width);
-    for (int t = 1; t <= r; ++t) {
-      acc[-t] = acc[reflect101(-t, width)];
-      acc[width - 1 + t] = acc[reflect101(width - 1 + t, width)];
-    }
-    blurRow(dst + y * w, acc, row_b_.data(), k, r, width);
+    padAndRow(acc, y);
   }
 }
 
@@ -391,8 +514,8 @@ int SiftDetector::orientations(const Pixel* g, int width, int height, int px, in
   if (radius < 1) radius = 1;
   float e[kTableSize];
   const float inv2s2 = -1.0f / (2.0f * sigma_w * sigma_w);
-  for (int t = -radius; t <= radius; ++t)
-    e[t + radius] = std::exp(static_cast<float>(t * t) * inv2s2);
+  for (int t = 0; t <= radius; ++t)  // symmetric: one exp per |t|
+    e[radius + t] = e[radius - t] = std::exp(static_cast<float>(t * t) * inv2s2);
 
   // The window, clipped to the pixels with both neighbours inside the level.
   const std::ptrdiff_t w = width;
@@ -422,18 +545,33 @@ int SiftDetector::orientations(const Pixel* g, int width, int height, int px, in
     }
     for (; c < pw; ++c) dst[c] = src[c];
   }
-  orientationGradients(patch + pw, pw, (ph - 2) * pw, ori_mag_.data(), ori_frac_.data(),
-                       ori_bin0_.data(), ori_bin1_.data());
+  // Gradients of a multiple of 16 entries where the scratch has room, so that no vector width
+  // leaves a scalar remainder: the extra entries (past the last window row, from a zeroed tail
+  // of the patch) are never voted.
+  int n_grad = (ph - 2) * pw;
+  const int padded = (n_grad + 15) & ~15;
+  if (static_cast<std::size_t>(ph * pw + padded - n_grad) <= kOriPatch) {
+    for (int t = ph * pw; t < ph * pw + padded - n_grad; ++t) patch[t] = 0;
+    n_grad = padded;
+  }
+  orientationGradients(patch + pw, pw, n_grad, ori_mag_.data(), ori_frac_.data(), ori_bin0_.data(),
+                       ori_bin1_.data());
   // Four interleaved partial histograms (pixel m votes into sub[m % 4]): neighbouring pixels
   // usually fall into the same bin, and one histogram would chain every vote through a
   // store-to-load dependency. Summed in a fixed order afterwards.
   float sub[4][kOrientationBins] = {};
   const int r2 = radius * radius;
+  // Half-widths of the circle's rows, floor(sqrt(r^2 - i^2)), by |i| (the rows are symmetric).
+  int halves[kMaxKernelRadius + 1];
+  for (int a = 0; a <= radius; ++a) {
+    int hw = static_cast<int>(std::sqrt(static_cast<float>(r2 - a * a)));
+    while ((hw + 1) * (hw + 1) <= r2 - a * a) ++hw;
+    while (hw * hw > r2 - a * a) --hw;
+    halves[a] = hw;
+  }
   for (int i = i0; i <= i1; i += step) {
     // Circular window (VLFeat): the square's corners weigh < e^-4.5 of the centre.
-    int half = static_cast<int>(std::sqrt(static_cast<float>(r2 - i * i)));
-    while ((half + 1) * (half + 1) <= r2 - i * i) ++half;
-    while (half * half > r2 - i * i) --half;
+    const int half = halves[i < 0 ? -i : i];
     const int ja = j0 > -half ? j0 : -half;
     const int jb = j1 < half ? j1 : half;
     if (jb < ja) continue;
@@ -520,12 +658,14 @@ constexpr int kGrid = SiftDetector::kDescGrid;
 constexpr int kDescPatchSide = kGrid + 2;  // grid + a one-sample border for central differences
 constexpr int kDescPatchN = kDescPatchSide * kDescPatchSide;
 
-// Four and eight float lanes (GCC/Clang vector extension): SSE2 / NEON registers (F8: AVX, or
-// two halves); lowered to scalar code where the target has no vector unit (armhf's VFP).
-// Lane-wise IEEE operations, so every target computes the same values. F8 is only used inside
-// functions (never passed by value: that would change the ABI between clones).
+// Four, eight and sixteen float lanes (GCC/Clang vector extension): F4 an SSE2 / NEON register,
+// F8 an AVX register (two halves on SSE2 / NEON), F16 an AVX-512 register; lowered to scalar
+// code where the target has no vector unit (armhf's VFP). Lane-wise IEEE operations, so every
+// target computes the same values. F8 / F16 are only used inside functions (never passed by
+// value: that would change the ABI between clones).
 typedef float F4 __attribute__((vector_size(16)));
 typedef float F8 __attribute__((vector_size(32)));
+typedef float F16 __attribute__((vector_size(64)));
 
 inline F4 load4(const float* p) noexcept {
   F4 v;
@@ -539,15 +679,17 @@ inline F4 splat4(float x) noexcept {
   return F4{x, x, x, x};
 }
 
-/// Unnormalised 4 x 4 x 8 descriptor histogram of the patch around (x, y) (steps 1-6 below).
+/// Unnormalised 4 x 4 x 8 descriptor histogram of the patch around (x, y) (steps 1-7 below).
 /// `ou`, `ov`, `wt`: per patch sample offsets (samples) and Gaussian weights (0 on the border);
-/// (ct, st) = (cos, sin) of the orientation times the sample spacing.
-SIGNLOC_IMAGE_KERNEL void descriptorHistogram(const std::uint16_t* __restrict g, int width,
-                                              int height, float x, float y, float ct, float st,
-                                              const float* __restrict ou,
-                                              const float* __restrict ov,
-                                              const float* __restrict wt,
-                                              float* __restrict desc) noexcept {
+/// (ct, st) = (cos, sin) of the orientation times the sample spacing. V: the vector type of the
+/// tents, 8 lanes per grid row (F8) or two grid rows per vector (F16, kRows = 2); the same
+/// operations per lane either way.
+template <typename V, int kRows>
+inline __attribute__((always_inline)) void descriptorHistogramImpl(
+    const std::uint16_t* __restrict g, int width, int height, float x, float y, float ct, float st,
+    const float* __restrict ou, const float* __restrict ov, const float* __restrict wt,
+    float* __restrict desc) noexcept {
+  static_assert(sizeof(V) == kRows * 8 * sizeof(float), "8 lanes (one bin each) per grid row");
   constexpr int pg = kDescPatchSide;
   constexpr int np = kDescPatchN;
   const float xmax = static_cast<float>(width - 1) - 1e-3f;
@@ -581,7 +723,8 @@ SIGNLOC_IMAGE_KERNEL void descriptorHistogram(const std::uint16_t* __restrict g,
     std::memcpy(&q0[i], p0, sizeof q0[i]);
     std::memcpy(&q1[i], p0 + w, sizeof q1[i]);
   }
-  alignas(32) float patch[np];
+  // One spare entry (0) after the patch: step 4 runs 16 x 16 entries, one past the interior.
+  alignas(32) float patch[np + 1];
   for (int i = 0; i < np; ++i) {
     const float a00 = static_cast<float>(q0[i] & 0xffffu);
     const float a01 = static_cast<float>(q0[i] >> 16);
@@ -591,57 +734,118 @@ SIGNLOC_IMAGE_KERNEL void descriptorHistogram(const std::uint16_t* __restrict g,
     const float bot = a10 + fx[i] * (a11 - a10);
     patch[i] = top + fy[i] * (bot - top);
   }
+  patch[np] = 0.0f;
   // 4. Gradients in the rotated frame over the flattened patch (border entries get weight 0),
-  // magnitude x Gaussian weight, and orientation in bins [0, 8].
+  // magnitude x Gaussian weight, and orientation in bins [0, 8]. The interior is entries
+  // pg .. np - pg - 1 (255); the loop runs over 256 = 16 x 16 so that no vector width leaves a
+  // scalar remainder (the extra entry np - pg, a border entry, is re-zeroed below).
   const float bins_per_rad = static_cast<float>(kDescBins) / kTwoPi;
+  constexpr int kGradN = 256;
+  static_assert(np - 2 * pg <= kGradN && pg + kGradN + pg <= np + 1, "gradient loop range");
   alignas(32) float mag[np];
   alignas(32) float obin[np];
-  for (int i = 0; i < pg; ++i) mag[i] = obin[i] = mag[np - 1 - i] = obin[np - 1 - i] = 0.0f;
-  for (int i = pg; i < np - pg; ++i) {
+  for (int i = pg; i < pg + kGradN; ++i) {
     const float gc = patch[i + 1] - patch[i - 1];
     const float gr = patch[i + pg] - patch[i - pg];
     mag[i] = std::sqrt(gc * gc + gr * gr) * wt[i];
     const float rel = fastAtan2(gr, gc);
     obin[i] = (rel < 0.0f ? rel + kTwoPi : rel) * bins_per_rad;
   }
+  for (int i = 0; i < pg; ++i) mag[i] = obin[i] = mag[np - 1 - i] = obin[np - 1 - i] = 0.0f;
   // 5. Per-sample orientation vectors: magnitude x circular tent max(0, 1 - distance) over the
-  // 8 bins (one 8-lane vector: AVX; two 4-lane halves on SSE2 / NEON), 6. spatial tent along
-  // columns: cell column j of grid row k gets samples 3j .. 3j + 5 with weights kTent.
+  // 8 bins, 6. spatial tent along columns: cell column j of grid row k gets samples
+  // 3j .. 3j + 5 with weights kTent. kRows grid rows (k, k + 1, ...) at a time, 8 lanes each
+  // (with kRows = 2 one AVX-512 register). With kRows = 2 the last pair's second row (k = 15)
+  // reads the patch's last row (magnitude 0) into a spare row of colh, never used.
   static_assert(kDescBins == 8 && SiftDetector::kSamplesPerCell == 3, "layout assumed below");
+  static_assert(kRows == 1 || (kRows == 2 && kGrid % 2 == 1), "row pairs end on the border row");
   constexpr float kTent[6] = {1.0f / 6.0f, 0.5f, 5.0f / 6.0f, 5.0f / 6.0f, 0.5f, 1.0f / 6.0f};
-  const F8 bins = {0.0f, 1.0f, 2.0f, 3.0f, 4.0f, 5.0f, 6.0f, 7.0f};
-  const F8 zero = bins - bins;
-  alignas(32) float colh[kGrid * kDescCells * kDescBins];
-  for (int k = 0; k < kGrid; ++k) {
-    F8 v[kGrid];
+  V bins;
+  for (int i = 0; i < 8 * kRows; ++i) bins[i] = static_cast<float>(i % 8);
+  const V zero = bins - bins;
+  constexpr int kColStride = kDescCells * kDescBins;  // floats per grid row of colh
+  alignas(64) float colh[(kGrid + kRows - 1) * kColStride];
+  for (int k = 0; k < kGrid; k += kRows) {
     const int row = (k + 1) * pg + 1;
-    for (int l = 0; l < kGrid; ++l) {
-      F8 d = obin[row + l] - bins;
+    const auto sampleVector = [&](int l, V& v) {  // by reference: no wide vector in the ABI
+      const float o0 = obin[row + l];
+      const float m0 = mag[row + l];
+      V d, mg;
+      if constexpr (kRows == 1) {
+        d = o0 - bins;
+      } else {
+        const float o1 = obin[row + pg + l];
+        const float m1 = mag[row + pg + l];
+        const V ob = {o0, o0, o0, o0, o0, o0, o0, o0, o1, o1, o1, o1, o1, o1, o1, o1};
+        mg = V{m0, m0, m0, m0, m0, m0, m0, m0, m1, m1, m1, m1, m1, m1, m1, m1};
+        d = ob - bins;
+      }
       d = d < 0.0f ? -d : d;
-      const F8 wrapped = 8.0f - d;
+      const V wrapped = 8.0f - d;
       d = d < wrapped ? d : wrapped;
-      F8 tent = 1.0f - d;
+      V tent = 1.0f - d;
       tent = tent > 0.0f ? tent : zero;
-      v[l] = mag[row + l] * tent;
-    }
+      if constexpr (kRows == 1) {
+        v = m0 * tent;
+      } else {
+        v = mg * tent;
+      }
+    };
+    const auto store = [&](int j, const V& acc) {
+      if constexpr (kRows == 1) {
+        std::memcpy(colh + k * kColStride + j * kDescBins, &acc, sizeof acc);
+      } else {
+        float lanes[8 * kRows];
+        std::memcpy(lanes, &acc, sizeof lanes);
+        for (int r = 0; r < kRows; ++r)
+          std::memcpy(colh + (k + r) * kColStride + j * kDescBins, lanes + 8 * r,
+                      8 * sizeof(float));
+      }
+    };
+    V v[kGrid];
+    for (int l = 0; l < kGrid; ++l) sampleVector(l, v[l]);
     for (int j = 0; j < kDescCells; ++j) {
-      F8 acc = zero;
+      V acc = zero;
       for (int t = 0; t < 6; ++t) acc += kTent[t] * v[3 * j + t];
-      std::memcpy(colh + (k * kDescCells + j) * kDescBins, &acc, sizeof acc);
+      store(j, acc);
     }
   }
-  // 7. Spatial tent along rows: cell row i gets grid rows 3i .. 3i + 5.
+  // 7. Spatial tent along rows: cell row i gets grid rows 3i .. 3i + 5; kRows neighbouring
+  // cells (j, j + 1, ...: adjacent in colh and desc) per vector.
   for (int i = 0; i < kDescCells; ++i)
-    for (int j = 0; j < kDescCells; ++j) {
-      F8 acc = zero;
+    for (int j = 0; j < kDescCells; j += kRows) {
+      V acc = zero;
       for (int t = 0; t < 6; ++t) {
-        F8 c;
-        std::memcpy(&c, colh + ((3 * i + t) * kDescCells + j) * kDescBins, sizeof c);
+        V c;
+        std::memcpy(&c, colh + (3 * i + t) * kColStride + j * kDescBins, sizeof c);
         acc += kTent[t] * c;
       }
       std::memcpy(desc + (i * kDescCells + j) * kDescBins, &acc, sizeof acc);
     }
 }
+
+// The AVX-512 build pairs two grid rows per 16-lane register; elsewhere 8 lanes per row (wider
+// generic vectors than the target's registers are lowered lane by lane for the selects).
+#define SIGNLOC_DESC_ARGS                                                                         \
+  const std::uint16_t *__restrict g, int width, int height, float x, float y, float ct, float st, \
+      const float *__restrict ou, const float *__restrict ov, const float *__restrict wt,         \
+      float *__restrict desc
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__ELF__)
+__attribute__((target("arch=x86-64-v4"))) void descriptorHistogram(SIGNLOC_DESC_ARGS) noexcept {
+  descriptorHistogramImpl<F16, 2>(g, width, height, x, y, ct, st, ou, ov, wt, desc);
+}
+__attribute__((target("avx2"))) void descriptorHistogram(SIGNLOC_DESC_ARGS) noexcept {
+  descriptorHistogramImpl<F8, 1>(g, width, height, x, y, ct, st, ou, ov, wt, desc);
+}
+__attribute__((target("default"))) void descriptorHistogram(SIGNLOC_DESC_ARGS) noexcept {
+  descriptorHistogramImpl<F8, 1>(g, width, height, x, y, ct, st, ou, ov, wt, desc);
+}
+#else
+void descriptorHistogram(SIGNLOC_DESC_ARGS) noexcept {
+  descriptorHistogramImpl<F8, 1>(g, width, height, x, y, ct, st, ou, ov, wt, desc);
+}
+#endif
+#undef SIGNLOC_DESC_ARGS
 
 }  // namespace
 
@@ -860,7 +1064,7 @@ void SiftDetector::detectLayer(int octave, int layer, int width, int height, int
     d_dn = recycled;
     rowDiff(d_dn, g[2] + (y + 1) * w, g[1] + (y + 1) * w, width);
     // Vectorised pre-filter: above threshold and extreme among the 8 same-layer neighbours.
-    candidateMask(mask + b, d_up + b, d_c + b, d_dn + b, t_max, t_min, width - 2 * b);
+    candidateMaskRow(mask + b, d_up + b, d_c + b, d_dn + b, t_max, t_min, width - 2 * b);
     // Candidates in ascending x: eight mask bytes (0 / 1) per word, lowest set bit first.
     for (int x0 = b; x0 < width - b; x0 += 8) {
       std::uint64_t word;
@@ -872,18 +1076,9 @@ void SiftDetector::detectLayer(int octave, int layer, int width, int height, int
         // differences of 8.8 fixed-point levels, exact in float too: the same decisions).
         const std::ptrdiff_t o = y * w + x;
         const int vi = static_cast<int>(g[2][o]) - static_cast<int>(g[1][o]);
-        bool is_ext = true;
-        for (int l = 0; l < 3 && is_ext; l += 2)
-          for (int dy = -1; dy <= 1 && is_ext; ++dy) {
-            const std::ptrdiff_t r = o + dy * w;
-            for (int dx = -1; dx <= 1; ++dx) {
-              const int d = static_cast<int>(g[l + 1][r + dx]) - static_cast<int>(g[l][r + dx]);
-              if (vi > 0 ? d > vi : d < vi) {
-                is_ext = false;
-                break;
-              }
-            }
-          }
+        // Four pixels per row read from x - 1, or from x - 2 at the right edge (x + 2 is the
+        // row's end there; x - 2 >= 1 since width >= 2 border + 3).
+        const bool is_ext = neighboursBelowAndAboveAgree(g, o, w, vi, x + 2 < width ? 0 : 1);
         if (is_ext) refine(L, x, y, d_c[x], out);
       }
     }
