@@ -14,8 +14,10 @@
     !defined(SIGNLOC_NO_TARGET_CLONES)
 /// Scalar double-precision code with long dependency chains (P3P, the quartic): the
 /// x86-64-v3 build uses VEX three-operand encodings (no register copies before each
-/// destructive SSE2 operation) and AVX for the few vectorised expressions.
-#define SIGNLOC_SCALAR_KERNEL __attribute__((target_clones("arch=x86-64-v3", "default")))
+/// destructive SSE2 operation), the x86-64-v4 (AVX-512) build also 32 vector registers (fewer
+/// spills). bench_p3p, 4 alternated pairs on an idle AMD EPYC: v4 186-201 ns, v3 189-230 ns.
+#define SIGNLOC_SCALAR_KERNEL \
+  __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 #else
 #define SIGNLOC_SCALAR_KERNEL
 #endif
