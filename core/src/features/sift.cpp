@@ -897,6 +897,7 @@ struct SiftDetector::Layer {
 // Kept out of line so that the scan loop in detectLayer stays in registers.
 __attribute__((noinline)) void SiftDetector::refine(Layer& L, int x, int y, float v,
                                                     IVector<Keypoint>& out) noexcept {
+  ++stats_.extrema;
   const SiftParams& p = params_;
   const int s = p.intervals;
   const int width = L.width;
@@ -1005,21 +1006,44 @@ __attribute__((noinline)) void SiftDetector::refine(Layer& L, int x, int y, floa
   if (cx > width - 2) cx = width - 2;
   if (cy < 1) cy = 1;
   if (cy > height - 2) cy = height - 2;
-  float angles[kOrientationBins];
+  Pending& q = pending_[static_cast<std::size_t>(n_pending_++)];
+  q.kp = kp;
+  q.gauss = gauss;
+  q.x = xo;
+  q.y = yo;
+  q.sigma_oct = sigma_oct;
+  q.cx = cx;
+  q.cy = cy;
+  if (n_pending_ == kPendingBatch) flushPending(L, out);
+}
+
+// Orientations of the pending keypoints, then their descriptors, in the order refine() queued
+// them: the same calls in the same order for each keypoint as one at a time (orientations()
+// and describe() depend only on their arguments and the level), so the same output; the
+// overflow heap sees the same sequence of addKeypoint calls.
+void SiftDetector::flushPending(Layer& L, IVector<Keypoint>& out) noexcept {
+  if (n_pending_ == 0) return;
   const std::int64_t t0 = now();
-  const int n_ori = orientations(gauss, width, height, cx, cy, sigma_oct, angles);
-  const std::int64_t t1 = now();
-  L.t_ori += t1 - t0;
-  for (int a = 0; a < n_ori; ++a) {
-    kp.orientation_rad = angles[a];
-    if (!wouldKeep(kp.response, out)) {
-      ++stats_.overflow;
-      continue;
-    }
-    describe(gauss, width, height, xo, yo, sigma_oct, kp);
-    addKeypoint(kp, out);
+  for (int i = 0; i < n_pending_; ++i) {
+    Pending& q = pending_[static_cast<std::size_t>(i)];
+    q.n_ori = orientations(q.gauss, L.width, L.height, q.cx, q.cy, q.sigma_oct, q.angles);
   }
+  const std::int64_t t1 = now();
+  for (int i = 0; i < n_pending_; ++i) {
+    Pending& q = pending_[static_cast<std::size_t>(i)];
+    for (int a = 0; a < q.n_ori; ++a) {
+      q.kp.orientation_rad = q.angles[a];
+      if (!wouldKeep(q.kp.response, out)) {
+        ++stats_.overflow;
+        continue;
+      }
+      describe(q.gauss, L.width, L.height, q.x, q.y, q.sigma_oct, q.kp);
+      addKeypoint(q.kp, out);
+    }
+  }
+  L.t_ori += t1 - t0;
   L.t_desc += now() - t1;
+  n_pending_ = 0;
 }
 
 void SiftDetector::detectLayer(int octave, int layer, int width, int height, int base_slot,
@@ -1083,6 +1107,7 @@ void SiftDetector::detectLayer(int octave, int layer, int width, int height, int
       }
     }
   }
+  flushPending(L, out);
   timers_.orientation_ns += L.t_ori;
   timers_.descriptor_ns += L.t_desc;
   timers_.extrema_ns += now() - t_start - L.t_ori - L.t_desc;
@@ -1092,6 +1117,7 @@ Status SiftDetector::detect(const GrayView& image, IVector<Keypoint>& out) noexc
   out.clear();
   stats_ = SiftStats{};
   timers_ = Timers{};
+  n_pending_ = 0;
   heap_built_ = false;
   SIGNLOC_RETURN_IF_ERROR(checkParams(params_));
   SIGNLOC_RETURN_IF_ERROR(checkImage(image));

@@ -326,6 +326,28 @@ TEST(Sift, ProfilingCountersGetOneSamplePerFrame) {
   }
 }
 
+// The stage timers read the clock per batch of keypoints, not per keypoint: the profiling clock
+// may be the thread CPU clock, a system call (~1.4 us on the development VM), and three reads
+// per keypoint once added ~1.6 ms to a profiled frame.
+std::int64_t g_clock_reads = 0;
+TEST(Sift, ProfiledDetectReadsTheClockPerBatchNotPerKeypoint) {
+  PerfRegistry perf(+[]() noexcept -> std::int64_t { return ++g_clock_reads * 1000; });
+  auto sift = std::make_unique<SiftDetector>(SiftParams{}, &perf);
+  auto kps = std::make_unique<KeypointVector>();
+  const TestImage img = test::integerScene(limits::kMaxImageWidth, limits::kMaxImageHeight, 5u);
+  g_clock_reads = 0;
+  ASSERT_TRUE(sift->detect(img.view(), *kps).isOk());
+  const std::int64_t reads = g_clock_reads;
+  ASSERT_GT(kps->size(), 300u);
+  // Per layer: its own two reads plus three per batch of up to 32 refined keypoints (one
+  // partial batch per layer); plus a few per octave for the pyramid.
+  const std::int64_t layers = sift->stats().octaves * sift->params().intervals;
+  const std::int64_t bound =
+      8 * sift->stats().octaves + 5 * layers + 3 * static_cast<std::int64_t>(kps->size() / 32 + 1);
+  EXPECT_LE(reads, bound) << kps->size() << " keypoints";
+  EXPECT_LT(reads, static_cast<std::int64_t>(kps->size()));
+}
+
 TEST(Sift, RejectsBadInputAndParameters) {
   auto kps = std::make_unique<KeypointVector>();
   std::vector<std::uint8_t> px(static_cast<std::size_t>(limits::kMaxImageWidth + 1) * 20, 0);

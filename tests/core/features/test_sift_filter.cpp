@@ -67,6 +67,11 @@ TEST(SiftFilter, DroppedKeypointsAreMissingAndTheRestIsUnchanged) {
         (*kept)[i].scale != (*kept)[i - 1].scale)
       ++places;
   EXPECT_EQ(log.calls, places + static_cast<int>(sift->stats().rejected_filter));
+  // Every 3x3x3 extremum is counted once: rejected by refinement (unstable, contrast, edge)
+  // or handed to the filter.
+  const SiftStats& st = sift->stats();
+  EXPECT_EQ(st.extrema, st.rejected_unstable + st.rejected_contrast + st.rejected_edge +
+                            static_cast<std::uint32_t>(log.calls));
 
   // Removing the filter restores the full output.
   sift->setKeypointFilter(nullptr, nullptr);

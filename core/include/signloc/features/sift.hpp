@@ -189,6 +189,7 @@ class SiftDetector {
   void detectLayer(int octave, int layer, int width, int height, int base_slot,
                    IVector<Keypoint>& out) noexcept;
   void refine(Layer& layer, int x, int y, float v, IVector<Keypoint>& out) noexcept;
+  void flushPending(Layer& layer, IVector<Keypoint>& out) noexcept;
   void addKeypoint(const Keypoint& kp, IVector<Keypoint>& out) noexcept;
   bool wouldKeep(float response, const IVector<Keypoint>& out) const noexcept;
   static std::size_t budget(const IVector<Keypoint>& out) noexcept;
@@ -209,6 +210,23 @@ class SiftDetector {
   PerfCounter* perf_extrema_ = nullptr;
   PerfCounter* perf_orientation_ = nullptr;
   PerfCounter* perf_descriptor_ = nullptr;
+  /// Keypoints of the current layer that passed refinement (and the filter), waiting for their
+  /// orientations and descriptors: processed kPendingBatch at a time (and at the end of each
+  /// layer) so that the stage timers read the clock three times per batch, not per keypoint.
+  /// Why: the profiling clock may be the thread CPU clock, a system call (~1.4 us on the
+  /// development VM), and three reads per keypoint added ~1.6 ms to a profiled frame.
+  static constexpr int kPendingBatch = 32;
+  struct Pending {
+    Keypoint kp;
+    const Pixel* gauss;  ///< the Gaussian level nearest the refined scale
+    float x, y;          ///< refined position, octave pixels
+    float sigma_oct;     ///< refined scale, octave pixels
+    int cx, cy;          ///< orientation window centre, octave pixels (clamped)
+    int n_ori;
+    float angles[kOrientationBins];
+  };
+  std::array<Pending, kPendingBatch> pending_{};
+  int n_pending_ = 0;
   SiftKeypointFilter filter_ = nullptr;
   void* filter_context_ = nullptr;
   bool heap_built_ = false;  ///< overflow min-heap over `out` (by response) is valid
