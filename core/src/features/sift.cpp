@@ -236,7 +236,13 @@ SIGNLOC_IMAGE_KERNEL void blurColumns(float* __restrict acc, const std::uint16_t
 /// Largest radius with an unrolled kernel (SIGNLOC_FIXED_RADII).
 constexpr int kMaxFixedRadius = 12;
 
-/// Vertical pass of four rows (see columnsFixedQuad) into acc[0..3]; only for the unrolled radii
+// Radii with a four-row kernel: the ones the default parameters use (initial blur 5, then 4, 5,
+// 6, 8, 10). Each four-row instantiation is ~6 KB of code per target clone, and code is resident
+// memory (`signloc features` has an 8 MiB peak-RSS target): all twelve radii in three clones
+// added ~200 KB to the peak. Other radii take blurColumns row by row, with the same results.
+#define SIGNLOC_QUAD_RADII(X) X(4) X(5) X(6) X(8) X(10)
+
+/// Vertical pass of four rows (see columnsFixedQuad) into acc[0..3]; only for SIGNLOC_QUAD_RADII
 /// (returns false for the others: the caller takes blurColumns row by row).
 SIGNLOC_IMAGE_KERNEL bool blurColumnsQuad(float* const* acc, const std::uint16_t* const* rows,
                                           const float* k, int r, int n) noexcept {
@@ -245,7 +251,7 @@ SIGNLOC_IMAGE_KERNEL bool blurColumnsQuad(float* const* acc, const std::uint16_t
   case R:                                                            \
     columnsFixedQuad<R>(acc[0], acc[1], acc[2], acc[3], rows, k, n); \
     return true;
-    SIGNLOC_FIXED_RADII(SIGNLOC_CASE)
+    SIGNLOC_QUAD_RADII(SIGNLOC_CASE)
 #undef SIGNLOC_CASE
     default:
       return false;
