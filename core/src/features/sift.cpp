@@ -11,6 +11,8 @@
 #include <cstdint>
 #include <cstring>
 
+#include "target_clones.hpp"
+
 namespace signloc {
 
 namespace {
@@ -72,13 +74,7 @@ int makeKernel(float sigma, float radius_sigmas, float* k) noexcept {
 // lanes of the SSE2 baseline; the kernels over whole image rows (blur, DoG, extremum
 // pre-filter) also an AVX-512 build (x86-64-v4), which does not pay off on the short window rows
 // of the orientation histogram. Same operations per element, so the same results.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__ELF__)
-#define SIGNLOC_ROW_KERNEL __attribute__((target_clones("avx2", "default")))
-#define SIGNLOC_IMAGE_KERNEL __attribute__((target_clones("arch=x86-64-v4", "avx2", "default")))
-#else
-#define SIGNLOC_ROW_KERNEL
-#define SIGNLOC_IMAGE_KERNEL
-#endif
+// (SIGNLOC_ROW_KERNEL / SIGNLOC_IMAGE_KERNEL: core/src/target_clones.hpp.)
 
 SIGNLOC_IMAGE_KERNEL void rowDiff(float* __restrict out, const std::uint16_t* __restrict a,
                                   const std::uint16_t* __restrict b, int n) noexcept {
@@ -836,7 +832,7 @@ inline __attribute__((always_inline)) void descriptorHistogramImpl(
   const std::uint16_t *__restrict g, int width, int height, float x, float y, float ct, float st, \
       const float *__restrict ou, const float *__restrict ov, const float *__restrict wt,         \
       float *__restrict desc
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__ELF__)
+#if SIGNLOC_HAVE_TARGET_CLONES
 __attribute__((target("arch=x86-64-v4"))) void descriptorHistogram(SIGNLOC_DESC_ARGS) noexcept {
   descriptorHistogramImpl<F16, 2>(g, width, height, x, y, ct, st, ou, ov, wt, desc);
 }
