@@ -8,10 +8,15 @@
 // photo: median wall time of detect+describe on one thread for signloc and (if built with
 // OpenCV) cv::SIFT::detectAndCompute with default parameters and cv::setNumThreads(1), in the
 // same run, and the speed ratio. Quality, under known synthetic homographies (rotation, scale
-// 0.5..2, viewpoint): repeatability = fraction of keypoints (in the region both images see)
-// whose projection has a keypoint of the other image within 1.5 px; matching score = fraction
-// whose nearest-neighbour descriptor match (Lowe ratio 0.8) lands within 1.5 px of the
-// projection. Both normalised by the smaller keypoint count in the common region.
+// 0.5..2, viewpoint): repeatability = number of one-to-one point correspondences (a keypoint
+// of one image and a keypoint of the other within 1.5 px of its projection, each keypoint used
+// at most once, closest pairs first) in the region both images see; matching score = number of
+// nearest-neighbour descriptor matches (Lowe ratio 0.8) that land within 1.5 px of the
+// projection, each keypoint of the second image counted at most once. Both normalised by the
+// smaller keypoint count in the common region, as in Mikolajczyk et al., "A comparison of affine
+// region detectors" (IJCV 2005), whose correspondences are one-to-one. The many-to-one counts of
+// sessions 1-4 (every keypoint with any keypoint near its projection; they can exceed the
+// smaller count, were capped at 1, and favour the denser detector) are printed second.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -245,8 +250,10 @@ struct OpenCvRunner {
 // ---- quality --------------------------------------------------------------------------------
 
 struct Quality {
-  double repeatability = 0.0;
-  double matching_score = 0.0;
+  double repeatability = 0.0;       ///< one-to-one correspondences / smaller common count
+  double matching_score = 0.0;      ///< correct matches, each second-image keypoint once
+  double repeatability_many = 0.0;  ///< sessions 1-4: many-to-one, capped at 1
+  double matching_many = 0.0;       ///< sessions 1-4: many-to-one, capped at 1
   std::size_t common = 0;
 };
 
@@ -285,7 +292,30 @@ Quality evaluate(const std::vector<Feature>& a, const std::vector<Feature>& b,
   q.common = std::min(ca.size(), cb.size());
   if (q.common == 0) return q;
   constexpr double kTol2 = 1.5 * 1.5;
-  std::size_t repeated = 0, correct = 0;
+  // One-to-one correspondences: every pair within the tolerance, closest first, each keypoint
+  // taken at most once (greedy bipartite matching, as vlbenchmarks does for repeatability).
+  struct Pair {
+    double d2;
+    std::uint32_t n, j;
+  };
+  std::vector<Pair> pairs;
+  for (std::size_t n = 0; n < ca.size(); ++n)
+    for (std::size_t j : cb) {
+      const double du = b[j].u - pu[n], dv = b[j].v - pv[n];
+      const double d2 = du * du + dv * dv;
+      if (d2 <= kTol2)
+        pairs.push_back({d2, static_cast<std::uint32_t>(n), static_cast<std::uint32_t>(j)});
+    }
+  std::stable_sort(pairs.begin(), pairs.end(),
+                   [](const Pair& x, const Pair& y) { return x.d2 < y.d2; });
+  std::vector<char> used_a(ca.size(), 0), used_b(b.size(), 0), matched_b(b.size(), 0);
+  std::size_t one_to_one = 0;
+  for (const Pair& pr : pairs)
+    if (!used_a[pr.n] && !used_b[pr.j]) {
+      used_a[pr.n] = used_b[pr.j] = 1;
+      ++one_to_one;
+    }
+  std::size_t repeated = 0, correct = 0, correct_distinct = 0;
   for (std::size_t n = 0; n < ca.size(); ++n) {
     bool rep = false;
     std::int32_t best = INT32_MAX, second = INT32_MAX;
@@ -306,11 +336,20 @@ Quality evaluate(const std::vector<Feature>& a, const std::vector<Feature>& b,
     if (best != INT32_MAX &&
         static_cast<double>(best) < 0.64 * static_cast<double>(second)) {  // ratio 0.8
       const double du = b[best_j].u - pu[n], dv = b[best_j].v - pv[n];
-      if (du * du + dv * dv <= kTol2) ++correct;
+      if (du * du + dv * dv <= kTol2) {
+        ++correct;
+        if (!matched_b[best_j]) {
+          matched_b[best_j] = 1;
+          ++correct_distinct;
+        }
+      }
     }
   }
-  q.repeatability = std::min(1.0, static_cast<double>(repeated) / static_cast<double>(q.common));
-  q.matching_score = std::min(1.0, static_cast<double>(correct) / static_cast<double>(q.common));
+  const double common = static_cast<double>(q.common);
+  q.repeatability = static_cast<double>(one_to_one) / common;
+  q.matching_score = static_cast<double>(correct_distinct) / common;
+  q.repeatability_many = std::min(1.0, static_cast<double>(repeated) / common);
+  q.matching_many = std::min(1.0, static_cast<double>(correct) / common);
   return q;
 }
 
@@ -445,21 +484,15 @@ int main(int argc, char** argv) {
       {"scale 2.0", similarity(0, 2.0)},  {"rot 30 + scale 0.8", similarity(30, 0.8)},
       {"view 30deg", viewpoint(30)},      {"view 50deg", viewpoint(50)},
   };
-  std::printf("\n== quality under synthetic homographies (1.5 px; mean over %s) ==\n",
-              quick ? "aero1" : "aero1, board, graf1");
-  std::printf(
-      "(cv_*=n: OpenCV keeping only its n strongest keypoints, n = signloc's count on each image,"
-      "\n the same keypoint density: position-only repeatability favours the denser detector)\n");
-  std::printf("%-20s %8s %8s %8s %8s %8s %8s   %8s %8s %8s %8s\n", "transform", "sl_rep", "cv_rep",
-              "d_rep", "sl_ms", "cv_ms", "d_ms", "cv_rep=n", "d_rep=n", "cv_ms=n", "d_ms=n");
-#ifdef SIGNLOC_HAVE_OPENCV
-  int worst_rep_ok = 1, worst_ms_ok = 1, worst_rep_eq_ok = 1, worst_ms_eq_ok = 1;
-  double sum_drep = 0, sum_dms = 0;
-  int n_t = 0;
-#endif
-  for (const Transform& t : transforms) {
-    double rep_sl = 0, ms_sl = 0, rep_cv = 0, ms_cv = 0, rep_cv_eq = 0, ms_cv_eq = 0;
+  // Quality sums per transform: [0] signloc, [1] OpenCV, [2] OpenCV at signloc's count (=n).
+  struct Row {
+    Quality q[3];
     int n = 0;
+  };
+  std::vector<Row> rows(sizeof transforms / sizeof transforms[0]);
+  for (std::size_t ti = 0; ti < rows.size(); ++ti) {
+    const Transform& t = transforms[ti];
+    Row& row = rows[ti];
     for (const char* name : quality_names) {
       GrayImage raw;
       std::string err;
@@ -467,53 +500,78 @@ int main(int argc, char** argv) {
       const GrayImage a = toVga(raw);
       const GrayImage b = warp(a, t.h);
       const std::vector<Feature> fa = sl.run(a), fb = sl.run(b);
-      const Quality qs = evaluate(fa, fb, t.h);
-      rep_sl += qs.repeatability;
-      ms_sl += qs.matching_score;
+      Quality qs[3] = {evaluate(fa, fb, t.h), {}, {}};
 #ifdef SIGNLOC_HAVE_OPENCV
-      const Quality qc = evaluate(ocv.run(a), ocv.run(b), t.h);
-      rep_cv += qc.repeatability;
-      ms_cv += qc.matching_score;
-      const Quality qe = evaluate(ocv.run(a, fa.size()), ocv.run(b, fb.size()), t.h);
-      rep_cv_eq += qe.repeatability;
-      ms_cv_eq += qe.matching_score;
+      qs[1] = evaluate(ocv.run(a), ocv.run(b), t.h);
+      qs[2] = evaluate(ocv.run(a, fa.size()), ocv.run(b, fb.size()), t.h);
 #endif
-      ++n;
+      for (int k = 0; k < 3; ++k) {
+        row.q[k].repeatability += qs[k].repeatability;
+        row.q[k].matching_score += qs[k].matching_score;
+        row.q[k].repeatability_many += qs[k].repeatability_many;
+        row.q[k].matching_many += qs[k].matching_many;
+      }
+      ++row.n;
       if (quick) break;
     }
-    if (n == 0) continue;
-    rep_sl /= n;
-    ms_sl /= n;
-    rep_cv /= n;
-    ms_cv /= n;
-    rep_cv_eq /= n;
-    ms_cv_eq /= n;
-#ifdef SIGNLOC_HAVE_OPENCV
-    std::printf("%-20s %8.3f %8.3f %+8.3f %8.3f %8.3f %+8.3f   %8.3f %+8.3f %8.3f %+8.3f\n", t.name,
-                rep_sl, rep_cv, rep_sl - rep_cv, ms_sl, ms_cv, ms_sl - ms_cv, rep_cv_eq,
-                rep_sl - rep_cv_eq, ms_cv_eq, ms_sl - ms_cv_eq);
-    if (rep_sl < rep_cv_eq - 0.05) worst_rep_eq_ok = 0;
-    if (ms_sl < ms_cv_eq - 0.05) worst_ms_eq_ok = 0;
-    if (rep_sl < rep_cv - 0.05) worst_rep_ok = 0;
-    if (ms_sl < ms_cv - 0.05) worst_ms_ok = 0;
-    sum_drep += rep_sl - rep_cv;
-    sum_dms += ms_sl - ms_cv;
-    ++n_t;
-#else
-    std::printf("%-20s %8.3f %8s %8s %8.3f %8s %8s\n", t.name, rep_sl, "-", "-", ms_sl, "-", "-");
-#endif
   }
+  const auto printTable = [&](bool many) {
+    const auto rep = [many](const Quality& q) {
+      return many ? q.repeatability_many : q.repeatability;
+    };
+    const auto ms = [many](const Quality& q) { return many ? q.matching_many : q.matching_score; };
+    std::printf(
+        "\n== quality under synthetic homographies (1.5 px; mean over %s; %s) ==\n",
+        quick ? "aero1" : "aero1, board, graf1",
+        many ? "MANY-TO-ONE counts of sessions 1-4, capped at 1" : "one-to-one correspondences");
+    std::printf(
+        "(cv_*=n: OpenCV keeping only its n strongest keypoints, n = signloc's count on each "
+        "image,\n the same keypoint density)\n");
+    std::printf("%-20s %8s %8s %8s %8s %8s %8s   %8s %8s %8s %8s\n", "transform", "sl_rep",
+                "cv_rep", "d_rep", "sl_ms", "cv_ms", "d_ms", "cv_rep=n", "d_rep=n", "cv_ms=n",
+                "d_ms=n");
 #ifdef SIGNLOC_HAVE_OPENCV
-  std::printf("mean difference signloc - OpenCV: repeatability %+.3f, matching score %+.3f\n",
-              sum_drep / std::max(1, n_t), sum_dms / std::max(1, n_t));
-  std::printf("repeatability within 0.05 of OpenCV (or better) at every transform: %s\n",
-              worst_rep_ok ? "yes" : "NO");
-  std::printf("matching score within 0.05 of OpenCV (or better) at every transform: %s\n",
-              worst_ms_ok ? "yes" : "NO");
-  std::printf(
-      "at equal keypoint counts (=n): repeatability within 0.05 everywhere: %s, matching "
-      "score: %s\n",
-      worst_rep_eq_ok ? "yes" : "NO", worst_ms_eq_ok ? "yes" : "NO");
+    int worst_rep_ok = 1, worst_ms_ok = 1, worst_rep_eq_ok = 1, worst_ms_eq_ok = 1;
+    double sum_drep = 0, sum_dms = 0;
+    int n_t = 0;
 #endif
+    for (std::size_t ti = 0; ti < rows.size(); ++ti) {
+      const Row& row = rows[ti];
+      if (row.n == 0) continue;
+      const double inv = 1.0 / row.n;
+      const double rep_sl = rep(row.q[0]) * inv, ms_sl = ms(row.q[0]) * inv;
+#ifdef SIGNLOC_HAVE_OPENCV
+      const double rep_cv = rep(row.q[1]) * inv, ms_cv = ms(row.q[1]) * inv;
+      const double rep_cv_eq = rep(row.q[2]) * inv, ms_cv_eq = ms(row.q[2]) * inv;
+      std::printf("%-20s %8.3f %8.3f %+8.3f %8.3f %8.3f %+8.3f   %8.3f %+8.3f %8.3f %+8.3f\n",
+                  transforms[ti].name, rep_sl, rep_cv, rep_sl - rep_cv, ms_sl, ms_cv, ms_sl - ms_cv,
+                  rep_cv_eq, rep_sl - rep_cv_eq, ms_cv_eq, ms_sl - ms_cv_eq);
+      if (rep_sl < rep_cv_eq - 0.05) worst_rep_eq_ok = 0;
+      if (ms_sl < ms_cv_eq - 0.05) worst_ms_eq_ok = 0;
+      if (rep_sl < rep_cv - 0.05) worst_rep_ok = 0;
+      if (ms_sl < ms_cv - 0.05) worst_ms_ok = 0;
+      sum_drep += rep_sl - rep_cv;
+      sum_dms += ms_sl - ms_cv;
+      ++n_t;
+#else
+      std::printf("%-20s %8.3f %8s %8s %8.3f %8s %8s\n", transforms[ti].name, rep_sl, "-", "-",
+                  ms_sl, "-", "-");
+#endif
+    }
+#ifdef SIGNLOC_HAVE_OPENCV
+    std::printf("mean difference signloc - OpenCV: repeatability %+.3f, matching score %+.3f\n",
+                sum_drep / std::max(1, n_t), sum_dms / std::max(1, n_t));
+    std::printf("repeatability within 0.05 of OpenCV (or better) at every transform: %s\n",
+                worst_rep_ok ? "yes" : "NO");
+    std::printf("matching score within 0.05 of OpenCV (or better) at every transform: %s\n",
+                worst_ms_ok ? "yes" : "NO");
+    std::printf(
+        "at equal keypoint counts (=n): repeatability within 0.05 everywhere: %s, matching "
+        "score: %s\n",
+        worst_rep_eq_ok ? "yes" : "NO", worst_ms_eq_ok ? "yes" : "NO");
+#endif
+  };
+  printTable(false);
+  printTable(true);
   return 0;
 }
