@@ -1,6 +1,7 @@
 # `signloc render` -> `signloc detect --json`: one JSON line with the sign's corners near the
 # rendered truth; and bad input (no calibration, malformed calibration / weights / spec, empty
-# or missing image) -> exit code 3 with a message naming the file.
+# or missing image) -> exit code 3 with a message naming the file; --debug-dir draws every
+# keypoint and does not change the detections.
 file(REMOVE_RECURSE ${WORK_DIR})
 file(MAKE_DIRECTORY ${WORK_DIR})
 
@@ -56,6 +57,22 @@ foreach(f sign_keypoints.png sign_blob.png sign_corners.png sign_patch0.png)
     message(FATAL_ERROR "--debug-dir did not write ${f}")
   endif()
 endforeach()
+# --debug-dir turns the keypoint prefilter off so that the keypoints image shows every SIFT
+# keypoint (the same count `signloc features` finds with the default SIFT parameters), and the
+# detections must be the same as without it (the prefilter is exact).
+string(REGEX MATCH "debug: ([0-9]+) keypoints" m "${se}")
+set(n_debug_kp "${CMAKE_MATCH_1}")
+run_tool(rc so_plain se_plain detect ${WORK_DIR}/sign.png --calib ${CALIB} --json)
+if(NOT rc EQUAL 0 OR NOT so_plain STREQUAL so)
+  message(FATAL_ERROR "detect without --debug-dir differs (${rc}):\n${so_plain}\nvs\n${so}")
+endif()
+run_tool(rc fo fe features ${WORK_DIR}/sign.png -o ${WORK_DIR}/sign.key)
+file(STRINGS ${WORK_DIR}/sign.key key_first LIMIT_COUNT 1)
+string(REGEX MATCH "^([0-9]+)" m "${key_first}")
+if(NOT rc EQUAL 0 OR n_debug_kp STREQUAL "" OR NOT n_debug_kp EQUAL CMAKE_MATCH_1)
+  message(FATAL_ERROR "--debug-dir drew '${n_debug_kp}' keypoints, `features` finds "
+                      "'${CMAKE_MATCH_1}' (${rc}): ${se}")
+endif()
 message(STATUS "ok: detect -> ${so}")
 
 function(expect_bad_input fragment name)

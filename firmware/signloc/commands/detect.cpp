@@ -5,8 +5,9 @@
 //    "solutions": [{"R": [r00, ..., r22], "t": [tx, ty, tz], "p3_error_px": e}, ...]}]}
 // Corners p0..p3 (sign.md), pixels with the top-left pixel centre at (0, 0); each solution maps
 // sign-frame points into the camera frame, X_cam = R X_E + t (best p3 agreement first).
-// --debug-dir writes <stem>_keypoints.png, <stem>_blob.png, <stem>_corners.png and
-// <stem>_patch<N>.png for a person to look at.
+// --debug-dir writes <stem>_keypoints.png (every SIFT keypoint: the keypoint prefilter is off
+// then; red crosses = above the perceptron threshold), <stem>_blob.png, <stem>_corners.png and
+// <stem>_patch<N>.png for a person to look at, and prints the keypoint counts on stderr.
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -90,15 +91,21 @@ void writeDebug(const DetectArgs& a, const std::string& image_path, const GrayVi
   const std::string base = a.debug_dir + "/" + stemOf(image_path);
   std::string error;
   Rgb kp(img);
+  std::size_t n_above = 0;
   for (const Keypoint& k : det.keypoints()) {
     const float s = det.perceptron().score(k.descriptor);
-    if (s > det.config().perceptron_threshold)
+    if (s > det.config().perceptron_threshold) {
       kp.cross(k.u, k.v, 3, 255, 0, 0);
-    else
+      ++n_above;
+    } else
       kp.set(static_cast<int>(std::lround(k.u)), static_cast<int>(std::lround(k.v)), 0, 255, 0);
   }
   if (!sim::writeRgbPng(base + "_keypoints.png", kp.w, kp.h, kp.px, error))
     std::fprintf(stderr, "signloc detect: %s\n", error.c_str());
+  std::fprintf(stderr,
+               "signloc detect: %s: debug: %zu keypoints, %zu above the perceptron "
+               "threshold\n",
+               image_path.c_str(), det.keypoints().size(), n_above);
   Rgb corners(img);
   Rgb blob(img);
   for (std::size_t i = 0; i < found.size(); ++i) {
@@ -151,6 +158,10 @@ int runDetect(ToolContext& ctx, const DetectArgs& a) {
   DetectorConfig cfg;
   cfg.verifier.ncc_threshold = a.ncc_threshold;
   cfg.verifier.blob.alpha = a.alpha;
+  // The keypoints image is for a person judging the perceptron: it must show every SIFT
+  // keypoint, not only the prefilter's survivors. The prefilter is exact (it drops only
+  // keypoints the verifier would reject), so the detections are the same either way.
+  cfg.prefilter_keypoints = a.debug_dir.empty();
   const Status s = det->configure(spec.spec, cal.camera, cfg, w.perceptron, ctx.perf);
   if (!s) {
     std::fprintf(stderr, "signloc detect: %s\n", s.message());
