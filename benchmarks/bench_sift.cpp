@@ -2,6 +2,10 @@
 //
 //   build/host-release/benchmarks/bench_sift [--repeats N] [--data DIR] [--quick]
 //       [--extra-layers N]   (SiftParams::first_octave_extra_layers, default 0)
+//       [--contrast T]       (SiftParams::contrast_threshold, default 0.04)
+//       [--speed-only]       (skip the quality part)
+//       [--quality-three]    (quality over aero1, board, graf1 only, as in sessions 1-4;
+//                             default: all nine photos)
 //
 // Photos: Debian's opencv-doc sample images (/usr/share/doc/opencv-doc/examples/data, installed
 // by scripts/setup; never committed), cropped to 4:3 and resized to 640x480 gray here. For each
@@ -25,6 +29,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
+#include <iterator>
 #include <memory>
 #include <string>
 #include <vector>
@@ -358,6 +363,8 @@ Quality evaluate(const std::vector<Feature>& a, const std::vector<Feature>& b,
 int main(int argc, char** argv) {
   int repeats = 31;
   bool quick = false;
+  bool speed_only = false;     // skip the quality part (for A/B timing runs)
+  bool quality_three = false;  // quality over aero1, board, graf1 only (sessions 1-4)
   signloc::SiftParams params;
   std::string dir = "/usr/share/doc/opencv-doc/examples/data";
   for (int i = 1; i < argc; ++i) {
@@ -367,18 +374,27 @@ int main(int argc, char** argv) {
       dir = argv[++i];
     else if (!std::strcmp(argv[i], "--quick"))
       quick = true;
+    else if (!std::strcmp(argv[i], "--speed-only"))
+      speed_only = true;
+    else if (!std::strcmp(argv[i], "--quality-three"))
+      quality_three = true;
     else if (!std::strcmp(argv[i], "--extra-layers") && i + 1 < argc)
       params.first_octave_extra_layers = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--contrast") && i + 1 < argc)
+      params.contrast_threshold = static_cast<float>(std::atof(argv[++i]));
     else {
       std::fprintf(stderr,
-                   "usage: bench_sift [--repeats N] [--data DIR] [--quick] [--extra-layers N]\n");
+                   "usage: bench_sift [--repeats N] [--data DIR] [--quick] [--extra-layers N] "
+                   "[--contrast T] [--speed-only] [--quality-three]\n");
       return 2;
     }
   }
   const char* speed_names[] = {"aero1.jpg",    "aero3.jpg",  "board.jpg",
                                "building.jpg", "graf1.png",  "home.jpg",
                                "fruits.jpg",   "baboon.jpg", "box_in_scene.png"};
-  const char* quality_names[] = {"aero1.jpg", "board.jpg", "graf1.png"};
+  const std::vector<const char*> quality_names =
+      quality_three ? std::vector<const char*>{"aero1.jpg", "board.jpg", "graf1.png"}
+                    : std::vector<const char*>(std::begin(speed_names), std::end(speed_names));
   std::printf("bench_sift: 640x480 gray photos from %s, one thread\n", dir.c_str());
 #ifdef SIGNLOC_HAVE_OPENCV
   cv::setNumThreads(1);
@@ -392,7 +408,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "bench_sift: bad SIFT parameters\n");
     return 2;
   }
-  std::printf("signloc: first_octave_extra_layers = %d\n", params.first_octave_extra_layers);
+  std::printf("signloc: first_octave_extra_layers = %d, contrast_threshold = %g\n",
+              params.first_octave_extra_layers, static_cast<double>(params.contrast_threshold));
   SignlocRunner sl(params);
   SignlocRunner profiled(params, true);
 
@@ -473,6 +490,7 @@ int main(int argc, char** argv) {
     std::printf("speed ratio of the fastest runs (cpu): median %.1fx, min %.1fx\n",
                 median(all_ratio_min), minOf(all_ratio_min));
 
+  if (speed_only) return 0;
   struct Transform {
     const char* name;
     Homography h;
@@ -522,7 +540,7 @@ int main(int argc, char** argv) {
     const auto ms = [many](const Quality& q) { return many ? q.matching_many : q.matching_score; };
     std::printf(
         "\n== quality under synthetic homographies (1.5 px; mean over %s; %s) ==\n",
-        quick ? "aero1" : "aero1, board, graf1",
+        quick ? "aero1" : (quality_three ? "aero1, board, graf1" : "all nine photos"),
         many ? "MANY-TO-ONE counts of sessions 1-4, capped at 1" : "one-to-one correspondences");
     std::printf(
         "(cv_*=n: OpenCV keeping only its n strongest keypoints, n = signloc's count on each "
