@@ -84,7 +84,9 @@ if(SIGNLOC_BUILD_FIRMWARE)
   add_test(NAME signlocd_daemon
            COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/signlocd/run_daemon_tests.sh $<TARGET_FILE:signlocd>
                    ${CMAKE_CURRENT_BINARY_DIR}/work/signlocd ${PROJECT_SOURCE_DIR})
-  set_tests_properties(signlocd_daemon PROPERTIES TIMEOUT 120
+  # RUN_SERIAL: the suite runs tests in parallel (scripts/test), and this one waits on the
+  # daemon's status lines with deadlines.
+  set_tests_properties(signlocd_daemon PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE
                        ENVIRONMENT "EMULATOR=${SIGNLOC_EMULATOR_STRING}")
 endif()
 
@@ -101,8 +103,10 @@ if(SIGNLOC_BUILD_FIRMWARE AND NOT CMAKE_CROSSCOMPILING)
     set_tests_properties(signlocd_replay_${mode} PROPERTIES TIMEOUT 120)
   endforeach()
   set_tests_properties(signlocd_replay_simulate PROPERTIES FIXTURES_SETUP signlocd_replay_run)
+  # RUN_SERIAL: live replay at the recording's pace needs a core of its own (the suite runs
+  # the other tests in parallel, scripts/test).
   set_tests_properties(signlocd_replay_localize signlocd_replay_kill9 PROPERTIES
-                       FIXTURES_REQUIRED signlocd_replay_run RESOURCE_LOCK signlocd_replay_cpu)
+                       FIXTURES_REQUIRED signlocd_replay_run RUN_SERIAL TRUE)
 endif()
 
 # Image I/O tests encode PNG/JPEG files at test time with stb_image_write (signloc::stb).
