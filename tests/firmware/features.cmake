@@ -1,5 +1,6 @@
 # `signloc features`: writes Lowe's .key format for good images; a clear message and exit code 3
-# (kExitBadInput) for missing, empty, non-image, corrupt, truncated, zero-size and huge files.
+# (kExitBadInput) for missing, empty, non-image, corrupt, truncated, zero-size and huge files;
+# the SIFT parameter options change the keypoints and reject out-of-range values.
 # Run by ctest as tool_features with -DSIGNLOC -DEMULATOR -DSOURCE_DIR -DWORK_DIR.
 file(REMOVE_RECURSE ${WORK_DIR})
 file(MAKE_DIRECTORY ${WORK_DIR})
@@ -52,6 +53,39 @@ if(NOT n_values EQUAL 20)
   message(FATAL_ERROR "descriptor line has ${n_values} values: '${desc}'")
 endif()
 message(STATUS "ok: ${count} keypoints, PNG == PGM, --repeat 3 == single run")
+
+# SIFT parameter options: each changes the keypoints the way its SiftParams field should.
+function(key_count out)
+  run_tool(rc so se features ${DATA}/scene_160x120.pgm -o ${WORK_DIR}/opt.key ${ARGN})
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "features ${ARGN} failed (${rc}): ${so} ${se}")
+  endif()
+  file(STRINGS ${WORK_DIR}/opt.key first LIMIT_COUNT 1)
+  string(REGEX MATCH "^[0-9]+" n "${first}")
+  set(${out} ${n} PARENT_SCOPE)
+endfunction()
+key_count(n_extra --extra-layers 1)
+key_count(n_up --upsample)
+key_count(n_dark --polarity 1)
+key_count(n_strict --contrast-threshold 0.08)
+if(NOT n_extra GREATER count OR NOT n_up GREATER count OR NOT n_dark LESS count OR
+   NOT n_strict LESS count)
+  message(FATAL_ERROR "keypoints: default ${count}, --extra-layers 1 ${n_extra}, --upsample "
+                      "${n_up}, --polarity 1 ${n_dark}, --contrast-threshold 0.08 ${n_strict}")
+endif()
+message(STATUS "ok: default ${count}, extra layer ${n_extra}, upsampled ${n_up}, dark only "
+               "${n_dark}, stricter contrast ${n_strict}")
+expect_rejected("--contrast-threshold 2" "contrast_threshold"
+                features ${DATA}/scene_160x120.pgm --contrast-threshold 2)
+expect_rejected("--extra-layers 3" "first_octave_extra_layers"
+                features ${DATA}/scene_160x120.pgm --extra-layers 3)
+expect_rejected("--edge-threshold nan" "edge_threshold"
+                features ${DATA}/scene_160x120.pgm --edge-threshold nan)
+# A 400x300 image doubled is larger than the build's maximum frame: refused, not overflowed.
+execute_process(COMMAND sh -c "printf 'P5\\n400 300\\n255\\n'; head -c 120000 /dev/zero"
+                OUTPUT_FILE ${WORK_DIR}/big.pgm)
+expect_rejected("--upsample 400x300" "big.pgm;maximum size"
+                features ${WORK_DIR}/big.pgm --upsample)
 
 # Bad input.
 expect_bad_input(${WORK_DIR}/missing.png "cannot open")

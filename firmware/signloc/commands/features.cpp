@@ -1,4 +1,8 @@
-// `signloc features IMAGE [-o FILE.key] [--repeat N]` — SIFT keypoints of one image file.
+// `signloc features IMAGE [-o FILE.key] [--repeat N] [--upsample] [--extra-layers N]
+//                  [--contrast-threshold T] [--edge-threshold R] [--polarity P]`
+// — SIFT keypoints of one image file. The options set the SiftParams fields of the same names
+// (signloc/features/sift.hpp; defaults: Lowe's / OpenCV's), e.g. the operating points that
+// docs/sift.md measures; a value out of range is rejected with the parameter's name.
 //
 // Output: Lowe's keypoint text format (as his `sift` binary writes): a first line "<count> 128",
 // then per keypoint a line "<row> <column> <scale> <orientation>" (input pixels, centre of the
@@ -42,7 +46,12 @@ bool writeLoweKeys(const std::string& path, const IVector<Keypoint>& kps, std::s
 }
 
 int runFeatures(ToolContext& ctx, const std::string& image_path, const std::string& out_path,
-                int repeat) {
+                int repeat, const SiftParams& params) {
+  const Status ps = SiftDetector::checkParams(params);
+  if (!ps.isOk()) {
+    std::fprintf(stderr, "signloc features: %s\n", ps.message());
+    return kExitBadInput;
+  }
   platform::GrayImage image;
   std::string error;
   if (!platform::loadGrayImage(image_path, image, error)) {
@@ -53,7 +62,7 @@ int runFeatures(ToolContext& ctx, const std::string& image_path, const std::stri
   // so the peak resident size is the detector's, not the sum of both (glibc).
   malloc_trim(0);
   // Fixed-size state, created once (pyramid ring ~4.9 MB, keypoints ~0.65 MB).
-  auto sift = std::make_unique<SiftDetector>(SiftParams{}, ctx.perf);
+  auto sift = std::make_unique<SiftDetector>(params, ctx.perf);
   auto keypoints = std::make_unique<KeypointVector>();
   for (int i = 0; i < repeat; ++i) {
     const Status s = sift->detect(image.view(), *keypoints);
@@ -86,11 +95,22 @@ void registerFeaturesCommand(CLI::App& app, ToolContext& ctx) {
   static std::string image_path;
   static std::string out_path;
   static int repeat = 1;
+  static SiftParams params;
   cmd->add_option("IMAGE", image_path, "Image file (colour is converted to gray)")->required();
   cmd->add_option("-o,--output", out_path, "Write keypoints to this file (Lowe's .key format)");
   cmd->add_option("--repeat", repeat, "Process the image N times, write the last result")
       ->check(CLI::Range(1, 1000000));
-  cmd->callback([&ctx] { ctx.exit_code = runFeatures(ctx, image_path, out_path, repeat); });
+  cmd->add_flag("--upsample", params.upsample,
+                "Double the image first (octave -1; input at most half the maximum size)");
+  cmd->add_option("--extra-layers", params.first_octave_extra_layers,
+                  "Extra DoG layers below the first octave's first (finer keypoints) [0, 2]");
+  cmd->add_option("--contrast-threshold", params.contrast_threshold,
+                  "Minimum |DoG| at the extremum, [0, 1] scale, divided by the intervals (0.04)");
+  cmd->add_option("--edge-threshold", params.edge_threshold,
+                  "Edge rejection ratio r of the DoG Hessian (10)");
+  cmd->add_option("--polarity", params.polarity,
+                  "1 = DoG maxima only (dark blobs), -1 = minima only, 0 = both");
+  cmd->callback([&ctx] { ctx.exit_code = runFeatures(ctx, image_path, out_path, repeat, params); });
 }
 
 }  // namespace signloc::tool
