@@ -33,6 +33,11 @@ constexpr double kAcceptResidual = 1e-10;
 // Two solutions are the same when every depth agrees to this fraction of the triangle size.
 constexpr double kDuplicateDepth = 1e-9;
 
+// Three coordinates and a zero lane (GCC/Clang vector extension: SSE2/NEON pairs on the
+// baseline targets, one AVX register in the x86-64-v3/v4 clones). Local variables only (never a
+// parameter or return value, whose ABI would differ between the clones).
+typedef double Vec4 __attribute__((vector_size(32)));
+
 struct Candidate {
   double s[3];
   double residual;
@@ -274,41 +279,38 @@ SIGNLOC_SCALAR_KERNEL int solveP3P(const std::array<Eigen::Vector3d, 3>& bearing
   const Eigen::Vector3d r2 = pn * inv_pn2;
   constexpr double kThird = 1.0 / 3.0;
   const Eigen::Vector3d p_mean = (points[0] + points[1] + points[2]) * kThird;
-  // Scalar code, every output written once and never read back: with Eigen expressions the
-  // product went through a stack temporary and t re-read pose.R, and those 16-byte loads of
-  // data just written by 8-byte stores defeat store-to-load forwarding (measured: the poses
-  // cost ~50 ns per solve that way).
+  // Every output is written once and never read back: with Eigen expressions the product went
+  // through a stack temporary and t re-read pose.R, and those 16-byte loads of data just written
+  // by 8-byte stores defeat store-to-load forwarding (measured: the poses cost ~50 ns per solve
+  // that way). The arithmetic runs on the three coordinates at once (Vec4, lane 3 = 0): column b
+  // of R is e1 rows[0][b] + e2 rows[1][b] + n_c rows[2][b], t = mean(c) - R p_mean. Each lane does
+  // exactly the operations, in the same order, of the scalar formula for its coordinate, so the
+  // result is bit-identical to scalar code on every target (-ffp-contract=off); the x86-64-v3/v4
+  // clones do each step as one AVX instruction instead of three scalar ones.
   const double rows[3][3] = {
       {r0.x(), r0.y(), r0.z()}, {r1.x(), r1.y(), r1.z()}, {r2.x(), r2.y(), r2.z()}};
+  const Vec4 fv[3] = {{f[0].x(), f[0].y(), f[0].z(), 0.0},
+                      {f[1].x(), f[1].y(), f[1].z(), 0.0},
+                      {f[2].x(), f[2].y(), f[2].z(), 0.0}};
+  const double pmx = p_mean.x(), pmy = p_mean.y(), pmz = p_mean.z();
   int n_out = 0;
   for (int i = 0; i < n_unique; ++i) {
-    double c[3][3];  // c[k] = s_k f_k, camera-frame points
-    for (int k = 0; k < 3; ++k)
-      for (int a = 0; a < 3; ++a) c[k][a] = cand[unique[i]].s[k] * f[k][a];
-    double cols[3][3];  // e1 = c1 - c0, e2 = c2 - c0, n_c = e1 x e2
-    for (int a = 0; a < 3; ++a) {
-      cols[0][a] = c[1][a] - c[0][a];
-      cols[1][a] = c[2][a] - c[0][a];
-    }
-    cols[2][0] = cols[0][1] * cols[1][2] - cols[0][2] * cols[1][1];
-    cols[2][1] = cols[0][2] * cols[1][0] - cols[0][0] * cols[1][2];
-    cols[2][2] = cols[0][0] * cols[1][1] - cols[0][1] * cols[1][0];
-    double R[3][3], t[3];
-    double nf = 0.0;
-    for (int a = 0; a < 3; ++a) {
-      for (int b = 0; b < 3; ++b)
-        R[a][b] = cols[0][a] * rows[0][b] + cols[1][a] * rows[1][b] + cols[2][a] * rows[2][b];
-      t[a] = (c[0][a] + c[1][a] + c[2][a]) * kThird -
-             (R[a][0] * p_mean.x() + R[a][1] * p_mean.y() + R[a][2] * p_mean.z());
-      nf += R[a][0] + R[a][1] + R[a][2] + t[a];
-    }
+    const Candidate& ci = cand[unique[i]];
+    const Vec4 c0 = fv[0] * ci.s[0], c1 = fv[1] * ci.s[1], c2 = fv[2] * ci.s[2];  // s_k f_k
+    const Vec4 e1 = c1 - c0, e2 = c2 - c0;
+    const Vec4 nc = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2],
+                     e1[0] * e2[1] - e1[1] * e2[0], 0.0};  // n_c = e1 x e2
+    Vec4 col[3];
+    for (int b = 0; b < 3; ++b) col[b] = e1 * rows[0][b] + e2 * rows[1][b] + nc * rows[2][b];
+    const Vec4 t = (c0 + c1 + c2) * kThird - ((col[0] * pmx + col[1] * pmy) + col[2] * pmz);
     // One finiteness test for the 12 entries (x * 0 is 0 for finite x, NaN otherwise).
-    if (!(nf * 0.0 == 0.0)) continue;
+    const Vec4 sum = (col[0] + col[1]) + (col[2] + t);
+    if (!((sum[0] + sum[1] + sum[2]) * 0.0 == 0.0)) continue;
     CameraPose& pose = solutions[static_cast<std::size_t>(n_out++)];
-    for (int a = 0; a < 3; ++a) {
-      for (int b = 0; b < 3; ++b) pose.R(a, b) = R[a][b];
-      pose.t(a) = t[a];
+    for (int b = 0; b < 3; ++b) {
+      for (int a = 0; a < 3; ++a) pose.R(a, b) = col[b][a];
     }
+    for (int a = 0; a < 3; ++a) pose.t(a) = t[a];
   }
   return n_out;
 }
