@@ -5,6 +5,8 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
+#include <cstring>
 
 #include "signloc/geometry/polynomial.hpp"
 #include "target_clones.hpp"
@@ -37,6 +39,12 @@ constexpr double kDuplicateDepth = 1e-9;
 // baseline targets, one AVX register in the x86-64-v3/v4 clones). Local variables only (never a
 // parameter or return value, whose ABI would differ between the clones).
 typedef double Vec4 __attribute__((vector_size(32)));
+
+// CameraPose as stored by the pose loop: R's nine doubles column-major, then t.
+constexpr std::size_t kPoseTOffset = 9 * sizeof(double);
+static_assert(sizeof(CameraPose) == 12 * sizeof(double) && offsetof(CameraPose, R) == 0 &&
+                  offsetof(CameraPose, t) == kPoseTOffset,
+              "CameraPose must be 12 packed doubles");
 
 struct Candidate {
   double s[3];
@@ -306,11 +314,15 @@ SIGNLOC_SCALAR_KERNEL int solveP3P(const std::array<Eigen::Vector3d, 3>& bearing
     // One finiteness test for the 12 entries (x * 0 is 0 for finite x, NaN otherwise).
     const Vec4 sum = (col[0] + col[1]) + (col[2] + t);
     if (!((sum[0] + sum[1] + sum[2]) * 0.0 == 0.0)) continue;
-    CameraPose& pose = solutions[static_cast<std::size_t>(n_out++)];
-    for (int b = 0; b < 3; ++b) {
-      for (int a = 0; a < 3; ++a) pose.R(a, b) = col[b][a];
-    }
-    for (int a = 0; a < 3; ++a) pose.t(a) = t[a];
+    // R (column-major) and t are 12 contiguous doubles: each column is stored as four lanes,
+    // its zero lane overwritten by the next store (the last one by t), five stores instead of
+    // twelve lane extractions.
+    unsigned char* const out =
+        reinterpret_cast<unsigned char*>(&solutions[static_cast<std::size_t>(n_out++)]);
+    std::memcpy(out, &col[0], sizeof(Vec4));
+    std::memcpy(out + 3 * sizeof(double), &col[1], sizeof(Vec4));
+    std::memcpy(out + 6 * sizeof(double), &col[2], sizeof(Vec4));
+    std::memcpy(out + kPoseTOffset, &t, 3 * sizeof(double));
   }
   return n_out;
 }

@@ -286,8 +286,10 @@ SIGNLOC_SCALAR_KERNEL int solveQuartic(double a, double b, double c, double d, d
     return n;
   }
   const double inv_a = 1.0 / a;
+  // |b|, |c|, |d|, |e| < 1e15 |a| here, so the normalised coefficients are finite exactly when
+  // 1/a is (it overflows for a subnormal a).
+  if (!std::isfinite(inv_a)) return 0;
   const double bn = b * inv_a, cn = c * inv_a, dn = d * inv_a, en = e * inv_a;
-  if (!allFinite(bn, cn, dn, en)) return 0;
   const double bn2 = bn * bn;
   if (bn2 > 64.0 * std::fabs(cn) && bn2 * std::fabs(bn) > 512.0 * std::fabs(dn) &&
       bn2 * bn2 > 4096.0 * std::fabs(en)) {
