@@ -40,6 +40,16 @@ constexpr double kDuplicateDepth = 1e-9;
 // parameter or return value, whose ABI would differ between the clones).
 typedef double Vec4 __attribute__((vector_size(32)));
 
+// Lane permutations (y, z, x, 0) and (z, x, y, 0) for the cross product: one shuffle each.
+#if defined(__clang__)
+#define SIGNLOC_YZX(v) __builtin_shufflevector(v, v, 1, 2, 0, 3)
+#define SIGNLOC_ZXY(v) __builtin_shufflevector(v, v, 2, 0, 1, 3)
+#else
+typedef long long Vec4Index __attribute__((vector_size(32)));
+#define SIGNLOC_YZX(v) __builtin_shuffle(v, Vec4Index{1, 2, 0, 3})
+#define SIGNLOC_ZXY(v) __builtin_shuffle(v, Vec4Index{2, 0, 1, 3})
+#endif
+
 // CameraPose as stored by the pose loop: R's nine doubles column-major, then t.
 constexpr std::size_t kPoseTOffset = 9 * sizeof(double);
 static_assert(sizeof(CameraPose) == 12 * sizeof(double) && offsetof(CameraPose, R) == 0 &&
@@ -306,8 +316,8 @@ SIGNLOC_SCALAR_KERNEL int solveP3P(const std::array<Eigen::Vector3d, 3>& bearing
     const Candidate& ci = cand[unique[i]];
     const Vec4 c0 = fv[0] * ci.s[0], c1 = fv[1] * ci.s[1], c2 = fv[2] * ci.s[2];  // s_k f_k
     const Vec4 e1 = c1 - c0, e2 = c2 - c0;
-    const Vec4 nc = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2],
-                     e1[0] * e2[1] - e1[1] * e2[0], 0.0};  // n_c = e1 x e2
+    // n_c = e1 x e2 = e1.yzx e2.zxy - e1.zxy e2.yzx (lane 3: 0 * 0 - 0 * 0).
+    const Vec4 nc = SIGNLOC_YZX(e1) * SIGNLOC_ZXY(e2) - SIGNLOC_ZXY(e1) * SIGNLOC_YZX(e2);
     Vec4 col[3];
     for (int b = 0; b < 3; ++b) col[b] = e1 * rows[0][b] + e2 * rows[1][b] + nc * rows[2][b];
     const Vec4 t = (c0 + c1 + c2) * kThird - ((col[0] * pmx + col[1] * pmy) + col[2] * pmz);
