@@ -582,36 +582,62 @@ int SiftDetector::orientations(const Pixel* g, int width, int height, int px, in
                         ori_bin1_.data() + at, jb - ja + 1, e[i + radius], e + ja + radius,
                         &sub[0][0]);
   }
-  float hist[n + 4];
+  alignas(16) float hist[n + 4];
   float* h = hist + 2;
   for (int b = 0; b < n; ++b) h[b] = (sub[0][b] + sub[1][b]) + (sub[2][b] + sub[3][b]);
-  // Circular [1 4 6 4 1] / 16 smoothing (as OpenCV).
+  // Circular [1 4 6 4 1] / 16 smoothing (as OpenCV), four bins per vector: the same operations
+  // per bin as one at a time (36 = 9 x 4, no remainder). The maximum (exact whatever the order:
+  // the values are finite) over four lanes, so no serial compare chain.
   h[-1] = h[n - 1];
   h[-2] = h[n - 2];
   h[n] = h[0];
   h[n + 1] = h[1];
-  float smooth[n];
-  float max_v = 0.0f;
-  for (int b = 0; b < n; ++b) {
-    smooth[b] = (h[b - 2] + h[b + 2]) * (1.0f / 16.0f) + (h[b - 1] + h[b + 1]) * (4.0f / 16.0f) +
-                h[b] * (6.0f / 16.0f);
-    if (smooth[b] > max_v) max_v = smooth[b];
+  typedef float V4 __attribute__((vector_size(16)));
+  static_assert(n % 4 == 0, "smoothing in whole vectors");
+  const auto ld = [](const float* q) {
+    V4 v;
+    std::memcpy(&v, q, sizeof v);
+    return v;
+  };
+  // smooth[-1] and smooth[n] repeat the circular neighbours for the peak test.
+  alignas(16) float smooth_ext[n + 8];
+  float* smooth = smooth_ext + 4;
+  V4 mx = {0.0f, 0.0f, 0.0f, 0.0f};
+  for (int b = 0; b < n; b += 4) {
+    const V4 v = (ld(h + b - 2) + ld(h + b + 2)) * (1.0f / 16.0f) +
+                 (ld(h + b - 1) + ld(h + b + 1)) * (4.0f / 16.0f) + ld(h + b) * (6.0f / 16.0f);
+    std::memcpy(smooth + b, &v, sizeof v);
+    mx = v > mx ? v : mx;
   }
+  float max_v = mx[0] > mx[1] ? mx[0] : mx[1];
+  const float max_23 = mx[2] > mx[3] ? mx[2] : mx[3];
+  max_v = max_v > max_23 ? max_v : max_23;
   if (!(max_v > 0.0f)) return 0;
   const float thr = max_v * params_.orientation_peak_ratio;
-  int count = 0;
+  smooth[-1] = smooth[n - 1];
+  smooth[n] = smooth[0];
+  // Peaks (above both circular neighbours and >= thr) as a bit mask, branch-free: the
+  // short-circuit tests per bin mispredicted; then only the (one or two) peaks in ascending
+  // order, as before.
+  std::uint64_t peaks = 0;
   for (int b = 0; b < n; ++b) {
-    const float l = smooth[b > 0 ? b - 1 : n - 1];
-    const float r = smooth[b < n - 1 ? b + 1 : 0];
     const float c = smooth[b];
-    if (c > l && c > r && c >= thr) {
-      float bin = static_cast<float>(b) + 0.5f * (l - r) / (l - 2.0f * c + r);
-      if (bin < 0.0f) bin += static_cast<float>(n);
-      if (bin >= static_cast<float>(n)) bin -= static_cast<float>(n);
-      float a = bin * (kTwoPi / static_cast<float>(n));
-      if (a >= kPi) a -= kTwoPi;
-      angles_rad[count++] = a;
-    }
+    const bool peak = (c > smooth[b - 1]) & (c > smooth[b + 1]) & (c >= thr);
+    peaks |= static_cast<std::uint64_t>(peak) << b;
+  }
+  int count = 0;
+  while (peaks != 0) {
+    const int b = __builtin_ctzll(peaks);
+    peaks &= peaks - 1;
+    const float l = smooth[b - 1];
+    const float r = smooth[b + 1];
+    const float c = smooth[b];
+    float bin = static_cast<float>(b) + 0.5f * (l - r) / (l - 2.0f * c + r);
+    if (bin < 0.0f) bin += static_cast<float>(n);
+    if (bin >= static_cast<float>(n)) bin -= static_cast<float>(n);
+    float a = bin * (kTwoPi / static_cast<float>(n));
+    if (a >= kPi) a -= kTwoPi;
+    angles_rad[count++] = a;
   }
   return count;
 }
