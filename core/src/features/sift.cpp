@@ -552,8 +552,11 @@ int SiftDetector::orientations(const Pixel* g, int width, int height, int px, in
   // of the patch) are never voted.
   int n_grad = (ph - 2) * pw;
   const int padded = (n_grad + 15) & ~15;
-  if (static_cast<std::size_t>(ph * pw + padded - n_grad) <= kOriPatch) {
-    for (int t = ph * pw; t < ph * pw + padded - n_grad; ++t) patch[t] = 0;
+  if (static_cast<std::size_t>(ph * pw + 16) <= kOriPatch) {
+    // Always 16 zero entries (two fixed 16-byte stores): a loop of 1..15 iterations, its
+    // count changing from keypoint to keypoint, mispredicted its exit.
+    const std::uint64_t zero[4] = {0, 0, 0, 0};
+    std::memcpy(patch + ph * pw, zero, sizeof zero);
     n_grad = padded;
   }
   orientationGradients(patch + pw, pw, n_grad, ori_mag_.data(), ori_frac_.data(), ori_bin0_.data(),
