@@ -535,17 +535,20 @@ int SiftDetector::orientations(const Pixel* g, int width, int height, int px, in
   const int pw = j1 - j0 + 3;
   const int ph = i1 - i0 + 3;
   Pixel* patch = ori_patch_.data();
+  // Rows of at least 8 pixels: 16-byte moves, the last one ending at the row's end (it may
+  // overlap the one before and rewrites the same values), so there is no remainder loop whose
+  // count (pw mod 4 before) and exit cost a branch per row; every move stays inside the row.
+  // (A memcpy of the run-time row size is slow to start up.)
+  constexpr int kMove = 16 / static_cast<int>(sizeof(Pixel));
   for (int r = 0; r < ph; ++r) {
-    // Four pixels per 64-bit move (a memcpy of this run-time size is slow to start up).
     const Pixel* src = g + (py + i0 - 1 + r) * w + px + j0 - 1;
     Pixel* dst = patch + r * pw;
-    int c = 0;
-    for (; c + 4 <= pw; c += 4) {
-      std::uint64_t four;
-      std::memcpy(&four, src + c, sizeof four);
-      std::memcpy(dst + c, &four, sizeof four);
+    if (pw >= kMove) {
+      for (int c = 0; c < pw - kMove; c += kMove) std::memcpy(dst + c, src + c, 16);
+      std::memcpy(dst + pw - kMove, src + pw - kMove, 16);
+    } else {
+      for (int c = 0; c < pw; ++c) dst[c] = src[c];
     }
-    for (; c < pw; ++c) dst[c] = src[c];
   }
   // Gradients of a multiple of 16 entries where the scratch has room, so that no vector width
   // leaves a scalar remainder: the extra entries (past the last window row, from a zeroed tail
