@@ -2,7 +2,14 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cstdint>
+#include <new>
 #include <numeric>
+#include <vector>
+
+#include <sys/mman.h>
+#include <unistd.h>
 
 #include "alloc_counter.hpp"
 
@@ -72,6 +79,45 @@ TEST(FixedVector, NeverAllocates) {
     FixedVector<int, 256> copy = v;
     EXPECT_EQ(std::accumulate(copy.begin(), copy.end(), 0LL) > 0, true);
   });
+}
+
+// An element type like Keypoint: trivially copyable, with default member initialisers (so
+// default-constructing it writes every byte) and a large payload.
+struct Record {
+  float value = 0.0f;
+  std::array<std::uint8_t, 124> payload{};
+};
+
+// Slots a FixedVector does not use are never written, so a large one (4096 keypoints, 622 KB)
+// makes resident only the pages of the elements it holds; a default-constructed std::array of
+// Record would zero, and so fault in, all of them. Checked with mincore() on fresh anonymous
+// pages (a pattern written before construction would be a dead store the compiler may drop).
+TEST(FixedVector, UnusedSlotsOfTriviallyCopyableElementsAreNeverTouched) {
+  using Vec = FixedVector<Record, 4096>;  // 512 KB of slots
+  static_assert(IVector<Record>::kRawStorage, "Record takes the raw-storage path");
+  const std::size_t page = static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
+  const std::size_t bytes = (sizeof(Vec) + page - 1) / page * page;
+  void* mem = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  ASSERT_NE(mem, MAP_FAILED);
+  Vec* v = ::new (mem) Vec();
+  Record r;
+  r.value = 2.5f;
+  r.payload[0] = 7;
+  ASSERT_TRUE(v->push_back(r));
+  ASSERT_NE(v->emplace_back(), nullptr);
+  ASSERT_TRUE(v->resize(3));
+  EXPECT_EQ((*v)[0].value, 2.5f);
+  EXPECT_EQ((*v)[0].payload[0], 7);
+  EXPECT_EQ((*v)[1].payload[123], 0);  // emplace_back and resize value-initialise
+  EXPECT_EQ((*v)[2].value, 0.0f);
+  std::vector<unsigned char> resident(bytes / page);
+  ASSERT_EQ(mincore(mem, bytes, resident.data()), 0);
+  std::size_t n_resident = 0;
+  for (unsigned char r_page : resident) n_resident += (r_page & 1u) ? 1u : 0u;
+  // The first page (three elements) and the last (the IVector's size and capacity).
+  EXPECT_LE(n_resident, 3u) << "of " << resident.size() << " pages";
+  v->~Vec();
+  ASSERT_EQ(munmap(mem, bytes), 0);
 }
 
 TEST(Span, SubspanClipsToTheSpan) {

@@ -11,6 +11,8 @@
 #include <cassert>
 #include <cstddef>
 #include <cstdint>
+#include <new>
+#include <type_traits>
 #include <utility>
 
 namespace signloc {
@@ -64,6 +66,10 @@ class IVector {
   using value_type = T;
   using iterator = T*;
   using const_iterator = const T*;
+  /// Element types whose storage is raw bytes (FixedStorage): no constructor runs for unused
+  /// slots, so they are never written and never made resident.
+  static constexpr bool kRawStorage =
+      std::is_trivially_copyable<T>::value && std::is_trivially_destructible<T>::value;
 
   std::size_t size() const noexcept { return size_; }
   std::size_t capacity() const noexcept { return capacity_; }
@@ -93,7 +99,7 @@ class IVector {
       ++overflow_count_;
       return false;
     }
-    data_[size_++] = value;
+    construct(size_++, value);
     return true;
   }
   /// Appends a value-initialised element and returns it; nullptr (and a counted overflow) when
@@ -103,7 +109,7 @@ class IVector {
       ++overflow_count_;
       return nullptr;
     }
-    data_[size_] = T{};
+    construct(size_, T{});
     return &data_[size_++];
   }
   void pop_back() noexcept {
@@ -120,7 +126,7 @@ class IVector {
       n = capacity_;
       fits = false;
     }
-    for (std::size_t i = size_; i < n; ++i) data_[i] = T{};
+    for (std::size_t i = size_; i < n; ++i) construct(i, T{});
     size_ = n;
     return fits;
   }
@@ -146,10 +152,19 @@ class IVector {
   IVector(const IVector&) = delete;
   IVector& operator=(const IVector&) = delete;
 
+  /// Puts a copy of `value` into slot i (i >= size_): placement-new into raw storage, where
+  /// that slot holds no object yet; assignment into constructed storage otherwise.
+  void construct(std::size_t i, const T& value) noexcept {
+    if constexpr (kRawStorage)
+      ::new (static_cast<void*>(data_ + i)) T(value);
+    else
+      data_[i] = value;
+  }
+
   void copyFrom(const IVector& other) noexcept {
     const std::size_t n = other.size_ < capacity_ ? other.size_ : capacity_;
     if (other.size_ > capacity_) ++overflow_count_;
-    for (std::size_t i = 0; i < n; ++i) data_[i] = other.data_[i];
+    for (std::size_t i = 0; i < n; ++i) construct(i, other.data_[i]);
     size_ = n;
     overflow_count_ += other.overflow_count_;
   }
@@ -163,13 +178,24 @@ class IVector {
 
 namespace detail {
 /// Storage base: constructed before IVector, so IVector can point at it.
-template <typename T, std::size_t N>
+///
+/// Trivially copyable and destructible element types (IVector::kRawStorage: keypoints,
+/// detections, poses, numbers) get raw, suitably aligned bytes; IVector constructs each element
+/// in place when it is added. So a large FixedVector (e.g. 4096 keypoints, 622 KB) writes, and
+/// makes resident, only the slots it uses: default-constructing a std::array of them would run
+/// every element's default member initialisers (Keypoint's zeroed descriptor) and touch every
+/// page. Other types keep a default-constructed std::array and are assigned into.
+template <typename T, std::size_t N, bool kRaw = IVector<T>::kRawStorage>
 struct FixedStorage {
-  // User-provided and default-initialising: a large FixedVector (e.g. 4096 keypoints, 622 KB)
-  // does not zero, and so does not make resident, storage it never uses. Elements past size()
-  // are never read (IVector writes before it reads); class types are still default-constructed.
   FixedStorage() noexcept {}  // NOLINT(modernize-use-equals-default): must not zero storage_
+  T* storageData() noexcept { return storage_.data(); }
   std::array<T, N> storage_;
+};
+template <typename T, std::size_t N>
+struct FixedStorage<T, N, true> {
+  FixedStorage() noexcept {}  // NOLINT(modernize-use-equals-default): must not touch bytes_
+  T* storageData() noexcept { return reinterpret_cast<T*>(bytes_); }
+  alignas(T) unsigned char bytes_[N * sizeof(T)];
 };
 }  // namespace detail
 
@@ -181,9 +207,9 @@ class FixedVector final : private detail::FixedStorage<T, N>, public IVector<T> 
  public:
   static constexpr std::size_t kCapacity = N;
 
-  FixedVector() noexcept : Storage(), IVector<T>(Storage::storage_.data(), N) {}
+  FixedVector() noexcept : Storage(), IVector<T>(Storage::storageData(), N) {}
   FixedVector(const FixedVector& other) noexcept
-      : Storage(), IVector<T>(Storage::storage_.data(), N) {
+      : Storage(), IVector<T>(Storage::storageData(), N) {
     this->copyFrom(other);
   }
   FixedVector& operator=(const FixedVector& other) noexcept {
