@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <utility>
 
 #include "target_clones.hpp"
 
@@ -81,46 +82,82 @@ SIGNLOC_IMAGE_KERNEL void rowDiff(float* __restrict out, const std::uint16_t* __
   for (int x = 0; x < n; ++x) out[x] = static_cast<float>(a[x]) - static_cast<float>(b[x]);
 }
 
-/// m[x] = 1 where c[x] > t_max (< t_min) and >= (<=) its 8 neighbours in up/c/dn rows. The
-/// pointers address x = 0 of the range; x-1 and x+1 must be readable. Branch-free so that it
-/// vectorises.
-SIGNLOC_IMAGE_KERNEL void candidateMask(std::uint8_t* __restrict m, const float* __restrict up,
-                                        const float* __restrict c, const float* __restrict dn,
-                                        float t_max, float t_min, int n) noexcept {
+/// hx[x] = max(d[x - 1], d[x], d[x + 1]) and hn[x] = the minimum, for x in [0, n) (d[-1] and
+/// d[n] readable): the horizontal half of the separable 3 x 3 maximum / minimum, computed once
+/// per DoG row and reused by the three rows of which it is a neighbour (see candidateMask).
+/// Only the first two rows of a layer come here (the scan computes the others itself), so it
+/// has no target clones.
+void rowExtremes3(float* __restrict hx, float* __restrict hn, const float* __restrict d,
+                  int n) noexcept {
   for (int x = 0; x < n; ++x) {
+    const float a = d[x - 1] > d[x] ? d[x - 1] : d[x];
+    const float b = d[x - 1] < d[x] ? d[x - 1] : d[x];
+    hx[x] = a > d[x + 1] ? a : d[x + 1];
+    hn[x] = b < d[x + 1] ? b : d[x + 1];
+  }
+}
+
+/// m[x] = 1 where c[x] > t_max (< t_min) and >= (<=) its 8 neighbours in the rows above, at
+/// and below. The 3 x 3 maximum (minimum) is separable: hx_up / hx_c (hn_up / hn_c) are the
+/// 3-wide row maxima (minima) of the two upper rows from the previous calls (rowExtremes3),
+/// those of the lower row dn are computed here and stored to hx_dn / hn_dn for the next two
+/// rows. The 3 x 3 maximum includes c[x] itself, which changes nothing: c[x] >= max(8
+/// neighbours, c[x]) exactly when c[x] >= max(8 neighbours); the maximum of a set is the same
+/// whatever the order (DoG values are never NaN; -0 and +0 compare equal), so the mask is that
+/// of the 8-neighbour test. 8 min / max per entry instead of 14. The pointers address x = 0 of
+/// the range; dn[x - 1] and dn[x + 1] must be readable. Branch-free so that it vectorises.
+SIGNLOC_IMAGE_KERNEL void candidateMask(std::uint8_t* __restrict m, const float* __restrict c,
+                                        const float* __restrict dn, const float* __restrict hx_up,
+                                        const float* __restrict hx_c, float* __restrict hx_dn,
+                                        const float* __restrict hn_up, const float* __restrict hn_c,
+                                        float* __restrict hn_dn, float t_max, float t_min,
+                                        int n) noexcept {
+  for (int x = 0; x < n; ++x) {
+    const float a = dn[x - 1] > dn[x] ? dn[x - 1] : dn[x];
+    const float b = dn[x - 1] < dn[x] ? dn[x - 1] : dn[x];
+    const float hx = a > dn[x + 1] ? a : dn[x + 1];
+    const float hn = b < dn[x + 1] ? b : dn[x + 1];
+    hx_dn[x] = hx;
+    hn_dn[x] = hn;
+    float mx = hx_up[x] > hx_c[x] ? hx_up[x] : hx_c[x];
+    mx = mx > hx ? mx : hx;
+    float mn = hn_up[x] < hn_c[x] ? hn_up[x] : hn_c[x];
+    mn = mn < hn ? mn : hn;
     const float v = c[x];
-    float mx = up[x - 1] > up[x] ? up[x - 1] : up[x];
-    mx = mx > up[x + 1] ? mx : up[x + 1];
-    mx = mx > c[x - 1] ? mx : c[x - 1];
-    mx = mx > c[x + 1] ? mx : c[x + 1];
-    mx = mx > dn[x - 1] ? mx : dn[x - 1];
-    mx = mx > dn[x] ? mx : dn[x];
-    mx = mx > dn[x + 1] ? mx : dn[x + 1];
-    float mn = up[x - 1] < up[x] ? up[x - 1] : up[x];
-    mn = mn < up[x + 1] ? mn : up[x + 1];
-    mn = mn < c[x - 1] ? mn : c[x - 1];
-    mn = mn < c[x + 1] ? mn : c[x + 1];
-    mn = mn < dn[x - 1] ? mn : dn[x - 1];
-    mn = mn < dn[x] ? mn : dn[x];
-    mn = mn < dn[x + 1] ? mn : dn[x + 1];
     const bool is_max = (v > t_max) & (v >= mx);
     const bool is_min = (v < t_min) & (v <= mn);
     m[x] = static_cast<std::uint8_t>(is_max | is_min);
   }
 }
 
+/// The rows of the extremum scan at one y: the DoG rows at y and y + 1 and the 3-wide row
+/// maxima / minima (rowExtremes3) at y - 1, y (read) and y + 1 (written). All address x = 0 of
+/// the searched range.
+struct ScanRows {
+  const float* c;
+  const float* dn;
+  const float* hx_up;
+  const float* hx_c;
+  float* hx_dn;
+  const float* hn_up;
+  const float* hn_c;
+  float* hn_dn;
+};
+
 /// candidateMask over n entries without a scalar remainder where n >= 64: the vector loops
 /// take 64 entries per step (byte output) in the AVX-512 build, and the remainder would run one
-/// scalar entry at a time; instead the last 64 entries are redone as one block (the mask is a
-/// pure function of the rows, so the overlap writes the same values).
-inline void candidateMaskRow(std::uint8_t* m, const float* up, const float* c, const float* dn,
-                             float t_max, float t_min, int n) noexcept {
+/// scalar entry at a time; instead the last 64 entries are redone as one block (mask and row
+/// extremes are pure functions of the rows read, so the overlap writes the same values).
+inline void candidateMaskRow(std::uint8_t* m, const ScanRows& r, float t_max, float t_min,
+                             int n) noexcept {
   constexpr int kBlock = 64;
   const int head = n >= kBlock ? n - n % kBlock : n;
-  candidateMask(m, up, c, dn, t_max, t_min, head);
+  candidateMask(m, r.c, r.dn, r.hx_up, r.hx_c, r.hx_dn, r.hn_up, r.hn_c, r.hn_dn, t_max, t_min,
+                head);
   if (head < n) {
     const int at = n - kBlock;
-    candidateMask(m + at, up + at, c + at, dn + at, t_max, t_min, kBlock);
+    candidateMask(m + at, r.c + at, r.dn + at, r.hx_up + at, r.hx_c + at, r.hx_dn + at,
+                  r.hn_up + at, r.hn_c + at, r.hn_dn + at, t_max, t_min, kBlock);
   }
 }
 
@@ -1074,23 +1111,39 @@ void SiftDetector::detectLayer(int octave, int layer, int width, int height, int
   L.octave_scale = std::ldexp(1.0f, octave);  // octave pixel -> input pixel
   const int b = p.border_px;
 
-  float* d_up = dog_rows_[0].data();
-  float* d_c = dog_rows_[1].data();
-  float* d_dn = dog_rows_[2].data();
+  // Rolling rows: D at y and y + 1 and the 3-wide row maxima / minima at y - 1 .. y + 1 (one
+  // new row of each per step). The extremes live in the blur's row scratch (row_a_, row_b_:
+  // two rows of kMaxImageWidth each, idle while a layer is scanned; reusing it keeps the peak
+  // memory as it was) and in dog_rows_.
+  static_assert(2 * static_cast<std::size_t>(limits::kMaxImageWidth) <= kRowScratch,
+                "two scan rows per blur scratch row");
+  float* d_c = dog_rows_[0].data();
+  float* d_dn = dog_rows_[1].data();
+  float* hx_up = dog_rows_[2].data() + b;
+  float* hx_c = dog_rows_[3].data() + b;
+  float* hx_dn = row_a_.data() + b;
+  float* hn_up = row_a_.data() + limits::kMaxImageWidth + b;
+  float* hn_c = row_b_.data() + b;
+  float* hn_dn = row_b_.data() + limits::kMaxImageWidth + b;
+  const int n = width - 2 * b;
   std::uint8_t* mask = mask_.data();
   // The mask is scanned eight entries at a time: the ones after the searched range stay zero.
   std::memset(mask + width - b, 0, 8);
   rowDiff(d_c, g[2] + (b - 1) * w, g[1] + (b - 1) * w, width);
+  rowExtremes3(hx_c, hn_c, d_c + b, n);
   rowDiff(d_dn, g[2] + b * w, g[1] + b * w, width);
+  rowExtremes3(hx_dn, hn_dn, d_dn + b, n);
   for (int y = b; y < height - b; ++y) {
-    // Rolling rows of D_layer: y-1, y, y+1 (one new row per step).
-    float* recycled = d_up;
-    d_up = d_c;
-    d_c = d_dn;
-    d_dn = recycled;
+    // Each ring moves down one row; the oldest row is recycled for the new one.
+    std::swap(d_c, d_dn);
+    std::swap(hx_up, hx_c);
+    std::swap(hx_c, hx_dn);
+    std::swap(hn_up, hn_c);
+    std::swap(hn_c, hn_dn);
     rowDiff(d_dn, g[2] + (y + 1) * w, g[1] + (y + 1) * w, width);
     // Vectorised pre-filter: above threshold and extreme among the 8 same-layer neighbours.
-    candidateMaskRow(mask + b, d_up + b, d_c + b, d_dn + b, t_max, t_min, width - 2 * b);
+    const ScanRows rows{d_c + b, d_dn + b, hx_up, hx_c, hx_dn, hn_up, hn_c, hn_dn};
+    candidateMaskRow(mask + b, rows, t_max, t_min, n);
     // Candidates in ascending x: eight mask bytes (0 / 1) per word, lowest set bit first.
     for (int x0 = b; x0 < width - b; x0 += 8) {
       std::uint64_t word;

@@ -239,8 +239,9 @@ class SiftDetector {
   std::array<std::uint32_t, limits::kMaxKeypoints> heap_;
   std::array<float, kRowScratch> row_a_;
   std::array<float, kRowScratch> row_b_;
-  std::array<std::array<float, limits::kMaxImageWidth>, 3> dog_rows_;  ///< D rows y-1, y, y+1
-  std::array<std::uint8_t, limits::kMaxImageWidth + 8> mask_;          ///< extremum candidates
+  /// Extremum scan: D rows y, y + 1 and two of the six 3-wide row extreme rows (detectLayer).
+  std::array<std::array<float, limits::kMaxImageWidth>, 4> dog_rows_;
+  std::array<std::uint8_t, limits::kMaxImageWidth + 8> mask_;  ///< extremum candidates
   /// Orientation window with a one-pixel border, its gradient magnitudes, vote fractions and
   /// the two nearest bins (only the first (2r + 3)^2 entries are touched for radius r).
   static constexpr std::size_t kOriPatch = (2 * kMaxKernelRadius + 3) * (2 * kMaxKernelRadius + 3);
