@@ -379,8 +379,8 @@ void orientationRowVotes(const float* __restrict mag, const float* __restrict fr
 /// differences of the 8.8 levels g[0..3], compared branch-free (one branch per candidate instead
 /// of a data-dependent early exit). Reads the levels at x - 1 - shift .. x + 2 - shift of rows
 /// y - 1 .. y + 1 (shift 0 or 1).
-inline bool neighboursBelowAndAboveAgree(const std::uint16_t* const* g, std::ptrdiff_t o,
-                                         std::ptrdiff_t w, int vi, int shift) noexcept {
+inline __attribute__((always_inline)) bool neighboursBelowAndAboveAgree(
+    const std::uint16_t* const* g, std::ptrdiff_t o, std::ptrdiff_t w, int vi, int shift) noexcept {
   typedef std::uint16_t U4 __attribute__((vector_size(8)));
   typedef std::int32_t I4 __attribute__((vector_size(16)));
   // Maxima and minima as one test: sgn * d <= sgn * vi for every neighbour d (sgn = +-1; the
@@ -402,6 +402,29 @@ inline bool neighboursBelowAndAboveAgree(const std::uint16_t* const* g, std::ptr
   std::int32_t m = worst[1] > worst[2] ? worst[1] : worst[2];
   m = m > edge ? m : edge;
   return m <= ((vi ^ neg) - neg);
+}
+
+/// Keeps, of the nc candidates xs[0 .. nc) of row offset `row` (x ascending), those that are
+/// also extreme against the 18 neighbours in the layers below and above (in integers: DoG
+/// values are differences of 8.8 fixed-point levels, exact in float too, so the same decisions
+/// as in float); they overwrite the list in place, in the same order, branch-free (about one
+/// candidate in nine is an extremum: a branch per candidate mispredicts). Returns their count.
+/// Out of SiftDetector so that x86-64 gets an AVX2 build (SSE2 has no 32-bit max nor
+/// zero-extension of 16-bit lanes, which the test is made of).
+SIGNLOC_ROW_KERNEL int keepExtrema(std::uint16_t* xs, int nc, const std::uint16_t* const* g,
+                                   std::ptrdiff_t row, std::ptrdiff_t w, int width) noexcept {
+  int ne = 0;
+  for (int k = 0; k < nc; ++k) {
+    const int x = xs[k];
+    const std::ptrdiff_t o = row + x;
+    const int vi = static_cast<int>(g[2][o]) - static_cast<int>(g[1][o]);
+    // Four pixels per row read from x - 1, or from x - 2 at the right edge (x + 2 is the
+    // row's end there; x - 2 >= 1 since width >= 2 border + 3).
+    const bool is_ext = neighboursBelowAndAboveAgree(g, o, w, vi, x + 2 < width ? 0 : 1);
+    xs[ne] = static_cast<std::uint16_t>(x);
+    ne += is_ext ? 1 : 0;
+  }
+  return ne;
 }
 
 }  // namespace
@@ -1127,8 +1150,10 @@ void SiftDetector::detectLayer(int octave, int layer, int width, int height, int
   float* hn_dn = row_b_.data() + limits::kMaxImageWidth + b;
   const int n = width - 2 * b;
   std::uint8_t* mask = mask_.data();
-  // The mask is scanned eight entries at a time: the ones after the searched range stay zero.
-  std::memset(mask + width - b, 0, 8);
+  // The mask is packed 64 entries at a time: the ones after the searched range stay zero.
+  std::memset(mask + width - b, 0, 64);
+  static_assert(limits::kMaxImageWidth <= 65535, "scan_x_ holds x as uint16");
+  std::uint16_t* const xs = scan_x_.data();
   rowDiff(d_c, g[2] + (b - 1) * w, g[1] + (b - 1) * w, width);
   rowExtremes3(hx_c, hn_c, d_c + b, n);
   rowDiff(d_dn, g[2] + b * w, g[1] + b * w, width);
@@ -1144,23 +1169,25 @@ void SiftDetector::detectLayer(int octave, int layer, int width, int height, int
     // Vectorised pre-filter: above threshold and extreme among the 8 same-layer neighbours.
     const ScanRows rows{d_c + b, d_dn + b, hx_up, hx_c, hx_dn, hn_up, hn_c, hn_dn};
     candidateMaskRow(mask + b, rows, t_max, t_min, n);
-    // Candidates in ascending x: eight mask bytes (0 / 1) per word, lowest set bit first.
-    for (int x0 = b; x0 < width - b; x0 += 8) {
-      std::uint64_t word;
-      std::memcpy(&word, mask + x0, sizeof word);
-      while (word != 0) {
-        const int x = x0 + (__builtin_ctzll(word) >> 3);
-        word &= word - 1;
-        // The 18 neighbours in the layers below and above, in integers (DoG values are
-        // differences of 8.8 fixed-point levels, exact in float too: the same decisions).
-        const std::ptrdiff_t o = y * w + x;
-        const int vi = static_cast<int>(g[2][o]) - static_cast<int>(g[1][o]);
-        // Four pixels per row read from x - 1, or from x - 2 at the right edge (x + 2 is the
-        // row's end there; x - 2 >= 1 since width >= 2 border + 3).
-        const bool is_ext = neighboursBelowAndAboveAgree(g, o, w, vi, x + 2 < width ? 0 : 1);
-        if (is_ext) refine(L, x, y, d_c[x], out);
+    // Candidates in ascending x. Eight mask bytes (0 / 1) per word become eight bits (the
+    // multiply moves byte i's bit to bit 56 + i; the other partial products land at distinct
+    // positions below bit 56 or beyond bit 63, so nothing carries into the top byte), 64 bits
+    // per step: one data-dependent loop exit per 64 entries instead of a branch per 8.
+    int nc = 0;
+    for (int x0 = b; x0 < width - b; x0 += 64) {
+      std::uint64_t bits = 0;
+      for (int j = 0; j < 8; ++j) {
+        std::uint64_t word;
+        std::memcpy(&word, mask + x0 + 8 * j, sizeof word);
+        bits |= ((word * 0x0102040810204080ull) >> 56) << (8 * j);
+      }
+      while (bits != 0) {
+        xs[nc++] = static_cast<std::uint16_t>(x0 + __builtin_ctzll(bits));
+        bits &= bits - 1;
       }
     }
+    const int ne = keepExtrema(xs, nc, g, y * w, w, width);
+    for (int k = 0; k < ne; ++k) refine(L, xs[k], y, d_c[xs[k]], out);
   }
   flushPending(L, out);
   timers_.orientation_ns += L.t_ori;

@@ -241,7 +241,9 @@ class SiftDetector {
   std::array<float, kRowScratch> row_b_;
   /// Extremum scan: D rows y, y + 1 and two of the six 3-wide row extreme rows (detectLayer).
   std::array<std::array<float, limits::kMaxImageWidth>, 4> dog_rows_;
-  std::array<std::uint8_t, limits::kMaxImageWidth + 8> mask_;  ///< extremum candidates
+  std::array<std::uint8_t, limits::kMaxImageWidth + 64> mask_;  ///< extremum candidates
+  /// x of the candidates of one row, then (overwritten in place) of its 3x3x3 extrema.
+  std::array<std::uint16_t, limits::kMaxImageWidth> scan_x_;
   /// Orientation window with a one-pixel border, its gradient magnitudes, vote fractions and
   /// the two nearest bins (only the first (2r + 3)^2 entries are touched for radius r).
   static constexpr std::size_t kOriPatch = (2 * kMaxKernelRadius + 3) * (2 * kMaxKernelRadius + 3);
