@@ -291,22 +291,12 @@ SIGNLOC_IMAGE_KERNEL bool blurColumnsQuad(float* const* acc, const std::uint16_t
   }
 }
 
-/// Horizontal pass over a padded float row (acc[-r] .. acc[n - 1 + r] valid), rounded to 8.8
-/// fixed point (round half up; values never exceed 65280).
-SIGNLOC_IMAGE_KERNEL void blurRow(std::uint16_t* __restrict out, const float* __restrict acc,
-                                  float* __restrict scratch, const float* k, int r,
-                                  int n) noexcept {
-  switch (r) {
-#define SIGNLOC_CASE(R)          \
-  case R:                        \
-    rowFixed<R>(out, acc, k, n); \
-    return;
-    SIGNLOC_FIXED_RADII(SIGNLOC_CASE)
-#undef SIGNLOC_CASE
-    default:
-      break;
-  }
-  // Generic radius: one pass per tap through the float scratch row.
+/// Horizontal pass for any radius: one pass per tap through the float scratch row (the same
+/// operations and order per element as rowFixed).
+inline __attribute__((always_inline)) void blurRowAnyRadius(std::uint16_t* __restrict out,
+                                                            const float* __restrict acc,
+                                                            float* __restrict scratch,
+                                                            const float* k, int r, int n) noexcept {
   float* __restrict s = scratch;
   for (int x = 0; x < n; ++x) s[x] = k[0] * acc[x];
   for (int t = 1; t <= r; ++t) {
@@ -315,6 +305,119 @@ SIGNLOC_IMAGE_KERNEL void blurRow(std::uint16_t* __restrict out, const float* __
   }
   for (int x = 0; x < n; ++x) out[x] = static_cast<std::uint16_t>(static_cast<int>(s[x] + 0.5f));
 }
+
+// The unrolled radii of blurRow: KERNEL<R>(out, acc, k, n) and return, others fall through.
+#define SIGNLOC_ROW_CASE(KERNEL, R) \
+  case R:                           \
+    KERNEL<R>(out, acc, k, n);      \
+    return;
+#define SIGNLOC_ROW_CASE_FIXED(R) SIGNLOC_ROW_CASE(rowFixed, R)
+#define SIGNLOC_ROW_CASE_SHUFFLED(R) SIGNLOC_ROW_CASE(rowShuffled, R)
+#define SIGNLOC_ROW_SWITCH(KERNEL)                 \
+  switch (r) {                                     \
+    SIGNLOC_FIXED_RADII(SIGNLOC_ROW_CASE_##KERNEL) \
+    default:                                       \
+      break;                                       \
+  }
+
+/// blurRow of the SSE2 / AVX2 builds and the other targets: unrolled taps for the fixed radii.
+inline __attribute__((always_inline)) void blurRowPortable(std::uint16_t* __restrict out,
+                                                           const float* __restrict acc,
+                                                           float* __restrict scratch,
+                                                           const float* k, int r, int n) noexcept {
+  SIGNLOC_ROW_SWITCH(FIXED)
+  blurRowAnyRadius(out, acc, scratch, k, r, n);
+}
+
+/// Horizontal pass over a padded float row (acc[-r] .. acc[n - 1 + r] valid, and readable,
+/// though not necessarily initialised, up to acc[n + 22]: see rowShuffled), rounded to 8.8
+/// fixed point (round half up; values never exceed 65280).
+#define SIGNLOC_ROW_ARGS                                                                 \
+  std::uint16_t *__restrict out, const float *__restrict acc, float *__restrict scratch, \
+      const float *k, int r, int n
+#if SIGNLOC_HAVE_TARGET_CLONES
+// AVX-512 horizontal pass with one pair of unaligned loads per 16 outputs: the 2r + 1 shifted
+// windows acc[x - r] .. acc[x + r] are cut out of the loaded registers with two-source lane
+// shuffles (valignd / vpermt2ps) instead of 2r + 1 unaligned loads, most of which straddle two
+// cache lines at 64 bytes each. Each lane's operations and order are those of rowFixed.
+typedef float RowF16 __attribute__((vector_size(64)));
+typedef float RowF16u __attribute__((vector_size(64), aligned(4), may_alias));
+typedef std::int32_t RowI16 __attribute__((vector_size(64)));
+typedef std::uint16_t RowU16 __attribute__((vector_size(32)));
+typedef std::uint16_t RowU16u __attribute__((vector_size(32), aligned(2), may_alias));
+
+/// Lanes D .. D + 15 of the concatenation a | b | c (D in [0, 32]).
+template <int D>
+__attribute__((target("arch=x86-64-v4"))) inline __attribute__((always_inline)) RowF16 rowWindow(
+    RowF16 a, RowF16 b, RowF16 c) noexcept {
+  if constexpr (D == 0) {
+    return a;
+  } else if constexpr (D >= 16) {
+    return rowWindow<D - 16>(b, c, c);
+  } else {
+    typedef std::int32_t M16 __attribute__((vector_size(64)));
+    constexpr M16 m = {D,     D + 1, D + 2,  D + 3,  D + 4,  D + 5,  D + 6,  D + 7,
+                       D + 8, D + 9, D + 10, D + 11, D + 12, D + 13, D + 14, D + 15};
+    return __builtin_shuffle(a, b, m);
+  }
+}
+
+/// s += k_t * (acc[x - t] + acc[x + t]) for t = T .. R, in increasing t.
+template <int R, int T>
+__attribute__((target("arch=x86-64-v4"))) inline __attribute__((always_inline)) void rowTaps(
+    RowF16& s, RowF16 a, RowF16 b, RowF16 c, const float* k) noexcept {
+  if constexpr (T <= R) {
+    s += (RowF16{} + k[T]) * (rowWindow<R - T>(a, b, c) + rowWindow<R + T>(a, b, c));
+    rowTaps<R, T + 1>(s, a, b, c, k);
+  }
+}
+
+/// Outputs x0 .. x0 + 15: reads acc[x0 - R .. x0 - R + 31] (+ 16 more for R > 8).
+template <int R>
+__attribute__((target("arch=x86-64-v4"))) inline __attribute__((always_inline)) void
+rowShuffledBlock(std::uint16_t* out, const float* acc, const float* k, int x0) noexcept {
+  const RowF16 a = *reinterpret_cast<const RowF16u*>(acc + x0 - R);
+  const RowF16 b = *reinterpret_cast<const RowF16u*>(acc + x0 - R + 16);
+  const RowF16 c = R > 8 ? *reinterpret_cast<const RowF16u*>(acc + x0 - R + 32) : b;
+  RowF16 s = (RowF16{} + k[0]) * rowWindow<R>(a, b, c);
+  rowTaps<R, 1>(s, a, b, c, k);
+  const RowI16 i = __builtin_convertvector(s + 0.5f, RowI16);  // truncation, as static_cast
+  *reinterpret_cast<RowU16u*>(out + x0) = __builtin_convertvector(i, RowU16);
+}
+
+/// n >= 16. The last block is redone at n - 16 (pure function of acc: the overlap writes the
+/// same values); it reads up to acc[n - 16 - R + 47] <= acc[n + 22] (R >= 9), lanes beyond
+/// acc[n - 1 + R] are loaded but never used.
+template <int R>
+__attribute__((target("arch=x86-64-v4"))) inline __attribute__((always_inline)) void rowShuffled(
+    std::uint16_t* out, const float* acc, const float* k, int n) noexcept {
+  int x0 = 0;
+  for (; x0 + 16 <= n; x0 += 16) rowShuffledBlock<R>(out, acc, k, x0);
+  if (x0 < n) rowShuffledBlock<R>(out, acc, k, n - 16);
+}
+
+__attribute__((target("arch=x86-64-v4"))) void blurRow(SIGNLOC_ROW_ARGS) noexcept {
+  if (n >= 16) {
+    SIGNLOC_ROW_SWITCH(SHUFFLED)
+  }
+  blurRowAnyRadius(out, acc, scratch, k, r, n);
+}
+__attribute__((target("avx2"))) void blurRow(SIGNLOC_ROW_ARGS) noexcept {
+  blurRowPortable(out, acc, scratch, k, r, n);
+}
+__attribute__((target("default"))) void blurRow(SIGNLOC_ROW_ARGS) noexcept {
+  blurRowPortable(out, acc, scratch, k, r, n);
+}
+#else
+void blurRow(SIGNLOC_ROW_ARGS) noexcept {
+  blurRowPortable(out, acc, scratch, k, r, n);
+}
+#endif
+#undef SIGNLOC_ROW_ARGS
+#undef SIGNLOC_ROW_SWITCH
+#undef SIGNLOC_ROW_CASE_SHUFFLED
+#undef SIGNLOC_ROW_CASE_FIXED
+#undef SIGNLOC_ROW_CASE
 
 /// Incremental blur from level i-1 to level i (Lowe; OpenCV's sig[]).
 float incrementalSigma(const SiftParams& p, int i) noexcept {
@@ -497,6 +600,13 @@ void SiftDetector::blur(const Pixel* src, Pixel* dst, int width, int height, flo
   // each of row_a_ and row_b_ (row_b_ is the generic radii's scratch, unused here).
   constexpr std::ptrdiff_t kQuadStride = limits::kMaxImageWidth + 2 * kMaxFixedRadius;
   static_assert(2 * kQuadStride <= static_cast<std::ptrdiff_t>(kRowScratch), "two rows per buffer");
+  // blurRow may read (not use) up to 22 floats past a row's last entry (rowShuffled).
+  static_assert(kMaxFixedRadius + kQuadStride + limits::kMaxImageWidth + 23 <=
+                    static_cast<std::ptrdiff_t>(kRowScratch),
+                "blurRow's over-read stays inside the row buffers");
+  static_assert(
+      kMaxKernelRadius + limits::kMaxImageWidth + 23 <= static_cast<std::ptrdiff_t>(kRowScratch),
+      "blurRow's over-read stays inside row_a_");
   float* const quad[4] = {
       row_a_.data() + kMaxFixedRadius, row_a_.data() + kMaxFixedRadius + kQuadStride,
       row_b_.data() + kMaxFixedRadius, row_b_.data() + kMaxFixedRadius + kQuadStride};
