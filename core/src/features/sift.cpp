@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <utility>
 
 #include "target_clones.hpp"
 
@@ -81,46 +82,82 @@ SIGNLOC_IMAGE_KERNEL void rowDiff(float* __restrict out, const std::uint16_t* __
   for (int x = 0; x < n; ++x) out[x] = static_cast<float>(a[x]) - static_cast<float>(b[x]);
 }
 
-/// m[x] = 1 where c[x] > t_max (< t_min) and >= (<=) its 8 neighbours in up/c/dn rows. The
-/// pointers address x = 0 of the range; x-1 and x+1 must be readable. Branch-free so that it
-/// vectorises.
-SIGNLOC_IMAGE_KERNEL void candidateMask(std::uint8_t* __restrict m, const float* __restrict up,
-                                        const float* __restrict c, const float* __restrict dn,
-                                        float t_max, float t_min, int n) noexcept {
+/// hx[x] = max(d[x - 1], d[x], d[x + 1]) and hn[x] = the minimum, for x in [0, n) (d[-1] and
+/// d[n] readable): the horizontal half of the separable 3 x 3 maximum / minimum, computed once
+/// per DoG row and reused by the three rows of which it is a neighbour (see candidateMask).
+/// Only the first two rows of a layer come here (the scan computes the others itself), so it
+/// has no target clones.
+void rowExtremes3(float* __restrict hx, float* __restrict hn, const float* __restrict d,
+                  int n) noexcept {
   for (int x = 0; x < n; ++x) {
+    const float a = d[x - 1] > d[x] ? d[x - 1] : d[x];
+    const float b = d[x - 1] < d[x] ? d[x - 1] : d[x];
+    hx[x] = a > d[x + 1] ? a : d[x + 1];
+    hn[x] = b < d[x + 1] ? b : d[x + 1];
+  }
+}
+
+/// m[x] = 1 where c[x] > t_max (< t_min) and >= (<=) its 8 neighbours in the rows above, at
+/// and below. The 3 x 3 maximum (minimum) is separable: hx_up / hx_c (hn_up / hn_c) are the
+/// 3-wide row maxima (minima) of the two upper rows from the previous calls (rowExtremes3),
+/// those of the lower row dn are computed here and stored to hx_dn / hn_dn for the next two
+/// rows. The 3 x 3 maximum includes c[x] itself, which changes nothing: c[x] >= max(8
+/// neighbours, c[x]) exactly when c[x] >= max(8 neighbours); the maximum of a set is the same
+/// whatever the order (DoG values are never NaN; -0 and +0 compare equal), so the mask is that
+/// of the 8-neighbour test. 8 min / max per entry instead of 14. The pointers address x = 0 of
+/// the range; dn[x - 1] and dn[x + 1] must be readable. Branch-free so that it vectorises.
+SIGNLOC_IMAGE_KERNEL void candidateMask(std::uint8_t* __restrict m, const float* __restrict c,
+                                        const float* __restrict dn, const float* __restrict hx_up,
+                                        const float* __restrict hx_c, float* __restrict hx_dn,
+                                        const float* __restrict hn_up, const float* __restrict hn_c,
+                                        float* __restrict hn_dn, float t_max, float t_min,
+                                        int n) noexcept {
+  for (int x = 0; x < n; ++x) {
+    const float a = dn[x - 1] > dn[x] ? dn[x - 1] : dn[x];
+    const float b = dn[x - 1] < dn[x] ? dn[x - 1] : dn[x];
+    const float hx = a > dn[x + 1] ? a : dn[x + 1];
+    const float hn = b < dn[x + 1] ? b : dn[x + 1];
+    hx_dn[x] = hx;
+    hn_dn[x] = hn;
+    float mx = hx_up[x] > hx_c[x] ? hx_up[x] : hx_c[x];
+    mx = mx > hx ? mx : hx;
+    float mn = hn_up[x] < hn_c[x] ? hn_up[x] : hn_c[x];
+    mn = mn < hn ? mn : hn;
     const float v = c[x];
-    float mx = up[x - 1] > up[x] ? up[x - 1] : up[x];
-    mx = mx > up[x + 1] ? mx : up[x + 1];
-    mx = mx > c[x - 1] ? mx : c[x - 1];
-    mx = mx > c[x + 1] ? mx : c[x + 1];
-    mx = mx > dn[x - 1] ? mx : dn[x - 1];
-    mx = mx > dn[x] ? mx : dn[x];
-    mx = mx > dn[x + 1] ? mx : dn[x + 1];
-    float mn = up[x - 1] < up[x] ? up[x - 1] : up[x];
-    mn = mn < up[x + 1] ? mn : up[x + 1];
-    mn = mn < c[x - 1] ? mn : c[x - 1];
-    mn = mn < c[x + 1] ? mn : c[x + 1];
-    mn = mn < dn[x - 1] ? mn : dn[x - 1];
-    mn = mn < dn[x] ? mn : dn[x];
-    mn = mn < dn[x + 1] ? mn : dn[x + 1];
     const bool is_max = (v > t_max) & (v >= mx);
     const bool is_min = (v < t_min) & (v <= mn);
     m[x] = static_cast<std::uint8_t>(is_max | is_min);
   }
 }
 
+/// The rows of the extremum scan at one y: the DoG rows at y and y + 1 and the 3-wide row
+/// maxima / minima (rowExtremes3) at y - 1, y (read) and y + 1 (written). All address x = 0 of
+/// the searched range.
+struct ScanRows {
+  const float* c;
+  const float* dn;
+  const float* hx_up;
+  const float* hx_c;
+  float* hx_dn;
+  const float* hn_up;
+  const float* hn_c;
+  float* hn_dn;
+};
+
 /// candidateMask over n entries without a scalar remainder where n >= 64: the vector loops
 /// take 64 entries per step (byte output) in the AVX-512 build, and the remainder would run one
-/// scalar entry at a time; instead the last 64 entries are redone as one block (the mask is a
-/// pure function of the rows, so the overlap writes the same values).
-inline void candidateMaskRow(std::uint8_t* m, const float* up, const float* c, const float* dn,
-                             float t_max, float t_min, int n) noexcept {
+/// scalar entry at a time; instead the last 64 entries are redone as one block (mask and row
+/// extremes are pure functions of the rows read, so the overlap writes the same values).
+inline void candidateMaskRow(std::uint8_t* m, const ScanRows& r, float t_max, float t_min,
+                             int n) noexcept {
   constexpr int kBlock = 64;
   const int head = n >= kBlock ? n - n % kBlock : n;
-  candidateMask(m, up, c, dn, t_max, t_min, head);
+  candidateMask(m, r.c, r.dn, r.hx_up, r.hx_c, r.hx_dn, r.hn_up, r.hn_c, r.hn_dn, t_max, t_min,
+                head);
   if (head < n) {
     const int at = n - kBlock;
-    candidateMask(m + at, up + at, c + at, dn + at, t_max, t_min, kBlock);
+    candidateMask(m + at, r.c + at, r.dn + at, r.hx_up + at, r.hx_c + at, r.hx_dn + at,
+                  r.hn_up + at, r.hn_c + at, r.hn_dn + at, t_max, t_min, kBlock);
   }
 }
 
@@ -254,22 +291,12 @@ SIGNLOC_IMAGE_KERNEL bool blurColumnsQuad(float* const* acc, const std::uint16_t
   }
 }
 
-/// Horizontal pass over a padded float row (acc[-r] .. acc[n - 1 + r] valid), rounded to 8.8
-/// fixed point (round half up; values never exceed 65280).
-SIGNLOC_IMAGE_KERNEL void blurRow(std::uint16_t* __restrict out, const float* __restrict acc,
-                                  float* __restrict scratch, const float* k, int r,
-                                  int n) noexcept {
-  switch (r) {
-#define SIGNLOC_CASE(R)          \
-  case R:                        \
-    rowFixed<R>(out, acc, k, n); \
-    return;
-    SIGNLOC_FIXED_RADII(SIGNLOC_CASE)
-#undef SIGNLOC_CASE
-    default:
-      break;
-  }
-  // Generic radius: one pass per tap through the float scratch row.
+/// Horizontal pass for any radius: one pass per tap through the float scratch row (the same
+/// operations and order per element as rowFixed).
+inline __attribute__((always_inline)) void blurRowAnyRadius(std::uint16_t* __restrict out,
+                                                            const float* __restrict acc,
+                                                            float* __restrict scratch,
+                                                            const float* k, int r, int n) noexcept {
   float* __restrict s = scratch;
   for (int x = 0; x < n; ++x) s[x] = k[0] * acc[x];
   for (int t = 1; t <= r; ++t) {
@@ -278,6 +305,119 @@ SIGNLOC_IMAGE_KERNEL void blurRow(std::uint16_t* __restrict out, const float* __
   }
   for (int x = 0; x < n; ++x) out[x] = static_cast<std::uint16_t>(static_cast<int>(s[x] + 0.5f));
 }
+
+// The unrolled radii of blurRow: KERNEL<R>(out, acc, k, n) and return, others fall through.
+#define SIGNLOC_ROW_CASE(KERNEL, R) \
+  case R:                           \
+    KERNEL<R>(out, acc, k, n);      \
+    return;
+#define SIGNLOC_ROW_CASE_FIXED(R) SIGNLOC_ROW_CASE(rowFixed, R)
+#define SIGNLOC_ROW_CASE_SHUFFLED(R) SIGNLOC_ROW_CASE(rowShuffled, R)
+#define SIGNLOC_ROW_SWITCH(KERNEL)                 \
+  switch (r) {                                     \
+    SIGNLOC_FIXED_RADII(SIGNLOC_ROW_CASE_##KERNEL) \
+    default:                                       \
+      break;                                       \
+  }
+
+/// blurRow of the SSE2 / AVX2 builds and the other targets: unrolled taps for the fixed radii.
+inline __attribute__((always_inline)) void blurRowPortable(std::uint16_t* __restrict out,
+                                                           const float* __restrict acc,
+                                                           float* __restrict scratch,
+                                                           const float* k, int r, int n) noexcept {
+  SIGNLOC_ROW_SWITCH(FIXED)
+  blurRowAnyRadius(out, acc, scratch, k, r, n);
+}
+
+/// Horizontal pass over a padded float row (acc[-r] .. acc[n - 1 + r] valid, and readable,
+/// though not necessarily initialised, up to acc[n + 22]: see rowShuffled), rounded to 8.8
+/// fixed point (round half up; values never exceed 65280).
+#define SIGNLOC_ROW_ARGS                                                                 \
+  std::uint16_t *__restrict out, const float *__restrict acc, float *__restrict scratch, \
+      const float *k, int r, int n
+#if SIGNLOC_HAVE_TARGET_CLONES
+// AVX-512 horizontal pass with one pair of unaligned loads per 16 outputs: the 2r + 1 shifted
+// windows acc[x - r] .. acc[x + r] are cut out of the loaded registers with two-source lane
+// shuffles (valignd / vpermt2ps) instead of 2r + 1 unaligned loads, most of which straddle two
+// cache lines at 64 bytes each. Each lane's operations and order are those of rowFixed.
+typedef float RowF16 __attribute__((vector_size(64)));
+typedef float RowF16u __attribute__((vector_size(64), aligned(4), may_alias));
+typedef std::int32_t RowI16 __attribute__((vector_size(64)));
+typedef std::uint16_t RowU16 __attribute__((vector_size(32)));
+typedef std::uint16_t RowU16u __attribute__((vector_size(32), aligned(2), may_alias));
+
+/// Lanes D .. D + 15 of the concatenation a | b | c (D in [0, 32]).
+template <int D>
+__attribute__((target("arch=x86-64-v4"))) inline __attribute__((always_inline)) RowF16 rowWindow(
+    RowF16 a, RowF16 b, RowF16 c) noexcept {
+  if constexpr (D == 0) {
+    return a;
+  } else if constexpr (D >= 16) {
+    return rowWindow<D - 16>(b, c, c);
+  } else {
+    typedef std::int32_t M16 __attribute__((vector_size(64)));
+    constexpr M16 m = {D,     D + 1, D + 2,  D + 3,  D + 4,  D + 5,  D + 6,  D + 7,
+                       D + 8, D + 9, D + 10, D + 11, D + 12, D + 13, D + 14, D + 15};
+    return __builtin_shuffle(a, b, m);
+  }
+}
+
+/// s += k_t * (acc[x - t] + acc[x + t]) for t = T .. R, in increasing t.
+template <int R, int T>
+__attribute__((target("arch=x86-64-v4"))) inline __attribute__((always_inline)) void rowTaps(
+    RowF16& s, RowF16 a, RowF16 b, RowF16 c, const float* k) noexcept {
+  if constexpr (T <= R) {
+    s += (RowF16{} + k[T]) * (rowWindow<R - T>(a, b, c) + rowWindow<R + T>(a, b, c));
+    rowTaps<R, T + 1>(s, a, b, c, k);
+  }
+}
+
+/// Outputs x0 .. x0 + 15: reads acc[x0 - R .. x0 - R + 31] (+ 16 more for R > 8).
+template <int R>
+__attribute__((target("arch=x86-64-v4"))) inline __attribute__((always_inline)) void
+rowShuffledBlock(std::uint16_t* out, const float* acc, const float* k, int x0) noexcept {
+  const RowF16 a = *reinterpret_cast<const RowF16u*>(acc + x0 - R);
+  const RowF16 b = *reinterpret_cast<const RowF16u*>(acc + x0 - R + 16);
+  const RowF16 c = R > 8 ? *reinterpret_cast<const RowF16u*>(acc + x0 - R + 32) : b;
+  RowF16 s = (RowF16{} + k[0]) * rowWindow<R>(a, b, c);
+  rowTaps<R, 1>(s, a, b, c, k);
+  const RowI16 i = __builtin_convertvector(s + 0.5f, RowI16);  // truncation, as static_cast
+  *reinterpret_cast<RowU16u*>(out + x0) = __builtin_convertvector(i, RowU16);
+}
+
+/// n >= 16. The last block is redone at n - 16 (pure function of acc: the overlap writes the
+/// same values); it reads up to acc[n - 16 - R + 47] <= acc[n + 22] (R >= 9), lanes beyond
+/// acc[n - 1 + R] are loaded but never used.
+template <int R>
+__attribute__((target("arch=x86-64-v4"))) inline __attribute__((always_inline)) void rowShuffled(
+    std::uint16_t* out, const float* acc, const float* k, int n) noexcept {
+  int x0 = 0;
+  for (; x0 + 16 <= n; x0 += 16) rowShuffledBlock<R>(out, acc, k, x0);
+  if (x0 < n) rowShuffledBlock<R>(out, acc, k, n - 16);
+}
+
+__attribute__((target("arch=x86-64-v4"))) void blurRow(SIGNLOC_ROW_ARGS) noexcept {
+  if (n >= 16) {
+    SIGNLOC_ROW_SWITCH(SHUFFLED)
+  }
+  blurRowAnyRadius(out, acc, scratch, k, r, n);
+}
+__attribute__((target("avx2"))) void blurRow(SIGNLOC_ROW_ARGS) noexcept {
+  blurRowPortable(out, acc, scratch, k, r, n);
+}
+__attribute__((target("default"))) void blurRow(SIGNLOC_ROW_ARGS) noexcept {
+  blurRowPortable(out, acc, scratch, k, r, n);
+}
+#else
+void blurRow(SIGNLOC_ROW_ARGS) noexcept {
+  blurRowPortable(out, acc, scratch, k, r, n);
+}
+#endif
+#undef SIGNLOC_ROW_ARGS
+#undef SIGNLOC_ROW_SWITCH
+#undef SIGNLOC_ROW_CASE_SHUFFLED
+#undef SIGNLOC_ROW_CASE_FIXED
+#undef SIGNLOC_ROW_CASE
 
 /// Incremental blur from level i-1 to level i (Lowe; OpenCV's sig[]).
 float incrementalSigma(const SiftParams& p, int i) noexcept {
@@ -342,8 +482,8 @@ void orientationRowVotes(const float* __restrict mag, const float* __restrict fr
 /// differences of the 8.8 levels g[0..3], compared branch-free (one branch per candidate instead
 /// of a data-dependent early exit). Reads the levels at x - 1 - shift .. x + 2 - shift of rows
 /// y - 1 .. y + 1 (shift 0 or 1).
-inline bool neighboursBelowAndAboveAgree(const std::uint16_t* const* g, std::ptrdiff_t o,
-                                         std::ptrdiff_t w, int vi, int shift) noexcept {
+inline __attribute__((always_inline)) bool neighboursBelowAndAboveAgree(
+    const std::uint16_t* const* g, std::ptrdiff_t o, std::ptrdiff_t w, int vi, int shift) noexcept {
   typedef std::uint16_t U4 __attribute__((vector_size(8)));
   typedef std::int32_t I4 __attribute__((vector_size(16)));
   // Maxima and minima as one test: sgn * d <= sgn * vi for every neighbour d (sgn = +-1; the
@@ -365,6 +505,29 @@ inline bool neighboursBelowAndAboveAgree(const std::uint16_t* const* g, std::ptr
   std::int32_t m = worst[1] > worst[2] ? worst[1] : worst[2];
   m = m > edge ? m : edge;
   return m <= ((vi ^ neg) - neg);
+}
+
+/// Keeps, of the nc candidates xs[0 .. nc) of row offset `row` (x ascending), those that are
+/// also extreme against the 18 neighbours in the layers below and above (in integers: DoG
+/// values are differences of 8.8 fixed-point levels, exact in float too, so the same decisions
+/// as in float); they overwrite the list in place, in the same order, branch-free (about one
+/// candidate in nine is an extremum: a branch per candidate mispredicts). Returns their count.
+/// Out of SiftDetector so that x86-64 gets an AVX2 build (SSE2 has no 32-bit max nor
+/// zero-extension of 16-bit lanes, which the test is made of).
+SIGNLOC_ROW_KERNEL int keepExtrema(std::uint16_t* xs, int nc, const std::uint16_t* const* g,
+                                   std::ptrdiff_t row, std::ptrdiff_t w, int width) noexcept {
+  int ne = 0;
+  for (int k = 0; k < nc; ++k) {
+    const int x = xs[k];
+    const std::ptrdiff_t o = row + x;
+    const int vi = static_cast<int>(g[2][o]) - static_cast<int>(g[1][o]);
+    // Four pixels per row read from x - 1, or from x - 2 at the right edge (x + 2 is the
+    // row's end there; x - 2 >= 1 since width >= 2 border + 3).
+    const bool is_ext = neighboursBelowAndAboveAgree(g, o, w, vi, x + 2 < width ? 0 : 1);
+    xs[ne] = static_cast<std::uint16_t>(x);
+    ne += is_ext ? 1 : 0;
+  }
+  return ne;
 }
 
 }  // namespace
@@ -437,6 +600,13 @@ void SiftDetector::blur(const Pixel* src, Pixel* dst, int width, int height, flo
   // each of row_a_ and row_b_ (row_b_ is the generic radii's scratch, unused here).
   constexpr std::ptrdiff_t kQuadStride = limits::kMaxImageWidth + 2 * kMaxFixedRadius;
   static_assert(2 * kQuadStride <= static_cast<std::ptrdiff_t>(kRowScratch), "two rows per buffer");
+  // blurRow may read (not use) up to 22 floats past a row's last entry (rowShuffled).
+  static_assert(kMaxFixedRadius + kQuadStride + limits::kMaxImageWidth + 23 <=
+                    static_cast<std::ptrdiff_t>(kRowScratch),
+                "blurRow's over-read stays inside the row buffers");
+  static_assert(
+      kMaxKernelRadius + limits::kMaxImageWidth + 23 <= static_cast<std::ptrdiff_t>(kRowScratch),
+      "blurRow's over-read stays inside row_a_");
   float* const quad[4] = {
       row_a_.data() + kMaxFixedRadius, row_a_.data() + kMaxFixedRadius + kQuadStride,
       row_b_.data() + kMaxFixedRadius, row_b_.data() + kMaxFixedRadius + kQuadStride};
@@ -1106,40 +1276,60 @@ void SiftDetector::detectLayer(int octave, int layer, int width, int height, int
   L.octave_scale = std::ldexp(1.0f, octave);  // octave pixel -> input pixel
   const int b = p.border_px;
 
-  float* d_up = dog_rows_[0].data();
-  float* d_c = dog_rows_[1].data();
-  float* d_dn = dog_rows_[2].data();
+  // Rolling rows: D at y and y + 1 and the 3-wide row maxima / minima at y - 1 .. y + 1 (one
+  // new row of each per step). The extremes live in the blur's row scratch (row_a_, row_b_:
+  // two rows of kMaxImageWidth each, idle while a layer is scanned; reusing it keeps the peak
+  // memory as it was) and in dog_rows_.
+  static_assert(2 * static_cast<std::size_t>(limits::kMaxImageWidth) <= kRowScratch,
+                "two scan rows per blur scratch row");
+  float* d_c = dog_rows_[0].data();
+  float* d_dn = dog_rows_[1].data();
+  float* hx_up = dog_rows_[2].data() + b;
+  float* hx_c = dog_rows_[3].data() + b;
+  float* hx_dn = row_a_.data() + b;
+  float* hn_up = row_a_.data() + limits::kMaxImageWidth + b;
+  float* hn_c = row_b_.data() + b;
+  float* hn_dn = row_b_.data() + limits::kMaxImageWidth + b;
+  const int n = width - 2 * b;
   std::uint8_t* mask = mask_.data();
-  // The mask is scanned eight entries at a time: the ones after the searched range stay zero.
-  std::memset(mask + width - b, 0, 8);
+  // The mask is packed 64 entries at a time: the ones after the searched range stay zero.
+  std::memset(mask + width - b, 0, 64);
+  static_assert(limits::kMaxImageWidth <= 65535, "scan_x_ holds x as uint16");
+  std::uint16_t* const xs = scan_x_.data();
   rowDiff(d_c, g[2] + (b - 1) * w, g[1] + (b - 1) * w, width);
+  rowExtremes3(hx_c, hn_c, d_c + b, n);
   rowDiff(d_dn, g[2] + b * w, g[1] + b * w, width);
+  rowExtremes3(hx_dn, hn_dn, d_dn + b, n);
   for (int y = b; y < height - b; ++y) {
-    // Rolling rows of D_layer: y-1, y, y+1 (one new row per step).
-    float* recycled = d_up;
-    d_up = d_c;
-    d_c = d_dn;
-    d_dn = recycled;
+    // Each ring moves down one row; the oldest row is recycled for the new one.
+    std::swap(d_c, d_dn);
+    std::swap(hx_up, hx_c);
+    std::swap(hx_c, hx_dn);
+    std::swap(hn_up, hn_c);
+    std::swap(hn_c, hn_dn);
     rowDiff(d_dn, g[2] + (y + 1) * w, g[1] + (y + 1) * w, width);
     // Vectorised pre-filter: above threshold and extreme among the 8 same-layer neighbours.
-    candidateMaskRow(mask + b, d_up + b, d_c + b, d_dn + b, t_max, t_min, width - 2 * b);
-    // Candidates in ascending x: eight mask bytes (0 / 1) per word, lowest set bit first.
-    for (int x0 = b; x0 < width - b; x0 += 8) {
-      std::uint64_t word;
-      std::memcpy(&word, mask + x0, sizeof word);
-      while (word != 0) {
-        const int x = x0 + (__builtin_ctzll(word) >> 3);
-        word &= word - 1;
-        // The 18 neighbours in the layers below and above, in integers (DoG values are
-        // differences of 8.8 fixed-point levels, exact in float too: the same decisions).
-        const std::ptrdiff_t o = y * w + x;
-        const int vi = static_cast<int>(g[2][o]) - static_cast<int>(g[1][o]);
-        // Four pixels per row read from x - 1, or from x - 2 at the right edge (x + 2 is the
-        // row's end there; x - 2 >= 1 since width >= 2 border + 3).
-        const bool is_ext = neighboursBelowAndAboveAgree(g, o, w, vi, x + 2 < width ? 0 : 1);
-        if (is_ext) refine(L, x, y, d_c[x], out);
+    const ScanRows rows{d_c + b, d_dn + b, hx_up, hx_c, hx_dn, hn_up, hn_c, hn_dn};
+    candidateMaskRow(mask + b, rows, t_max, t_min, n);
+    // Candidates in ascending x. Eight mask bytes (0 / 1) per word become eight bits (the
+    // multiply moves byte i's bit to bit 56 + i; the other partial products land at distinct
+    // positions below bit 56 or beyond bit 63, so nothing carries into the top byte), 64 bits
+    // per step: one data-dependent loop exit per 64 entries instead of a branch per 8.
+    int nc = 0;
+    for (int x0 = b; x0 < width - b; x0 += 64) {
+      std::uint64_t bits = 0;
+      for (int j = 0; j < 8; ++j) {
+        std::uint64_t word;
+        std::memcpy(&word, mask + x0 + 8 * j, sizeof word);
+        bits |= ((word * 0x0102040810204080ull) >> 56) << (8 * j);
+      }
+      while (bits != 0) {
+        xs[nc++] = static_cast<std::uint16_t>(x0 + __builtin_ctzll(bits));
+        bits &= bits - 1;
       }
     }
+    const int ne = keepExtrema(xs, nc, g, y * w, w, width);
+    for (int k = 0; k < ne; ++k) refine(L, xs[k], y, d_c[xs[k]], out);
   }
   flushPending(L, out);
   timers_.orientation_ns += L.t_ori;
