@@ -54,6 +54,7 @@ struct Result {
   // FNV-1a over every returned count and the bits of every solution's R and t, in problem
   // order: equal hashes = bit-identical output (across targets, builds or CPU dispatch).
   std::uint64_t hash = 1469598103934665603ULL;
+  bool hashed = false;  // only signloc's runs hash their output (OpenCV's rows print "-")
 };
 
 std::uint64_t mixBits(std::uint64_t h, const void* data, std::size_t bytes) {
@@ -124,6 +125,7 @@ Result runSignloc(const char* set, const Options& opt, Make make) {
       r.empty += c == 0 ? 1 : 0;
       r.solutions += c;
       r.hash = mixBits(r.hash, &c, sizeof c);
+      r.hashed = true;
       for (int i = 0; i < c; ++i) {
         const CameraPose& pose = sols[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)];
         r.hash = mixBits(r.hash, pose.R.data(), sizeof(double) * 9);
@@ -144,12 +146,15 @@ Result runSignloc(const char* set, const Options& opt, Make make) {
 
 void printResult(const char* solver, const char* set, const Result& r) {
   const double np = static_cast<double>(r.problems);
+  char hash[20] = "-";
+  if (r.hashed)
+    std::snprintf(hash, sizeof hash, "%016llx", static_cast<unsigned long long>(r.hash));
   std::printf(
       "%-22s %-8s problems %8ld  ground truth %9.5f %% (%ld missed)  mean solutions %.3f  "
-      "empty %.5f %%  median %8.1f ns/solve (p10 %8.1f)  output hash %016llx\n",
+      "empty %.5f %%  median %8.1f ns/solve (p10 %8.1f)  output hash %s\n",
       solver, set, r.problems, 100.0 * static_cast<double>(r.found) / np, r.problems - r.found,
       static_cast<double>(r.solutions) / np, 100.0 * static_cast<double>(r.empty) / np, r.median_ns,
-      r.p10_ns, static_cast<unsigned long long>(r.hash));
+      r.p10_ns, hash);
 }
 
 #if defined(SIGNLOC_HAVE_OPENCV)
