@@ -87,14 +87,18 @@ SIGNLOC_IMAGE_KERNEL void rowDiff(float* __restrict out, const std::uint16_t* __
 /// per DoG row and reused by the three rows of which it is a neighbour (see candidateMask).
 /// Only the first two rows of a layer come here (the scan computes the others itself), so it
 /// has no target clones.
+/// max and min of d[x - 1], d[x], d[x + 1] (one select per statement, so that it vectorises).
+inline __attribute__((always_inline)) void extremes3At(const float* __restrict d, int x, float& hx,
+                                                       float& hn) noexcept {
+  const float a = d[x - 1] > d[x] ? d[x - 1] : d[x];
+  const float b = d[x - 1] < d[x] ? d[x - 1] : d[x];
+  hx = a > d[x + 1] ? a : d[x + 1];
+  hn = b < d[x + 1] ? b : d[x + 1];
+}
+
 void rowExtremes3(float* __restrict hx, float* __restrict hn, const float* __restrict d,
                   int n) noexcept {
-  for (int x = 0; x < n; ++x) {
-    const float a = d[x - 1] > d[x] ? d[x - 1] : d[x];
-    const float b = d[x - 1] < d[x] ? d[x - 1] : d[x];
-    hx[x] = a > d[x + 1] ? a : d[x + 1];
-    hn[x] = b < d[x + 1] ? b : d[x + 1];
-  }
+  for (int x = 0; x < n; ++x) extremes3At(d, x, hx[x], hn[x]);
 }
 
 /// m[x] = 1 where c[x] > t_max (< t_min) and >= (<=) its 8 neighbours in the rows above, at
@@ -113,10 +117,8 @@ SIGNLOC_IMAGE_KERNEL void candidateMask(std::uint8_t* __restrict m, const float*
                                         float* __restrict hn_dn, float t_max, float t_min,
                                         int n) noexcept {
   for (int x = 0; x < n; ++x) {
-    const float a = dn[x - 1] > dn[x] ? dn[x - 1] : dn[x];
-    const float b = dn[x - 1] < dn[x] ? dn[x - 1] : dn[x];
-    const float hx = a > dn[x + 1] ? a : dn[x + 1];
-    const float hn = b < dn[x + 1] ? b : dn[x + 1];
+    float hx, hn;
+    extremes3At(dn, x, hx, hn);
     hx_dn[x] = hx;
     hn_dn[x] = hn;
     float mx = hx_up[x] > hx_c[x] ? hx_up[x] : hx_c[x];
