@@ -94,6 +94,7 @@ Result runSignloc(const char* set, const Options& opt, Make make) {
   std::vector<double> batch_ns;
   batch_ns.reserve(static_cast<std::size_t>(opt.problems / kBatch + 1));
   Result r;
+  r.hashed = true;
   int shown = 0;
   // Warm-up (caches, branch predictors, CPU frequency).
   for (int k = 0; k < kBatch; ++k) batch[static_cast<std::size_t>(k)] = make(gen);
@@ -125,7 +126,6 @@ Result runSignloc(const char* set, const Options& opt, Make make) {
       r.empty += c == 0 ? 1 : 0;
       r.solutions += c;
       r.hash = mixBits(r.hash, &c, sizeof c);
-      r.hashed = true;
       for (int i = 0; i < c; ++i) {
         const CameraPose& pose = sols[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)];
         r.hash = mixBits(r.hash, pose.R.data(), sizeof(double) * 9);
