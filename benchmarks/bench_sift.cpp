@@ -1,8 +1,15 @@
 // bench_sift — speed and quality of signloc's SIFT against OpenCV's on real photos.
 //
 //   build/host-release/benchmarks/bench_sift [--repeats N] [--data DIR] [--quick]
-//       [--extra-layers N]   (SiftParams::first_octave_extra_layers, default 0)
-//       [--contrast T]       (SiftParams::contrast_threshold, default 0.04)
+//       [--extra-layers N]   (SiftParams::first_octave_extra_layers, default 1)
+//       [--contrast T]       (SiftParams::contrast_threshold, default 0.03)
+//       [--ori-radius R]     (SiftParams::orientation_radius_sigmas, default 2.5)
+//       [--ori-half-res-sigma S] (SiftParams::orientation_half_resolution_sigma, default 100 = off)
+//       [--desc-samples N]   (SiftParams::descriptor_samples_per_cell, default 2)
+//       [--decimation centred|every-second] (SiftParams::centred_decimation, default centred)
+//       (the sessions 1-5 settings, which the detector still uses:
+//        --extra-layers 0 --contrast 0.04 --ori-radius 3 --desc-samples 3
+//        --decimation every-second)
 //       [--speed-only]       (skip the quality part)
 //       [--quality-three]    (quality over aero1, board, graf1 only, as in sessions 1-4;
 //                             default: all nine photos)
@@ -382,10 +389,25 @@ int main(int argc, char** argv) {
       params.first_octave_extra_layers = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--contrast") && i + 1 < argc)
       params.contrast_threshold = static_cast<float>(std::atof(argv[++i]));
-    else {
+    else if (!std::strcmp(argv[i], "--ori-radius") && i + 1 < argc)
+      params.orientation_radius_sigmas = static_cast<float>(std::atof(argv[++i]));
+    else if (!std::strcmp(argv[i], "--ori-half-res-sigma") && i + 1 < argc)
+      params.orientation_half_resolution_sigma = static_cast<float>(std::atof(argv[++i]));
+    else if (!std::strcmp(argv[i], "--desc-samples") && i + 1 < argc)
+      params.descriptor_samples_per_cell = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--decimation") && i + 1 < argc) {
+      const char* v = argv[++i];
+      if (std::strcmp(v, "centred") && std::strcmp(v, "every-second")) {
+        std::fprintf(stderr, "bench_sift: --decimation is centred or every-second\n");
+        return 2;
+      }
+      params.centred_decimation = !std::strcmp(v, "centred");
+    } else {
       std::fprintf(stderr,
                    "usage: bench_sift [--repeats N] [--data DIR] [--quick] [--extra-layers N] "
-                   "[--contrast T] [--speed-only] [--quality-three]\n");
+                   "[--contrast T] [--ori-radius R] [--ori-half-res-sigma S]\n"
+                   "                  [--desc-samples 2|3] [--decimation centred|every-second] "
+                   "[--speed-only] [--quality-three]\n");
       return 2;
     }
   }
@@ -408,8 +430,15 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "bench_sift: bad SIFT parameters\n");
     return 2;
   }
-  std::printf("signloc: first_octave_extra_layers = %d, contrast_threshold = %g\n",
-              params.first_octave_extra_layers, static_cast<double>(params.contrast_threshold));
+  std::printf(
+      "signloc: first_octave_extra_layers = %d, contrast_threshold = %g, decimation = %s, "
+      "orientation_radius_sigmas = %g, orientation_half_resolution_sigma = %g, "
+      "descriptor_samples_per_cell = %d\n",
+      params.first_octave_extra_layers, static_cast<double>(params.contrast_threshold),
+      params.centred_decimation ? "centred" : "every-second",
+      static_cast<double>(params.orientation_radius_sigmas),
+      static_cast<double>(params.orientation_half_resolution_sigma),
+      params.descriptor_samples_per_cell);
   SignlocRunner sl(params);
   SignlocRunner profiled(params, true);
 

@@ -58,7 +58,7 @@ foreach(f sign_keypoints.png sign_blob.png sign_corners.png sign_patch0.png)
   endif()
 endforeach()
 # --debug-dir turns the keypoint prefilter off so that the keypoints image shows every SIFT
-# keypoint (the same count `signloc features` finds with the default SIFT parameters), and the
+# keypoint (the same count `signloc features --detector-params` finds), and the
 # detections must be the same as without it (the prefilter is exact).
 string(REGEX MATCH "debug: ([0-9]+) keypoints" m "${se}")
 set(n_debug_kp "${CMAKE_MATCH_1}")
@@ -66,7 +66,7 @@ run_tool(rc so_plain se_plain detect ${WORK_DIR}/sign.png --calib ${CALIB} --jso
 if(NOT rc EQUAL 0 OR NOT so_plain STREQUAL so)
   message(FATAL_ERROR "detect without --debug-dir differs (${rc}):\n${so_plain}\nvs\n${so}")
 endif()
-run_tool(rc fo fe features ${WORK_DIR}/sign.png -o ${WORK_DIR}/sign.key)
+run_tool(rc fo fe features ${WORK_DIR}/sign.png -o ${WORK_DIR}/sign.key --detector-params)
 file(STRINGS ${WORK_DIR}/sign.key key_first LIMIT_COUNT 1)
 string(REGEX MATCH "^([0-9]+)" m "${key_first}")
 if(NOT rc EQUAL 0 OR n_debug_kp STREQUAL "" OR NOT n_debug_kp EQUAL CMAKE_MATCH_1)

@@ -64,17 +64,42 @@ function(key_count out)
   string(REGEX MATCH "^[0-9]+" n "${first}")
   set(${out} ${n} PARENT_SCOPE)
 endfunction()
-key_count(n_extra --extra-layers 1)
+key_count(n_no_extra --extra-layers 0)
 key_count(n_up --upsample)
 key_count(n_dark --polarity 1)
 key_count(n_strict --contrast-threshold 0.08)
-if(NOT n_extra GREATER count OR NOT n_up GREATER count OR NOT n_dark LESS count OR
+if(NOT n_no_extra LESS count OR NOT n_up GREATER count OR NOT n_dark LESS count OR
    NOT n_strict LESS count)
-  message(FATAL_ERROR "keypoints: default ${count}, --extra-layers 1 ${n_extra}, --upsample "
+  message(FATAL_ERROR "keypoints: default ${count}, --extra-layers 0 ${n_no_extra}, --upsample "
                       "${n_up}, --polarity 1 ${n_dark}, --contrast-threshold 0.08 ${n_strict}")
 endif()
-message(STATUS "ok: default ${count}, extra layer ${n_extra}, upsampled ${n_up}, dark only "
-               "${n_dark}, stricter contrast ${n_strict}")
+message(STATUS "ok: default ${count}, no extra layer ${n_no_extra}, upsampled ${n_up}, dark "
+               "only ${n_dark}, stricter contrast ${n_strict}")
+# The detector's parameters (--detector-params) equal their options spelled out.
+run_tool(rc so se features ${DATA}/scene_160x120.pgm -o ${WORK_DIR}/preset.key --detector-params)
+run_tool(rc2 so2 se2 features ${DATA}/scene_160x120.pgm -o ${WORK_DIR}/spelled.key
+         --extra-layers 0 --contrast-threshold 0.04 --decimation every-second
+         --descriptor-samples 3 --orientation-radius 3)
+file(READ ${WORK_DIR}/preset.key preset_key)
+file(READ ${WORK_DIR}/spelled.key spelled_key)
+if(NOT rc EQUAL 0 OR NOT rc2 EQUAL 0 OR NOT preset_key STREQUAL spelled_key)
+  message(FATAL_ERROR "--detector-params (${rc}: ${se}) differs from its options spelled out "
+                      "(${rc2}: ${se2})")
+endif()
+key_count(n_every_second --decimation every-second)
+if(n_every_second EQUAL 0)
+  message(FATAL_ERROR "--decimation every-second found no keypoints")
+endif()
+run_tool(rc so se features ${DATA}/scene_160x120.pgm --detector-params --extra-layers 1)
+if(rc EQUAL 0)
+  message(FATAL_ERROR "--detector-params with --extra-layers was accepted")
+endif()
+expect_rejected("--decimation sideways" "decimation;sideways"
+                features ${DATA}/scene_160x120.pgm --decimation sideways)
+expect_rejected("--descriptor-samples 4" "descriptor_samples_per_cell"
+                features ${DATA}/scene_160x120.pgm --descriptor-samples 4)
+expect_rejected("--orientation-radius 9" "orientation_radius_sigmas"
+                features ${DATA}/scene_160x120.pgm --orientation-radius 9)
 expect_rejected("--contrast-threshold 2" "contrast_threshold"
                 features ${DATA}/scene_160x120.pgm --contrast-threshold 2)
 expect_rejected("--extra-layers 3" "first_octave_extra_layers"

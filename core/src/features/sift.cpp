@@ -570,6 +570,13 @@ Status SiftDetector::checkParams(const SiftParams& p) noexcept {
   if (p.polarity < -1 || p.polarity > 1) return bad("sift: polarity must be -1, 0 or 1");
   if (!(p.orientation_sigma_factor > 0.0f && p.orientation_sigma_factor <= 4.0f))
     return bad("sift: orientation_sigma_factor must be in (0, 4]");
+  if (p.descriptor_samples_per_cell != 2 && p.descriptor_samples_per_cell != 3)
+    return bad("sift: descriptor_samples_per_cell must be 2 or 3");
+  if (!(p.orientation_radius_sigmas >= 1.0f && p.orientation_radius_sigmas <= 4.0f))
+    return bad("sift: orientation_radius_sigmas must be in [1, 4]");
+  if (!(p.orientation_half_resolution_sigma > 0.0f &&
+        p.orientation_half_resolution_sigma <= 100.0f))
+    return bad("sift: orientation_half_resolution_sigma must be in (0, 100]");
   if (!(p.orientation_peak_ratio > 0.0f && p.orientation_peak_ratio <= 1.0f))
     return bad("sift: orientation_peak_ratio must be in (0, 1]");
   if (!(p.descriptor_magnification > 0.0f && p.descriptor_magnification <= 8.0f))
@@ -679,11 +686,16 @@ void SiftDetector::addKeypoint(const Keypoint& kp, IVector<Keypoint>& out) noexc
 int SiftDetector::orientations(const Pixel* g, int width, int height, int px, int py,
                                float sigma_oct, float* angles_rad) noexcept {
   constexpr int n = kOrientationBins;
-  const float sigma_w = params_.orientation_sigma_factor * sigma_oct;
-  // Every pixel of the window (sampling every second pixel of large windows was tried: 30 %
-  // faster, but orientations were measurably less stable under rotation).
+  // Patch sample (i, j) is level pixel (py + f i, px + f j): f = 1 is the level itself, f = 2
+  // a [1 2 1] x [1 2 1] / 16 low-pass taken at every second pixel (large windows). Everything
+  // below is in patch samples.
+  const int f = sigma_oct >= params_.orientation_half_resolution_sigma ? 2 : 1;
+  const float sigma_w = params_.orientation_sigma_factor * sigma_oct / static_cast<float>(f);
+  // Every sample of the window (sampling every second pixel without the low-pass was tried in
+  // session 3: 30 % faster, but orientations were measurably less stable under rotation).
   const int step = 1;
-  int radius = roundToInt(3.0f * sigma_w / static_cast<float>(step)) * step;
+  int radius =
+      roundToInt(params_.orientation_radius_sigmas * sigma_w / static_cast<float>(step)) * step;
   if (radius > kMaxKernelRadius) radius = kMaxKernelRadius - kMaxKernelRadius % step;
   if (radius < 1) radius = 1;
   float e[kTableSize];
@@ -691,35 +703,54 @@ int SiftDetector::orientations(const Pixel* g, int width, int height, int px, in
   for (int t = 0; t <= radius; ++t)  // symmetric: one exp per |t|
     e[radius + t] = e[radius - t] = std::exp(static_cast<float>(t * t) * inv2s2);
 
-  // The window, clipped to the pixels with both neighbours inside the level.
+  // The window, clipped to the samples whose two neighbours (and, for f = 2, their low-pass
+  // taps) are inside the level: level pixels f i - f - (f - 1) .. f i + f + (f - 1).
   const std::ptrdiff_t w = width;
+  const int margin = 2 * f - 1;
   int j0 = -radius;
-  while (px + j0 < 1) j0 += step;
+  while (px + f * j0 < margin) j0 += step;
   int j1 = radius;
-  while (px + j1 > width - 2) j1 -= step;
+  while (px + f * j1 > width - 1 - margin) j1 -= step;
   int i0 = -radius;
-  while (py + i0 < 1) i0 += step;
+  while (py + f * i0 < margin) i0 += step;
   int i1 = radius;
-  while (py + i1 > height - 2) i1 -= step;
+  while (py + f * i1 > height - 1 - margin) i1 -= step;
   if (j1 < j0 || i1 < i0) return 0;
-  // Copy it with a one-pixel border into a contiguous patch, then gradients of the whole square
-  // in one vectorised pass (patch entry (r, c) -> mag / bin entry (r - 1) * pw + c).
+  // Copy it with a one-sample border into a contiguous patch, then gradients of the whole
+  // square in one vectorised pass (patch entry (r, c) -> mag / bin entry (r - 1) * pw + c).
   const int pw = j1 - j0 + 3;
   const int ph = i1 - i0 + 3;
   Pixel* patch = ori_patch_.data();
-  // Rows of at least 8 pixels: 16-byte moves, the last one ending at the row's end (it may
-  // overlap the one before and rewrites the same values), so there is no remainder loop whose
-  // count (pw mod 4 before) and exit cost a branch per row; every move stays inside the row.
-  // (A memcpy of the run-time row size is slow to start up.)
-  constexpr int kMove = 16 / static_cast<int>(sizeof(Pixel));
-  for (int r = 0; r < ph; ++r) {
-    const Pixel* src = g + (py + i0 - 1 + r) * w + px + j0 - 1;
-    Pixel* dst = patch + r * pw;
-    if (pw >= kMove) {
-      for (int c = 0; c < pw - kMove; c += kMove) std::memcpy(dst + c, src + c, 16);
-      std::memcpy(dst + pw - kMove, src + pw - kMove, 16);
-    } else {
-      for (int c = 0; c < pw; ++c) dst[c] = src[c];
+  if (f == 1) {
+    // Rows of at least 8 pixels: 16-byte moves, the last one ending at the row's end (it may
+    // overlap the one before and rewrites the same values), so there is no remainder loop
+    // whose count (pw mod 4 before) and exit cost a branch per row; every move stays inside
+    // the row. (A memcpy of the run-time row size is slow to start up.)
+    constexpr int kMove = 16 / static_cast<int>(sizeof(Pixel));
+    for (int r = 0; r < ph; ++r) {
+      const Pixel* src = g + (py + i0 - 1 + r) * w + px + j0 - 1;
+      Pixel* dst = patch + r * pw;
+      if (pw >= kMove) {
+        for (int c = 0; c < pw - kMove; c += kMove) std::memcpy(dst + c, src + c, 16);
+        std::memcpy(dst + pw - kMove, src + pw - kMove, 16);
+      } else {
+        for (int c = 0; c < pw; ++c) dst[c] = src[c];
+      }
+    }
+  } else {
+    // Vertical [1 2 1] over the level columns the row needs (contiguous), then the horizontal
+    // [1 2 1] at every second column; rounded, exact in integers (8.8 x 16 < 2^32).
+    std::uint32_t col[4 * (kMaxKernelRadius + 2) + 4];
+    const int n_col = 2 * (pw - 1) + 3;  // level columns x0 - 1 .. x0 + 2 (pw - 1) + 1
+    for (int r = 0; r < ph; ++r) {
+      const Pixel* mid = g + (py + 2 * (i0 - 1 + r)) * w + px + 2 * (j0 - 1) - 1;
+      const Pixel* up = mid - w;
+      const Pixel* dn = mid + w;
+      for (int k = 0; k < n_col; ++k)
+        col[k] = static_cast<std::uint32_t>(up[k]) + 2u * mid[k] + dn[k];
+      Pixel* dst = patch + r * pw;
+      for (int c = 0; c < pw; ++c)
+        dst[c] = static_cast<Pixel>((col[2 * c] + 2u * col[2 * c + 1] + col[2 * c + 2] + 8u) >> 4);
     }
   }
   // Gradients of a multiple of 16 entries where the scratch has room, so that no vector width
@@ -837,8 +868,10 @@ int SiftDetector::orientations(const Pixel* g, int width, int height, int px, in
 // same values.
 void SiftDetector::initDescriptorTables() noexcept {
   constexpr int d = kDescCells;
-  constexpr int grid = kDescGrid;
-  constexpr int pg = grid + 2;
+  // An invalid value (detect() refuses it) must not overrun the tables.
+  const int spc = params_.descriptor_samples_per_cell == 2 ? 2 : kMaxSamplesPerCell;
+  const int grid = (d + 1) * spc;
+  const int pg = grid + 2;
   const float c0 = 0.5f * static_cast<float>(grid - 1);
   for (int k = 0; k < pg; ++k)
     for (int l = 0; l < pg; ++l) {
@@ -851,8 +884,8 @@ void SiftDetector::initDescriptorTables() noexcept {
   for (std::size_t i = 0; i < desc_weight_.size(); ++i) desc_weight_[i] = 0.0f;
   for (int k = 0; k < grid; ++k)
     for (int l = 0; l < grid; ++l) {
-      const float r = (static_cast<float>(k) - c0) / static_cast<float>(kSamplesPerCell);
-      const float c = (static_cast<float>(l) - c0) / static_cast<float>(kSamplesPerCell);
+      const float r = (static_cast<float>(k) - c0) / static_cast<float>(spc);
+      const float c = (static_cast<float>(l) - c0) / static_cast<float>(spc);
       desc_weight_[static_cast<std::size_t>((k + 1) * pg + l + 1)] =
           std::exp(-(r * r + c * c) / (2.0f * (0.5f * d) * (0.5f * d)));
     }
@@ -860,9 +893,34 @@ void SiftDetector::initDescriptorTables() noexcept {
 
 namespace {
 
-constexpr int kGrid = SiftDetector::kDescGrid;
-constexpr int kDescPatchSide = kGrid + 2;  // grid + a one-sample border for central differences
-constexpr int kDescPatchN = kDescPatchSide * kDescPatchSide;
+// Layout of the descriptor patch for kSpc samples per cell and axis: the grid, a one-sample
+// border for central differences, the gradient loop length of step 4 (the interior rounded up
+// to whole 16-lane vectors) and the spare entries that loop reads past the patch.
+template <int kSpc>
+struct DescLayout {
+  static constexpr int kGrid = (kDescCells + 1) * kSpc;
+  static constexpr int kPatchSide = kGrid + 2;
+  static constexpr int kPatchN = kPatchSide * kPatchSide;
+  static constexpr int kGradN = (kPatchN - 2 * kPatchSide + 15) & ~15;
+  static constexpr int kGradSpare =
+      2 * kPatchSide + kGradN - kPatchN > 0 ? 2 * kPatchSide + kGradN - kPatchN : 1;
+};
+// Trilinear weight of grid sample t of a cell's 2 x kSpc samples (spanning from the cell
+// before's centre to the cell after's): max(0, 1 - distance in cells); {1/6, 1/2, 5/6, 5/6,
+// 1/2, 1/6} for 3 samples per cell, {1/4, 3/4, 3/4, 1/4} for 2.
+template <int kSpc>
+struct DescTent {
+  float w[2 * kSpc];
+  constexpr DescTent() : w{} {
+    constexpr int spc = kSpc;
+    for (int t = 0; t < 2 * spc; ++t) {  // (2 spc - |2t - 2 spc + 1|) / (2 spc), one rounding
+      const int twice_d = 2 * t - 2 * spc + 1;
+      w[t] = static_cast<float>(2 * spc - (twice_d < 0 ? -twice_d : twice_d)) /
+             static_cast<float>(2 * spc);
+    }
+  }
+  constexpr float operator[](int t) const { return w[t]; }
+};
 
 // Four, eight and sixteen float lanes (GCC/Clang vector extension): F4 an SSE2 / NEON register,
 // F8 an AVX register (two halves on SSE2 / NEON), F16 an AVX-512 register; lowered to scalar
@@ -890,14 +948,18 @@ inline F4 splat4(float x) noexcept {
 /// (ct, st) = (cos, sin) of the orientation times the sample spacing. V: the vector type of the
 /// tents, 8 lanes per grid row (F8) or two grid rows per vector (F16, kRows = 2); the same
 /// operations per lane either way.
-template <typename V, int kRows>
+template <typename V, int kRows, int kSpc>
 inline __attribute__((always_inline)) void descriptorHistogramImpl(
     const std::uint16_t* __restrict g, int width, int height, float x, float y, float ct, float st,
     const float* __restrict ou, const float* __restrict ov, const float* __restrict wt,
     float* __restrict desc) noexcept {
   static_assert(sizeof(V) == kRows * 8 * sizeof(float), "8 lanes (one bin each) per grid row");
-  constexpr int pg = kDescPatchSide;
-  constexpr int np = kDescPatchN;
+  using Layout = DescLayout<kSpc>;
+  constexpr int kGrid = Layout::kGrid;
+  constexpr int pg = Layout::kPatchSide;
+  constexpr int np = Layout::kPatchN;
+  constexpr int kGradN = Layout::kGradN;
+  constexpr int kGradSpare = Layout::kGradSpare;
   const float xmax = static_cast<float>(width - 1) - 1e-3f;
   const float ymax = static_cast<float>(height - 1) - 1e-3f;
   const std::ptrdiff_t w = width;
@@ -929,8 +991,8 @@ inline __attribute__((always_inline)) void descriptorHistogramImpl(
     std::memcpy(&q0[i], p0, sizeof q0[i]);
     std::memcpy(&q1[i], p0 + w, sizeof q1[i]);
   }
-  // One spare entry (0) after the patch: step 4 runs 16 x 16 entries, one past the interior.
-  alignas(32) float patch[np + 1];
+  // Spare entries (0) after the patch: step 4 runs a multiple of 16 entries, past the interior.
+  alignas(32) float patch[np + kGradSpare];
   for (int i = 0; i < np; ++i) {
     const float a00 = static_cast<float>(q0[i] & 0xffffu);
     const float a01 = static_cast<float>(q0[i] >> 16);
@@ -940,16 +1002,16 @@ inline __attribute__((always_inline)) void descriptorHistogramImpl(
     const float bot = a10 + fx[i] * (a11 - a10);
     patch[i] = top + fy[i] * (bot - top);
   }
-  patch[np] = 0.0f;
+  for (int i = np; i < np + kGradSpare; ++i) patch[i] = 0.0f;
   // 4. Gradients in the rotated frame over the flattened patch (border entries get weight 0),
   // magnitude x Gaussian weight, and orientation in bins [0, 8]. The interior is entries
-  // pg .. np - pg - 1 (255); the loop runs over 256 = 16 x 16 so that no vector width leaves a
-  // scalar remainder (the extra entry np - pg, a border entry, is re-zeroed below).
+  // pg .. np - pg - 1; the loop runs over kGradN, a multiple of 16, so that no vector width
+  // leaves a scalar remainder (the extra entries, on the bottom border row, are re-zeroed below).
   const float bins_per_rad = static_cast<float>(kDescBins) / kTwoPi;
-  constexpr int kGradN = 256;
-  static_assert(np - 2 * pg <= kGradN && pg + kGradN + pg <= np + 1, "gradient loop range");
-  alignas(32) float mag[np];
-  alignas(32) float obin[np];
+  static_assert(np - 2 * pg <= kGradN && pg + kGradN + pg <= np + kGradSpare,
+                "gradient loop range");
+  alignas(32) float mag[np + kGradSpare];
+  alignas(32) float obin[np + kGradSpare];
   for (int i = pg; i < pg + kGradN; ++i) {
     const float gc = patch[i + 1] - patch[i - 1];
     const float gr = patch[i + pg] - patch[i - pg];
@@ -960,12 +1022,14 @@ inline __attribute__((always_inline)) void descriptorHistogramImpl(
   for (int i = 0; i < pg; ++i) mag[i] = obin[i] = mag[np - 1 - i] = obin[np - 1 - i] = 0.0f;
   // 5. Per-sample orientation vectors: magnitude x circular tent max(0, 1 - distance) over the
   // 8 bins, 6. spatial tent along columns: cell column j of grid row k gets samples
-  // 3j .. 3j + 5 with weights kTent. kRows grid rows (k, k + 1, ...) at a time, 8 lanes each
-  // (with kRows = 2 one AVX-512 register). With kRows = 2 the last pair's second row (k = 15)
-  // reads the patch's last row (magnitude 0) into a spare row of colh, never used.
-  static_assert(kDescBins == 8 && SiftDetector::kSamplesPerCell == 3, "layout assumed below");
-  static_assert(kRows == 1 || (kRows == 2 && kGrid % 2 == 1), "row pairs end on the border row");
-  constexpr float kTent[6] = {1.0f / 6.0f, 0.5f, 5.0f / 6.0f, 5.0f / 6.0f, 0.5f, 1.0f / 6.0f};
+  // kSpc j .. kSpc j + kTaps - 1 with weights kTent. kRows grid rows (k, k + 1, ...) at a time,
+  // 8 lanes each (with kRows = 2 one AVX-512 register). With kRows = 2 and an odd grid the last
+  // pair's second row reads the patch's last row (magnitude 0) into a spare row of colh, never
+  // used.
+  static_assert(kDescBins == 8, "8 lanes per grid row");
+  static_assert(kRows == 1 || kRows == 2, "one or two grid rows per vector");
+  constexpr int kTaps = 2 * kSpc;
+  constexpr DescTent<kSpc> kTent{};
   V bins;
   for (int i = 0; i < 8 * kRows; ++i) bins[i] = static_cast<float>(i % 8);
   const V zero = bins - bins;
@@ -1012,18 +1076,18 @@ inline __attribute__((always_inline)) void descriptorHistogramImpl(
     for (int l = 0; l < kGrid; ++l) sampleVector(l, v[l]);
     for (int j = 0; j < kDescCells; ++j) {
       V acc = zero;
-      for (int t = 0; t < 6; ++t) acc += kTent[t] * v[3 * j + t];
+      for (int t = 0; t < kTaps; ++t) acc += kTent[t] * v[kSpc * j + t];
       store(j, acc);
     }
   }
-  // 7. Spatial tent along rows: cell row i gets grid rows 3i .. 3i + 5; kRows neighbouring
-  // cells (j, j + 1, ...: adjacent in colh and desc) per vector.
+  // 7. Spatial tent along rows: cell row i gets grid rows kSpc i .. kSpc i + kTaps - 1; kRows
+  // neighbouring cells (j, j + 1, ...: adjacent in colh and desc) per vector.
   for (int i = 0; i < kDescCells; ++i)
     for (int j = 0; j < kDescCells; j += kRows) {
       V acc = zero;
-      for (int t = 0; t < 6; ++t) {
+      for (int t = 0; t < kTaps; ++t) {
         V c;
-        std::memcpy(&c, colh + (3 * i + t) * kColStride + j * kDescBins, sizeof c);
+        std::memcpy(&c, colh + (kSpc * i + t) * kColStride + j * kDescBins, sizeof c);
         acc += kTent[t] * c;
       }
       std::memcpy(desc + (i * kDescCells + j) * kDescBins, &acc, sizeof acc);
@@ -1035,22 +1099,27 @@ inline __attribute__((always_inline)) void descriptorHistogramImpl(
 #define SIGNLOC_DESC_ARGS                                                                         \
   const std::uint16_t *__restrict g, int width, int height, float x, float y, float ct, float st, \
       const float *__restrict ou, const float *__restrict ov, const float *__restrict wt,         \
-      float *__restrict desc
+      float *__restrict desc, int samples_per_cell
+#define SIGNLOC_DESC_CALL(V, ROWS)                                                            \
+  samples_per_cell == 2                                                                       \
+      ? descriptorHistogramImpl<V, ROWS, 2>(g, width, height, x, y, ct, st, ou, ov, wt, desc) \
+      : descriptorHistogramImpl<V, ROWS, 3>(g, width, height, x, y, ct, st, ou, ov, wt, desc)
 #if SIGNLOC_HAVE_TARGET_CLONES
 __attribute__((target("arch=x86-64-v4"))) void descriptorHistogram(SIGNLOC_DESC_ARGS) noexcept {
-  descriptorHistogramImpl<F16, 2>(g, width, height, x, y, ct, st, ou, ov, wt, desc);
+  SIGNLOC_DESC_CALL(F16, 2);
 }
 __attribute__((target("avx2"))) void descriptorHistogram(SIGNLOC_DESC_ARGS) noexcept {
-  descriptorHistogramImpl<F8, 1>(g, width, height, x, y, ct, st, ou, ov, wt, desc);
+  SIGNLOC_DESC_CALL(F8, 1);
 }
 __attribute__((target("default"))) void descriptorHistogram(SIGNLOC_DESC_ARGS) noexcept {
-  descriptorHistogramImpl<F8, 1>(g, width, height, x, y, ct, st, ou, ov, wt, desc);
+  SIGNLOC_DESC_CALL(F8, 1);
 }
 #else
 void descriptorHistogram(SIGNLOC_DESC_ARGS) noexcept {
-  descriptorHistogramImpl<F8, 1>(g, width, height, x, y, ct, st, ou, ov, wt, desc);
+  SIGNLOC_DESC_CALL(F8, 1);
 }
 #endif
+#undef SIGNLOC_DESC_CALL
 #undef SIGNLOC_DESC_ARGS
 
 }  // namespace
@@ -1060,12 +1129,13 @@ void SiftDetector::describe(const Pixel* g, int width, int height, float x, floa
   constexpr int d = kDescCells;
   constexpr int n = kDescBins;
   const float hist_width = params_.descriptor_magnification * sigma_oct;
-  const float step = hist_width / static_cast<float>(kSamplesPerCell);
+  const int spc = params_.descriptor_samples_per_cell;
+  const float step = hist_width / static_cast<float>(spc);
   const float ct = std::cos(kp.orientation_rad) * step;
   const float st = std::sin(kp.orientation_rad) * step;
   alignas(32) float desc[d * d * n];
   descriptorHistogram(g, width, height, x, y, ct, st, desc_off_u_.data(), desc_off_v_.data(),
-                      desc_weight_.data(), desc);
+                      desc_weight_.data(), desc, spc);
   // Squared norms in four interleaved partial sums (a fixed order; no serial add chain).
   const auto sumSquares = [&desc]() {
     F4 acc = splat4(0.0f);
@@ -1095,6 +1165,7 @@ struct SiftDetector::Layer {
   std::ptrdiff_t w;
   int width, height, octave, layer, border;
   float contrast, edge_ratio, octave_scale;
+  float octave_offset;  ///< input pixel of octave pixel 0 (centred decimation)
   std::int64_t t_ori = 0;
   std::int64_t t_desc = 0;
 };
@@ -1114,6 +1185,7 @@ __attribute__((noinline)) void SiftDetector::refine(Layer& L, int x, int y, floa
   const float contrast = L.contrast;
   const float edge_ratio = L.edge_ratio;
   const float octave_scale = L.octave_scale;
+  const float octave_offset = L.octave_offset;
   const Pixel* const* g = L.g;
   const std::ptrdiff_t w = L.w;
   // D_{layer-1+l}(x, y) for l = 0, 1, 2.
@@ -1191,8 +1263,8 @@ __attribute__((noinline)) void SiftDetector::refine(Layer& L, int x, int y, floa
   const float yo = static_cast<float>(yi) + off[1];
   const float sub = static_cast<float>(layer) + off[2];
   const float sigma_oct = p.sigma0 * std::exp2(sub / static_cast<float>(s));
-  kp.u = xo * octave_scale;
-  kp.v = yo * octave_scale;
+  kp.u = xo * octave_scale + octave_offset;
+  kp.v = yo * octave_scale + octave_offset;
   kp.scale = sigma_oct * octave_scale;
   kp.response = std::fabs(contr) / (255.0f * kPixelScale);
   kp.octave = static_cast<std::int16_t>(octave);
@@ -1276,6 +1348,7 @@ void SiftDetector::detectLayer(int octave, int layer, int width, int height, int
   const float t_min = p.polarity > 0 ? -kOff : -prelim;
   L.edge_ratio = (p.edge_threshold + 1.0f) * (p.edge_threshold + 1.0f) / p.edge_threshold;
   L.octave_scale = std::ldexp(1.0f, octave);  // octave pixel -> input pixel
+  L.octave_offset = octave_offset_;
   const int b = p.border_px;
 
   // Rolling rows: D at y and y + 1 and the 3-wide row maxima / minima at y - 1 .. y + 1 (one
@@ -1407,6 +1480,21 @@ Status SiftDetector::detect(const GrayView& image, IVector<Keypoint>& out) noexc
   float sig_inc[16];
   for (int i = 1 - extra; i <= s + 2; ++i) sig_inc[i + kSigOffset] = incrementalSigma(p, i);
   const auto slot = [&base_slot](int i) { return (base_slot + i) & (kLevels - 1); };
+  // Centred decimation: the next base is the 2 x 2 box mean of G_{s-1} (blur 2 sigma0 / k in
+  // this octave's pixels, sigma0 / k in the next one's), which the [1/2 1/2] box per axis
+  // raises by variance 1/4 old = 1/16 new pixels^2; one small blur then brings it to exactly
+  // sigma0, so every level of the next octave, G_0 included (it forms D_0), has its nominal
+  // blur. (The box mean of G_s itself would leave G_0 at sqrt(sigma0^2 + 1/16): D_0 ~5 %
+  // weaker, biasing the layer-1 extremum test and the scale fit.)
+  float sig_box_to_base = 0.0f;
+  if (p.centred_decimation) {
+    const double s0 = static_cast<double>(p.sigma0);
+    const double below = s0 / std::pow(2.0, 1.0 / s);
+    sig_box_to_base = static_cast<float>(std::sqrt(s0 * s0 - below * below - 1.0 / 16.0));
+  }
+  // Input pixel of octave pixel 0: sample 0 of the doubled image is pixel 0; each centred
+  // decimation moves it by half a pixel of the octave it decimates.
+  octave_offset_ = 0.0f;
 
   for (int o = 0; o < n_oct; ++o) {
     if (width < 2 * p.border_px + 3 || height < 2 * p.border_px + 3) break;
@@ -1426,17 +1514,38 @@ Status SiftDetector::detect(const GrayView& image, IVector<Keypoint>& out) noexc
     }
     if (o + 1 < n_oct) {
       t0 = now();
-      // Next base: G_s (blur 2 sigma0) taken every second pixel into the free slot of G_{s-1}.
-      const Pixel* src = level(slot(s));
-      Pixel* dst = level(slot(s - 1));
       const int nw = width / 2;
       const int nh = height / 2;
-      for (int y = 0; y < nh; ++y) {
-        const Pixel* r = src + static_cast<std::ptrdiff_t>(2 * y) * width;
-        Pixel* d = dst + static_cast<std::ptrdiff_t>(y) * nw;
-        for (int x = 0; x < nw; ++x) d[x] = r[2 * x];
+      if (p.centred_decimation) {
+        // 2 x 2 block means of G_{s-1} (rounded, exact in integers) into G_{s+1}'s slot, then
+        // blurred to sigma0 into G_{s+2}'s slot, the next octave's G_0; the other slots are
+        // free for its G_1 .. G_3.
+        const Pixel* src = level(slot(s - 1));
+        Pixel* box = level(slot(s + 1));
+        for (int y = 0; y < nh; ++y) {
+          const Pixel* r0 = src + static_cast<std::ptrdiff_t>(2 * y) * width;
+          const Pixel* r1 = r0 + width;
+          Pixel* d = box + static_cast<std::ptrdiff_t>(y) * nw;
+          for (int x = 0; x < nw; ++x) {
+            const std::uint32_t sum =
+                static_cast<std::uint32_t>(r0[2 * x]) + r0[2 * x + 1] + r1[2 * x] + r1[2 * x + 1];
+            d[x] = static_cast<Pixel>((sum + 2) >> 2);
+          }
+        }
+        blur(box, level(slot(s + 2)), nw, nh, sig_box_to_base);
+        base_slot = slot(s + 2);
+        octave_offset_ += 0.5f * std::ldexp(1.0f, o + first_octave);
+      } else {
+        // G_s (blur 2 sigma0) taken every second pixel into the free slot of G_{s-1}.
+        const Pixel* src = level(slot(s));
+        Pixel* dst = level(slot(s - 1));
+        for (int y = 0; y < nh; ++y) {
+          const Pixel* r = src + static_cast<std::ptrdiff_t>(2 * y) * width;
+          Pixel* d = dst + static_cast<std::ptrdiff_t>(y) * nw;
+          for (int x = 0; x < nw; ++x) d[x] = r[2 * x];
+        }
+        base_slot = slot(s - 1);
       }
-      base_slot = slot(s - 1);
       width = nw;
       height = nh;
       timers_.pyramid_ns += now() - t0;

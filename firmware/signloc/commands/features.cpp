@@ -1,8 +1,12 @@
 // `signloc features IMAGE [-o FILE.key] [--repeat N] [--upsample] [--extra-layers N]
-//                  [--contrast-threshold T] [--edge-threshold R] [--polarity P]`
+//                  [--contrast-threshold T] [--edge-threshold R] [--polarity P]
+//                  [--decimation centred|every-second] [--descriptor-samples N]
+//                  [--orientation-radius R] [--detector-params]`
 // — SIFT keypoints of one image file. The options set the SiftParams fields of the same names
-// (signloc/features/sift.hpp; defaults: Lowe's / OpenCV's), e.g. the operating points that
+// (signloc/features/sift.hpp; defaults: SiftParams{}), e.g. the operating points that
 // docs/sift.md measures; a value out of range is rejected with the parameter's name.
+// --detector-params uses the sign detector's SIFT parameters instead (DetectorConfig::sift,
+// the ones its perceptron was trained on); it excludes the other SIFT options.
 //
 // Output: Lowe's keypoint text format (as his `sift` binary writes): a first line "<count> 128",
 // then per keypoint a line "<row> <column> <scale> <orientation>" (input pixels, centre of the
@@ -16,6 +20,7 @@
 #include <memory>
 #include <string>
 
+#include "signloc/detector/detector.hpp"
 #include "signloc/features/sift.hpp"
 #include "signloc/platform/image_io.hpp"
 #include "tool.hpp"
@@ -96,21 +101,52 @@ void registerFeaturesCommand(CLI::App& app, ToolContext& ctx) {
   static std::string out_path;
   static int repeat = 1;
   static SiftParams params;
+  static std::string decimation;
+  static bool detector_params = false;
   cmd->add_option("IMAGE", image_path, "Image file (colour is converted to gray)")->required();
   cmd->add_option("-o,--output", out_path, "Write keypoints to this file (Lowe's .key format)");
   cmd->add_option("--repeat", repeat, "Process the image N times, write the last result")
       ->check(CLI::Range(1, 1000000));
-  cmd->add_flag("--upsample", params.upsample,
-                "Double the image first (octave -1; input at most half the maximum size)");
-  cmd->add_option("--extra-layers", params.first_octave_extra_layers,
-                  "Extra DoG layers below the first octave's first (finer keypoints) [0, 2]");
-  cmd->add_option("--contrast-threshold", params.contrast_threshold,
-                  "Minimum |DoG| at the extremum, [0, 1] scale, divided by the intervals (0.04)");
-  cmd->add_option("--edge-threshold", params.edge_threshold,
-                  "Edge rejection ratio r of the DoG Hessian (10)");
-  cmd->add_option("--polarity", params.polarity,
-                  "1 = DoG maxima only (dark blobs), -1 = minima only, 0 = both");
-  cmd->callback([&ctx] { ctx.exit_code = runFeatures(ctx, image_path, out_path, repeat, params); });
+  CLI::Option* sift_options[] = {
+      cmd->add_flag("--upsample", params.upsample,
+                    "Double the image first (octave -1; input at most half the maximum size)"),
+      cmd->add_option("--extra-layers", params.first_octave_extra_layers,
+                      "Extra DoG layers below the first octave's first (finer keypoints) [0, 2] "
+                      "(1)"),
+      cmd->add_option("--contrast-threshold", params.contrast_threshold,
+                      "Minimum |DoG| at the extremum, [0, 1] scale, divided by the intervals "
+                      "(0.03)"),
+      cmd->add_option("--edge-threshold", params.edge_threshold,
+                      "Edge rejection ratio r of the DoG Hessian (10)"),
+      cmd->add_option("--polarity", params.polarity,
+                      "1 = DoG maxima only (dark blobs), -1 = minima only, 0 = both"),
+      cmd->add_option("--decimation", decimation,
+                      "Next octave's base: 'centred' (2x2 means, default) or 'every-second' "
+                      "(Lowe's every second pixel)"),
+      cmd->add_option("--descriptor-samples", params.descriptor_samples_per_cell,
+                      "Descriptor samples per cell and axis, 2 or 3 (2)"),
+      cmd->add_option("--orientation-radius", params.orientation_radius_sigmas,
+                      "Orientation window radius in window sigmas [1, 4] (2.5)"),
+  };
+  CLI::Option* preset = cmd->add_flag(
+      "--detector-params", detector_params,
+      "Use the sign detector's SIFT parameters (the ones its perceptron was trained on)");
+  for (CLI::Option* o : sift_options) preset->excludes(o);
+  cmd->callback([&ctx] {
+    SiftParams p = detector_params ? trainedDetectorSiftParams() : params;
+    if (!decimation.empty()) {
+      if (decimation != "centred" && decimation != "every-second") {
+        std::fprintf(stderr,
+                     "signloc features: --decimation '%s': centred_decimation is 'centred' or "
+                     "'every-second'\n",
+                     decimation.c_str());
+        ctx.exit_code = kExitBadInput;
+        return;
+      }
+      p.centred_decimation = decimation == "centred";
+    }
+    ctx.exit_code = runFeatures(ctx, image_path, out_path, repeat, p);
+  });
 }
 
 }  // namespace signloc::tool

@@ -115,14 +115,19 @@ TEST(Sift, DarkBlobIsAMinimum) {
 
 // A 90-degree rotation of the pixel grid (one octave, so no decimation phase issue):
 // every keypoint moves with the grid and its orientation turns by +pi/2 (image frame, v down).
-TEST(Sift, OrientationFollowsExactRightAngleRotation) {
-  const TestImage img = test::integerScene(200, 160, 21u);
+// rot(u', v') = img(u, v) with u' = H - 1 - v, v' = u: an exact 90-degree rotation.
+TestImage rotateRightAngle(const TestImage& img) {
   TestImage rot{img.height, img.width, std::vector<std::uint8_t>(img.pixels.size())};
-  // rot(u', v') = img(u, v) with u' = H - 1 - v, v' = u.
   for (int v = 0; v < img.height; ++v)
     for (int u = 0; u < img.width; ++u)
       rot.pixels[static_cast<std::size_t>(u) * rot.width + (img.height - 1 - v)] =
           img.pixels[static_cast<std::size_t>(v) * img.width + u];
+  return rot;
+}
+
+TEST(Sift, OrientationFollowsExactRightAngleRotation) {
+  const TestImage img = test::integerScene(200, 160, 21u);
+  const TestImage rot = rotateRightAngle(img);
   SiftParams p;
   p.max_octaves = 1;
   Fixture a(p), b(p);
@@ -146,6 +151,82 @@ TEST(Sift, OrientationFollowsExactRightAngleRotation) {
     }
   }
   EXPECT_GT(static_cast<double>(matched), 0.95 * static_cast<double>(a.kps->size()));
+}
+
+// Fraction of the keypoints of `img` in octaves >= 1 found again at the rotated place (0.02 px),
+// scale (0.1 %) and orientation (0.01 rad) in the rotated image.
+double coarseOctavesFollowingRightAngleRotation(const SiftParams& p, const TestImage& img,
+                                                std::size_t* considered) {
+  const TestImage rot = rotateRightAngle(img);
+  Fixture a(p), b(p);
+  a.run(img);
+  b.run(rot);
+  std::size_t n = 0, matched = 0;
+  for (const Keypoint& k : *a.kps) {
+    if (k.octave < 1) continue;
+    ++n;
+    const double eu = (img.height - 1) - static_cast<double>(k.v);
+    const double ev = static_cast<double>(k.u);
+    const double want = static_cast<double>(k.orientation_rad) + kPiD / 2.0;
+    for (const Keypoint& c : *b.kps)
+      if (std::hypot(static_cast<double>(c.u) - eu, static_cast<double>(c.v) - ev) < 0.02 &&
+          std::fabs(static_cast<double>(c.scale / k.scale) - 1.0) < 1e-3 &&
+          std::fabs(angleDiff(static_cast<double>(c.orientation_rad), want)) < 0.01) {
+        ++matched;
+        break;
+      }
+  }
+  *considered = n;
+  return n == 0 ? 0.0 : static_cast<double>(matched) / static_cast<double>(n);
+}
+
+// Centred decimation (2 x 2 means, octave pixel x at 2x + 0.5): every octave's grid maps onto
+// itself under an exact 90-degree rotation, so the coarse octaves' keypoints follow it as the
+// first octave's do. Every-second-pixel decimation samples other points after the rotation
+// (even columns become odd rows), so most of them move or vanish: the control.
+TEST(Sift, CentredDecimationMakesCoarseOctavesFollowExactRightAngleRotation) {
+  const TestImage img = test::integerScene(256, 192, 7u);
+  SiftParams centred;
+  ASSERT_TRUE(centred.centred_decimation);  // the default
+  std::size_t n_centred = 0, n_every = 0;
+  const double f_centred = coarseOctavesFollowingRightAngleRotation(centred, img, &n_centred);
+  SiftParams every = centred;
+  every.centred_decimation = false;
+  const double f_every = coarseOctavesFollowingRightAngleRotation(every, img, &n_every);
+  ASSERT_GT(n_centred, 20u);
+  ASSERT_GT(n_every, 20u);
+  EXPECT_GT(f_centred, 0.9) << "of " << n_centred;
+  EXPECT_LT(f_every, 0.5) << "of " << n_every;
+}
+
+// Coarse-octave keypoints sit where the structure is, in input pixels: a blob at a non-integer
+// position found in octaves 1-3 (centred decimation offsets each octave by half a pixel of the
+// one before; a missing offset would show as 0.5 - 3.5 px).
+TEST(Sift, CoarseOctaveKeypointsAreAtTheBlobCentre) {
+  for (const double sigma_b : {6.0, 12.0, 24.0}) {
+    const double cu = 300.3, cv = 200.7;
+    const TestImage img = test::render(640, 480, [&](double u, double v) {
+      return 200.0 - 150.0 * test::gaussBlob(u, v, cu, cv, sigma_b);
+    });
+    Fixture f;
+    f.run(img);
+    double dist = 0.0;
+    const Keypoint* k = nearest(*f.kps, cu, cv, &dist);
+    ASSERT_NE(k, nullptr);
+    EXPECT_GE(k->octave, 1) << "sigma " << sigma_b;
+    EXPECT_LT(dist, 0.1 * sigma_b / 6.0 + 0.05) << "sigma " << sigma_b;
+    EXPECT_NEAR(static_cast<double>(k->scale) / sigma_b, 0.89, 0.1) << "sigma " << sigma_b;
+  }
+}
+
+// The half-resolution orientation window (an option) keeps orientations exact under a
+// 90-degree rotation: its [1 2 1] low-pass is centred on the keypoint's pixel.
+TEST(Sift, HalfResolutionOrientationFollowsExactRightAngleRotation) {
+  const TestImage img = test::integerScene(256, 192, 7u);
+  SiftParams p;
+  p.orientation_half_resolution_sigma = 2.0f;
+  std::size_t n = 0;
+  EXPECT_GT(coarseOctavesFollowingRightAngleRotation(p, img, &n), 0.9) << "of " << n;
 }
 
 // Any angle: an analytic blob texture rendered rotated by alpha about the centre. Keypoints
@@ -379,6 +460,9 @@ TEST(Sift, RejectsBadInputAndParameters) {
       [](SiftParams& q) { q.orientation_peak_ratio = 0.0f; },
       [](SiftParams& q) { q.descriptor_clamp = std::nanf(""); },
       [](SiftParams& q) { q.kernel_radius_sigmas = 1.0f; },
+      [](SiftParams& q) { q.descriptor_samples_per_cell = 4; },
+      [](SiftParams& q) { q.orientation_radius_sigmas = 0.5f; },
+      [](SiftParams& q) { q.orientation_half_resolution_sigma = 0.0f; },
   };
   for (const auto& breaker : breakers) {
     SiftParams q;
@@ -445,7 +529,9 @@ TEST(Sift, ExtraFirstOctaveLayersFindFinerScalesWithoutUpsampling) {
   EXPECT_EQ(k->octave, 0);
   EXPECT_LE(k->layer, 0);
   EXPECT_NEAR(static_cast<double>(k->scale) / sigma_b, 1.0, 0.2);
-  Fixture coarse;
+  SiftParams p0;
+  p0.first_octave_extra_layers = 0;
+  Fixture coarse(p0);
   const Keypoint* c = smallBlobKeypoint(coarse, sigma_b, &dist);
   if (c != nullptr) {
     EXPECT_GE(c->scale, 1.43f);

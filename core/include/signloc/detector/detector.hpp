@@ -22,9 +22,27 @@
 
 namespace signloc {
 
+/// The SIFT operating point the shipped perceptron weights were trained on (sessions 1-5):
+/// Lowe's / OpenCV's settings without upsampling, every-second-pixel decimation, 3 descriptor
+/// samples per cell. The perceptron classifies descriptors, so the detector must compute them
+/// as in training (`signloc train` uses DetectorConfig{}.sift too). SiftParams{} moved on in
+/// session 6 (a finer first octave, a lower contrast threshold, centred decimation, a cheaper
+/// descriptor and orientation window; docs/sift.md); retraining on it is a measured step of its
+/// own (docs/detector.md).
+inline SiftParams trainedDetectorSiftParams() noexcept {
+  SiftParams p;
+  p.first_octave_extra_layers = 0;
+  p.contrast_threshold = 0.04f;
+  p.centred_decimation = false;
+  p.orientation_radius_sigmas = 3.0f;
+  p.orientation_half_resolution_sigma = 100.0f;
+  p.descriptor_samples_per_cell = 3;
+  return p;
+}
+
 struct DetectorConfig {
   VerifierConfig verifier;
-  SiftParams sift;
+  SiftParams sift = trainedDetectorSiftParams();
   /// Perceptron score above which a keypoint is a candidate (0 = the trained decision). -1
   /// verifies more candidates (recall E >= 10 px 78.05 -> 81.10 % on 1000 frames with the shipped
   /// weights, still 0 false detections in 1000 sign-free photos; the verifier rejects the rest;

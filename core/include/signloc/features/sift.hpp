@@ -13,7 +13,7 @@
 //   orientation histogram (smoothed; every peak >= 80 % of the highest gives its own keypoint),
 //   and a 4x4x8 descriptor (trilinear interpolation, Gaussian weighting, normalise, clamp 0.2,
 //   renormalise, quantise to uint8 as 512 * value, saturated).
-// The next octave's base is G_s of this octave taken every second pixel (no extra blur).
+// The next octave's base is G_s of this octave, 2 x 2 block means (SiftParams::centred_decimation).
 //
 // Memory: the object holds four 16-bit images of limits::kMaxImageWidth x kMaxImageHeight (a
 // ring of Gaussian levels in 8.8 fixed point; DoG values are formed on the fly) plus row
@@ -53,7 +53,7 @@ struct SiftParams {
   int max_octaves = 0;
   /// Minimum |D| at the refined extremum, divided by `intervals` as in OpenCV (0.04 -> 0.0133
   /// for s = 3). Candidates below half of that are not even refined.
-  float contrast_threshold = 0.04f;
+  float contrast_threshold = 0.03f;
   /// Edge rejection: keep only if trace^2 / det of the 2x2 DoG Hessian < (r + 1)^2 / r.
   float edge_threshold = 10.0f;
   /// Subpixel refinement: at most this many re-centring steps; offsets must end below 1.5 px.
@@ -63,17 +63,40 @@ struct SiftParams {
   /// Extra DoG layers below layer 1 in the first octave: its scale ladder starts at
   /// sigma0 * 2^(-n / intervals) instead of sigma0, so keypoints down to that scale are found
   /// without upsampling (and without its memory). Costs one blur and one DoG layer each. [0, 2]
-  int first_octave_extra_layers = 0;
+  int first_octave_extra_layers = 1;
+  /// How the next octave's base is taken from G_s of this one. true: the mean of each 2 x 2
+  /// block, so sample x of octave o + 1 lies at 2x + 0.5 of octave o, midway between the pixels
+  /// it averages; the pyramid's grids then map onto each other under 90-degree rotations and
+  /// mirror images of the image, whatever its size's parity (the box adds a blur of 0.25 new
+  /// pixels, which the next blur takes off). false: every second pixel (Lowe, OpenCV), whose
+  /// grid depends on the parity: after an exact 90-degree rotation of a 640 x 480 image even
+  /// columns become odd rows, so octaves >= 1 sample other points than in the original.
+  bool centred_decimation = true;
   /// Which extrema become keypoints: 0 = both; +1 = DoG maxima only (dark blobs on a lighter
   /// surround, e.g. the sign's black E); -1 = minima only (bright blobs). Filtered before
   /// refinement, so the others cost nothing beyond the vectorised pre-filter.
   int polarity = 0;
   /// Orientation histogram: Gaussian window sigma = this x keypoint sigma; radius 3 x that.
   float orientation_sigma_factor = 1.5f;
+  /// Orientation window radius in units of its Gaussian sigma (VLFeat: 3; the weight at the
+  /// edge is e^-4.5). [1, 4]
+  float orientation_radius_sigmas = 2.5f;
+  /// Keypoints whose sigma (octave pixels) is at least this take their orientation histogram
+  /// from a half-resolution copy of the window: [1 2 1] x [1 2 1] / 16 at every second pixel
+  /// of the level, centred on the keypoint's pixel (a low-pass, so it does not alias; it adds a
+  /// blur of 0.7 level pixels to a window blurred by >= 2 already). A quarter of the gradients
+  /// and votes for the larger windows, which dominate the cost (the vote count grows with
+  /// sigma^2). Values above 2 x sigma0 turn it off. (0, 100]
+  float orientation_half_resolution_sigma = 100.0f;
   /// Histogram peaks at least this fraction of the highest become keypoints of their own.
   float orientation_peak_ratio = 0.8f;
   /// Descriptor cell width = this x keypoint sigma (Lowe: 3).
   float descriptor_magnification = 3.0f;
+  /// Descriptor sampling: samples per histogram cell and axis, on a grid in the keypoint's
+  /// frame bilinearly interpolated from the level (spacing = cell width / this = 3 sigma / this).
+  /// 3: spacing sigma; 2: spacing 1.5 sigma, 100 instead of 225 samples (the descriptor's cost
+  /// halves; matching score against OpenCV -0.002 .. -0.007, docs/sift.md). {2, 3}
+  int descriptor_samples_per_cell = 2;
   /// Descriptor entries are clamped to this after the first normalisation (Lowe: 0.2).
   float descriptor_clamp = 0.2f;
   /// Gaussian kernels are truncated at this many sigmas (then renormalised). OpenCV uses 4 for
@@ -130,9 +153,10 @@ class SiftDetector {
   /// Largest blur kernel radius supported (pixels); sizes the row scratch.
   static constexpr int kMaxKernelRadius = 64;
   static constexpr int kOrientationBins = 36;
-  /// Descriptor sampling: this many samples per histogram cell and axis (see sift.cpp).
-  static constexpr int kSamplesPerCell = 3;
-  static constexpr int kDescGrid = (4 + 1) * kSamplesPerCell;
+  /// Descriptor sampling: at most this many samples per histogram cell and axis
+  /// (SiftParams::descriptor_samples_per_cell; see sift.cpp); sizes the descriptor tables.
+  static constexpr int kMaxSamplesPerCell = 3;
+  static constexpr int kMaxDescGrid = (4 + 1) * kMaxSamplesPerCell;
 
   /// `perf` (optional, may be null) gets counters "sift.total", "sift.pyramid" (blurs and
   /// downsampling), "sift.extrema" (search, refinement, thresholds), "sift.orientation" and
@@ -229,8 +253,9 @@ class SiftDetector {
   int n_pending_ = 0;
   SiftKeypointFilter filter_ = nullptr;
   void* filter_context_ = nullptr;
-  bool heap_built_ = false;  ///< overflow min-heap over `out` (by response) is valid
-  static constexpr int kDescPatch = (kDescGrid + 2) * (kDescGrid + 2);  ///< grid + 1-sample border
+  float octave_offset_ = 0.0f;  ///< detect(): input pixel of the current octave's pixel 0
+  bool heap_built_ = false;     ///< overflow min-heap over `out` (by response) is valid
+  static constexpr int kDescPatch = (kMaxDescGrid + 2) * (kMaxDescGrid + 2);  ///< + 1-sample border
   std::array<float, kDescPatch> desc_off_u_{};   ///< patch sample offset from the centre, samples
   std::array<float, kDescPatch> desc_off_v_{};   ///< (along the keypoint's +u and +v axes)
   std::array<float, kDescPatch> desc_weight_{};  ///< Gaussian weight, sigma d/2; 0 on the border
