@@ -4,7 +4,7 @@
 # Core uses none of them.
 #
 # SIGNLOC_STATIC_THIRD_PARTY (host builds without sanitizers): their static archives instead of the
-# shared libraries, and `signloc` links libstdc++ / libgcc statically (firmware/CMakeLists.txt).
+# shared libraries, and `signloc` links statically, libc included (firmware/CMakeLists.txt).
 # A shared library is resident as a whole, in practice: libstdc++.so alone is ~1.5 MB of the
 # tool's peak memory (issue #4: `signloc features` <= 8 MiB); static linking maps only what is
 # used. No shared library may then pull libstdc++.so in again, hence yaml-cpp static too.
