@@ -238,6 +238,40 @@ CameraIntrinsics intrinsicsOf(const CameraSpec& c) {
   return k;
 }
 
+RunDescription runDescriptionOf(const Scenario& sc, const Pose2& initial_pose) {
+  RunDescription run;
+  platform::SignMap& map = run.map;
+  for (std::size_t i = 0; i < sc.signs.size(); ++i)
+    map.signs.push_back({static_cast<int>(i), sc.signs[i].x_m, sc.signs[i].y_m, sc.signs[i].z_m,
+                         sc.signs[i].yaw_rad});
+  platform::CameraCalibration& calib = run.calib;
+  calib.camera_name = "signloc_sim";
+  calib.width = sc.camera.width;
+  calib.height = sc.camera.height;
+  calib.fx = sc.camera.fx;
+  calib.fy = sc.camera.fy;
+  calib.cx = sc.camera.cx;
+  calib.cy = sc.camera.cy;
+  calib.distortion = sc.camera.distortion;
+  platform::RobotDescription& robot = run.robot;
+  robot.wheel_radius_left_m = sc.robot.nominal_wheel_radius_m;
+  robot.wheel_radius_right_m = sc.robot.nominal_wheel_radius_m;
+  robot.track_width_m = sc.robot.nominal_track_width_m;
+  robot.ticks_per_revolution = sc.robot.ticks_per_revolution;
+  robot.odometry_v_sigma_mps = sc.robot.odometry_v_sigma_mps;
+  robot.odometry_omega_sigma_radps = sc.robot.odometry_omega_sigma_radps;
+  robot.visual_odometry_v_sigma_mps = sc.visual_odometry.v_sigma_mps;
+  robot.visual_odometry_omega_sigma_radps = sc.visual_odometry.omega_sigma_radps;
+  robot.camera_x_m = sc.camera.x_m;
+  robot.camera_y_m = sc.camera.y_m;
+  robot.camera_z_m = sc.camera.z_m;
+  robot.camera_roll_rad = sc.camera.roll_rad;
+  robot.camera_pitch_rad = sc.camera.pitch_rad;
+  robot.camera_yaw_rad = sc.camera.yaw_rad;
+  robot.initial_pose = initial_pose;
+  return run;
+}
+
 Eigen::Isometry3d robotToCamera(const CameraSpec& c) {
   const Eigen::Matrix3d body = (Eigen::AngleAxisd(c.yaw_rad, Eigen::Vector3d::UnitZ()) *
                                 Eigen::AngleAxisd(c.pitch_rad, Eigen::Vector3d::UnitY()) *

@@ -188,41 +188,13 @@ int runSimulate(ToolContext& ctx, const SimulateOptions& o) {
   std::vector<platform::ControlPointRecord> cps;
   for (const sim::ControlPointHit& h : r.control_points)
     cps.push_back({h.name, static_cast<double>(h.stamp_ns) * 1e-9, h.x_m, h.y_m});
-  platform::SignMap map;
-  for (std::size_t i = 0; i < sc.signs.size(); ++i)
-    map.signs.push_back({static_cast<int>(i), sc.signs[i].x_m, sc.signs[i].y_m, sc.signs[i].z_m,
-                         sc.signs[i].yaw_rad});
-  platform::CameraCalibration calib;
-  calib.camera_name = "signloc_sim";
-  calib.width = sc.camera.width;
-  calib.height = sc.camera.height;
-  calib.fx = sc.camera.fx;
-  calib.fy = sc.camera.fy;
-  calib.cx = sc.camera.cx;
-  calib.cy = sc.camera.cy;
-  calib.distortion = sc.camera.distortion;
-  platform::RobotDescription robot;
-  robot.wheel_radius_left_m = sc.robot.nominal_wheel_radius_m;
-  robot.wheel_radius_right_m = sc.robot.nominal_wheel_radius_m;
-  robot.track_width_m = sc.robot.nominal_track_width_m;
-  robot.ticks_per_revolution = sc.robot.ticks_per_revolution;
-  robot.odometry_v_sigma_mps = sc.robot.odometry_v_sigma_mps;
-  robot.odometry_omega_sigma_radps = sc.robot.odometry_omega_sigma_radps;
-  robot.visual_odometry_v_sigma_mps = sc.visual_odometry.v_sigma_mps;
-  robot.visual_odometry_omega_sigma_radps = sc.visual_odometry.omega_sigma_radps;
-  robot.camera_x_m = sc.camera.x_m;
-  robot.camera_y_m = sc.camera.y_m;
-  robot.camera_z_m = sc.camera.z_m;
-  robot.camera_roll_rad = sc.camera.roll_rad;
-  robot.camera_pitch_rad = sc.camera.pitch_rad;
-  robot.camera_yaw_rad = sc.camera.yaw_rad;
-  robot.initial_pose = r.truth.front().pose;
+  const sim::RunDescription run = sim::runDescriptionOf(sc, r.truth.front().pose);
   const std::string errors[] = {
       platform::writeTum(o.out_dir + "/groundtruth.tum", gt),
       platform::writeControlPoints(o.out_dir + "/control_points.csv", cps),
-      platform::writeSignMap(o.out_dir + "/map.yaml", map),
-      platform::writeCameraCalibration(o.out_dir + "/calib.yaml", calib),
-      platform::writeRobotDescription(o.out_dir + "/robot.yaml", robot),
+      platform::writeSignMap(o.out_dir + "/map.yaml", run.map),
+      platform::writeCameraCalibration(o.out_dir + "/calib.yaml", run.calib),
+      platform::writeRobotDescription(o.out_dir + "/robot.yaml", run.robot),
   };
   for (const std::string& e : errors) {
     if (!e.empty()) {

@@ -14,6 +14,7 @@
 #include <Eigen/Geometry>
 
 #include "signloc/platform/recording.hpp"
+#include "signloc/platform/run_files.hpp"
 #include "signloc/sim/frame_renderer.hpp"
 #include "signloc/sim/scenario.hpp"
 #include "signloc/types.hpp"
@@ -72,5 +73,15 @@ Eigen::Isometry3d signToMap(const SignPlacement& sign);
 /// Signs the camera at T_map_cam can see (in front, facing it, within range), with their poses.
 std::vector<SignInCamera> signsInView(const Scenario& scenario, const Eigen::Isometry3d& T_map_cam);
 CameraIntrinsics intrinsicsOf(const CameraSpec& camera);
+
+/// What `signloc localize` reads beside a simulated run: the scenario's signs (map.yaml), its
+/// camera (calib.yaml) and the NOMINAL robot (robot.yaml: nominal wheel radius and track, the
+/// noise figures, the camera extrinsics) starting at `initial_pose`.
+struct RunDescription {
+  platform::SignMap map;
+  platform::CameraCalibration calib;
+  platform::RobotDescription robot;
+};
+RunDescription runDescriptionOf(const Scenario& scenario, const Pose2& initial_pose);
 
 }  // namespace signloc::sim
