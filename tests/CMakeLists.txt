@@ -109,6 +109,14 @@ if(SIGNLOC_BUILD_FIRMWARE AND NOT CMAKE_CROSSCOMPILING)
                        FIXTURES_REQUIRED signlocd_replay_run RUN_SERIAL TRUE)
 endif()
 
+# Firmware unit tests: tests/firmware/*.cpp -> signloc_firmware_tests (the localizer pipeline,
+# fed frames rendered by the simulator; the *.cmake scripts there are the tool tests above).
+file(GLOB FIRMWARE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/firmware/*.cpp)
+if(SIGNLOC_BUILD_FIRMWARE AND FIRMWARE_TEST_SOURCES)
+  signloc_add_test_binary(signloc_firmware_tests SOURCES ${FIRMWARE_TEST_SOURCES}
+                          LIBS signloc_localizer signloc_sim signloc_platform signloc_core)
+endif()
+
 # Image I/O tests encode PNG/JPEG files at test time with stb_image_write (signloc::stb).
 if(TARGET signloc_platform_tests)
   target_link_libraries(signloc_platform_tests PRIVATE signloc::stb)
