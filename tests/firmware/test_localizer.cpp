@@ -402,6 +402,13 @@ TEST(Localizer, DISABLED_FirstTickIntervalMovesTheBelief) {
   EXPECT_TRUE(rig.loc.onWheelTicks(rig.t_ns + 500000000, 1000, 1000));
   EXPECT_EQ(rig.loc.filterCounters().predictions, rig.loc.counters().predictions);
   EXPECT_NEAR(rig.pose().x_m, kStart.x_m - 1000 * kMetresPerTick, 0.05);
+  // After a 2 s gap the wheel odometry restarts (false), and the next interval is lost again:
+  // the filter's clock still holds the reading before the gap and rejects the 2.5 s step.
+  const double x_before = rig.pose().x_m;
+  EXPECT_FALSE(rig.loc.onWheelTicks(rig.t_ns + 2500000000, 1000, 1000));
+  EXPECT_TRUE(rig.loc.onWheelTicks(rig.t_ns + 3000000000, 2000, 2000));
+  EXPECT_EQ(rig.loc.filterCounters().rejected_dt, 0u);
+  EXPECT_NEAR(rig.pose().x_m, x_before - 1000 * kMetresPerTick, 0.05);
 }
 
 // ---- frames ---------------------------------------------------------------------------------
