@@ -169,8 +169,13 @@ bool Localizer::onWheelTicks(std::int64_t stamp_ns, std::int64_t left_ticks,
   calibrator_.onWheel(v.value());
   const OdometryChoice c =
       selector_.select(options_.calibrate_odometry ? calibrator_.apply(v.value()) : v.value());
+  // Integrated over the wheel interval itself (not the time since the filter's previous
+  // step): the filter's own clock would start at the first sample and lose the first interval,
+  // and after a wheel gap it would see the whole gap and reject the next one.
+  if (!pf_->predictDt(c.velocity.v_mps, c.velocity.omega_radps, wheel_.lastIntervalS(), c.source)
+           .isOk())
+    return false;  // rejected (non-finite, or longer than the filter's max_dt_s): counted there
   if (c.source == OdometrySource::kVisual) ++counters_.visual_steps;
-  (void)pf_->predict(c.velocity, c.source);  // rejected steps are counted by the filter
   ++counters_.predictions;
   return true;
 }

@@ -387,14 +387,14 @@ TEST(Localizer, SlipSwitchPredictsWithVisualOdometry) {
   EXPECT_LT(distance(rig.pose(), kStart), 0.1);
 }
 
-// Bug (see the report of branch s6-loc): onWheelTicks returns true and counts a prediction for
-// the second reading, but the filter's predict() only starts its clock on the first velocity
-// sample it sees, so the motion of the first tick interval is never integrated (and after a gap
-// of more than max_dt_s the same happens once more). Contract (localizer.hpp): "Returns true
-// when the filter was predicted"; LocalizerCounters::predictions "readings that moved the
-// filter (first one: none)". Here the first interval is 0.5 s with 1000 ticks per wheel:
-// 0.307 m the belief should move west.
-TEST(Localizer, DISABLED_FirstTickIntervalMovesTheBelief) {
+// Contract (localizer.hpp): "Returns true when the filter was predicted";
+// LocalizerCounters::predictions "readings that moved the filter (first one: none)". The first
+// tick interval and the first one after a wheel gap move the belief too (found by the s6-loc
+// tests: the filter's predict() started its clock at the first velocity sample and lost that
+// interval, and after a gap saw the whole gap and rejected the next one; onWheelTicks now
+// integrates each sample over its own wheel interval). Here the first interval is 0.5 s with
+// 1000 ticks per wheel: 0.307 m the belief should move west.
+TEST(Localizer, FirstTickIntervalMovesTheBelief) {
   LocalizerOptions o;
   o.calibrate_odometry = false;
   Rig rig(o);

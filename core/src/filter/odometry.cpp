@@ -72,6 +72,7 @@ Expected<VelocitySample> WheelOdometry::update(std::int64_t left_ticks, std::int
   out.v_mps = 0.5 * (dist_l + dist_r) / dt_s;
   out.omega_radps = (dist_r - dist_l) / (params_.track_width_m * dt_s);
   out.stamp_ns = stamp_ns;
+  last_interval_s_ = dt_s;
   return out;
 }
 

@@ -28,12 +28,14 @@ TEST(WheelOdometry, TicksToVelocities) {
   EXPECT_NEAR(r.value().v_mps, 0.2 * M_PI, 1e-12);
   EXPECT_NEAR(r.value().omega_radps, 0.0, 1e-12);
   EXPECT_EQ(r.value().stamp_ns, 500 * kMs);
+  EXPECT_DOUBLE_EQ(odo.lastIntervalS(), 0.5);
   // Turning in place: right +250, left -250 in 0.25 s -> each wheel 0.05 pi m; omega = 0.1 pi /
   // (0.5 * 0.25) = 0.8 pi rad/s.
   r = odo.update(250, 750, 750 * kMs);
   ASSERT_TRUE(r.isOk());
   EXPECT_NEAR(r.value().v_mps, 0.0, 1e-12);
   EXPECT_NEAR(r.value().omega_radps, 0.8 * M_PI, 1e-12);
+  EXPECT_DOUBLE_EQ(odo.lastIntervalS(), 0.25);
 }
 
 TEST(WheelOdometry, UnequalWheelRadii) {
@@ -69,6 +71,7 @@ TEST(WheelOdometry, RejectsBadTimeAndBadConfig) {
   EXPECT_EQ(odo.rejectedDtCount(), 3u);
   auto r = odo.update(20, 20, 5100 * kMs);  // differencing restarted after the gap
   ASSERT_TRUE(r.isOk());
+  EXPECT_NEAR(odo.lastIntervalS(), 0.1, 1e-12);  // the interval since the restart, not the gap
   EXPECT_NEAR(r.value().v_mps, 10.0 * 2 * M_PI * 0.1 / 1000.0 / 0.1, 1e-12);
 }
 

@@ -52,6 +52,10 @@ class WheelOdometry {
                                   std::int64_t stamp_ns) noexcept;
   void reset() noexcept { has_previous_ = false; }
   std::uint64_t rejectedDtCount() const noexcept { return rejected_dt_; }
+  /// Length of the interval of the last sample update() returned, seconds (0 before any): the
+  /// dt to integrate that sample over (ParticleFilter::predictDt), also for the first interval
+  /// and the first one after a gap, which a filter clock started by the samples would lose.
+  double lastIntervalS() const noexcept { return last_interval_s_; }
   const DiffDriveParams& params() const noexcept { return params_; }
 
  private:
@@ -62,6 +66,7 @@ class WheelOdometry {
   std::int64_t prev_right_ = 0;
   std::int64_t prev_stamp_ns_ = 0;
   std::uint64_t rejected_dt_ = 0;
+  double last_interval_s_ = 0.0;
 };
 
 struct SlipConfig {
