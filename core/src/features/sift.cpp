@@ -693,10 +693,8 @@ int SiftDetector::orientations(const Pixel* g, int width, int height, int px, in
   const float sigma_w = params_.orientation_sigma_factor * sigma_oct / static_cast<float>(f);
   // Every sample of the window (sampling every second pixel without the low-pass was tried in
   // session 3: 30 % faster, but orientations were measurably less stable under rotation).
-  const int step = 1;
-  int radius =
-      roundToInt(params_.orientation_radius_sigmas * sigma_w / static_cast<float>(step)) * step;
-  if (radius > kMaxKernelRadius) radius = kMaxKernelRadius - kMaxKernelRadius % step;
+  int radius = roundToInt(params_.orientation_radius_sigmas * sigma_w);
+  if (radius > kMaxKernelRadius) radius = kMaxKernelRadius;
   if (radius < 1) radius = 1;
   float e[kTableSize];
   const float inv2s2 = -1.0f / (2.0f * sigma_w * sigma_w);
@@ -708,13 +706,13 @@ int SiftDetector::orientations(const Pixel* g, int width, int height, int px, in
   const std::ptrdiff_t w = width;
   const int margin = 2 * f - 1;
   int j0 = -radius;
-  while (px + f * j0 < margin) j0 += step;
+  while (px + f * j0 < margin) ++j0;
   int j1 = radius;
-  while (px + f * j1 > width - 1 - margin) j1 -= step;
+  while (px + f * j1 > width - 1 - margin) --j1;
   int i0 = -radius;
-  while (py + f * i0 < margin) i0 += step;
+  while (py + f * i0 < margin) ++i0;
   int i1 = radius;
-  while (py + f * i1 > height - 1 - margin) i1 -= step;
+  while (py + f * i1 > height - 1 - margin) --i1;
   if (j1 < j0 || i1 < i0) return 0;
   // Copy it with a one-sample border into a contiguous patch, then gradients of the whole
   // square in one vectorised pass (patch entry (r, c) -> mag / bin entry (r - 1) * pw + c).
@@ -780,7 +778,7 @@ int SiftDetector::orientations(const Pixel* g, int width, int height, int px, in
     while (hw * hw > r2 - a * a) --hw;
     halves[a] = hw;
   }
-  for (int i = i0; i <= i1; i += step) {
+  for (int i = i0; i <= i1; ++i) {
     // Circular window (VLFeat): the square's corners weigh < e^-4.5 of the centre.
     const int half = halves[i < 0 ? -i : i];
     const int ja = j0 > -half ? j0 : -half;

@@ -13,7 +13,8 @@
 //   orientation histogram (smoothed; every peak >= 80 % of the highest gives its own keypoint),
 //   and a 4x4x8 descriptor (trilinear interpolation, Gaussian weighting, normalise, clamp 0.2,
 //   renormalise, quantise to uint8 as 512 * value, saturated).
-// The next octave's base is G_s of this octave, 2 x 2 block means (SiftParams::centred_decimation).
+// The next octave's base is the 2 x 2 block means of G_{s-1}, blurred to exactly sigma0
+// (SiftParams::centred_decimation; or G_s taken every second pixel, as Lowe).
 //
 // Memory: the object holds four 16-bit images of limits::kMaxImageWidth x kMaxImageHeight (a
 // ring of Gaussian levels in 8.8 fixed point; DoG values are formed on the fly) plus row
@@ -37,8 +38,10 @@
 
 namespace signloc {
 
-/// All tunables of the detector, with Lowe's / OpenCV's defaults. Intensities are on the [0, 1]
-/// scale (a uint8 image is divided by 255) so thresholds match the literature.
+/// All tunables of the detector. The defaults are Lowe's / OpenCV's except where a field says
+/// otherwise (tuned in session 6 against OpenCV on nine photos without upsampling,
+/// docs/sift.md; the sign detector keeps its own, trainedDetectorSiftParams()). Intensities are
+/// on the [0, 1] scale (a uint8 image is divided by 255) so thresholds match the literature.
 struct SiftParams {
   /// Intervals per octave, s (Lowe: 3). Each octave builds s + 3 Gaussian levels. [1, 6]
   int intervals = 3;
@@ -51,8 +54,9 @@ struct SiftParams {
   bool upsample = false;
   /// Octaves to build; 0 = as many as fit (round(log2(min(w, h))) - 2, like OpenCV). [0, 12]
   int max_octaves = 0;
-  /// Minimum |D| at the refined extremum, divided by `intervals` as in OpenCV (0.04 -> 0.0133
-  /// for s = 3). Candidates below half of that are not even refined.
+  /// Minimum |D| at the refined extremum, divided by `intervals` as in OpenCV (0.03 -> 0.01
+  /// for s = 3; Lowe / OpenCV 0.04, which without upsampling finds too few keypoints under
+  /// strong viewpoint change). Candidates below half of that are not even refined.
   float contrast_threshold = 0.03f;
   /// Edge rejection: keep only if trace^2 / det of the 2x2 DoG Hessian < (r + 1)^2 / r.
   float edge_threshold = 10.0f;
@@ -62,21 +66,23 @@ struct SiftParams {
   int border_px = 5;
   /// Extra DoG layers below layer 1 in the first octave: its scale ladder starts at
   /// sigma0 * 2^(-n / intervals) instead of sigma0, so keypoints down to that scale are found
-  /// without upsampling (and without its memory). Costs one blur and one DoG layer each. [0, 2]
+  /// without upsampling (and without its memory). Costs one blur and one DoG layer each.
+  /// Lowe / OpenCV: 0 (they upsample instead). [0, 2]
   int first_octave_extra_layers = 1;
-  /// How the next octave's base is taken from G_s of this one. true: the mean of each 2 x 2
-  /// block, so sample x of octave o + 1 lies at 2x + 0.5 of octave o, midway between the pixels
-  /// it averages; the pyramid's grids then map onto each other under 90-degree rotations and
-  /// mirror images of the image, whatever its size's parity (the box adds a blur of 0.25 new
-  /// pixels, which the next blur takes off). false: every second pixel (Lowe, OpenCV), whose
-  /// grid depends on the parity: after an exact 90-degree rotation of a 640 x 480 image even
-  /// columns become odd rows, so octaves >= 1 sample other points than in the original.
+  /// How the next octave's base is made. true: the mean of each 2 x 2 block of G_{s-1}, blurred
+  /// to exactly sigma0 (the box adds 1/16 new pixels^2 of variance, the blur the rest), so
+  /// sample x of octave o + 1 lies at 2x + 0.5 of octave o, midway between the pixels it
+  /// averages; the pyramid's grids then map onto each other under 90-degree rotations and
+  /// mirror images of the image, whatever its size's parity. false: G_s at every second pixel
+  /// (Lowe, OpenCV), whose grid depends on the parity: after an exact 90-degree rotation of a
+  /// 640 x 480 image even columns become odd rows, so octaves >= 1 sample other points.
   bool centred_decimation = true;
   /// Which extrema become keypoints: 0 = both; +1 = DoG maxima only (dark blobs on a lighter
   /// surround, e.g. the sign's black E); -1 = minima only (bright blobs). Filtered before
   /// refinement, so the others cost nothing beyond the vectorised pre-filter.
   int polarity = 0;
-  /// Orientation histogram: Gaussian window sigma = this x keypoint sigma; radius 3 x that.
+  /// Orientation histogram: Gaussian window sigma = this x keypoint sigma; radius
+  /// orientation_radius_sigmas x that.
   float orientation_sigma_factor = 1.5f;
   /// Orientation window radius in units of its Gaussian sigma (VLFeat: 3; the weight at the
   /// edge is e^-4.5). [1, 4]
