@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "signloc/math/det_math.hpp"
+#include "signloc/math/deterministic_math.hpp"
 
 namespace signloc {
 

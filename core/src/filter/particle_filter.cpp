@@ -4,7 +4,7 @@
 #include <cstring>
 #include <limits>
 
-#include "signloc/math/det_math.hpp"
+#include "signloc/math/deterministic_math.hpp"
 
 namespace signloc {
 

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <limits>
 
-#include "signloc/math/det_math.hpp"
+#include "signloc/math/deterministic_math.hpp"
 
 namespace signloc {
 

@@ -16,7 +16,7 @@
 #include <vector>
 
 #include "signloc/filter/particle_filter.hpp"
-#include "signloc/math/det_math.hpp"
+#include "signloc/math/deterministic_math.hpp"
 #include "signloc/platform/clock.hpp"
 #include "tool.hpp"
 

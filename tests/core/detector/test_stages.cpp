@@ -11,8 +11,8 @@
 #include "signloc/detector/blob.hpp"
 #include "signloc/detector/corners.hpp"
 #include "signloc/detector/detector.hpp"
+#include "signloc/detector/patch_ncc.hpp"
 #include "signloc/detector/sign_spec.hpp"
-#include "signloc/detector/verify.hpp"
 
 using namespace signloc;
 

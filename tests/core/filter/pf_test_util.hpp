@@ -1,5 +1,6 @@
 // Shared helpers of the particle filter tests: exact polar poses of a robot relative to a
-// beacon (libm; the filter computes its own with det_math) and a small asymmetric map.
+// beacon (libm; the filter computes its own with deterministic_math.hpp) and a small asymmetric
+// map.
 #pragma once
 
 #include <cmath>

@@ -40,8 +40,8 @@ bool allFinite(const ParticleFilter& pf) {
 
 // --- configuration and bad input -------------------------------------------------------------
 
-// detPolarOf (det_math, same bits on every target) agrees with the libm reference, including
-// the heading wrap across +-pi and a beacon that faces away from the map axes.
+// detPolarOf (deterministic_math.hpp, same bits on every target) agrees with the libm reference,
+// including the heading wrap across +-pi and a beacon that faces away from the map axes.
 TEST(ParticleFilterPolar, DeterministicPolarMatchesLibm) {
   const Pose2 beacons[] = {{0.0, 0.0, 0.0}, {3.0, -2.0, 2.5}, {-1.5, 4.0, -3.0}};
   const Pose2 robots[] = {{5.0, 1.0, 3.1}, {-2.0, -7.0, -3.1}, {0.2, 0.1, 0.0}, {10.0, 10.0, 1.0}};

@@ -4,7 +4,8 @@
 // x86-64, aarch64 and armhf. The expected hash was generated on the x86-64 host and committed;
 // the cross presets run this test under qemu-user.
 //
-// The scenario's inputs are computed with det_math.hpp too (libm could differ per platform).
+// The scenario's inputs are computed with deterministic_math.hpp too (libm could differ per
+// platform).
 #include <gtest/gtest.h>
 
 #include <cinttypes>
@@ -13,7 +14,7 @@
 #include <memory>
 
 #include "signloc/filter/particle_filter.hpp"
-#include "signloc/math/det_math.hpp"
+#include "signloc/math/deterministic_math.hpp"
 
 namespace signloc {
 namespace {

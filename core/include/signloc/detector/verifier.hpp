@@ -11,9 +11,9 @@
 
 #include "signloc/detector/blob.hpp"
 #include "signloc/detector/corners.hpp"
-#include "signloc/detector/pose.hpp"
+#include "signloc/detector/patch_ncc.hpp"
+#include "signloc/detector/sign_pose.hpp"
 #include "signloc/detector/sign_spec.hpp"
-#include "signloc/detector/verify.hpp"
 #include "signloc/image.hpp"
 #include "signloc/profiling.hpp"
 #include "signloc/status.hpp"

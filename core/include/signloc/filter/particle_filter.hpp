@@ -10,7 +10,7 @@
 // planar poses of {B} in {M} (position of the sign and the yaw of x_B, the direction the sign
 // faces); solutions are PolarPose of {R} in {B} (see signloc/types.hpp).
 //
-// Determinism: the filter draws from its own seeded Rng and uses det_math.hpp for every
+// Determinism: the filter draws from its own seeded Rng and uses deterministic_math.hpp for every
 // transcendental function that feeds back into the state, so a seed gives bit-identical
 // particle sets on x86-64, aarch64 and armhf (tests/core/filter/test_pf_golden.cpp).
 //
@@ -325,8 +325,8 @@ class ParticleFilter {
 };
 
 /// PolarPose of `robot_in_map` in the planar frame {B} of `beacon_in_map` (types.hpp), computed
-/// with det_math only, so the same bits on every target: what seeded simulations, benchmarks
-/// and golden tests feed to correct() when they must reproduce a state hash across
+/// with deterministic_math.hpp only, so the same bits on every target: what seeded simulations,
+/// benchmarks and golden tests feed to correct() when they must reproduce a state hash across
 /// architectures (geometry's polarInSign uses libm).
 PolarPose detPolarOf(const Pose2& robot_in_map, const Pose2& beacon_in_map) noexcept;
 

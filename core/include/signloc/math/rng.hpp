@@ -2,7 +2,7 @@
 // splitmix64. Integer arithmetic only for the state; uniform doubles are exact conversions of
 // 53 random bits; normal draws use the ziggurat method (Marsaglia & Tsang 2000, Doornik's
 // 128-layer variant), whose tables and rare wedge/tail paths use the deterministic exp/log of
-// det_math.hpp. So one seed gives bit-identical sequences on x86-64, aarch64 and armhf.
+// deterministic_math.hpp. So one seed gives bit-identical sequences on x86-64, aarch64 and armhf.
 //
 // Not thread-safe: one generator per thread/filter. No global state.
 #pragma once
@@ -10,7 +10,7 @@
 #include <cmath>
 #include <cstdint>
 
-#include "signloc/math/det_math.hpp"
+#include "signloc/math/deterministic_math.hpp"
 
 namespace signloc {
 
@@ -24,7 +24,7 @@ inline std::uint64_t splitmix64(std::uint64_t& state) noexcept {
 
 namespace detail {
 /// Ziggurat tables (128 layers): x[i] layer edges, f[i] = exp(-x[i]^2 / 2); computed once at
-/// start-up with det_math.hpp (so identical on every architecture).
+/// start-up with deterministic_math.hpp (so identical on every architecture).
 struct ZigguratTables {
   ZigguratTables() noexcept;
   double x[129];

@@ -1,13 +1,13 @@
 // Camera calibration for the detector (`signloc detect --calib`, `signloc localize --calib`):
 // the ONE calibration reader, platform/calibration.hpp (ROS camera_info YAML or OpenCV
 // FileStorage YAML, every malformed field named), converted to the detector's DetectorCamera.
-// (DetectorCamera itself is still a separate struct in core/detector/pose.hpp; folding it into
+// (DetectorCamera itself is still a separate struct in core/detector/sign_pose.hpp; folding it into
 // geometry's CameraModel changes Detector::configure and its callers, left for a later step.)
 #pragma once
 
 #include <string>
 
-#include "signloc/detector/pose.hpp"
+#include "signloc/detector/sign_pose.hpp"
 #include "signloc/geometry/camera_model.hpp"
 
 namespace signloc::platform {

@@ -1,4 +1,4 @@
-#include "signloc/math/det_math.hpp"
+#include "signloc/math/deterministic_math.hpp"
 
 #include <gtest/gtest.h>
 

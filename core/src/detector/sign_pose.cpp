@@ -1,4 +1,4 @@
-#include "signloc/detector/pose.hpp"
+#include "signloc/detector/sign_pose.hpp"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
@@ -7,7 +7,7 @@
 #include <limits>
 
 #include "signloc/geometry/p3p.hpp"
-#include "signloc/math/det_math.hpp"
+#include "signloc/math/deterministic_math.hpp"
 
 namespace signloc {
 

@@ -1,4 +1,4 @@
-#include "signloc/detector/verify.hpp"
+#include "signloc/detector/patch_ncc.hpp"
 
 #include <cmath>
 

@@ -1,5 +1,5 @@
 // solveSignPose: P3P on p0, p1, p2, then every solution refined on all four corners.
-#include "signloc/detector/pose.hpp"
+#include "signloc/detector/sign_pose.hpp"
 
 #include <gtest/gtest.h>
 

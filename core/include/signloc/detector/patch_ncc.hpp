@@ -1,4 +1,5 @@
-// Stage 3: verification (paper §3.1). The quadrilateral p0..p3 is resampled to a 64 x 64 patch
+// Patch resampling and normalized cross-correlation, the core of verification (paper §3.1,
+// driven by verifier.hpp). The quadrilateral p0..p3 is resampled to a 64 x 64 patch
 // exactly as the paper describes: 64 equally spaced points on the left side (p0 -> p2) and on
 // the right side (p1 -> p3) define 64 "horizontal" segments; 64 points on the top (p0 -> p1) and
 // bottom (p2 -> p3) sides define 64 "vertical" segments; patch pixel (row i, column j) is the

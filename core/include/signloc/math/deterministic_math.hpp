@@ -7,8 +7,8 @@
 // +, -, *, / and sqrt (IEEE-754 correctly rounded everywhere) plus exact bit manipulation;
 // the project builds with -ffp-contract=off so no FMA changes the rounding.
 //
-// Accuracy (checked in tests/core/filter/test_det_math.cpp against libm): a few ulp over the
-// documented domains — plenty for a particle filter. Contracts:
+// Accuracy (checked in tests/core/math/test_deterministic_math.cpp against libm): a few ulp over
+// the documented domains — plenty for a particle filter. Contracts:
 // - detExp(x): any x; 0 below -745.2, +inf above 709.78, NaN for NaN.
 // - detLog(x): x > 0 (subnormals included); -inf for 0, NaN for x < 0 or NaN, +inf for +inf.
 // - detSinCos(x): |x| <= 1e5 rad (Cody-Waite reduction; larger arguments lose accuracy but stay
