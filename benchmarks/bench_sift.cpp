@@ -7,11 +7,11 @@
 //       [--ori-half-res-sigma S] (SiftParams::orientation_half_resolution_sigma, default 100 = off)
 //       [--desc-samples N]   (SiftParams::descriptor_samples_per_cell, default 2)
 //       [--decimation centred|every-second] (SiftParams::centred_decimation, default centred)
-//       (the sessions 1-5 settings, which the detector still uses:
+//       (the settings the detector's perceptron was trained with, trainedDetectorSiftParams():
 //        --extra-layers 0 --contrast 0.04 --ori-radius 3 --desc-samples 3
 //        --decimation every-second)
 //       [--speed-only]       (skip the quality part)
-//       [--quality-three]    (quality over aero1, board, graf1 only, as in sessions 1-4;
+//       [--quality-three]    (quality over aero1, board, graf1 only;
 //                             default: all nine photos)
 //
 // Photos: Debian's opencv-doc sample images (/usr/share/doc/opencv-doc/examples/data, installed
@@ -25,9 +25,9 @@
 // nearest-neighbour descriptor matches (Lowe ratio 0.8) that land within 1.5 px of the
 // projection, each keypoint of the second image counted at most once. Both normalised by the
 // smaller keypoint count in the common region, as in Mikolajczyk et al., "A comparison of affine
-// region detectors" (IJCV 2005), whose correspondences are one-to-one. The many-to-one counts of
-// sessions 1-4 (every keypoint with any keypoint near its projection; they can exceed the
-// smaller count, were capped at 1, and favour the denser detector) are printed second.
+// region detectors" (IJCV 2005), whose correspondences are one-to-one. Many-to-one counts
+// (every keypoint with any keypoint near its projection; they can exceed the smaller count, are
+// capped at 1, and favour the denser detector) are printed second, for comparison.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -264,8 +264,8 @@ struct OpenCvRunner {
 struct Quality {
   double repeatability = 0.0;       ///< one-to-one correspondences / smaller common count
   double matching_score = 0.0;      ///< correct matches, each second-image keypoint once
-  double repeatability_many = 0.0;  ///< sessions 1-4: many-to-one, capped at 1
-  double matching_many = 0.0;       ///< sessions 1-4: many-to-one, capped at 1
+  double repeatability_many = 0.0;  ///< many-to-one, capped at 1
+  double matching_many = 0.0;       ///< many-to-one, capped at 1
   std::size_t common = 0;
 };
 
@@ -371,7 +371,7 @@ int main(int argc, char** argv) {
   int repeats = 31;
   bool quick = false;
   bool speed_only = false;     // skip the quality part (for A/B timing runs)
-  bool quality_three = false;  // quality over aero1, board, graf1 only (sessions 1-4)
+  bool quality_three = false;  // quality over aero1, board, graf1 only
   signloc::SiftParams params;
   std::string dir = "/usr/share/doc/opencv-doc/examples/data";
   for (int i = 1; i < argc; ++i) {
@@ -567,10 +567,9 @@ int main(int argc, char** argv) {
       return many ? q.repeatability_many : q.repeatability;
     };
     const auto ms = [many](const Quality& q) { return many ? q.matching_many : q.matching_score; };
-    std::printf(
-        "\n== quality under synthetic homographies (1.5 px; mean over %s; %s) ==\n",
-        quick ? "aero1" : (quality_three ? "aero1, board, graf1" : "all nine photos"),
-        many ? "MANY-TO-ONE counts of sessions 1-4, capped at 1" : "one-to-one correspondences");
+    std::printf("\n== quality under synthetic homographies (1.5 px; mean over %s; %s) ==\n",
+                quick ? "aero1" : (quality_three ? "aero1, board, graf1" : "all nine photos"),
+                many ? "MANY-TO-ONE counts, capped at 1" : "one-to-one correspondences");
     std::printf(
         "(cv_*=n: OpenCV keeping only its n strongest keypoints, n = signloc's count on each "
         "image,\n the same keypoint density)\n");

@@ -19,8 +19,8 @@ target_link_libraries(signloc PRIVATE signloc_localizer signloc_platform signloc
 target_link_libraries(signloc PRIVATE signloc_sim)
 target_compile_definitions(signloc PRIVATE SIGNLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # Peak memory of the tool (issue #4, see cmake/SignlocDeps.cmake): fully static on the host.
-# Shared libc and libm were ~1.8 MB of its resident set (fault-around maps the neighbours of
-# every touched page of a cached library); static, only the used parts are linked. The tool
+# Shared libc and libm would be ~1.8 MB of its resident set (fault-around maps the neighbours
+# of every touched page of a cached library); static, only the used parts are linked. The tool
 # uses no NSS, dlopen or iconv (the linker warns when a static glibc program does).
 if(SIGNLOC_STATIC_THIRD_PARTY)
   target_link_options(signloc PRIVATE -static)

@@ -44,9 +44,9 @@ struct LocalizerOptions {
   std::uint64_t seed = 1;
   int particles = 1000;
   /// Prediction noise = robot.yaml's odometry sigmas x noise_scale. The filter predicts at the
-  /// ticks' rate (~50 Hz) with the CALIBRATED wheel odometry; before that calibration existed a
-  /// scale of 20 was needed to cover the nominal geometry's systematic drift, which made the
-  /// cloud (and its mode) wander metres between detections. paper-5 seed 1 with calibration:
+  /// ticks' rate (~50 Hz) with the CALIBRATED wheel odometry; without the calibration a scale
+  /// of 20 is needed to cover the nominal geometry's systematic drift, which makes the cloud
+  /// (and its mode) wander metres between detections. paper-5 seed 1 with calibration:
   /// scale 1 / 2 / 3 / 5 / 20 -> mean 0.14 / 0.10 / 0.11 / 0.14 / 0.36 m (docs/localize.md).
   double noise_scale = 2.0;
   double sigma_range_m = ParticleFilterConfig{}.sigma_range_m;
@@ -57,9 +57,9 @@ struct LocalizerOptions {
   bool calibrate_odometry = true;
   /// Augmented MCL (kidnapping; alpha_slow = 0: off): see ParticleFilterConfig. Injected
   /// particles are drawn around the poses the latest detection allows
-  /// (ParticleFilter::setInjectionPoses), weighted by the kidnap prior below. On by default since
-  /// session 3: the 20 paper-5 seeds give the same errors with it (docs/localize.md), and without
-  /// it a kidnapped robot stays lost.
+  /// (ParticleFilter::setInjectionPoses), weighted by the kidnap prior below. On by default: the
+  /// 20 paper-5 seeds give the same errors with it as without (docs/localize.md), and without it
+  /// a kidnapped robot stays lost.
   double alpha_slow = 0.05;
   double alpha_fast = 0.5;
   /// Negative information (ParticleFilterConfig::unseen_likelihood; 1 = off): the weight factor

@@ -1,4 +1,4 @@
-// Helpers shared by the replay subcommands (`odometry`, `localize`, `map`): inputs beside a log,
+// Functions shared by the replay subcommands (`odometry`, `localize`, `map`): inputs beside a log,
 // the detector built from its three files (localizer.hpp), control-point error tables and
 // series, output dirs.
 #pragma once

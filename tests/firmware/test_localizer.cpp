@@ -389,11 +389,11 @@ TEST(Localizer, SlipSwitchPredictsWithVisualOdometry) {
 
 // Contract (localizer.hpp): "Returns true when the filter was predicted";
 // LocalizerCounters::predictions "readings that moved the filter (first one: none)". The first
-// tick interval and the first one after a wheel gap move the belief too (found by the s6-loc
-// tests: the filter's predict() started its clock at the first velocity sample and lost that
-// interval, and after a gap saw the whole gap and rejected the next one; onWheelTicks now
-// integrates each sample over its own wheel interval). Here the first interval is 0.5 s with
-// 1000 ticks per wheel: 0.307 m the belief should move west.
+// tick interval and the first one after a wheel gap move the belief too: onWheelTicks
+// integrates each sample over its own wheel interval (the filter's own clock would start at the
+// first velocity sample and lose that interval, and after a gap see the whole gap and reject
+// the next one). Here the first interval is 0.5 s with 1000 ticks per wheel: 0.307 m the
+// belief should move west.
 TEST(Localizer, FirstTickIntervalMovesTheBelief) {
   LocalizerOptions o;
   o.calibrate_odometry = false;

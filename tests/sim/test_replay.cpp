@@ -1,4 +1,4 @@
-// Replay helpers: dead reckoning, interpolation, control-point errors, plot files.
+// Replay functions: dead reckoning, interpolation, control-point errors, plot files.
 #include <gtest/gtest.h>
 #include <unistd.h>
 

@@ -1,4 +1,4 @@
-# Helpers for the CLI test scripts in tests/firmware/ (run with cmake -P by ctest, which passes
+# Functions for the CLI test scripts in tests/firmware/ (run with cmake -P by ctest, which passes
 # -DSIGNLOC -DEMULATOR -DSOURCE_DIR -DWORK_DIR). include() this file; not a test by itself.
 
 # run(<expected exit code> <signloc arguments>...): runs `${EMULATOR} ${SIGNLOC} args`, sets

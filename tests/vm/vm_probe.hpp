@@ -1,4 +1,4 @@
-// Shared helpers of the VM test probe (a static executable booted as the guest's test program).
+// Shared functions of the VM test probe (a static executable booted as the guest's test program).
 #pragma once
 
 #include <algorithm>

@@ -127,7 +127,7 @@ Status BlobExtractor::grow(const GrayView& image, float centre_u, float centre_v
   // Pass 1, depth first (queue_ is the stack): does the 4-connected dark component of the seed
   // reach the ROI's edge? A blob reaching it is rejected whatever else it contains, and a depth
   // first walk reaches the edge of a large dark background region after about the distance to
-  // it, where a breadth first fill visits about its square (the fill of such regions was the
+  // it, where a breadth first fill visits about its square (filling such regions would be the
   // detector's most expensive non-SIFT step). Every ROI pixel is pushed at most once.
   // The neighbour toward the nearest ROI edge is pushed last, i.e. walked first. A dark pixel on
   // the edge ends the walk when it is found (it belongs to the component).

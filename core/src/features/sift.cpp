@@ -691,8 +691,8 @@ int SiftDetector::orientations(const Pixel* g, int width, int height, int px, in
   // below is in patch samples.
   const int f = sigma_oct >= params_.orientation_half_resolution_sigma ? 2 : 1;
   const float sigma_w = params_.orientation_sigma_factor * sigma_oct / static_cast<float>(f);
-  // Every sample of the window (sampling every second pixel without the low-pass was tried in
-  // session 3: 30 % faster, but orientations were measurably less stable under rotation).
+  // Every sample of the window: sampling every second pixel without the low-pass is 30 % faster
+  // but makes orientations measurably less stable under rotation.
   int radius = roundToInt(params_.orientation_radius_sigmas * sigma_w);
   if (radius > kMaxKernelRadius) radius = kMaxKernelRadius;
   if (radius < 1) radius = 1;
@@ -721,8 +721,8 @@ int SiftDetector::orientations(const Pixel* g, int width, int height, int px, in
   Pixel* patch = ori_patch_.data();
   if (f == 1) {
     // Rows of at least 8 pixels: 16-byte moves, the last one ending at the row's end (it may
-    // overlap the one before and rewrites the same values), so there is no remainder loop
-    // whose count (pw mod 4 before) and exit cost a branch per row; every move stays inside
+    // overlap the one before and rewrites the same values), so there is no remainder loop,
+    // whose variable count and exit would cost a branch per row; every move stays inside
     // the row. (A memcpy of the run-time row size is slow to start up.)
     constexpr int kMove = 16 / static_cast<int>(sizeof(Pixel));
     for (int r = 0; r < ph; ++r) {
@@ -1351,8 +1351,8 @@ void SiftDetector::detectLayer(int octave, int layer, int width, int height, int
 
   // Rolling rows: D at y and y + 1 and the 3-wide row maxima / minima at y - 1 .. y + 1 (one
   // new row of each per step). The extremes live in the blur's row scratch (row_a_, row_b_:
-  // two rows of kMaxImageWidth each, idle while a layer is scanned; reusing it keeps the peak
-  // memory as it was) and in dog_rows_.
+  // two rows of kMaxImageWidth each, idle while a layer is scanned; reusing it adds no peak
+  // memory) and in dog_rows_.
   static_assert(2 * static_cast<std::size_t>(limits::kMaxImageWidth) <= kRowScratch,
                 "two scan rows per blur scratch row");
   float* d_c = dog_rows_[0].data();

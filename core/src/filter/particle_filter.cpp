@@ -531,7 +531,7 @@ Expected<CorrectionResult> ParticleFilter::correct(Span<const Pose2> beacons,
   }
   // The maximum in four independent lanes (a max is exact, so the lane order cannot change
   // the result; the values are never NaN: q is finite or kNoFit and log_w_ finite), which the
-  // compiler vectorises; one sequential chain of compares was the loop's bottleneck.
+  // compiler vectorises; one sequential chain of compares would be the loop's bottleneck.
   double m = kNoLikelihood;
   {
     double m4[4] = {kNoLikelihood, kNoLikelihood, kNoLikelihood, kNoLikelihood};

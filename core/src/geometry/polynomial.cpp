@@ -64,8 +64,8 @@ inline double cubeRootNonNegative(double x) noexcept {
 }
 
 // x^(-1/3) for x > 0 without any division (the hot path of largestRootUnpolished, where
-// Cardano needs both x^(1/3) = x z^2 and its reciprocal z; the Halley steps of
-// cubeRootNonNegative and Cardano's P/(3A) were three divisions in a row): a bit estimate
+// Cardano needs both x^(1/3) = x z^2 and its reciprocal z; Halley steps for the cube root plus
+// Cardano's P/(3A) would be three divisions in a row): a bit estimate
 // I(z) = K - I(x)/3 (K tuned for the smallest maximum relative error, 3.4e-2) and kNewtonSteps
 // division-free Newton steps z <- z (4 - x z^3) / 3 (error -2 e^2 per step: 2.3e-3, 1.1e-5,
 // 2.3e-10, then rounding level; P3P takes 3 and leaves the rest to the Newton step on the cubic

@@ -1,4 +1,4 @@
-// Private helpers of the MCAP writer and reader: opcodes, the magic, little-endian encoding.
+// Private definitions of the MCAP writer and reader: opcodes, the magic, little-endian encoding.
 #pragma once
 
 #include <cstdint>

@@ -1,4 +1,4 @@
-// Shared helpers of the particle filter tests: exact polar poses of a robot relative to a
+// Shared fixtures of the particle filter tests: exact polar poses of a robot relative to a
 // beacon (libm; the filter computes its own with deterministic_math.hpp) and a small asymmetric
 // map.
 #pragma once

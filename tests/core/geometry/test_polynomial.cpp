@@ -198,8 +198,8 @@ TEST(Quartic, ClosePairs) {
 }
 
 TEST(Quartic, DominantRootDoesNotBuryACloseRealPair) {
-  // Regression (P3P, general set): a small leading coefficient puts one root near -7.5e3; the
-  // shift by -b/4 used to move the close pair near 0.8 by ~3e-3.
+  // From a P3P general-set problem: a small leading coefficient puts one root near -7.5e3; a
+  // plain shift by -b/4 moves the close pair near 0.8 by ~3e-3.
   std::array<double, 4> r{};
   const auto c = quarticFromRoots(-6.7e-5, -7471.4, 0.643, 0.8016, 0.8065);
   ASSERT_EQ(solveQuartic(c[0], c[1], c[2], c[3], c[4], r), 4);

@@ -22,13 +22,12 @@
 
 namespace signloc {
 
-/// The SIFT operating point the shipped perceptron weights were trained on (sessions 1-5):
-/// Lowe's / OpenCV's settings without upsampling, every-second-pixel decimation, 3 descriptor
-/// samples per cell. The perceptron classifies descriptors, so the detector must compute them
-/// as in training (`signloc train` uses DetectorConfig{}.sift too). SiftParams{} moved on in
-/// session 6 (a finer first octave, a lower contrast threshold, centred decimation, a cheaper
-/// descriptor and orientation window; docs/sift.md); retraining on it is a measured step of its
-/// own (docs/detector.md).
+/// The SIFT operating point the shipped perceptron weights were trained on: Lowe's / OpenCV's
+/// settings without upsampling, every-second-pixel decimation, 3 descriptor samples per cell.
+/// The perceptron classifies descriptors, so the detector must compute them as in training
+/// (`signloc train` uses DetectorConfig{}.sift too). SiftParams{} differs (a finer first octave,
+/// a lower contrast threshold, centred decimation, a cheaper descriptor and orientation window;
+/// docs/sift.md); moving the detector to it needs retrained weights (docs/detector.md).
 inline SiftParams trainedDetectorSiftParams() noexcept {
   SiftParams p;
   p.first_octave_extra_layers = 0;

@@ -33,7 +33,7 @@ struct VerifierConfig {
   /// Run P3P on accepted signs (needs the geometry module; see poseSolverAvailable()).
   bool solve_pose = true;
   /// Refine each P3P solution on the four corners plus the white disc's rim edge points
-  /// (solveSignPose with the image; docs/detector.md, session 3).
+  /// (solveSignPose with the image; docs/detector.md, "Pose").
   bool refine_pose_on_rim = true;
 };
 

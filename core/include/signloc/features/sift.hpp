@@ -39,8 +39,8 @@
 namespace signloc {
 
 /// All tunables of the detector. The defaults are Lowe's / OpenCV's except where a field says
-/// otherwise (tuned in session 6 against OpenCV on nine photos without upsampling,
-/// docs/sift.md; the sign detector keeps its own, trainedDetectorSiftParams()). Intensities are
+/// otherwise (tuned against OpenCV on nine photos without upsampling, docs/sift.md; the sign
+/// detector keeps its own, trainedDetectorSiftParams()). Intensities are
 /// on the [0, 1] scale (a uint8 image is divided by 255) so thresholds match the literature.
 struct SiftParams {
   /// Intervals per octave, s (Lowe: 3). Each octave builds s + 3 Gaussian levels. [1, 6]
@@ -194,7 +194,7 @@ class SiftDetector {
   const SiftParams& params() const noexcept { return params_; }
   const SiftStats& stats() const noexcept { return stats_; }
 
-  // Implementation details (public for the .cpp helpers; not part of the contract).
+  // Implementation details (public for the .cpp's free functions; not part of the contract).
   struct Octave;
   struct Timers {
     std::int64_t pyramid_ns = 0;

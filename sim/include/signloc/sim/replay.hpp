@@ -1,4 +1,4 @@
-// Offline replay helpers shared by `signloc odometry` and `signloc localize`: wheel-tick dead
+// Offline replay functions shared by `signloc odometry` and `signloc localize`: wheel-tick dead
 // reckoning, errors at control points, and the paper-style plots (Fig. 7 paths, Fig. 8 errors)
 // as self-contained SVG files.
 #pragma once
