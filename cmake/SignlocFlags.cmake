@@ -20,6 +20,35 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(armv7|arm$)")
   add_compile_options(-Wno-psabi)
 endif()
 
+# signloc_stack_usage: GCC writes each function's frame size (.su) and the call graph with those
+# sizes (.ci, VCG) next to every object of the code that runs on the robot's threads (core,
+# platform, the localizer); scripts/stack-budget turns them into the worst stack depth of each
+# thread entry and the `stack_budget` test checks it. The flags change no generated code. Off
+# under the sanitizers (their frames are not the deployed ones) and for compilers other than GCC.
+add_library(signloc_stack_usage INTERFACE)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_GREATER_EQUAL 10
+   AND NOT SIGNLOC_SANITIZE)
+  set(_signloc_stack_usage_default ON)
+else()
+  set(_signloc_stack_usage_default OFF)
+endif()
+option(SIGNLOC_STACK_USAGE "Record frame sizes and call graphs for the stack_budget test (GCC >= 10)"
+       ${_signloc_stack_usage_default})
+if(SIGNLOC_STACK_USAGE)
+  target_compile_options(signloc_stack_usage INTERFACE
+    $<$<COMPILE_LANGUAGE:CXX>:-fstack-usage -fcallgraph-info=su>)
+endif()
+# signloc_record_stack_usage(target): compile `target` with the flags above. ccache restores the
+# .su file of a cached object but not the .ci call graph, so such targets bypass a ccache
+# launcher (the rest of the build keeps it).
+function(signloc_record_stack_usage target)
+  target_link_libraries(${target} PRIVATE $<BUILD_INTERFACE:signloc_stack_usage>)
+  get_target_property(_launcher ${target} CXX_COMPILER_LAUNCHER)
+  if(SIGNLOC_STACK_USAGE AND _launcher MATCHES "ccache")
+    set_target_properties(${target} PROPERTIES CXX_COMPILER_LAUNCHER "")
+  endif()
+endfunction()
+
 if(SIGNLOC_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)

@@ -14,6 +14,7 @@ target_include_directories(signloc_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_features(signloc_core PUBLIC cxx_std_17)
 target_link_libraries(signloc_core PUBLIC Eigen3::Eigen PRIVATE $<BUILD_INTERFACE:signloc_warnings>
                       $<BUILD_INTERFACE:signloc_realtime>)
+signloc_record_stack_usage(signloc_core)
 # Eigen must never allocate in core: fixed-size types only. Tests turn allocation into an assert.
 target_compile_definitions(signloc_core PRIVATE EIGEN_RUNTIME_NO_MALLOC)
 

@@ -6,6 +6,7 @@ find_package(CLI11 REQUIRED)
 add_library(signloc_localizer STATIC ${CMAKE_CURRENT_SOURCE_DIR}/localizer/localizer.cpp)
 target_include_directories(signloc_localizer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/localizer)
 target_link_libraries(signloc_localizer PUBLIC signloc_platform signloc_core PRIVATE signloc_warnings)
+signloc_record_stack_usage(signloc_localizer)
 
 # `signloc` — the command-line tool. Every subcommand lives in commands/<name>.cpp and is listed
 # once in commands/registry.cpp.

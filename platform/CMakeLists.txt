@@ -60,3 +60,11 @@ file(GLOB SIGNLOC_CONFIG_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/s
 add_library(signloc_platform_config STATIC ${SIGNLOC_CONFIG_SOURCES})
 add_library(signloc::platform_config ALIAS signloc_platform_config)
 target_link_libraries(signloc_platform_config PUBLIC signloc_platform PRIVATE signloc::yaml-cpp signloc_warnings)
+
+# Frame sizes and call graphs of the code on the sensor threads, for the stack_budget test
+# (signloc_stack_usage in cmake/SignlocFlags.cmake).
+foreach(_target signloc_platform_devices signloc_platform signloc_platform_libcamera)
+  if(TARGET ${_target})
+    signloc_record_stack_usage(${_target})
+  endif()
+endforeach()

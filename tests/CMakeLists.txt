@@ -43,6 +43,61 @@ add_test(NAME core_has_no_heap_references
          COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM} -DLIBRARY=$<TARGET_FILE:signloc_core>
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/check_no_heap.cmake)
 
+# Worst-case stack per thread entry, from GCC's frame sizes and call graph of this build
+# (scripts/stack-budget; docs/realtime.md). Each entry is a function a thread runs: the sensor
+# threads (SensorThread::run -> CameraThread / EncoderThread::step -> the camera or encoder
+# backend, resolved through their virtual calls) and the localizer's handlers on signlocd's main
+# loop, plus core's own entry points for programs that call core directly. The limit of 32 KiB is
+# the budget a thread of the daemon is held to (its stack is the 8 MiB default; 32 KiB also fits
+# a small RTOS-style stack); a call outside the tree (libc, libstdc++, libv4l2) is charged 1 KiB.
+# Bounded recursion: std::map copy/erase of recording metadata (red-black tree height <= 64).
+find_package(Python3 COMPONENTS Interpreter)
+# The checker on a hand-written call graph (tests/data/stack_budget/graph.ci) whose depths are
+# known: target_clones dispatch (deepest clone), <built-in> and external charges, a resolved and
+# an unresolved indirect call, declared and undeclared recursion, an unbounded dynamic frame, and
+# an entry that matches nothing.
+if(Python3_FOUND)
+  set(_sb ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/stack-budget ${SIGNLOC_TEST_DATA_DIR}/stack_budget)
+  add_test(NAME stack_budget_checker_at_limit COMMAND ${_sb} --entry "^void entry=464")
+  set_tests_properties(stack_budget_checker_at_limit PROPERTIES PASS_REGULAR_EXPRESSION "ok +464 B")
+  add_test(NAME stack_budget_checker_over_limit COMMAND ${_sb} --entry "^void entry=463")
+  set_tests_properties(stack_budget_checker_over_limit PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME stack_budget_checker_resolves_indirect
+           COMMAND ${_sb} --entry "virtual_caller=4016" --resolve "virtual_caller=Impl::next")
+  set_tests_properties(stack_budget_checker_resolves_indirect PROPERTIES PASS_REGULAR_EXPRESSION "ok +4016 B")
+  add_test(NAME stack_budget_checker_undeclared_recursion COMMAND ${_sb} --entry "rec\\(\\)=100000")
+  set_tests_properties(stack_budget_checker_undeclared_recursion PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME stack_budget_checker_declared_recursion
+           COMMAND ${_sb} --entry "rec\\(\\)=400" --recursion "rec\\(\\)=10")
+  set_tests_properties(stack_budget_checker_declared_recursion PROPERTIES PASS_REGULAR_EXPRESSION "ok +400 B")
+  add_test(NAME stack_budget_checker_unbounded_frame COMMAND ${_sb} --entry "alloca_user=100000")
+  set_tests_properties(stack_budget_checker_unbounded_frame PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME stack_budget_checker_unknown_entry COMMAND ${_sb} --entry "no_such_function=1")
+  set_tests_properties(stack_budget_checker_unknown_entry PROPERTIES WILL_FAIL TRUE)
+endif()
+if(SIGNLOC_STACK_USAGE AND Python3_FOUND)
+  set(SIGNLOC_STACK_LIMIT_BYTES 32768)
+  set(_entries
+    "SensorThread::run\\("
+    "CameraThread::step\\("
+    "EncoderThread::step\\("
+    "firmware::Localizer::on(Frame|WheelTicks|VisualOdometry)\\("
+    "signloc::Detector::detect\\("
+    "signloc::SiftDetector::detect\\("
+    "signloc::ParticleFilter::(predict|predictDt|correct|resampleIfNeeded)\\(")
+  set(_entry_args)
+  foreach(_e IN LISTS _entries)
+    list(APPEND _entry_args --entry "${_e}=${SIGNLOC_STACK_LIMIT_BYTES}")
+  endforeach()
+  add_test(NAME stack_budget
+           COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/stack-budget ${PROJECT_BINARY_DIR}
+                   ${_entry_args}
+                   --resolve "CameraThread::step=Camera::next\\("
+                   --resolve "EncoderThread::step=Encoder::(read|next|poll)"
+                   --resolve "SensorThread::run=Thread::step\\("
+                   --recursion "_Rb_tree.*::_M_(copy|erase)=64")
+endif()
+
 # Command-line tool behaviour (run through the cross emulator when cross-compiling).
 if(SIGNLOC_BUILD_FIRMWARE)
   add_test(NAME tool_selfcheck COMMAND signloc selfcheck --iterations 10)

@@ -1,4 +1,3 @@
-#include <algorithm>
 #include <chrono>
 #include <thread>
 
@@ -9,8 +8,15 @@ namespace signloc::platform {
 int decodeEdgeBatch(EdgeEvent* events, int count, EncoderMode mode, bool& direction_level,
                     odometry::QuadratureDecoder& quadrature,
                     odometry::PulseDirectionDecoder& pulse) noexcept {
-  std::stable_sort(events, events + count,
-                   [](const EdgeEvent& a, const EdgeEvent& b) { return a.t_ns < b.t_ns; });
+  // Stable insertion sort by time: each line's events arrive in order, so a batch is two sorted
+  // runs and this is close to linear; unlike std::stable_sort it needs no temporary buffer
+  // (no heap allocation on the encoder thread) and no recursion (a bounded stack).
+  for (int i = 1; i < count; ++i) {
+    const EdgeEvent e = events[i];
+    int j = i;
+    for (; j > 0 && events[j - 1].t_ns > e.t_ns; --j) events[j] = events[j - 1];
+    events[j] = e;
+  }
   int fed = 0;
   for (int i = 0; i < count; ++i) {
     const EdgeEvent& e = events[i];
