@@ -7,14 +7,21 @@ add_library(signloc_localizer STATIC ${CMAKE_CURRENT_SOURCE_DIR}/localizer/local
 target_include_directories(signloc_localizer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/localizer)
 target_link_libraries(signloc_localizer PUBLIC signloc_platform signloc_core PRIVATE signloc_warnings)
 
+# Foxglove output (docs/foxglove.md): well-known-schema JSON and the result MCAP writer.
+add_library(signloc_foxglove STATIC ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/foxglove_json.cpp
+            ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/result_mcap.cpp)
+target_include_directories(signloc_foxglove PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/foxglove)
+target_link_libraries(signloc_foxglove PUBLIC signloc_sim signloc_platform signloc_core
+                      PRIVATE signloc_warnings)
+
 # `signloc` — the command-line tool. Every subcommand lives in commands/<name>.cpp and is listed
 # once in commands/registry.cpp.
 file(GLOB SIGNLOC_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/signloc/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/signloc/commands/*.cpp)
 add_executable(signloc ${SIGNLOC_TOOL_SOURCES})
 target_include_directories(signloc PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/signloc)
-target_link_libraries(signloc PRIVATE signloc_localizer signloc_platform signloc_core CLI11::CLI11
-                      signloc_warnings)
+target_link_libraries(signloc PRIVATE signloc_localizer signloc_foxglove signloc_platform signloc_core
+                      CLI11::CLI11 signloc_warnings)
 # simulate / localize / render / train / bench use the simulator; defaults point into data/.
 target_link_libraries(signloc PRIVATE signloc_sim)
 target_compile_definitions(signloc PRIVATE SIGNLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

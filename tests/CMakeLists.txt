@@ -64,6 +64,17 @@ if(SIGNLOC_BUILD_FIRMWARE)
   endforeach()
 endif()
 
+# Foxglove: the npm clients decode tool_localize's result.mcap and the simulated log.mcap
+# (tests/foxglove/run_decode.sh; SKIP without node or without `npm ci` there, scripts/setup).
+if(SIGNLOC_BUILD_FIRMWARE)
+  add_test(NAME foxglove_decode_mcap
+           COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/run_decode.sh ${PROJECT_SOURCE_DIR}
+                   ${CMAKE_CURRENT_BINARY_DIR}/work/localize)
+  set_tests_properties(tool_localize PROPERTIES FIXTURES_SETUP foxglove_result)
+  set_tests_properties(foxglove_decode_mcap PROPERTIES FIXTURES_REQUIRED foxglove_result
+                       SKIP_RETURN_CODE 77 TIMEOUT 120 LABELS foxglove)
+endif()
+
 # A tiny external project finds the installed package and links signloc::core.
 add_test(NAME install_and_consume_package
          COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}

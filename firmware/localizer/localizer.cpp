@@ -281,6 +281,7 @@ std::size_t Localizer::onFrame(std::int64_t stamp_ns, GrayView image) {
       report.after = refinedMode(*pf_, after.mode.pose);
       report.stamp_ns = stamp_ns;
       report.solutions = Span<const PolarPose>(sols.data(), sols.size());
+      report.detection = &d;
       observer_(report);
     }
   }

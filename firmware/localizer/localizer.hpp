@@ -103,6 +103,9 @@ struct DetectionReport {
   Span<const PolarPose> solutions;  ///< the plausible P3P solutions: robot in {B}, polar
   Pose2 before{};                   ///< the estimate (refinedMode) just before the correction
   Pose2 after{};                    ///< ... and after the correction and resampling
+  /// The detector's finding behind it (centre, corners, every P3P solution); valid during the
+  /// observer call only.
+  const Detection* detection = nullptr;
 };
 
 /// The filter's estimate as the localizer reports it: the mode cluster's mean (the heaviest
@@ -160,6 +163,10 @@ class Localizer {
   const platform::SignMap& map() const { return map_; }
   /// The map's signs as beacon poses in {M} (the correction's landmarks), in map order.
   const std::vector<Pose2>& beacons() const { return beacons_; }
+  /// The camera's mounting (robot.yaml), T_RC with {C} the optical frame.
+  const CameraExtrinsics& extrinsics() const { return extrinsics_; }
+  /// The particle filter (its particles, for display); configure() must have succeeded.
+  const ParticleFilter& filter() const { return *pf_; }
 
  private:
   void setInjectionPoses(const FixedVector<Pose2, limits::kMaxP3PSolutions>& in_beacon);

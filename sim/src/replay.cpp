@@ -70,24 +70,32 @@ struct Box {
 
 }  // namespace
 
+Pose2 advanceDeadReckoning(const Pose2& pose, const platform::WheelTicks& from,
+                           const platform::WheelTicks& to,
+                           const platform::RobotDescription& robot) {
+  const double per_tick = 2.0 * kPi / static_cast<double>(robot.ticks_per_revolution);
+  const double dl =
+      static_cast<double>(to.left_ticks - from.left_ticks) * per_tick * robot.wheel_radius_left_m;
+  const double dr = static_cast<double>(to.right_ticks - from.right_ticks) * per_tick *
+                    robot.wheel_radius_right_m;
+  const double ds = 0.5 * (dl + dr);
+  const double dth = (dr - dl) / robot.track_width_m;
+  Pose2 p = pose;
+  p.x_m += ds * std::cos(p.yaw_rad + 0.5 * dth);
+  p.y_m += ds * std::sin(p.yaw_rad + 0.5 * dth);
+  p.yaw_rad = std::remainder(p.yaw_rad + dth, 2.0 * kPi);
+  return p;
+}
+
 std::vector<platform::StampedPose> deadReckonWheelTicks(
     const std::vector<platform::WheelTicks>& ticks, const platform::RobotDescription& robot,
     const Pose2& start) {
   std::vector<platform::StampedPose> out;
   if (ticks.empty()) return out;
-  const double per_tick = 2.0 * kPi / static_cast<double>(robot.ticks_per_revolution);
   Pose2 p = start;
   out.push_back({static_cast<double>(ticks[0].stamp_ns) * 1e-9, p});
   for (std::size_t i = 1; i < ticks.size(); ++i) {
-    const double dl = static_cast<double>(ticks[i].left_ticks - ticks[i - 1].left_ticks) *
-                      per_tick * robot.wheel_radius_left_m;
-    const double dr = static_cast<double>(ticks[i].right_ticks - ticks[i - 1].right_ticks) *
-                      per_tick * robot.wheel_radius_right_m;
-    const double ds = 0.5 * (dl + dr);
-    const double dth = (dr - dl) / robot.track_width_m;
-    p.x_m += ds * std::cos(p.yaw_rad + 0.5 * dth);
-    p.y_m += ds * std::sin(p.yaw_rad + 0.5 * dth);
-    p.yaw_rad = std::remainder(p.yaw_rad + dth, 2.0 * kPi);
+    p = advanceDeadReckoning(p, ticks[i - 1], ticks[i], robot);
     out.push_back({static_cast<double>(ticks[i].stamp_ns) * 1e-9, p});
   }
   return out;

@@ -21,8 +21,10 @@ set(RUN ${WORK_DIR}/run)
 run(0 simulate ${SCENARIO} --renderer sign --seed 3 -q -o ${RUN})
 set(ARGS --map ${RUN}/map.yaml --calib ${RUN}/calib.yaml --robot ${RUN}/robot.yaml
          --weights ${WEIGHTS} --no-progress)
-run(0 localize ${RUN}/log.mcap ${ARGS} -o ${WORK_DIR}/out)
+# --mcap: the Foxglove result, decoded by the npm clients in foxglove_decode_mcap.
+run(0 localize ${RUN}/log.mcap ${ARGS} -o ${WORK_DIR}/out --mcap ${WORK_DIR}/out/result.mcap)
 message(STATUS "${out}")
+expect_match("${out}" "wrote .*result.mcap \\([0-9]+ messages" "result.mcap written")
 foreach(f trajectory.tum odometry.tum control_points.csv fig7.svg fig8.svg)
   if(NOT EXISTS ${WORK_DIR}/out/${f})
     message(FATAL_ERROR "localize did not write ${f}")
@@ -83,6 +85,10 @@ file(WRITE ${WORK_DIR}/bad_calib.yaml "image_width: 640\n")
 run(3 localize ${RUN}/log.mcap --map ${RUN}/map.yaml --calib ${WORK_DIR}/bad_calib.yaml
     --robot ${RUN}/robot.yaml --weights ${WEIGHTS} --no-progress -o ${WORK_DIR}/x)
 expect_match("${err}" "bad_calib.yaml" "malformed calib named")
+
+# An unwritable --mcap path is named (its parent is a file here).
+run(1 localize ${RUN}/log.mcap ${ARGS} -o ${WORK_DIR}/x --mcap ${RUN}/log.mcap/result.mcap)
+expect_match("${err}" "log.mcap/result.mcap|log.mcap" "unwritable --mcap named")
 
 # ---- signloc map: the signs from the same log at the true poses --------------------------------
 run(0 map ${RUN}/log.mcap --poses ${RUN}/groundtruth.tum --weights ${WEIGHTS}

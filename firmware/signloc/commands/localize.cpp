@@ -5,7 +5,8 @@
 // this command adds the offline diagnostics (checks vs ground truth, kidnap report, plots).
 // Writes OUT/trajectory.tum (the filter's estimate: the mode cluster's mean), OUT/odometry.tum
 // (wheel-tick dead reckoning only, as `signloc odometry`), OUT/control_points.csv
-// (name,t,error_filter_m,error_odometry_m), OUT/fig7.svg and OUT/fig8.svg.
+// (name,t,error_filter_m,error_odometry_m), OUT/fig7.svg and OUT/fig8.svg; with --mcap FILE also
+// the inputs and results for Foxglove (firmware/foxglove/result_mcap.hpp, docs/foxglove.md).
 // Control points: the names and times are the log's /events/control_point messages; their
 // surveyed positions come from control_points.csv next to the log (or --control-points).
 // A damaged log is reported (stderr) and its readable part replayed; exit 1 then.
@@ -22,6 +23,7 @@
 
 #include "localizer.hpp"
 #include "replay_common.hpp"
+#include "result_mcap.hpp"
 #include "signloc/platform/recording.hpp"
 #include "signloc/platform/run_files.hpp"
 #include "signloc/sim/replay.hpp"
@@ -35,6 +37,8 @@ struct LocalizeOptions {
   std::string log, map, calib, robot, out_dir;
   std::string control_points;  ///< default: control_points.csv next to the log
   std::string ground_truth;    ///< default: groundtruth.tum next to the log (plot only)
+  std::string mcap;            ///< Foxglove result MCAP ("" = none)
+  int mcap_particles = foxglove::ResultMcapOptions{}.max_particles;
   std::string spec = kSourceDirSignSpec;
   std::string weights = kSourceDirPerceptron;
   long long seed = 1;
@@ -97,6 +101,27 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
     return kExitBadInput;
   }
 
+  // Optional Foxglove result (inputs + results on well-known schemas).
+  std::unique_ptr<foxglove::ResultMcapWriter> fox;
+  if (!o.mcap.empty()) {
+    foxglove::ResultScene scene;
+    scene.signs = loc->map().signs;
+    scene.extrinsics = loc->extrinsics();
+    scene.robot = robot;
+    err = platform::loadCameraCalibration(o.calib, &scene.calibration);
+    foxglove::ResultMcapOptions fo;
+    fo.max_particles = o.mcap_particles;
+    fo.log_name = "signloc localize";
+    fox = std::make_unique<foxglove::ResultMcapWriter>();
+    const std::string parent = std::filesystem::path(o.mcap).parent_path().string();
+    if (err.empty() && !parent.empty()) err = makeOutputDir(parent);
+    if (err.empty()) err = fox->open(o.mcap, scene, fo);
+    if (!err.empty()) {
+      std::fprintf(stderr, "localize: %s\n", err.c_str());
+      return kExitFailure;
+    }
+  }
+
   PerfCounter* c_decode = ctx.perf->add("localize.read_log", PerfKind::kElapsed);
   // The bar's end: the last ground-truth or surveyed time when known (else no bar).
   double total_s = truth.empty() ? 0.0 : truth.back().t_s;
@@ -115,6 +140,7 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   loc->setDetectionObserver([&](const firmware::DetectionReport& r) {
     const double t_s = static_cast<double>(r.stamp_ns) * 1e-9;
     detection_times_s.push_back(t_s);
+    if (fox && r.detection != nullptr) fox->addDetection(*r.detection);
     if (truth.empty()) return;
     const Pose2 gt = sim::poseAt(truth, t_s);
     DetectionCheck c;
@@ -127,7 +153,9 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   platform::RecordingEvent ev;
   const auto record = [&](double t_s) {
     FilterEstimate est;
-    if (loc->estimate(&est)) trajectory.push_back({t_s, est.mode.pose});
+    if (!loc->estimate(&est)) return;
+    trajectory.push_back({t_s, est.mode.pose});
+    if (fox) fox->writeEstimate(ev.stamp_ns, est.mode.pose);
   };
   for (;;) {
     bool got;
@@ -137,6 +165,7 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
     }
     if (!got) break;
     const double t_s = static_cast<double>(ev.stamp_ns) * 1e-9;
+    if (fox) fox->writeInput(ev);
     switch (ev.kind) {
       case platform::RecordingEvent::Kind::kWheelTicks:
         ticks.push_back(ev.ticks);
@@ -153,6 +182,10 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
       case platform::RecordingEvent::Kind::kFrame:
         (void)loc->onFrame(static_cast<std::int64_t>(ev.stamp_ns), ev.frame.view());
         record(t_s);
+        if (fox) {
+          fox->writeFrameResults(ev.stamp_ns);
+          fox->writeParticles(ev.stamp_ns, loc->filter());
+        }
         break;
       case platform::RecordingEvent::Kind::kControlPoint: {
         platform::ControlPointRecord c;
@@ -168,13 +201,18 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
           }
         if (known) {
           cps.push_back(c);
+          if (fox) fox->writeLog(ev.stamp_ns, foxglove::LogLevel::kInfo, "control point " + c.name);
         } else if (have_cp_file) {
-          std::fprintf(stderr, "localize: warning: control point '%s' is not in %s\n",
-                       c.name.c_str(), cp_path.c_str());
+          const std::string w = "control point '" + c.name + "' is not in " + cp_path;
+          std::fprintf(stderr, "localize: warning: %s\n", w.c_str());
+          if (fox) fox->writeLog(ev.stamp_ns, foxglove::LogLevel::kWarning, w);
         }
         break;
       }
       case platform::RecordingEvent::Kind::kGroundTruth:
+        if (fox)
+          fox->writeTruth(ev.stamp_ns,
+                          Pose2{ev.ground_truth.x_m, ev.ground_truth.y_m, ev.ground_truth.yaw_rad});
         break;
     }
     progress.update(t_s, loc->counters().detections);
@@ -182,6 +220,14 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   progress.done();
   const std::vector<std::string> issues = reader.issues();
   for (const std::string& i : issues) std::fprintf(stderr, "localize: warning: %s\n", i.c_str());
+  if (fox) {
+    for (const std::string& i : issues) fox->writeLog(ev.stamp_ns, foxglove::LogLevel::kWarning, i);
+    err = fox->close();
+    if (!err.empty()) {
+      std::fprintf(stderr, "localize: %s\n", err.c_str());
+      return kExitFailure;
+    }
+  }
   if (ticks.size() < 2 || trajectory.empty()) {
     std::fprintf(stderr, "localize: %s: fewer than two readable wheel-tick messages\n",
                  o.log.c_str());
@@ -266,6 +312,9 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
       static_cast<unsigned long long>(calibrator.pairsRejected()), k.b0, k.b1, k.a0, k.a1);
   std::printf("  wrote %s/trajectory.tum, odometry.tum, control_points.csv, fig7.svg, fig8.svg\n",
               o.out_dir.c_str());
+  if (fox)
+    std::printf("  wrote %s (%llu messages; Foxglove: docs/foxglove.md)\n", o.mcap.c_str(),
+                static_cast<unsigned long long>(fox->messageCount()));
   if (!issues.empty())
     std::printf("  the log is damaged (%zu issue(s), see stderr); its readable part was replayed\n",
                 issues.size());
@@ -315,6 +364,12 @@ void registerLocalizeCommand(CLI::App& app, ToolContext& ctx) {
                   "Surveyed control points name,t,x,y (default: control_points.csv beside LOG)");
   cmd->add_option("--ground-truth", o.ground_truth,
                   "Ground truth TUM for the plot (default: groundtruth.tum beside LOG)");
+  cmd->add_option("--mcap", o.mcap,
+                  "Also write the inputs and results as an MCAP file for Foxglove "
+                  "(docs/foxglove.md)");
+  cmd->add_option("--mcap-particles", o.mcap_particles,
+                  "--mcap: at most this many particles per cloud message (decimated)")
+      ->check(CLI::Range(1, 20000));
   cmd->add_option("--sign", o.spec, "Sign spec YAML");
   cmd->add_option("--weights", o.weights, "Perceptron weights file");
   cmd->add_flag("--no-progress", o.no_progress, "No progress bar on stderr");

@@ -82,6 +82,8 @@ class RecordingWriter {
   McapResult flush() { return mcap_.flushChunk(); }
   McapResult close() { return mcap_.close(); }
   const McapWriter& mcap() const { return mcap_; }
+  /// The underlying writer, to add channels beside the recording's (e.g. results).
+  McapWriter& mcap() { return mcap_; }
 
  private:
   McapResult writeJson(std::uint16_t channel, std::uint64_t stamp_ns, const std::string& json);

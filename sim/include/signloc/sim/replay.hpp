@@ -12,6 +12,10 @@
 
 namespace signloc::sim {
 
+/// One step of that dead reckoning: `pose` moved by the wheel travel between two tick messages.
+Pose2 advanceDeadReckoning(const Pose2& pose, const platform::WheelTicks& from,
+                           const platform::WheelTicks& to, const platform::RobotDescription& robot);
+
 /// Differential-drive dead reckoning from cumulative wheel ticks (robot.yaml geometry), starting
 /// at `start` at the first tick message; one pose per tick message (midpoint integration).
 std::vector<platform::StampedPose> deadReckonWheelTicks(
