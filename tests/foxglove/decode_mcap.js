@@ -1,7 +1,7 @@
 #!/usr/bin/env node
 // Decodes every message of MCAP files with the clients Foxglove itself uses, and fails on the
 // first one that does not decode:
-//   node decode_mcap.js FILE [--expect TOPIC,TOPIC,...] [FILE [--expect ...]] ...
+//   node decode_mcap.js FILE [--expect TOPIC,TOPIC,...] [--layout LAYOUT] [FILE ...] ...
 // Per file:
 // - @mcap/core's McapStreamReader (every record, chunk CRCs checked) and McapIndexedReader (the
 //   summary's index, as Foxglove opens a file) must read the same number of messages;
@@ -12,7 +12,10 @@
 // - `ros2msg` + `cdr` channels: decoded by @foxglove/rosmsg2-serialization from the embedded
 //   message definition; a sensor_msgs/msg/Image must be mono8 with step * height data bytes and
 //   header.stamp equal to its log time;
-// - every channel has at least one message, and every --expect topic is a channel.
+// - every channel has at least one message, and every --expect topic is a channel;
+// - --layout LAYOUT (a Foxglove layout file): every topic it names is a channel of the file,
+//   and every message path it plots ("/topic.a.b") resolves to a number in that topic's first
+//   message.
 // Exit 0 = all decoded; 1 = a failure (printed); 2 = bad usage.
 "use strict";
 
@@ -125,7 +128,27 @@ function makeDecoders(path, schemas, channels) {
   return decoders;
 }
 
-async function decodeFile(path, expected, decompressHandlers) {
+/// Topics (keys and string values starting with "/") and message paths ("/topic.field...") that
+/// a layout's panels name.
+function layoutReferences(layout) {
+  const refs = new Set();
+  const visit = (node) => {
+    if (typeof node === "string") {
+      if (node.startsWith("/")) refs.add(node);
+    } else if (Array.isArray(node)) {
+      node.forEach(visit);
+    } else if (node && typeof node === "object") {
+      for (const [k, v] of Object.entries(node)) {
+        if (k.startsWith("/")) refs.add(k);
+        visit(v);
+      }
+    }
+  };
+  visit(layout.configById);
+  return [...refs];
+}
+
+async function decodeFile(path, expected, layoutPath, decompressHandlers) {
   // 1. Stream: every record in file order, CRCs validated.
   const stream = new McapStreamReader({ decompressHandlers, validateCrcs: true });
   stream.append(new Uint8Array(fs.readFileSync(path)));
@@ -141,16 +164,33 @@ async function decodeFile(path, expected, decompressHandlers) {
     const channels = new Map([...reader.channelsById]);
     const decoders = makeDecoders(path, schemas, channels);
     const counts = new Map([...channels.keys()].map((id) => [id, 0]));
+    const firstMessage = new Map();
     let indexed = 0;
     for await (const msg of reader.readMessages()) {
       decoders.get(msg.channelId)(msg);
       counts.set(msg.channelId, counts.get(msg.channelId) + 1);
+      const topic = channels.get(msg.channelId).topic;
+      if (!firstMessage.has(topic) && schemas.get(channels.get(msg.channelId).schemaId).encoding === "jsonschema")
+        firstMessage.set(topic, JSON.parse(new TextDecoder().decode(msg.data)));
       ++indexed;
     }
     check(indexed === streamed, `${path}: indexed reader ${indexed} messages, stream ${streamed}`);
     const topics = new Map([...channels].map(([id, c]) => [c.topic, counts.get(id)]));
     for (const t of expected) check(topics.has(t), `${path}: no channel ${t}`);
     for (const [t, n] of topics) check(n > 0, `${path}: channel ${t} has no message`);
+    if (layoutPath !== undefined) {
+      const refs = layoutReferences(JSON.parse(fs.readFileSync(layoutPath, "utf8")));
+      for (const ref of refs) {
+        const [topic, ...fields] = ref.split(".");
+        check(topics.has(topic), `${layoutPath}: names ${topic}, which ${path} does not have`);
+        if (fields.length > 0) {
+          let v = firstMessage.get(topic);
+          for (const f of fields) v = v === undefined ? undefined : v[f];
+          check(typeof v === "number", `${layoutPath}: ${ref} is not a number in ${path}`);
+        }
+      }
+      console.log(`  ${layoutPath}: its ${refs.length} topics / paths are in the file`);
+    }
     console.log(`${path}: ${indexed} messages decoded on ${topics.size} channels`);
     for (const [id, c] of channels)
       console.log(`  ${c.topic.padEnd(26)} ${schemas.get(c.schemaId).name.padEnd(28)} ${counts.get(id)}`);
@@ -165,6 +205,8 @@ async function main() {
   for (let i = 0; i < args.length; ++i) {
     if (args[i] === "--expect" && files.length > 0 && i + 1 < args.length) {
       files[files.length - 1].expected.push(...args[++i].split(",").filter((t) => t));
+    } else if (args[i] === "--layout" && files.length > 0 && i + 1 < args.length) {
+      files[files.length - 1].layout = args[++i];
     } else if (!args[i].startsWith("--")) {
       files.push({ path: args[i], expected: [] });
     } else {
@@ -173,12 +215,12 @@ async function main() {
     }
   }
   if (files.length === 0) {
-    console.error("usage: decode_mcap.js FILE [--expect TOPIC,...] ...");
+    console.error("usage: decode_mcap.js FILE [--expect TOPIC,...] [--layout LAYOUT] ...");
     process.exit(2);
   }
   const handlers = await loadDecompressHandlers();
   try {
-    for (const f of files) await decodeFile(f.path, f.expected, handlers);
+    for (const f of files) await decodeFile(f.path, f.expected, f.layout, handlers);
   } catch (e) {
     console.error(`decode_mcap: FAIL: ${e.message}`);
     process.exit(1);
