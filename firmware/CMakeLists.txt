@@ -49,6 +49,9 @@ install(FILES signlocd/onboard.yaml DESTINATION ${CMAKE_INSTALL_DATADIR}/signloc
 install(FILES ${PROJECT_SOURCE_DIR}/data/signs/parking-e.yaml DESTINATION ${CMAKE_INSTALL_DATADIR}/signloc/signs)
 install(FILES ${PROJECT_SOURCE_DIR}/data/detector/perceptron.txt
         DESTINATION ${CMAKE_INSTALL_DATADIR}/signloc/detector)
+# The Foxglove layout for `localize --mcap` results (docs/foxglove.md).
+install(FILES ${PROJECT_SOURCE_DIR}/data/foxglove/signloc-layout.json
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/signloc/foxglove)
 # The unit reads /etc/signloc/onboard.yaml: the .deb ships it there as a dpkg conffile (local
 # edits survive upgrades; cmake/SignlocPackage.cmake). Component `conffiles`, excluded from a
 # plain `cmake --install` (which must not write to the build machine's /etc).

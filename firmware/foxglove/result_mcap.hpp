@@ -57,7 +57,16 @@ struct ResultMcapOptions {
   double ray_lifetime_s = 0.5;
   /// `name` of the foxglove.Log lines.
   std::string log_name = "signloc";
-  platform::McapWriterOptions mcap;
+  /// The MCAP writer's options (docs/recording.md).
+  platform::McapWriterOptions mcap = fastZstd();
+
+  /// zstd level 1, not the recorder's 3: re-compressing the copied camera frames is most of
+  /// what --mcap costs (docs/foxglove.md, figures).
+  static platform::McapWriterOptions fastZstd() {
+    platform::McapWriterOptions o;
+    o.zstd_level = 1;
+    return o;
+  }
 };
 
 /// What the scene is made of (from the pipeline's configuration files).

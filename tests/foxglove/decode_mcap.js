@@ -15,7 +15,9 @@
 // - every channel has at least one message, and every --expect topic is a channel;
 // - --layout LAYOUT (a Foxglove layout file): every topic it names is a channel of the file,
 //   and every message path it plots ("/topic.a.b") resolves to a number in that topic's first
-//   message.
+//   message;
+// - --must-fail FILE: FILE must be rejected (a broken file from make_bad_mcap.js: proves that
+//   the checks can fail).
 // Exit 0 = all decoded; 1 = a failure (printed); 2 = bad usage.
 "use strict";
 
@@ -205,6 +207,8 @@ async function main() {
   for (let i = 0; i < args.length; ++i) {
     if (args[i] === "--expect" && files.length > 0 && i + 1 < args.length) {
       files[files.length - 1].expected.push(...args[++i].split(",").filter((t) => t));
+    } else if (args[i] === "--must-fail" && i + 1 < args.length) {
+      files.push({ path: args[++i], expected: [], mustFail: true });
     } else if (args[i] === "--layout" && files.length > 0 && i + 1 < args.length) {
       files[files.length - 1].layout = args[++i];
     } else if (!args[i].startsWith("--")) {
@@ -220,7 +224,21 @@ async function main() {
   }
   const handlers = await loadDecompressHandlers();
   try {
-    for (const f of files) await decodeFile(f.path, f.expected, f.layout, handlers);
+    for (const f of files) {
+      if (!f.mustFail) {
+        await decodeFile(f.path, f.expected, f.layout, handlers);
+        continue;
+      }
+      let rejected = false;
+      try {
+        await decodeFile(f.path, f.expected, f.layout, handlers);
+      } catch (e) {
+        if (!(e instanceof Failure)) throw e;
+        rejected = true;
+        console.log(`${f.path}: rejected as it must be: ${e.message.split("\n")[0]}`);
+      }
+      check(rejected, `${f.path}: accepted, but it is broken (--must-fail)`);
+    }
   } catch (e) {
     console.error(`decode_mcap: FAIL: ${e.message}`);
     process.exit(1);

@@ -17,19 +17,13 @@ if [ ! -d "$here/node_modules/@mcap/core" ]; then
   exit 77
 fi
 # The check can fail: files with a missing field, a schema of another shape and a short image
-# are rejected.
+# (make_bad_mcap.js) must be rejected.
 bad=$work/foxglove-bad
 mkdir -p "$bad"
 node "$here/make_bad_mcap.js" "$bad"
-for f in missing_field wrong_schema bad_image; do
-  if node "$here/decode_mcap.js" "$bad/$f.mcap" >"$bad/$f.log" 2>&1; then
-    echo "FAIL: decode_mcap.js accepted $bad/$f.mcap"
-    exit 1
-  fi
-  grep -q "decode_mcap: FAIL" "$bad/$f.log" || { cat "$bad/$f.log"; exit 1; }
-done
-echo "decode_mcap.js rejects the three bad files"
 exec node "$here/decode_mcap.js" \
+  --must-fail "$bad/missing_field.mcap" --must-fail "$bad/wrong_schema.mcap" \
+  --must-fail "$bad/bad_image.mcap" \
   "$work/out/result.mcap" --expect /camera/image,/odometry/wheel_ticks,/odometry/visual,/events/control_point,/groundtruth/pose,/localization/estimate,/localization/truth,/localization/particles,/localization/detections,/tf,/map/signs,/camera/annotations,/camera/calibration,/log \
   --layout "$src/data/foxglove/signloc-layout.json" \
   "$work/run/log.mcap" --expect /camera/image,/odometry/wheel_ticks,/odometry/visual,/events/control_point,/groundtruth/pose
