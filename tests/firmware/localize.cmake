@@ -63,7 +63,7 @@ file(SIZE ${RUN}/log.mcap size)
 math(EXPR half "${size} * 2 / 3")
 execute_process(COMMAND head -c ${half} ${RUN}/log.mcap OUTPUT_FILE ${WORK_DIR}/truncated.mcap)
 run(1 localize ${WORK_DIR}/truncated.mcap ${ARGS} --control-points ${RUN}/control_points.csv
-    -o ${WORK_DIR}/trunc)
+    -o ${WORK_DIR}/trunc --mcap ${WORK_DIR}/trunc/result.mcap)
 expect_match("${err}" "truncated.mcap" "truncated log reported by name")
 expect_match("${out}" "readable part was replayed" "truncated log summary")
 if(NOT EXISTS ${WORK_DIR}/trunc/trajectory.tum)

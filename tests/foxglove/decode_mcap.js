@@ -16,6 +16,7 @@
 // - --layout LAYOUT (a Foxglove layout file): every topic it names is a channel of the file,
 //   and every message path it plots ("/topic.a.b") resolves to a number in that topic's first
 //   message;
+// - --expect-text TOPIC:TEXT: some message on TOPIC contains TEXT (e.g. a warning on /log);
 // - --must-fail FILE: FILE must be rejected (a broken file from make_bad_mcap.js: proves that
 //   the checks can fail).
 // Exit 0 = all decoded; 1 = a failure (printed); 2 = bad usage.
@@ -150,7 +151,7 @@ function layoutReferences(layout) {
   return [...refs];
 }
 
-async function decodeFile(path, expected, layoutPath, decompressHandlers) {
+async function decodeFile(path, expected, layoutPath, texts, decompressHandlers) {
   // 1. Stream: every record in file order, CRCs validated.
   const stream = new McapStreamReader({ decompressHandlers, validateCrcs: true });
   stream.append(new Uint8Array(fs.readFileSync(path)));
@@ -167,11 +168,16 @@ async function decodeFile(path, expected, layoutPath, decompressHandlers) {
     const decoders = makeDecoders(path, schemas, channels);
     const counts = new Map([...channels.keys()].map((id) => [id, 0]));
     const firstMessage = new Map();
+    const textsFound = new Set();
     let indexed = 0;
     for await (const msg of reader.readMessages()) {
       decoders.get(msg.channelId)(msg);
       counts.set(msg.channelId, counts.get(msg.channelId) + 1);
       const topic = channels.get(msg.channelId).topic;
+      for (const t of texts)
+        if (!textsFound.has(t) && t.startsWith(topic + ":") &&
+            new TextDecoder().decode(msg.data).includes(t.slice(topic.length + 1)))
+          textsFound.add(t);
       if (!firstMessage.has(topic) && schemas.get(channels.get(msg.channelId).schemaId).encoding === "jsonschema")
         firstMessage.set(topic, JSON.parse(new TextDecoder().decode(msg.data)));
       ++indexed;
@@ -180,6 +186,7 @@ async function decodeFile(path, expected, layoutPath, decompressHandlers) {
     const topics = new Map([...channels].map(([id, c]) => [c.topic, counts.get(id)]));
     for (const t of expected) check(topics.has(t), `${path}: no channel ${t}`);
     for (const [t, n] of topics) check(n > 0, `${path}: channel ${t} has no message`);
+    for (const t of texts) check(textsFound.has(t), `${path}: no message with ${t}`);
     if (layoutPath !== undefined) {
       const refs = layoutReferences(JSON.parse(fs.readFileSync(layoutPath, "utf8")));
       for (const ref of refs) {
@@ -208,11 +215,13 @@ async function main() {
     if (args[i] === "--expect" && files.length > 0 && i + 1 < args.length) {
       files[files.length - 1].expected.push(...args[++i].split(",").filter((t) => t));
     } else if (args[i] === "--must-fail" && i + 1 < args.length) {
-      files.push({ path: args[++i], expected: [], mustFail: true });
+      files.push({ path: args[++i], expected: [], texts: [], mustFail: true });
+    } else if (args[i] === "--expect-text" && files.length > 0 && i + 1 < args.length) {
+      files[files.length - 1].texts.push(args[++i]);
     } else if (args[i] === "--layout" && files.length > 0 && i + 1 < args.length) {
       files[files.length - 1].layout = args[++i];
     } else if (!args[i].startsWith("--")) {
-      files.push({ path: args[i], expected: [] });
+      files.push({ path: args[i], expected: [], texts: [] });
     } else {
       console.error(`decode_mcap: bad argument '${args[i]}'`);
       process.exit(2);
@@ -226,12 +235,12 @@ async function main() {
   try {
     for (const f of files) {
       if (!f.mustFail) {
-        await decodeFile(f.path, f.expected, f.layout, handlers);
+        await decodeFile(f.path, f.expected, f.layout, f.texts, handlers);
         continue;
       }
       let rejected = false;
       try {
-        await decodeFile(f.path, f.expected, f.layout, handlers);
+        await decodeFile(f.path, f.expected, f.layout, f.texts, handlers);
       } catch (e) {
         if (!(e instanceof Failure)) throw e;
         rejected = true;

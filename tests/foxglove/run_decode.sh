@@ -26,4 +26,5 @@ exec node "$here/decode_mcap.js" \
   --must-fail "$bad/bad_image.mcap" \
   "$work/out/result.mcap" --expect /camera/image,/odometry/wheel_ticks,/odometry/visual,/events/control_point,/groundtruth/pose,/localization/estimate,/localization/truth,/localization/particles,/localization/detections,/tf,/map/signs,/camera/annotations,/camera/calibration,/log \
   --layout "$src/data/foxglove/signloc-layout.json" \
+  "$work/trunc/result.mcap" --expect-text /log:truncated.mcap \
   "$work/run/log.mcap" --expect /camera/image,/odometry/wheel_ticks,/odometry/visual,/events/control_point,/groundtruth/pose

@@ -151,6 +151,7 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
     checks.push_back(c);
   });
   platform::RecordingEvent ev;
+  std::uint64_t last_stamp_ns = 0;  // the end of the replay (the result's closing log lines)
   const auto record = [&](double t_s) {
     FilterEstimate est;
     if (!loc->estimate(&est)) return;
@@ -165,6 +166,7 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
     }
     if (!got) break;
     const double t_s = static_cast<double>(ev.stamp_ns) * 1e-9;
+    last_stamp_ns = std::max(last_stamp_ns, ev.stamp_ns);
     if (fox) fox->writeInput(ev);
     switch (ev.kind) {
       case platform::RecordingEvent::Kind::kWheelTicks:
@@ -221,7 +223,8 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   const std::vector<std::string> issues = reader.issues();
   for (const std::string& i : issues) std::fprintf(stderr, "localize: warning: %s\n", i.c_str());
   if (fox) {
-    for (const std::string& i : issues) fox->writeLog(ev.stamp_ns, foxglove::LogLevel::kWarning, i);
+    for (const std::string& i : issues)
+      fox->writeLog(last_stamp_ns, foxglove::LogLevel::kWarning, i);
     err = fox->close();
     if (!err.empty()) {
       std::fprintf(stderr, "localize: %s\n", err.c_str());
