@@ -8,14 +8,21 @@ target_include_directories(signloc_localizer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/
 target_link_libraries(signloc_localizer PUBLIC signloc_platform signloc_core PRIVATE signloc_warnings)
 signloc_record_stack_usage(signloc_localizer)
 
+# Foxglove output (docs/foxglove.md): well-known-schema JSON and the result MCAP writer.
+add_library(signloc_foxglove STATIC ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/foxglove_json.cpp
+            ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/result_mcap.cpp)
+target_include_directories(signloc_foxglove PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/foxglove)
+target_link_libraries(signloc_foxglove PUBLIC signloc_sim signloc_platform signloc_core
+                      PRIVATE signloc_warnings)
+
 # `signloc` — the command-line tool. Every subcommand lives in commands/<name>.cpp and is listed
 # once in commands/registry.cpp.
 file(GLOB SIGNLOC_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/signloc/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/signloc/commands/*.cpp)
 add_executable(signloc ${SIGNLOC_TOOL_SOURCES})
 target_include_directories(signloc PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/signloc)
-target_link_libraries(signloc PRIVATE signloc_localizer signloc_platform signloc_core CLI11::CLI11
-                      signloc_warnings)
+target_link_libraries(signloc PRIVATE signloc_localizer signloc_foxglove signloc_platform signloc_core
+                      CLI11::CLI11 signloc_warnings)
 # simulate / localize / render / train / bench use the simulator; defaults point into data/.
 target_link_libraries(signloc PRIVATE signloc_sim)
 target_compile_definitions(signloc PRIVATE SIGNLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -43,6 +50,9 @@ install(FILES signlocd/onboard.yaml DESTINATION ${CMAKE_INSTALL_DATADIR}/signloc
 install(FILES ${PROJECT_SOURCE_DIR}/data/signs/parking-e.yaml DESTINATION ${CMAKE_INSTALL_DATADIR}/signloc/signs)
 install(FILES ${PROJECT_SOURCE_DIR}/data/detector/perceptron.txt
         DESTINATION ${CMAKE_INSTALL_DATADIR}/signloc/detector)
+# The Foxglove layout for `localize --mcap` results (docs/foxglove.md).
+install(FILES ${PROJECT_SOURCE_DIR}/data/foxglove/signloc-layout.json
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/signloc/foxglove)
 # The unit reads /etc/signloc/onboard.yaml: the .deb ships it there as a dpkg conffile (local
 # edits survive upgrades; cmake/SignlocPackage.cmake). Component `conffiles`, excluded from a
 # plain `cmake --install` (which must not write to the build machine's /etc).
