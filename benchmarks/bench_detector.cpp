@@ -13,6 +13,9 @@
 //       [--weights data/detector/perceptron.txt] [--photos DIR] [--show-pose-failures K]
 //       [--show-misses K] [--perceptron-threshold T] [--seed-search-scales S] [--refine-passes P]
 //       [--rim 0|1] [--stage-times 0|1] [--prefilter 0|1]
+//       [--defects N [--distractor-frames M]]
+// --defects N prints instead one row per camera defect on N renders each, and the distractor
+// set (detector_defect_rows.hpp, docs/camera-defects.md).
 // --show-misses prints, for missed signs without a keypoint on the E, the keypoints within one
 // E height (offset and scale in E heights, octave, perceptron score).
 // Held-out: the scene seed differs from `signloc train`'s, and backgrounds use the odd-indexed
@@ -35,6 +38,7 @@
 #include "signloc/platform/perceptron_file.hpp"
 #include "signloc/platform/sign_spec_file.hpp"
 #include "signloc/sim/scenes.hpp"
+#include "detector_defect_rows.hpp"
 
 using namespace signloc;
 
@@ -57,6 +61,7 @@ struct Bucket {
 
 int main(int argc, char** argv) {
   int frames = 1000, photo_frames = 1000, show_pose_failures = 0, show_misses = 0;
+  int defect_frames = 0, distractor_frames = 2000;
   bool stage_times = true;
   DetectorConfig config;  // defaults; --perceptron-threshold / --seed-search-scales override
   std::uint64_t seed = 20261214;
@@ -92,6 +97,10 @@ int main(int argc, char** argv) {
       stage_times = std::atoi(argv[i + 1]) != 0;
     else if (!std::strcmp(argv[i], "--photos"))
       photos_dir = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--defects"))
+      defect_frames = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--distractor-frames"))
+      distractor_frames = std::atoi(argv[i + 1]);
   }
   const auto spec = platform::readSignSpecFile(spec_path);
   const auto w = platform::readPerceptronFile(weights);
@@ -112,6 +121,11 @@ int main(int argc, char** argv) {
   dc.cy = cam.cy;
   auto det = std::make_unique<Detector>();  // timed, no perf counters (see the header comment)
   if (!det->configure(spec.spec, dc, config, w.perceptron, nullptr)) return 1;
+  if (defect_frames > 0) {
+    bench::runDefectRows(*det, spec.spec, cam, test_photos, seed, defect_frames,
+                         distractor_frames);
+    return 0;
+  }
   // Stage timers (thread CPU time): a second detector's perf counters, reported per frame below.
   auto perf = std::make_unique<PerfRegistry>(&threadCpuClock);
   auto prof = std::make_unique<Detector>();

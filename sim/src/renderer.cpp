@@ -3,6 +3,7 @@
 #include <dirent.h>
 #include <algorithm>
 #include <cmath>
+#include <functional>
 
 #include <Eigen/Geometry>
 
@@ -124,6 +125,171 @@ std::vector<Tap> motionKernel(double length, double angle) {
 
 }  // namespace
 
+void blurDiscInBox(GrayFImage& img, double radius_px, int u0, int v0, int u1, int v1) {
+  if (radius_px <= 0.3) return;
+  const std::vector<Tap> taps = defocusKernel(radius_px);
+  u0 = std::max(u0, 0);
+  v0 = std::max(v0, 0);
+  u1 = std::min(u1, img.width - 1);
+  v1 = std::min(v1, img.height - 1);
+  if (u1 < u0 || v1 < v0) return;
+  std::vector<float> box(static_cast<std::size_t>(u1 - u0 + 1) * (v1 - v0 + 1));
+  std::size_t i = 0;
+  for (int v = v0; v <= v1; ++v)
+    for (int u = u0; u <= u1; ++u) {
+      float acc = 0.0f;
+      for (const Tap& t : taps)
+        acc += t.w * img.at(std::clamp(u + t.du, 0, img.width - 1),
+                            std::clamp(v + t.dv, 0, img.height - 1));
+      box[i++] = acc;
+    }
+  i = 0;
+  for (int v = v0; v <= v1; ++v)
+    for (int u = u0; u <= u1; ++u) img.at(u, v) = box[i++];
+}
+
+namespace {
+
+/// Footprint of the outline point(k) for k in [0, n).
+template <typename Outline>
+SurfaceFootprint footprintOf(const SimCamera& cam, const Eigen::Matrix3d& R,
+                             const Eigen::Vector3d& t, int n, Outline point) {
+  SurfaceFootprint f;
+  double umin = 1e30, umax = -1e30, vmin = 1e30, vmax = -1e30;
+  bool all_in_front = true;
+  for (int k = 0; k < n; ++k) {
+    const Eigen::Vector3d X = R * point(k) + t;
+    if (X.z() <= 0.05) {
+      all_in_front = false;
+      continue;
+    }
+    const Eigen::Vector2d px = cam.project(X);
+    umin = std::min(umin, px.x());
+    umax = std::max(umax, px.x());
+    vmin = std::min(vmin, px.y());
+    vmax = std::max(vmax, px.y());
+  }
+  f.fully_visible = all_in_front && umin >= 1.0 && vmin >= 1.0 && umax <= cam.width - 2.0 &&
+                    vmax <= cam.height - 2.0;
+  // The camera must be in front of the face (on the +z side of the surface frame).
+  f.drawable = all_in_front && R.col(2).dot(t) < 0.0;
+  if (f.drawable) {
+    f.u0 = std::max(0, static_cast<int>(std::floor(umin)) - 2);
+    f.u1 = std::min(cam.width - 1, static_cast<int>(std::ceil(umax)) + 2);
+    f.v0 = std::max(0, static_cast<int>(std::floor(vmin)) - 2);
+    f.v1 = std::min(cam.height - 1, static_cast<int>(std::ceil(vmax)) + 2);
+  }
+  return f;
+}
+
+}  // namespace
+
+SurfaceFootprint surfaceFootprint(const SimCamera& cam, const Eigen::Matrix3d& R,
+                                  const Eigen::Vector3d& t, double bound_radius_m) {
+  // The bounding circle's rim.
+  return footprintOf(cam, R, t, 64, [bound_radius_m](int k) {
+    const double a = 2.0 * M_PI * k / 64.0;
+    return Eigen::Vector3d(bound_radius_m * std::cos(a), bound_radius_m * std::sin(a), 0.0);
+  });
+}
+
+SurfaceFootprint rectangleFootprint(const SimCamera& cam, const Eigen::Matrix3d& R,
+                                    const Eigen::Vector3d& t, double half_w_m, double half_h_m) {
+  // 16 points along each side (distortion bends the edges).
+  return footprintOf(cam, R, t, 64, [half_w_m, half_h_m](int k) {
+    const double f = -1.0 + 2.0 * (k % 16) / 15.0;
+    switch (k / 16) {
+      case 0:
+        return Eigen::Vector3d(f * half_w_m, -half_h_m, 0.0);
+      case 1:
+        return Eigen::Vector3d(f * half_w_m, half_h_m, 0.0);
+      case 2:
+        return Eigen::Vector3d(-half_w_m, f * half_h_m, 0.0);
+      default:
+        return Eigen::Vector3d(half_w_m, f * half_h_m, 0.0);
+    }
+  });
+}
+
+RayTable::RayTable(const SimCamera& cam, int s) : supersample(s), width(cam.width) {
+  xy.resize(static_cast<std::size_t>(cam.width) * cam.height * s * s * 2);
+  std::size_t i = 0;
+  for (int v = 0; v < cam.height; ++v)
+    for (int a = 0; a < s; ++a)
+      for (int u = 0; u < cam.width; ++u)
+        for (int b = 0; b < s; ++b) {
+          const Eigen::Vector2d xn =
+              cam.undistortPixel(Eigen::Vector2d(u - 0.5 + (b + 0.5) / s, v - 0.5 + (a + 0.5) / s));
+          xy[i++] = static_cast<float>(xn.x());
+          xy[i++] = static_cast<float>(xn.y());
+        }
+}
+
+namespace {
+
+/// Area-samples gray over the footprint; ray(u, v, a, b) = the undistorted normalised ray of
+/// sample (a, b) of pixel (u, v).
+template <typename Ray>
+void fillSurface(const SurfaceFootprint& f, int s, const Eigen::Matrix3d& R,
+                 const Eigen::Vector3d& t, const std::function<float(double, double)>& gray,
+                 GrayFImage& img, Ray ray) {
+  if (!f.drawable) return;
+  const Eigen::Vector3d n_cam = R.col(2);  // surface normal in the camera frame
+  const double n_dot_t = n_cam.dot(t);
+  const Eigen::Matrix3d Rt = R.transpose();
+  for (int v = f.v0; v <= f.v1; ++v) {
+    for (int u = f.u0; u <= f.u1; ++u) {
+      double acc = 0.0;
+      int hits = 0;
+      for (int a = 0; a < s; ++a) {
+        for (int b = 0; b < s; ++b) {
+          const Eigen::Vector2d xn = ray(u, v, a, b);
+          const Eigen::Vector3d d(xn.x(), xn.y(), 1.0);
+          const double denom = n_cam.dot(d);
+          if (std::fabs(denom) < 1e-12) continue;
+          const double lambda = n_dot_t / denom;
+          if (lambda <= 0.0) continue;
+          const Eigen::Vector3d XE = Rt * (lambda * d - t);
+          const float g = gray(XE.x(), XE.y());
+          if (g < 0.0f) continue;
+          acc += static_cast<double>(g);
+          ++hits;
+        }
+      }
+      if (hits > 0) {
+        const double bg = img.at(u, v);
+        const double n_samples = static_cast<double>(s) * s;
+        img.at(u, v) = static_cast<float>((acc + bg * (n_samples - hits)) / n_samples);
+      }
+    }
+  }
+}
+
+}  // namespace
+
+void drawSurfaceIn(const SurfaceFootprint& f, const RayTable& rays, const Eigen::Matrix3d& R,
+                   const Eigen::Vector3d& t, const std::function<float(double, double)>& gray,
+                   GrayFImage& img) {
+  const int s = rays.supersample;
+  fillSurface(f, s, R, t, gray, img, [&rays, s](int u, int v, int a, int b) {
+    const float* r =
+        &rays.xy[(((static_cast<std::size_t>(v) * s + a) * rays.width + u) * s + b) * 2];
+    return Eigen::Vector2d(static_cast<double>(r[0]), static_cast<double>(r[1]));
+  });
+}
+
+bool drawSurface(const SimCamera& cam, const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                 double bound_radius_m, int supersample,
+                 const std::function<float(double, double)>& gray, GrayFImage& img) {
+  const SurfaceFootprint f = surfaceFootprint(cam, R, t, bound_radius_m);
+  const int s = std::max(1, supersample);
+  fillSurface(f, s, R, t, gray, img, [&cam, s](int u, int v, int a, int b) {
+    // Pixel (u, v) covers [u - 0.5, u + 0.5] x [v - 0.5, v + 0.5].
+    return cam.undistortPixel(Eigen::Vector2d(u - 0.5 + (b + 0.5) / s, v - 0.5 + (a + 0.5) / s));
+  });
+  return f.fully_visible;
+}
+
 GroundTruth renderSign(const SignSpec& spec, const RenderParams& p, const Gray8Image& background,
                        Gray8Image& out) {
   const SimCamera& cam = p.camera;
@@ -142,64 +308,9 @@ GroundTruth renderSign(const SignSpec& spec, const RenderParams& p, const Gray8I
   if (img.width != cam.width || img.height != cam.height)
     img = GrayFImage(cam.width, cam.height, 128.0f);
 
-  // Footprint of the disc in the image: project its rim (and check visibility).
-  double umin = 1e30, umax = -1e30, vmin = 1e30, vmax = -1e30;
-  bool all_in_front = true;
-  for (int k = 0; k < 64; ++k) {
-    const double a = 2.0 * M_PI * k / 64.0;
-    const Eigen::Vector3d X = p.R * Eigen::Vector3d(spec.disc_radius_m * std::cos(a),
-                                                    spec.disc_radius_m * std::sin(a), 0.0) +
-                              p.t;
-    if (X.z() <= 0.05) {
-      all_in_front = false;
-      continue;
-    }
-    const Eigen::Vector2d px = cam.project(X);
-    umin = std::min(umin, px.x());
-    umax = std::max(umax, px.x());
-    vmin = std::min(vmin, px.y());
-    vmax = std::max(vmax, px.y());
-  }
-  gt.fully_visible = all_in_front && umin >= 1.0 && vmin >= 1.0 && umax <= cam.width - 2.0 &&
-                     vmax <= cam.height - 2.0;
-  const Eigen::Vector3d n_cam = p.R.col(2);  // sign normal in the camera frame
-  const double n_dot_t = n_cam.dot(p.t);
-  if (all_in_front && n_dot_t < 0.0) {  // the camera is in front of the sign face
-    const int u0 = std::max(0, static_cast<int>(std::floor(umin)) - 2);
-    const int u1 = std::min(cam.width - 1, static_cast<int>(std::ceil(umax)) + 2);
-    const int v0 = std::max(0, static_cast<int>(std::floor(vmin)) - 2);
-    const int v1 = std::min(cam.height - 1, static_cast<int>(std::ceil(vmax)) + 2);
-    const int s = std::max(1, p.supersample);
-    const Eigen::Matrix3d Rt = p.R.transpose();
-    for (int v = v0; v <= v1; ++v) {
-      for (int u = u0; u <= u1; ++u) {
-        double acc = 0.0;
-        int hits = 0;
-        for (int a = 0; a < s; ++a) {
-          for (int b = 0; b < s; ++b) {
-            // Pixel (u, v) covers [u - 0.5, u + 0.5] x [v - 0.5, v + 0.5].
-            const Eigen::Vector2d px(u - 0.5 + (b + 0.5) / s, v - 0.5 + (a + 0.5) / s);
-            const Eigen::Vector2d xn = cam.undistortPixel(px);
-            const Eigen::Vector3d d(xn.x(), xn.y(), 1.0);
-            const double denom = n_cam.dot(d);
-            if (std::fabs(denom) < 1e-12) continue;
-            const double lambda = n_dot_t / denom;
-            if (lambda <= 0.0) continue;
-            const Eigen::Vector3d XE = Rt * (lambda * d - p.t);
-            const float g = spec.grayAt(XE.x(), XE.y());
-            if (g < 0.0f) continue;
-            acc += static_cast<double>(g);
-            ++hits;
-          }
-        }
-        if (hits > 0) {
-          const double bg = img.at(u, v);
-          const double n_samples = static_cast<double>(s) * s;
-          img.at(u, v) = static_cast<float>((acc + bg * (n_samples - hits)) / n_samples);
-        }
-      }
-    }
-  }
+  gt.fully_visible = drawSurface(
+      cam, p.R, p.t, spec.disc_radius_m, p.supersample,
+      [&spec](double x_m, double y_m) { return spec.grayAt(x_m, y_m); }, img);
 
   if (p.defocus_radius_px > 0.3) img = convolve(img, defocusKernel(p.defocus_radius_px));
   if (p.motion_length_px > 0.5)

@@ -219,6 +219,114 @@ void parseCamera(Fields f, CameraSpec* c) {
   f.finish();
 }
 
+void parseCameraDefects(Fields f, CameraDefectsSpec* d) {
+  d->enabled = true;
+  d->max_subframe_motion_px = f.number("max_subframe_motion_px", false, 0.5, 0.05, 10.0);
+  if (f.has("exposure")) {
+    Fields e(f.get("exposure", true), f.name("exposure"), f.source());
+    ExposureSpec& x = d->exposure;
+    if (e.has("auto")) {
+      const YAML::Node a = e.get("auto", true);
+      try {
+        x.auto_exposure = a.as<bool>();
+      } catch (const YAML::Exception&) {
+        e.fail(a, e.name("auto") + ": expected true or false");
+      }
+    }
+    x.exposure_s = e.number("exposure_s", false, 0.0, 0.0, 1.0);
+    x.gain = e.number("gain", false, 1.0, 0.01, 64.0);
+    x.max_exposure_s = e.number("max_exposure_s", false, 0.033, 1e-5, 1.0);
+    x.max_gain = e.number("max_gain", false, 8.0, 1.0, 64.0);
+    x.target_gray = e.number("target_gray", false, 110.0, 1.0, 254.0);
+    x.time_constant_s = e.number("time_constant_s", false, 0.4, 0.0, 60.0);
+    x.delay_frames = static_cast<int>(e.integer("delay_frames", false, 2, 0, 30));
+    e.finish();
+  }
+  if (f.has("sensor")) {
+    Fields e(f.get("sensor", true), f.name("sensor"), f.source());
+    SensorSpec& x = d->sensor;
+    x.full_well_e = e.number("full_well_e", false, 0.0, 0.0, 1e7);
+    x.read_noise_e = e.number("read_noise_e", false, 0.0, 0.0, 1e4);
+    x.white_exposure_s = e.positive("white_exposure_s", false, 0.004);
+    x.vignetting_corner = e.number("vignetting_corner", false, 0.0, 0.0, 0.95);
+    x.line_readout_s = e.number("line_readout_s", false, 0.0, 0.0, 1e-3);
+    e.finish();
+  }
+  if (f.has("optics")) {
+    Fields e(f.get("optics", true), f.name("optics"), f.source());
+    d->optics.aperture_mm = e.number("aperture_mm", false, 0.0, 0.0, 100.0);
+    d->optics.focus_distance_m = e.positive("focus_distance_m", false, 2.0);
+    e.finish();
+  }
+  if (f.has("timing")) {
+    Fields e(f.get("timing", true), f.name("timing"), f.source());
+    d->timing.latency_s = e.number("latency_s", false, 0.0, 0.0, 1.0);
+    d->timing.jitter_s = e.number("jitter_s", false, 0.0, 0.0, 0.1);
+    d->timing.drop_probability = e.number("drop_probability", false, 0.0, 0.0, 0.9);
+    e.finish();
+  }
+  f.finish();
+}
+
+/// `list` of mappings, each parsed by `item(Fields, index)`.
+template <typename F>
+void parseList(Fields& f, const char* key, F item) {
+  if (!f.has(key)) return;
+  const YAML::Node list = f.get(key, true);
+  if (!list.IsSequence()) f.fail(list, f.name(key) + ": expected a list");
+  for (std::size_t i = 0; i < list.size(); ++i)
+    item(Fields(list[i], f.name(key) + "[" + std::to_string(i) + "]", f.source()));
+}
+
+void parseScene(Fields f, SceneSpec* sc) {
+  if (f.has("illumination")) {
+    Fields e(f.get("illumination", true), f.name("illumination"), f.source());
+    IlluminationSpec& x = sc->illumination;
+    x.dusk_start_s = e.number("dusk_start_s", false, 0.0, 0.0, 1e6);
+    x.dusk_duration_s = e.number("dusk_duration_s", false, 0.0, 0.0, 1e6);
+    x.dusk_factor = e.number("dusk_factor", false, 1.0, 0.001, 1.0);
+    x.horizontal_gradient = e.number("horizontal_gradient", false, 0.0, -1.9, 1.9);
+    parseList(e, "shade_regions", [&x](Fields r) {
+      ShadeRegion g;
+      g.x_m = r.number("x_m", true, 0.0);
+      g.y_m = r.number("y_m", true, 0.0);
+      g.radius_m = r.positive("radius_m", true, 0.0);
+      g.factor = r.number("factor", true, 0.0, 0.001, 10.0);
+      r.finish();
+      x.shade_regions.push_back(g);
+    });
+    e.finish();
+  }
+  parseList(f, "occluders", [sc](Fields r) {
+    Occluder o;
+    o.x_m = r.number("x_m", true, 0.0);
+    o.y_m = r.number("y_m", true, 0.0);
+    o.width_m = r.positive("width_m", true, 0.0);
+    o.height_m = r.positive("height_m", true, 0.0);
+    o.gray = r.number("gray", false, 60.0, 0.0, 255.0);
+    o.vx_mps = r.number("vx_mps", false, 0.0, -10.0, 10.0);
+    o.vy_mps = r.number("vy_mps", false, 0.0, -10.0, 10.0);
+    o.start_s = r.number("start_s", false, 0.0, 0.0);
+    o.end_s = r.number("end_s", false, 1e9, o.start_s);
+    r.finish();
+    sc->occluders.push_back(o);
+  });
+  parseList(f, "distractors", [sc](Fields r) {
+    Distractor d;
+    const std::string kind = r.string("kind", true, "");
+    if (!distractorKindFromName(kind, &d.kind))
+      r.fail(r.get("kind", true), r.name("kind") + ": '" + kind +
+                                      "' is not one of no_parking, no_stopping, text_e");
+    d.x_m = r.number("x_m", true, 0.0);
+    d.y_m = r.number("y_m", true, 0.0);
+    d.z_m = r.number("z_m", true, 0.0, 0.0, 20.0);
+    d.yaw_rad = r.number("yaw_deg", true, 0.0, -360.0, 360.0) * kPi / 180.0;
+    r.finish();
+    sc->distractors.push_back(d);
+  });
+  f.finish();
+}
+
 Scenario parseRoot(const YAML::Node& root, const std::string& source) {
   Fields f(root, "", source);
   Scenario s;
@@ -277,6 +385,10 @@ Scenario parseRoot(const YAML::Node& root, const std::string& source) {
     parseKidnap(Fields(f.get("kidnap", true), "kidnap", source), s.path.size(), &s.kidnap);
   parseVo(Fields(f.get("visual_odometry", true), "visual_odometry", source), &s.visual_odometry);
   parseCamera(Fields(f.get("camera", true), "camera", source), &s.camera);
+  if (f.has("camera_defects"))
+    parseCameraDefects(Fields(f.get("camera_defects", true), "camera_defects", source),
+                       &s.camera_defects);
+  if (f.has("scene")) parseScene(Fields(f.get("scene", true), "scene", source), &s.scene);
   f.finish();
   return s;
 }

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <random>
 
+#include "signloc/sim/camera_defects.hpp"
+
 namespace signloc::sim {
 
 namespace {
@@ -425,12 +427,23 @@ SimulationResult simulate(const Scenario& sc, std::uint64_t seed) {
     const TruthSample s = truthAt(out.truth, dt, t);
     FrameSample f;
     f.stamp_ns = toNs(t);
+    f.exposure_start_s = t;
     f.robot = s.pose;
     f.T_map_cam = robotPose3(s.pose) * T_robot_cam;
     f.signs = signsInView(sc, f.T_map_cam);
     out.frames.push_back(std::move(f));
   }
+  if (sc.camera_defects.enabled)
+    applyFrameTiming(sc.camera_defects, 1.0 / sc.camera.rate_hz, seed, &out.frames);
   return out;
+}
+
+TruthSample truthAtTime(const Scenario& scenario, const SimulationResult& run, double t_s) {
+  return truthAt(run.truth, 1.0 / scenario.motion.sample_rate_hz, t_s);
+}
+
+Eigen::Isometry3d cameraPoseAt(const Scenario& scenario, const SimulationResult& run, double t_s) {
+  return robotPose3(truthAtTime(scenario, run, t_s).pose) * robotToCamera(scenario.camera);
 }
 
 Eigen::Vector2d projectPoint(const CameraIntrinsics& c, const Eigen::Vector3d& X) {

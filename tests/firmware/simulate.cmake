@@ -7,7 +7,10 @@ file(MAKE_DIRECTORY ${WORK_DIR})
 include(${SOURCE_DIR}/tests/support/tool_test.cmake)
 
 # ---- a run writes every file ------------------------------------------------------------------
-run(0 simulate ${SCENARIO} --seed 4 -o ${WORK_DIR}/a)
+# The flat renderer keeps these runs fast; the sign renderer is the default (checked below).
+run(0 simulate --help)
+expect_match("${out}" "--renderer TEXT=sign" "simulate draws the signs by default")
+run(0 simulate ${SCENARIO} --renderer flat --seed 4 -o ${WORK_DIR}/a)
 expect_match("${out}" "3 control points" "simulate summary")
 foreach(f log.mcap groundtruth.tum control_points.csv map.yaml calib.yaml robot.yaml)
   if(NOT EXISTS ${WORK_DIR}/a/${f})
@@ -39,8 +42,8 @@ if(NOT magic STREQUAL "894d434150300d0a")
 endif()
 
 # ---- deterministic for a seed, different for another ------------------------------------------
-run(0 simulate ${SCENARIO} --seed 4 -q -o ${WORK_DIR}/b)
-run(0 simulate ${SCENARIO} --seed 5 -q -o ${WORK_DIR}/c)
+run(0 simulate ${SCENARIO} --renderer flat --seed 4 -q -o ${WORK_DIR}/b)
+run(0 simulate ${SCENARIO} --renderer flat --seed 5 -q -o ${WORK_DIR}/c)
 file(SHA256 ${WORK_DIR}/a/log.mcap ha)
 file(SHA256 ${WORK_DIR}/b/log.mcap hb)
 file(SHA256 ${WORK_DIR}/c/log.mcap hc)

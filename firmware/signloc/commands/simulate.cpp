@@ -17,6 +17,7 @@
 #include "signloc/platform/recording.hpp"
 #include "signloc/platform/run_files.hpp"
 #include "signloc/platform/sign_spec_file.hpp"
+#include "signloc/sim/camera_defects.hpp"
 #include "signloc/sim/frame_renderer.hpp"
 #include "signloc/sim/scenario.hpp"
 #include "signloc/sim/sign_frame_renderer.hpp"
@@ -32,7 +33,7 @@ struct SimulateOptions {
   std::string out_dir;
   long long seed = -1;  ///< < 0: the scenario's seed
   std::string compression = "zstd";
-  std::string renderer = "flat";
+  std::string renderer = "sign";
   std::string sign_spec = kSourceDirSignSpec;
   bool quiet = false;
 };
@@ -45,17 +46,22 @@ std::uint64_t frameSeed(std::uint64_t seed, std::uint64_t frame) {
 }
 
 std::unique_ptr<sim::FrameRenderer> makeRenderer(const std::string& name,
-                                                 const std::string& sign_spec, bool* bad_spec) {
+                                                 const std::string& sign_spec,
+                                                 const sim::Scenario& sc,
+                                                 const sim::SimulationResult& run, bool* bad_spec) {
   *bad_spec = false;
   if (name == "flat") return std::make_unique<sim::FlatGrayRenderer>(128);
   if (name == "sign") {
-    // The signs drawn by sim/renderer.hpp on a gray background with sensor noise (2 levels).
     const auto spec = platform::readSignSpecFile(sign_spec);
     if (!spec.ok) {
       std::fprintf(stderr, "simulate: %s\n", spec.error.c_str());
       *bad_spec = true;
       return nullptr;
     }
+    // With camera_defects / scene: the real camera (docs/camera-defects.md); without, the signs
+    // drawn by sim/renderer.hpp on a gray background with sensor noise (2 levels).
+    if (sim::hasCameraModel(sc))
+      return std::make_unique<sim::DefectCameraRenderer>(spec.spec, sc, run, 128.0);
     return std::make_unique<sim::SignFrameRenderer>(spec.spec, 128, 2.0);
   }
   return nullptr;
@@ -70,10 +76,7 @@ int runSimulate(ToolContext& ctx, const SimulateOptions& o) {
   }
   const sim::Scenario& sc = loaded.scenario;
   const std::uint64_t seed = o.seed >= 0 ? static_cast<std::uint64_t>(o.seed) : sc.seed;
-  bool bad_spec = false;
-  std::unique_ptr<sim::FrameRenderer> renderer = makeRenderer(o.renderer, o.sign_spec, &bad_spec);
-  if (bad_spec) return kExitBadInput;
-  if (!renderer) {
+  if (o.renderer != "flat" && o.renderer != "sign") {
     std::fprintf(stderr, "simulate: unknown renderer '%s' (available: flat, sign)\n",
                  o.renderer.c_str());
     return kExitUsage;
@@ -106,6 +109,16 @@ int runSimulate(ToolContext& ctx, const SimulateOptions& o) {
     PerfScope scope(c_sim);
     r = sim::simulate(sc, seed);
   }
+  bool bad_spec = false;
+  std::unique_ptr<sim::FrameRenderer> renderer =
+      makeRenderer(o.renderer, o.sign_spec, sc, r, &bad_spec);
+  if (bad_spec || !renderer) return kExitBadInput;
+  double exposure_sum_s = 0.0, exposure_max_s = 0.0, gain_max = 0.0;
+  std::size_t rendered = 0;
+  // makeRenderer made a DefectCameraRenderer exactly in this case.
+  auto* defect_renderer = o.renderer == "sign" && sim::hasCameraModel(sc)
+                              ? static_cast<sim::DefectCameraRenderer*>(renderer.get())
+                              : nullptr;
 
   // ---- log.mcap: every message in time order --------------------------------------------------
   const std::string log_path = o.out_dir + "/log.mcap";
@@ -156,6 +169,7 @@ int runSimulate(ToolContext& ctx, const SimulateOptions& o) {
         req.camera = sim::intrinsicsOf(sc.camera);
         req.signs = f.signs;
         req.noise_seed = frameSeed(seed, it.index);
+        req.exposure_start_s = f.exposure_start_s;
         if (!f.signs.empty()) ++frames_with_signs;
         MutableGrayView view(pixels.data(), sc.camera.width, sc.camera.height);
         std::string why;
@@ -168,6 +182,13 @@ int runSimulate(ToolContext& ctx, const SimulateOptions& o) {
           std::fprintf(stderr, "simulate: frame %zu: renderer '%s' failed: %s\n", it.index,
                        renderer->name(), why.c_str());
           return kExitFailure;
+        }
+        if (defect_renderer != nullptr) {
+          const auto& info = defect_renderer->lastFrame();
+          exposure_sum_s += info.exposure_s;
+          exposure_max_s = std::max(exposure_max_s, info.exposure_s);
+          gain_max = std::max(gain_max, info.gain);
+          ++rendered;
         }
         PerfScope scope(c_write);
         res = writer.writeFrame(f.stamp_ns, view, "camera");
@@ -214,6 +235,21 @@ int runSimulate(ToolContext& ctx, const SimulateOptions& o) {
         r.frames.size(), frames_with_signs, r.ticks.size(), r.visual_odometry.size(),
         r.groundtruth.size(), writer.mcap().chunkCount(),
         static_cast<double>(writer.mcap().bytesWritten()) / 1e6);
+    if (rendered > 0) {
+      const sim::CameraDefectsSpec& d = sc.camera_defects;
+      std::printf(
+          "  camera         exposure mean %.1f ms / max %.1f ms (auto %s), gain max %.2f, "
+          "rolling shutter %.1f us/line, read noise %.1f e-, full well %.0f e-, vignetting %.0f %%\n",
+          1e3 * exposure_sum_s / static_cast<double>(rendered), 1e3 * exposure_max_s,
+          d.exposure.auto_exposure ? "on" : "off", gain_max, 1e6 * d.sensor.line_readout_s,
+          d.sensor.read_noise_e, d.sensor.full_well_e, 100.0 * d.sensor.vignetting_corner);
+      std::printf(
+          "  timing         latency %.1f ms, jitter %.1f ms, drop probability %.3f; scene: %zu "
+          "shade regions, dusk to x%.2f, %zu occluders, %zu distractors\n",
+          1e3 * d.timing.latency_s, 1e3 * d.timing.jitter_s, d.timing.drop_probability,
+          sc.scene.illumination.shade_regions.size(), sc.scene.illumination.dusk_factor,
+          sc.scene.occluders.size(), sc.scene.distractors.size());
+    }
     std::printf(
         "  wrote          %s/{log.mcap,groundtruth.tum,control_points.csv,map.yaml,"
         "calib.yaml,robot.yaml} in %.2f s\n",
@@ -235,7 +271,9 @@ void registerSimulateCommand(CLI::App& app, ToolContext& ctx) {
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--compression", o.compression, "Chunk compression: zstd, lz4 or none");
   cmd->add_option("--renderer", o.renderer,
-                  "Frame renderer: flat (no signs drawn) or sign (the signs, for localize)");
+                  "Frame renderer: sign (default: the signs, with the scenario's camera defects) or "
+                  "flat (no signs drawn)")
+      ->capture_default_str();
   cmd->add_option("--sign", o.sign_spec, "Sign spec YAML (renderer sign)");
   cmd->add_flag("-q,--quiet", o.quiet, "Print nothing on success");
   cmd->callback([&ctx] { ctx.exit_code = runSimulate(ctx, o); });

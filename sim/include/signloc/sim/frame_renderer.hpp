@@ -45,6 +45,7 @@ struct FrameRequest {
   /// Signs in front of the camera, facing it, within range (possibly only partly in view).
   std::vector<SignInCamera> signs;
   std::uint64_t noise_seed = 0;  ///< per-frame seed: rendering is deterministic for a run seed
+  double exposure_start_s = -1.0;  ///< true start of row 0's exposure (< 0: stamp_ns)
 };
 
 class FrameRenderer {

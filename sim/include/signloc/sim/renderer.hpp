@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <random>
 #include <string>
 #include <vector>
@@ -55,6 +56,44 @@ struct GroundTruth {
   double view_angle_deg = 0.0;  ///< angle between the sign normal and the direction to the camera
   bool fully_visible = false;   ///< the whole disc projects inside the image (1 px margin)
 };
+
+/// Where a planar surface (X_cam = R X_S + t, everything within bound_radius_m of its origin in
+/// its z = 0 plane) lands in the image: the pixel box [u0, u1] x [v0, v1] (2 px margin, clamped).
+struct SurfaceFootprint {
+  bool drawable = false;       ///< all in front of the camera and the camera faces its +z side
+  bool fully_visible = false;  ///< the bounding circle projects inside the image (1 px margin)
+  int u0 = 0, v0 = 0, u1 = -1, v1 = -1;
+};
+SurfaceFootprint surfaceFootprint(const SimCamera& camera, const Eigen::Matrix3d& R,
+                                  const Eigen::Vector3d& t, double bound_radius_m);
+/// The same for a surface that lies within the rectangle |x| <= half_w_m, |y| <= half_h_m.
+SurfaceFootprint rectangleFootprint(const SimCamera& camera, const Eigen::Matrix3d& R,
+                                    const Eigen::Vector3d& t, double half_w_m, double half_h_m);
+
+/// Undistorted normalised rays of every supersample of every pixel of a camera (what
+/// drawSurface would compute with SimCamera::undistortPixel), computed once per camera.
+struct RayTable {
+  int supersample = 0;
+  int width = 0;
+  std::vector<float> xy;  ///< (x, y) per sample, row-major over (v, a, u, b)
+  RayTable() = default;
+  RayTable(const SimCamera& camera, int supersample);
+};
+
+/// Draws a planar surface whose reflectance at (x_m, y_m) of its own frame is gray(x_m, y_m)
+/// (< 0: not part of it) over `img`, supersample x supersample samples per pixel (area
+/// coverage). Returns SurfaceFootprint::fully_visible.
+bool drawSurface(const SimCamera& camera, const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                 double bound_radius_m, int supersample,
+                 const std::function<float(double, double)>& gray, GrayFImage& img);
+/// drawSurface over a given footprint, with the rays of `rays` (its supersample is used).
+void drawSurfaceIn(const SurfaceFootprint& footprint, const RayTable& rays,
+                   const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                   const std::function<float(double, double)>& gray, GrayFImage& img);
+
+/// Disc (pillbox) blur of radius_px applied to the pixels of the box [u0, u1] x [v0, v1] only
+/// (reading its neighbours, clamped at the borders). No-op below 0.3 px.
+void blurDiscInBox(GrayFImage& img, double radius_px, int u0, int v0, int u1, int v1);
 
 /// Draws the sign over `background` (same size as the camera; converted to float internally)
 /// and applies blur, illumination and noise to the whole frame. Returns the ground truth.

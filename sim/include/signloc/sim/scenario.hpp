@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "signloc/sim/camera_defects.hpp"
+
 namespace signloc::sim {
 
 struct ControlPoint {
@@ -125,6 +127,8 @@ struct Scenario {
   KidnapSpec kidnap;
   VisualOdometrySpec visual_odometry;
   CameraSpec camera;
+  CameraDefectsSpec camera_defects;  ///< docs/camera-defects.md; disabled = ideal camera
+  SceneSpec scene;                   ///< light, occluders, distractors (docs/camera-defects.md)
   double groundtruth_rate_hz = 50.0;
 
   /// Index of the control point called `name`, or -1.

@@ -45,7 +45,8 @@ struct ControlPointHit {
 };
 
 struct FrameSample {
-  std::uint64_t stamp_ns = 0;
+  std::uint64_t stamp_ns = 0;  ///< as the camera driver stamps it (camera_defects.timing)
+  double exposure_start_s = 0.0;  ///< true start of row 0's exposure
   Pose2 robot;
   Eigen::Isometry3d T_map_cam = Eigen::Isometry3d::Identity();  ///< optical frame in {M}
   std::vector<SignInCamera> signs;
@@ -73,6 +74,10 @@ Eigen::Isometry3d signToMap(const SignPlacement& sign);
 /// Signs the camera at T_map_cam can see (in front, facing it, within range), with their poses.
 std::vector<SignInCamera> signsInView(const Scenario& scenario, const Eigen::Isometry3d& T_map_cam);
 CameraIntrinsics intrinsicsOf(const CameraSpec& camera);
+/// True robot pose and camera optical frame in {M} at time t_s of a run (linear interpolation of
+/// its ground truth).
+TruthSample truthAtTime(const Scenario& scenario, const SimulationResult& run, double t_s);
+Eigen::Isometry3d cameraPoseAt(const Scenario& scenario, const SimulationResult& run, double t_s);
 
 /// What `signloc localize` reads beside a simulated run: the scenario's signs (map.yaml), its
 /// camera (calib.yaml) and the NOMINAL robot (robot.yaml: nominal wheel radius and track, the

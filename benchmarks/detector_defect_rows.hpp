@@ -1,0 +1,247 @@
+// bench_detector --defects N: the detector on renders over real photos, one row per camera
+// defect (docs/camera-defects.md) and all of them together, next to the clean row; then a
+// distractor set (R-6a "No parking", "No stopping", an EXIT plate with the sign's own E) none of
+// which may be detected. Same scenes (seed) in every row: only the defect differs.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "signloc/detector/detector.hpp"
+#include "signloc/sim/camera_defects.hpp"
+#include "signloc/sim/scenes.hpp"
+
+namespace signloc::bench {
+
+/// One defect: how the scene's render parameters change and what happens to the frame after.
+struct DefectRow {
+  const char* name;
+  std::function<void(sim::RenderParams&)> params;  ///< before rendering (blur, gain)
+  bool shade_half = false;                         ///< the sign's right half at 0.4 light
+  double gradient = 0.0;      ///< frame light from (1 - g*0.65) at the left to (1 + g*0.35) right
+  double vignetting = 0.0;    ///< light lost at the corners
+  bool sensor_noise = false;  ///< shot + read noise of paper-5-real's sensor
+  double occluder_probability = 0.0;  ///< a post covering 30 % of the disc's width
+};
+
+inline std::vector<DefectRow> defectRows() {
+  auto none = [](sim::RenderParams&) {};
+  std::vector<DefectRow> rows;
+  rows.push_back({"clean", none});
+  rows.push_back({"motion blur 9 px horizontal", [](sim::RenderParams& p) {
+                    p.motion_length_px = 9.0;
+                    p.motion_angle_rad = 0.0;
+                  }});
+  rows.push_back({"motion blur 5 px horizontal", [](sim::RenderParams& p) {
+                    p.motion_length_px = 5.0;
+                    p.motion_angle_rad = 0.0;
+                  }});
+  rows.push_back({"motion blur 5 px vertical", [](sim::RenderParams& p) {
+                    p.motion_length_px = 5.0;
+                    p.motion_angle_rad = M_PI / 2.0;
+                  }});
+  rows.push_back({"under-exposed (gain 0.4)", [](sim::RenderParams& p) {
+                    p.gain = 0.4;
+                    p.offset = 0.0;
+                  }});
+  rows.push_back({"defocus (disc radius 1.5 px)", [](sim::RenderParams& p) {
+                    p.defocus_radius_px = 1.5;
+                  }});
+  DefectRow shade{"lit / shaded halves (x0.4)", none};
+  shade.shade_half = true;
+  rows.push_back(shade);
+  DefectRow grad{"light gradient across the frame x0.35..x1.35", none};
+  grad.gradient = 1.0;
+  rows.push_back(grad);
+  DefectRow vig{"vignetting 35 % at the corners", none};
+  vig.vignetting = 0.35;
+  rows.push_back(vig);
+  DefectRow noise{"shot + read noise (4500 e-, 6 e-)", none};
+  noise.sensor_noise = true;
+  rows.push_back(noise);
+  DefectRow occ{"occluder over 30 % of the disc", none};
+  occ.occluder_probability = 1.0;
+  rows.push_back(occ);
+  DefectRow all{"all (paper-5-real-like)", [](sim::RenderParams& p) {
+                  p.motion_length_px = std::max(p.motion_length_px, 5.0);
+                  p.motion_angle_rad = 0.0;
+                  p.gain *= 0.6;
+                  p.defocus_radius_px = std::max(p.defocus_radius_px, 0.6);
+                }};
+  all.gradient = 0.3;
+  all.vignetting = 0.35;
+  all.sensor_noise = true;
+  all.occluder_probability = 0.2;
+  rows.push_back(all);
+  return rows;
+}
+
+inline sim::GrayFImage toFloatImage(const sim::Gray8Image& g) {
+  sim::GrayFImage f(g.width, g.height);
+  for (std::size_t i = 0; i < g.pixels.size(); ++i) f.pixels[i] = g.pixels[i];
+  return f;
+}
+
+/// Draws `gray` (a face of radius `radius_m` at the scene's pose) over the scene's background and
+/// applies its gain, offset and noise (no blur).
+inline sim::Gray8Image renderFace(const sim::Scene& s, double radius_m,
+                                  const std::function<float(double, double)>& gray) {
+  sim::GrayFImage img = toFloatImage(s.background);
+  if (img.width != s.params.camera.width || img.height != s.params.camera.height)
+    img = sim::GrayFImage(s.params.camera.width, s.params.camera.height, 128.0f);
+  (void)sim::drawSurface(s.params.camera, s.params.R, s.params.t, radius_m, 3, gray, img);
+  std::mt19937_64 rng(s.params.seed);
+  std::normal_distribution<double> n(0.0, 1.0);
+  sim::Gray8Image out(img.width, img.height);
+  for (std::size_t i = 0; i < img.pixels.size(); ++i) {
+    const double g = s.params.gain * static_cast<double>(img.pixels[i]) + s.params.offset +
+                     s.params.noise_sigma * n(rng);
+    out.pixels[i] = static_cast<std::uint8_t>(std::clamp(std::lround(g), 0L, 255L));
+  }
+  return out;
+}
+
+/// The frame-level defects of a row (gradient, vignetting, sensor noise, occluder), in place.
+inline void applyFrameDefects(const DefectRow& row, const sim::GroundTruth& gt,
+                              const sim::SimCamera& cam, std::mt19937_64& rng,
+                              sim::Gray8Image& img) {
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  std::normal_distribution<double> N(0.0, 1.0);
+  const double r_corner2 = cam.cx * cam.cx + cam.cy * cam.cy;
+  int occ_u0 = 1, occ_u1 = 0, occ_v0 = 0, occ_v1 = -1;
+  if (U(rng) < row.occluder_probability) {
+    const double radius_px = 0.5 * gt.e_height_px / 0.24 * 0.5;  // disc radius: E = 0.24 of 0.5
+    const double centre = gt.centre_px.x() + (2.0 * U(rng) - 1.0) * radius_px * 0.7;
+    occ_u0 = static_cast<int>(std::lround(centre - 0.3 * radius_px));
+    occ_u1 = static_cast<int>(std::lround(centre + 0.3 * radius_px));
+    occ_v0 = static_cast<int>(std::lround(gt.centre_px.y() - 3.0 * radius_px));
+    occ_v1 = static_cast<int>(std::lround(gt.centre_px.y() + 3.0 * radius_px));
+  }
+  for (int v = 0; v < img.height; ++v)
+    for (int u = 0; u < img.width; ++u) {
+      double g = img.at(u, v);
+      if (row.gradient != 0.0)
+        g *= 1.0 + row.gradient * (static_cast<double>(u) / (img.width - 1) - 0.65);
+      if (row.vignetting > 0.0)
+        g *= 1.0 - row.vignetting * ((u - cam.cx) * (u - cam.cx) + (v - cam.cy) * (v - cam.cy)) /
+                       r_corner2;
+      if (u >= occ_u0 && u <= occ_u1 && v >= occ_v0 && v <= occ_v1) g = 60.0;
+      if (row.sensor_noise) {
+        const double e = std::clamp(g, 0.0, 255.0) / 255.0 * 4500.0;
+        g = (e + std::sqrt(e) * N(rng) + 6.0 * N(rng)) * 255.0 / 4500.0;
+      }
+      img.at(u, v) = static_cast<std::uint8_t>(std::clamp(std::lround(g), 0L, 255L));
+    }
+}
+
+/// Runs every row on `frames` scenes and `distractor_frames` distractors; prints the table.
+inline void runDefectRows(Detector& det, const SignSpec& spec, const sim::SimCamera& cam,
+                          const std::vector<std::string>& photos, std::uint64_t seed, int frames,
+                          int distractor_frames) {
+  auto found = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
+  sim::SceneRanges ranges;
+  ranges.e_height_min_px = 8.0;
+  ranges.e_height_max_px = 120.0;
+  std::printf(
+      "bench_detector --defects: %d renders per row over held-out photos / textures (seed %llu); "
+      "recall within 50 deg of frontal\n",
+      frames, static_cast<unsigned long long>(seed));
+  std::printf("  %-46s %14s %14s %9s %9s %7s\n", "defect", "recall E>=16", "recall 10-16",
+              "corner px", "pose ok", "false");
+  for (const DefectRow& row : defectRows()) {
+    sim::SceneSampler sampler(cam, ranges, photos, seed);
+    std::mt19937_64 rng(seed ^ 0xDEFEC7ull);
+    int t16 = 0, f16 = 0, t10 = 0, f10 = 0, true_det = 0, pose_ok = 0, false_det = 0;
+    double se = 0.0;
+    for (int f = 0; f < frames; ++f) {
+      sim::Scene s = sampler.next();
+      row.params(s.params);
+      sim::Gray8Image img;
+      sim::GroundTruth gt;
+      if (row.shade_half) {
+        const auto c = spec.corners();
+        for (int k = 0; k < 4; ++k) gt.corners_px[k] = cam.project(s.params.R * c[k] + s.params.t);
+        gt.centre_px = cam.project(s.params.t);
+        gt.e_height_px = 0.5 * ((gt.corners_px[0] - gt.corners_px[2]).norm() +
+                                (gt.corners_px[1] - gt.corners_px[3]).norm());
+        gt.R = s.params.R;
+        gt.t = s.params.t;
+        const Eigen::Vector3d cam_in_sign = -s.params.R.transpose() * s.params.t;
+        gt.view_angle_deg =
+            std::acos(std::clamp(cam_in_sign.normalized().z(), -1.0, 1.0)) * 180.0 / M_PI;
+        img = renderFace(s, spec.disc_radius_m, [&spec](double x, double y) {
+          const float g = spec.grayAt(x, y);
+          return g < 0.0f || x <= 0.0 ? g : 0.4f * g;
+        });
+      } else {
+        gt = sim::renderSign(spec, s.params, s.background, img);
+      }
+      applyFrameDefects(row, gt, cam, rng, img);
+      if (!det.detect(img.view(), *found)) continue;
+      bool hit = false;
+      for (const Detection& d : *found) {
+        double e2 = 0.0;
+        for (int k = 0; k < 4; ++k)
+          e2 += (d.corners[k].cast<double>() - gt.corners_px[k]).squaredNorm();
+        if (std::sqrt(e2 / 4.0) > 0.15 * gt.e_height_px || hit) {
+          ++false_det;
+          continue;
+        }
+        hit = true;
+        ++true_det;
+        se += e2;
+        for (int k = 0; k < d.pose.count; ++k) {
+          const PoseSolution& p = d.pose.solutions[static_cast<std::size_t>(k)];
+          const double ang = Eigen::AngleAxisd(p.R * gt.R.transpose()).angle() * 180.0 / M_PI;
+          if (ang < 5.0 && (p.t - gt.t).norm() / gt.t.norm() < 0.05) {
+            ++pose_ok;
+            break;
+          }
+        }
+      }
+      if (gt.view_angle_deg > 50.0) continue;
+      if (gt.e_height_px >= 16.0) {
+        ++t16;
+        f16 += hit;
+      } else if (gt.e_height_px >= 10.0) {
+        ++t10;
+        f10 += hit;
+      }
+    }
+    auto pct = [](int a, int b) { return b ? 100.0 * a / b : 0.0; };
+    std::printf("  %-46s %6.1f %% %5d %6.1f %% %5d %9.3f %7.1f %% %7d\n", row.name, pct(f16, t16),
+                t16, pct(f10, t10), t10, true_det ? std::sqrt(se / (4.0 * true_det)) : 0.0,
+                pct(pose_ok, true_det), false_det);
+  }
+  // Distractors over real photos: every detection is false.
+  sim::SceneRanges dr = ranges;
+  dr.photo_probability = 1.0;
+  sim::SceneSampler sampler(cam, dr, photos, seed + 7);
+  const sim::DistractorKind kinds[] = {sim::DistractorKind::kNoParking,
+                                       sim::DistractorKind::kNoStopping,
+                                       sim::DistractorKind::kTextE};
+  const char* names[] = {"no parking (R-6a)", "no stopping", "EXIT plate"};
+  int n[3] = {0, 0, 0}, det_count[3] = {0, 0, 0};
+  for (int f = 0; f < distractor_frames; ++f) {
+    const sim::Scene s = sampler.next();
+    const sim::DistractorKind k = kinds[f % 3];
+    const sim::Gray8Image img =
+        renderFace(s, sim::distractorRadius(spec, k), [&spec, k](double x, double y) {
+          return sim::distractorGrayAt(spec, k, x, y);
+        });
+    ++n[f % 3];
+    if (det.detect(img.view(), *found)) det_count[f % 3] += static_cast<int>(found->size());
+  }
+  std::printf("distractors over held-out photos (target: 0 detections):\n");
+  for (int i = 0; i < 3; ++i)
+    std::printf("  %-20s %5d frames  %5d detections\n", names[i], n[i], det_count[i]);
+}
+
+}  // namespace signloc::bench
