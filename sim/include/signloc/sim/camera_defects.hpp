@@ -1,7 +1,7 @@
 // Real-camera defects and a real scene for the simulator (docs/camera-defects.md).
 //
-// Two scenario sections, both optional; without them a frame is the ideal render of
-// sign_frame_renderer.hpp, bit for bit:
+// Two scenario sections, both optional; without them `signloc simulate` draws the ideal frames of
+// sign_frame_renderer.hpp:
 //   camera_defects:  exposure (fixed or auto with lag), rolling shutter, sensor (shot + read noise,
 //                    vignetting, 8-bit quantisation), defocus, frame timing (latency, jitter, drops)
 //   scene:           illumination (dusk, sun/shade regions, a gradient across the frame),
