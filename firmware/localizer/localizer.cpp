@@ -230,7 +230,9 @@ bool Localizer::unimodal() {
   return near >= 0.8;
 }
 
-std::size_t Localizer::onFrame(std::int64_t stamp_ns, GrayView image) {
+std::size_t Localizer::onFrame(std::int64_t stamp_ns, GrayView image, FrameExposure exposure) {
+  exposure.stamp_ns = stamp_ns;
+  last_exposure_ = exposure;
   if (!configured_) return 0;
   PerfScope scope(c_frame_);
   ++counters_.frames;

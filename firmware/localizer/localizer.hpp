@@ -97,6 +97,15 @@ struct LocalizerCounters {
   std::size_t predictions = 0;     ///< readings that moved the filter (first one: none)
 };
 
+/// The exposure a camera reported for a frame (CameraFrame::exposure_us / analogue_gain, or a
+/// recording's /camera/exposure channel), handed to the localizer with the frame: the input of
+/// exposure-dependent handling such as motion blur. 0 = the camera did not report it.
+struct FrameExposure {
+  std::int64_t stamp_ns = 0;     ///< the frame's sensor timestamp
+  std::int32_t exposure_us = 0;  ///< exposure time, microseconds
+  float analogue_gain = 0.0f;
+};
+
 /// One detection as the filter used it (Localizer::setDetectionObserver; diagnostics only).
 struct DetectionReport {
   std::int64_t stamp_ns = 0;
@@ -140,7 +149,11 @@ class Localizer {
   /// the wheel calibration's.
   void onVisualOdometry(std::int64_t stamp_ns, double v_mps, double omega_radps);
   /// One gray camera frame: detections -> corrections. Returns the number of detections used.
-  std::size_t onFrame(std::int64_t stamp_ns, GrayView image);
+  /// `exposure` (its stamp_ns is set to stamp_ns) is kept as lastFrameExposure(), also when
+  /// the localizer is not configured.
+  std::size_t onFrame(std::int64_t stamp_ns, GrayView image, FrameExposure exposure = {});
+  /// The exposure that came with the latest onFrame().
+  const FrameExposure& lastFrameExposure() const { return last_exposure_; }
 
   /// Called once per detection used by onFrame (after its resampling). Costs two estimates
   /// per detection; set only for diagnostics (`signloc localize`'s checks vs ground truth).
@@ -188,6 +201,7 @@ class Localizer {
   double sign_height_m_ = 0.0;
   PerfCounter* c_frame_ = nullptr;
   LocalizerCounters counters_;
+  FrameExposure last_exposure_;
   std::function<void(const DetectionReport&)> observer_;
   bool configured_ = false;
 };

@@ -330,7 +330,8 @@ int main(int argc, char** argv) {
         } else if (localizer) {
           wheels.before(s.t_ns, *localizer);
           const std::int64_t t0 = monotonicNowNs();
-          (void)localizer->onFrame(s.t_ns, image);
+          (void)localizer->onFrame(s.t_ns, image,
+                                   {s.t_ns, s.exposure_us, s.analogue_gain});
           const std::int64_t t1 = monotonicNowNs();
           frame_time->record(t1 - t0);
           estimate_latency->record(t1 - buffer_ns);

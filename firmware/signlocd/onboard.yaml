@@ -13,6 +13,9 @@ camera:
   format: auto             # auto (GREY first) | GREY | YUYV | UYVY | NV12 | YU12 | RGB3 | BGR3
   frame_pool: 4            # gray frame slots between the capture thread and the localization loop
   reopen_interval_ms: 200  # after an unplug, how often to look for the camera again
+  exposure_us: 0           # 0 = automatic exposure; else manual exposure time, microseconds
+  analogue_gain: 0         # 0 = automatic; else >= 1 (libcamera only)
+  stall_timeout_ms: 2000   # libcamera: no frame for this long = camera lost (restart to reopen)
   thread: {fifo_priority: 0, cpu: -1}   # SCHED_FIFO 1..99 when permitted; -1 = any CPU
 encoders:                  # one thread each; quadrature = 4 ticks per cycle
   - name: left

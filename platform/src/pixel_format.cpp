@@ -58,6 +58,21 @@ std::size_t minBytesPerLine(PixelFormat format, int width) noexcept {
   return 0;
 }
 
+bool hasLumaPlane(PixelFormat format) noexcept {
+  return format == PixelFormat::kGrey || format == PixelFormat::kNv12 ||
+         format == PixelFormat::kYuv420;
+}
+
+bool lumaView(PixelFormat format, const std::uint8_t* src, std::size_t src_bytes,
+              std::size_t bytes_per_line, int width, int height, GrayView& out) noexcept {
+  if (src == nullptr || !hasLumaPlane(format) || width <= 0 || height <= 0) return false;
+  const auto w = static_cast<std::size_t>(width);
+  if (bytes_per_line < w) return false;
+  if (src_bytes < bytes_per_line * static_cast<std::size_t>(height - 1) + w) return false;
+  out = GrayView(src, width, height, static_cast<std::ptrdiff_t>(bytes_per_line));
+  return true;
+}
+
 bool convertToGray(PixelFormat format, const std::uint8_t* src, std::size_t src_bytes,
                    std::size_t bytes_per_line, MutableGrayView dst) noexcept {
   if (src == nullptr || dst.empty() || format == PixelFormat::kAuto) return false;

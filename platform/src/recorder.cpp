@@ -51,7 +51,7 @@ class McapRecorder final : public Recorder {
     if (!r.ok()) return DeviceStatus::error(-EIO, r.error);
     if (sample.kind == SampleKind::kFrame) {
       if (image == nullptr) return DeviceStatus::success();  // decimated away
-      r = writer_.writeFrame(stamp_ns, *image);
+      r = writer_.writeFrame(stamp_ns, *image, "camera", sample.exposure_us, sample.analogue_gain);
     } else if (sample.kind == SampleKind::kVisualOdometry) {
       r = writer_.write(VisualOdometry{stamp_ns, sample.v_mps, sample.omega_radps});
     } else {

@@ -148,6 +148,8 @@ class ReplayCamera final : public Camera {
     frame.sequence = sequence_++;
     frame.dropped_before = 0;
     frame.source_format = PixelFormat::kGrey;
+    frame.exposure_us = ev.frame.exposure_us;  // as recorded (/camera/exposure), 0 = unknown
+    frame.analogue_gain = ev.frame.analogue_gain;
     delivered_ = true;
     ++stats_.frames;
     return DeviceStatus::success();

@@ -149,6 +149,8 @@ void CameraThread::step() {
   sample.slot = slot;
   sample.sequence = f.sequence;
   sample.dropped_before = f.dropped_before;
+  sample.exposure_us = f.exposure_us;
+  sample.analogue_gain = f.analogue_gain;
   sample.published_ns = monotonicNowNs();
   if (!publish(sample)) spare_ = slot;
 }

@@ -303,11 +303,40 @@ class V4l2Camera final : public Camera {
       buffers_[i].length = b.length;
       if (xioctl(fd_, VIDIOC_QBUF, &b) < 0) return failStart(errno, "VIDIOC_QBUF");
     }
+    if (DeviceStatus e = applyExposure(); !e) {
+      releaseBuffers();
+      return e;
+    }
     int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     if (xioctl(fd_, VIDIOC_STREAMON, &type) < 0) return failStart(errno, "VIDIOC_STREAMON");
     streaming_ = true;
     held_ = -1;
     sequence_.reset();
+    return DeviceStatus::success();
+  }
+
+  // Manual exposure (config exposure_us > 0): V4L2_CID_EXPOSURE_AUTO = manual, then
+  // V4L2_CID_EXPOSURE_ABSOLUTE (100 us units); the value the driver keeps is read back and
+  // reported with every frame. Automatic exposure: left to the driver, frames report 0 (V4L2
+  // reports no per-frame exposure).
+  DeviceStatus applyExposure() {
+    exposure_us_ = 0;
+    if (config_.exposure_us <= 0) return DeviceStatus::success();
+    const std::string& dev = config_.device;
+    v4l2_control c{};
+    c.id = V4L2_CID_EXPOSURE_AUTO;
+    c.value = V4L2_EXPOSURE_MANUAL;
+    if (xioctl(fd_, VIDIOC_S_CTRL, &c) < 0 && errno != EINVAL)
+      return DeviceStatus::fromErrno(errno, dev + ": VIDIOC_S_CTRL exposure_auto = manual");
+    c.id = V4L2_CID_EXPOSURE_ABSOLUTE;
+    c.value = (config_.exposure_us + 50) / 100;
+    if (xioctl(fd_, VIDIOC_S_CTRL, &c) < 0) {
+      if (errno == EINVAL)
+        return DeviceStatus::error(EINVAL, dev + ": camera.exposure_us is set but the driver has "
+                                                 "no exposure_time_absolute control");
+      return DeviceStatus::fromErrno(errno, dev + ": VIDIOC_S_CTRL exposure_time_absolute");
+    }
+    if (xioctl(fd_, VIDIOC_G_CTRL, &c) == 0) exposure_us_ = c.value * 100;
     return DeviceStatus::success();
   }
 
@@ -383,10 +412,11 @@ class V4l2Camera final : public Camera {
       return DeviceStatus::error(EIO, config_.device + ": short frame (" + std::to_string(used) +
                                           " bytes, need " + std::to_string(needed) + ")");
     }
-    if (format_ == PixelFormat::kGrey) {
-      // In place: the buffer stays dequeued until the next call.
-      frame.image =
-          GrayView(px, config_.width, config_.height, static_cast<std::ptrdiff_t>(bytes_per_line_));
+    frame.exposure_us = exposure_us_;
+    frame.analogue_gain = 0.0f;
+    if (lumaView(format_, px, used, bytes_per_line_, config_.width, config_.height, frame.image)) {
+      // In place (GREY, or the Y plane of NV12 / YU12): the buffer stays dequeued until the next
+      // call.
       held_ = static_cast<int>(b.index);
     } else {
       MutableGrayView out(gray_.data(), config_.width, config_.height);
@@ -440,6 +470,7 @@ class V4l2Camera final : public Camera {
   int held_ = -1;
   PixelFormat format_ = PixelFormat::kAuto;
   std::size_t bytes_per_line_ = 0;
+  std::int32_t exposure_us_ = 0;  ///< manual exposure read back from the driver; 0 = unknown
   std::vector<Buffer> buffers_;
   std::vector<std::uint8_t> gray_;
   std::string card_;

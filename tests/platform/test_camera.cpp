@@ -51,6 +51,45 @@ TEST(PixelFormat, PlanarCopiesTheLumaPlaneWithStride) {
   EXPECT_EQ(out[6 * 3 + 5], 35);
 }
 
+// GREY, NV12 and YU12 frames are gray views of the capture buffer itself: the view points into
+// the buffer (no copy), rows are the stride apart, and the chroma planes after the luma plane
+// are never part of it. Each format with a padded stride (8 for a 6-pixel row).
+TEST(PixelFormat, LumaPlaneFormatsAreViewsWithoutACopy) {
+  struct Case {
+    PixelFormat format;
+    std::size_t bytes;  // whole buffer: luma plane + the format's chroma planes
+  };
+  for (const Case c : {Case{PixelFormat::kGrey, 8 * 4}, Case{PixelFormat::kNv12, 8 * 4 + 8 * 2},
+                       Case{PixelFormat::kYuv420, 8 * 4 + 2 * (4 * 2)}}) {
+    std::vector<std::uint8_t> buf(c.bytes, 0xee);  // chroma and padding: 0xee
+    for (int v = 0; v < 4; ++v)
+      for (int u = 0; u < 6; ++u)
+        buf[static_cast<std::size_t>(v * 8 + u)] = static_cast<std::uint8_t>(v * 10 + u);
+    ASSERT_TRUE(hasLumaPlane(c.format)) << toString(c.format);
+    GrayView view;
+    ASSERT_TRUE(lumaView(c.format, buf.data(), buf.size(), 8, 6, 4, view)) << toString(c.format);
+    EXPECT_EQ(view.data, buf.data()) << toString(c.format);  // the buffer itself
+    EXPECT_EQ(view.stride, 8);
+    EXPECT_EQ(view.width, 6);
+    EXPECT_EQ(view.height, 4);
+    for (int v = 0; v < 4; ++v)
+      for (int u = 0; u < 6; ++u) EXPECT_EQ(view.at(u, v), v * 10 + u) << toString(c.format);
+    // The last row needs only `width` bytes, not a full stride.
+    EXPECT_TRUE(lumaView(c.format, buf.data(), 8 * 3 + 6, 8, 6, 4, view));
+    EXPECT_FALSE(lumaView(c.format, buf.data(), 8 * 3 + 5, 8, 6, 4, view)) << "short buffer";
+    EXPECT_FALSE(lumaView(c.format, buf.data(), buf.size(), 5, 6, 4, view)) << "stride < width";
+  }
+  GrayView untouched;
+  std::uint8_t packed[64] = {};
+  for (PixelFormat f : {PixelFormat::kYuyv, PixelFormat::kUyvy, PixelFormat::kRgb24,
+                        PixelFormat::kBgr24, PixelFormat::kAuto}) {
+    EXPECT_FALSE(hasLumaPlane(f)) << toString(f);
+    EXPECT_FALSE(lumaView(f, packed, sizeof packed, 12, 4, 2, untouched)) << toString(f);
+  }
+  EXPECT_EQ(untouched.data, nullptr);
+  EXPECT_FALSE(lumaView(PixelFormat::kGrey, nullptr, 64, 8, 4, 2, untouched));
+}
+
 TEST(PixelFormat, RejectsShortBuffersAndBadStrides) {
   std::uint8_t src[15] = {};
   std::uint8_t out[8] = {};

@@ -404,5 +404,67 @@ TEST(RecordingReader, UndecodableMessagesAreReportedAndSkipped) {
   std::remove(path.c_str());
 }
 
+// /camera/exposure annotates the frame of the same stamp; frames without it (and recordings
+// written before the channel existed) read as exposure 0 = unknown; a bad exposure message is
+// an issue and leaves its frame unknown.
+TEST(RecordingReader, CameraExposureReachesTheFrameOfItsStamp) {
+  const std::string path = tempPath("exposure");
+  std::vector<std::uint8_t> px(6 * 4, 7);
+  {
+    RecordingWriter w;
+    ASSERT_TRUE(w.open(path).ok());
+    ASSERT_TRUE(w.writeFrame(10, GrayView(px.data(), 6, 4), "camera", 8000, 2.5f).ok());
+    ASSERT_TRUE(w.writeFrame(20, GrayView(px.data(), 6, 4)).ok());  // exposure not reported
+    GrayFrame f;
+    f.stamp_ns = 30;
+    f.width = 6;
+    f.height = 4;
+    f.stride = 6;
+    f.pixels = px;
+    f.exposure_us = 12345;
+    ASSERT_TRUE(w.write(f).ok());
+    ASSERT_TRUE(w.close().ok());
+  }
+  RecordingReader r;
+  ASSERT_TRUE(r.open(path).ok());
+  std::vector<std::pair<std::uint64_t, std::int32_t>> got;
+  float gain10 = 0.0f;
+  RecordingEvent ev;
+  while (r.next(&ev)) {
+    ASSERT_EQ(ev.kind, RecordingEvent::Kind::kFrame);  // exposure is not an event of its own
+    got.emplace_back(ev.stamp_ns, ev.frame.exposure_us);
+    if (ev.stamp_ns == 10) gain10 = ev.frame.analogue_gain;
+  }
+  EXPECT_EQ(got, (std::vector<std::pair<std::uint64_t, std::int32_t>>{{10, 8000}, {20, 0}, {30, 12345}}));
+  EXPECT_FLOAT_EQ(gain10, 2.5f);
+  EXPECT_TRUE(r.issues().empty()) << joined(r.issues());
+  EXPECT_EQ(r.ignored(), 0u);
+  std::remove(path.c_str());
+}
+
+TEST(RecordingReader, BadCameraExposureIsAnIssueAndTheFrameStaysUnknown) {
+  const std::string path = tempPath("badexposure");
+  McapWriter w;
+  ASSERT_TRUE(w.open(path).ok());
+  std::uint16_t exposure = 0, image = 0;
+  ASSERT_TRUE(w.addChannel(kTopicCameraExposure, "json", 0, {}, &exposure).ok());
+  ASSERT_TRUE(w.addChannel(kTopicCameraImage, "cdr", 0, {}, &image).ok());
+  const std::string negative = R"({"stamp_ns":5,"exposure_us":-3})";
+  ASSERT_TRUE(w.write(exposure, 5, negative.data(), negative.size()).ok());
+  std::vector<std::uint8_t> px(4 * 2, 1);
+  const std::vector<std::uint8_t> img = encodeImageCdr(5, GrayView(px.data(), 4, 2), "camera");
+  ASSERT_TRUE(w.write(image, 5, img.data(), img.size()).ok());
+  ASSERT_TRUE(w.close().ok());
+  RecordingReader r;
+  ASSERT_TRUE(r.open(path).ok());
+  RecordingEvent ev;
+  ASSERT_TRUE(r.next(&ev));
+  EXPECT_EQ(ev.kind, RecordingEvent::Kind::kFrame);
+  EXPECT_EQ(ev.frame.exposure_us, 0);
+  EXPECT_TRUE(anyIssueContains(r.issues(), "/camera/exposure message at 5 ns", "exposure_us must be"))
+      << joined(r.issues());
+  std::remove(path.c_str());
+}
+
 }  // namespace
 }  // namespace signloc::platform

@@ -168,5 +168,28 @@ TEST(OnboardConfig, ShippedExampleParses) {
   EXPECT_TRUE(s) << s.message;
 }
 
+// camera.exposure_us / analogue_gain / stall_timeout_ms (docs/libcamera.md): defaults are
+// automatic exposure and gain; out-of-range values name the field.
+TEST(OnboardConfig, CameraExposureFields) {
+  OnboardConfig d;
+  ASSERT_TRUE(parseOnboardConfig("camera: {backend: libcamera}", "onboard.yaml", d));
+  EXPECT_EQ(d.camera.camera.exposure_us, 0);
+  EXPECT_EQ(d.camera.camera.analogue_gain, 0.0);
+  EXPECT_EQ(d.camera.camera.stall_timeout_ms, 2000);
+  OnboardConfig c;
+  const DeviceStatus s = parseOnboardConfig(
+      "camera: {backend: libcamera, exposure_us: 8000, analogue_gain: 2.5, stall_timeout_ms: 900}",
+      "onboard.yaml", c);
+  ASSERT_TRUE(s) << s.message;
+  EXPECT_EQ(c.camera.camera.exposure_us, 8000);
+  EXPECT_DOUBLE_EQ(c.camera.camera.analogue_gain, 2.5);
+  EXPECT_EQ(c.camera.camera.stall_timeout_ms, 900);
+  expectError("camera: {exposure_us: -5}", "camera.exposure_us: -5 is outside 0..");
+  expectError("camera: {exposure_us: 1.5}", "camera.exposure_us: expected an integer");
+  expectError("camera: {analogue_gain: 0.5}", "camera.analogue_gain: 0.500000 is below 1");
+  expectError("camera: {analogue_gain: .nan}", "camera.analogue_gain: expected a finite number");
+  expectError("camera: {stall_timeout_ms: 10}", "camera.stall_timeout_ms: 10 is outside 100..");
+}
+
 }  // namespace
 }  // namespace signloc::platform

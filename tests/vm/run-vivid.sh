@@ -8,14 +8,7 @@
 set -euo pipefail
 source "$(dirname "$0")/lib.sh"
 probe=$1 work=$2 daemon=${3:-}
-need_tool qemu-system-x86_64 "package qemu-system-x86"
-need_tool cpio "package cpio"
-need_tool modprobe "package kmod"
-[ -x /bin/busybox ] || skip "/bin/busybox missing (package busybox-static)"
-load_kernels
-kroot=$VM_CACHE/k-amd64 kver=$KVER_AMD64
-kernel=$kroot/boot/vmlinuz-$kver
-[ -r "$kernel" ] || skip "kernel $kernel missing (run scripts/fetch-kernels)"
+need_x86_vm
 [ -x "$probe" ] || { echo "FAIL: probe $probe not built" >&2; exit 1; }
 
 rm -rf "$work"; mkdir -p "$work/root"/{bin,dev,proc,sys,mods,tmp}
@@ -32,9 +25,7 @@ run_daemon=0
 if [ -n "$daemon" ] && [ -x "$daemon" ]; then
   run_daemon=1
   cp "$daemon" "$root/bin/signlocd"
-  ldd "$daemon" | awk '/=>/ {print $3} /ld-linux/ {print $1}' | sort -u | while read -r l; do
-    [ -e "$l" ] && cp -L --parents "$l" "$root/"
-  done
+  copy_libs "$root" "$daemon"
   cat > "$root/vivid.yaml" <<'YAML'
 camera: {backend: v4l2, device: /dev/video0, format: YUYV, fps: 30, thread: {fifo_priority: 10}}
 status_period_s: 1.0
@@ -61,21 +52,10 @@ chmod +x "$root/init"
 pack_initramfs "$root" "$work/initramfs.cpio.gz"
 
 log=$work/serial.log
-start=$(date +%s.%N)
-set +e
-timeout 180 qemu-system-x86_64 -accel tcg,thread=multi -cpu max -smp 2 -m 512 \
-  -kernel "$kernel" -initrd "$work/initramfs.cpio.gz" \
-  -append "console=ttyS0 quiet loglevel=4 panic=-1" \
-  -display none -monitor none -serial "file:$log" -no-reboot \
-  -device isa-debug-exit,iobase=0xf4,iosize=0x04
-q=$?
-set -e
+run_x86_vm "$kernel" "$work/initramfs.cpio.gz" "$log"
 grep -aE '^(CHECK|FIGURE|V4L2TEST|PIPELINETEST|DAEMON|TEST_EXIT_CODE|  )' "$log" | tr -d '\r' || true
-echo "vm: boot + test $(awk -v a="$start" -v b="$(date +%s.%N)" "BEGIN{printf \"%.1f\", b - a}") s, qemu status $q"
-rc=$(tr -d '\r' < "$log" | sed -n 's/^TEST_EXIT_CODE=\([0-9]*\).*/\1/p' | tail -1)
-# isa-debug-exit: QEMU exits with (rc << 1) | 1; 124 = timeout.
-if [ -z "$rc" ] && [ $((q & 1)) -eq 1 ] && [ "$q" -lt 124 ]; then rc=$((q >> 1)); fi
-[ -n "$rc" ] || { echo "FAIL: the guest did not report an exit code (qemu status $q; see $log)"; exit 1; }
+rc=$guest_rc
+[ -n "$rc" ] || { echo "FAIL: the guest did not report an exit code (qemu status $qemu_status; see $log)"; exit 1; }
 grep -aq '^V4L2TEST PASS' "$log" || { echo "FAIL: no V4L2TEST PASS in $log"; exit 1; }
 grep -aq '^PIPELINETEST PASS' "$log" || { echo "FAIL: no PIPELINETEST PASS in $log"; exit 1; }
 [ "$rc" = 0 ] || { echo "FAIL: guest test exit code $rc"; exit 1; }

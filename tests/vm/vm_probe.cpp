@@ -3,6 +3,7 @@
 //   signloc_vm_probe camera [DEV [SYSFS_DRIVER SYSFS_DEVICE]]   V4L2 backend on vivid
 //   signloc_vm_probe pipeline [DEV]                             camera thread -> merger latency
 //   signloc_vm_probe encoders [CHIP]                            gpiod encoders on the PL061
+//   signloc_vm_probe udev-bridge                                udevd's part libcamera needs
 //   signloc_vm_probe poweroff RC                                leave the VM with status RC
 #include <sys/reboot.h>
 #include <termios.h>
@@ -37,13 +38,14 @@ int powerOff(int rc) {
 int main(int argc, char** argv) {
   setvbuf(stdout, nullptr, _IOLBF, 0);
   if (argc < 2) {
-    std::fprintf(stderr, "usage: %s camera|pipeline|encoders|poweroff ...\n", argv[0]);
+    std::fprintf(stderr, "usage: %s camera|pipeline|encoders|udev-bridge|poweroff ...\n", argv[0]);
     return 2;
   }
   const char* cmd = argv[1];
   if (std::strcmp(cmd, "camera") == 0) return signloc::vmprobe::runCamera(argc - 2, argv + 2);
   if (std::strcmp(cmd, "pipeline") == 0) return signloc::vmprobe::runPipeline(argc - 2, argv + 2);
   if (std::strcmp(cmd, "encoders") == 0) return signloc::vmprobe::runEncoders(argc - 2, argv + 2);
+  if (std::strcmp(cmd, "udev-bridge") == 0) return signloc::vmprobe::runUdevBridge(argc - 2, argv + 2);
   if (std::strcmp(cmd, "poweroff") == 0) return powerOff(argc > 2 ? std::atoi(argv[2]) : 1);
   std::fprintf(stderr, "%s: unknown command '%s'\n", argv[0], cmd);
   return 2;

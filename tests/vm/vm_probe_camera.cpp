@@ -42,14 +42,6 @@ int countVideoMappings() {
   return n;
 }
 
-bool writeSysfs(const std::string& path, const std::string& value) {
-  const int fd = ::open(path.c_str(), O_WRONLY);
-  if (fd < 0) return false;
-  const bool ok = ::write(fd, value.data(), value.size()) == static_cast<ssize_t>(value.size());
-  ::close(fd);
-  return ok;
-}
-
 // Streams `n` frames; checks size and records buffer-timestamp -> gray-ready latency.
 bool streamFrames(Camera& cam, int n, Checker& check, std::vector<double>& latency_ms,
                   std::uint32_t* last_sequence = nullptr) {

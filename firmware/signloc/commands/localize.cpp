@@ -151,7 +151,8 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
                               ev.vo.omega_radps);
         break;
       case platform::RecordingEvent::Kind::kFrame:
-        (void)loc->onFrame(static_cast<std::int64_t>(ev.stamp_ns), ev.frame.view());
+        (void)loc->onFrame(static_cast<std::int64_t>(ev.stamp_ns), ev.frame.view(),
+                           {0, ev.frame.exposure_us, ev.frame.analogue_gain});
         record(t_s);
         break;
       case platform::RecordingEvent::Kind::kControlPoint: {

@@ -108,7 +108,7 @@ void parseCamera(const YAML::Node& n, OnboardCamera& cam) {
   const std::string p = "camera";
   checkKeys(n, p,
             {"backend", "device", "width", "height", "fps", "buffers", "format", "frame_pool",
-             "reopen_interval_ms", "thread"});
+             "reopen_interval_ms", "exposure_us", "analogue_gain", "stall_timeout_ms", "thread"});
   const std::string backend =
       getChoice(n, "backend", p, "v4l2", {"v4l2", "libcamera", "none", "replay"});
   cam.backend = backend == "v4l2"        ? CameraBackend::kV4l2
@@ -123,6 +123,12 @@ void parseCamera(const YAML::Node& n, OnboardCamera& cam) {
   c.fps = static_cast<int>(getInt(n, "fps", p, 30, 0, 1000));
   c.buffers = static_cast<int>(getInt(n, "buffers", p, 4, 2, 32));
   c.reopen_interval_ms = static_cast<int>(getInt(n, "reopen_interval_ms", p, 200, 10, 60000));
+  c.exposure_us = static_cast<int>(getInt(n, "exposure_us", p, 0, 0, 10000000));
+  c.analogue_gain = getDouble(n, "analogue_gain", p, 0.0, 0.0, 1000.0);
+  if (c.analogue_gain > 0.0 && c.analogue_gain < 1.0)
+    throw ConfigError{p + ".analogue_gain: " + std::to_string(c.analogue_gain) +
+                      " is below 1 (0 = automatic, else >= 1)" + where(n["analogue_gain"])};
+  c.stall_timeout_ms = static_cast<int>(getInt(n, "stall_timeout_ms", p, 2000, 100, 600000));
   const std::string fmt = getString(n, "format", p, "auto");
   if (!parsePixelFormat(fmt, c.format))
     throw ConfigError{p + ".format: unknown pixel format '" + fmt +

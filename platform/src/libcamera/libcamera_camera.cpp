@@ -11,6 +11,7 @@
 #include <deque>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <thread>
 #include <vector>
 
@@ -43,6 +44,7 @@ class LibcameraCamera final : public Camera {
 
   DeviceStatus open(const CameraConfig& config) override {
     close();
+    if (parked_) return DeviceStatus::error(ENODEV, parked_message_);
     config_ = config;
     if (config.width <= 0 || config.height <= 0 || config.width > limits::kMaxImageWidth ||
         config.height > limits::kMaxImageHeight)
@@ -62,17 +64,13 @@ class LibcameraCamera final : public Camera {
   }
 
   DeviceStatus next(int timeout_ms, CameraFrame& frame) override {
+    if (parked_) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(timeout_ms));
+      return DeviceStatus::error(ENODEV, parked_message_);
+    }
     if (!want_streaming_)
       return DeviceStatus::error(EINVAL, name() + ": next() while not streaming");
-    if (disconnected_.load()) {
-      ++stats_.disconnects;
-      teardown();
-      disconnected_.store(false);
-      gone_ = true;
-      next_reopen_ns_ = monotonicNowNs() + std::int64_t{config_.reopen_interval_ms} * 1000000;
-      return DeviceStatus::error(ENODEV,
-                                 name() + ": camera disappeared; will reopen when it returns");
-    }
+    if (disconnected_.load()) return lost("libcamera reported the camera disconnected");
     if (gone_) return tryReopen(timeout_ms);
     requeueHeld();
     lc::Request* request = nullptr;
@@ -81,6 +79,13 @@ class LibcameraCamera final : public Camera {
       if (!cv_.wait_for(lock, std::chrono::milliseconds(timeout_ms),
                         [&] { return !completed_.empty() || disconnected_.load(); })) {
         ++stats_.timeouts;
+        const std::int64_t silent_ns = monotonicNowNs() - last_completion_ns_;
+        if (config_.stall_timeout_ms > 0 &&
+            silent_ns > std::int64_t{config_.stall_timeout_ms} * 1000000) {
+          lock.unlock();
+          return park("no request completed for " + std::to_string(silent_ns / 1000000) +
+                      " ms: stalled or unplugged");
+        }
         return DeviceStatus::error(
             ETIMEDOUT, name() + ": no frame within " + std::to_string(timeout_ms) + " ms");
       }
@@ -88,6 +93,7 @@ class LibcameraCamera final : public Camera {
       request = completed_.front();
       completed_.pop_front();
     }
+    last_completion_ns_ = monotonicNowNs();
     held_ = request;
     if (request->status() != lc::Request::RequestComplete)
       return DeviceStatus::error(EAGAIN, name() + ": request cancelled");
@@ -101,16 +107,23 @@ class LibcameraCamera final : public Camera {
     if (it == mappings_.end()) return DeviceStatus::error(EIO, name() + ": unmapped buffer");
     frame.sequence = md.sequence;
     frame.dropped_before = sequence_.onFrame(md.sequence);
-    frame.timestamp_ns = static_cast<std::int64_t>(md.timestamp);
+    // Request metadata: the sensor's start-of-exposure stamp and the exposure and gain the
+    // sensor actually used (pipelines without them: buffer timestamp, 0 = not reported).
+    const lc::ControlList& meta = request->metadata();
+    const std::optional<std::int64_t> sensor_ns = meta.get(lc::controls::SensorTimestamp);
+    frame.timestamp_ns = sensor_ns ? *sensor_ns : static_cast<std::int64_t>(md.timestamp);
+    const std::optional<std::int32_t> exposure = meta.get(lc::controls::ExposureTime);
+    frame.exposure_us = exposure ? *exposure : 0;
+    const std::optional<float> gain = meta.get(lc::controls::AnalogueGain);
+    frame.analogue_gain = gain ? *gain : 0.0f;
     frame.source_format = format_;
     const std::uint8_t* px = it->second.plane0;
     const std::size_t size = it->second.plane0_length;
-    if (format_ == PixelFormat::kGrey) {
-      if (size < stride_ * static_cast<std::size_t>(config_.height - 1) +
-                     static_cast<std::size_t>(config_.width))
-        return DeviceStatus::error(EIO, name() + ": short frame");
-      frame.image =
-          GrayView(px, config_.width, config_.height, static_cast<std::ptrdiff_t>(stride_));
+    if (hasLumaPlane(format_)) {
+      // R8, or the Y plane of NV12 / YUV420: a view of the buffer, held until the next call.
+      if (!lumaView(format_, px, size, stride_, config_.width, config_.height, frame.image))
+        return DeviceStatus::error(EIO, name() + ": short frame (" + std::to_string(size) +
+                                            " bytes, stride " + std::to_string(stride_) + ")");
     } else {
       MutableGrayView out(gray_.data(), config_.width, config_.height);
       if (!convertToGray(format_, px, size, stride_, out))
@@ -137,7 +150,7 @@ class LibcameraCamera final : public Camera {
     s.dropped = sequence_.dropped();
     return s;
   }
-  std::string describe() const override { return description_; }
+  std::string describe() const override { return description_ + controls_note_; }
 
  private:
   struct Mapping {
@@ -241,18 +254,53 @@ class LibcameraCamera final : public Camera {
       requests_.push_back(std::move(r));
     }
     lc::ControlList controls(lc::controls::controls);
-    if (config_.fps > 0) {
-      const std::int64_t frame_us = 1000000 / config_.fps;
-      controls.set(lc::controls::FrameDurationLimits,
-                   lc::Span<const std::int64_t, 2>({frame_us, frame_us}));
-    }
+    if (DeviceStatus c = startControls(controls); !c) return c;
     if (const int r = camera_->start(&controls); r < 0)
       return DeviceStatus::fromErrno(-r, name() + ": start");
     streaming_ = true;
+    last_completion_ns_ = monotonicNowNs();
     sequence_.reset();
     for (std::unique_ptr<lc::Request>& r : requests_)
       if (const int q = camera_->queueRequest(r.get()); q < 0)
         return DeviceStatus::fromErrno(-q, name() + ": queueRequest");
+    return DeviceStatus::success();
+  }
+
+  // The controls of camera.fps / exposure_us / analogue_gain, each only when the camera lists
+  // it (Camera::controls()); asking for a manual exposure or gain the camera cannot take is an
+  // error naming the control, an unsupported frame duration only a note in describe().
+  DeviceStatus startControls(lc::ControlList& controls) {
+    const lc::ControlInfoMap& info = camera_->controls();
+    const auto has = [&](const lc::ControlId& id) { return info.find(&id) != info.end(); };
+    controls_note_.clear();
+    if (config_.fps > 0) {
+      const std::int64_t frame_us = 1000000 / config_.fps;
+      if (has(lc::controls::FrameDurationLimits))
+        controls.set(lc::controls::FrameDurationLimits,
+                     lc::Span<const std::int64_t, 2>({frame_us, frame_us}));
+      else
+        controls_note_ += ", no FrameDurationLimits control (rate is the pipeline's)";
+    }
+    if (config_.exposure_us > 0) {
+      if (!has(lc::controls::ExposureTime))
+        return DeviceStatus::error(EINVAL, name() + ": camera.exposure_us is set but the camera "
+                                                    "has no ExposureTime control");
+      if (has(lc::controls::AeEnable)) controls.set(lc::controls::AeEnable, false);
+      controls.set(lc::controls::ExposureTime, static_cast<std::int32_t>(config_.exposure_us));
+      controls_note_ += ", exposure " + std::to_string(config_.exposure_us) + " us";
+    } else if (has(lc::controls::AeEnable)) {
+      controls.set(lc::controls::AeEnable, true);
+      controls_note_ += ", auto exposure";
+    } else {
+      controls_note_ += ", no exposure control";
+    }
+    if (config_.analogue_gain > 0.0) {
+      if (!has(lc::controls::AnalogueGain))
+        return DeviceStatus::error(EINVAL, name() + ": camera.analogue_gain is set but the camera "
+                                                    "has no AnalogueGain control");
+      controls.set(lc::controls::AnalogueGain, static_cast<float>(config_.analogue_gain));
+      controls_note_ += ", analogue gain " + std::to_string(config_.analogue_gain);
+    }
     return DeviceStatus::success();
   }
 
@@ -264,6 +312,10 @@ class LibcameraCamera final : public Camera {
   }
 
   void stopStreaming() {
+    if (parked_) {
+      abandon();
+      return;
+    }
     if (camera_ && streaming_) (void)camera_->stop();  // completes every request (cancelled)
     streaming_ = false;
     held_ = nullptr;
@@ -272,6 +324,10 @@ class LibcameraCamera final : public Camera {
   }
 
   void teardown() {
+    if (parked_) {
+      abandon();
+      return;
+    }
     stopStreaming();
     requests_.clear();
     for (auto& [buffer, m] : mappings_)
@@ -290,6 +346,53 @@ class LibcameraCamera final : public Camera {
     camera_.reset();
     if (manager_) manager_->stop();
     manager_.reset();
+  }
+
+  DeviceStatus lost(const std::string& why) {
+    ++stats_.disconnects;
+    teardown();
+    disconnected_.store(false);
+    gone_ = true;
+    next_reopen_ns_ = monotonicNowNs() + std::int64_t{config_.reopen_interval_ms} * 1000000;
+    return DeviceStatus::error(ENODEV, name() + ": camera disappeared (" + why +
+                                           "); will reopen when it returns");
+  }
+
+  // A camera whose requests stopped completing is abandoned, not stopped: when its device has
+  // vanished, libcamera 0.0.3 cannot stop it (V4L2 STREAMOFF fails, the queued buffers are never
+  // returned, and PipelineHandler::stop() aborts the process on its "queuedRequests_.empty()"
+  // assertion), and a second CameraManager in the process, or the returning device's camera with
+  // the same id, is fatal too. So every libcamera object stays alive and untouched until the
+  // process ends (close() and the destructor release them without calling into libcamera), and
+  // next() reports -ENODEV: the camera comes back by restarting the process (signlocd.service:
+  // Restart=on-failure).
+  DeviceStatus park(const std::string& why) {
+    ++stats_.disconnects;
+    parked_ = true;
+    // Ends libcamera's event thread, so the returning device's hot-plug events are not handled
+    // by pipeline handlers that still hold the lost camera (which crashes libcamera 0.0.3).
+    if (camera_) {
+      camera_->requestCompleted.disconnect(this);
+      camera_->disconnected.disconnect(this);
+    }
+    if (manager_) manager_->stop();
+    parked_message_ = name() + ": camera lost (" + why +
+                      "); libcamera cannot stop or reopen it in this process: restart to reopen";
+    return DeviceStatus::error(ENODEV, parked_message_);
+  }
+
+  // The libcamera objects of a parked camera, released without destruction (see park()).
+  void abandon() {
+    (void)new std::shared_ptr<lc::Camera>(std::move(camera_));
+    (void)allocator_.release();
+    (void)manager_.release();
+    (void)cam_config_.release();
+    for (std::unique_ptr<lc::Request>& r : requests_) (void)r.release();
+    requests_.clear();
+    mappings_.clear();  // the dmabuf mappings stay: the pipeline may still write to them
+    stream_ = nullptr;
+    held_ = nullptr;
+    streaming_ = false;
   }
 
   DeviceStatus tryReopen(int timeout_ms) {
@@ -341,15 +444,19 @@ class LibcameraCamera final : public Camera {
   lc::Request* held_ = nullptr;
   std::atomic<bool> disconnected_{false};
   bool gone_ = false;
+  bool parked_ = false;  ///< lost while streaming and abandoned: see park()
+  std::string parked_message_;
   bool want_streaming_ = false;
   bool streaming_ = false;
   PixelFormat format_ = PixelFormat::kAuto;
   std::size_t stride_ = 0;
   std::vector<std::uint8_t> gray_;
   std::string description_;
+  std::string controls_note_;  ///< the controls set at start(), appended to describe()
   SequenceTracker sequence_;
   CameraStats stats_{};
   std::int64_t next_reopen_ns_ = 0;
+  std::int64_t last_completion_ns_ = 0;  ///< when next() last took a completed request (or start)
 };
 
 }  // namespace

@@ -51,6 +51,13 @@ constexpr const char* kGtSchema =
     R"("y_m":{"type":"number"},"z_m":{"type":"number"},"yaw_rad":{"type":"number"}},)"
     R"("required":["stamp_ns","x_m","y_m","yaw_rad"]})";
 
+constexpr const char* kExposureSchema =
+    R"({"title":"signloc.CameraExposure",)"
+    R"("description":"Exposure the camera reported for the frame of the same stamp",)"
+    R"("type":"object","properties":{"stamp_ns":{"type":"integer"},)"
+    R"("exposure_us":{"type":"integer"},"analogue_gain":{"type":"number"}},)"
+    R"("required":["stamp_ns","exposure_us"]})";
+
 // ---- CDR (XCDR1, little endian) -------------------------------------------------------------
 
 class CdrWriter {
@@ -387,6 +394,8 @@ McapResult RecordingWriter::open(const std::string& path, const McapWriterOption
       {kTopicVisualOdometry, "signloc.VisualOdometry", "jsonschema", kVoSchema, "json", &vo_},
       {kTopicControlPoint, "signloc.ControlPoint", "jsonschema", kCpSchema, "json", &cp_},
       {kTopicGroundTruthPose, "signloc.GroundTruthPose", "jsonschema", kGtSchema, "json", &gt_},
+      {kTopicCameraExposure, "signloc.CameraExposure", "jsonschema", kExposureSchema, "json",
+       &exposure_},
   };
   for (const Decl& d : decls) {
     std::uint16_t schema = 0;
@@ -399,10 +408,19 @@ McapResult RecordingWriter::open(const std::string& path, const McapWriterOption
 }
 
 McapResult RecordingWriter::writeFrame(std::uint64_t stamp_ns, GrayView image,
-                                       const std::string& frame_id) {
+                                       const std::string& frame_id, std::int32_t exposure_us,
+                                       float analogue_gain) {
   if (image.empty() || image.stride < image.width)
     return McapResult{"camera frame at " + std::to_string(stamp_ns) +
                       " ns is empty or has a bad stride"};
+  if (exposure_us > 0) {
+    const McapResult r = writeJson(exposure_, stamp_ns,
+                                   "{\"stamp_ns\":" + std::to_string(stamp_ns) +
+                                       ",\"exposure_us\":" + std::to_string(exposure_us) +
+                                       ",\"analogue_gain\":" +
+                                       jsonNumber(static_cast<double>(analogue_gain)) + "}");
+    if (!r.ok()) return r;
+  }
   const std::vector<std::uint8_t> bytes = encodeImageCdr(stamp_ns, image, frame_id);
   return mcap_.write(image_, stamp_ns, bytes.data(), bytes.size());
 }
@@ -412,7 +430,8 @@ McapResult RecordingWriter::write(const GrayFrame& frame) {
       static_cast<std::size_t>(frame.stride) * static_cast<std::size_t>(frame.height))
     return McapResult{"camera frame at " + std::to_string(frame.stamp_ns) +
                       " ns has fewer pixels than stride x height"};
-  return writeFrame(frame.stamp_ns, frame.view(), frame.frame_id);
+  return writeFrame(frame.stamp_ns, frame.view(), frame.frame_id, frame.exposure_us,
+                    frame.analogue_gain);
 }
 
 McapResult RecordingWriter::writeJson(std::uint16_t channel, std::uint64_t stamp_ns,
@@ -476,6 +495,28 @@ bool RecordingReader::next(RecordingEvent* ev) {
       ev->kind = RecordingEvent::Kind::kFrame;
       ok = decodeImageCdr(m.data.data(), m.data.size(), &ev->frame, &why);
       ev->frame.stamp_ns = m.log_time_ns;
+      const bool exposed = exposure_stamp_ns_ == m.log_time_ns;
+      ev->frame.exposure_us = exposed ? exposure_us_ : 0;
+      ev->frame.analogue_gain = exposed ? analogue_gain_ : 0.0f;
+    } else if (topic == kTopicCameraExposure) {
+      // Not an event of its own: it annotates the frame of the same stamp that follows it.
+      std::map<std::string, std::string> f;
+      std::int64_t exposure_us = 0;
+      double gain = 0.0;
+      ok = parseFlatJson(m.data.data(), m.data.size(), &f, &why) &&
+           getInt(f, "exposure_us", &exposure_us, &why) &&
+           getDouble(f, "analogue_gain", &gain, &why, false);
+      if (ok && (exposure_us <= 0 || exposure_us > INT32_MAX || !(gain >= 0.0))) {
+        ok = false;
+        why = "exposure_us must be 1.." + std::to_string(INT32_MAX) +
+              " and analogue_gain >= 0";
+      }
+      if (ok) {
+        exposure_stamp_ns_ = m.log_time_ns;
+        exposure_us_ = static_cast<std::int32_t>(exposure_us);
+        analogue_gain_ = static_cast<float>(gain);
+        continue;
+      }
     } else if (topic == kTopicWheelTicks || topic == kTopicVisualOdometry ||
                topic == kTopicControlPoint || topic == kTopicGroundTruthPose) {
       std::map<std::string, std::string> f;

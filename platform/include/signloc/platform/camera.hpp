@@ -25,6 +25,17 @@ struct CameraConfig {
   int buffers = 4;  ///< MMAP buffers in flight
   PixelFormat format = PixelFormat::kAuto;
   int reopen_interval_ms = 200;  ///< after an unplug, how often next() tries to reopen
+  /// libcamera: no request completed for this long while streaming = the camera is lost (torn
+  /// down, then reopened like an unplug). Pipeline handlers that do not watch their media device
+  /// for removal (libcamera's Vimc handler) report an unplug only this way. V4L2 ignores it.
+  int stall_timeout_ms = 2000;
+  /// Exposure time, microseconds; 0 = automatic exposure (the camera's AE). Also bounded by the
+  /// frame duration 1/fps. libcamera: controls::ExposureTime with AeEnable off; V4L2:
+  /// V4L2_CID_EXPOSURE_ABSOLUTE (100 us units) with V4L2_CID_EXPOSURE_AUTO = manual.
+  int exposure_us = 0;
+  /// Analogue gain (1.0 = unity); 0 = automatic. libcamera: controls::AnalogueGain (manual
+  /// exposure only); V4L2: not set (drivers name and scale their gain controls differently).
+  double analogue_gain = 0.0;
 };
 
 struct CameraFrame {
@@ -35,6 +46,11 @@ struct CameraFrame {
   std::uint32_t sequence = 0;        ///< driver sequence number (restarts after a reopen)
   std::uint32_t dropped_before = 0;  ///< frames lost between the previous frame and this one
   PixelFormat source_format = PixelFormat::kAuto;
+  /// Exposure time the sensor actually used for this frame, microseconds; 0 = not reported
+  /// (libcamera: request metadata ExposureTime; V4L2: the exposure control read at start, when
+  /// the driver has one).
+  std::int32_t exposure_us = 0;
+  float analogue_gain = 0.0f;  ///< gain actually used (request metadata AnalogueGain); 0 = not reported
 };
 
 struct CameraStats {

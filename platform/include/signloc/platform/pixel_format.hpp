@@ -32,6 +32,16 @@ bool parsePixelFormat(const std::string& name, PixelFormat& out) noexcept;
 bool convertToGray(PixelFormat format, const std::uint8_t* src, std::size_t src_bytes,
                    std::size_t bytes_per_line, MutableGrayView dst) noexcept;
 
+/// True for the formats whose first plane is the 8-bit luma image itself (GREY, NV12/NV21,
+/// YU12/YV12): a gray frame is a view of the capture buffer, no conversion or copy.
+bool hasLumaPlane(PixelFormat format) noexcept;
+
+/// Gray view of a frame of such a format without a copy: `out` views `src` with rows
+/// `bytes_per_line` apart (the stride may exceed the width). Returns false (and leaves `out`
+/// alone) for a packed format, a stride below the width, or a buffer too small for the size.
+bool lumaView(PixelFormat format, const std::uint8_t* src, std::size_t src_bytes,
+              std::size_t bytes_per_line, int width, int height, GrayView& out) noexcept;
+
 /// Minimal bytes per line for a format and width (luma plane for planar formats).
 std::size_t minBytesPerLine(PixelFormat format, int width) noexcept;
 

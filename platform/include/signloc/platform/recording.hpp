@@ -8,6 +8,10 @@
 //   /events/control_point  jsonschema signloc.ControlPoint    {"stamp_ns","name"}
 //   /groundtruth/pose      jsonschema signloc.GroundTruthPose
 //   {"stamp_ns","x_m","y_m","z_m","yaw_rad"}
+//   /camera/exposure       jsonschema signloc.CameraExposure {"stamp_ns","exposure_us","analogue_gain"}:
+//                          the exposure the camera reported for the frame of the same stamp;
+//                          written just before that frame, only when the camera reported one
+//                          (recordings without it read as exposure 0 = unknown)
 // The message's MCAP log_time equals its stamp_ns.
 #pragma once
 
@@ -26,6 +30,7 @@ inline constexpr const char* kTopicWheelTicks = "/odometry/wheel_ticks";
 inline constexpr const char* kTopicVisualOdometry = "/odometry/visual";
 inline constexpr const char* kTopicControlPoint = "/events/control_point";
 inline constexpr const char* kTopicGroundTruthPose = "/groundtruth/pose";
+inline constexpr const char* kTopicCameraExposure = "/camera/exposure";
 
 /// An 8-bit gray camera frame. pixels holds height rows of `stride` bytes (stride >= width).
 struct GrayFrame {
@@ -35,6 +40,8 @@ struct GrayFrame {
   int stride = 0;
   std::string frame_id = "camera";
   std::vector<std::uint8_t> pixels;
+  std::int32_t exposure_us = 0;  ///< exposure the camera used (/camera/exposure); 0 = unknown
+  float analogue_gain = 0.0f;    ///< analogue gain the camera used; 0 = unknown
   GrayView view() const { return GrayView(pixels.data(), width, height, stride); }
 };
 
@@ -73,8 +80,10 @@ class RecordingWriter {
   McapResult open(const std::string& path, const McapWriterOptions& options = {});
   McapResult write(const GrayFrame& frame);
   /// Writes a frame straight from a view (no copy into a GrayFrame).
+  /// exposure_us > 0 also writes the /camera/exposure message of the frame (before it).
   McapResult writeFrame(std::uint64_t stamp_ns, GrayView image,
-                        const std::string& frame_id = "camera");
+                        const std::string& frame_id = "camera", std::int32_t exposure_us = 0,
+                        float analogue_gain = 0.0f);
   McapResult write(const WheelTicks& ticks);
   McapResult write(const VisualOdometry& vo);
   McapResult write(const ControlPointEvent& event);
@@ -86,7 +95,7 @@ class RecordingWriter {
  private:
   McapResult writeJson(std::uint16_t channel, std::uint64_t stamp_ns, const std::string& json);
   McapWriter mcap_;
-  std::uint16_t image_ = 0, ticks_ = 0, vo_ = 0, cp_ = 0, gt_ = 0;
+  std::uint16_t image_ = 0, ticks_ = 0, vo_ = 0, cp_ = 0, gt_ = 0, exposure_ = 0;
 };
 
 /// One decoded message of a recording.
@@ -114,7 +123,10 @@ class RecordingReader {
   McapResult open(const std::string& path);
   /// Next decoded event; false at the end.
   bool next(RecordingEvent* event);
-  void rewind() { mcap_.rewind(); }
+  void rewind() {
+    mcap_.rewind();
+    exposure_stamp_ns_ = UINT64_MAX;
+  }
   /// The MCAP reader's issues followed by message decoding problems.
   std::vector<std::string> issues() const;
   std::uint64_t ignored() const { return ignored_; }
@@ -122,6 +134,10 @@ class RecordingReader {
 
  private:
   McapReader mcap_;
+  /// The last /camera/exposure message, for the frame of the same stamp.
+  std::uint64_t exposure_stamp_ns_ = UINT64_MAX;
+  std::int32_t exposure_us_ = 0;
+  float analogue_gain_ = 0.0f;
   std::vector<std::string> decode_issues_;
   std::uint64_t ignored_ = 0;
 };

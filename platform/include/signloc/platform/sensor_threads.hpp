@@ -48,6 +48,8 @@ struct SensorSample {
   std::uint32_t slot = 0;  ///< FramePool slot holding the gray image
   std::uint32_t sequence = 0;
   std::uint32_t dropped_before = 0;
+  std::int32_t exposure_us = 0;  ///< exposure the sensor used (CameraFrame::exposure_us); 0 = unknown
+  float analogue_gain = 0.0f;    ///< CameraFrame::analogue_gain; 0 = unknown
   // kEncoder
   std::int64_t ticks = 0;
   std::uint64_t edges = 0;

@@ -1,0 +1,244 @@
+// signloc_vm_libcamera_probe: guest side of the x86-64 + vimc VM test (tests/vm/run-vimc.sh).
+// Drives signloc's libcamera backend on the kernel's vimc driver through libcamera's own Vimc
+// pipeline handler (media graph, pipeline configuration, buffer allocation, requests), and the
+// frames through the capture thread -> SPSC queue -> time-ordered merger path signlocd runs.
+// Dynamically linked (libcamera ships no static library): run-vimc.sh copies its libraries.
+//
+//   signloc_vm_libcamera_probe SYSFS_DRIVER SYSFS_DEVICE     e.g. /sys/bus/platform/drivers/vimc vimc.0
+//
+// Prints "CHECK ok|FAIL ..." per assertion, "FIGURE ..." lines, and LIBCAMERATEST PASS|FAIL.
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "../vm_probe.hpp"
+#include "signloc/platform/camera.hpp"
+#include "signloc/platform/clock.hpp"
+#include "signloc/platform/libcamera_camera.hpp"
+#include "signloc/platform/sensor_threads.hpp"
+
+using namespace signloc::platform;
+using signloc::vmprobe::Checker;
+using signloc::vmprobe::printLatency;
+using signloc::vmprobe::writeSysfs;
+
+namespace {
+
+struct StreamResult {
+  int frames = 0;
+  bool size_ok = true;
+  bool monotonic = true;  ///< timestamps strictly increasing
+  double fps = 0.0;       ///< from the first and last timestamp
+  std::int64_t first_frame_ns = 0;  ///< CLOCK_MONOTONIC when the first frame was ready
+};
+
+// Streams `n` frames straight from the Camera (no thread); appends the buffer timestamp ->
+// gray-ready latency.
+StreamResult streamDirect(Camera& cam, int n, int width, int height,
+                          std::vector<double>& latency_ms) {
+  StreamResult r;
+  std::int64_t first_ns = 0, last_ns = 0;
+  for (int attempts = 0; r.frames < n && attempts < n + 20; ++attempts) {
+    CameraFrame f;
+    const DeviceStatus s = cam.next(3000, f);
+    if (!s) {
+      std::printf("  next: %s\n", s.message.c_str());
+      continue;
+    }
+    if (f.image.width != width || f.image.height != height) r.size_ok = false;
+    unsigned sum = 0;  // read the gray image: it is really mapped
+    for (int v = 0; v < f.image.height; v += 16) sum += f.image.row(v)[v % f.image.width];
+    (void)sum;
+    if (r.frames > 0 && f.timestamp_ns <= last_ns) r.monotonic = false;
+    if (r.frames == 0) {
+      first_ns = f.timestamp_ns;
+      r.first_frame_ns = f.dequeued_ns;
+    }
+    last_ns = f.timestamp_ns;
+    latency_ms.push_back(static_cast<double>(f.dequeued_ns - f.timestamp_ns) / 1e6);
+    ++r.frames;
+  }
+  if (r.frames > 1) r.fps = (r.frames - 1) / (static_cast<double>(last_ns - first_ns) / 1e9);
+  return r;
+}
+
+// The frames through CameraThread -> FramePool -> SampleQueue -> TimeOrderedMerger, as signlocd
+// consumes them: buffer timestamp -> core input latency, rate, monotonic stamps, gray size.
+void streamPipeline(Camera& cam, const CameraConfig& c, int n, Checker& check) {
+  auto pool = std::make_unique<FramePool>(4, c.width, c.height);
+  auto thread = std::make_unique<CameraThread>("camera", 0, cam, *pool);
+  ThreadPolicy policy;
+  policy.fifo_priority = 20;
+  thread->start(policy);
+  TimeOrderedMerger merger(20000000);
+  check.expect(merger.addSource(&thread->queue()), "merger source");
+  std::vector<double> to_core_ms;
+  bool monotonic = true, size_ok = true;
+  std::int64_t first_ns = 0, last_ns = 0;
+  const std::int64_t deadline = monotonicNowNs() + 30000000000LL;
+  while (static_cast<int>(to_core_ms.size()) < n && monotonicNowNs() < deadline) {
+    SensorSample sample;
+    if (!merger.next(sample, monotonicNowNs())) {
+      timespec ts{0, 500000};  // the consumer's 0.5 ms polling period
+      nanosleep(&ts, nullptr);
+      continue;
+    }
+    const std::int64_t core_ns = monotonicNowNs();
+    const signloc::GrayView img = pool->view(sample.slot);
+    if (img.width != c.width || img.height != c.height) size_ok = false;
+    if (!to_core_ms.empty() && sample.t_ns <= last_ns) monotonic = false;
+    if (to_core_ms.empty()) first_ns = sample.t_ns;
+    last_ns = sample.t_ns;
+    to_core_ms.push_back(static_cast<double>(core_ns - sample.t_ns) / 1e6);
+    pool->release(sample.slot);
+  }
+  thread->requestStop();
+  thread->join();
+  const int got = static_cast<int>(to_core_ms.size());
+  const double fps = got > 1 ? (got - 1) / (static_cast<double>(last_ns - first_ns) / 1e9) : 0.0;
+  std::printf("FIGURE libcamera_pipeline_frames n=%d fps=%.1f (sensor timestamps)\n", got, fps);
+  check.expect(got == n, std::to_string(got) + " of " + std::to_string(n) +
+                             " frames through thread + queue + merger");
+  check.expect(size_ok, "every gray frame is " + std::to_string(c.width) + "x" +
+                            std::to_string(c.height));
+  check.expect(monotonic, "sensor timestamps strictly increasing");
+  // vimc has no frame-rate control: its streamer thread paces frames at <= 60 fps, and the
+  // emulated guest renders them slower. The rate must be real and plausible, not exact.
+  check.expect(fps >= 2.0 && fps <= 65.0, "frame rate " + std::to_string(fps) + " in 2..65 fps");
+  check.expect(thread->stats().queue_full.load() == 0, "no queue overflow");
+  printLatency("libcamera_latency_ms buffer_timestamp->core_input", to_core_ms);
+}
+
+CameraConfig vimcConfig() {
+  CameraConfig c;
+  c.device = "";  // the first camera: vimc's "Sensor B" pipeline
+  // libcamera 0.0.3's Vimc pipeline handler aligns sizes to 6 pixels (640x480 becomes 636x480,
+  // which the backend rejects as an adjusted configuration): the largest such size within the
+  // build's 640x480 image limit.
+  c.width = 636;
+  c.height = 480;
+  c.fps = 30;
+  c.buffers = 4;
+  c.stall_timeout_ms = 2000;
+  return c;
+}
+
+[[noreturn]] void quickExit(int rc) {
+  std::fflush(stdout);
+  std::_Exit(rc);
+}
+
+// A fresh process after the device came back: open, start and the first frames, timed from the
+// bind (CLOCK_MONOTONIC ns printed by the first run).
+int runReopen(std::int64_t bind_ns) {
+  Checker check;
+  auto cam = makeLibcameraCamera();
+  const CameraConfig c = vimcConfig();
+  DeviceStatus s;
+  // The media graph of the rebound vimc appears a little after the bind returns.
+  for (int i = 0; i < 50; ++i) {
+    s = cam->open(c);
+    if (s.code != -ENODEV) break;
+    timespec ts{0, 100000000};
+    nanosleep(&ts, nullptr);
+  }
+  if (s) s = cam->start();
+  check.expect(s.ok(), "reopen in a new process: open + start " + s.message);
+  std::vector<double> latency_ms;
+  if (s) {
+    const StreamResult r = streamDirect(*cam, 5, c.width, c.height, latency_ms);
+    std::printf("FIGURE reopen_to_first_frame_ms %.0f (bind -> new process -> 5th frame: %.0f)\n",
+                r.first_frame_ns > 0 ? static_cast<double>(r.first_frame_ns - bind_ns) / 1e6 : -1.0,
+                static_cast<double>(monotonicNowNs() - bind_ns) / 1e6);
+    check.expect(r.frames == 5 && r.size_ok && r.monotonic, "5 frames after reopen");
+  }
+  cam->stop();
+  cam->close();
+  return check.finish("LIBCAMERAREOPEN");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  setvbuf(stdout, nullptr, _IOLBF, 0);
+  if (argc > 2 && std::string(argv[1]) == "reopen") return runReopen(std::atoll(argv[2]));
+  const std::string sysfs_driver = argc > 1 ? argv[1] : "/sys/bus/platform/drivers/vimc";
+  const std::string sysfs_device = argc > 2 ? argv[2] : "vimc.0";
+  Checker check;
+  std::vector<double> latency_ms;
+
+  auto cam = makeLibcameraCamera();
+  const CameraConfig c = vimcConfig();
+  DeviceStatus s = cam->open(c);
+  check.expect(s.ok(), "open the first libcamera camera " + s.message);
+  if (!s) return check.finish("LIBCAMERA");
+  std::printf("  %s\n", cam->describe().c_str());
+  s = cam->start();
+  check.expect(s.ok(), "start " + s.message);
+  if (!s) return check.finish("LIBCAMERA");
+  std::printf("  %s\n", cam->describe().c_str());
+
+  // 1. Stream through the sensor-thread path.
+  streamPipeline(*cam, c, 30, check);
+
+  // 2. Stop and start again: frames resume, stamps still increase.
+  cam->stop();
+  s = cam->start();
+  check.expect(s.ok(), "start again after stop " + s.message);
+  if (s) {
+    const StreamResult r = streamDirect(*cam, 10, c.width, c.height, latency_ms);
+    check.expect(r.frames == 10 && r.size_ok && r.monotonic,
+                 "10 frames after restart (" + std::to_string(r.frames) + ", size " +
+                     (r.size_ok ? "ok" : "wrong") + ", stamps " +
+                     (r.monotonic ? "increasing" : "NOT increasing") + ")");
+  }
+
+  // 3. Unplug: unbind vimc while streaming -> -ENODEV naming the camera (the Vimc pipeline
+  // handler never reports the removal, so it shows as requests that stop completing), then
+  // bind again. libcamera 0.0.3 cannot stop or replace a camera that vanished while streaming
+  // in the same process (libcamera_camera.cpp, park()): the reopen is a new process, timed
+  // from the bind by `signloc_vm_libcamera_probe reopen BIND_NS`.
+  check.expect(writeSysfs(sysfs_driver + "/unbind", sysfs_device),
+               "unbind " + sysfs_device + " via " + sysfs_driver + "/unbind");
+  const std::int64_t unbind_ns = monotonicNowNs();
+  bool saw_enodev = false;
+  CameraFrame f;
+  for (int i = 0; i < 20 && !saw_enodev; ++i) {
+    const DeviceStatus n = cam->next(500, f);
+    if (!n.ok() && n.code != -ENODEV) std::printf("  next: %s\n", n.message.c_str());
+    if (n.code == -ENODEV) {
+      saw_enodev = true;
+      std::printf("  unplug reported: %s\n", n.message.c_str());
+      check.expect(n.message.find("libcamera") != std::string::npos &&
+                       n.message.find("camera lost") != std::string::npos &&
+                       n.message.find("restart") != std::string::npos,
+                   "ENODEV message names the libcamera camera, the loss and the remedy");
+    }
+  }
+  check.expect(saw_enodev, "unplug reported as -ENODEV");
+  std::printf("FIGURE unbind_to_enodev_ms %.0f (stall_timeout_ms %d)\n",
+              static_cast<double>(monotonicNowNs() - unbind_ns) / 1e6, c.stall_timeout_ms);
+  const DeviceStatus gone = cam->next(300, f);
+  check.expect(gone.code == -ENODEV, "still -ENODEV while gone: " + gone.message);
+  const CameraStats stats = cam->stats();
+  check.expect(stats.disconnects == 1, "stats: disconnects=" + std::to_string(stats.disconnects));
+  cam->stop();
+  cam->close();  // releases nothing into libcamera: must not abort
+  check.expect(true, "stop + close of the lost camera returned");
+  check.expect(writeSysfs(sysfs_driver + "/bind", sysfs_device), "bind " + sysfs_device + " again");
+  std::printf("BIND_NS=%lld\n", static_cast<long long>(monotonicNowNs()));
+  // The returning device's hot-plug events must not reach the abandoned camera's pipeline
+  // handlers (libcamera 0.0.3 crashes there): this process lives on while they arrive.
+  const DeviceStatus after = cam->next(1500, f);
+  check.expect(after.code == -ENODEV, "parked camera survives the device's return: " + after.message);
+  printLatency("libcamera_latency_ms buffer_timestamp->gray_ready (direct)", latency_ms);
+  // The abandoned camera and its CameraManager are never destroyed: leave without static
+  // destructors.
+  quickExit(check.finish("LIBCAMERA"));
+}
