@@ -30,6 +30,20 @@ TEST(LibcameraCamera, RejectsOversizedRequest) {
   EXPECT_EQ(cam->open(c).code, -EINVAL);
 }
 
+TEST(LibcameraCamera, StallTimeoutMustExceedTheFrameTime) {
+  auto cam = makeLibcameraCamera();
+  CameraConfig c;
+  c.device = "";
+  c.fps = 10;             // 100 ms
+  c.exposure_us = 50000;  // + 50 ms
+  c.stall_timeout_ms = 150;
+  const DeviceStatus s = cam->open(c);
+  EXPECT_EQ(s.code, -EINVAL) << s.message;
+  EXPECT_NE(s.message.find("stall_timeout_ms 150 must exceed the frame time (150 ms)"),
+            std::string::npos)
+      << s.message;
+}
+
 TEST(LibcameraCamera, StreamsFromTheFirstCameraWhenPresent) {
   auto cam = makeLibcameraCamera();
   CameraConfig c;

@@ -33,14 +33,16 @@ copy_libs() {
 }
 # run_x86_vm KERNEL INITRAMFS LOG: boots the x86-64 guest under TCG; sets $qemu_status and
 # $guest_rc (the guest's TEST_EXIT_CODE, or the isa-debug-exit status: QEMU exits with
-# (rc << 1) | 1; 124 = timeout). Prints the boot + test time.
+# (rc << 1) | 1; 124 = timeout). Prints the boot + test time. no_timer_check: on a starved host
+# the kernel's IO-APIC timer check under TCG can fail and panic the boot ("IO-APIC + timer
+# doesn't work").
 run_x86_vm() {
   local kernel=$1 initrd=$2 log=$3 start
   start=$(date +%s.%N)
   set +e
   timeout 180 qemu-system-x86_64 -accel tcg,thread=multi -cpu max -smp 2 -m 512 \
     -kernel "$kernel" -initrd "$initrd" \
-    -append "console=ttyS0 quiet loglevel=4 panic=-1" \
+    -append "console=ttyS0 quiet loglevel=4 panic=-1 no_timer_check" \
     -display none -monitor none -serial "file:$log" -no-reboot \
     -device isa-debug-exit,iobase=0xf4,iosize=0x04
   qemu_status=$?

@@ -22,7 +22,7 @@ ipa_dir=$(dirname "$(readlink -f "$libcamera_so")")/libcamera
 rm -rf "$work"; mkdir -p "$work/root"/{bin,dev,proc,sys,mods,tmp,run}
 root=$work/root
 cp /bin/busybox "$root/bin/busybox"
-for a in sh mount insmod cat echo sleep ls kill; do ln -s busybox "$root/bin/$a"; done
+for a in sh mount insmod cat echo sleep ls kill tee grep sed; do ln -s busybox "$root/bin/$a"; done
 i=0
 for m in $(modprobe -d "$kroot" -S "$kver" --show-depends vimc | awk '$1 == "insmod" {print $2}'); do
   i=$((i + 1)); cp "$m" "$root/mods/$(printf %02d $i)-$(basename "$m")"
@@ -41,8 +41,10 @@ for m in /mods/*.ko; do insmod $m || echo "insmod $m failed"; done
 /bin/signloc_vm_probe udev-bridge > /tmp/udev.log 2>&1 &
 bridge=$!
 while ! grep -q UDEV_BRIDGE_READY /tmp/udev.log; do sleep 0.1; done
-/bin/signloc_vm_libcamera_probe /sys/bus/platform/drivers/vimc vimc.0 > /tmp/probe.out 2>&1; r1=$?
-cat /tmp/probe.out
+# On the console as it runs (a slow guest still shows how far it got), and kept for BIND_NS.
+{ /bin/signloc_vm_libcamera_probe /sys/bus/platform/drivers/vimc vimc.0 2>&1; echo $? > /tmp/r1; } |
+  tee /tmp/probe.out
+r1=$(cat /tmp/r1)
 bind_ns=$(sed -n 's/^BIND_NS=//p' /tmp/probe.out)
 /bin/signloc_vm_libcamera_probe reopen "${bind_ns:-0}"; r2=$?
 rc=$((r1 | r2))

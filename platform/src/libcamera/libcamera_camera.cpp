@@ -50,12 +50,22 @@ class LibcameraCamera final : public Camera {
         config.height > limits::kMaxImageHeight)
       return DeviceStatus::error(EINVAL,
                                  name() + ": requested size outside 1..SIGNLOC_MAX_IMAGE_*");
+    // A frame takes up to exposure + frame duration; a stall timeout below that would declare a
+    // healthy camera lost.
+    const std::int64_t frame_ms = std::int64_t{config.exposure_us} / 1000 +
+                                  (config.fps > 0 ? 1000 / config.fps : 0);
+    if (config.stall_timeout_ms > 0 && config.stall_timeout_ms <= frame_ms)
+      return DeviceStatus::error(EINVAL, name() + ": stall_timeout_ms " +
+                                             std::to_string(config.stall_timeout_ms) +
+                                             " must exceed the frame time (" +
+                                             std::to_string(frame_ms) + " ms)");
     DeviceStatus s = openAndConfigure();
     if (!s) teardown();
     return s;
   }
 
   DeviceStatus start() override {
+    if (parked_) return DeviceStatus::error(ENODEV, parked_message_);
     if (!camera_) return DeviceStatus::error(EBADF, name() + ": start() before open()");
     want_streaming_ = true;
     DeviceStatus s = startStreaming();

@@ -80,8 +80,8 @@ void streamPipeline(Camera& cam, const CameraConfig& c, int n, Checker& check) {
   check.expect(merger.addSource(&thread->queue()), "merger source");
   std::vector<double> to_core_ms;
   bool monotonic = true, size_ok = true;
-  std::int64_t first_ns = 0, last_ns = 0;
-  const std::int64_t deadline = monotonicNowNs() + 30000000000LL;
+  std::int64_t first_ns = 0, last_ns = 0, first_in_ns = 0, last_in_ns = 0;
+  const std::int64_t deadline = monotonicNowNs() + 60000000000LL;
   while (static_cast<int>(to_core_ms.size()) < n && monotonicNowNs() < deadline) {
     SensorSample sample;
     if (!merger.next(sample, monotonicNowNs())) {
@@ -93,8 +93,12 @@ void streamPipeline(Camera& cam, const CameraConfig& c, int n, Checker& check) {
     const signloc::GrayView img = pool->view(sample.slot);
     if (img.width != c.width || img.height != c.height) size_ok = false;
     if (!to_core_ms.empty() && sample.t_ns <= last_ns) monotonic = false;
-    if (to_core_ms.empty()) first_ns = sample.t_ns;
+    if (to_core_ms.empty()) {
+      first_ns = sample.t_ns;
+      first_in_ns = core_ns;
+    }
     last_ns = sample.t_ns;
+    last_in_ns = core_ns;
     to_core_ms.push_back(static_cast<double>(core_ns - sample.t_ns) / 1e6);
     pool->release(sample.slot);
   }
@@ -102,15 +106,23 @@ void streamPipeline(Camera& cam, const CameraConfig& c, int n, Checker& check) {
   thread->join();
   const int got = static_cast<int>(to_core_ms.size());
   const double fps = got > 1 ? (got - 1) / (static_cast<double>(last_ns - first_ns) / 1e9) : 0.0;
-  std::printf("FIGURE libcamera_pipeline_frames n=%d fps=%.1f (sensor timestamps)\n", got, fps);
+  const double fps_in =
+      got > 1 ? (got - 1) / (static_cast<double>(last_in_ns - first_in_ns) / 1e9) : 0.0;
+  std::printf("FIGURE libcamera_pipeline_frames n=%d fps=%.1f (sensor timestamps) %.1f (arrival)\n",
+              got, fps, fps_in);
   check.expect(got == n, std::to_string(got) + " of " + std::to_string(n) +
                              " frames through thread + queue + merger");
   check.expect(size_ok, "every gray frame is " + std::to_string(c.width) + "x" +
                             std::to_string(c.height));
   check.expect(monotonic, "sensor timestamps strictly increasing");
   // vimc has no frame-rate control: its streamer thread paces frames at <= 60 fps, and the
-  // emulated guest renders them slower. The rate must be real and plausible, not exact.
-  check.expect(fps >= 2.0 && fps <= 65.0, "frame rate " + std::to_string(fps) + " in 2..65 fps");
+  // emulated guest renders them slower (2-6 fps, depending on the host's load). So the rate is
+  // checked for being real, not for a value: within vimc's bound, and the sensor timestamps
+  // advance as fast as the frames arrive (within 30 %: they are stamps of real time).
+  check.expect(fps >= 0.5 && fps <= 65.0, "frame rate " + std::to_string(fps) + " in 0.5..65 fps");
+  check.expect(fps_in > 0.0 && fps / fps_in > 0.7 && fps / fps_in < 1.3,
+               "timestamp rate " + std::to_string(fps) + " matches the arrival rate " +
+                   std::to_string(fps_in));
   check.expect(thread->stats().queue_full.load() == 0, "no queue overflow");
   printLatency("libcamera_latency_ms buffer_timestamp->core_input", to_core_ms);
 }
@@ -125,7 +137,9 @@ CameraConfig vimcConfig() {
   c.height = 480;
   c.fps = 30;
   c.buffers = 4;
-  c.stall_timeout_ms = 2000;
+  // Frames take up to ~0.7 s under TCG on a loaded host; 3 s keeps a slow frame from looking
+  // like a lost camera.
+  c.stall_timeout_ms = 3000;
   return c;
 }
 
