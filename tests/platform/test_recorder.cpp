@@ -81,6 +81,41 @@ TEST(Recorder, McapRoundTripOfFramesAndTicks) {
   std::remove(config.path.c_str());
 }
 
+// The exposure a live frame carried (SensorSample::exposure_us / analogue_gain) is recorded in
+// /camera/exposure and read back with its frame; a frame without one reads as unknown (0).
+TEST(Recorder, FrameExposureIsRecordedWithItsFrame) {
+  RecorderConfig config;
+  config.enabled = true;
+  config.path = tempPath("recorder_exposure");
+  auto recorder = makeRecorder(config);
+  ASSERT_TRUE(recorder->open(config)) << recorder->describe();
+  std::vector<std::uint8_t> pixels(16 * 8, 9);
+  const GrayView image(pixels.data(), 16, 8);
+  for (int i = 0; i < 3; ++i) {
+    SensorSample frame;
+    frame.kind = SampleKind::kFrame;
+    frame.t_ns = 1'000'000 * (i + 1);
+    frame.exposure_us = i == 1 ? 0 : 2000 * (i + 1);
+    frame.analogue_gain = i == 1 ? 0.0f : 1.25f;
+    ASSERT_TRUE(recorder->write(frame, &image));
+  }
+  recorder->close();
+  RecordingReader reader;
+  ASSERT_TRUE(reader.open(config.path).ok());
+  RecordingEvent event;
+  std::vector<std::int32_t> exposures;
+  std::vector<float> gains;
+  while (reader.next(&event)) {
+    ASSERT_EQ(event.kind, RecordingEvent::Kind::kFrame);
+    exposures.push_back(event.frame.exposure_us);
+    gains.push_back(event.frame.analogue_gain);
+  }
+  EXPECT_TRUE(reader.issues().empty());
+  EXPECT_EQ(exposures, (std::vector<std::int32_t>{2000, 0, 6000}));
+  EXPECT_EQ(gains, (std::vector<float>{1.25f, 0.0f, 1.25f}));
+  std::remove(config.path.c_str());
+}
+
 TEST(Recorder, WheelsOfOneTimestampBecomeOneMessageAndVisualOdometryIsRecorded) {
   RecorderConfig config;
   config.enabled = true;
