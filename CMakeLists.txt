@@ -20,6 +20,8 @@ option(SIGNLOC_BUILD_BENCHMARKS "Build the benchmarks (Google Benchmark)" ON)
 option(SIGNLOC_WITH_LIBCAMERA "Build the libcamera camera backend" ON)
 option(SIGNLOC_WITH_OPENCV_BENCH "Let benchmarks compare against OpenCV when it is installed" ON)
 option(SIGNLOC_SANITIZE "Build everything with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(SIGNLOC_TSAN "Build everything with ThreadSanitizer (preset host-tsan)" OFF)
+option(SIGNLOC_FUZZ "Build the libFuzzer harnesses of tests/fuzz (clang; preset host-fuzz)" OFF)
 option(SIGNLOC_STATIC_THIRD_PARTY
        "Host: link yaml-cpp, zstd, lz4 (and libstdc++ into signloc) statically (cmake/SignlocDeps.cmake)" ON)
 # Unity builds for the header-heavy firmware executables (signloc_unity_build() in
@@ -33,6 +35,10 @@ include(SignlocFlags)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 include(SignlocDeps)
+# libsystemd (sd_notify) for signlocd's readiness and watchdog notifications. Optional: without
+# libsystemd-dev the daemon runs the same, without notifications, and says so at start-up.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SIGNLOC_SYSTEMD IMPORTED_TARGET GLOBAL libsystemd)
 
 add_subdirectory(core)
 add_subdirectory(platform)
@@ -42,6 +48,10 @@ if(SIGNLOC_BUILD_FIRMWARE)
 endif()
 if(BUILD_TESTING)
   add_subdirectory(tests)
+endif()
+if(SIGNLOC_FUZZ)
+  enable_testing()
+  add_subdirectory(tests/fuzz)
 endif()
 if(SIGNLOC_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)

@@ -24,6 +24,17 @@ if(SIGNLOC_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
 endif()
+if(SIGNLOC_TSAN)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+endif()
+# Fuzzing (tests/fuzz): coverage instrumentation for libFuzzer in every project object, with
+# ASan + UBSan so that a bad read, a leak or undefined behaviour is a finding, not luck.
+if(SIGNLOC_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # signloc_unity_build(target): compile `target` as unity batches of 8 files when
 # SIGNLOC_UNITY_BUILD is on (see the option in the top-level CMakeLists.txt). Files marked

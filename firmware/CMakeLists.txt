@@ -36,6 +36,12 @@ target_link_libraries(signlocd PRIVATE signloc_localizer signloc_platform signlo
 if(TARGET signloc_platform_libcamera)
   target_link_libraries(signlocd PRIVATE signloc_platform_libcamera)
 endif()
+# Readiness and watchdog notifications (sd_notify; firmware/signlocd/service.hpp; libsystemd is
+# looked up in the top-level CMakeLists.txt).
+if(SIGNLOC_SYSTEMD_FOUND)
+  target_link_libraries(signlocd PRIVATE PkgConfig::SIGNLOC_SYSTEMD)
+  target_compile_definitions(signlocd PRIVATE SIGNLOC_HAVE_LIBSYSTEMD=1)
+endif()
 # systemd unit, the example configuration and the data the localizer reads by default.
 install(FILES signlocd/signlocd.service DESTINATION lib/systemd/system)
 install(FILES signlocd/onboard.yaml DESTINATION ${CMAKE_INSTALL_DATADIR}/signloc)

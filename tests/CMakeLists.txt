@@ -88,6 +88,24 @@ if(SIGNLOC_BUILD_FIRMWARE)
   # daemon's status lines with deadlines.
   set_tests_properties(signlocd_daemon PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE
                        ENVIRONMENT "EMULATOR=${SIGNLOC_EMULATOR_STRING}")
+  # systemd watchdog through the sd_notify socket protocol (needs libsystemd at build time).
+  if(SIGNLOC_SYSTEMD_FOUND)
+    add_test(NAME signlocd_watchdog
+             COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/signlocd/watchdog_test.py
+                     $<TARGET_FILE:signlocd> ${CMAKE_CURRENT_BINARY_DIR}/work/signlocd_watchdog)
+    set_tests_properties(signlocd_watchdog PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE
+                         ENVIRONMENT "EMULATOR=${SIGNLOC_EMULATOR_STRING}")
+  endif()
+endif()
+
+# The systemd unit's sandboxing: systemd's own exposure score (0 = locked down, 10 = exposed) must
+# stay at or below 2.0 ("OK"); offline, so it needs no running systemd.
+find_program(SIGNLOC_SYSTEMD_ANALYZE systemd-analyze)
+if(SIGNLOC_BUILD_FIRMWARE AND SIGNLOC_SYSTEMD_ANALYZE)
+  add_test(NAME signlocd_unit_security
+           COMMAND ${SIGNLOC_SYSTEMD_ANALYZE} security --offline=yes --threshold=20 --no-pager
+                   ${PROJECT_SOURCE_DIR}/firmware/signlocd/signlocd.service)
+  set_tests_properties(signlocd_unit_security PROPERTIES TIMEOUT 60 LABELS install)
 endif()
 
 # signlocd on a replayed recording (tests/signlocd/run_replay_tests.sh): live localization
@@ -107,6 +125,27 @@ if(SIGNLOC_BUILD_FIRMWARE AND NOT CMAKE_CROSSCOMPILING)
   # the other tests in parallel, scripts/test).
   set_tests_properties(signlocd_replay_localize signlocd_replay_kill9 PROPERTIES
                        FIXTURES_REQUIRED signlocd_replay_run RUN_SERIAL TRUE)
+endif()
+
+# ThreadSanitizer (preset host-tsan, option SIGNLOC_TSAN): the tests of the threaded code, label
+# "threads": the SPSC queue and the sensor threads (signloc_threads_tests, built only here: the
+# same sources also run in signloc_core_tests / signloc_platform_tests) and signlocd itself.
+# scripts/test builds just these targets for the stage.
+if(SIGNLOC_TSAN)
+  add_executable(signloc_threads_tests core/concurrency/test_spsc_queue.cpp
+                                       platform/test_sensor_threads.cpp)
+  target_link_libraries(signloc_threads_tests PRIVATE signloc_platform signloc_core
+                        signloc_test_support GTest::gtest_main signloc_warnings)
+  target_compile_definitions(signloc_threads_tests PRIVATE
+    SIGNLOC_TEST_DATA_DIR="${SIGNLOC_TEST_DATA_DIR}" SIGNLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(signloc_threads_tests DISCOVERY_TIMEOUT 120
+                       PROPERTIES TIMEOUT 300 LABELS threads)
+  if(TARGET signlocd)
+    set_tests_properties(signlocd_daemon PROPERTIES LABELS threads)
+    if(SIGNLOC_SYSTEMD_FOUND)
+      set_tests_properties(signlocd_watchdog PROPERTIES LABELS threads)
+    endif()
+  endif()
 endif()
 
 # Firmware unit tests: tests/firmware/*.cpp -> signloc_firmware_tests (the localizer pipeline,

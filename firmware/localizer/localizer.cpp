@@ -34,12 +34,13 @@ Pose2 refinedMode(const ParticleFilter& pf, const Pose2& mode, double radius_m, 
 
 std::unique_ptr<Detector> makeDetector(const std::string& calib_path, const std::string& spec_path,
                                        const std::string& weights_path, PerfRegistry* perf,
-                                       std::string* error) {
+                                       std::string* error, DetectorCamera* camera) {
   const auto cal = platform::readDetectorCalibration(calib_path);
   if (!cal.ok) {
     *error = cal.error;
     return nullptr;
   }
+  if (camera != nullptr) *camera = cal.camera;
   const auto spec = platform::readSignSpecFile(spec_path);
   if (!spec.ok) {
     *error = spec.error;
@@ -72,7 +73,7 @@ std::string Localizer::configure(const LocalizerFiles& files, const LocalizerOpt
   if (err.empty()) err = platform::loadSignMap(files.map, &map_);
   if (err.empty() && map_.signs.empty()) err = files.map + ": the map has no signs";
   if (!err.empty()) return err;
-  detector_ = makeDetector(files.calib, files.spec, files.weights, perf, &err);
+  detector_ = makeDetector(files.calib, files.spec, files.weights, perf, &err, &camera_);
   if (!detector_) return err;
   found_ = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
 
@@ -117,6 +118,7 @@ std::string Localizer::configure(const LocalizerFiles& files, const LocalizerOpt
   dd.left_wheel_radius_m = robot_.wheel_radius_left_m;
   dd.right_wheel_radius_m = robot_.wheel_radius_right_m;
   dd.track_width_m = robot_.track_width_m;
+  dd.counter_bits = robot_.tick_counter_bits;
   // Slip switch thresholds: below the defaults so that a one-sided slip of 30 % at 0.3 m/s
   // (omega residual ~0.18 rad/s) is caught; the residual noise at 50 Hz ticks + 10 Hz visual
   // odometry is ~0.03 m/s and ~0.04 rad/s (1 tick quantisation), and a false switch only costs
@@ -234,6 +236,10 @@ std::size_t Localizer::onFrame(std::int64_t stamp_ns, GrayView image) {
   if (!configured_) return 0;
   PerfScope scope(c_frame_);
   ++counters_.frames;
+  if (image.width != camera_.width || image.height != camera_.height) {
+    ++counters_.size_mismatch_frames;
+    return 0;
+  }
   if (!detector_->detect(image, *found_)) return 0;
   std::size_t used = 0;
   for (const Detection& d : *found_) {

@@ -95,6 +95,9 @@ struct LocalizerCounters {
   std::size_t visual_steps = 0;    ///< predictions from visual odometry (slip detected)
   std::size_t wheel_readings = 0;  ///< wheel tick readings fed
   std::size_t predictions = 0;     ///< readings that moved the filter (first one: none)
+  /// Frames whose size differs from calib.yaml's image size: not detected (the intrinsics
+  /// would be wrong for them).
+  std::size_t size_mismatch_frames = 0;
 };
 
 /// One detection as the filter used it (Localizer::setDetectionObserver; diagnostics only).
@@ -115,10 +118,10 @@ Pose2 refinedMode(const ParticleFilter& pf, const Pose2& mode, double radius_m =
                   double yaw_rad = 0.6, int iterations = 3);
 
 /// A configured detector from calib.yaml, the sign spec and the perceptron weights; nullptr and
-/// *error (naming the file) on failure.
+/// *error (naming the file) on failure. `camera`, when given, receives the calibration.
 std::unique_ptr<Detector> makeDetector(const std::string& calib_path, const std::string& spec_path,
                                        const std::string& weights_path, PerfRegistry* perf,
-                                       std::string* error);
+                                       std::string* error, DetectorCamera* camera = nullptr);
 
 class Localizer {
  public:
@@ -158,6 +161,9 @@ class Localizer {
   const LocalizerOptions& options() const { return options_; }
   const platform::RobotDescription& robot() const { return robot_; }
   const platform::SignMap& map() const { return map_; }
+  /// calib.yaml's image size, pixels (frames of another size are counted, not detected).
+  int calibrationWidth() const { return camera_.width; }
+  int calibrationHeight() const { return camera_.height; }
   /// The map's signs as beacon poses in {M} (the correction's landmarks), in map order.
   const std::vector<Pose2>& beacons() const { return beacons_; }
 
@@ -170,6 +176,7 @@ class Localizer {
   platform::RobotDescription robot_;
   platform::SignMap map_;
   std::unique_ptr<Detector> detector_;
+  DetectorCamera camera_{};
   std::unique_ptr<FixedVector<Detection, limits::kMaxDetectionsPerFrame>> found_;
   std::unique_ptr<ParticleFilter> pf_;
   Region2 injection_region_{};

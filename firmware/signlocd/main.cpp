@@ -24,6 +24,7 @@
 #include <CLI/CLI.hpp>
 
 #include "localizer.hpp"
+#include "service.hpp"
 #include "signloc/build_config.hpp"
 #include "signloc/platform/camera.hpp"
 #include "signloc/platform/clock.hpp"
@@ -193,6 +194,15 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "signlocd: %s: localization: %s\n", config_path.c_str(), err.c_str());
       return 2;
     }
+    const signloc::platform::CameraConfig& cc = config.camera.camera;
+    if (cc.width != localizer->calibrationWidth() || cc.height != localizer->calibrationHeight()) {
+      std::fprintf(stderr,
+                   "signlocd: %s: camera.width/height %dx%d differ from the image size %dx%d of "
+                   "the calibration %s\n",
+                   config_path.c_str(), cc.width, cc.height, localizer->calibrationWidth(),
+                   localizer->calibrationHeight(), l.calib.c_str());
+      return 2;
+    }
     std::printf("signlocd: localizer: %zu signs in %s, %d particles, start (%.3f, %.3f, %.3f)\n",
                 localizer->map().signs.size(), l.map.c_str(), l.particles,
                 localizer->robot().initial_pose.x_m, localizer->robot().initial_pose.y_m,
@@ -286,6 +296,25 @@ int main(int argc, char** argv) {
   for (EncoderState& e : encoders)
     if (const std::string m = e.thread->lastMessage(); !m.empty())
       std::printf("signlocd: warning: %s\n", m.c_str());
+  // Every buffer is allocated and every thread runs: lock the memory, then report ready.
+  if (config.lock_memory) {
+    const std::string m = signloc::firmware::lockMemory();
+    if (m.empty())
+      std::printf("signlocd: memory locked (mlockall)\n");
+    else
+      std::printf("signlocd: warning: %s\n", m.c_str());
+  }
+  signloc::firmware::ServiceNotifier service;
+  std::printf("signlocd: %s\n", service.describe().c_str());
+  service.ready("running: " + camera->describe());
+  // A sensor thread is alive when it finished a bounded wait (<= ~100 ms) within this time.
+  constexpr std::int64_t kThreadStallNs = 1'000'000'000;
+  const auto threadsAlive = [&](std::int64_t now_ns) {
+    if (!camera_thread->alive(now_ns, kThreadStallNs)) return false;
+    for (const EncoderState& e : encoders)
+      if (!e.thread->alive(now_ns, kThreadStallNs)) return false;
+    return !vo_thread || vo_thread->alive(now_ns, kThreadStallNs);
+  };
 
   // ---- localization loop -------------------------------------------------------------------
   signloc::PerfCounter* latency = perf.add("capture_latency", signloc::PerfKind::kElapsed);
@@ -310,6 +339,7 @@ int main(int argc, char** argv) {
 
   while (g_stop_signal.load() == 0) {
     std::int64_t now = monotonicNowNs();
+    service.feed(now, threadsAlive(now));
     if (duration_s > 0.0 && now - t_start >= static_cast<std::int64_t>(duration_s * 1e9)) break;
     SensorSample s;
     bool any = false;
@@ -390,6 +420,10 @@ int main(int argc, char** argv) {
         e.edges_at_last_status = e.edges;
       }
       std::printf(" | out_of_order=%llu", static_cast<unsigned long long>(merger.outOfOrder()));
+      if (service.watchdogEnabled())
+        std::printf(" | watchdog pings=%llu withheld=%llu",
+                    static_cast<unsigned long long>(service.pings()),
+                    static_cast<unsigned long long>(service.withheld()));
       if (vo_thread)
         std::printf(" | visual_odometry %llu", static_cast<unsigned long long>(vo_samples));
       if (localizer) {
@@ -421,6 +455,7 @@ int main(int argc, char** argv) {
 
   // ---- shutdown ----------------------------------------------------------------------------
   const int sig = g_stop_signal.load();
+  service.stopping();
   camera_thread->requestStop();
   for (EncoderState& e : encoders) e.thread->requestStop();
   if (vo_thread) vo_thread->requestStop();

@@ -30,6 +30,7 @@ encoders:                  # one thread each; quadrature = 4 ticks per cycle
     invert: true
 status_period_s: 1.0       # status line period
 merge_hold_ms: 20          # how long a sample waits for silent sensors before it is released
+lock_memory: true          # mlockall once started (the unit grants CAP_IPC_LOCK); a warning if not permitted
 recording:
   enabled: false
   path: /var/lib/signloc/recording.mcap

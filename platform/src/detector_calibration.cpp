@@ -1,5 +1,6 @@
 #include "signloc/platform/detector_calibration.hpp"
 
+#include "signloc/limits.hpp"
 #include "signloc/platform/calibration.hpp"
 
 namespace signloc::platform {
@@ -21,10 +22,19 @@ DetectorCamera detectorCameraFrom(const CameraModel& model) {
 }
 
 namespace {
-DetectorCalibrationResult toDetector(const CalibrationResult& cal) {
+DetectorCalibrationResult toDetector(const CalibrationResult& cal, const std::string& name) {
   DetectorCalibrationResult r;
   if (!cal.ok) {
     r.error = cal.error;
+    return r;
+  }
+  // The detector's buffers hold the build's maximum frame; a larger calibration cannot match
+  // any frame it will be given.
+  const int w = cal.calibration.camera.width(), h = cal.calibration.camera.height();
+  if (w > limits::kMaxImageWidth || h > limits::kMaxImageHeight) {
+    r.error = name + ": image_width/image_height: " + std::to_string(w) + "x" + std::to_string(h) +
+              " exceeds the build's maximum frame " + std::to_string(limits::kMaxImageWidth) + "x" +
+              std::to_string(limits::kMaxImageHeight) + " (SIGNLOC_MAX_IMAGE_WIDTH/HEIGHT)";
     return r;
   }
   r.camera = detectorCameraFrom(cal.calibration.camera);
@@ -40,11 +50,11 @@ DetectorCalibrationResult toDetector(const CalibrationResult& cal) {
 
 DetectorCalibrationResult parseDetectorCalibration(const std::string& text,
                                                    const std::string& name) {
-  return toDetector(parseCalibration(text, name));
+  return toDetector(parseCalibration(text, name), name);
 }
 
 DetectorCalibrationResult readDetectorCalibration(const std::string& path) {
-  return toDetector(loadCalibration(path));
+  return toDetector(loadCalibration(path), path);
 }
 
 }  // namespace signloc::platform

@@ -77,7 +77,11 @@ void SensorThread::run(ThreadPolicy policy) {
   pthread_setname_np(pthread_self(), name_.substr(0, 15).c_str());
   const DeviceStatus s = applyThreadPolicy(policy, name_);
   if (!s) setMessage(s.message);
-  while (!stop_.load(std::memory_order_relaxed)) step();
+  while (!stop_.load(std::memory_order_relaxed)) {
+    stats_.heartbeat_ns.store(monotonicNowNs(), std::memory_order_relaxed);
+    step();
+  }
+  finished_.store(true, std::memory_order_relaxed);
 }
 
 std::string SensorThread::lastMessage() const {

@@ -193,7 +193,7 @@ GroundTruth renderSign(const SignSpec& spec, const RenderParams& p, const Gray8I
           }
         }
         if (hits > 0) {
-          const double bg = img.at(u, v);
+          const double bg = static_cast<double>(img.at(u, v));
           const double n_samples = static_cast<double>(s) * s;
           img.at(u, v) = static_cast<float>((acc + bg * (n_samples - hits)) / n_samples);
         }

@@ -91,3 +91,12 @@ expect_bad_input("bad_spec.yaml" "malformed spec" ${WORK_DIR}/sign.png --calib $
 file(WRITE ${WORK_DIR}/empty.png "")
 expect_bad_input("empty.png" "empty image" ${WORK_DIR}/empty.png --calib ${CALIB})
 expect_bad_input("missing.png" "missing image" ${WORK_DIR}/missing.png --calib ${CALIB})
+# An image whose size is not the calibration's is refused, naming both.
+file(WRITE ${WORK_DIR}/calib320.yaml "image_width: 320\nimage_height: 240\ncamera_matrix: {rows: 3, cols: 3, data: [250, 0, 159.5, 0, 250, 119.5, 0, 0, 1]}\ndistortion_model: plumb_bob\ndistortion_coefficients: {rows: 1, cols: 5, data: [0, 0, 0, 0, 0]}\n")
+expect_bad_input("sign.png: image is 640x480, the calibration ${WORK_DIR}/calib320.yaml is for 320x240" "size mismatch" ${WORK_DIR}/sign.png --calib ${WORK_DIR}/calib320.yaml)
+# --debug-dir creates the directory (and its parents); a path that cannot be one is refused.
+run_tool(rc so se detect ${WORK_DIR}/sign.png --calib ${CALIB} --debug-dir ${WORK_DIR}/new/debug)
+if(NOT rc EQUAL 0 OR NOT EXISTS ${WORK_DIR}/new/debug/sign_keypoints.png OR se MATCHES "cannot write")
+  message(FATAL_ERROR "--debug-dir into a new directory (${rc}): ${se}")
+endif()
+expect_bad_input("--debug-dir ${WORK_DIR}/empty.png/debug: cannot create the directory" "debug dir under a file" ${WORK_DIR}/sign.png --calib ${CALIB} --debug-dir ${WORK_DIR}/empty.png/debug)

@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -427,6 +428,50 @@ TEST(Localizer, InvalidAndSignFreeFramesChangeNothing) {
   EXPECT_EQ(after.x_m, before.x_m);
   EXPECT_EQ(after.y_m, before.y_m);
   EXPECT_EQ(after.yaw_rad, before.yaw_rad);
+}
+
+TEST(Localizer, FrameOfAnotherSizeThanTheCalibrationIsCountedNotDetected) {
+  Rig rig;
+  ASSERT_EQ(rig.loc.calibrationWidth(), 640);
+  ASSERT_EQ(rig.loc.calibrationHeight(), 480);
+  std::size_t in_view = 0;
+  const GrayView full = rig.frames.render(kStart, &in_view);
+  // The same pixels seen as a 320x240 image (first rows): not the calibration's size.
+  const GrayView cropped(full.data, 320, 240, full.stride);
+  EXPECT_EQ(rig.loc.onFrame(rig.t_ns, cropped), 0u);
+  EXPECT_EQ(rig.loc.counters().frames, 1u);
+  EXPECT_EQ(rig.loc.counters().size_mismatch_frames, 1u);
+  EXPECT_EQ(rig.loc.counters().detections, 0u);
+}
+
+// A tick counter that wraps (int64 totals past INT64_MAX) moves the belief exactly as the same
+// steps from zero do: the differencing is modulo 2^64 (WheelOdometry, DiffDriveParams).
+TEST(Localizer, WrappingTickCountersMoveTheBeliefLikeUnwrappedOnes) {
+  LocalizerOptions o;
+  o.calibrate_odometry = false;
+  Rig plain(o), wrapped(o);
+  // The counter a 64-bit register would hold (unsigned arithmetic: wraps, no overflow).
+  const auto reading = [](std::uint64_t start, std::uint64_t step) {
+    const std::uint64_t u = start + step;
+    std::int64_t v;
+    std::memcpy(&v, &u, sizeof v);
+    return v;
+  };
+  const std::uint64_t start = std::numeric_limits<std::int64_t>::max() - 1500;
+  std::int64_t last = 0;
+  for (int i = 0; i <= 100; ++i) {  // 3000 ticks per wheel: the wrapped counters pass INT64_MAX
+    const std::int64_t t = plain.t_ns + i * kTickPeriodNs;
+    (void)plain.loc.onWheelTicks(t, 30 * i, 30 * i);
+    last = reading(start, 30u * static_cast<std::uint64_t>(i));
+    (void)wrapped.loc.onWheelTicks(t, last, last);
+  }
+  EXPECT_LT(last, 0);
+  EXPECT_EQ(wrapped.loc.counters().predictions, plain.loc.counters().predictions);
+  const Pose2 a = plain.pose(), b = wrapped.pose();
+  EXPECT_EQ(a.x_m, b.x_m);
+  EXPECT_EQ(a.y_m, b.y_m);
+  EXPECT_EQ(a.yaw_rad, b.yaw_rad);
+  EXPECT_GT(distance(a, kStart), 0.5);  // it did move (0.92 m)
 }
 
 TEST(Localizer, ConsistentDetectionCorrectsWithoutInjection) {

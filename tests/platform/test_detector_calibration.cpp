@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include "signloc/limits.hpp"
 #include "signloc/platform/detector_calibration.hpp"
 
 using signloc::platform::parseDetectorCalibration;
@@ -58,4 +59,19 @@ TEST(DetectorCalibration, MalformedFieldsNamed) {
   r = parseDetectorCalibration("", "z.yaml");
   EXPECT_FALSE(r.ok);
   EXPECT_FALSE(signloc::platform::readDetectorCalibration("/nonexistent.yaml").ok);
+}
+
+TEST(DetectorCalibration, LargerThanTheBuildsMaximumFrameIsRefused) {
+  std::string s = kRos;
+  const std::string w = "image_width: 640";
+  s.replace(s.find(w), w.size(),
+            "image_width: " + std::to_string(signloc::limits::kMaxImageWidth * 2));
+  const auto r = parseDetectorCalibration(s, "big.yaml");
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.error.find("big.yaml: image_width/image_height: " +
+                         std::to_string(signloc::limits::kMaxImageWidth * 2) +
+                         "x480 exceeds the "
+                         "build's maximum frame"),
+            std::string::npos)
+      << r.error;
 }

@@ -19,6 +19,7 @@ encoders:
   - {name: right, mode: pulse_direction, line_a: 22, line_b: 23, invert: true}
 status_period_s: 0.5
 recording: {enabled: true, path: /tmp/x.mcap, frame_decimation: 5}
+lock_memory: true
 )";
 
 TEST(OnboardConfig, ParsesEveryField) {
@@ -41,6 +42,10 @@ TEST(OnboardConfig, ParsesEveryField) {
   EXPECT_DOUBLE_EQ(c.status_period_s, 0.5);
   EXPECT_TRUE(c.recording.enabled);
   EXPECT_EQ(c.recording.frame_decimation, 5);
+  EXPECT_TRUE(c.lock_memory);
+  OnboardConfig d;
+  ASSERT_TRUE(parseOnboardConfig("camera: {backend: none}\n", "min.yaml", d));
+  EXPECT_FALSE(d.lock_memory);
 }
 
 void expectError(const char* yaml, const char* fragment) {
@@ -70,6 +75,7 @@ TEST(OnboardConfig, MalformedInputIsAClearError) {
   expectError("status_period_s: .nan", "status_period_s: expected a finite number");
   expectError("recording: {enabled: maybe}", "recording.enabled: expected true or false");
   expectError("- 1\n- 2\n", "config: expected a mapping");
+  expectError("lock_memory: sometimes", "lock_memory: expected true or false");
 }
 
 TEST(OnboardConfig, ReplayAndLocalizationSections) {

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <string>
 
+#include "signloc/limits.hpp"
 #include "signloc/platform/run_files.hpp"
 #include "temp_path.hpp"
 
@@ -52,6 +53,10 @@ TEST(RunFiles, RoundTrips) {
   r.wheel_radius_right_m = 0.1074;
   r.track_width_m = 0.51;
   r.ticks_per_revolution = 2048;
+  r.odometry_v_sigma_mps = 0.02;  // noise sigmas must be > 0 (NoiseSigmasMustBePositive)
+  r.odometry_omega_sigma_radps = 0.03;
+  r.visual_odometry_v_sigma_mps = 0.02;
+  r.visual_odometry_omega_sigma_radps = 0.02;
   r.camera_pitch_rad = -0.0872664625997;
   r.initial_pose = Pose2{10.0, 5.0, M_PI / 2};
   ASSERT_EQ(writeRobotDescription(dir + "robot.yaml", r), "");
@@ -121,6 +126,107 @@ TEST(RunFiles, MalformedFilesAreNamedWithTheField) {
       << loadControlPoints(p, &cps);
   writeText(p, "t,x,y\n");
   EXPECT_NE(loadControlPoints(p, &cps).find(":1: expected the header"), std::string::npos);
+}
+
+std::string robotYaml(const std::string& odometry) {
+  return "wheels: {radius_left_m: 0.1, radius_right_m: 0.1, track_width_m: 0.5, "
+         "ticks_per_revolution: 2048}\nodometry: " +
+         odometry +
+         "\nvisual_odometry: {v_sigma_mps: 0.02, omega_sigma_radps: 0.02}\n"
+         "camera_extrinsics: {x_m: 0, y_m: 0, z_m: 0.4, roll_rad: 0, pitch_rad: 0, yaw_rad: 0}\n"
+         "initial_pose: {x_m: 0, y_m: 0, yaw_rad: 0}\n";
+}
+
+TEST(RunFiles, NoiseSigmasMustBePositive) {
+  const std::string p = tempPath("sigma.yaml");
+  RobotDescription r;
+  writeText(p, robotYaml("{v_sigma_mps: 0.02, omega_sigma_radps: 0.03}"));
+  ASSERT_EQ(loadRobotDescription(p, &r), "");
+  writeText(p, robotYaml("{v_sigma_mps: 0, omega_sigma_radps: 0.03}"));
+  EXPECT_NE(loadRobotDescription(p, &r).find(p + ":2: odometry.v_sigma_mps: must be > 0, got 0"),
+            std::string::npos)
+      << loadRobotDescription(p, &r);
+  writeText(p, robotYaml("{v_sigma_mps: 0.02, omega_sigma_radps: -0.5}"));
+  EXPECT_NE(loadRobotDescription(p, &r).find("odometry.omega_sigma_radps: must be > 0, got -0.5"),
+            std::string::npos)
+      << loadRobotDescription(p, &r);
+}
+
+TEST(RunFiles, TickCounterBitsIsOptionalAndRangeChecked) {
+  const std::string p = tempPath("bits.yaml");
+  RobotDescription r;
+  std::string text = robotYaml("{v_sigma_mps: 0.02, omega_sigma_radps: 0.03}");
+  writeText(p, text);
+  ASSERT_EQ(loadRobotDescription(p, &r), "");
+  EXPECT_EQ(r.tick_counter_bits, 64);
+  const std::string key = "ticks_per_revolution: 2048";
+  text.replace(text.find(key), key.size(), key + ", tick_counter_bits: 32");
+  writeText(p, text);
+  ASSERT_EQ(loadRobotDescription(p, &r), "");
+  EXPECT_EQ(r.tick_counter_bits, 32);
+  text.replace(text.find("tick_counter_bits: 32"), 21, "tick_counter_bits: 65");
+  writeText(p, text);
+  EXPECT_NE(loadRobotDescription(p, &r).find("wheels.tick_counter_bits: must be in 2..64, got 65"),
+            std::string::npos)
+      << loadRobotDescription(p, &r);
+}
+
+TEST(RunFiles, MapWithMoreSignsThanTheCapacityIsRefused) {
+  const std::string p = tempPath("big_map.yaml");
+  auto text = [](std::size_t n) {
+    std::string t = "signs:\n";
+    for (std::size_t i = 0; i < n; ++i)
+      t += "  - {x_m: " + std::to_string(i) + ", y_m: 0, z_m: 0.9, yaw_rad: 0}\n";
+    return t;
+  };
+  SignMap map;
+  writeText(p, text(limits::kMaxBeacons));
+  ASSERT_EQ(loadSignMap(p, &map), "");
+  EXPECT_EQ(map.signs.size(), limits::kMaxBeacons);
+  writeText(p, text(limits::kMaxBeacons + 1));
+  const std::string err = loadSignMap(p, &map);
+  EXPECT_NE(
+      err.find(p + ":2: signs: " + std::to_string(limits::kMaxBeacons + 1) +
+               " signs, more than the build's capacity of " + std::to_string(limits::kMaxBeacons)),
+      std::string::npos)
+      << err;
+  EXPECT_EQ(map.signs.size(), limits::kMaxBeacons);  // unchanged on error
+}
+
+TEST(RunFiles, TwoSignsAtOnePoseAreRefused) {
+  const std::string p = tempPath("dup_map.yaml");
+  SignMap map;
+  // Back to back on one post: same place, opposite faces. Allowed.
+  writeText(p,
+            "signs:\n  - {x_m: 1, y_m: 2, z_m: 0.9, yaw_rad: 0}\n"
+            "  - {x_m: 1, y_m: 2, z_m: 0.9, yaw_rad: 3.14159}\n");
+  ASSERT_EQ(loadSignMap(p, &map), "");
+  // The same pose, yaw given one turn apart.
+  writeText(p,
+            "signs:\n  - {x_m: 1, y_m: 2, z_m: 0.9, yaw_rad: 0.5}\n"
+            "  - {x_m: 5, y_m: 2, z_m: 0.9, yaw_rad: 0}\n"
+            "  - {x_m: 1.0001, y_m: 2, z_m: 0.9, yaw_rad: 6.78318530718}\n");
+  const std::string err = loadSignMap(p, &map);
+  EXPECT_NE(err.find(p + ":4: signs[2]: same pose as signs[0] (x_m 1.0001, y_m 2, z_m 0.9, "
+                         "yaw_rad 6.78318531)"),
+            std::string::npos)
+      << err;
+}
+
+TEST(RunFiles, CalibrationLargerThanTheBuildsMaximumFrameIsRefused) {
+  const std::string p = tempPath("big_calib.yaml");
+  CameraCalibration c;
+  const std::string size = "image_width: " + std::to_string(limits::kMaxImageWidth + 1) +
+                           "\nimage_height: " + std::to_string(limits::kMaxImageHeight);
+  writeText(p, size +
+                   "\ncamera_matrix: {data: [500, 0, 320, 0, 500, 240, 0, 0, 1]}\n"
+                   "distortion_coefficients: {data: [0, 0, 0, 0, 0]}\n");
+  const std::string err = loadCameraCalibration(p, &c);
+  EXPECT_NE(
+      err.find(p + ":1: image_width/image_height: " + std::to_string(limits::kMaxImageWidth + 1) +
+               "x" + std::to_string(limits::kMaxImageHeight) + " exceeds the build's maximum"),
+      std::string::npos)
+      << err;
 }
 
 }  // namespace

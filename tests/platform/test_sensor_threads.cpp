@@ -121,6 +121,26 @@ TEST(CameraThread, PublishesFramesThroughThePoolAndCountsExhaustion) {
   EXPECT_EQ(thread.stats().no_free_slot.load(), 17u);
 }
 
+TEST(CameraThread, HeartbeatShowsARunningThreadOnly) {
+  FakeCamera cam(0);  // every wait times out: the thread idles, alive
+  FramePool pool(3, 8, 4);
+  CameraThread thread("cam", 0, cam, pool);
+  constexpr std::int64_t kMaxAgeNs = 500'000'000;
+  EXPECT_FALSE(thread.alive(monotonicNowNs(), kMaxAgeNs));  // not started
+  thread.start(ThreadPolicy{});
+  bool seen = false;
+  for (int i = 0; i < 200 && !seen; ++i) {
+    seen = thread.alive(monotonicNowNs(), kMaxAgeNs);
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  EXPECT_TRUE(seen);
+  // A beat older than the allowed age (the thread stuck in one wait) is not alive.
+  EXPECT_FALSE(thread.alive(monotonicNowNs() + 2 * kMaxAgeNs, kMaxAgeNs));
+  thread.requestStop();
+  thread.join();
+  EXPECT_FALSE(thread.alive(monotonicNowNs(), kMaxAgeNs));  // run() returned
+}
+
 TEST(CameraThread, ReleasedSlotsAreReused) {
   FakeCamera cam(50, 2);  // 500 fps: the consumer below keeps up
   FramePool pool(2, 8, 4);

@@ -786,7 +786,7 @@ int SiftDetector::orientations(const Pixel* g, int width, int height, int px, in
     if (jb < ja) continue;
     const int at = (i - i0) * pw + (ja - j0 + 1);
     orientationRowVotes(ori_mag_.data() + at, ori_frac_.data() + at, ori_bin0_.data() + at,
-                        ori_bin1_.data() + at, jb - ja + 1, e[i + radius], e + ja + radius,
+                        ori_bin1_.data() + at, jb - ja + 1, e[i + radius], e + (ja + radius),
                         &sub[0][0]);
   }
   alignas(16) float hist[n + 4];

@@ -1,6 +1,7 @@
 #include "signloc/filter/odometry.hpp"
 
 #include <cmath>
+#include <cstring>
 
 #include "signloc/math/det_math.hpp"
 
@@ -25,6 +26,21 @@ bool nonNegativeFinite(double v) noexcept {
 }
 }  // namespace
 
+std::int64_t wrappedTickDelta(std::int64_t now, std::int64_t previous, int bits) noexcept {
+  // Unsigned arithmetic wraps by definition; keep the low `bits` bits and sign-extend them.
+  std::uint64_t d = static_cast<std::uint64_t>(now) - static_cast<std::uint64_t>(previous);
+  if (bits < 64) {
+    const std::uint64_t mask = (std::uint64_t{1} << bits) - 1;
+    const std::uint64_t sign = std::uint64_t{1} << (bits - 1);
+    d &= mask;
+    if (d & sign) d |= ~mask;
+  }
+  // Two's complement reinterpretation (defined for every value in C++20, and by GCC and Clang).
+  std::int64_t out;
+  std::memcpy(&out, &d, sizeof out);
+  return out;
+}
+
 Status WheelOdometry::configure(const DiffDriveParams& params) noexcept {
   if (!positiveFinite(params.ticks_per_rev))
     return {StatusCode::kInvalidArgument, "wheel odometry: ticks_per_rev must be > 0 and finite"};
@@ -34,6 +50,8 @@ Status WheelOdometry::configure(const DiffDriveParams& params) noexcept {
     return {StatusCode::kInvalidArgument, "wheel odometry: track_width_m must be > 0 and finite"};
   if (!positiveFinite(params.max_dt_s))
     return {StatusCode::kInvalidArgument, "wheel odometry: max_dt_s must be > 0 and finite"};
+  if (params.counter_bits < 2 || params.counter_bits > 64)
+    return {StatusCode::kInvalidArgument, "wheel odometry: counter_bits must be in 2..64"};
   params_ = params;
   configured_ = true;
   has_previous_ = false;
@@ -50,14 +68,16 @@ Expected<VelocitySample> WheelOdometry::update(std::int64_t left_ticks, std::int
     prev_stamp_ns_ = stamp_ns;
     return Status(StatusCode::kNotFound, "wheel odometry: first reading, no interval yet");
   }
-  const std::int64_t dt_ns = stamp_ns - prev_stamp_ns_;
+  // Stamps are monotonic nanoseconds: a difference beyond int64 is a corrupt reading, and the
+  // wrapping difference keeps it defined (it comes out negative or huge and is rejected below).
+  const std::int64_t dt_ns = wrappedTickDelta(stamp_ns, prev_stamp_ns_, 64);
   const double dt_s = static_cast<double>(dt_ns) * 1e-9;
   if (dt_ns <= 0) {
     ++rejected_dt_;  // time went backwards or stood still: keep the previous reading
     return Status(StatusCode::kOutOfRange, "wheel odometry: timestamp did not advance");
   }
-  const std::int64_t dl = left_ticks - prev_left_;
-  const std::int64_t dr = right_ticks - prev_right_;
+  const std::int64_t dl = wrappedTickDelta(left_ticks, prev_left_, params_.counter_bits);
+  const std::int64_t dr = wrappedTickDelta(right_ticks, prev_right_, params_.counter_bits);
   prev_left_ = left_ticks;
   prev_right_ = right_ticks;
   prev_stamp_ns_ = stamp_ns;

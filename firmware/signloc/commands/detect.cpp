@@ -10,6 +10,7 @@
 // <stem>_patch<N>.png for a person to look at, and prints the keypoint counts on stderr.
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
@@ -167,6 +168,15 @@ int runDetect(ToolContext& ctx, const DetectArgs& a) {
     std::fprintf(stderr, "signloc detect: %s\n", s.message());
     return kExitBadInput;
   }
+  if (!a.debug_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(a.debug_dir, ec);
+    if (ec || !std::filesystem::is_directory(a.debug_dir)) {
+      std::fprintf(stderr, "signloc detect: --debug-dir %s: cannot create the directory: %s\n",
+                   a.debug_dir.c_str(), ec ? ec.message().c_str() : "not a directory");
+      return kExitBadInput;
+    }
+  }
   auto found = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
   int rc = kExitOk;
   for (const std::string& path : a.images) {
@@ -177,9 +187,14 @@ int runDetect(ToolContext& ctx, const DetectArgs& a) {
       rc = kExitBadInput;
       continue;
     }
-    if (img.width != cal.camera.width || img.height != cal.camera.height)
-      std::fprintf(stderr, "signloc detect: %s: warning: image is %dx%d, calibration is %dx%d\n",
-                   path.c_str(), img.width, img.height, cal.camera.width, cal.camera.height);
+    // P3P with intrinsics of another image size gives wrong poses: refused, not guessed.
+    if (img.width != cal.camera.width || img.height != cal.camera.height) {
+      std::fprintf(stderr, "signloc detect: %s: image is %dx%d, the calibration %s is for %dx%d\n",
+                   path.c_str(), img.width, img.height, a.calib.c_str(), cal.camera.width,
+                   cal.camera.height);
+      rc = kExitBadInput;
+      continue;
+    }
     const Status ds = det->detect(img.view(), *found);
     if (!ds) {
       std::fprintf(stderr, "signloc detect: %s: %s\n", path.c_str(), ds.message());

@@ -216,7 +216,7 @@ void parseRoot(const YAML::Node& root, const std::string& config_dir, OnboardCon
     throw ConfigError{"empty document (expected camera:, encoders:, ...)"};
   checkKeys(root, "config",
             {"camera", "encoders", "status_period_s", "merge_hold_ms", "recording",
-             "visual_odometry", "replay", "localization"});
+             "visual_odometry", "replay", "localization", "lock_memory"});
   if (root["camera"]) parseCamera(root["camera"], out.camera);
   if (const YAML::Node enc = root["encoders"]) {
     if (!enc.IsSequence()) throw ConfigError{"encoders: expected a list" + where(enc)};
@@ -233,6 +233,7 @@ void parseRoot(const YAML::Node& root, const std::string& config_dir, OnboardCon
   }
   out.status_period_s = getDouble(root, "status_period_s", "config", 1.0, 0.05, 3600.0);
   out.merge_hold_ms = getDouble(root, "merge_hold_ms", "config", 20.0, 0.0, 10000.0);
+  out.lock_memory = getBool(root, "lock_memory", "config", false);
   if (const YAML::Node r = root["recording"]) {
     checkKeys(r, "recording", {"enabled", "path", "frame_decimation"});
     out.recording.enabled = getBool(r, "enabled", "recording", false);

@@ -51,6 +51,41 @@ bool jpegComplete(const std::uint8_t* b, std::size_t n) {
   return false;
 }
 
+/// Debian 12's stb_image (2.27) builds a Huffman table from a DHT segment without checking that
+/// its 16 code counts sum to at most 256, and writes past its 257-entry size table when they do
+/// (found by tests/fuzz/fuzz_image_decode; corpus crash-27a0b398...). Every DHT segment of the
+/// file (also those between the scans of a progressive JPEG) is checked here first.
+bool jpegHuffmanTablesFit(const std::uint8_t* b, std::size_t n) {
+  std::size_t i = 2;
+  while (i + 1 < n) {
+    if (b[i] != 0xFF) {  // entropy-coded data: skip to the next marker (not a stuffed 0xFF00)
+      ++i;
+      continue;
+    }
+    const std::uint8_t marker = b[i + 1];
+    if (marker == 0xFF || marker == 0x00 || (marker >= 0xD0 && marker <= 0xD7) || marker == 0x01) {
+      i += marker == 0xFF ? 1 : 2;  // fill byte, stuffed byte, RSTn, TEM: no length
+      continue;
+    }
+    if (marker == 0xD9) return true;  // end of image
+    if (i + 4 > n) return true;       // cut short: stb stops there too
+    const std::size_t len = (std::size_t{b[i + 2]} << 8) | b[i + 3];
+    const std::size_t end = i + 2 + len;
+    if (marker == 0xC4) {
+      std::size_t p = i + 4;
+      while (p < end && p < n) {
+        if (p + 17 > n) return true;  // stb reads zeros past the end: sums stay small
+        std::size_t codes = 0;
+        for (int k = 1; k <= 16; ++k) codes += b[p + k];
+        if (codes > 256) return false;
+        p += 17 + codes;
+      }
+    }
+    i = end;
+  }
+  return true;
+}
+
 /// A PNG is complete when its chunk chain reaches IEND inside the file.
 bool pngComplete(const std::uint8_t* b, std::size_t n) {
   std::size_t i = 8;
@@ -99,6 +134,9 @@ bool decodeGrayImage(const std::uint8_t* bytes, std::size_t size, const std::str
   if (size > static_cast<std::size_t>(INT32_MAX))
     return fail(error, name, "file too large to decode");
   const int len = static_cast<int>(size);
+  // Before any stb call: stbi_info already reads the tables in front of the frame header.
+  if (format == Format::kJpeg && !jpegHuffmanTablesFit(bytes, size))
+    return fail(error, name, "corrupt JPEG (a Huffman table with more than 256 codes)");
   int w = 0, h = 0, channels = 0;
   if (stbi_info_from_memory(bytes, len, &w, &h, &channels) == 0) {
     const char* why = stbi_failure_reason();
@@ -113,6 +151,7 @@ bool decodeGrayImage(const std::uint8_t* bytes, std::size_t size, const std::str
                     std::to_string(max_height) + " px (SIGNLOC_MAX_IMAGE_WIDTH/HEIGHT)");
   if (format == Format::kJpeg && !jpegComplete(bytes, size))
     return fail(error, name, "truncated or corrupt JPEG (no end-of-image marker)");
+
   if (format == Format::kPnm && !pnmComplete(bytes, size))
     return fail(error, name, "truncated PGM/PPM (pixel data shorter than the header says)");
   if (format == Format::kPng && !pngComplete(bytes, size))

@@ -12,11 +12,16 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "signloc/limits.hpp"
+
 namespace signloc::platform {
 
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+/// Two map signs closer than this in x, y and z and kSameYawRad in yaw are one pose (an error).
+constexpr double kSamePoseM = 1e-3;
+constexpr double kSameYawRad = 1e-3;
 
 struct FileCloser {
   void operator()(std::FILE* f) const {
@@ -85,8 +90,13 @@ class Yaml {
   }
   double positive(const YAML::Node& parent, const std::string& key, const std::string& name) {
     const double v = number(parent, key, name);
-    if (v <= 0.0) fail(parent[key], name + "." + key + ": must be > 0");
+    if (v <= 0.0) fail(parent[key], name + "." + key + ": must be > 0, got " + formatValue(v));
     return v;
+  }
+  static std::string formatValue(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.9g", v);
+    return buf;
   }
   std::int64_t integer(const YAML::Node& parent, const std::string& key, const std::string& name) {
     const YAML::Node n = child(parent, key, name);
@@ -157,6 +167,11 @@ std::string loadSignMap(const std::string& path, SignMap* map) {
     if (root["frame_id"]) m.frame_id = root["frame_id"].as<std::string>();
     const YAML::Node signs = y.child(root, "signs", "");
     if (!signs.IsSequence()) y.fail(signs, "signs: expected a list");
+    // Never truncated: the filter's beacon tables hold limits::kMaxBeacons signs.
+    if (signs.size() > limits::kMaxBeacons)
+      y.fail(signs, "signs: " + std::to_string(signs.size()) +
+                        " signs, more than the build's capacity of " +
+                        std::to_string(limits::kMaxBeacons) + " (limits::kMaxBeacons)");
     for (std::size_t i = 0; i < signs.size(); ++i) {
       const std::string name = "signs[" + std::to_string(i) + "]";
       MapSign s;
@@ -166,6 +181,18 @@ std::string loadSignMap(const std::string& path, SignMap* map) {
       s.y_m = y.number(signs[i], "y_m", name);
       s.z_m = y.number(signs[i], "z_m", name);
       s.yaw_rad = y.number(signs[i], "yaw_rad", name);
+      // Two identical unlabelled signs at one pose would count every detection of it twice.
+      // Back-to-back signs (same place, different yaw) are allowed.
+      for (std::size_t j = 0; j < m.signs.size(); ++j) {
+        const MapSign& o = m.signs[j];
+        if (std::fabs(o.x_m - s.x_m) < kSamePoseM && std::fabs(o.y_m - s.y_m) < kSamePoseM &&
+            std::fabs(o.z_m - s.z_m) < kSamePoseM &&
+            std::fabs(std::remainder(o.yaw_rad - s.yaw_rad, 2.0 * kPi)) < kSameYawRad)
+          y.fail(signs[i], name + ": same pose as signs[" + std::to_string(j) + "] (x_m " +
+                               Yaml::formatValue(s.x_m) + ", y_m " + Yaml::formatValue(s.y_m) +
+                               ", z_m " + Yaml::formatValue(s.z_m) + ", yaw_rad " +
+                               Yaml::formatValue(s.yaw_rad) + ")");
+      }
       m.signs.push_back(s);
     }
     *map = m;
@@ -201,6 +228,11 @@ std::string loadCameraCalibration(const std::string& path, CameraCalibration* ca
     c.width = static_cast<int>(y.integer(root, "image_width", ""));
     c.height = static_cast<int>(y.integer(root, "image_height", ""));
     if (c.width <= 0 || c.height <= 0) y.fail(root, "image_width/image_height: must be > 0");
+    if (c.width > limits::kMaxImageWidth || c.height > limits::kMaxImageHeight)
+      y.fail(root, "image_width/image_height: " + std::to_string(c.width) + "x" +
+                       std::to_string(c.height) + " exceeds the build's maximum frame " +
+                       std::to_string(limits::kMaxImageWidth) + "x" +
+                       std::to_string(limits::kMaxImageHeight));
     if (root["camera_name"]) c.camera_name = root["camera_name"].as<std::string>();
     const YAML::Node k = y.child(y.child(root, "camera_matrix", ""), "data", "camera_matrix");
     const std::vector<double> kv = y.numbers(k, "camera_matrix.data", 9);
@@ -262,12 +294,19 @@ std::string loadRobotDescription(const std::string& path, RobotDescription* robo
     r.track_width_m = y.positive(w, "track_width_m", "wheels");
     r.ticks_per_revolution = y.integer(w, "ticks_per_revolution", "wheels");
     if (r.ticks_per_revolution <= 0) y.fail(w, "wheels.ticks_per_revolution: must be > 0");
+    if (w["tick_counter_bits"]) {
+      const std::int64_t bits = y.integer(w, "tick_counter_bits", "wheels");
+      if (bits < 2 || bits > 64)
+        y.fail(w["tick_counter_bits"],
+               "wheels.tick_counter_bits: must be in 2..64, got " + std::to_string(bits));
+      r.tick_counter_bits = static_cast<int>(bits);
+    }
     const YAML::Node o = y.child(root, "odometry", "");
-    r.odometry_v_sigma_mps = y.number(o, "v_sigma_mps", "odometry");
-    r.odometry_omega_sigma_radps = y.number(o, "omega_sigma_radps", "odometry");
+    r.odometry_v_sigma_mps = y.positive(o, "v_sigma_mps", "odometry");
+    r.odometry_omega_sigma_radps = y.positive(o, "omega_sigma_radps", "odometry");
     const YAML::Node v = y.child(root, "visual_odometry", "");
-    r.visual_odometry_v_sigma_mps = y.number(v, "v_sigma_mps", "visual_odometry");
-    r.visual_odometry_omega_sigma_radps = y.number(v, "omega_sigma_radps", "visual_odometry");
+    r.visual_odometry_v_sigma_mps = y.positive(v, "v_sigma_mps", "visual_odometry");
+    r.visual_odometry_omega_sigma_radps = y.positive(v, "omega_sigma_radps", "visual_odometry");
     const YAML::Node e = y.child(root, "camera_extrinsics", "");
     r.camera_x_m = y.number(e, "x_m", "camera_extrinsics");
     r.camera_y_m = y.number(e, "y_m", "camera_extrinsics");

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
+#include <limits>
 
 namespace signloc {
 namespace {
@@ -84,6 +86,56 @@ SlipConfig slipConfig() {
   c.enter_samples = 2;
   c.exit_samples = 3;
   return c;
+}
+
+TEST(WheelOdometry, WrappedTickDeltaTakesTheShortWayRound) {
+  constexpr std::int64_t kMax64 = std::numeric_limits<std::int64_t>::max();
+  constexpr std::int64_t kMin64 = std::numeric_limits<std::int64_t>::min();
+  EXPECT_EQ(wrappedTickDelta(5, 2, 64), 3);
+  EXPECT_EQ(wrappedTickDelta(2, 5, 64), -3);
+  EXPECT_EQ(wrappedTickDelta(kMin64 + 4, kMax64 - 5, 64), 10);  // int64 total past INT64_MAX
+  EXPECT_EQ(wrappedTickDelta(kMax64 - 5, kMin64 + 4, 64), -10);
+  // 32-bit register passed as uint32 (0xFFFFFFF6 -> 5) and as int32 (INT32_MAX - 1 -> INT32_MIN).
+  EXPECT_EQ(wrappedTickDelta(5, 0xFFFFFFF6LL, 32), 15);
+  EXPECT_EQ(wrappedTickDelta(0xFFFFFFF6LL, 5, 32), -15);
+  EXPECT_EQ(wrappedTickDelta(std::numeric_limits<std::int32_t>::min(),
+                             std::numeric_limits<std::int32_t>::max() - 1, 32),
+            2);
+  EXPECT_EQ(wrappedTickDelta(0x7FFF, 0x8001, 16), -2);
+  EXPECT_EQ(wrappedTickDelta(0x10005, 0x0003, 16), 2);  // bits above the width are ignored
+}
+
+TEST(WheelOdometry, CountersThatWrapGiveTheTrueStep) {
+  for (const int bits : {32, 64}) {
+    DiffDriveParams p = drive();
+    p.counter_bits = bits;
+    WheelOdometry odo;
+    ASSERT_TRUE(odo.configure(p).isOk());
+    // 500 ticks per wheel in 0.5 s across the wrap (as TicksToVelocities: v = 0.2 pi m/s).
+    const std::int64_t before = bits == 64 ? std::numeric_limits<std::int64_t>::max() - 199
+                                           : std::int64_t{0xFFFFFFFF} - 199;
+    const std::int64_t after = bits == 64 ? std::numeric_limits<std::int64_t>::min() + 300 : 300;
+    EXPECT_EQ(odo.update(before, before, 0).status().code(), StatusCode::kNotFound);
+    auto r = odo.update(after, after, 500 * kMs);
+    ASSERT_TRUE(r.isOk()) << bits;
+    EXPECT_NEAR(r.value().v_mps, 0.2 * M_PI, 1e-12) << bits;
+    EXPECT_NEAR(r.value().omega_radps, 0.0, 1e-12) << bits;
+  }
+  DiffDriveParams bad = drive();
+  bad.counter_bits = 65;
+  WheelOdometry odo;
+  EXPECT_FALSE(odo.configure(bad).isOk());
+  bad.counter_bits = 1;
+  EXPECT_FALSE(odo.configure(bad).isOk());
+}
+
+TEST(WheelOdometry, StampsFarApartAreRejectedWithoutOverflow) {
+  WheelOdometry odo;
+  ASSERT_TRUE(odo.configure(drive()).isOk());
+  // 1e19 ns apart: beyond int64 (a corrupt stamp); the step is rejected, not overflowed.
+  EXPECT_EQ(odo.update(0, 0, -5000000000000000000LL).status().code(), StatusCode::kNotFound);
+  EXPECT_EQ(odo.update(1, 1, 5000000000000000000LL).status().code(), StatusCode::kOutOfRange);
+  EXPECT_EQ(odo.rejectedDtCount(), 1u);
 }
 
 TEST(SlipDetector, SwitchesWithHysteresis) {

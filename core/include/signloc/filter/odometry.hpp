@@ -36,10 +36,20 @@ struct DiffDriveParams {
   /// Longest accepted interval between two tick readings; longer gaps are rejected (counted) and
   /// restart the differencing.
   double max_dt_s = 1.0;
+  /// Width of the tick counters fed to update(), bits (2..64): counts are differenced modulo
+  /// 2^counter_bits and the difference taken the short way round (sign-extended), so a counter
+  /// that wraps (a 32-bit hardware register passed in as uint32 or int32, or a 64-bit total past
+  /// INT64_MAX) gives the true small step. Steps of 2^(counter_bits-1) ticks or more between two
+  /// readings are indistinguishable from wraps.
+  int counter_bits = 64;
 };
 
-/// Cumulative tick counters -> velocities. Counters are signed 64-bit totals since start (the
-/// platform adapter unwraps 16/32-bit hardware counters).
+/// Signed difference now - previous of two readings of a `bits`-wide wrapping counter (2..64):
+/// (now - previous) mod 2^bits, mapped to [-2^(bits-1), 2^(bits-1)). Never overflows.
+std::int64_t wrappedTickDelta(std::int64_t now, std::int64_t previous, int bits) noexcept;
+
+/// Cumulative tick counters -> velocities. Counters are totals since start of counter_bits
+/// width, differenced with wrap handling (wrappedTickDelta).
 class WheelOdometry {
  public:
   /// Validates the parameters (all positive and finite).

@@ -75,6 +75,9 @@ struct OnboardConfig {
   bool visual_odometry_replay = false;  ///< `visual_odometry: {backend: replay}`
   OnboardReplay replay{};
   OnboardLocalization localization{};
+  /// mlockall(MCL_CURRENT | MCL_FUTURE) once every device and thread is started, so the loop
+  /// never waits on a page fault; not permitted (no CAP_IPC_LOCK / LimitMEMLOCK) is a warning.
+  bool lock_memory = false;
 };
 
 /// Parses YAML text; `name` (the file path) prefixes every message. `out` is unchanged on error.

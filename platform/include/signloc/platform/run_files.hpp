@@ -41,6 +41,10 @@ struct RobotDescription {
   double wheel_radius_right_m = 0.0;
   double track_width_m = 0.0;
   std::int64_t ticks_per_revolution = 0;
+  /// Width of the recorded tick counters, bits (`wheels.tick_counter_bits`, optional, 2..64,
+  /// default 64): counts are differenced modulo 2^bits (DiffDriveParams::counter_bits). Read
+  /// only: writeRobotDescription omits it (the simulator's counters are 64-bit totals).
+  int tick_counter_bits = 64;
   double odometry_v_sigma_mps = 0.0;  ///< wheel odometry noise (filter prediction)
   double odometry_omega_sigma_radps = 0.0;
   double visual_odometry_v_sigma_mps = 0.0;

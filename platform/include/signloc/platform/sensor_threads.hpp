@@ -85,6 +85,9 @@ struct SensorThreadStats {
   std::atomic<std::uint64_t> queue_full{0};    ///< samples lost because the queue was full
   std::atomic<std::uint64_t> no_free_slot{0};  ///< frames lost because the consumer held every slot
   std::atomic<std::uint64_t> errors{0};        ///< device errors (timeouts excluded)
+  /// CLOCK_MONOTONIC ns at which the thread last finished a bounded wait (0: not started). A
+  /// live thread refreshes it at least every ~100 ms; signlocd's watchdog reads it.
+  std::atomic<std::int64_t> heartbeat_ns{0};
 };
 
 class SensorThread {
@@ -99,6 +102,11 @@ class SensorThread {
   const std::string& name() const noexcept { return name_; }
   /// The most recent error or policy message ("" if none).
   std::string lastMessage() const;
+  /// Whether the thread runs and finished a bounded wait within `max_age_ns` before `now_ns`.
+  bool alive(std::int64_t now_ns, std::int64_t max_age_ns) const noexcept {
+    const std::int64_t beat = stats_.heartbeat_ns.load(std::memory_order_relaxed);
+    return beat != 0 && now_ns - beat <= max_age_ns && !finished_.load(std::memory_order_relaxed);
+  }
 
  protected:
   SensorThread(std::string name, std::uint8_t source) : name_(std::move(name)), source_(source) {}
@@ -117,6 +125,7 @@ class SensorThread {
   void run(ThreadPolicy policy);
   SampleQueue queue_;
   std::atomic<bool> stop_{false};
+  std::atomic<bool> finished_{false};  ///< run() returned
   std::thread thread_;
   mutable std::mutex message_mutex_;
   std::string message_;
