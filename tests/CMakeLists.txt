@@ -134,8 +134,10 @@ endif()
 if(SIGNLOC_TSAN)
   add_executable(signloc_threads_tests core/concurrency/test_spsc_queue.cpp
                                        platform/test_sensor_threads.cpp)
+  # Without signloc_test_support: its malloc replacement runs before TSan's runtime is up.
+  target_include_directories(signloc_threads_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
   target_link_libraries(signloc_threads_tests PRIVATE signloc_platform signloc_core
-                        signloc_test_support GTest::gtest_main signloc_warnings)
+                        GTest::gtest_main signloc_warnings)
   target_compile_definitions(signloc_threads_tests PRIVATE
     SIGNLOC_TEST_DATA_DIR="${SIGNLOC_TEST_DATA_DIR}" SIGNLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(signloc_threads_tests DISCOVERY_TIMEOUT 120

@@ -10,8 +10,10 @@
 #pragma once
 
 // -DSIGNLOC_NO_TARGET_CLONES builds the baseline only (A/B comparisons, output-hash checks).
+// ThreadSanitizer builds have none: the ifunc resolvers run during relocation, before the TSan
+// runtime is initialised, and its instrumentation of them crashes the program at load.
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__ELF__) && \
-    !defined(SIGNLOC_NO_TARGET_CLONES)
+    !defined(SIGNLOC_NO_TARGET_CLONES) && !defined(__SANITIZE_THREAD__)
 #define SIGNLOC_HAVE_TARGET_CLONES 1
 #else
 #define SIGNLOC_HAVE_TARGET_CLONES 0

@@ -18,11 +18,11 @@ class NullCamera final : public Camera {
   }
   void stop() override {}
   void close() override {}
-  CameraStats stats() const override { return stats_; }
+  CameraStats stats() const override { return stats_.snapshot(); }
   std::string describe() const override { return "null camera (no device)"; }
 
  private:
-  CameraStats stats_{};
+  CameraCounters stats_;
 };
 
 }  // namespace

@@ -154,14 +154,14 @@ class ReplayCamera final : public Camera {
   }
   void stop() override {}
   void close() override { stream_.close(); }
-  CameraStats stats() const override { return stats_; }
+  CameraStats stats() const override { return stats_.snapshot(); }
   std::string describe() const override {
     return "replay of " + stream_.path() + " (" + (size_.empty() ? "no frames" : size_) + ")";
   }
 
  private:
   ReplayStream stream_;
-  CameraStats stats_{};
+  CameraCounters stats_;
   std::string size_;
   std::uint32_t sequence_ = 0;
   bool delivered_ = false;

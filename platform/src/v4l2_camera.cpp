@@ -175,7 +175,7 @@ class V4l2Camera final : public Camera {
   }
 
   CameraStats stats() const override {
-    CameraStats s = stats_;
+    CameraStats s = stats_.snapshot();
     s.dropped = sequence_.dropped();
     return s;
   }
@@ -445,7 +445,7 @@ class V4l2Camera final : public Camera {
   std::string card_;
   std::string description_;
   SequenceTracker sequence_;
-  CameraStats stats_{};
+  CameraCounters stats_;
   std::int64_t next_reopen_ns_ = 0;
 };
 

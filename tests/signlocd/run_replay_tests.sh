@@ -78,6 +78,11 @@ localize)
   "$daemon" --config "$w/badrobot.yaml" > "$w/badrobot.out" 2>&1; rc=$?
   check "malformed robot.yaml: exit 2 naming it (got $rc)" \
     '[ $rc -eq 2 ] && grep -q "localization: .*bad_robot.yaml" "$w/badrobot.out"'
+  config "$w/size.yaml" "camera: {backend: replay, width: 320, height: 240}" "$(localization "$run/map.yaml")"
+  sed -i '1d' "$w/size.yaml"  # the replay camera line with the calibration's size goes
+  "$daemon" --config "$w/size.yaml" --check > "$w/size.out" 2>&1; rc=$?
+  check "camera size differs from the calibration: exit 2 naming both (got $rc)" \
+    '[ $rc -eq 2 ] && grep -q "size.yaml: camera.width/height 320x240 differ from the image size 640x480 of the calibration $run/calib.yaml" "$w/size.out"'
   config "$w/nokey.yaml" "localization: {map: $run/map.yaml}"
   "$daemon" --config "$w/nokey.yaml" > "$w/nokey.out" 2>&1; rc=$?
   check "localization without calib: exit 2 (got $rc)" \

@@ -133,7 +133,7 @@ class LibcameraCamera final : public Camera {
   }
 
   CameraStats stats() const override {
-    CameraStats s = stats_;
+    CameraStats s = stats_.snapshot();
     s.dropped = sequence_.dropped();
     return s;
   }
@@ -348,7 +348,7 @@ class LibcameraCamera final : public Camera {
   std::vector<std::uint8_t> gray_;
   std::string description_;
   SequenceTracker sequence_;
-  CameraStats stats_{};
+  CameraCounters stats_;
   std::int64_t next_reopen_ns_ = 0;
 };
 

@@ -7,6 +7,7 @@
 // (code -errno, message naming the device); a Camera never throws and never aborts.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -46,6 +47,24 @@ struct CameraStats {
   std::uint64_t timeouts = 0;       ///< next() calls that timed out
 };
 
+/// A camera's CameraStats as its capture thread updates them: relaxed atomics, so stats() may
+/// be read from another thread (signlocd's status line) while next() runs (ThreadSanitizer).
+struct CameraCounters {
+  std::atomic<std::uint64_t> frames{0}, dropped{0}, error_buffers{0}, disconnects{0}, reopens{0},
+      timeouts{0};
+  CameraStats snapshot() const noexcept {
+    constexpr auto r = std::memory_order_relaxed;
+    CameraStats s;
+    s.frames = frames.load(r);
+    s.dropped = dropped.load(r);
+    s.error_buffers = error_buffers.load(r);
+    s.disconnects = disconnects.load(r);
+    s.reopens = reopens.load(r);
+    s.timeouts = timeouts.load(r);
+    return s;
+  }
+};
+
 class Camera {
  public:
   virtual ~Camera() = default;
@@ -77,16 +96,17 @@ class SequenceTracker {
     if (gap > 0x7fffffffu) gap = 0;
     last_ = sequence;
     have_last_ = true;
-    dropped_ += gap;
+    dropped_.fetch_add(gap, std::memory_order_relaxed);
     return gap;
   }
   void reset() noexcept { have_last_ = false; }
-  std::uint64_t dropped() const noexcept { return dropped_; }
+  /// Any thread may read it (relaxed atomic); onFrame() is called by the capture thread only.
+  std::uint64_t dropped() const noexcept { return dropped_.load(std::memory_order_relaxed); }
 
  private:
   std::uint32_t last_ = 0;
   bool have_last_ = false;
-  std::uint64_t dropped_ = 0;
+  std::atomic<std::uint64_t> dropped_{0};
 };
 
 /// V4L2 capture device (MMAP streaming).
