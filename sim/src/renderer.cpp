@@ -257,7 +257,7 @@ void fillSurface(const SurfaceFootprint& f, int s, const Eigen::Matrix3d& R,
         }
       }
       if (hits > 0) {
-        const double bg = img.at(u, v);
+        const double bg = static_cast<double>(img.at(u, v));
         const double n_samples = static_cast<double>(s) * s;
         img.at(u, v) = static_cast<float>((acc + bg * (n_samples - hits)) / n_samples);
       }

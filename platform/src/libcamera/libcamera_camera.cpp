@@ -156,7 +156,7 @@ class LibcameraCamera final : public Camera {
   }
 
   CameraStats stats() const override {
-    CameraStats s = stats_;
+    CameraStats s = stats_.snapshot();
     s.dropped = sequence_.dropped();
     return s;
   }
@@ -464,7 +464,7 @@ class LibcameraCamera final : public Camera {
   std::string description_;
   std::string controls_note_;  ///< the controls set at start(), appended to describe()
   SequenceTracker sequence_;
-  CameraStats stats_{};
+  CameraCounters stats_;
   std::int64_t next_reopen_ns_ = 0;
   std::int64_t last_completion_ns_ = 0;  ///< when next() last took a completed request (or start)
 };
