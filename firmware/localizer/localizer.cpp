@@ -60,6 +60,37 @@ std::unique_ptr<Detector> makeDetector(const std::string& calib_path, const std:
   return detector;
 }
 
+SlipConfig localizerSlipConfig() {
+  // Slip switch thresholds: below the defaults so that a one-sided slip of 30 % at 0.3 m/s
+  // (omega residual ~0.18 rad/s) is caught; the residual noise at 50 Hz ticks + 10 Hz visual
+  // odometry is ~0.03 m/s and ~0.04 rad/s (1 tick quantisation), and a false switch only costs
+  // the visual odometry's (similar) noise.
+  SlipConfig slip;
+  slip.enter_v_mps = 0.08;
+  slip.enter_omega_radps = 0.10;
+  slip.exit_v_mps = 0.04;
+  slip.exit_omega_radps = 0.05;
+  slip.enter_samples = 2;
+  slip.exit_samples = 10;
+  return slip;
+}
+
+odometry::GroundVoConfig groundVoConfigOf(const platform::RobotDescription& robot) {
+  odometry::GroundVoConfig g;
+  g.camera.width = robot.ground_width;
+  g.camera.height = robot.ground_height;
+  g.camera.fx_px = robot.ground_fx;
+  g.camera.fy_px = robot.ground_fy;
+  g.camera.cx_px = robot.ground_cx;
+  g.camera.cy_px = robot.ground_cy;
+  g.camera.x_m = robot.ground_x_m;
+  g.camera.y_m = robot.ground_y_m;
+  g.camera.height_m = robot.ground_height_m;
+  g.camera.yaw_rad = robot.ground_yaw_rad;
+  g.height_sigma_m = robot.ground_height_sigma_m;
+  return g;
+}
+
 Localizer::Localizer() = default;
 Localizer::~Localizer() = default;
 
@@ -117,17 +148,7 @@ std::string Localizer::configure(const LocalizerFiles& files, const LocalizerOpt
   dd.left_wheel_radius_m = robot_.wheel_radius_left_m;
   dd.right_wheel_radius_m = robot_.wheel_radius_right_m;
   dd.track_width_m = robot_.track_width_m;
-  // Slip switch thresholds: below the defaults so that a one-sided slip of 30 % at 0.3 m/s
-  // (omega residual ~0.18 rad/s) is caught; the residual noise at 50 Hz ticks + 10 Hz visual
-  // odometry is ~0.03 m/s and ~0.04 rad/s (1 tick quantisation), and a false switch only costs
-  // the visual odometry's (similar) noise.
-  SlipConfig slip;
-  slip.enter_v_mps = 0.08;
-  slip.enter_omega_radps = 0.10;
-  slip.exit_v_mps = 0.04;
-  slip.exit_omega_radps = 0.05;
-  slip.enter_samples = 2;
-  slip.exit_samples = 10;
+  const SlipConfig slip = localizerSlipConfig();
   wheel_ = WheelOdometry{};
   selector_ = OdometrySelector{};
   // The wheel odometry's systematic error (nominal radii / track) is fitted online against the
@@ -137,6 +158,13 @@ std::string Localizer::configure(const LocalizerFiles& files, const LocalizerOpt
   if (!wheel_.configure(dd) || !selector_.configure(slip, 200000000) ||
       !calibrator_.configure(OdometryCalibrationConfig{}))
     return files.robot + ": invalid wheel geometry";
+  ground_vo_.reset();
+  if (robot_.has_ground_camera) {
+    const odometry::GroundVoConfig g = groundVoConfigOf(robot_);
+    ground_vo_ = std::make_unique<odometry::GroundVisualOdometry>();
+    if (const Status s = ground_vo_->configure(g); !s)
+      return files.robot + ": ground_camera: " + s.message();
+  }
   extrinsics_ = CameraExtrinsics::fromMounting(robot_.camera_x_m, robot_.camera_y_m,
                                                robot_.camera_z_m, robot_.camera_yaw_rad,
                                                robot_.camera_pitch_rad, robot_.camera_roll_rad);
@@ -185,6 +213,19 @@ void Localizer::onVisualOdometry(std::int64_t stamp_ns, double v_mps, double ome
   const VelocitySample vo{v_mps, omega_radps, stamp_ns};
   calibrator_.onVisual(vo, selector_.detector().slipping());
   selector_.onVisual(vo);
+}
+
+odometry::GroundVoEstimate Localizer::onGroundFrame(std::int64_t stamp_ns, GrayView image) {
+  odometry::GroundVoEstimate e;
+  e.verdict = odometry::GroundVoVerdict::kBadFrame;
+  if (!configured_ || !ground_vo_) return e;
+  ++counters_.ground_frames;
+  e = ground_vo_->update(image, stamp_ns);
+  if (e.ok()) {
+    ++counters_.ground_vo_used;
+    onVisualOdometry(stamp_ns, e.velocity.v_mps, e.velocity.omega_radps);
+  }
+  return e;
 }
 
 void Localizer::setInjectionPoses(const FixedVector<Pose2, limits::kMaxP3PSolutions>& in_beacon) {

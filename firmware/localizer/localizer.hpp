@@ -24,6 +24,7 @@
 #include "signloc/filter/particle_filter.hpp"
 #include "signloc/geometry/pose.hpp"
 #include "signloc/image.hpp"
+#include "signloc/odometry/ground_visual_odometry.hpp"
 #include "signloc/platform/run_files.hpp"
 #include "signloc/profiling.hpp"
 #include "signloc/types.hpp"
@@ -95,6 +96,8 @@ struct LocalizerCounters {
   std::size_t visual_steps = 0;    ///< predictions from visual odometry (slip detected)
   std::size_t wheel_readings = 0;  ///< wheel tick readings fed
   std::size_t predictions = 0;     ///< readings that moved the filter (first one: none)
+  std::size_t ground_frames = 0;   ///< ground-camera frames fed (onGroundFrame)
+  std::size_t ground_vo_used = 0;  ///< ... that gave visual odometry (the rest were rejected)
 };
 
 /// One detection as the filter used it (Localizer::setDetectionObserver; diagnostics only).
@@ -120,6 +123,11 @@ std::unique_ptr<Detector> makeDetector(const std::string& calib_path, const std:
                                        const std::string& weights_path, PerfRegistry* perf,
                                        std::string* error);
 
+/// The slip switch's thresholds the pipeline uses (tuned for 50 Hz ticks; localizer.cpp).
+SlipConfig localizerSlipConfig();
+/// The ground visual odometry's configuration from robot.yaml's `ground_camera` block.
+odometry::GroundVoConfig groundVoConfigOf(const platform::RobotDescription& robot);
+
 class Localizer {
  public:
   Localizer();
@@ -139,6 +147,15 @@ class Localizer {
   /// Visual odometry (robot v, omega over its last interval): the slip switch's reference and
   /// the wheel calibration's.
   void onVisualOdometry(std::int64_t stamp_ns, double v_mps, double omega_radps);
+  /// One ground-camera frame: the core's ground visual odometry (robot.yaml `ground_camera`)
+  /// against the previous frame; an accepted estimate goes to onVisualOdometry, a rejected
+  /// one (textureless, too fast, a gap...) does not, so the slip switch falls back to the
+  /// wheels once the last visual sample is older than its maximum age. Returns the estimate
+  /// (verdict kBadFrame when robot.yaml has no ground camera).
+  odometry::GroundVoEstimate onGroundFrame(std::int64_t stamp_ns, GrayView image);
+  /// Whether robot.yaml describes a ground camera (onGroundFrame can compute odometry).
+  bool hasGroundCamera() const { return ground_vo_ != nullptr; }
+  const odometry::GroundVisualOdometry* groundVisualOdometry() const { return ground_vo_.get(); }
   /// One gray camera frame: detections -> corrections. Returns the number of detections used.
   std::size_t onFrame(std::int64_t stamp_ns, GrayView image);
 
@@ -176,6 +193,7 @@ class Localizer {
   WheelOdometry wheel_;
   OdometrySelector selector_;
   OdometryCalibrator calibrator_;
+  std::unique_ptr<odometry::GroundVisualOdometry> ground_vo_;  ///< null: no ground camera
   CameraExtrinsics extrinsics_{};
   std::vector<Pose2> beacons_;
   std::vector<Pose2> injection_poses_;     ///< capacity reserved in configure (no per-frame alloc)

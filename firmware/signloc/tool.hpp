@@ -31,6 +31,7 @@ void registerBenchPfCommand(CLI::App& bench, ToolContext& ctx);
 void registerSimulateCommand(CLI::App& app, ToolContext& ctx);
 void registerLogInfoCommand(CLI::App& app, ToolContext& ctx);
 void registerOdometryCommand(CLI::App& app, ToolContext& ctx);
+void registerVisualOdometryCommand(CLI::App& app, ToolContext& ctx);
 void registerLocalizeCommand(CLI::App& app, ToolContext& ctx);
 void registerMapCommand(CLI::App& app, ToolContext& ctx);
 

@@ -219,6 +219,33 @@ void parseCamera(Fields f, CameraSpec* c) {
   f.finish();
 }
 
+void parseGroundCamera(Fields f, GroundCameraSpec* g) {
+  g->enabled = true;
+  g->width = static_cast<int>(f.integer("width", false, 160, 1, 4096));
+  g->height = static_cast<int>(f.integer("height", false, 120, 1, 4096));
+  g->rate_hz = f.number("rate_hz", false, 30.0, 1.0, 1000.0);
+  g->fx = f.positive("fx", false, 120.0);
+  g->fy = f.positive("fy", false, 120.0);
+  g->cx = f.number("cx", false, 0.5 * (g->width - 1), -1.0, g->width);
+  g->cy = f.number("cy", false, 0.5 * (g->height - 1), -1.0, g->height);
+  g->x_m = f.number("x_m", false, 0.25, -10.0, 10.0);
+  g->y_m = f.number("y_m", false, 0.0, -10.0, 10.0);
+  g->height_m = f.number("height_m", false, 0.2, 0.01, 5.0);
+  g->yaw_rad = f.number("yaw_deg", false, 0.0, -180.0, 180.0) * kPi / 180.0;
+  g->surface = f.string("surface", false, "asphalt");
+  if (g->surface != "asphalt" && g->surface != "concrete" && g->surface != "paving" &&
+      g->surface != "grass")
+    f.fail(f.get("surface", true), f.name("surface") + ": '" + g->surface +
+                                       "' is not one of asphalt, concrete, paving, grass");
+  g->bump_sigma_m = f.number("bump_sigma_m", false, 0.004, 0.0, 0.5 * g->height_m);
+  g->bump_tau_s = f.positive("bump_tau_s", false, 0.3);
+  g->exposure_s = f.number("exposure_s", false, 0.004, 0.0, 1.0 / g->rate_hz);
+  g->gain_sigma = f.number("gain_sigma", false, 0.15, 0.0, 0.5);
+  g->gain_tau_s = f.positive("gain_tau_s", false, 5.0);
+  g->noise_sigma = f.number("noise_sigma", false, 2.0, 0.0, 50.0);
+  f.finish();
+}
+
 Scenario parseRoot(const YAML::Node& root, const std::string& source) {
   Fields f(root, "", source);
   Scenario s;
@@ -277,6 +304,9 @@ Scenario parseRoot(const YAML::Node& root, const std::string& source) {
     parseKidnap(Fields(f.get("kidnap", true), "kidnap", source), s.path.size(), &s.kidnap);
   parseVo(Fields(f.get("visual_odometry", true), "visual_odometry", source), &s.visual_odometry);
   parseCamera(Fields(f.get("camera", true), "camera", source), &s.camera);
+  if (f.has("ground_camera"))
+    parseGroundCamera(Fields(f.get("ground_camera", true), "ground_camera", source),
+                      &s.ground_camera);
   f.finish();
   return s;
 }

@@ -49,7 +49,7 @@ class Rng {
   std::mt19937_64 engine_;
 };
 
-enum Stream : std::uint64_t { kMotion = 1, kSlip = 2, kVo = 3, kFrames = 4 };
+enum Stream : std::uint64_t { kMotion = 1, kSlip = 2, kVo = 3, kFrames = 4, kGround = 5 };
 
 std::uint64_t toNs(double t_s) {
   return static_cast<std::uint64_t>(std::llround(t_s * 1e9));
@@ -269,6 +269,21 @@ RunDescription runDescriptionOf(const Scenario& sc, const Pose2& initial_pose) {
   robot.camera_pitch_rad = sc.camera.pitch_rad;
   robot.camera_yaw_rad = sc.camera.yaw_rad;
   robot.initial_pose = initial_pose;
+  const GroundCameraSpec& g = sc.ground_camera;
+  if (g.enabled) {
+    robot.has_ground_camera = true;
+    robot.ground_width = g.width;
+    robot.ground_height = g.height;
+    robot.ground_fx = g.fx;
+    robot.ground_fy = g.fy;
+    robot.ground_cx = g.cx;
+    robot.ground_cy = g.cy;
+    robot.ground_x_m = g.x_m;
+    robot.ground_y_m = g.y_m;
+    robot.ground_height_m = g.height_m;
+    robot.ground_yaw_rad = g.yaw_rad;
+    robot.ground_height_sigma_m = g.bump_sigma_m;
+  }
   return run;
 }
 
@@ -429,6 +444,31 @@ SimulationResult simulate(const Scenario& sc, std::uint64_t seed) {
     f.T_map_cam = robotPose3(s.pose) * T_robot_cam;
     f.signs = signsInView(sc, f.T_map_cam);
     out.frames.push_back(std::move(f));
+  }
+
+  // Ground camera frames: the true poses over each exposure, the bumping height, the lighting.
+  const GroundCameraSpec& gc = sc.ground_camera;
+  if (gc.enabled) {
+    Rng rng(seed, kGround);
+    const double period = 1.0 / gc.rate_hz;
+    const double ab = std::exp(-period / gc.bump_tau_s), ag = std::exp(-period / gc.gain_tau_s);
+    double bump = gc.bump_sigma_m * rng.gaussian(), gain = gc.gain_sigma * rng.gaussian();
+    for (std::int64_t k = 0;; ++k) {
+      const double t = static_cast<double>(k) * period;
+      if (t > out.duration_s + 1e-9) break;
+      bump = ab * bump + gc.bump_sigma_m * std::sqrt(1.0 - ab * ab) * rng.gaussian();
+      gain = ag * gain + gc.gain_sigma * std::sqrt(1.0 - ag * ag) * rng.gaussian();
+      GroundFrameSample g;
+      g.stamp_ns = toNs(t);
+      constexpr int kExposureSamples = 3;
+      for (int j = 0; j < kExposureSamples; ++j)
+        g.exposure_poses.push_back(
+            truthAt(out.truth, dt, std::max(0.0, t - gc.exposure_s * j / (kExposureSamples - 1)))
+                .pose);
+      g.height_m = gc.height_m + bump;
+      g.gain = std::max(0.2, 1.0 + gain);
+      out.ground_frames.push_back(std::move(g));
+    }
   }
   return out;
 }

@@ -121,6 +121,9 @@ TEST_P(McapCompressionTest, RoundTripOfEveryChannelInTimeOrder) {
         EXPECT_EQ(ev.vo.omega_radps, vos[n_vo].omega_radps);
         ++n_vo;
         break;
+      case RecordingEvent::Kind::kGroundFrame:
+        ADD_FAILURE() << "no ground camera frame was written";
+        break;
       case RecordingEvent::Kind::kGroundTruth:
         EXPECT_EQ(ev.ground_truth.y_m, -2.25);
         EXPECT_EQ(ev.ground_truth.yaw_rad, 0.3);

@@ -44,6 +44,13 @@ inline constexpr int kMaxBlobRoiSide = 256;
 /// Side of the resampled verification patch (the paper's 64 x 64).
 inline constexpr int kPatchSide = 64;
 
+/// Largest frame of the ground-facing visual-odometry camera, pixels (160x120 mono: the
+/// estimator reads two kGroundPatchSide squares from it, odometry/ground_visual_odometry.hpp).
+inline constexpr int kMaxGroundImageWidth = 160;
+inline constexpr int kMaxGroundImageHeight = 120;
+/// Side of the ground visual odometry's phase-correlation patches (the FFT size: a power of two).
+inline constexpr int kGroundPatchSide = 64;
+
 /// Named profiling counters in one registry, and samples kept per counter for percentiles.
 inline constexpr std::size_t kMaxPerfCounters = 64;
 inline constexpr std::size_t kPerfSamplesPerCounter = 1024;

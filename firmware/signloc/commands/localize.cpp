@@ -39,6 +39,11 @@ struct LocalizeOptions {
   std::string weights = kSourceDirPerceptron;
   long long seed = 1;
   bool no_progress = false;
+  /// Where /odometry/visual comes from: "computed" (the core's ground visual odometry on the
+  /// log's /camera/ground/image frames, robot.yaml's ground_camera), "recorded" (the log's
+  /// /odometry/visual messages) or "auto" (computed when the log has ground frames and
+  /// robot.yaml a ground camera, else recorded).
+  std::string visual_odometry = "auto";
   /// The pipeline's tuning (defaults and meaning: firmware/localizer/localizer.hpp; signlocd's
   /// onboard.yaml `localization:` sets the same). Its seed comes from `seed`.
   firmware::LocalizerOptions pipeline;
@@ -97,6 +102,20 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
     return kExitBadInput;
   }
 
+  bool computed_vo = false;
+  if (o.visual_odometry == "computed") {
+    if (!loc->hasGroundCamera()) {
+      std::fprintf(stderr,
+                   "localize: --visual-odometry computed: %s has no ground_camera block\n",
+                   o.robot.c_str());
+      return kExitBadInput;
+    }
+    computed_vo = true;
+  } else if (o.visual_odometry == "auto") {
+    computed_vo = loc->hasGroundCamera() &&
+                  reader.mcap().channelByTopic(platform::kTopicGroundImage) != nullptr;
+  }
+  PerfCounter* c_ground = ctx.perf->add("localize.ground_vo", PerfKind::kElapsed);
   PerfCounter* c_decode = ctx.perf->add("localize.read_log", PerfKind::kElapsed);
   // The bar's end: the last ground-truth or surveyed time when known (else no bar).
   double total_s = truth.empty() ? 0.0 : truth.back().t_s;
@@ -147,8 +166,15 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
           trajectory.push_back({t_s, robot.initial_pose});
         break;
       case platform::RecordingEvent::Kind::kVisualOdometry:
-        loc->onVisualOdometry(static_cast<std::int64_t>(ev.vo.stamp_ns), ev.vo.v_mps,
-                              ev.vo.omega_radps);
+        if (!computed_vo)
+          loc->onVisualOdometry(static_cast<std::int64_t>(ev.vo.stamp_ns), ev.vo.v_mps,
+                                ev.vo.omega_radps);
+        break;
+      case platform::RecordingEvent::Kind::kGroundFrame:
+        if (computed_vo) {
+          PerfScope scope(c_ground);
+          (void)loc->onGroundFrame(static_cast<std::int64_t>(ev.stamp_ns), ev.frame.view());
+        }
         break;
       case platform::RecordingEvent::Kind::kFrame:
         (void)loc->onFrame(static_cast<std::int64_t>(ev.stamp_ns), ev.frame.view());
@@ -256,6 +282,23 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
         "-1 = never\n",
         kid.t_s, kid.jump_m, kid.detections, kid.recovered_t_s, kid.stable_detections,
         kid.stable_t_s);
+  if (computed_vo) {
+    const odometry::GroundVisualOdometry& g = *loc->groundVisualOdometry();
+    std::printf(
+        "  visual odometry: computed from %zu ground-camera frames, %zu used; rejected: %llu "
+        "textureless, %llu weak peak, %llu too fast, %llu inconsistent, %llu gap, %llu bad; "
+        "%llu dropped frame(s) bridged\n",
+        lc.ground_frames, lc.ground_vo_used,
+        static_cast<unsigned long long>(g.count(odometry::GroundVoVerdict::kTextureless)),
+        static_cast<unsigned long long>(g.count(odometry::GroundVoVerdict::kWeakPeak)),
+        static_cast<unsigned long long>(g.count(odometry::GroundVoVerdict::kTooFast)),
+        static_cast<unsigned long long>(g.count(odometry::GroundVoVerdict::kInconsistent)),
+        static_cast<unsigned long long>(g.count(odometry::GroundVoVerdict::kGap)),
+        static_cast<unsigned long long>(g.count(odometry::GroundVoVerdict::kBadFrame)),
+        static_cast<unsigned long long>(g.droppedFrameCount()));
+  } else {
+    std::printf("  visual odometry: recorded (%s)\n", platform::kTopicVisualOdometry);
+  }
   const OdometryCalibrator& calibrator = loc->odometryCalibrator();
   const OdometryCalibration& k = calibrator.calibration();
   std::printf(
@@ -318,6 +361,10 @@ void registerLocalizeCommand(CLI::App& app, ToolContext& ctx) {
   cmd->add_option("--sign", o.spec, "Sign spec YAML");
   cmd->add_option("--weights", o.weights, "Perceptron weights file");
   cmd->add_flag("--no-progress", o.no_progress, "No progress bar on stderr");
+  cmd->add_option("--visual-odometry", o.visual_odometry,
+                  "Visual odometry: computed (from /camera/ground/image with robot.yaml's "
+                  "ground_camera), recorded (/odometry/visual) or auto (computed when both exist)")
+      ->check(CLI::IsMember({"auto", "computed", "recorded"}));
   cmd->add_flag("!--no-odometry-calibration", o.pipeline.calibrate_odometry,
                 "Predict with the nominal wheel odometry (no online fit against visual odometry)");
   cmd->callback([&ctx] { ctx.exit_code = runLocalize(ctx, o); });

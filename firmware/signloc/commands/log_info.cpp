@@ -24,6 +24,8 @@ const char* topicOf(platform::RecordingEvent::Kind k) {
       return platform::kTopicControlPoint;
     case platform::RecordingEvent::Kind::kGroundTruth:
       return platform::kTopicGroundTruthPose;
+    case platform::RecordingEvent::Kind::kGroundFrame:
+      return platform::kTopicGroundImage;
   }
   return "?";
 }

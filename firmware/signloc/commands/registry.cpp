@@ -12,6 +12,7 @@ void registerAllCommands(CLI::App& app, ToolContext& ctx) {
       registerSimulateCommand,
       registerLogInfoCommand,
       registerOdometryCommand,
+      registerVisualOdometryCommand,
       registerLocalizeCommand,
       registerMapCommand,
       registerRenderCommand,

@@ -18,6 +18,7 @@
 #include "signloc/platform/run_files.hpp"
 #include "signloc/platform/sign_spec_file.hpp"
 #include "signloc/sim/frame_renderer.hpp"
+#include "signloc/sim/ground_camera.hpp"
 #include "signloc/sim/scenario.hpp"
 #include "signloc/sim/sign_frame_renderer.hpp"
 #include "signloc/sim/simulator.hpp"
@@ -113,7 +114,7 @@ int runSimulate(ToolContext& ctx, const SimulateOptions& o) {
   platform::McapResult res = writer.open(log_path, wopt);
   struct Item {
     std::uint64_t t_ns;
-    int kind;  ///< ties: ground truth, ticks, visual odometry, control point, frame
+    int kind;  ///< ties: ground truth, ticks, visual odometry, control point, frame, ground frame
     std::size_t index;
   };
   std::vector<Item> items;
@@ -125,6 +126,21 @@ int runSimulate(ToolContext& ctx, const SimulateOptions& o) {
   for (std::size_t i = 0; i < r.control_points.size(); ++i)
     items.push_back({r.control_points[i].stamp_ns, 3, i});
   for (std::size_t i = 0; i < r.frames.size(); ++i) items.push_back({r.frames[i].stamp_ns, 4, i});
+  // The ground camera (scenario section ground_camera): its own channel and texture.
+  sim::GroundTexture ground_texture;
+  std::vector<std::uint8_t> ground_pixels;
+  if (!r.ground_frames.empty()) {
+    std::string why;
+    if (!ground_texture.build(sc.ground_camera.surface, seed, &why)) {
+      std::fprintf(stderr, "simulate: %s: %s\n", o.scenario.c_str(), why.c_str());
+      return kExitBadInput;
+    }
+    if (res.ok()) res = writer.addGroundCamera();
+    ground_pixels.resize(static_cast<std::size_t>(sc.ground_camera.width) *
+                         static_cast<std::size_t>(sc.ground_camera.height));
+    for (std::size_t i = 0; i < r.ground_frames.size(); ++i)
+      items.push_back({r.ground_frames[i].stamp_ns, 5, i});
+  }
   std::stable_sort(items.begin(), items.end(), [](const Item& a, const Item& b) {
     return a.t_ns != b.t_ns ? a.t_ns < b.t_ns : a.kind < b.kind;
   });
@@ -146,6 +162,18 @@ int runSimulate(ToolContext& ctx, const SimulateOptions& o) {
       case 3: {
         const sim::ControlPointHit& h = r.control_points[it.index];
         res = writer.write(platform::ControlPointEvent{h.stamp_ns, h.name});
+        break;
+      }
+      case 5: {
+        MutableGrayView view(ground_pixels.data(), sc.ground_camera.width,
+                             sc.ground_camera.height);
+        {
+          PerfScope scope(c_render);
+          sim::renderGroundFrame(sc.ground_camera, ground_texture, r.ground_frames[it.index],
+                                 frameSeed(seed ^ 0x6772ull, it.index), view);
+        }
+        PerfScope scope(c_write);
+        res = writer.writeGroundFrame(r.ground_frames[it.index].stamp_ns, view);
         break;
       }
       default: {
@@ -210,9 +238,9 @@ int runSimulate(ToolContext& ctx, const SimulateOptions& o) {
                 r.duration_s, r.distance_m, r.control_points.size(), r.slip_episodes.size());
     std::printf(
         "  log.mcap       %zu frames (%zu with a sign in view), %zu wheel ticks, %zu visual "
-        "odometry, %zu ground truth; %u chunks, %.1f MB\n",
+        "odometry, %zu ground truth, %zu ground-camera frames; %u chunks, %.1f MB\n",
         r.frames.size(), frames_with_signs, r.ticks.size(), r.visual_odometry.size(),
-        r.groundtruth.size(), writer.mcap().chunkCount(),
+        r.groundtruth.size(), r.ground_frames.size(), writer.mcap().chunkCount(),
         static_cast<double>(writer.mcap().bytesWritten()) / 1e6);
     std::printf(
         "  wrote          %s/{log.mcap,groundtruth.tum,control_points.csv,map.yaml,"

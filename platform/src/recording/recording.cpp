@@ -394,8 +394,28 @@ McapResult RecordingWriter::open(const std::string& path, const McapWriterOption
     if (!r.ok()) return r;
     r = mcap_.addChannel(d.topic, d.message_encoding, schema, {}, d.id);
     if (!r.ok()) return r;
+    if (d.id == &image_) image_schema_ = schema;
   }
+  has_ground_ = false;
   return {};
+}
+
+McapResult RecordingWriter::addGroundCamera() {
+  if (has_ground_) return {};
+  const McapResult r = mcap_.addChannel(kTopicGroundImage, "cdr", image_schema_, {}, &ground_);
+  has_ground_ = r.ok();
+  return r;
+}
+
+McapResult RecordingWriter::writeGroundFrame(std::uint64_t stamp_ns, GrayView image) {
+  if (!has_ground_)
+    return McapResult{"ground camera frame at " + std::to_string(stamp_ns) +
+                      " ns: the ground camera channel is not declared (addGroundCamera)"};
+  if (image.empty() || image.stride < image.width)
+    return McapResult{"ground camera frame at " + std::to_string(stamp_ns) +
+                      " ns is empty or has a bad stride"};
+  const std::vector<std::uint8_t> bytes = encodeImageCdr(stamp_ns, image, "ground_camera");
+  return mcap_.write(ground_, stamp_ns, bytes.data(), bytes.size());
 }
 
 McapResult RecordingWriter::writeFrame(std::uint64_t stamp_ns, GrayView image,
@@ -472,8 +492,9 @@ bool RecordingReader::next(RecordingEvent* ev) {
     std::string why;
     bool ok = false;
     ev->stamp_ns = m.log_time_ns;
-    if (topic == kTopicCameraImage) {
-      ev->kind = RecordingEvent::Kind::kFrame;
+    if (topic == kTopicCameraImage || topic == kTopicGroundImage) {
+      ev->kind = topic == kTopicCameraImage ? RecordingEvent::Kind::kFrame
+                                            : RecordingEvent::Kind::kGroundFrame;
       ok = decodeImageCdr(m.data.data(), m.data.size(), &ev->frame, &why);
       ev->frame.stamp_ns = m.log_time_ns;
     } else if (topic == kTopicWheelTicks || topic == kTopicVisualOdometry ||

@@ -248,6 +248,17 @@ std::string writeRobotDescription(const std::string& path, const RobotDescriptio
       r.visual_odometry_omega_sigma_radps, r.camera_x_m, r.camera_y_m, r.camera_z_m,
       r.camera_roll_rad, r.camera_pitch_rad, r.camera_yaw_rad, r.initial_pose.x_m,
       r.initial_pose.y_m, r.initial_pose.yaw_rad);
+  if (r.has_ground_camera)
+    std::fprintf(f.get(),
+                 "ground_camera:               # downward visual-odometry camera (pinhole), optical\n"
+                 "                             # centre at (x_m, y_m) in the robot frame, height_m\n"
+                 "                             # above the ground; yaw 0 = image up is forward\n"
+                 "  width: %d\n  height: %d\n  fx: %.12g\n  fy: %.12g\n  cx: %.12g\n  cy: %.12g\n"
+                 "  x_m: %.12g\n  y_m: %.12g\n  height_m: %.12g\n  yaw_rad: %.12g\n"
+                 "  height_sigma_m: %.12g\n",
+                 r.ground_width, r.ground_height, r.ground_fx, r.ground_fy, r.ground_cx,
+                 r.ground_cy, r.ground_x_m, r.ground_y_m, r.ground_height_m, r.ground_yaw_rad,
+                 r.ground_height_sigma_m);
   return finishWrite(path, &f);
 }
 
@@ -279,6 +290,24 @@ std::string loadRobotDescription(const std::string& path, RobotDescription* robo
     r.initial_pose.x_m = y.number(p, "x_m", "initial_pose");
     r.initial_pose.y_m = y.number(p, "y_m", "initial_pose");
     r.initial_pose.yaw_rad = y.number(p, "yaw_rad", "initial_pose");
+    if (root["ground_camera"]) {
+      const YAML::Node g = y.child(root, "ground_camera", "");
+      r.has_ground_camera = true;
+      r.ground_width = static_cast<int>(y.integer(g, "width", "ground_camera"));
+      r.ground_height = static_cast<int>(y.integer(g, "height", "ground_camera"));
+      if (r.ground_width <= 0 || r.ground_height <= 0)
+        y.fail(g, "ground_camera.width/height: must be > 0");
+      r.ground_fx = y.positive(g, "fx", "ground_camera");
+      r.ground_fy = y.positive(g, "fy", "ground_camera");
+      r.ground_cx = y.number(g, "cx", "ground_camera");
+      r.ground_cy = y.number(g, "cy", "ground_camera");
+      r.ground_x_m = y.number(g, "x_m", "ground_camera");
+      r.ground_y_m = y.number(g, "y_m", "ground_camera");
+      r.ground_height_m = y.positive(g, "height_m", "ground_camera");
+      r.ground_yaw_rad = y.number(g, "yaw_rad", "ground_camera");
+      r.ground_height_sigma_m = y.number(g, "height_sigma_m", "ground_camera");
+      if (r.ground_height_sigma_m < 0.0) y.fail(g, "ground_camera.height_sigma_m: must be >= 0");
+    }
     *robot = r;
   });
 }

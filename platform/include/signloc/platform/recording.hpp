@@ -3,6 +3,8 @@
 // See docs/recording.md. Channels (all timestamps are nanoseconds on the recorder's monotonic
 // clock; the simulator starts at 0):
 //   /camera/image          ros2msg sensor_msgs/msg/Image, "cdr" (mono8): Foxglove/ROS 2 show it
+//   /camera/ground/image   the same, from the ground-facing visual-odometry camera (optional:
+//                          declared by addGroundCamera(); docs/visual-odometry.md)
 //   /odometry/wheel_ticks  jsonschema signloc.WheelTicks {"stamp_ns","left_ticks","right_ticks"}
 //   /odometry/visual       jsonschema signloc.VisualOdometry  {"stamp_ns","v_mps","omega_radps"}
 //   /events/control_point  jsonschema signloc.ControlPoint    {"stamp_ns","name"}
@@ -22,6 +24,7 @@
 namespace signloc::platform {
 
 inline constexpr const char* kTopicCameraImage = "/camera/image";
+inline constexpr const char* kTopicGroundImage = "/camera/ground/image";
 inline constexpr const char* kTopicWheelTicks = "/odometry/wheel_ticks";
 inline constexpr const char* kTopicVisualOdometry = "/odometry/visual";
 inline constexpr const char* kTopicControlPoint = "/events/control_point";
@@ -75,6 +78,10 @@ class RecordingWriter {
   /// Writes a frame straight from a view (no copy into a GrayFrame).
   McapResult writeFrame(std::uint64_t stamp_ns, GrayView image,
                         const std::string& frame_id = "camera");
+  /// Declares the ground camera's channel (once, before its first frame).
+  McapResult addGroundCamera();
+  /// A ground-camera frame (addGroundCamera() first).
+  McapResult writeGroundFrame(std::uint64_t stamp_ns, GrayView image);
   McapResult write(const WheelTicks& ticks);
   McapResult write(const VisualOdometry& vo);
   McapResult write(const ControlPointEvent& event);
@@ -86,7 +93,9 @@ class RecordingWriter {
  private:
   McapResult writeJson(std::uint16_t channel, std::uint64_t stamp_ns, const std::string& json);
   McapWriter mcap_;
-  std::uint16_t image_ = 0, ticks_ = 0, vo_ = 0, cp_ = 0, gt_ = 0;
+  std::uint16_t image_ = 0, ticks_ = 0, vo_ = 0, cp_ = 0, gt_ = 0, ground_ = 0;
+  std::uint16_t image_schema_ = 0;
+  bool has_ground_ = false;
 };
 
 /// One decoded message of a recording.
@@ -96,11 +105,12 @@ struct RecordingEvent {
     kWheelTicks,
     kVisualOdometry,
     kControlPoint,
-    kGroundTruth
+    kGroundTruth,
+    kGroundFrame  ///< a /camera/ground/image frame, in `frame`
   };
   Kind kind = Kind::kWheelTicks;
   std::uint64_t stamp_ns = 0;
-  GrayFrame frame;  ///< kFrame
+  GrayFrame frame;  ///< kFrame, kGroundFrame
   WheelTicks ticks;
   VisualOdometry vo;
   ControlPointEvent control_point;

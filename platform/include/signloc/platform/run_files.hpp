@@ -50,6 +50,13 @@ struct RobotDescription {
   double camera_x_m = 0.0, camera_y_m = 0.0, camera_z_m = 0.0;
   double camera_roll_rad = 0.0, camera_pitch_rad = 0.0, camera_yaw_rad = 0.0;
   Pose2 initial_pose;  ///< where the run starts (the filter starts all particles there)
+  /// Optional `ground_camera:` block: the downward visual-odometry camera (pinhole) and its
+  /// mounting (odometry/ground_visual_odometry.hpp's GroundCameraModel, same frames).
+  bool has_ground_camera = false;
+  int ground_width = 0, ground_height = 0;
+  double ground_fx = 0.0, ground_fy = 0.0, ground_cx = 0.0, ground_cy = 0.0;
+  double ground_x_m = 0.0, ground_y_m = 0.0, ground_height_m = 0.0, ground_yaw_rad = 0.0;
+  double ground_height_sigma_m = 0.0;  ///< std of the height about height_m (bumps)
 };
 
 struct StampedPose {

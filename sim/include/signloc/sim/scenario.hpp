@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "signloc/sim/ground_camera.hpp"
+
 namespace signloc::sim {
 
 struct ControlPoint {
@@ -125,6 +127,7 @@ struct Scenario {
   KidnapSpec kidnap;
   VisualOdometrySpec visual_odometry;
   CameraSpec camera;
+  GroundCameraSpec ground_camera;  ///< optional section `ground_camera` (enabled when present)
   double groundtruth_rate_hz = 50.0;
 
   /// Index of the control point called `name`, or -1.

@@ -58,6 +58,7 @@ struct SimulationResult {
   std::vector<platform::VisualOdometry> visual_odometry;
   std::vector<ControlPointHit> control_points;
   std::vector<FrameSample> frames;
+  std::vector<GroundFrameSample> ground_frames;  ///< scenario.ground_camera (empty: none)
   std::vector<SlipEpisode> slip_episodes;  ///< fixed + random, as applied
   double duration_s = 0.0;
   double distance_m = 0.0;
