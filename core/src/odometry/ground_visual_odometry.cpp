@@ -102,15 +102,20 @@ Status GroundVisualOdometry::configure(const GroundVoConfig& c) noexcept {
   return Status::ok();
 }
 
-void GroundVisualOdometry::fft1d(Complex* d, std::ptrdiff_t stride, bool inverse) const noexcept {
+void GroundVisualOdometry::fftColumns(Grid* g, bool inverse) const noexcept {
+  // Radix-2 decimation in time on all kN columns at once: every butterfly combines two whole
+  // rows with one twiddle, so the inner loop runs over contiguous memory (vectorises).
+  Complex* d = g->data();
   for (int i = 0; i < kN; ++i) {
     const int j = bit_reverse_[static_cast<std::size_t>(i)];
-    if (j > i) {
-      const Complex t = d[i * stride];
-      d[i * stride] = d[j * stride];
-      d[j * stride] = t;
-    }
+    if (j > i)
+      for (int u = 0; u < kN; ++u) {
+        const Complex t = d[i * kN + u];
+        d[i * kN + u] = d[j * kN + u];
+        d[j * kN + u] = t;
+      }
   }
+  float* f = reinterpret_cast<float*>(d);  // interleaved re, im (std::complex layout)
   for (int len = 2; len <= kN; len <<= 1) {
     const int half = len / 2;
     const int step = kN / len;
@@ -118,20 +123,35 @@ void GroundVisualOdometry::fft1d(Complex* d, std::ptrdiff_t stride, bool inverse
       for (int k = 0; k < half; ++k) {
         const Complex w = twiddle_[static_cast<std::size_t>(k * step)];
         const float wr = w.real(), wi = inverse ? -w.imag() : w.imag();
-        Complex& a = d[(start + k) * stride];
-        Complex& b = d[(start + k + half) * stride];
-        const float br = b.real() * wr - b.imag() * wi;
-        const float bi = b.real() * wi + b.imag() * wr;
-        b = Complex(a.real() - br, a.imag() - bi);
-        a = Complex(a.real() + br, a.imag() + bi);
+        float* a = f + 2 * (start + k) * kN;
+        float* b = f + 2 * (start + k + half) * kN;
+        for (int u = 0; u < 2 * kN; u += 2) {
+          const float br = b[u] * wr - b[u + 1] * wi;
+          const float bi = b[u] * wi + b[u + 1] * wr;
+          b[u] = a[u] - br;
+          b[u + 1] = a[u + 1] - bi;
+          a[u] += br;
+          a[u + 1] += bi;
+        }
       }
     }
   }
 }
 
 void GroundVisualOdometry::fft2d(Grid* g, bool inverse) const noexcept {
-  for (int r = 0; r < kN; ++r) fft1d(g->data() + r * kN, 1, inverse);
-  for (int c = 0; c < kN; ++c) fft1d(g->data() + c, kN, inverse);
+  // Rows: transpose, transform the columns, transpose back; then the columns.
+  const auto transpose = [](Grid* m) {
+    for (int r = 0; r < kN; ++r)
+      for (int c = r + 1; c < kN; ++c) {
+        const Complex t = (*m)[static_cast<std::size_t>(r * kN + c)];
+        (*m)[static_cast<std::size_t>(r * kN + c)] = (*m)[static_cast<std::size_t>(c * kN + r)];
+        (*m)[static_cast<std::size_t>(c * kN + r)] = t;
+      }
+  };
+  transpose(g);
+  fftColumns(g, inverse);
+  transpose(g);
+  fftColumns(g, inverse);
 }
 
 void GroundVisualOdometry::transformPatches(GrayView image, const int (&offset_u)[2],

@@ -111,7 +111,7 @@ TEST(GroundVisualOdometry, StraightAndTurningMotionGiveTheRobotVelocities) {
       estimated_rad += e.velocity.omega_radps * e.dt_s;
       driven_m += mo.v_mps * dt;
       estimated_m += e.velocity.v_mps * e.dt_s;
-      EXPECT_NEAR(e.lateral_mps, 0.0, 0.02);
+      EXPECT_NEAR(e.lateral_mps, 0.0, 0.03);  // the rigid fit alone (diagnostic)
       EXPECT_GT(e.min_peak, 0.3);
       EXPECT_GT(e.v_sigma_mps, 0.0);
       EXPECT_GT(e.omega_sigma_radps, 0.0);

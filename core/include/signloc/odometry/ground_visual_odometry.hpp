@@ -154,7 +154,8 @@ class GroundVisualOdometry {
   /// work_ for the inverse FFT when `pack`).
   void crossPower(const Grid& previous, const Grid& current, int band, bool pack) noexcept;
   void fft2d(Grid* grid, bool inverse) const noexcept;
-  void fft1d(Complex* data, std::ptrdiff_t stride, bool inverse) const noexcept;
+  /// In-place radix-2 FFT of every column (unscaled; `inverse`: conjugate twiddles).
+  void fftColumns(Grid* grid, bool inverse) const noexcept;
   /// The integer peak of a real correlation surface (re or im part of `grid`) and its height.
   void peak(const Grid& grid, bool imag, double* du, double* dv, double* strength) const noexcept;
   /// The sub-pixel shift from the phase slope of a normalised cross-power spectrum.
@@ -171,7 +172,7 @@ class GroundVisualOdometry {
   Grid previous_{};  ///< spectrum of the previous frame's packed patches
   Grid current_{};
   /// Motion-compensated refinements of the sub-pixel shifts per frame (update()).
-  static constexpr int kRefinements = 2;
+  static constexpr int kRefinements = 1;
   Grid work_{};
   mutable float patch_[static_cast<std::size_t>(kN) * kN] = {};  ///< one resampled patch
   std::array<Grid, 2> cross_{};  ///< the two patches' normalised cross-power spectra
