@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "signloc/sim/camera_defects.hpp"
+#include "signloc/sim/ground_camera.hpp"
 
 namespace signloc::sim {
 
@@ -129,6 +130,7 @@ struct Scenario {
   CameraSpec camera;
   CameraDefectsSpec camera_defects;  ///< docs/camera-defects.md; disabled = ideal camera
   SceneSpec scene;                   ///< light, occluders, distractors (docs/camera-defects.md)
+  GroundCameraSpec ground_camera;  ///< optional section `ground_camera` (enabled when present)
   double groundtruth_rate_hz = 50.0;
 
   /// Index of the control point called `name`, or -1.
