@@ -32,6 +32,17 @@ Pose2 refinedMode(const ParticleFilter& pf, const Pose2& mode, double radius_m, 
   return at;
 }
 
+SlipConfig pipelineSlipConfig() {
+  SlipConfig slip;
+  slip.enter_v_mps = 0.08;
+  slip.enter_omega_radps = 0.10;
+  slip.exit_v_mps = 0.04;
+  slip.exit_omega_radps = 0.05;
+  slip.enter_samples = 2;
+  slip.exit_samples = 10;
+  return slip;
+}
+
 std::unique_ptr<Detector> makeDetector(const std::string& calib_path, const std::string& spec_path,
                                        const std::string& weights_path, PerfRegistry* perf,
                                        std::string* error) {
@@ -121,13 +132,7 @@ std::string Localizer::configure(const LocalizerFiles& files, const LocalizerOpt
   // (omega residual ~0.18 rad/s) is caught; the residual noise at 50 Hz ticks + 10 Hz visual
   // odometry is ~0.03 m/s and ~0.04 rad/s (1 tick quantisation), and a false switch only costs
   // the visual odometry's (similar) noise.
-  SlipConfig slip;
-  slip.enter_v_mps = 0.08;
-  slip.enter_omega_radps = 0.10;
-  slip.exit_v_mps = 0.04;
-  slip.exit_omega_radps = 0.05;
-  slip.enter_samples = 2;
-  slip.exit_samples = 10;
+  const SlipConfig slip = pipelineSlipConfig();
   wheel_ = WheelOdometry{};
   selector_ = OdometrySelector{};
   // The wheel odometry's systematic error (nominal radii / track) is fitted online against the

@@ -114,6 +114,10 @@ struct DetectionReport {
 Pose2 refinedMode(const ParticleFilter& pf, const Pose2& mode, double radius_m = 2.0,
                   double yaw_rad = 0.6, int iterations = 3);
 
+/// The slip switch thresholds of the pipeline (localizer.cpp explains them); `signloc slam`
+/// dead-reckons with the same.
+SlipConfig pipelineSlipConfig();
+
 /// A configured detector from calib.yaml, the sign spec and the perceptron weights; nullptr and
 /// *error (naming the file) on failure.
 std::unique_ptr<Detector> makeDetector(const std::string& calib_path, const std::string& spec_path,

@@ -8,6 +8,26 @@
 
 namespace signloc::tool {
 
+std::vector<SignInRobotFrame> uprightSignsInRobot(const Detection& detection,
+                                                  const CameraExtrinsics& extrinsics,
+                                                  std::size_t* not_upright) {
+  std::vector<SignInRobotFrame> out;
+  for (int k = 0; k < detection.pose.count; ++k) {
+    const PoseSolution& p = detection.pose.solutions[static_cast<std::size_t>(k)];
+    RigidTransform T_CE;
+    T_CE.R = p.R;
+    T_CE.t = p.t;
+    const RigidTransform T_RE = extrinsics.robot_from_camera * T_CE;
+    if (!(std::acos(std::clamp(T_RE.R(2, 1), -1.0, 1.0)) <= 0.25)) {
+      ++*not_upright;
+      continue;
+    }
+    out.push_back({T_RE.t.x(), T_RE.t.y(), T_RE.t.z(), std::atan2(T_RE.R(1, 2), T_RE.R(0, 2)),
+                   p.t.norm()});
+  }
+  return out;
+}
+
 std::string besideLog(const std::string& log, const char* name) {
   return (std::filesystem::path(log).parent_path() / name).string();
 }

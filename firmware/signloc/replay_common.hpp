@@ -24,6 +24,19 @@ std::string orBesideLog(const std::string& path, const std::string& log, const c
 /// localization pipeline's).
 using firmware::makeDetector;
 
+/// One P3P solution of a sign detection as the sign's pose in the robot frame.
+struct SignInRobotFrame {
+  double x_m = 0.0, y_m = 0.0, z_m = 0.0;
+  double yaw_rad = 0.0;  ///< direction the sign's face looks, robot frame
+  double range_m = 0.0;  ///< camera to sign
+};
+/// The detection's solutions that stand upright (the sign's y_E axis within 0.25 rad of the
+/// vertical: localize's off-ground gate), in the robot frame through the camera extrinsics;
+/// `*not_upright` is incremented once per solution dropped.
+std::vector<SignInRobotFrame> uprightSignsInRobot(const Detection& detection,
+                                                  const CameraExtrinsics& extrinsics,
+                                                  std::size_t* not_upright);
+
 /// Creates `dir` (and parents); "" or a sentence naming it.
 std::string makeOutputDir(const std::string& dir);
 

@@ -33,6 +33,7 @@ void registerLogInfoCommand(CLI::App& app, ToolContext& ctx);
 void registerOdometryCommand(CLI::App& app, ToolContext& ctx);
 void registerLocalizeCommand(CLI::App& app, ToolContext& ctx);
 void registerMapCommand(CLI::App& app, ToolContext& ctx);
+void registerSlamCommand(CLI::App& app, ToolContext& ctx);
 
 /// Exit codes shared by all subcommands.
 inline constexpr int kExitOk = 0;

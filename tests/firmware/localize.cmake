@@ -120,6 +120,51 @@ file(WRITE ${WORK_DIR}/bad.tum "0.0 1.0 oops\n")
 run(3 map ${RUN}/log.mcap --poses ${WORK_DIR}/bad.tum -o ${WORK_DIR}/x.yaml)
 expect_match("${err}" "bad.tum" "malformed poses named")
 
+# ---- signloc slam: the same log, no poses and no map (docs/slam.md) ------------------------------
+# The two signs in view are mapped once each (no duplicate, no phantom) within 0.45 m / 3 deg:
+# the route has no loop, so the second sign rests on ~10 m of dead reckoning (its sigma is
+# ~0.2 m; scripts/eval-slam prints the issue's targets on paper-5 and campus-12); the map carries each
+# sign's observations and covariance. --compare exits 1 here: three true signs are never seen.
+run_tool(rc out err slam ${RUN}/log.mcap --calib ${RUN}/calib.yaml --robot ${RUN}/robot.yaml
+         --weights ${WEIGHTS} --compare ${RUN}/map.yaml -o ${WORK_DIR}/slam)
+message(STATUS "${out}")
+if(NOT rc EQUAL 1)
+  message(FATAL_ERROR "slam: exit ${rc}, expected 1 (unseen true signs)\n${out}\n${err}")
+endif()
+foreach(f map.yaml trajectory.tum odometry.tum fig7.svg)
+  if(NOT EXISTS ${WORK_DIR}/slam/${f})
+    message(FATAL_ERROR "slam did not write ${f}")
+  endif()
+endforeach()
+string(REGEX MATCHALL "\n  sign [0-9]+:" mapped "${out}")
+list(LENGTH mapped n_mapped)
+string(REGEX MATCHALL "mapped as sign [0-9]+, error [0-9.]+ m, [0-9.]+ deg" hits "${out}")
+list(LENGTH hits n_hits)
+if(NOT n_mapped EQUAL 2 OR NOT n_hits EQUAL 2 OR out MATCHES "PHANTOM|DUPLICATE")
+  message(FATAL_ERROR "slam: expected the two signs in view mapped once each:\n${out}")
+endif()
+foreach(h ${hits})
+  string(REGEX REPLACE ".*error ([0-9.]+) m, ([0-9.]+) deg" "\\1;\\2" e "${h}")
+  list(GET e 0 e_m)
+  list(GET e 1 e_deg)
+  if(e_m GREATER 0.45 OR e_deg GREATER 3)
+    message(FATAL_ERROR "slam: ${h} (bound 0.45 m / 3 deg):\n${out}")
+  endif()
+endforeach()
+file(READ ${WORK_DIR}/slam/map.yaml slam_map)
+expect_match("${slam_map}" "observations: [0-9]+" "slam map observations")
+expect_match("${slam_map}" "covariance: \\[" "slam map covariance")
+run(3 slam ${WORK_DIR}/missing.mcap --robot ${RUN}/robot.yaml --calib ${RUN}/calib.yaml
+    -o ${WORK_DIR}/slam_x)
+expect_match("${err}" "missing.mcap" "slam: missing log named")
+file(WRITE ${WORK_DIR}/bad_robot.yaml "wheels: {radius_left_m: .nan}\n")
+run(3 slam ${RUN}/log.mcap --robot ${WORK_DIR}/bad_robot.yaml --calib ${RUN}/calib.yaml
+    -o ${WORK_DIR}/slam_x)
+expect_match("${err}" "bad_robot.yaml" "slam: malformed robot named")
+run(3 slam ${RUN}/log.mcap --robot ${RUN}/robot.yaml --calib ${WORK_DIR}/missing_calib.yaml
+    -o ${WORK_DIR}/slam_x)
+expect_match("${err}" "missing_calib.yaml" "slam: missing calib named")
+
 # ---- kidnap recovery (augmented MCL, localize's default) -----------------------------------------
 # tiny-kidnapped: carried 2.8 m after C. With the defaults the filter re-localises (the kidnap line
 # names the detection, not -1) and is back under 0.5 m at D; with injection off it stays lost

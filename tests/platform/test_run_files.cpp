@@ -125,3 +125,49 @@ TEST(RunFiles, MalformedFilesAreNamedWithTheField) {
 
 }  // namespace
 }  // namespace signloc::platform
+
+namespace signloc::platform {
+namespace {
+
+TEST(RunFiles, SlamMapFieldsRoundTripAndAreChecked) {
+  const std::string dir = tempPath("");
+  SignMap map;
+  MapSign s;
+  s.x_m = 1.5;
+  s.yaw_rad = 0.25;
+  s.observations = 42;
+  s.has_covariance = true;
+  s.covariance = {0.01, 0.001, 0.0, 0.001, 0.02, 0.0, 0.0, 0.0, 0.0004};
+  map.signs = {s, MapSign{}};
+  ASSERT_EQ(writeSignMap(dir + "slam_map.yaml", map), "");
+  SignMap back;
+  ASSERT_EQ(loadSignMap(dir + "slam_map.yaml", &back), "");
+  ASSERT_EQ(back.signs.size(), 2u);
+  EXPECT_EQ(back.signs[0].observations, 42);
+  EXPECT_TRUE(back.signs[0].has_covariance);
+  EXPECT_DOUBLE_EQ(back.signs[0].covariance[4], 0.02);
+  EXPECT_DOUBLE_EQ(back.signs[0].covariance[8], 0.0004);
+  EXPECT_EQ(back.signs[1].observations, 0);  // a plain sign: neither field written
+  EXPECT_FALSE(back.signs[1].has_covariance);
+
+  const std::string p = tempPath("bad_slam_map.yaml");
+  const std::string head = "signs:\n  - {id: 0, x_m: 1, y_m: 2, z_m: 0.9, yaw_rad: 0, ";
+  writeText(p, head + "observations: -3}\n");
+  EXPECT_NE(loadSignMap(p, &back).find("signs[0].observations: must be >= 0"), std::string::npos)
+      << loadSignMap(p, &back);
+  writeText(p, head + "covariance: [1, 0, 0]}\n");
+  EXPECT_NE(loadSignMap(p, &back).find("signs[0].covariance: expected a list of 9 numbers"),
+            std::string::npos)
+      << loadSignMap(p, &back);
+  writeText(p, head + "covariance: [1, 0, 0, 0, .nan, 0, 0, 0, 1]}\n");
+  EXPECT_NE(loadSignMap(p, &back).find("signs[0].covariance[4]: must be finite"),
+            std::string::npos)
+      << loadSignMap(p, &back);
+  writeText(p, head + "covariance: [1, 0, 0, 0, -1, 0, 0, 0, 1]}\n");
+  EXPECT_NE(loadSignMap(p, &back).find("signs[0].covariance: the diagonal must be >= 0"),
+            std::string::npos)
+      << loadSignMap(p, &back);
+}
+
+}  // namespace
+}  // namespace signloc::platform

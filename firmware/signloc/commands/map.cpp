@@ -166,30 +166,18 @@ int runMap(ToolContext& ctx, const MapOptions& o) {
     }
     if (!detector->detect(ev.frame.view(), *found)) continue;
     const Pose2 robot_pose = sim::poseAt(poses, t_s);
-    RigidTransform T_MR;
-    const double c = std::cos(robot_pose.yaw_rad), s = std::sin(robot_pose.yaw_rad);
-    T_MR.R << c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0;
-    T_MR.t = Eigen::Vector3d(robot_pose.x_m, robot_pose.y_m, 0.0);
     for (const Detection& d : *found) {
       bool any = false;
-      for (int k = 0; k < d.pose.count; ++k) {
-        const PoseSolution& p = d.pose.solutions[static_cast<std::size_t>(k)];
-        RigidTransform T_CE;
-        T_CE.R = p.R;
-        T_CE.t = p.t;
-        const RigidTransform T_ME = T_MR * extr.robot_from_camera * T_CE;
-        // Upright sign: y_E is the map's vertical.
-        if (!(std::acos(std::clamp(T_ME.R(2, 1), -1.0, 1.0)) <= 0.25)) {
-          ++tilted;
-          continue;
-        }
+      // Upright signs only (the map's vertical is the robot's: T_MR turns about z).
+      for (const SignInRobotFrame& e : uprightSignsInRobot(d, extr, &tilted)) {
+        const Pose2 in_map = compose(robot_pose, Pose2{e.x_m, e.y_m, e.yaw_rad});
         Candidate cand;
         cand.detection = detections;
-        cand.x_m = T_ME.t.x();
-        cand.y_m = T_ME.t.y();
-        cand.z_m = T_ME.t.z();
-        cand.yaw_rad = std::atan2(T_ME.R(1, 2), T_ME.R(0, 2));
-        cand.range_m = p.t.norm();
+        cand.x_m = in_map.x_m;
+        cand.y_m = in_map.y_m;
+        cand.z_m = e.z_m;
+        cand.yaw_rad = in_map.yaw_rad;
+        cand.range_m = e.range_m;
         cands.push_back(cand);
         any = true;
       }

@@ -14,6 +14,7 @@ void registerAllCommands(CLI::App& app, ToolContext& ctx) {
       registerOdometryCommand,
       registerLocalizeCommand,
       registerMapCommand,
+      registerSlamCommand,
       registerRenderCommand,
       registerTrainCommand,
       registerDetectCommand,

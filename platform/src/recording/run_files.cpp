@@ -142,10 +142,19 @@ std::string writeSignMap(const std::string& path, const SignMap& map) {
       "# the map's x axis (radians). See docs/recording.md.\n"
       "frame_id: %s\nsigns:\n",
       map.frame_id.c_str());
-  for (const MapSign& s : map.signs)
-    std::fprintf(f.get(),
-                 "  - {id: %d, x_m: %.12g, y_m: %.12g, z_m: %.12g, yaw_rad: %.12g}  # %.1f deg\n",
-                 s.id, s.x_m, s.y_m, s.z_m, s.yaw_rad, s.yaw_rad * 180.0 / kPi);
+  for (const MapSign& s : map.signs) {
+    std::fprintf(f.get(), "  - {id: %d, x_m: %.12g, y_m: %.12g, z_m: %.12g, yaw_rad: %.12g", s.id,
+                 s.x_m, s.y_m, s.z_m, s.yaw_rad);
+    if (s.observations > 0)
+      std::fprintf(f.get(), ", observations: %lld", static_cast<long long>(s.observations));
+    if (s.has_covariance) {
+      std::fprintf(f.get(), ",\n     covariance: [");
+      for (std::size_t k = 0; k < 9; ++k)
+        std::fprintf(f.get(), "%s%.6g", k == 0 ? "" : ", ", s.covariance[k]);
+      std::fprintf(f.get(), "]");
+    }
+    std::fprintf(f.get(), "}  # %.1f deg\n", s.yaw_rad * 180.0 / kPi);
+  }
   return finishWrite(path, &f);
 }
 
@@ -166,6 +175,18 @@ std::string loadSignMap(const std::string& path, SignMap* map) {
       s.y_m = y.number(signs[i], "y_m", name);
       s.z_m = y.number(signs[i], "z_m", name);
       s.yaw_rad = y.number(signs[i], "yaw_rad", name);
+      if (signs[i]["observations"]) {
+        s.observations = y.integer(signs[i], "observations", name);
+        if (s.observations < 0) y.fail(signs[i]["observations"], name + ".observations: must be >= 0");
+      }
+      if (signs[i]["covariance"]) {
+        const YAML::Node cn = signs[i]["covariance"];
+        const std::vector<double> cv = y.numbers(cn, name + ".covariance", 9);
+        for (std::size_t k = 0; k < 9; ++k) s.covariance[k] = cv[k];
+        if (!(cv[0] >= 0.0 && cv[4] >= 0.0 && cv[8] >= 0.0))
+          y.fail(cn, name + ".covariance: the diagonal must be >= 0");
+        s.has_covariance = true;
+      }
       m.signs.push_back(s);
     }
     *map = m;

@@ -20,6 +20,12 @@ namespace signloc::platform {
 struct MapSign {
   int id = 0;
   double x_m = 0.0, y_m = 0.0, z_m = 0.0, yaw_rad = 0.0;
+  /// Optional (a map `signloc slam` built; localize ignores both): how many detections the
+  /// sign's pose rests on, and its covariance over (x_m, y_m, yaw_rad), row-major, m^2 / m rad /
+  /// rad^2. 0 / has_covariance false when the file has none.
+  std::int64_t observations = 0;
+  bool has_covariance = false;
+  std::array<double, 9> covariance{};
 };
 
 struct SignMap {

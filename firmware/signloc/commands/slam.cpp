@@ -1,0 +1,400 @@
+// `signloc slam LOG --calib calib.yaml --robot robot.yaml -o OUT/ [--compare TRUE_MAP.yaml]` —
+// maps the identical signs from one drive, without a map or known poses (docs/slam.md).
+//
+// One pass over the log: the wheel ticks and the visual odometry are kept as velocity samples,
+// every camera frame goes through the detector and each detection keeps its upright P3P
+// solutions as sign poses in the robot frame (the off-ground gate of localize and map). Then:
+//   1. odometry: the wheel-to-visual calibration (OdometryCalibrator) is fitted over the whole
+//      drive, and the drive is dead-reckoned once more with that final calibration and the slip
+//      switch (OdometrySelector), from robot.yaml's initial_pose (the map frame);
+//   2. keyframes: the frames with a detection, plus one every 0.3 m / 0.15 rad of motion;
+//   3. sim::runSignSlam (sign_slam.hpp): the pose graph, the P3P max-mixture, the association
+//      of tracks to signs by hypothesis tests over the whole graph, phantoms dropped;
+//   4. outputs: OUT/map.yaml (localize's format + observations + covariance), OUT/trajectory.tum
+//      (every wheel sample: its keyframe's optimised pose composed with the odometry since),
+//      OUT/odometry.tum (the calibrated dead reckoning) and OUT/fig7.svg.
+// With --compare, each true sign's error against the mapped sign nearest to it, duplicates
+// (two mapped signs within 1 m of one true sign) and phantoms (a mapped sign 1 m from every
+// true one); targets 0.10 m and 2 degrees.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "replay_common.hpp"
+#include "signloc/filter/odometry.hpp"
+#include "signloc/filter/odometry_calibration.hpp"
+#include "signloc/geometry/pose.hpp"
+#include "signloc/platform/recording.hpp"
+#include "signloc/sim/sign_slam.hpp"
+#include "tool.hpp"
+
+namespace signloc::tool {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDeg = 180.0 / kPi;
+
+struct SlamOptions {
+  std::string log, calib, robot, out_dir, compare;
+  std::string spec = kSourceDirSignSpec;
+  std::string weights = kSourceDirPerceptron;
+  int min_observations = 5;
+  bool verbose = false;  ///< print every track's association decision
+  double association_gate = sim::SignSlamConfig{}.association_gate;
+  int iterations = sim::SignSlamConfig{}.iterations;
+  double keyframe_step_m = 0.3;     ///< a keyframe at least every this much driving ...
+  double keyframe_turn_rad = 0.15;  ///< ... or turning
+  double target_m = 0.10, target_deg = 2.0;  ///< --compare's verdict
+  /// Multiply the odometry / observation sigmas of sim::SignSlamConfig (tuning, docs/slam.md).
+  double odometry_sigma_scale = 1.0;
+  double observation_sigma_scale = 1.0;
+};
+
+/// A velocity sample of the log: wheel (with its interval) or visual.
+struct OdometrySample {
+  bool wheel = true;
+  VelocitySample v;
+  double interval_s = 0.0;  ///< wheel only
+};
+
+struct FrameRecord {
+  double t_s = 0.0;
+  std::vector<sim::SignObservation> detections;  ///< keyframe index filled later
+};
+
+/// Dead reckoning with the whole drive's calibration: pass 1 fits it (online, as localize does,
+/// its final value is the fit over every pair), pass 2 integrates with it.
+std::vector<platform::StampedPose> calibratedOdometry(const std::vector<OdometrySample>& samples,
+                                                      const Pose2& start,
+                                                      OdometryCalibration* fitted) {
+  OdometryCalibrator cal;
+  OdometrySelector sel;
+  (void)cal.configure(OdometryCalibrationConfig{});
+  (void)sel.configure(firmware::pipelineSlipConfig(), 200000000);
+  for (const OdometrySample& s : samples) {
+    if (s.wheel) {
+      cal.onWheel(s.v);
+      (void)sel.select(cal.apply(s.v));
+    } else {
+      cal.onVisual(s.v, sel.detector().slipping());
+      sel.onVisual(s.v);
+    }
+  }
+  *fitted = cal.calibration();
+  OdometrySelector sel2;
+  (void)sel2.configure(firmware::pipelineSlipConfig(), 200000000);
+  std::vector<platform::StampedPose> out;
+  Pose2 p = start;
+  bool first = true;
+  for (const OdometrySample& s : samples) {
+    if (!s.wheel) {
+      sel2.onVisual(s.v);
+      continue;
+    }
+    VelocitySample w = s.v;
+    w.v_mps = fitted->b0 * s.v.v_mps + fitted->b1 * s.v.omega_radps;
+    w.omega_radps = fitted->a0 * s.v.v_mps + fitted->a1 * s.v.omega_radps;
+    const OdometryChoice c = sel2.select(w);
+    const double t_s = static_cast<double>(s.v.stamp_ns) * 1e-9;
+    if (first) {
+      out.push_back({t_s - s.interval_s, p});
+      first = false;
+    }
+    const double dt = s.interval_s;
+    const double mid = p.yaw_rad + 0.5 * c.velocity.omega_radps * dt;
+    p.x_m += c.velocity.v_mps * dt * std::cos(mid);
+    p.y_m += c.velocity.v_mps * dt * std::sin(mid);
+    p.yaw_rad = wrapAngle(p.yaw_rad + c.velocity.omega_radps * dt);
+    out.push_back({t_s, p});
+  }
+  return out;
+}
+
+/// Prints each true sign's error; true when every true sign is mapped once within the targets
+/// and no mapped sign is a phantom.
+bool compareMaps(const platform::SignMap& truth, const platform::SignMap& mapped,
+                 const SlamOptions& o) {
+  bool ok = true;
+  double worst_m = 0.0, worst_deg = 0.0;
+  std::vector<int> claimed(mapped.signs.size(), 0);
+  for (std::size_t i = 0; i < truth.signs.size(); ++i) {
+    const platform::MapSign& t = truth.signs[i];
+    int best = -1, near = 0;
+    double best_d = 1e300;
+    for (std::size_t k = 0; k < mapped.signs.size(); ++k) {
+      const double d = std::hypot(mapped.signs[k].x_m - t.x_m, mapped.signs[k].y_m - t.y_m);
+      if (d <= 1.0) {
+        ++near;
+        ++claimed[k];
+      }
+      if (d < best_d) {
+        best_d = d;
+        best = static_cast<int>(k);
+      }
+    }
+    if (best < 0 || best_d > 1.0) {
+      std::printf("  true sign %zu (%.2f, %.2f m, %.1f deg): NOT mapped (no sign within 1 m)\n", i,
+                  t.x_m, t.y_m, t.yaw_rad * kDeg);
+      ok = false;
+      continue;
+    }
+    const platform::MapSign& m = mapped.signs[static_cast<std::size_t>(best)];
+    const double e_m = std::hypot(m.x_m - t.x_m, m.y_m - t.y_m, m.z_m - t.z_m);
+    const double e_deg = std::fabs(wrapAngle(m.yaw_rad - t.yaw_rad)) * kDeg;
+    std::printf(
+        "  true sign %zu (%.2f, %.2f m, %.1f deg): mapped as sign %d, error %.3f m, %.2f deg, "
+        "%lld observations%s\n",
+        i, t.x_m, t.y_m, t.yaw_rad * kDeg, m.id, e_m, e_deg,
+        static_cast<long long>(m.observations), near > 1 ? " (DUPLICATE: two within 1 m)" : "");
+    if (near > 1) ok = false;
+    worst_m = std::max(worst_m, e_m);
+    worst_deg = std::max(worst_deg, e_deg);
+  }
+  std::size_t phantoms = 0;
+  for (std::size_t k = 0; k < mapped.signs.size(); ++k)
+    if (claimed[k] == 0) {
+      ++phantoms;
+      std::printf("  mapped sign %d (%.2f, %.2f m): PHANTOM (no true sign within 1 m)\n",
+                  mapped.signs[k].id, mapped.signs[k].x_m, mapped.signs[k].y_m);
+    }
+  ok = ok && phantoms == 0 && worst_m <= o.target_m && worst_deg <= o.target_deg;
+  std::printf(
+      "  against %s: %zu true, %zu mapped, %zu phantoms; worst %.3f m, %.2f deg (target %.2f m, "
+      "%.1f deg, each sign once): %s\n",
+      o.compare.c_str(), truth.signs.size(), mapped.signs.size(), phantoms, worst_m, worst_deg,
+      o.target_m, o.target_deg, ok ? "met" : "NOT met");
+  return ok;
+}
+
+int runSlam(ToolContext& ctx, const SlamOptions& o) {
+  platform::RobotDescription robot;
+  const std::string robot_path = orBesideLog(o.robot, o.log, "robot.yaml");
+  std::string err = platform::loadRobotDescription(robot_path, &robot);
+  platform::SignMap truth;
+  if (err.empty() && !o.compare.empty()) err = platform::loadSignMap(o.compare, &truth);
+  std::unique_ptr<Detector> detector;
+  if (err.empty())
+    detector =
+        makeDetector(orBesideLog(o.calib, o.log, "calib.yaml"), o.spec, o.weights, ctx.perf, &err);
+  WheelOdometry wheel;
+  if (err.empty()) {
+    DiffDriveParams dd;
+    dd.ticks_per_rev = static_cast<double>(robot.ticks_per_revolution);
+    dd.left_wheel_radius_m = robot.wheel_radius_left_m;
+    dd.right_wheel_radius_m = robot.wheel_radius_right_m;
+    dd.track_width_m = robot.track_width_m;
+    if (!wheel.configure(dd)) err = robot_path + ": invalid wheel geometry";
+  }
+  platform::RecordingReader reader;
+  if (err.empty()) {
+    const platform::McapResult opened = reader.open(o.log);
+    if (!opened.ok()) err = opened.error;
+  }
+  if (!err.empty()) {
+    std::fprintf(stderr, "slam: %s\n", err.c_str());
+    return kExitBadInput;
+  }
+  const CameraExtrinsics extr = CameraExtrinsics::fromMounting(
+      robot.camera_x_m, robot.camera_y_m, robot.camera_z_m, robot.camera_yaw_rad,
+      robot.camera_pitch_rad, robot.camera_roll_rad);
+
+  // ---- One pass over the log.
+  auto found = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
+  std::vector<OdometrySample> samples;
+  std::vector<FrameRecord> frames;
+  std::size_t detections = 0, tilted = 0;
+  double t_first_s = 0.0, t_last_s = 0.0;
+  platform::RecordingEvent ev;
+  while (reader.next(&ev)) {
+    const double t_s = static_cast<double>(ev.stamp_ns) * 1e-9;
+    if (samples.empty() && frames.empty()) t_first_s = t_s;
+    t_last_s = std::max(t_last_s, t_s);
+    if (ev.kind == platform::RecordingEvent::Kind::kWheelTicks) {
+      const auto v = wheel.update(ev.ticks.left_ticks, ev.ticks.right_ticks,
+                                  static_cast<std::int64_t>(ev.ticks.stamp_ns));
+      if (v.isOk()) samples.push_back({true, v.value(), wheel.lastIntervalS()});
+    } else if (ev.kind == platform::RecordingEvent::Kind::kVisualOdometry) {
+      if (std::isfinite(ev.vo.v_mps) && std::isfinite(ev.vo.omega_radps))
+        samples.push_back(
+            {false, {ev.vo.v_mps, ev.vo.omega_radps, static_cast<std::int64_t>(ev.vo.stamp_ns)},
+             0.0});
+    } else if (ev.kind == platform::RecordingEvent::Kind::kFrame) {
+      FrameRecord fr;
+      fr.t_s = t_s;
+      if (detector->detect(ev.frame.view(), *found)) {
+        for (const Detection& d : *found) {
+          sim::SignObservation ob;
+          for (const SignInRobotFrame& e : uprightSignsInRobot(d, extr, &tilted)) {
+            ob.solutions.push_back({e.x_m, e.y_m, e.z_m, e.yaw_rad});
+            ob.range_m = e.range_m;
+          }
+          if (!ob.solutions.empty()) {
+            fr.detections.push_back(ob);
+            ++detections;
+          }
+        }
+      }
+      frames.push_back(fr);
+    }
+  }
+  const std::vector<std::string> issues = reader.issues();
+  for (const std::string& i : issues) std::fprintf(stderr, "slam: warning: %s\n", i.c_str());
+  std::size_t wheel_samples = 0;
+  for (const OdometrySample& s : samples) wheel_samples += s.wheel ? 1 : 0;
+  if (wheel_samples < 2) {
+    std::fprintf(stderr, "slam: %s: fewer than two readable wheel-tick messages\n",
+                 o.log.c_str());
+    return kExitBadInput;
+  }
+
+  // ---- Odometry and keyframes.
+  OdometryCalibration fitted;
+  const std::vector<platform::StampedPose> odo =
+      calibratedOdometry(samples, robot.initial_pose, &fitted);
+  std::vector<Pose2> kf_odo{odo.front().pose};
+  std::vector<double> kf_t{odo.front().t_s};
+  std::vector<sim::SignObservation> observations;
+  for (const FrameRecord& fr : frames) {
+    if (fr.t_s < kf_t.back()) continue;  // before the odometry starts
+    const Pose2 p = sim::poseAt(odo, fr.t_s);
+    const double moved_m = std::hypot(p.x_m - kf_odo.back().x_m, p.y_m - kf_odo.back().y_m);
+    const double turned_rad = std::fabs(wrapAngle(p.yaw_rad - kf_odo.back().yaw_rad));
+    if (fr.detections.empty() && moved_m < o.keyframe_step_m && turned_rad < o.keyframe_turn_rad)
+      continue;
+    if (fr.t_s > kf_t.back()) {
+      kf_odo.push_back(p);
+      kf_t.push_back(fr.t_s);
+    }
+    for (sim::SignObservation ob : fr.detections) {
+      ob.keyframe = kf_odo.size() - 1;
+      observations.push_back(ob);
+    }
+  }
+
+  sim::SignSlamConfig cfg;
+  cfg.min_sign_observations = static_cast<std::size_t>(o.min_observations);
+  cfg.association_gate = o.association_gate;
+  cfg.iterations = o.iterations;
+  cfg.odom_sigma_xy_per_sqrt_m *= o.odometry_sigma_scale;
+  cfg.odom_sigma_yaw_per_sqrt_m *= o.odometry_sigma_scale;
+  cfg.odom_sigma_yaw_per_sqrt_rad *= o.odometry_sigma_scale;
+  cfg.obs_sigma_xy_m *= o.observation_sigma_scale;
+  cfg.obs_sigma_xy_per_m *= o.observation_sigma_scale;
+  cfg.obs_sigma_yaw_rad_per_m *= o.observation_sigma_scale;
+  cfg.obs_sigma_yaw_min_rad *= o.observation_sigma_scale;
+  sim::SignSlamResult res;
+  err = sim::runSignSlam(kf_odo, kf_t, robot.initial_pose, observations, cfg, &res);
+  if (!err.empty()) {
+    std::fprintf(stderr, "slam: %s: %s\n", o.log.c_str(), err.c_str());
+    return kExitFailure;
+  }
+
+  // ---- Outputs.
+  platform::SignMap out;
+  for (std::size_t i = 0; i < res.signs.size(); ++i) {
+    const sim::SlamSign& s = res.signs[i];
+    platform::MapSign m;
+    m.id = static_cast<int>(i);
+    m.x_m = s.x_m;
+    m.y_m = s.y_m;
+    m.z_m = s.z_m;
+    m.yaw_rad = s.yaw_rad;
+    m.observations = static_cast<std::int64_t>(s.observations);
+    m.has_covariance = true;
+    std::copy(std::begin(s.covariance), std::end(s.covariance), m.covariance.begin());
+    out.signs.push_back(m);
+  }
+  std::vector<platform::StampedPose> trajectory;
+  std::size_t k = 0;
+  for (const platform::StampedPose& sp : odo) {
+    while (k + 1 < kf_t.size() && kf_t[k + 1] <= sp.t_s) ++k;
+    trajectory.push_back(
+        {sp.t_s, compose(res.keyframes[k], compose(inverse(kf_odo[k]), sp.pose))});
+  }
+  err = makeOutputDir(o.out_dir);
+  if (err.empty()) err = platform::writeSignMap(o.out_dir + "/map.yaml", out);
+  if (err.empty()) err = platform::writeTum(o.out_dir + "/trajectory.tum", trajectory);
+  if (err.empty()) err = platform::writeTum(o.out_dir + "/odometry.tum", odo);
+  if (err.empty()) {
+    sim::Fig7Data fig;
+    fig.title = "signloc slam: " + o.log;
+    fig.paths.push_back({"odometry (calibrated, slip switch)", "#888888", odo, true});
+    fig.paths.push_back({"slam trajectory", "#1f77b4", trajectory, false});
+    fig.signs = out.signs;
+    for (const sim::SignObservation& ob : observations) fig.detection_times_s.push_back(kf_t[ob.keyframe]);
+    fig.detection_path = 1;
+    err = sim::writeFig7Svg(o.out_dir + "/fig7.svg", fig);
+  }
+  if (!err.empty()) {
+    std::fprintf(stderr, "slam: %s\n", err.c_str());
+    return kExitFailure;
+  }
+  std::printf(
+      "slam: %s: %.1f s of drive, %zu frames, %zu sign detections (%zu P3P solutions not "
+      "upright), %zu keyframes; odometry calibration v = %.4f v_w %+.4f w_w, w = %+.4f v_w + "
+      "%.4f w_w\n",
+      o.log.c_str(), t_last_s - t_first_s, frames.size(), detections, tilted, kf_odo.size(),
+      fitted.b0, fitted.b1, fitted.a0, fitted.a1);
+  std::printf(
+      "  %zu tracks (%zu shorter than %zu dropped), %zu re-observations of a mapped sign, %zu "
+      "signs (%zu merged, %zu with < %d observations dropped), %zu outlier observations, %zu "
+      "solves, final cost %.1f\n",
+      res.tracks, res.tracks_dropped, cfg.min_track_detections, res.loop_closures,
+      res.signs.size(), res.signs_merged, res.signs_dropped, o.min_observations, res.outliers,
+      res.optimisations, res.final_cost);
+  if (o.verbose)
+    for (const sim::TrackDecision& d : res.decisions)
+      std::printf("  track ending %.1f s, %zu detections: best known sign %d, cost +%.1f -> sign %d\n",
+                  d.t_s, d.detections, d.best_known, d.cost_increase, d.sign);
+  for (const platform::MapSign& s : out.signs)
+    std::printf(
+        "  sign %d: x %.3f m, y %.3f m, z %.3f m, yaw %.2f deg, sigma %.3f m / %.2f deg, %lld "
+        "observations\n",
+        s.id, s.x_m, s.y_m, s.z_m, s.yaw_rad * kDeg,
+        std::sqrt(std::max(0.0, s.covariance[0] + s.covariance[4])),
+        std::sqrt(std::max(0.0, s.covariance[8])) * kDeg, static_cast<long long>(s.observations));
+  int status = issues.empty() ? kExitOk : kExitFailure;
+  if (!o.compare.empty() && !compareMaps(truth, out, o)) status = kExitFailure;
+  std::printf("  wrote %s/{map.yaml,trajectory.tum,odometry.tum,fig7.svg}\n", o.out_dir.c_str());
+  return status;
+}
+
+}  // namespace
+
+void registerSlamCommand(CLI::App& app, ToolContext& ctx) {
+  auto* cmd = app.add_subcommand(
+      "slam", "Map the identical signs from one drive, without a map or known poses (SLAM)");
+  static SlamOptions o;
+  cmd->add_option("log", o.log, "Recording (.mcap)")->required();
+  cmd->add_option("-o,--out", o.out_dir, "Output directory (map.yaml, trajectory.tum, fig7.svg)")
+      ->required();
+  cmd->add_option("--calib", o.calib, "calib.yaml (default: beside LOG)");
+  cmd->add_option("--robot", o.robot,
+                  "robot.yaml: wheels, noise, extrinsics, start pose = map frame (default: beside "
+                  "LOG)");
+  cmd->add_option("--compare", o.compare,
+                  "A true map.yaml: print each sign's error, duplicates and phantoms");
+  cmd->add_option("--min-observations", o.min_observations,
+                  "Fewest detections that make a sign (fewer: a phantom, dropped)")
+      ->check(CLI::Range(1, 100000));
+  cmd->add_option("--odometry-sigma-scale", o.odometry_sigma_scale,
+                  "Scale of the odometry factors' sigmas")
+      ->check(CLI::Range(0.01, 100.0));
+  cmd->add_option("--observation-sigma-scale", o.observation_sigma_scale,
+                  "Scale of the sign observations' sigmas")
+      ->check(CLI::Range(0.01, 100.0));
+  cmd->add_option("--association-gate", o.association_gate,
+                  "Largest cost increase that still joins a track to a mapped sign")
+      ->check(CLI::Range(0.0, 1e9));
+  cmd->add_option("--iterations", o.iterations, "Gauss-Newton iterations per hypothesis")
+      ->check(CLI::Range(1, 1000));
+  cmd->add_flag("-v,--verbose", o.verbose, "Print each track's association decision");
+  cmd->add_option("--sign", o.spec, "Sign spec YAML");
+  cmd->add_option("--weights", o.weights, "Perceptron weights file");
+  cmd->callback([&ctx] { ctx.exit_code = runSlam(ctx, o); });
+}
+
+}  // namespace signloc::tool

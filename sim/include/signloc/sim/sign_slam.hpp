@@ -1,0 +1,115 @@
+// Offline mapping of identical, unlabelled signs from one drive (`signloc slam`, docs/slam.md):
+// a planar pose graph of odometry factors between keyframes and sign-observation factors from
+// keyframes to signs, solved by Gauss-Newton on Eigen's sparse Cholesky. The two ambiguities are
+// decided with the evidence of the whole graph:
+//   - the up-to-four P3P solutions of a detection: a max-mixture factor (Olson & Agarwal 2013):
+//     at every iteration each observation uses the solution its current estimate explains best;
+//   - which of the identical signs a run of detections ("track") shows: each track is tried
+//     against every compatible sign already mapped and as a new sign; each hypothesis is
+//     optimised over the graph so far and the one with the lowest total cost wins, a known sign
+//     only when its cost exceeds the new-sign hypothesis by less than a chi-square gate
+//     (joint compatibility over the whole trajectory: a loop closure moves the trajectory).
+// Frames: map = the start pose's frame (robot.yaml's initial_pose), robot x forward, y left.
+// Units: metres, radians, seconds. Host-side: allocates freely.
+#pragma once
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "signloc/types.hpp"
+
+namespace signloc::sim {
+
+/// One P3P solution of a detection: the sign's {E} pose in the robot frame.
+struct SignInRobot {
+  double x_m = 0.0, y_m = 0.0, z_m = 0.0;
+  double yaw_rad = 0.0;  ///< direction the sign's face looks, in the robot frame
+};
+
+/// One sign detection at a keyframe: its upright P3P solutions.
+struct SignObservation {
+  std::size_t keyframe = 0;
+  double range_m = 0.0;  ///< camera to sign
+  std::vector<SignInRobot> solutions;
+};
+
+struct SignSlamConfig {
+  /// Odometry factor noise per keyframe step: sigma^2 = a^2 * distance + b^2 * |turn| + floor.
+  double odom_sigma_xy_per_sqrt_m = 0.03;     ///< position, m per sqrt(m) driven
+  double odom_sigma_yaw_per_sqrt_m = 0.010;   ///< heading, rad per sqrt(m) driven
+  double odom_sigma_yaw_per_sqrt_rad = 0.02;  ///< heading, rad per sqrt(rad) turned
+  /// Observation noise in the robot frame (P3P, docs/localize.md's error budget): the sign's
+  /// position sigma = a + b * range; its relative yaw sigma = c * range (the yaw of the sign in
+  /// the camera is what P3P gets wrong, its position much less).
+  double obs_sigma_xy_m = 0.02;
+  double obs_sigma_xy_per_m = 0.012;
+  double obs_sigma_yaw_rad_per_m = 0.010;
+  double obs_sigma_yaw_min_rad = 0.02;
+  /// Huber threshold on an observation's whitened residual norm (robust kernel).
+  double huber_k = 2.5;
+  /// Track building (odometry frame, consecutive detections of one sign): a detection joins a
+  /// track whose last member is within these and at most max_gap_s older.
+  double track_radius_m = 0.6;
+  double track_yaw_rad = 0.35;
+  double track_max_gap_s = 3.0;
+  /// Tracks with fewer detections are dropped (outliers, false detections).
+  std::size_t min_track_detections = 2;
+  /// A known sign is a candidate for a track when the track's sign estimate (the graph so far
+  /// plus odometry) is within candidate_radius_m of it. The track's keyframes are first moved
+  /// rigidly onto the sign when their yaws agree within candidate_yaw_rad (else translated).
+  double candidate_yaw_rad = 0.6;
+  double candidate_radius_m = 10.0;
+  /// Two mapped signs closer than this are one sign (seen through two P3P solutions): merged.
+  double merge_radius_m = 0.75;
+  /// After association, an observation whose best solution's whitened squared residual
+  /// exceeds this is an outlier and leaves the graph.
+  double outlier_whitened_sq = 25.0;
+  /// Accept the best known sign when cost(known) - cost(new) < this (3 dof chi-square with
+  /// margin for the robust kernel and correlated errors along a track).
+  double association_gate = 25.0;
+  /// Signs with fewer observations after association are dropped (phantoms).
+  std::size_t min_sign_observations = 5;
+  /// Gauss-Newton iterations per hypothesis and at the end.
+  int iterations = 12;
+  int final_iterations = 30;
+};
+
+struct SlamSign {
+  double x_m = 0.0, y_m = 0.0, z_m = 0.0, yaw_rad = 0.0;
+  double covariance[9] = {};  ///< x, y, yaw; row-major (m^2, m rad, rad^2)
+  std::size_t observations = 0;
+  std::size_t tracks = 0;
+};
+
+/// How one track was associated (for --verbose and the design document's figures).
+struct TrackDecision {
+  double t_s = 0.0;             ///< time of its last detection
+  std::size_t detections = 0;
+  int best_known = -1;          ///< best known sign tried (-1: none within candidate_radius_m)
+  double cost_increase = 0.0;   ///< cost(best known) - cost(new sign)
+  int sign = -1;                ///< sign index it joined (before dropping and renumbering)
+};
+
+struct SignSlamResult {
+  std::vector<TrackDecision> decisions;
+  std::vector<Pose2> keyframes;  ///< optimised, map frame
+  std::vector<SlamSign> signs;
+  std::size_t tracks = 0;          ///< tracks kept (>= min_track_detections)
+  std::size_t tracks_dropped = 0;  ///< shorter ones
+  std::size_t loop_closures = 0;   ///< tracks associated to a sign mapped by an earlier track
+  std::size_t signs_dropped = 0;   ///< fewer than min_sign_observations
+  std::size_t signs_merged = 0;    ///< closer than merge_radius_m to a larger one
+  std::size_t outliers = 0;        ///< observations rejected after association
+  std::size_t optimisations = 0;   ///< Gauss-Newton solves run (hypotheses + final)
+  double final_cost = 0.0;
+};
+
+/// Maps the signs. `odometry[i]` is keyframe i's dead-reckoned pose (any frame; only relative
+/// motions are used), `keyframe_t_s[i]` its time; `start` anchors keyframe 0 in the map.
+/// Returns "" or a sentence naming the problem (e.g. no keyframes, non-finite input).
+std::string runSignSlam(const std::vector<Pose2>& odometry, const std::vector<double>& keyframe_t_s,
+                        const Pose2& start, const std::vector<SignObservation>& observations,
+                        const SignSlamConfig& config, SignSlamResult* result);
+
+}  // namespace signloc::sim
