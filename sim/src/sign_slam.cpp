@@ -286,11 +286,7 @@ int attach(Problem* P, const Track& t, int s, std::size_t graph_keyframes, Graph
   } else if (t.first_keyframe >= graph_keyframes) {
     // Rigid correction C with C o trackSign = sign, applied to the keyframes not yet constrained.
     const Pose2 seen = trackSign(*P, t, *g);
-    Pose2 target = g->sign[static_cast<std::size_t>(s)];
-    // A track seen with another P3P solution than the sign's: translate only.
-    if (std::fabs(wrapAngle(target.yaw_rad - seen.yaw_rad)) > P->cfg->candidate_yaw_rad)
-      target.yaw_rad = seen.yaw_rad;
-    const Pose2 C = compose(target, inverse(seen));
+    const Pose2 C = compose(g->sign[static_cast<std::size_t>(s)], inverse(seen));
     for (std::size_t i = graph_keyframes; i < g->x.size(); ++i) g->x[i] = compose(C, g->x[i]);
   }
   for (std::size_t m : t.members) P->obs_sign[m] = s;
@@ -372,20 +368,25 @@ std::string runSignSlam(const std::vector<Pose2>& odometry, const std::vector<do
     extendKeyframes(P, &probe, t.last_keyframe + 1);
     const Pose2 seen = trackSign(P, t, probe);
     double best_known_cost = std::numeric_limits<double>::infinity();
+    double second_known_cost = std::numeric_limits<double>::infinity();
     GraphState best_known;
     int known = -1;
     for (std::size_t s = 0; s < g.sign.size(); ++s) {
       const Pose2& sp = g.sign[s];
-      // By position only: the max-mixture may pick other P3P solutions than the track's.
-      if (std::hypot(sp.x_m - seen.x_m, sp.y_m - seen.y_m) > config.candidate_radius_m) continue;
+      if (std::hypot(sp.x_m - seen.x_m, sp.y_m - seen.y_m) > config.candidate_radius_m ||
+          std::fabs(wrapAngle(sp.yaw_rad - seen.yaw_rad)) > config.candidate_yaw_rad)
+        continue;
       GraphState h = g;
       attach(&P, t, static_cast<int>(s), graph_keyframes, &h);
       const double c = optimise(P, &h, config.iterations, &result->optimisations);
       detach(&P, t);
       if (c < best_known_cost) {
+        second_known_cost = best_known_cost;
         best_known_cost = c;
         best_known = std::move(h);
         known = static_cast<int>(s);
+      } else {
+        second_known_cost = std::min(second_known_cost, c);
       }
     }
     TrackDecision dec;
@@ -393,6 +394,14 @@ std::string runSignSlam(const std::vector<Pose2>& odometry, const std::vector<do
     dec.detections = t.members.size();
     dec.best_known = known;
     dec.cost_increase = best_known_cost - new_cost;
+    // Two known signs both within the gate: the track cannot tell them apart (identical signs
+    // facing the same way); it is left out of the graph rather than guessed.
+    if (known >= 0 && second_known_cost - new_cost < config.association_gate) {
+      dec.ambiguous = true;
+      result->decisions.push_back(dec);
+      ++result->tracks_ambiguous;
+      continue;
+    }
     if (known >= 0 && best_known_cost - new_cost < config.association_gate) {
       best = std::move(best_known);
       best_sign = known;

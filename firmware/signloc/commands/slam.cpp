@@ -339,16 +339,19 @@ int runSlam(ToolContext& ctx, const SlamOptions& o) {
       o.log.c_str(), t_last_s - t_first_s, frames.size(), detections, tilted, kf_odo.size(),
       fitted.b0, fitted.b1, fitted.a0, fitted.a1);
   std::printf(
-      "  %zu tracks (%zu shorter than %zu dropped), %zu re-observations of a mapped sign, %zu "
+      "  %zu tracks (%zu shorter than %zu dropped, %zu ambiguous left out), %zu re-observations of "
+      "a mapped sign, %zu "
       "signs (%zu merged, %zu with < %d observations dropped), %zu outlier observations, %zu "
       "solves, final cost %.1f\n",
-      res.tracks, res.tracks_dropped, cfg.min_track_detections, res.loop_closures,
+      res.tracks, res.tracks_dropped, cfg.min_track_detections, res.tracks_ambiguous,
+      res.loop_closures,
       res.signs.size(), res.signs_merged, res.signs_dropped, o.min_observations, res.outliers,
       res.optimisations, res.final_cost);
   if (o.verbose)
     for (const sim::TrackDecision& d : res.decisions)
-      std::printf("  track ending %.1f s, %zu detections: best known sign %d, cost +%.1f -> sign %d\n",
-                  d.t_s, d.detections, d.best_known, d.cost_increase, d.sign);
+      std::printf("  track ending %.1f s, %zu detections: best known sign %d, cost +%.1f -> %s %d\n",
+                  d.t_s, d.detections, d.best_known, d.cost_increase,
+                  d.ambiguous ? "AMBIGUOUS, left out; sign" : "sign", d.sign);
   for (const platform::MapSign& s : out.signs)
     std::printf(
         "  sign %d: x %.3f m, y %.3f m, z %.3f m, yaw %.2f deg, sigma %.3f m / %.2f deg, %lld "

@@ -56,8 +56,8 @@ struct SignSlamConfig {
   /// Tracks with fewer detections are dropped (outliers, false detections).
   std::size_t min_track_detections = 2;
   /// A known sign is a candidate for a track when the track's sign estimate (the graph so far
-  /// plus odometry) is within candidate_radius_m of it. The track's keyframes are first moved
-  /// rigidly onto the sign when their yaws agree within candidate_yaw_rad (else translated).
+  /// plus odometry) is within candidate_radius_m and candidate_yaw_rad of it; the track's new
+  /// keyframes are first moved rigidly onto the sign.
   double candidate_yaw_rad = 0.6;
   double candidate_radius_m = 10.0;
   /// Two mapped signs closer than this are one sign (seen through two P3P solutions): merged.
@@ -67,7 +67,7 @@ struct SignSlamConfig {
   double outlier_whitened_sq = 25.0;
   /// Accept the best known sign when cost(known) - cost(new) < this (3 dof chi-square with
   /// margin for the robust kernel and correlated errors along a track).
-  double association_gate = 25.0;
+  double association_gate = 60.0;
   /// Signs with fewer observations after association are dropped (phantoms).
   std::size_t min_sign_observations = 5;
   /// Gauss-Newton iterations per hypothesis and at the end.
@@ -89,6 +89,7 @@ struct TrackDecision {
   int best_known = -1;          ///< best known sign tried (-1: none within candidate_radius_m)
   double cost_increase = 0.0;   ///< cost(best known) - cost(new sign)
   int sign = -1;                ///< sign index it joined (before dropping and renumbering)
+  bool ambiguous = false;       ///< two known signs within the gate: left out
 };
 
 struct SignSlamResult {
@@ -98,6 +99,7 @@ struct SignSlamResult {
   std::size_t tracks = 0;          ///< tracks kept (>= min_track_detections)
   std::size_t tracks_dropped = 0;  ///< shorter ones
   std::size_t loop_closures = 0;   ///< tracks associated to a sign mapped by an earlier track
+  std::size_t tracks_ambiguous = 0;  ///< two known signs within the gate: left out
   std::size_t signs_dropped = 0;   ///< fewer than min_sign_observations
   std::size_t signs_merged = 0;    ///< closer than merge_radius_m to a larger one
   std::size_t outliers = 0;        ///< observations rejected after association
