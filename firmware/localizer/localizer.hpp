@@ -138,7 +138,8 @@ std::unique_ptr<Detector> makeDetector(const std::string& calib_path, const std:
                                        const std::string& weights_path, PerfRegistry* perf,
                                        std::string* error, DetectorCamera* camera = nullptr);
 
-/// The slip switch's thresholds the pipeline uses (tuned for 50 Hz ticks; localizer.cpp).
+/// The slip switch's thresholds the pipeline uses (tuned for 50 Hz ticks; localizer.cpp);
+/// `signloc slam` and `signloc visual-odometry` dead-reckon with the same.
 SlipConfig localizerSlipConfig();
 /// The ground visual odometry's configuration from robot.yaml's `ground_camera` block.
 odometry::GroundVoConfig groundVoConfigOf(const platform::RobotDescription& robot);

@@ -15,6 +15,7 @@ void registerAllCommands(CLI::App& app, ToolContext& ctx) {
       registerVisualOdometryCommand,
       registerLocalizeCommand,
       registerMapCommand,
+      registerSlamCommand,
       registerRenderCommand,
       registerTrainCommand,
       registerDetectCommand,
