@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "signloc/platform/detector_calibration.hpp"
 #include "signloc/platform/perceptron_file.hpp"
@@ -11,25 +12,7 @@ namespace signloc::firmware {
 
 Pose2 refinedMode(const ParticleFilter& pf, const Pose2& mode, double radius_m, double yaw_rad,
                   int iterations) {
-  Pose2 at = mode;
-  for (int it = 0; it < iterations; ++it) {
-    double sw = 0.0, sx = 0.0, sy = 0.0, ss = 0.0, sc = 0.0;
-    for (std::size_t i = 0; i < pf.size(); ++i) {
-      const Pose2 p = pf.particle(i);
-      if (std::hypot(p.x_m - at.x_m, p.y_m - at.y_m) > radius_m ||
-          std::fabs(wrapAngle(p.yaw_rad - at.yaw_rad)) > yaw_rad)
-        continue;
-      const double w = pf.weight(i);
-      sw += w;
-      sx += w * p.x_m;
-      sy += w * p.y_m;
-      ss += w * std::sin(p.yaw_rad);
-      sc += w * std::cos(p.yaw_rad);
-    }
-    if (!(sw > 0.0)) break;
-    at = Pose2{sx / sw, sy / sw, std::atan2(ss, sc)};
-  }
-  return at;
+  return windowEstimate(pf, mode, radius_m, yaw_rad, iterations).pose;
 }
 
 std::unique_ptr<Detector> makeDetector(const std::string& calib_path, const std::string& spec_path,
@@ -60,6 +43,37 @@ std::unique_ptr<Detector> makeDetector(const std::string& calib_path, const std:
   return detector;
 }
 
+namespace {
+
+/// The bounding box of the points a sign can be seen from: within range_m of a sign and within
+/// incidence_rad of its normal (the fan is sampled every 0.1 rad; its corners are on the arc or
+/// at the sign).
+Region2 visibleRegion(const std::vector<Pose2>& beacons, double range_m, double incidence_rad) {
+  Region2 r{beacons[0].x_m, beacons[0].y_m, beacons[0].x_m, beacons[0].y_m};
+  const auto add = [&r](double x, double y) {
+    r.min_x_m = std::min(r.min_x_m, x);
+    r.min_y_m = std::min(r.min_y_m, y);
+    r.max_x_m = std::max(r.max_x_m, x);
+    r.max_y_m = std::max(r.max_y_m, y);
+  };
+  for (const Pose2& b : beacons) {
+    add(b.x_m, b.y_m);
+    const int steps = static_cast<int>(std::ceil(2.0 * incidence_rad / 0.1));
+    for (int k = 0; k <= steps; ++k) {
+      const double a = b.yaw_rad - incidence_rad + 2.0 * incidence_rad * k / steps;
+      add(b.x_m + range_m * std::cos(a), b.y_m + range_m * std::sin(a));
+    }
+  }
+  return r;
+}
+
+bool validRegion(const Region2& r) {
+  return std::isfinite(r.min_x_m) && std::isfinite(r.min_y_m) && std::isfinite(r.max_x_m) &&
+         std::isfinite(r.max_y_m) && r.max_x_m > r.min_x_m && r.max_y_m > r.min_y_m;
+}
+
+}  // namespace
+
 Localizer::Localizer() = default;
 Localizer::~Localizer() = default;
 
@@ -89,7 +103,9 @@ std::string Localizer::configure(const LocalizerFiles& files, const LocalizerOpt
   fc.sigma_bearing_rad = o.sigma_bearing_rad;
   fc.sigma_heading_rad = o.sigma_heading_rad;
   fc.likelihood_floor = 0.01;  // an outlier detection never wipes out the right particles
-  fc.unseen_likelihood = o.unseen_likelihood;
+  // Negative information: always when configured, else only while the belief is ambiguous.
+  fc.unseen_likelihood = o.unseen_likelihood < 1.0 ? o.unseen_likelihood
+                                                   : o.ambiguous_unseen_likelihood;
   fc.unseen_max_range_m = o.unseen_range_m;
   // Augmented MCL (kidnapping): new particles inside the area the signs surround.
   if (!std::isfinite(o.kidnap_sigma_m) || o.kidnap_sigma_m < 0.0 ||
@@ -110,7 +126,32 @@ std::string Localizer::configure(const LocalizerFiles& files, const LocalizerOpt
   injection_region_ = fc.injection_region;
   if (const Status s = pf_->configure(fc); !s) return "filter: " + std::string(s.message());
   if (perf != nullptr) pf_->attachProfiling(perf);
-  if (!pf_->initAtPose(robot_.initial_pose, 0.05, 0.02)) return files.robot + ": bad initial pose";
+  // The signs are identical and unlabelled: a detection cannot say which one it is, so one
+  // height is used for the conversion (the map's mean; the simulator's signs share it).
+  beacons_.clear();
+  sign_height_m_ = 0.0;
+  for (const platform::MapSign& s : map_.signs) {
+    beacons_.push_back(SignPose{s.x_m, s.y_m, s.z_m, s.yaw_rad}.mapFromBeacon());
+    sign_height_m_ += s.z_m / static_cast<double>(map_.signs.size());
+  }
+  global_ = o.global_init || !robot_.has_initial_pose;
+  if (o.has_region && !validRegion(o.region))
+    return "localizer: the start region must be finite with x1 > x0 and y1 > y0";
+  if (!(o.visible_range_m > 0.0) || !(o.visible_incidence_rad > 0.0) ||
+      !(o.visible_incidence_rad < 1.5707963267948966) || !(o.reset_sigma_xy_m >= 0.0) ||
+      !(o.reset_sigma_per_m >= 0.0) || !(o.reset_sigma_yaw_rad >= 0.0) ||
+      !(o.mode_weight > 0.0 && o.mode_weight < 1.0) || !(o.mode_radius_m > 0.0) ||
+      !(o.mode_yaw_rad > 0.0) || !(o.ambiguous_unseen_likelihood > 0.0) ||
+      !(o.ambiguous_unseen_likelihood <= 1.0) || !(o.gate_log_likelihood < 0.0))
+    return "localizer: global-start options out of range (visible range > 0, incidence in "
+           "(0, pi/2), sigmas >= 0, mode weight in (0, 1), unseen likelihood in (0, 1], gate < 0)";
+  start_region_ = o.has_region ? o.region
+                               : visibleRegion(beacons_, o.visible_range_m, o.visible_incidence_rad);
+  if (global_) {
+    if (!pf_->initUniform(start_region_)) return "localizer: bad start region";
+  } else if (!pf_->initAtPose(robot_.initial_pose, 0.05, 0.02)) {
+    return files.robot + ": bad initial pose";
+  }
 
   DiffDriveParams dd;
   dd.ticks_per_rev = static_cast<double>(robot_.ticks_per_revolution);
@@ -140,20 +181,18 @@ std::string Localizer::configure(const LocalizerFiles& files, const LocalizerOpt
   extrinsics_ = CameraExtrinsics::fromMounting(robot_.camera_x_m, robot_.camera_y_m,
                                                robot_.camera_z_m, robot_.camera_yaw_rad,
                                                robot_.camera_pitch_rad, robot_.camera_roll_rad);
-  // The signs are identical and unlabelled: a detection cannot say which one it is, so one
-  // height is used for the conversion (the map's mean; the simulator's signs share it).
-  beacons_.clear();
-  sign_height_m_ = 0.0;
-  for (const platform::MapSign& s : map_.signs) {
-    beacons_.push_back(SignPose{s.x_m, s.y_m, s.z_m, s.yaw_rad}.mapFromBeacon());
-    sign_height_m_ += s.z_m / static_cast<double>(map_.signs.size());
-  }
   injection_poses_.clear();
   injection_poses_.reserve(beacons_.size() * limits::kMaxP3PSolutions);
   injection_weights_.clear();
   injection_weights_.reserve(beacons_.size() * limits::kMaxP3PSolutions);
   anchor_ = robot_.initial_pose;
-  confident_ = true;
+  confident_ = !global_;
+  anchor_valid_ = !global_;
+  state_ = global_ ? LocalizerState::kInitializing : LocalizerState::kTracking;
+  mode_count_ = global_ ? 0 : 1;
+  modes_.reserve(fc.num_particles);
+  monitor_.reset(o.expected);
+  warning_.clear();
   collapses_ = 0;
   c_frame_ = perf != nullptr ? perf->add("localize.frame", PerfKind::kElapsed) : nullptr;
   configured_ = true;
@@ -199,13 +238,16 @@ void Localizer::setInjectionPoses(const FixedVector<Pose2, limits::kMaxP3PSoluti
         injection_poses_.push_back(m);
     }
   const Span<const Pose2> poses(injection_poses_.data(), injection_poses_.size());
-  if (!(options_.kidnap_sigma_m > 0.0)) {
+  if (!(options_.kidnap_sigma_m > 0.0) || !anchor_valid_) {
+    // No prior: kidnap_sigma 0, or a global start that has not been unimodal yet.
     (void)pf_->setInjectionPoses(poses, 0.2, 0.05);
     return;
   }
   // The kidnap prior, centred on the belief while it was last unimodal (LocalizerOptions).
   FilterEstimate est;
-  if (confident_ && estimate(&est)) anchor_ = est.mode.pose;
+  if (confident_ && estimate(&est)) {
+    anchor_ = est.mode.pose;
+  }
   injection_weights_.clear();
   const double k = 0.5 / (options_.kidnap_sigma_m * options_.kidnap_sigma_m);
   for (const Pose2& m : injection_poses_) {
@@ -239,6 +281,7 @@ std::size_t Localizer::onFrame(std::int64_t stamp_ns, GrayView image) {
   for (const Detection& d : *found_) {
     FixedVector<PolarPose, limits::kMaxP3PSolutions> sols;
     FixedVector<Pose2, limits::kMaxP3PSolutions> in_beacon;  // the same, as poses in {B}
+    double best_p3_px = std::numeric_limits<double>::infinity();
     for (int k = 0; k < d.pose.count; ++k) {
       const PoseSolution& p = d.pose.solutions[static_cast<std::size_t>(k)];
       const RobotInBeacon rb = robotInBeacon(CameraPose{p.R, p.t}, sign_height_m_, extrinsics_);
@@ -249,10 +292,14 @@ std::size_t Localizer::onFrame(std::int64_t stamp_ns, GrayView image) {
       }
       (void)sols.push_back(toPolar(rb.pose));
       (void)in_beacon.push_back(rb.pose);
+      best_p3_px = std::min(best_p3_px, p.p3_reprojection_px);
     }
     if (sols.empty()) continue;
     ++counters_.detections;
     ++used;
+    monitor_.addCheckPoint(best_p3_px);
+    if (state_ == LocalizerState::kInitializing) resetFromDetection(in_beacon);
+    if (state_ == LocalizerState::kTracking) recordInnovation(sols);
     DetectionReport report;
     if (observer_) {
       FilterEstimate before{};
@@ -265,6 +312,8 @@ std::size_t Localizer::onFrame(std::int64_t stamp_ns, GrayView image) {
       ++counters_.corrections;
       counters_.solutions_used += r.value().solutions_used;
     }
+    const bool gated = r.isOk() && r.value().log_max_likelihood < options_.gate_log_likelihood;
+    if (gated) ++counters_.gated;
     bool allow_injection = false;
     if (options_.alpha_slow > 0.0) {
       const bool collapsed = r.isOk() && std::exp(r.value().log_mean_likelihood) <
@@ -274,7 +323,10 @@ std::size_t Localizer::onFrame(std::int64_t stamp_ns, GrayView image) {
       if (allow_injection) setInjectionPoses(in_beacon);
     }
     if (pf_->resampleIfNeeded(allow_injection)) ++counters_.resamples;
-    if (options_.alpha_slow > 0.0 && options_.kidnap_sigma_m > 0.0) confident_ = unimodal();
+    if (options_.alpha_slow > 0.0 && options_.kidnap_sigma_m > 0.0) {
+      confident_ = unimodal();
+      anchor_valid_ = anchor_valid_ || confident_;
+    }
     if (observer_) {
       FilterEstimate after{};
       (void)pf_->estimate(&after);
@@ -287,10 +339,125 @@ std::size_t Localizer::onFrame(std::int64_t stamp_ns, GrayView image) {
   // Negative information: the signs each particle should have seen in this frame beyond the
   // detector's findings (every detection counts as a seen sign, even one whose P3P solutions
   // were all rejected).
-  const auto u =
-      pf_->correctUnseen(Span<const Pose2>(beacons_.data(), beacons_.size()), found_->size());
-  if (u.isOk() && u.value().applied && pf_->resampleIfNeeded(false)) ++counters_.resamples;
+  if (options_.unseen_likelihood < 1.0 || state_ == LocalizerState::kAmbiguous) {
+    const auto u =
+        pf_->correctUnseen(Span<const Pose2>(beacons_.data(), beacons_.size()), found_->size());
+    if (u.isOk() && u.value().applied && pf_->resampleIfNeeded(false)) ++counters_.resamples;
+  }
+  if (used > 0) updateState();
+  if (!warning_given_) {
+    warning_ = monitor_.warningOnce();
+    warning_given_ = !warning_.empty();
+  }
   return used;
+}
+
+void Localizer::resetFromDetection(const FixedVector<Pose2, limits::kMaxP3PSolutions>& in_beacon) {
+  injection_poses_.clear();
+  const Region2& a = start_region_;
+  double range_m = 0.0;
+  for (const Pose2& p : in_beacon) range_m = std::max(range_m, std::hypot(p.x_m, p.y_m));
+  for (const Pose2& b : beacons_)
+    for (const Pose2& p : in_beacon) {
+      const Pose2 m = compose(b, p);
+      if (m.x_m >= a.min_x_m && m.x_m <= a.max_x_m && m.y_m >= a.min_y_m && m.y_m <= a.max_y_m)
+        injection_poses_.push_back(m);
+    }
+  if (injection_poses_.empty()) return;  // every pose outside the region: keep the spread
+  const double sigma_xy = options_.reset_sigma_xy_m + options_.reset_sigma_per_m * range_m;
+  if (pf_->initAroundPoses(Span<const Pose2>(injection_poses_.data(), injection_poses_.size()),
+                           sigma_xy, options_.reset_sigma_yaw_rad)
+          .isOk()) {
+    ++counters_.resets;
+    state_ = LocalizerState::kAmbiguous;
+  }
+}
+
+void Localizer::recordInnovation(const FixedVector<PolarPose, limits::kMaxP3PSolutions>& sols) {
+  FilterEstimate est;
+  if (!estimate(&est)) return;
+  const Pose2 at = est.mode.pose;
+  const double sr = options_.sigma_range_m, sb = options_.sigma_bearing_rad,
+               sh = options_.sigma_heading_rad;
+  double best_q = std::numeric_limits<double>::infinity();
+  double dr = 0.0, db = 0.0, dh = 0.0, range = 0.0;
+  for (const Pose2& b : beacons_) {
+    const PolarPose e = detPolarOf(at, b);  // the estimate in {B}
+    if (!(std::fabs(e.bearing_rad) < 1.5707963267948966)) continue;
+    for (const PolarPose& m : sols) {
+      const double r = m.range_m - e.range_m;
+      const double br = wrapAngle(m.bearing_rad - e.bearing_rad);
+      const double h = wrapAngle(m.heading_rad - e.heading_rad);
+      const double q = r * r / (sr * sr) + br * br / (sb * sb) + h * h / (sh * sh);
+      if (q < best_q) {
+        best_q = q;
+        dr = r;
+        db = br;
+        dh = h;
+        range = e.range_m;
+      }
+    }
+  }
+  if (!std::isfinite(best_q)) return;
+  monitor_.addInnovation(range, dr, db, dh);
+  adaptSigmas();
+}
+
+void Localizer::adaptSigmas() {
+  // Covariance matching (Mehra 1972): the correction's sigmas follow the innovations' robust
+  // spread (1.4826 x median |innovation|) times adapt_gain, never below the configured sigmas
+  // and at most adapt_max_factor times them. With right inputs the spread is far below the
+  // configured sigmas (paper-5: 0.036 m / 0.009 / 0.010 rad vs 0.2 / 0.1 / 0.1), so nothing
+  // changes; a wrong map or calibration widens the likelihood instead of collapsing it.
+  if (!(options_.adapt_gain > 0.0)) return;
+  const ResidualStats st = monitor_.stats();
+  if (st.innovation_samples < options_.expected.min_samples) return;
+  const auto adapted = [this](double configured, double median_abs) {
+    const double s = options_.adapt_gain * 1.4826 * median_abs;
+    return std::min(std::max(configured, s), options_.adapt_max_factor * configured);
+  };
+  const double sr = adapted(options_.sigma_range_m, st.range_median_abs_m);
+  const double sb = adapted(options_.sigma_bearing_rad, st.bearing_median_abs_rad);
+  const double sh = adapted(options_.sigma_heading_rad, st.heading_median_abs_rad);
+  (void)pf_->setCorrectionSigmas(sr, sb, sh);
+}
+
+void Localizer::updateState() {
+  FilterEstimate est;
+  if (!pf_->estimate(&est).isOk()) return;
+  mode_count_ = modes_.find(*pf_, est.mode.pose, options_.mode_radius_m, options_.mode_yaw_rad,
+                            options_.mode_weight);
+  if (collapses_ >= 2)
+    state_ = LocalizerState::kLost;
+  else if (mode_count_ >= 2)
+    state_ = LocalizerState::kAmbiguous;
+  else
+    state_ = LocalizerState::kTracking;
+}
+
+bool Localizer::estimateWithCovariance(LocalizerEstimate* out) {
+  FilterEstimate est;
+  if (!configured_ || !pf_->estimate(&est).isOk()) return false;
+  out->pose = refinedMode(*pf_, est.mode.pose);
+  if (state_ == LocalizerState::kTracking) {
+    out->covariance = windowEstimate(*pf_, est.mode.pose, options_.mode_radius_m,
+                                     options_.mode_yaw_rad, 3)
+                          .covariance;
+  } else {
+    // Several modes (or none yet): the second moment of every particle about the reported
+    // pose, so the covariance says how far the truth may be.
+    Eigen::Matrix3d m2 = Eigen::Matrix3d::Zero();
+    for (std::size_t i = 0; i < pf_->size(); ++i) {
+      const Pose2 p = pf_->particle(i);
+      const Eigen::Vector3d d(p.x_m - out->pose.x_m, p.y_m - out->pose.y_m,
+                              wrapAngle(p.yaw_rad - out->pose.yaw_rad));
+      m2 += pf_->weight(i) * d * d.transpose();
+    }
+    out->covariance = m2;
+  }
+  out->state = state_;
+  out->modes = mode_count_;
+  return true;
 }
 
 bool Localizer::estimate(FilterEstimate* out) {

@@ -18,6 +18,8 @@
 #include <string>
 #include <vector>
 
+#include "belief_modes.hpp"
+#include "residual_monitor.hpp"
 #include "signloc/detector/detector.hpp"
 #include "signloc/filter/odometry.hpp"
 #include "signloc/filter/odometry_calibration.hpp"
@@ -82,6 +84,43 @@ struct LocalizerOptions {
   int inject_after_collapses = 3;
   double collapse_fraction = 0.1;
   double unseen_range_m = ParticleFilterConfig{}.unseen_max_range_m;
+
+  // Global localization (docs/global-localization.md). Also chosen when robot.yaml has no
+  // initial_pose.
+  /// Start spread uniformly over `region` (has_region) or over the region the signs can be seen
+  /// from (every point within visible_range_m of a sign and within visible_incidence_rad of its
+  /// normal; bounding box), all headings, instead of around robot.yaml's initial_pose. The first
+  /// detection then re-draws every particle around the poses it allows (every sign x every
+  /// plausible P3P solution inside the region; sigma reset_sigma_xy_m + reset_sigma_per_m x
+  /// range, reset_sigma_yaw_rad): a uniform cloud has ~1 particle in one detection's basin.
+  bool global_init = false;
+  bool has_region = false;
+  Region2 region{};
+  double visible_range_m = 9.0;  ///< the detector finds signs up to ~8 m (docs/localize.md)
+  double visible_incidence_rad = 1.2;
+  double reset_sigma_xy_m = 0.1;
+  double reset_sigma_per_m = 0.02;
+  double reset_sigma_yaw_rad = 0.05;
+  /// A mode of the belief (ModeFinder: mean-shift window mode_radius_m / mode_yaw_rad) counts
+  /// when it holds at least mode_weight; two or more such modes = `ambiguous`.
+  double mode_weight = 0.05;
+  double mode_radius_m = 2.5;
+  double mode_yaw_rad = 0.8;
+  /// Negative information while the belief is ambiguous or initializing (1 = off). Only then:
+  /// with one mode it moved paper-5 seed 5's worst point (docs/localize.md); with several it is
+  /// what tells identical signs apart while one sign is in view.
+  double ambiguous_unseen_likelihood = 0.5;
+  /// Outlier gate: a detection whose best particle explains it worse than this log-likelihood
+  /// (-q, q = sum of squared residuals / 2 sigma^2; -12.5 = 5 sigma in one coordinate) is not
+  /// applied to the weights and counts as collapsed (ParticleFilter's log_max_likelihood).
+  double gate_log_likelihood = -12.5;
+  /// Adaptive correction sigmas (covariance matching): each sigma = max(configured, adapt_gain
+  /// x the innovations' robust standard deviation), at most adapt_max_factor x configured;
+  /// 0 = off. See Localizer::adaptSigmas.
+  double adapt_gain = 2.0;
+  double adapt_max_factor = 4.0;
+  /// What clean inputs produce, for the residual warning (residual_monitor.hpp).
+  ResidualExpectations expected{};
 };
 
 /// Counts of what the pipeline did (for the summary and signlocd's status line).
@@ -95,6 +134,18 @@ struct LocalizerCounters {
   std::size_t visual_steps = 0;    ///< predictions from visual odometry (slip detected)
   std::size_t wheel_readings = 0;  ///< wheel tick readings fed
   std::size_t predictions = 0;     ///< readings that moved the filter (first one: none)
+  std::size_t gated = 0;           ///< detections no particle explains (outlier gate)
+  std::size_t resets = 0;          ///< global starts re-drawn from a detection's poses
+};
+
+/// The estimate as the localizer reports it, with its uncertainty and the belief's state.
+struct LocalizerEstimate {
+  Pose2 pose{};
+  /// Covariance of (x_m, y_m, yaw_rad) of the particles in the estimate's mode window
+  /// (LocalizerOptions::mode_radius_m / mode_yaw_rad), yaw deviations wrapped.
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  LocalizerState state = LocalizerState::kTracking;
+  std::size_t modes = 1;  ///< modes holding >= mode_weight (as of the last frame)
 };
 
 /// One detection as the filter used it (Localizer::setDetectionObserver; diagnostics only).
@@ -152,6 +203,23 @@ class Localizer {
   /// The filter's current belief: mode = heaviest cluster with its pose refined by mean shift
   /// (refinedMode; the covariance and weight are the cluster's); mean = all particles.
   bool estimate(FilterEstimate* out);
+  /// The refined mode with its covariance, the state and the mode count (as of the last frame).
+  bool estimateWithCovariance(LocalizerEstimate* out);
+  LocalizerState state() const { return state_; }
+  std::size_t modeCount() const { return mode_count_; }
+  /// The belief's modes (heaviest first) as of the last frame with a detection.
+  const std::vector<BeliefMode>& modes() const { return modes_.modes(); }
+  const ResidualMonitor& residuals() const { return monitor_; }
+  /// The residual warning, once: "" until a statistic looks wrong, then one sentence naming the
+  /// input, then "" again (see ResidualMonitor::warningOnce).
+  std::string takeWarning() {
+    std::string w;
+    w.swap(warning_);
+    return w;
+  }
+  /// The region a global start spreads over (the map-derived one unless options.region).
+  const Region2& startRegion() const { return start_region_; }
+  bool globalStart() const { return global_; }
   const LocalizerCounters& counters() const { return counters_; }
   const FilterCounters& filterCounters() const;
   const OdometryCalibrator& odometryCalibrator() const { return calibrator_; }
@@ -165,6 +233,14 @@ class Localizer {
   void setInjectionPoses(const FixedVector<Pose2, limits::kMaxP3PSolutions>& in_beacon);
   /// Whether >= 80 % of the weight lies within 2 m / 0.6 rad of the estimate.
   bool unimodal();
+  /// Global start: re-draws every particle around the poses this detection allows.
+  void resetFromDetection(const FixedVector<Pose2, limits::kMaxP3PSolutions>& in_beacon);
+  /// Innovation of the detection against the estimate (nearest sign x solution), into monitor_.
+  void recordInnovation(const FixedVector<PolarPose, limits::kMaxP3PSolutions>& sols);
+  /// Modes and state after a frame.
+  void updateState();
+  /// The correction's sigmas from the innovations (LocalizerOptions::adapt_gain).
+  void adaptSigmas();
 
   LocalizerOptions options_{};
   platform::RobotDescription robot_;
@@ -184,6 +260,15 @@ class Localizer {
   /// the estimate), taken at each detection while it is: the kidnap prior's centre.
   Pose2 anchor_{};
   bool confident_ = true;
+  bool anchor_valid_ = true;  ///< false until the belief was first unimodal (global start)
+  bool global_ = false;
+  Region2 start_region_{};
+  LocalizerState state_ = LocalizerState::kTracking;
+  std::size_t mode_count_ = 1;
+  ModeFinder modes_;
+  ResidualMonitor monitor_;
+  std::string warning_;
+  bool warning_given_ = false;
   int collapses_ = 0;  ///< consecutive collapsed detections
   double sign_height_m_ = 0.0;
   PerfCounter* c_frame_ = nullptr;

@@ -287,11 +287,24 @@ std::string writeFig8Svg(const std::string& path, const Fig8Data& d) {
     << "<text x=\"18\" y=\"" << num(top + plot_h / 2)
     << "\" text-anchor=\"middle\" transform=\"rotate(-90 18 " << num(top + plot_h / 2)
     << ")\">error [m]</text>\n";
+  double ly = top + 10;
+  const double lx = left + plot_w + 20;
+  for (const ErrorBand& b : d.bands) {
+    // Clipped at the plot's top: the band can be far wider than the errors (a global start).
+    s << "<polygon fill=\"" << b.colour << "\" fill-opacity=\"0.25\" stroke=\"none\" points=\"";
+    const std::size_t n = std::min(b.t_s.size(), b.upper_m.size());
+    if (n > 0) s << num(X(b.t_s[0])) << "," << num(Y(0.0)) << " ";
+    for (std::size_t i = 0; i < n; ++i)
+      s << num(X(b.t_s[i])) << "," << num(Y(std::min(b.upper_m[i], e_max))) << " ";
+    if (n > 0) s << num(X(b.t_s[n - 1])) << "," << num(Y(0.0));
+    s << "\"/>\n<rect x=\"" << num(lx) << "\" y=\"" << num(ly - 5) << "\" width=\"30\" height=\"10\" fill=\""
+      << b.colour << "\" fill-opacity=\"0.25\"/><text x=\"" << num(lx + 38) << "\" y=\""
+      << num(ly + 4) << "\">" << xmlEscape(b.label) << "</text>\n";
+    ly += 20;
+  }
   for (double t : d.detection_times_s)
     s << "<line x1=\"" << num(X(t)) << "\" y1=\"" << num(top + plot_h) << "\" x2=\"" << num(X(t))
       << "\" y2=\"" << num(top + plot_h - 8) << "\" stroke=\"black\" stroke-width=\"1.5\"/>\n";
-  double ly = top + 10;
-  const double lx = left + plot_w + 20;
   for (const ErrorSeries& e : d.series) {
     s << "<polyline fill=\"none\" stroke=\"" << e.colour << "\" stroke-width=\"1.5\" points=\"";
     for (std::size_t i = 0; i < e.t_s.size() && i < e.error_m.size(); ++i)

@@ -23,6 +23,8 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Eigenvalues>
+
 #include "alloc_counter.hpp"
 #include "localizer.hpp"
 #include "signloc/geometry/pose.hpp"
@@ -729,4 +731,80 @@ TEST(Localizer, PerSampleCallsDoNotAllocate) {
   // The sequence above went through the injection (3rd collapse): its poses, too, were stored
   // without allocating.
   EXPECT_GT(rig.injected(), 0u);
+}
+
+// ---- global start (docs/global-localization.md) ----------------------------------------------
+
+TEST(Localizer, GlobalStartSpreadsThenKeepsOneModePerSign) {
+  LocalizerOptions o;
+  o.global_init = true;
+  o.particles = 2000;
+  Rig rig(o);
+  EXPECT_TRUE(rig.loc.globalStart());
+  EXPECT_EQ(rig.loc.state(), firmware::LocalizerState::kInitializing);
+  // The map-derived region covers every sign's visible fan, beyond the signs' own box.
+  const Region2& r = rig.loc.startRegion();
+  EXPECT_LT(r.min_y_m, 0.0);
+  EXPECT_GT(r.max_y_m, 10.0);
+  firmware::LocalizerEstimate e;
+  ASSERT_TRUE(rig.loc.estimateWithCovariance(&e));
+  EXPECT_GT(e.covariance(0, 0), 4.0);  // spread over metres
+  // A sign 4 m straight ahead: one hypothesis per sign (kKidnapPoses' geometry at 4 m).
+  for (int i = 0; i < 5; ++i) EXPECT_EQ(rig.frame(kStart), 1u);
+  EXPECT_EQ(rig.loc.counters().resets, 1u);
+  EXPECT_EQ(rig.loc.state(), firmware::LocalizerState::kAmbiguous);
+  EXPECT_EQ(rig.loc.modeCount(), 4u);
+  const Pose2 hypotheses[4] = {kStart, {16.0, 5.0, 0.0}, {10.0, 6.0, kPi / 2}, {10.0, 4.0, -kPi / 2}};
+  for (const firmware::BeliefMode& m : rig.loc.modes()) {
+    double nearest = 1e9;
+    for (const Pose2& h : hypotheses) nearest = std::min(nearest, distance(m.pose, h));
+    EXPECT_LT(nearest, 0.3) << m.pose.x_m << ", " << m.pose.y_m;
+    EXPECT_GT(m.weight, 0.1);
+  }
+}
+
+TEST(Localizer, RobotYamlWithoutInitialPoseStartsGlobally) {
+  const TestFiles& tf = testFiles();
+  platform::RobotDescription robot;
+  ASSERT_EQ(platform::loadRobotDescription(tf.files.robot, &robot), "");
+  robot.has_initial_pose = false;
+  LocalizerFiles files = tf.files;
+  files.robot = tf.dir + "/robot-no-start.yaml";
+  ASSERT_EQ(platform::writeRobotDescription(files.robot, robot), "");
+  platform::RobotDescription back;
+  ASSERT_EQ(platform::loadRobotDescription(files.robot, &back), "");
+  EXPECT_FALSE(back.has_initial_pose);
+  Localizer loc;
+  ASSERT_EQ(loc.configure(files, LocalizerOptions{}, nullptr), "");
+  EXPECT_TRUE(loc.globalStart());
+  EXPECT_EQ(loc.state(), firmware::LocalizerState::kInitializing);
+}
+
+TEST(Localizer, GlobalStartRegionOptionIsUsedAndChecked) {
+  LocalizerOptions o;
+  o.global_init = true;
+  o.has_region = true;
+  o.region = Region2{1.0, 2.0, 5.0, 4.0};
+  Localizer loc;
+  ASSERT_EQ(loc.configure(testFiles().files, o, nullptr), "");
+  EXPECT_EQ(loc.startRegion().min_x_m, 1.0);
+  EXPECT_EQ(loc.startRegion().max_y_m, 4.0);
+  o.region = Region2{1.0, 2.0, 1.0, 4.0};  // empty
+  EXPECT_NE(loc.configure(testFiles().files, o, nullptr).find("start region"), std::string::npos);
+  o.has_region = false;
+  o.mode_weight = 1.5;
+  EXPECT_NE(loc.configure(testFiles().files, o, nullptr).find("mode weight"), std::string::npos);
+}
+
+TEST(Localizer, TrackingEstimateCarriesASmallCovariance) {
+  Rig rig;
+  for (int i = 0; i < 5; ++i) ASSERT_EQ(rig.frame(kStart), 1u);
+  firmware::LocalizerEstimate e;
+  ASSERT_TRUE(rig.loc.estimateWithCovariance(&e));
+  EXPECT_EQ(e.state, firmware::LocalizerState::kTracking);
+  EXPECT_EQ(e.modes, 1u);
+  EXPECT_LT(distance(e.pose, kStart), 0.15);
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(e.covariance);
+  EXPECT_GT(eig.eigenvalues().minCoeff(), 0.0);
+  EXPECT_LT(e.covariance(0, 0) + e.covariance(1, 1), 0.1);
 }

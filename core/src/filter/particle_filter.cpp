@@ -308,6 +308,30 @@ Status ParticleFilter::initUniform(const Region2& region) noexcept {
   return Status::ok();
 }
 
+Status ParticleFilter::initAroundPoses(Span<const Pose2> poses, double sigma_xy_m,
+                                       double sigma_yaw_rad) noexcept {
+  if (!configured_) return {StatusCode::kInvalidArgument, "particle filter: not configured"};
+  if (poses.empty())
+    return {StatusCode::kInvalidArgument, "particle filter: no poses to initialise around"};
+  if (const Status st = setInjectionPoses(poses, sigma_xy_m, sigma_yaw_rad); !st) return st;
+  n_ = config_.num_particles;
+  for (std::size_t i = 0; i < n_; ++i) randomPose(i, x_, y_, yaw_);
+  inject_count_ = 0;
+  setUniformWeights();
+  return Status::ok();
+}
+
+Status ParticleFilter::setCorrectionSigmas(double sigma_range_m, double sigma_bearing_rad,
+                                           double sigma_heading_rad) noexcept {
+  if (!positiveFinite(sigma_range_m) || !positiveFinite(sigma_bearing_rad) ||
+      !positiveFinite(sigma_heading_rad))
+    return {StatusCode::kInvalidArgument, "particle filter: correction sigmas must be > 0"};
+  config_.sigma_range_m = sigma_range_m;
+  config_.sigma_bearing_rad = sigma_bearing_rad;
+  config_.sigma_heading_rad = sigma_heading_rad;
+  return Status::ok();
+}
+
 Status ParticleFilter::initFromSet(Span<const Pose2> poses) noexcept {
   if (!configured_) return {StatusCode::kInvalidArgument, "particle filter: not configured"};
   if (poses.empty() || poses.size() > kCapacity)
@@ -532,6 +556,17 @@ Expected<CorrectionResult> ParticleFilter::correct(Span<const Pose2> beacons,
   // The maximum in four independent lanes (a max is exact, so the lane order cannot change
   // the result; the values are never NaN: q is finite or kNoFit and log_w_ finite), which the
   // compiler vectorises; one sequential chain of compares was the loop's bottleneck.
+  {
+    // The best particle's fit (four lanes, as below): the caller's outlier gate.
+    float q4[4] = {kNoFit, kNoFit, kNoFit, kNoFit};
+    std::size_t i = 0;
+    for (; i + 4 <= n_; i += 4)
+      for (std::size_t l = 0; l < 4; ++l) q4[l] = q[i + l] < q4[l] ? q[i + l] : q4[l];
+    for (; i < n_; ++i) q4[0] = q[i] < q4[0] ? q[i] : q4[0];
+    float qmin = kNoFit;
+    for (std::size_t l = 0; l < 4; ++l) qmin = q4[l] < qmin ? q4[l] : qmin;
+    result.log_max_likelihood = qmin < kNoFit ? -static_cast<double>(qmin) : kNoLikelihood;
+  }
   double m = kNoLikelihood;
   {
     double m4[4] = {kNoLikelihood, kNoLikelihood, kNoLikelihood, kNoLikelihood};

@@ -20,6 +20,8 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/LU>
+
 #include "localizer.hpp"
 #include "replay_common.hpp"
 #include "signloc/platform/recording.hpp"
@@ -31,6 +33,9 @@ namespace signloc::tool {
 
 namespace {
 
+/// Particles of a global start unless --particles says otherwise (docs/global-localization.md).
+constexpr int kGlobalParticles = 3000;
+
 struct LocalizeOptions {
   std::string log, map, calib, robot, out_dir;
   std::string control_points;  ///< default: control_points.csv next to the log
@@ -39,6 +44,9 @@ struct LocalizeOptions {
   std::string weights = kSourceDirPerceptron;
   long long seed = 1;
   bool no_progress = false;
+  std::string init = "pose";  ///< pose | global (--init)
+  std::string region;         ///< "x0,y0,x1,y1" (--region), empty = derived from the map
+  bool particles_given = false;
   /// The pipeline's tuning (defaults and meaning: firmware/localizer/localizer.hpp; signlocd's
   /// onboard.yaml `localization:` sets the same). Its seed comes from `seed`.
   firmware::LocalizerOptions pipeline;
@@ -70,10 +78,68 @@ class Progress {
   int last_ = -1;
 };
 
+/// "x0,y0,x1,y1" -> region; "" or an error naming --region.
+std::string parseRegion(const std::string& text, Region2* out) {
+  double v[4];
+  char tail = 0;
+  if (std::sscanf(text.c_str(), "%lf,%lf,%lf,%lf%c", &v[0], &v[1], &v[2], &v[3], &tail) != 4)
+    return "--region: expected x0,y0,x1,y1 in metres, got '" + text + "'";
+  *out = Region2{std::min(v[0], v[2]), std::min(v[1], v[3]), std::max(v[0], v[2]),
+                 std::max(v[1], v[3])};
+  for (double x : v)
+    if (!std::isfinite(x)) return "--region: every coordinate must be finite";
+  if (!(out->max_x_m > out->min_x_m) || !(out->max_y_m > out->min_y_m))
+    return "--region: the region must have x0 != x1 and y0 != y1";
+  return "";
+}
+
+/// OUT/estimates.csv: a header, then t, x, y, yaw, the 3x3 covariance row-major, state, modes.
+struct EstimateRow {
+  double t_s = 0.0;
+  firmware::LocalizerEstimate e;
+};
+std::string writeEstimates(const std::string& path, const std::vector<EstimateRow>& rows) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (f == nullptr) return path + ": cannot write";
+  std::fprintf(f,
+               "t_s,x_m,y_m,yaw_rad,c_xx,c_xy,c_xt,c_yx,c_yy,c_yt,c_tx,c_ty,c_tt,state,modes\n");
+  for (const EstimateRow& r : rows) {
+    std::fprintf(f, "%.6f,%.6f,%.6f,%.6f", r.t_s, r.e.pose.x_m, r.e.pose.y_m, r.e.pose.yaw_rad);
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) std::fprintf(f, ",%.9g", r.e.covariance(i, j));
+    std::fprintf(f, ",%s,%zu\n", firmware::toString(r.e.state), r.e.modes);
+  }
+  const bool ok = std::fflush(f) == 0 && std::ferror(f) == 0;
+  return std::fclose(f) == 0 && ok ? "" : path + ": write failed";
+}
+
+/// NEES e^T C^-1 e of one estimate against the truth (e = x, y, wrapped yaw); NaN when C is
+/// singular.
+double neesOf(const firmware::LocalizerEstimate& e, const Pose2& truth) {
+  const Eigen::Vector3d d(e.pose.x_m - truth.x_m, e.pose.y_m - truth.y_m,
+                          wrapAngle(e.pose.yaw_rad - truth.yaw_rad));
+  const Eigen::Matrix3d& c = e.covariance;
+  if (!(c.determinant() > 1e-30)) return std::nan("");
+  return d.dot(c.inverse() * d);
+}
+
 int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   // ---- Inputs (every error names its file). The pipeline itself is firmware/localizer.
   firmware::LocalizerOptions lo = o.pipeline;
   lo.seed = static_cast<std::uint64_t>(o.seed);
+  if (o.init != "pose" && o.init != "global") {
+    std::fprintf(stderr, "localize: --init: expected pose or global, got '%s'\n", o.init.c_str());
+    return kExitBadInput;
+  }
+  lo.global_init = o.init == "global";
+  if (!o.region.empty()) {
+    const std::string e = parseRegion(o.region, &lo.region);
+    if (!e.empty()) {
+      std::fprintf(stderr, "localize: %s\n", e.c_str());
+      return kExitBadInput;
+    }
+    lo.has_region = true;
+  }
   auto loc = std::make_unique<firmware::Localizer>();
   std::string err = loc->configure({o.map, o.calib, o.robot, o.spec, o.weights}, lo, ctx.perf);
   const platform::RobotDescription& robot = loc->robot();
@@ -89,6 +155,15 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   if (!err.empty()) {
     std::fprintf(stderr, "localize: %s\n", err.c_str());
     return kExitBadInput;
+  }
+  // A global start has more hypotheses to carry (one per sign): more particles by default.
+  if (loc->globalStart() && !o.particles_given && lo.particles < kGlobalParticles) {
+    lo.particles = kGlobalParticles;
+    err = loc->configure({o.map, o.calib, o.robot, o.spec, o.weights}, lo, nullptr);
+    if (!err.empty()) {
+      std::fprintf(stderr, "localize: %s\n", err.c_str());
+      return kExitBadInput;
+    }
   }
   platform::RecordingReader reader;
   const platform::McapResult opened = reader.open(o.log);
@@ -125,9 +200,14 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
     checks.push_back(c);
   });
   platform::RecordingEvent ev;
+  std::vector<EstimateRow> estimates;
+  std::vector<std::string> warnings;
   const auto record = [&](double t_s) {
-    FilterEstimate est;
-    if (loc->estimate(&est)) trajectory.push_back({t_s, est.mode.pose});
+    EstimateRow row;
+    row.t_s = t_s;
+    if (!loc->estimateWithCovariance(&row.e)) return;
+    trajectory.push_back({t_s, row.e.pose});
+    estimates.push_back(row);
   };
   for (;;) {
     bool got;
@@ -144,7 +224,7 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
                               ev.ticks.right_ticks))
           record(t_s);
         else if (trajectory.empty())
-          trajectory.push_back({t_s, robot.initial_pose});
+          record(t_s);
         break;
       case platform::RecordingEvent::Kind::kVisualOdometry:
         loc->onVisualOdometry(static_cast<std::int64_t>(ev.vo.stamp_ns), ev.vo.v_mps,
@@ -153,6 +233,10 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
       case platform::RecordingEvent::Kind::kFrame:
         (void)loc->onFrame(static_cast<std::int64_t>(ev.stamp_ns), ev.frame.view());
         record(t_s);
+        if (std::string w = loc->takeWarning(); !w.empty()) {
+          std::fprintf(stderr, "localize: warning at t=%.1f s: %s\n", t_s, w.c_str());
+          warnings.push_back(w);
+        }
         break;
       case platform::RecordingEvent::Kind::kControlPoint: {
         platform::ControlPointRecord c;
@@ -187,8 +271,12 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
                  o.log.c_str());
     return kExitBadInput;
   }
+  // The odometry baseline starts at robot.yaml's start pose, or at the truth's first pose when
+  // robot.yaml has none (a global start; the baseline then knows more than the filter).
+  const Pose2 odo_start = robot.has_initial_pose || truth.empty() ? robot.initial_pose
+                                                                  : truth.front().pose;
   const std::vector<platform::StampedPose> odo =
-      sim::deadReckonWheelTicks(ticks, robot, robot.initial_pose);
+      sim::deadReckonWheelTicks(ticks, robot, odo_start);
 
   // ---- Outputs.
   err = makeOutputDir(o.out_dir);
@@ -217,8 +305,21 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
   fig8.series = {errorSeries("wheel odometry", "#555555", cps, e_odo),
                  errorSeries("particle filter", "#cc2222", cps, e_pf)};
   fig8.detection_times_s = detection_times_s;
+  {
+    sim::ErrorBand band{"filter 2-sigma (position)", "#cc2222", {}, {}};
+    double next_t = -1.0;
+    for (const EstimateRow& r : estimates) {
+      if (r.t_s < next_t) continue;
+      next_t = r.t_s + 0.5;
+      band.t_s.push_back(r.t_s);
+      band.upper_m.push_back(
+          2.0 * std::sqrt(std::max(0.0, r.e.covariance(0, 0) + r.e.covariance(1, 1))));
+    }
+    fig8.bands.push_back(band);
+  }
   if (err.empty() && !truth.empty())
     err = writeDetectionChecks(o.out_dir + "/detections.csv", checks);
+  if (err.empty()) err = writeEstimates(o.out_dir + "/estimates.csv", estimates);
   if (err.empty()) err = sim::writeFig7Svg(o.out_dir + "/fig7.svg", fig7);
   if (err.empty()) err = sim::writeFig8Svg(o.out_dir + "/fig8.svg", fig8);
   if (!err.empty()) {
@@ -264,8 +365,36 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
       o.pipeline.calibrate_odometry ? "applied" : "not applied",
       static_cast<unsigned long long>(calibrator.pairsUsed()),
       static_cast<unsigned long long>(calibrator.pairsRejected()), k.b0, k.b1, k.a0, k.a1);
-  std::printf("  wrote %s/trajectory.tum, odometry.tum, control_points.csv, fig7.svg, fig8.svg\n",
-              o.out_dir.c_str());
+  {
+    std::size_t by_state[4] = {0, 0, 0, 0};
+    for (const EstimateRow& r : estimates) ++by_state[static_cast<int>(r.e.state)];
+    std::printf(
+        "  start: %s; final state %s (%zu mode(s)); estimates initializing %zu, ambiguous %zu, "
+        "tracking %zu, lost %zu; %zu reset(s) from a detection, %zu detection(s) gated\n",
+        loc->globalStart() ? "global" : "robot.yaml's initial_pose", firmware::toString(loc->state()),
+        loc->modeCount(), by_state[0], by_state[1], by_state[2], by_state[3], lc.resets, lc.gated);
+    std::printf("  residuals: %s\n", loc->residuals().summary().c_str());
+    for (const std::string& w : warnings) std::printf("  warning: %s\n", w.c_str());
+    if (!truth.empty()) {
+      double sum = 0.0;
+      std::size_t n = 0;
+      for (const EstimateRow& r : estimates) {
+        if (r.e.state != firmware::LocalizerState::kTracking) continue;
+        const double e = neesOf(r.e, sim::poseAt(truth, r.t_s));
+        if (!std::isfinite(e)) continue;
+        sum += e;
+        ++n;
+      }
+      if (n > 0)
+        std::printf("  NEES (x, y, yaw vs ground truth, tracking estimates): mean %.2f over %zu "
+                    "(expected 3; consistent within [1.5, 6])\n",
+                    sum / static_cast<double>(n), n);
+    }
+  }
+  std::printf(
+      "  wrote %s/trajectory.tum, estimates.csv, odometry.tum, control_points.csv, fig7.svg, "
+      "fig8.svg\n",
+      o.out_dir.c_str());
   if (!issues.empty())
     std::printf("  the log is damaged (%zu issue(s), see stderr); its readable part was replayed\n",
                 issues.size());
@@ -284,8 +413,16 @@ void registerLocalizeCommand(CLI::App& app, ToolContext& ctx) {
   cmd->add_option("--robot", o.robot, "robot.yaml (wheels, noise, extrinsics, start)")->required();
   cmd->add_option("-o,--out", o.out_dir, "Output directory")->required();
   cmd->add_option("--seed", o.seed, "Filter random seed")->check(CLI::NonNegativeNumber);
-  cmd->add_option("--particles", o.pipeline.particles, "Number of particles")
-      ->check(CLI::Range(1, 20000));
+  cmd->add_option("--particles", o.pipeline.particles,
+                  "Number of particles (default 1000; 3000 with a global start)")
+      ->check(CLI::Range(1, 20000))
+      ->each([](const std::string&) { o.particles_given = true; });
+  cmd->add_option("--init", o.init,
+                  "Start: pose (robot.yaml's initial_pose) or global (anywhere in the region, "
+                  "any heading; also when robot.yaml has no initial_pose)");
+  cmd->add_option("--region", o.region,
+                  "Global start region x0,y0,x1,y1 [m] (default: where the map's signs can be "
+                  "seen from)");
   cmd->add_option("--noise-scale", o.pipeline.noise_scale,
                   "Prediction noise = this x robot.yaml's odometry sigmas");
   cmd->add_option(

@@ -239,15 +239,17 @@ std::string writeRobotDescription(const std::string& path, const RobotDescriptio
       "camera_extrinsics:           # camera body (x fwd, y left, z up) in the robot frame;\n"
       "                             # optical frame = ROS camera_link -> optical; +pitch = down\n"
       "  x_m: %.12g\n  y_m: %.12g\n  z_m: %.12g\n"
-      "  roll_rad: %.12g\n  pitch_rad: %.12g\n  yaw_rad: %.12g\n"
-      "initial_pose:                # where the run starts, in the map\n"
-      "  x_m: %.12g\n  y_m: %.12g\n  yaw_rad: %.12g\n",
+      "  roll_rad: %.12g\n  pitch_rad: %.12g\n  yaw_rad: %.12g\n",
       r.wheel_radius_left_m, r.wheel_radius_right_m, r.track_width_m,
       static_cast<long long>(r.ticks_per_revolution), r.odometry_v_sigma_mps,
       r.odometry_omega_sigma_radps, r.visual_odometry_v_sigma_mps,
       r.visual_odometry_omega_sigma_radps, r.camera_x_m, r.camera_y_m, r.camera_z_m,
-      r.camera_roll_rad, r.camera_pitch_rad, r.camera_yaw_rad, r.initial_pose.x_m,
-      r.initial_pose.y_m, r.initial_pose.yaw_rad);
+      r.camera_roll_rad, r.camera_pitch_rad, r.camera_yaw_rad);
+  if (r.has_initial_pose)  // without it the localizer starts globally
+    std::fprintf(f.get(),
+                 "initial_pose:                # where the run starts, in the map\n"
+                 "  x_m: %.12g\n  y_m: %.12g\n  yaw_rad: %.12g\n",
+                 r.initial_pose.x_m, r.initial_pose.y_m, r.initial_pose.yaw_rad);
   return finishWrite(path, &f);
 }
 
@@ -275,10 +277,14 @@ std::string loadRobotDescription(const std::string& path, RobotDescription* robo
     r.camera_roll_rad = y.number(e, "roll_rad", "camera_extrinsics");
     r.camera_pitch_rad = y.number(e, "pitch_rad", "camera_extrinsics");
     r.camera_yaw_rad = y.number(e, "yaw_rad", "camera_extrinsics");
-    const YAML::Node p = y.child(root, "initial_pose", "");
-    r.initial_pose.x_m = y.number(p, "x_m", "initial_pose");
-    r.initial_pose.y_m = y.number(p, "y_m", "initial_pose");
-    r.initial_pose.yaw_rad = y.number(p, "yaw_rad", "initial_pose");
+    // initial_pose is optional: without it the start is unknown (global localization).
+    r.has_initial_pose = static_cast<bool>(root["initial_pose"]);
+    if (r.has_initial_pose) {
+      const YAML::Node p = y.child(root, "initial_pose", "");
+      r.initial_pose.x_m = y.number(p, "x_m", "initial_pose");
+      r.initial_pose.y_m = y.number(p, "y_m", "initial_pose");
+      r.initial_pose.yaw_rad = y.number(p, "yaw_rad", "initial_pose");
+    }
     *robot = r;
   });
 }

@@ -141,6 +141,10 @@ struct CorrectionResult {
   std::size_t solutions_used = 0;
   double log_mean_likelihood = 0.0;  ///< log sum_i w_i f_i (augmented MCL's log w_avg)
   double ess = 0.0;                  ///< effective sample size after the update
+  /// max_i log f_i without the floor: how well the best particle explains the detection (0 =
+  /// perfectly, -q for a residual of q in squared scaled units; kNoFit when no beacon is in
+  /// any particle's gate). The caller's outlier gate (docs/global-localization.md).
+  double log_max_likelihood = 0.0;
 };
 
 struct PoseEstimate {
@@ -175,6 +179,15 @@ class ParticleFilter {
                                   double sigma_yaw_rad) noexcept;
   /// N particles uniform over `region`, yaw uniform in (-pi, pi].
   [[nodiscard]] Status initUniform(const Region2& region) noexcept;
+  /// N particles drawn around the given poses (global localization's first detection: every
+  /// sign x every P3P solution): each picks a pose uniformly, plus N(0, sigma_xy_m^2) per axis
+  /// and N(0, sigma_yaw_rad^2); equal weights. 1..kMaxBeacons * kMaxP3PSolutions finite poses.
+  [[nodiscard]] Status initAroundPoses(Span<const Pose2> poses, double sigma_xy_m,
+                                       double sigma_yaw_rad) noexcept;
+  /// Replaces the correction's three sigmas (> 0, finite; e.g. adaptive inflation when the
+  /// innovations say the inputs are worse than configured). Errors leave them unchanged.
+  [[nodiscard]] Status setCorrectionSigmas(double sigma_range_m, double sigma_bearing_rad,
+                                           double sigma_heading_rad) noexcept;
   /// One particle per given pose (N = poses.size(), 1..kCapacity), equal weights.
   [[nodiscard]] Status initFromSet(Span<const Pose2> poses) noexcept;
 

@@ -50,6 +50,9 @@ struct RobotDescription {
   double camera_x_m = 0.0, camera_y_m = 0.0, camera_z_m = 0.0;
   double camera_roll_rad = 0.0, camera_pitch_rad = 0.0, camera_yaw_rad = 0.0;
   Pose2 initial_pose;  ///< where the run starts (the filter starts all particles there)
+  /// False when robot.yaml has no `initial_pose`: the start is unknown and the localizer starts
+  /// globally (docs/global-localization.md); initial_pose is then (0, 0, 0) and unused.
+  bool has_initial_pose = true;
 };
 
 struct StampedPose {

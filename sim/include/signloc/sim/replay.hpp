@@ -49,9 +49,18 @@ struct ErrorSeries {
   std::vector<std::string> names;
 };
 
+/// A shaded band from 0 to upper_m over time (e.g. the estimate's 2-sigma position radius).
+struct ErrorBand {
+  std::string label;
+  std::string colour;
+  std::vector<double> t_s;
+  std::vector<double> upper_m;  ///< same length
+};
+
 struct Fig8Data {
   std::string title;
   std::vector<ErrorSeries> series;
+  std::vector<ErrorBand> bands;  ///< drawn under the series
   std::vector<double> detection_times_s;  ///< ticks on the time axis
 };
 

@@ -1,0 +1,71 @@
+// Running statistics of the localizer's own residuals, and the one warning that names the input
+// that looks wrong (docs/global-localization.md, "Say what is wrong").
+//   - the P3P check-point error: the reprojection error of the sign's 4th corner p3 (pixels) of
+//     the best P3P solution (P3P is solved on p0..p2, so p3 checks the camera model);
+//   - the innovations of each detection against the estimate while tracking: range, bearing
+//     and heading of the (sign, solution) pair nearest the estimate, in the sign's frame {B}.
+// The last kWindow values of each are kept (fixed arrays; no allocation).
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <string>
+
+namespace signloc::firmware {
+
+/// What a clean input produces (paper-5, the simulator's exact files; measured, see
+/// docs/global-localization.md) and how far beyond it a statistic must be before it is reported.
+struct ResidualExpectations {
+  double p3_px = 0.30;         ///< median P3P check-point error with a right calibration, px
+  double range_m = 0.05;       ///< median |range innovation| with right inputs, m
+  double bearing_rad = 0.015;  ///< median |bearing innovation|, rad
+  double heading_rad = 0.015;  ///< median |heading innovation|, rad
+  double factor = 3.0;         ///< a median above factor x expected is suspect
+  /// Median range innovation / range above this (a scale error) points at the focal length.
+  double range_scale = 0.015;
+  std::size_t min_samples = 30;  ///< no verdict from fewer detections
+};
+
+struct ResidualStats {
+  std::size_t p3_samples = 0;          ///< detections seen (all time)
+  std::size_t innovation_samples = 0;  ///< detections compared with a tracking estimate
+  double p3_median_px = 0.0;           ///< over the window
+  double range_median_abs_m = 0.0;
+  double bearing_median_abs_rad = 0.0;
+  double heading_median_abs_rad = 0.0;
+  double range_scale_median = 0.0;  ///< median of (range innovation / range): a scale error
+  double heading_median_rad = 0.0;  ///< signed: a bias
+};
+
+class ResidualMonitor {
+ public:
+  static constexpr std::size_t kWindow = 256;
+
+  void reset(const ResidualExpectations& expected);
+  void addCheckPoint(double p3_px);
+  /// One detection's innovation (measured - expected from the estimate) at range_m.
+  void addInnovation(double range_m, double d_range_m, double d_bearing_rad,
+                     double d_heading_rad);
+  ResidualStats stats() const;
+  /// "" or, the first time a statistic is beyond its expectation, one sentence naming the input
+  /// that looks wrong; "" ever after (the warning is given once).
+  std::string warningOnce();
+  /// One line: "p3 0.21 px (n 234), innovations range 0.031 m bearing ... (n 230)".
+  std::string summary() const;
+  const ResidualExpectations& expectations() const { return expected_; }
+
+ private:
+  struct Ring {
+    std::array<double, kWindow> v{};
+    std::size_t n = 0;  ///< total pushed
+    void push(double x) { v[n++ % kWindow] = x; }
+    std::size_t size() const { return n < kWindow ? n : kWindow; }
+  };
+  static double median(const Ring& r, bool absolute);
+
+  ResidualExpectations expected_{};
+  Ring p3_, dr_, db_, dh_, scale_;
+  bool warned_ = false;
+};
+
+}  // namespace signloc::firmware

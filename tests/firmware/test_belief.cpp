@@ -1,0 +1,100 @@
+// Unit tests of the belief summary (firmware/localizer/belief_modes.hpp: modes, window
+// covariance) and of the residual monitor's warnings (residual_monitor.hpp).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <vector>
+
+#include "belief_modes.hpp"
+#include "residual_monitor.hpp"
+#include "signloc/filter/particle_filter.hpp"
+
+using namespace signloc;
+using firmware::ModeFinder;
+using firmware::ResidualMonitor;
+
+namespace {
+
+std::unique_ptr<ParticleFilter> filterWith(const std::vector<Pose2>& poses) {
+  auto pf = std::make_unique<ParticleFilter>();
+  ParticleFilterConfig c;
+  c.num_particles = poses.size();
+  EXPECT_TRUE(pf->configure(c).isOk());
+  EXPECT_TRUE(pf->initFromSet(Span<const Pose2>(poses.data(), poses.size())).isOk());
+  return pf;
+}
+
+}  // namespace
+
+TEST(BeliefModes, FindsEachClusterWithItsWeight) {
+  std::vector<Pose2> poses;
+  for (int i = 0; i < 300; ++i) poses.push_back({1.0 + 0.001 * i, 2.0, 0.1});     // 0.6
+  for (int i = 0; i < 150; ++i) poses.push_back({10.0, 5.0 - 0.001 * i, -2.0});  // 0.3
+  for (int i = 0; i < 50; ++i) poses.push_back({10.0, 5.0, 1.0});                // 0.1: yaw apart
+  auto pf = filterWith(poses);
+  ModeFinder f;
+  f.reserve(poses.size());
+  ASSERT_EQ(f.find(*pf, Pose2{1.1, 2.0, 0.1}, 2.5, 0.8, 0.05), 3u);
+  EXPECT_NEAR(f.modes()[0].weight, 0.6, 1e-9);
+  EXPECT_NEAR(f.modes()[0].pose.x_m, 1.1495, 1e-6);
+  EXPECT_NEAR(f.modes()[1].weight, 0.3, 1e-9);
+  EXPECT_NEAR(f.modes()[1].pose.yaw_rad, -2.0, 1e-9);
+  EXPECT_NEAR(f.modes()[2].weight, 0.1, 1e-9);
+  // A lighter threshold than the smallest cluster's weight drops it.
+  EXPECT_EQ(f.find(*pf, Pose2{1.1, 2.0, 0.1}, 2.5, 0.8, 0.2), 2u);
+}
+
+TEST(BeliefModes, WindowCovarianceIsTheParticlesCovariance) {
+  // Four particles at +-0.1 m in x and +-0.2 m in y around (5, 5): var 0.005 / 0.02.
+  const std::vector<Pose2> poses = {
+      {5.1, 5.0, 0.0}, {4.9, 5.0, 0.0}, {5.0, 5.2, 0.0}, {5.0, 4.8, 0.0}, {30.0, 30.0, 0.0}};
+  auto pf = filterWith(poses);
+  const PoseEstimate e = firmware::windowEstimate(*pf, Pose2{5.0, 5.0, 0.0}, 2.0, 0.5, 3);
+  EXPECT_EQ(e.count, 4u);
+  EXPECT_NEAR(e.weight, 0.8, 1e-12);
+  EXPECT_NEAR(e.pose.x_m, 5.0, 1e-12);
+  EXPECT_NEAR(e.covariance(0, 0), 0.005, 1e-12);
+  EXPECT_NEAR(e.covariance(1, 1), 0.02, 1e-12);
+  EXPECT_NEAR(e.covariance(0, 1), 0.0, 1e-12);
+}
+
+TEST(ResidualMonitor, CleanResidualsGiveNoWarning) {
+  ResidualMonitor m;
+  m.reset(firmware::ResidualExpectations{});
+  for (int i = 0; i < 100; ++i) {
+    m.addCheckPoint(0.15);
+    m.addInnovation(5.0, (i % 2 ? 0.03 : -0.03), 0.01, -0.01);
+  }
+  EXPECT_EQ(m.warningOnce(), "");
+  EXPECT_NEAR(m.stats().p3_median_px, 0.15, 1e-12);
+  EXPECT_NE(m.summary().find("0.15 px"), std::string::npos);
+}
+
+TEST(ResidualMonitor, LargeCheckPointErrorNamesTheDistortionOnce) {
+  ResidualMonitor m;
+  m.reset(firmware::ResidualExpectations{});
+  for (int i = 0; i < 29; ++i) m.addCheckPoint(1.3);
+  EXPECT_EQ(m.warningOnce(), "");  // fewer than min_samples
+  m.addCheckPoint(1.3);
+  const std::string w = m.warningOnce();
+  EXPECT_NE(w.find("1.30 px median"), std::string::npos) << w;
+  EXPECT_NE(w.find("calib.yaml's distortion"), std::string::npos) << w;
+  EXPECT_EQ(m.warningOnce(), "");  // once
+}
+
+TEST(ResidualMonitor, RangeScaleNamesTheFocalLengthAndOffsetsNameTheMap) {
+  ResidualMonitor scale;
+  scale.reset(firmware::ResidualExpectations{});
+  for (int i = 0; i < 40; ++i) scale.addInnovation(6.0, 0.12, 0.0, 0.0);  // +2 %
+  EXPECT_NE(scale.warningOnce().find("focal length"), std::string::npos);
+  ResidualMonitor map;
+  map.reset(firmware::ResidualExpectations{});
+  for (int i = 0; i < 40; ++i) map.addInnovation(6.0, 0.0, 0.0, (i % 2 ? 0.08 : -0.08));
+  EXPECT_NE(map.warningOnce().find("map.yaml"), std::string::npos);
+  ResidualMonitor bad;
+  bad.reset(firmware::ResidualExpectations{});
+  bad.addInnovation(std::nan(""), 0.1, 0.0, 0.0);
+  bad.addInnovation(0.0, 0.1, 0.0, 0.0);
+  EXPECT_EQ(bad.stats().innovation_samples, 0u);
+}
