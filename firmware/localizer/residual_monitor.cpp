@@ -54,26 +54,29 @@ std::string ResidualMonitor::warningOnce() {
   if (warned_) return "";
   const ResidualStats st = stats();
   const ResidualExpectations& e = expected_;
-  char buf[320];
+  // The innovations count once the start's transient has left the window.
+  const bool settled = dr_.n >= e.settle_samples + kWindow;
+  char buf[400];
   buf[0] = '\0';
   if (p3_.size() >= e.min_samples && st.p3_median_px > e.factor * e.p3_px) {
     std::snprintf(buf, sizeof buf,
                   "the P3P check-point error is %.2f px median, %.1fx the expected %.2f px: is "
                   "calib.yaml's distortion right?",
                   st.p3_median_px, st.p3_median_px / e.p3_px, e.p3_px);
-  } else if (dr_.size() >= e.min_samples && std::fabs(st.range_scale_median) > e.range_scale) {
+  } else if (settled && std::fabs(st.range_scale_median) > e.range_scale) {
     std::snprintf(buf, sizeof buf,
                   "the sign ranges are %+.1f %% off the estimate's (median), a scale error: is "
                   "calib.yaml's focal length right?",
                   100.0 * st.range_scale_median);
-  } else if (dr_.size() >= e.min_samples &&
+  } else if (settled &&
              (st.range_median_abs_m > e.factor * e.range_m ||
               st.bearing_median_abs_rad > e.factor * e.bearing_rad ||
               st.heading_median_abs_rad > e.factor * e.heading_rad)) {
     std::snprintf(buf, sizeof buf,
                   "the detections disagree with the estimate by %.3f m / %.3f rad / %.3f rad "
                   "(range / bearing / heading, median), over %.0fx the expected: is map.yaml "
-                  "right (or robot.yaml's camera extrinsics)?",
+                  "right, or calib.yaml (distortion, principal point) or robot.yaml's camera "
+                  "extrinsics?",
                   st.range_median_abs_m, st.bearing_median_abs_rad, st.heading_median_abs_rad,
                   e.factor);
   }

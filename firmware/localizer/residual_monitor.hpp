@@ -24,6 +24,9 @@ struct ResidualExpectations {
   /// Median range innovation / range above this (a scale error) points at the focal length.
   double range_scale = 0.015;
   std::size_t min_samples = 30;  ///< no verdict from fewer detections
+  /// The innovation verdicts wait until this many innovations have left the window (a wrong
+  /// start pose makes the first detections disagree with the estimate until it converges).
+  std::size_t settle_samples = 64;
 };
 
 struct ResidualStats {
@@ -39,7 +42,7 @@ struct ResidualStats {
 
 class ResidualMonitor {
  public:
-  static constexpr std::size_t kWindow = 256;
+  static constexpr std::size_t kWindow = 128;
 
   void reset(const ResidualExpectations& expected);
   void addCheckPoint(double p3_px);

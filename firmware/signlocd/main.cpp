@@ -130,18 +130,18 @@ class WheelReadings {
 };
 
 void printEstimate(const char* prefix, signloc::firmware::Localizer& loc, double t_s) {
-  signloc::FilterEstimate est;
-  if (!loc.estimate(&est)) {
+  signloc::firmware::LocalizerEstimate e;
+  if (!loc.estimateWithCovariance(&e)) {
     std::printf("%sestimate: none", prefix);
     return;
   }
-  const signloc::PoseEstimate& m = est.mode;
   std::printf(
       "%sestimate t=%.3fs x=%.3fm y=%.3fm theta=%.4frad sigma x=%.3fm y=%.3fm theta=%.4frad "
-      "(mode cluster %.0f%% of the weight)",
-      prefix, t_s, m.pose.x_m, m.pose.y_m, m.pose.yaw_rad,
-      std::sqrt(std::max(0.0, m.covariance(0, 0))), std::sqrt(std::max(0.0, m.covariance(1, 1))),
-      std::sqrt(std::max(0.0, m.covariance(2, 2))), 100.0 * m.weight);
+      "state=%s modes=%zu | residuals: %s",
+      prefix, t_s, e.pose.x_m, e.pose.y_m, e.pose.yaw_rad,
+      std::sqrt(std::max(0.0, e.covariance(0, 0))), std::sqrt(std::max(0.0, e.covariance(1, 1))),
+      std::sqrt(std::max(0.0, e.covariance(2, 2))), signloc::firmware::toString(e.state), e.modes,
+      loc.residuals().summary().c_str());
 }
 
 }  // namespace
@@ -186,6 +186,9 @@ int main(int argc, char** argv) {
     lo.alpha_fast = l.alpha_fast;
     lo.kidnap_sigma_m = l.kidnap_sigma_m;
     lo.inject_after_collapses = l.inject_after_collapses;
+    lo.global_init = l.global_init;
+    lo.has_region = l.has_region;
+    lo.region = {l.region[0], l.region[1], l.region[2], l.region[3]};
     localizer = std::make_unique<signloc::firmware::Localizer>();
     const std::string err =
         localizer->configure({l.map, l.calib, l.robot, l.sign, l.weights}, lo, &perf);
@@ -193,10 +196,18 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "signlocd: %s: localization: %s\n", config_path.c_str(), err.c_str());
       return 2;
     }
-    std::printf("signlocd: localizer: %zu signs in %s, %d particles, start (%.3f, %.3f, %.3f)\n",
-                localizer->map().signs.size(), l.map.c_str(), l.particles,
-                localizer->robot().initial_pose.x_m, localizer->robot().initial_pose.y_m,
-                localizer->robot().initial_pose.yaw_rad);
+    if (localizer->globalStart()) {
+      const signloc::Region2& r = localizer->startRegion();
+      std::printf("signlocd: localizer: %zu signs in %s, %d particles, global start over "
+                  "[%.1f, %.1f] x [%.1f, %.1f] m\n",
+                  localizer->map().signs.size(), l.map.c_str(), l.particles, r.min_x_m,
+                  r.max_x_m, r.min_y_m, r.max_y_m);
+    } else {
+      std::printf("signlocd: localizer: %zu signs in %s, %d particles, start (%.3f, %.3f, %.3f)\n",
+                  localizer->map().signs.size(), l.map.c_str(), l.particles,
+                  localizer->robot().initial_pose.x_m, localizer->robot().initial_pose.y_m,
+                  localizer->robot().initial_pose.yaw_rad);
+    }
   }
   if (check_only) {
     std::printf("signlocd: %s: configuration ok%s\n", config_path.c_str(),
@@ -404,6 +415,8 @@ int main(int argc, char** argv) {
             static_cast<double>(es.median_ns) / 1e6, static_cast<double>(es.p99_ns) / 1e6);
         printEstimate("", *localizer, static_cast<double>(last_sensor_ns) / 1e9);
         std::printf("\n");
+        if (const std::string w = localizer->takeWarning(); !w.empty())
+          std::printf("signlocd: localizer: warning: %s\n", w.c_str());
       } else {
         std::printf(" | estimate: n/a (no localization: section in the configuration)\n");
       }

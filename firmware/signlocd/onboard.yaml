@@ -51,6 +51,8 @@ recording:
 #  alpha_fast: 0.5
 #  kidnap_sigma_m: 5        # injected poses weighted by distance to the last belief (0 = uniform)
 #  inject_after_collapses: 3  # consecutive collapsed detections before injecting
+#  init: pose               # pose (robot.yaml's initial_pose) | global (anywhere; docs/global-localization.md)
+#  region: [-5, -5, 25, 20] # global start region x0, y0, x1, y1 [m] (default: where the signs can be seen)
 #  wheel_period_ms: 10      # at most one wheel reading per this interval into the filter
 #  max_frame_age_ms: 500    # older frames are not detected (counted stale): the loop catches up
 # Replay backends (no hardware): a recording (`signloc simulate`'s DIR/log.mcap, or one this

@@ -86,11 +86,13 @@ TEST(ResidualMonitor, LargeCheckPointErrorNamesTheDistortionOnce) {
 TEST(ResidualMonitor, RangeScaleNamesTheFocalLengthAndOffsetsNameTheMap) {
   ResidualMonitor scale;
   scale.reset(firmware::ResidualExpectations{});
-  for (int i = 0; i < 40; ++i) scale.addInnovation(6.0, 0.12, 0.0, 0.0);  // +2 %
+  for (int i = 0; i < 200; ++i) scale.addInnovation(6.0, 0.12, 0.0, 0.0);  // +2 %
   EXPECT_NE(scale.warningOnce().find("focal length"), std::string::npos);
   ResidualMonitor map;
   map.reset(firmware::ResidualExpectations{});
-  for (int i = 0; i < 40; ++i) map.addInnovation(6.0, 0.0, 0.0, (i % 2 ? 0.08 : -0.08));
+  for (int i = 0; i < 191; ++i) map.addInnovation(6.0, 0.0, 0.0, (i % 2 ? 0.08 : -0.08));
+  EXPECT_EQ(map.warningOnce(), "");  // the first settle_samples have not left the window
+  map.addInnovation(6.0, 0.0, 0.0, 0.08);
   EXPECT_NE(map.warningOnce().find("map.yaml"), std::string::npos);
   ResidualMonitor bad;
   bad.reset(firmware::ResidualExpectations{});

@@ -92,6 +92,8 @@ localization:
   alpha_fast: 0.4
   kidnap_sigma_m: 0
   inject_after_collapses: 1
+  init: global
+  region: [-2, -3, 20, 15]
 )",
                                             "/etc/signloc/onboard.yaml", c);
   ASSERT_TRUE(s) << s.message;
@@ -111,6 +113,10 @@ localization:
   EXPECT_DOUBLE_EQ(c.localization.alpha_fast, 0.4);
   EXPECT_DOUBLE_EQ(c.localization.kidnap_sigma_m, 0.0);
   EXPECT_EQ(c.localization.inject_after_collapses, 1);
+  EXPECT_TRUE(c.localization.global_init);
+  EXPECT_TRUE(c.localization.has_region);
+  EXPECT_DOUBLE_EQ(c.localization.region[1], -3.0);
+  EXPECT_DOUBLE_EQ(c.localization.region[2], 20.0);
   OnboardConfig none;
   ASSERT_TRUE(parseOnboardConfig("camera: {backend: none}", "x.yaml", none));
   EXPECT_FALSE(none.localization.enabled);
@@ -121,6 +127,8 @@ localization:
   EXPECT_DOUBLE_EQ(none.localization.alpha_fast, 0.5);
   EXPECT_DOUBLE_EQ(none.localization.kidnap_sigma_m, 5.0);
   EXPECT_EQ(none.localization.inject_after_collapses, 3);
+  EXPECT_FALSE(none.localization.global_init);
+  EXPECT_FALSE(none.localization.has_region);
   EXPECT_FALSE(none.replay.present);
 }
 
@@ -153,6 +161,16 @@ TEST(OnboardConfig, BadReplayOrLocalizationIsAClearError) {
       "localization: {map: m, calib: c, robot: r, sign: s, weights: w, "
       "odometry_calibration: maybe}",
       "localization.odometry_calibration");
+  expectError("localization: {map: m, calib: c, robot: r, sign: s, weights: w, init: here}",
+              "localization.init: expected pose or global, got 'here'");
+  expectError("localization: {map: m, calib: c, robot: r, sign: s, weights: w, region: [1, 2]}",
+              "localization.region: expected [x0, y0, x1, y1]");
+  expectError(
+      "localization: {map: m, calib: c, robot: r, sign: s, weights: w, region: [1, 2, 0, 5]}",
+      "localization.region: need x1 > x0 and y1 > y0");
+  expectError(
+      "localization: {map: m, calib: c, robot: r, sign: s, weights: w, region: [1, a, 3, 5]}",
+      "localization.region[1]: expected a number");
 }
 
 TEST(OnboardConfig, MissingFileNamesThePath) {

@@ -417,6 +417,12 @@ void registerLocalizeCommand(CLI::App& app, ToolContext& ctx) {
                   "Number of particles (default 1000; 3000 with a global start)")
       ->check(CLI::Range(1, 20000))
       ->each([](const std::string&) { o.particles_given = true; });
+  cmd->add_option("--adapt-gain", o.pipeline.adapt_gain,
+                  "Adaptive correction sigmas: gain on the innovations' robust spread (0 = off)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--adapt-max", o.pipeline.adapt_max_factor,
+                  "Adaptive correction sigmas: at most this x the configured sigmas")
+      ->check(CLI::Range(1.0, 100.0));
   cmd->add_option("--init", o.init,
                   "Start: pose (robot.yaml's initial_pose) or global (anywhere in the region, "
                   "any heading; also when robot.yaml has no initial_pose)");

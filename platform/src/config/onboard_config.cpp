@@ -188,7 +188,7 @@ void parseLocalization(const YAML::Node& n, const std::string& config_dir, Onboa
   checkKeys(n, p,
             {"map", "calib", "robot", "sign", "weights", "seed", "particles", "noise_scale",
              "odometry_calibration", "alpha_slow", "alpha_fast", "kidnap_sigma_m",
-             "inject_after_collapses", "wheel_period_ms", "max_frame_age_ms"});
+             "inject_after_collapses", "wheel_period_ms", "max_frame_age_ms", "init", "region"});
   l.enabled = true;
   l.map = getPath(n, "map", p, config_dir);
   l.calib = getPath(n, "calib", p, config_dir);
@@ -205,6 +205,26 @@ void parseLocalization(const YAML::Node& n, const std::string& config_dir, Onboa
   l.kidnap_sigma_m = getDouble(n, "kidnap_sigma_m", p, 5.0, 0.0, 1e6);
   l.inject_after_collapses =
       static_cast<int>(getInt(n, "inject_after_collapses", p, 3, 1, 1000000));
+  const std::string init = getString(n, "init", p, "pose");
+  if (init != "pose" && init != "global")
+    throw ConfigError{p + ".init: expected pose or global, got '" + init + "'" + where(n)};
+  l.global_init = init == "global";
+  if (const YAML::Node r = n["region"]) {
+    if (!r.IsSequence() || r.size() != 4)
+      throw ConfigError{p + ".region: expected [x0, y0, x1, y1] in metres" + where(r)};
+    for (std::size_t i = 0; i < 4; ++i) {
+      try {
+        l.region[i] = r[i].as<double>();
+      } catch (const YAML::Exception&) {
+        throw ConfigError{p + ".region[" + std::to_string(i) + "]: expected a number" + where(r)};
+      }
+      if (!std::isfinite(l.region[i]))
+        throw ConfigError{p + ".region[" + std::to_string(i) + "]: must be finite" + where(r)};
+    }
+    if (!(l.region[2] > l.region[0]) || !(l.region[3] > l.region[1]))
+      throw ConfigError{p + ".region: need x1 > x0 and y1 > y0" + where(r)};
+    l.has_region = true;
+  }
   if (l.alpha_slow > 0.0 && !(l.alpha_fast > l.alpha_slow))
     throw ConfigError{p + ".alpha_fast: must be greater than alpha_slow" + where(n)};
   l.wheel_period_ms = getDouble(n, "wheel_period_ms", p, 10.0, 0.0, 10000.0);

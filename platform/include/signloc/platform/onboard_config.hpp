@@ -56,6 +56,12 @@ struct OnboardLocalization {
   double kidnap_sigma_m = 5.0;
   /// Inject only after this many consecutive collapsed detections (1 = Thrun's rule).
   int inject_after_collapses = 3;
+  /// Start: "pose" (robot.yaml's initial_pose) or "global" (anywhere, any heading; also chosen
+  /// when robot.yaml has no initial_pose). docs/global-localization.md.
+  bool global_init = false;
+  /// Global start region [x0, y0, x1, y1] in the map, m; absent = where the signs can be seen.
+  bool has_region = false;
+  double region[4] = {0.0, 0.0, 0.0, 0.0};
   /// Minimum interval between two wheel readings fed to the filter: the encoder threads publish
   /// per batch of edges (kHz when fast); the filter integrates at <= 1 / wheel_period.
   double wheel_period_ms = 10.0;
