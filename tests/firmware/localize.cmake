@@ -56,6 +56,32 @@ file(READ ${WORK_DIR}/out/fig8.svg fig8)
 expect_match("${fig8}" "time \\[s\\]" "fig8 time axis")
 expect_match("${fig8}" "error \\[m\\]" "fig8 error axis")
 
+# estimates.csv: the header, then t, x, y, yaw, 9 covariance entries, state, modes per row; fig8
+# shades the 2-sigma band; the residual statistics are printed.
+file(STRINGS ${WORK_DIR}/out/estimates.csv est LIMIT_COUNT 3)
+list(GET est 0 header)
+expect_match("${header}"
+             "^t_s,x_m,y_m,yaw_rad,c_xx,c_xy,c_xt,c_yx,c_yy,c_yt,c_tx,c_ty,c_tt,state,modes$"
+             "estimates.csv header")
+list(GET est 2 row)
+expect_match("${row}" "^[-0-9.e+]+(,[-0-9.e+]+)+,(initializing|ambiguous|tracking|lost),[0-9]+$"
+             "estimates.csv row")
+string(REPLACE "," ";" cols "${row}")
+list(LENGTH cols ncols)
+if(NOT ncols EQUAL 15)
+  message(FATAL_ERROR "estimates.csv row has ${ncols} fields, expected 15: ${row}")
+endif()
+expect_match("${fig8}" "2-sigma" "fig8 2-sigma band")
+expect_match("${out}" "residuals: P3P check-point error median" "residual statistics")
+
+# ---- bad --init / --region name the option (the global start itself: Localizer.GlobalStart*) --
+run(3 localize ${RUN}/log.mcap ${ARGS} --init somewhere -o ${WORK_DIR}/bad)
+expect_match("${err}" "--init: expected pose or global, got 'somewhere'" "bad --init")
+run(3 localize ${RUN}/log.mcap ${ARGS} --init global --region 1,2,3 -o ${WORK_DIR}/bad)
+expect_match("${err}" "--region: expected x0,y0,x1,y1" "bad --region")
+run(3 localize ${RUN}/log.mcap ${ARGS} --init global --region 1,2,1,5 -o ${WORK_DIR}/bad)
+expect_match("${err}" "--region: the region must have x0 != x1" "empty --region")
+
 # ---- a truncated log is reported and its readable part replayed -------------------------------
 file(SIZE ${RUN}/log.mcap size)
 math(EXPR half "${size} * 2 / 3")
