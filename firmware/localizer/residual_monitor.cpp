@@ -75,8 +75,8 @@ std::string ResidualMonitor::warningOnce() {
     std::snprintf(buf, sizeof buf,
                   "the detections disagree with the estimate by %.3f m / %.3f rad / %.3f rad "
                   "(range / bearing / heading, median), over %.0fx the expected: is map.yaml "
-                  "right, or calib.yaml (distortion, principal point) or robot.yaml's camera "
-                  "extrinsics?",
+                  "right, or calib.yaml (distortion, principal point), or robot.yaml (camera "
+                  "extrinsics, initial_pose)?",
                   st.range_median_abs_m, st.bearing_median_abs_rad, st.heading_median_abs_rad,
                   e.factor);
   }
