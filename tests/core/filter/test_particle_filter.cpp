@@ -144,6 +144,54 @@ TEST(ParticleFilterInit, AtPoseSpreadAndUniformRegion) {
   EXPECT_LT(max_y, 10.0);
 }
 
+TEST(ParticleFilterInit, AroundPosesSplitsEvenlyAndRejectsBadPoses) {
+  auto pf = std::make_unique<ParticleFilter>();
+  ASSERT_TRUE(pf->configure(quietConfig(4000)).isOk());
+  EXPECT_FALSE(pf->initAroundPoses(Span<const Pose2>(), 0.1, 0.05).isOk());
+  const Pose2 bad[1] = {{0.0, NAN, 0.0}};
+  EXPECT_FALSE(pf->initAroundPoses(bad, 0.1, 0.05).isOk());
+  const Pose2 two[2] = {{0.0, 0.0, 0.0}, {10.0, 5.0, 3.0}};
+  EXPECT_FALSE(pf->initAroundPoses(two, -0.1, 0.05).isOk());
+  ASSERT_TRUE(pf->initAroundPoses(two, 0.1, 0.05).isOk());
+  ASSERT_EQ(pf->size(), 4000u);
+  std::size_t near_first = 0;
+  double sxx = 0.0;
+  for (std::size_t i = 0; i < pf->size(); ++i) {
+    const Pose2 p = pf->particle(i);
+    const bool first = std::hypot(p.x_m, p.y_m) < 1.0;
+    const Pose2& c = first ? two[0] : two[1];
+    ASSERT_LT(std::hypot(p.x_m - c.x_m, p.y_m - c.y_m), 1.0);
+    near_first += first ? 1 : 0;
+    sxx += (p.x_m - c.x_m) * (p.x_m - c.x_m);
+  }
+  EXPECT_NEAR(static_cast<double>(near_first), 2000.0, 150.0);
+  EXPECT_NEAR(std::sqrt(sxx / 4000.0), 0.1, 0.01);
+  EXPECT_DOUBLE_EQ(pf->ess(), 4000.0);
+  EXPECT_TRUE(pf->setCorrectionSigmas(0.3, 0.2, 0.2).isOk());
+  EXPECT_DOUBLE_EQ(pf->config().sigma_bearing_rad, 0.2);
+  EXPECT_FALSE(pf->setCorrectionSigmas(0.0, 0.2, 0.2).isOk());
+  EXPECT_FALSE(pf->setCorrectionSigmas(0.3, NAN, 0.2).isOk());
+  EXPECT_DOUBLE_EQ(pf->config().sigma_range_m, 0.3);  // unchanged by the rejected calls
+}
+
+TEST(ParticleFilterCorrect, ReportsTheBestParticlesFit) {
+  auto pf = std::make_unique<ParticleFilter>();
+  ASSERT_TRUE(pf->configure(quietConfig(2)).isOk());
+  const Pose2 poses[2] = {{2.0, 0.0, M_PI}, {2.0, 1.0, M_PI}};  // 2 m in front of the beacon
+  ASSERT_TRUE(pf->initFromSet(poses).isOk());
+  const Pose2 beacon{0.0, 0.0, 0.0};
+  const PolarPose exact = detPolarOf(poses[0], beacon);
+  auto r = pf->correct(Span<const Pose2>(&beacon, 1), Span<const PolarPose>(&exact, 1));
+  ASSERT_TRUE(r.isOk());
+  EXPECT_NEAR(r.value().log_max_likelihood, 0.0, 1e-6);
+  // 0.4 m longer than either particle sees it: q = 0.4^2 / (2 * 0.2^2) = 2 for the first.
+  PolarPose longer = exact;
+  longer.range_m += 0.4;
+  r = pf->correct(Span<const Pose2>(&beacon, 1), Span<const PolarPose>(&longer, 1));
+  ASSERT_TRUE(r.isOk());
+  EXPECT_NEAR(r.value().log_max_likelihood, -2.0, 1e-4);
+}
+
 // --- prediction --------------------------------------------------------------------------------
 
 TEST(ParticleFilterPredict, OneStepIsEquationOneExactly) {
