@@ -67,6 +67,9 @@ struct RobotDescription {
   double ground_fx = 0.0, ground_fy = 0.0, ground_cx = 0.0, ground_cy = 0.0;
   double ground_x_m = 0.0, ground_y_m = 0.0, ground_height_m = 0.0, ground_yaw_rad = 0.0;
   double ground_height_sigma_m = 0.0;  ///< std of the height about height_m (bumps)
+  /// False when robot.yaml has no `initial_pose`: the start is unknown and the localizer starts
+  /// globally (docs/global-localization.md); initial_pose is then (0, 0, 0) and unused.
+  bool has_initial_pose = true;
 };
 
 struct StampedPose {
