@@ -228,6 +228,10 @@ void ResultMcapWriter::writeInput(const platform::RecordingEvent& ev) {
     case Kind::kGroundTruth:
       keep(recording_.write(ev.ground_truth));
       break;
+    case Kind::kGroundFrame:
+      // The ground camera's frames (30-100 Hz) feed the visual odometry, whose result is in the
+      // estimate; copying them would double the result's size for a view nobody reads.
+      break;
   }
 }
 
