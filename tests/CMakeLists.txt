@@ -51,6 +51,8 @@ add_test(NAME core_has_no_heap_references
 # the budget a thread of the daemon is held to (its stack is the 8 MiB default; 32 KiB also fits
 # a small RTOS-style stack); a call outside the tree (libc, libstdc++, libv4l2) is charged 1 KiB.
 # Bounded recursion: std::map copy/erase of recording metadata (red-black tree height <= 64).
+# Bounded alloca: std::to_string of a floating-point value (libstdc++'s __to_xstring allocas
+# max_exponent10 + 20 = 328 bytes for a double) in device messages.
 find_package(Python3 COMPONENTS Interpreter)
 # The checker on a hand-written call graph (tests/data/stack_budget/graph.ci) whose depths are
 # known: target_clones dispatch (deepest clone), <built-in> and external charges, a resolved and
@@ -72,6 +74,9 @@ if(Python3_FOUND)
   set_tests_properties(stack_budget_checker_declared_recursion PROPERTIES PASS_REGULAR_EXPRESSION "ok +400 B")
   add_test(NAME stack_budget_checker_unbounded_frame COMMAND ${_sb} --entry "alloca_user=100000")
   set_tests_properties(stack_budget_checker_unbounded_frame PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME stack_budget_checker_declared_dynamic_frame
+           COMMAND ${_sb} --entry "alloca_user=548" --dynamic "alloca_user=100")
+  set_tests_properties(stack_budget_checker_declared_dynamic_frame PROPERTIES PASS_REGULAR_EXPRESSION "ok +548 B")
   add_test(NAME stack_budget_checker_unknown_entry COMMAND ${_sb} --entry "no_such_function=1")
   set_tests_properties(stack_budget_checker_unknown_entry PROPERTIES WILL_FAIL TRUE)
 endif()
@@ -95,7 +100,8 @@ if(SIGNLOC_STACK_USAGE AND Python3_FOUND)
                    --resolve "CameraThread::step=Camera::next\\("
                    --resolve "EncoderThread::step=Encoder::(read|next|poll)"
                    --resolve "SensorThread::run=Thread::step\\("
-                   --recursion "_Rb_tree.*::_M_(copy|erase)=64")
+                   --recursion "_Rb_tree.*::_M_(copy|erase)=64"
+                   --dynamic "__to_xstring=512")
 endif()
 
 # Command-line tool behaviour (run through the cross emulator when cross-compiling).

@@ -185,7 +185,11 @@ async function decodeFile(path, expected, layoutPath, texts, decompressHandlers)
     check(indexed === streamed, `${path}: indexed reader ${indexed} messages, stream ${streamed}`);
     const topics = new Map([...channels].map(([id, c]) => [c.topic, counts.get(id)]));
     for (const t of expected) check(topics.has(t), `${path}: no channel ${t}`);
-    for (const [t, n] of topics) check(n > 0, `${path}: channel ${t} has no message`);
+    // /camera/exposure is written only for frames whose camera reported an exposure (a simulated
+    // camera without a camera model reports none); every other channel must carry messages.
+    const optionalTopics = new Set(["/camera/exposure"]);
+    for (const [t, n] of topics)
+      check(n > 0 || optionalTopics.has(t), `${path}: channel ${t} has no message`);
     for (const t of texts) check(textsFound.has(t), `${path}: no message with ${t}`);
     if (layoutPath !== undefined) {
       const refs = layoutReferences(JSON.parse(fs.readFileSync(layoutPath, "utf8")));
