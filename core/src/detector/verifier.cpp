@@ -12,8 +12,10 @@ Status SignVerifier::configure(const SignSpec& spec, const DetectorCamera& camer
     return Status(StatusCode::kInvalidArgument, "blob alpha must be positive");
   if (!(config.ncc_threshold <= 1.0f) || !(config.ncc_threshold >= -1.0f))
     return Status(StatusCode::kInvalidArgument, "NCC threshold must be in [-1, 1]");
+  SIGNLOC_RETURN_IF_ERROR(config.ring.validate());
   spec_ = spec;
   camera_ = camera;
+  camera_model_ = camera.model();
   config_ = config;
   renderTemplate(spec_, template_);
   if (perf != nullptr) {
@@ -21,6 +23,7 @@ Status SignVerifier::configure(const SignSpec& spec, const DetectorCamera& camer
     perf_corners_ = perf->add("detector.corners", PerfKind::kElapsed);
     perf_resample_ = perf->add("detector.resample", PerfKind::kElapsed);
     perf_ncc_ = perf->add("detector.ncc", PerfKind::kElapsed);
+    perf_ring_ = perf->add("detector.ring", PerfKind::kElapsed);
     perf_pose_ = perf->add("detector.pose", PerfKind::kElapsed);
   }
   configured_ = true;
@@ -61,6 +64,16 @@ Status SignVerifier::verify(const GrayView& image, float centre_u, float centre_
   }
   if (!(out.ncc >= config_.ncc_threshold))
     return Status(StatusCode::kNotFound, "patch does not match the template (NCC)");
+  if (config_.ring.enabled) {
+    PerfScope scope(perf_ring_);
+    RingCheckResult ring;
+    const Status s =
+        checkRing(image, camera_model_, spec_, out.corners, patch_, template_, config_.ring, ring);
+    out.ring_failed_arc = ring.failed_arc;
+    if (!s) return s.code() == StatusCode::kInvalidArgument
+                       ? Status(StatusCode::kNotFound, "corners give no ring geometry")
+                       : s;
+  }
   if (config_.solve_pose && poseSolverAvailable()) {
     PerfScope scope(perf_pose_);
     const Status s = solveSignPose(spec_, camera_, out.corners, out.pose,

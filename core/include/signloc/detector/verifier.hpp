@@ -1,8 +1,9 @@
 // Verification of one "centre of the E" candidate (paper §3.1 after the classifier): blob at
 // th = alpha * g_L -> corners p0..p3 (+ sub-pixel refinement) -> 64 x 64 bicubic resample ->
-// NCC against the template -> threshold -> P3P on p0, p1, p2 with the p3 check. Heap-free.
+// NCC against the template -> threshold -> the red ring around the white disc (ring_check.hpp)
+// -> P3P on p0, p1, p2 with the p3 check. Heap-free.
 // Perf counters: detector.blob, detector.corners, detector.resample, detector.ncc,
-// detector.pose (one sample per verified candidate).
+// detector.ring, detector.pose (one sample per verified candidate).
 #pragma once
 
 #include <cstdint>
@@ -12,6 +13,7 @@
 #include "signloc/detector/blob.hpp"
 #include "signloc/detector/corners.hpp"
 #include "signloc/detector/patch_ncc.hpp"
+#include "signloc/detector/ring_check.hpp"
 #include "signloc/detector/sign_pose.hpp"
 #include "signloc/detector/sign_spec.hpp"
 #include "signloc/image.hpp"
@@ -25,6 +27,8 @@ struct VerifierConfig {
   CornerConfig corners;
   /// NCC of the resampled patch against the template needed to accept a sign.
   float ncc_threshold = 0.80f;
+  /// The red ring must surround an E that passed the NCC (ring_check.hpp).
+  RingCheckConfig ring;
   /// Implausible E heights (mean of |p0p2|, |p1p3|, pixels) are rejected before resampling.
   float min_e_height_px = 5.0f;
   bool refine_corners = true;
@@ -41,6 +45,8 @@ struct Detection {
   Eigen::Vector2f centre = Eigen::Vector2f::Zero();  ///< the candidate point p_c'
   Quad corners{};                                    ///< p0..p3, image pixels
   float ncc = 0.0f;
+  /// Ring check: smallest arc (of kRingDirections) holding every direction without the ring.
+  int ring_failed_arc = 0;
   float score = 0.0f;  ///< perceptron score of the candidate keypoint (0 if none)
   float g_l = 0.0f;
   float threshold = 0.0f;
@@ -82,12 +88,14 @@ class SignVerifier {
  private:
   SignSpec spec_;
   DetectorCamera camera_;
+  CameraModel camera_model_;  ///< camera_.model(), for the ring check
   VerifierConfig config_;
   bool configured_ = false;
   PerfCounter* perf_blob_ = nullptr;
   PerfCounter* perf_corners_ = nullptr;
   PerfCounter* perf_resample_ = nullptr;
   PerfCounter* perf_ncc_ = nullptr;
+  PerfCounter* perf_ring_ = nullptr;
   PerfCounter* perf_pose_ = nullptr;
   Patch template_{};
   Patch patch_{};

@@ -1,0 +1,68 @@
+// The red ring around the white disc, checked on a candidate whose E passed the NCC (verifier
+// stage after patch_ncc.hpp; docs/detector.md, "Ring check"). An E alone (an EXIT plate, text)
+// matches the template as well as the sign does; the ring is what makes it the sign.
+//
+// The four corners p0..p3 give the homography H from the sign plane (x, y in {E}, metres) to
+// undistorted normalised image coordinates. Along kRingDirections directions phi_k around the
+// disc centre, two points are sampled (bicubic, distorted pixels):
+//   W_k at r_w = (|p0| + white_radius_m) / 2  — on the white disc, between the E and the ring;
+//   R_k at r_r = (white_radius_m + disc_radius_m) / 2  — the middle of the red ring.
+// The ring is dark in 8-bit gray (sign.md: ring ~82, white ~240, E ~20). Direction k shows the
+// ring when
+//   W_k - B >= min_white_contrast * (P_W - B)   (W_k really is the white disc), and
+//   W_k - R_k >= min_ring_depth * (W_k - B)     (the ring is darker than the disc beside it),
+// with B / P_W the mean of the resampled E patch over the template's black / white pixels.
+// Both tests compare points a few pixels apart, so a lit/shaded half of the sign scales W_k,
+// R_k together and leaves the test unchanged. The sign is accepted when every direction without
+// the ring lies in one arc of at most max_failed_arc_directions directions (one occluded or
+// clipped sector); an E on a white field fails on both sides of it (the field's corners are white
+// where the ring must be). Heap-free; ~2 x kRingDirections bicubic samples.
+#pragma once
+
+#include "signloc/detector/corners.hpp"
+#include "signloc/detector/patch_ncc.hpp"
+#include "signloc/detector/sign_spec.hpp"
+#include "signloc/geometry/camera_model.hpp"
+#include "signloc/image.hpp"
+#include "signloc/status.hpp"
+
+namespace signloc {
+
+/// Directions around the disc at which the ring is sampled (11.25 degrees apart).
+inline constexpr int kRingDirections = 32;
+
+struct RingCheckConfig {
+  /// Run the check (a candidate without the ring is rejected with kNotFound).
+  bool enabled = true;
+  /// Required depth of the ring below the white disc beside it, as a fraction of that disc's
+  /// contrast above the E's black (W - R >= depth (W - B)). The sign's colours give 0.72; blur
+  /// and defocus at 3 px ring width bring it to ~0.4. In (0, 1).
+  float min_ring_depth = 0.25f;
+  /// Required contrast of the disc sample above the E's black, as a fraction of the E patch's
+  /// white-minus-black (W - B >= f (P_W - B)); below it the direction does not see the disc (a
+  /// shade edge, an occluder, the field's edge). In [0, 1).
+  float min_white_contrast = 0.25f;
+  /// Largest arc (in directions of kRingDirections) that may hold every direction without the
+  /// ring: 8 = 90 degrees, one occluded or out-of-frame sector. In [0, kRingDirections).
+  int max_failed_arc_directions = 8;
+
+  /// Errors name the field.
+  [[nodiscard]] Status validate() const noexcept;
+};
+
+struct RingCheckResult {
+  int failed_directions = 0;  ///< directions without the ring
+  int failed_arc = 0;         ///< smallest circular arc (directions) holding all of them
+  float black = 0.0f;         ///< B: the E's black level in the patch
+  float white = 0.0f;         ///< P_W: the E patch's white level
+};
+
+/// kOk when the ring is present (out filled), kNotFound when it is not (out filled),
+/// kInvalidArgument when the corners do not give a homography (degenerate or not finite).
+/// `patch` is the quad's 64 x 64 resample (resampleQuad), `templ` the template (renderTemplate).
+[[nodiscard]] Status checkRing(const GrayView& image, const CameraModel& camera,
+                               const SignSpec& spec, const Quad& corners, const Patch& patch,
+                               const Patch& templ, const RingCheckConfig& config,
+                               RingCheckResult& out) noexcept;
+
+}  // namespace signloc

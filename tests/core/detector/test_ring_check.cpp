@@ -1,0 +1,177 @@
+// The verifier's ring check (ring_check.hpp) on synthetic frontal signs drawn here: an E on a
+// white field without the ring is rejected, the sign is accepted, also with one sector of its
+// ring covered and with a shaded side; two covered sectors are rejected.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "alloc_counter.hpp"
+#include "signloc/detector/verifier.hpp"
+
+using namespace signloc;
+
+namespace {
+
+constexpr int kSide = 200;
+constexpr double kCentrePx = 100.0;
+constexpr double kEHeightPx = 40.0;
+constexpr double kAngleRad = 0.3;  // in-plane rotation of the sign
+constexpr std::uint8_t kBackground = 110;
+
+/// Draws gray(x_m, y_m) of the sign plane (negative: background) rotated by kAngleRad about the
+/// image centre, 4 x 4 supersampled.
+std::vector<std::uint8_t> draw(const std::function<double(double, double)>& gray) {
+  const double scale = kEHeightPx / SignSpec{}.e_height_m;  // px per metre
+  const double c = std::cos(kAngleRad), s = std::sin(kAngleRad);
+  std::vector<std::uint8_t> img(static_cast<std::size_t>(kSide) * kSide);
+  for (int v = 0; v < kSide; ++v)
+    for (int u = 0; u < kSide; ++u) {
+      double acc = 0.0;
+      for (int a = 0; a < 4; ++a)
+        for (int b = 0; b < 4; ++b) {
+          const double du = u - 0.375 + 0.25 * b - kCentrePx;
+          const double dv = v - 0.375 + 0.25 * a - kCentrePx;
+          const double x = (c * du + s * dv) / scale, y = -(-s * du + c * dv) / scale;
+          const double g = gray(x, y);
+          acc += g < 0.0 ? kBackground : g;
+        }
+      img[static_cast<std::size_t>(v) * kSide + u] = static_cast<std::uint8_t>(acc / 16.0 + 0.5);
+    }
+  return img;
+}
+
+struct Verified {
+  Status status;
+  Detection detection;
+};
+
+Verified verify(const std::vector<std::uint8_t>& img, bool ring_check = true) {
+  auto verifier = std::make_unique<SignVerifier>();
+  DetectorCamera camera;
+  camera.width = kSide;
+  camera.height = kSide;
+  camera.cx = camera.cy = 99.5;
+  VerifierConfig config;
+  config.ring.enabled = ring_check;
+  config.solve_pose = false;
+  EXPECT_TRUE(verifier->configure(SignSpec{}, camera, config, nullptr).isOk());
+  Verified r;
+  r.status = verifier->verify(GrayView(img.data(), kSide, kSide), static_cast<float>(kCentrePx),
+                              static_cast<float>(kCentrePx), 40, r.detection);
+  return r;
+}
+
+double sign(double x, double y) { return SignSpec{}.grayAt(x, y); }
+
+/// The sign's E on a white field 0.20 m beyond the E on every side (an EXIT plate's E): the
+/// same E and white, no ring.
+double eOnWhiteField(double x, double y) {
+  const SignSpec spec;
+  if (std::fabs(x) > 0.5 * spec.e_width_m + 0.20 || std::fabs(y) > 0.5 * spec.e_height_m + 0.20)
+    return -1.0;
+  return spec.insideE(x, y) ? grayOf(spec.black) : grayOf(spec.white);
+}
+
+}  // namespace
+
+TEST(DetectorRingCheck, RejectsAnEWithoutTheRing) {
+  const std::vector<std::uint8_t> img = draw(eOnWhiteField);
+  // The E alone passes the NCC: only the ring check tells it from the sign.
+  const Verified without = verify(img, false);
+  ASSERT_TRUE(without.status.isOk()) << without.status.message();
+  const Verified with = verify(img);
+  EXPECT_EQ(with.status.code(), StatusCode::kNotFound);
+  EXPECT_NE(std::string(with.status.message()).find("ring"), std::string::npos)
+      << with.status.message();
+  EXPECT_GT(with.detection.ring_failed_arc, 8);
+}
+
+TEST(DetectorRingCheck, RejectsAnEOnAWhiteFieldWithADarkSurround) {
+  // The white field ends at the ring's inner radius and a dark surround sits where the ring
+  // would be, except the field's corners: white where the ring must be.
+  const std::vector<std::uint8_t> img = draw([](double x, double y) {
+    const SignSpec spec;
+    if (std::fabs(x) > spec.white_radius_m || std::fabs(y) > spec.white_radius_m) return 82.0;
+    return spec.insideE(x, y) ? static_cast<double>(grayOf(spec.black))
+                              : static_cast<double>(grayOf(spec.white));
+  });
+  ASSERT_TRUE(verify(img, false).status.isOk());
+  EXPECT_EQ(verify(img).status.code(), StatusCode::kNotFound);
+}
+
+TEST(DetectorRingCheck, AcceptsTheSign) {
+  const Verified r = verify(draw(sign));
+  ASSERT_TRUE(r.status.isOk()) << r.status.message();
+  EXPECT_EQ(r.detection.ring_failed_arc, 0);
+}
+
+/// The sign with a light post (gray 200) over x > 0.16 m and, when `both_sides`, x < -0.16 m:
+/// each covers the ring over 90 degrees (|cos phi| > 0.16 / 0.225).
+double signBehindPosts(double x, double y, bool both_sides) {
+  if (x > 0.16 || (both_sides && x < -0.16)) return 200.0;
+  return sign(x, y);
+}
+
+TEST(DetectorRingCheck, AcceptsTheSignWithAnOccludedSector) {
+  const Verified r = verify(draw([](double x, double y) { return signBehindPosts(x, y, false); }));
+  ASSERT_TRUE(r.status.isOk()) << r.status.message();
+  EXPECT_GT(r.detection.ring_failed_arc, 4);
+  EXPECT_LE(r.detection.ring_failed_arc, 8);
+}
+
+TEST(DetectorRingCheck, RejectsTwoOccludedSectors) {
+  // The same posts on both sides: two separate arcs without the ring, as around an E on a
+  // white field.
+  const Verified r = verify(draw([](double x, double y) { return signBehindPosts(x, y, true); }));
+  EXPECT_EQ(r.status.code(), StatusCode::kNotFound);
+  EXPECT_GT(r.detection.ring_failed_arc, 8);
+}
+
+TEST(DetectorRingCheck, AcceptsTheSignWithAShadedHalf) {
+  // Light x 0.4 on the sign beyond x = 0.10 m (a shade edge between the E and the ring): the
+  // shaded disc and ring are compared with each other, not with the lit E.
+  const Verified r = verify(draw([](double x, double y) {
+    const double g = sign(x, y);
+    return g >= 0.0 && x > 0.10 ? 0.4 * g : g;
+  }));
+  ASSERT_TRUE(r.status.isOk()) << r.status.message();
+}
+
+TEST(DetectorRingCheck, NoHeapAllocation) {
+  const std::vector<std::uint8_t> img = draw(sign);
+  auto verifier = std::make_unique<SignVerifier>();
+  DetectorCamera camera;
+  camera.width = camera.height = kSide;
+  VerifierConfig config;
+  config.solve_pose = false;
+  ASSERT_TRUE(verifier->configure(SignSpec{}, camera, config, nullptr).isOk());
+  auto det = std::make_unique<Detection>();
+  Status s;
+  SIGNLOC_EXPECT_NO_ALLOCATIONS({
+    s = verifier->verify(GrayView(img.data(), kSide, kSide), static_cast<float>(kCentrePx),
+                         static_cast<float>(kCentrePx), 40, *det);
+  });
+  EXPECT_TRUE(s.isOk()) << s.message();
+}
+
+TEST(DetectorRingCheck, ConfigurationErrorsNameTheField) {
+  auto verifier = std::make_unique<SignVerifier>();
+  VerifierConfig config;
+  config.ring.min_ring_depth = 1.5f;
+  Status s = verifier->configure(SignSpec{}, DetectorCamera{}, config, nullptr);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(s.message()).find("min_ring_depth"), std::string::npos);
+  config = VerifierConfig{};
+  config.ring.max_failed_arc_directions = kRingDirections;
+  s = verifier->configure(SignSpec{}, DetectorCamera{}, config, nullptr);
+  EXPECT_NE(std::string(s.message()).find("max_failed_arc_directions"), std::string::npos);
+  config = VerifierConfig{};
+  config.ring.min_white_contrast = std::nanf("");
+  s = verifier->configure(SignSpec{}, DetectorCamera{}, config, nullptr);
+  EXPECT_NE(std::string(s.message()).find("min_white_contrast"), std::string::npos);
+}
