@@ -2,8 +2,7 @@
 
 #include <array>
 #include <cmath>
-
-#include <Eigen/LU>
+#include <utility>
 
 namespace signloc {
 
@@ -24,9 +23,31 @@ bool homographyFromCorners(const std::array<Eigen::Vector3d, 4>& sign_xy,
     b(2 * i) = u;
     b(2 * i + 1) = v;
   }
-  const Eigen::FullPivLU<Eigen::Matrix<double, 8, 8>> lu(A);
-  if (!lu.isInvertible()) return false;
-  const Eigen::Matrix<double, 8, 1> h = lu.solve(b);
+  // Gaussian elimination with partial pivoting (Eigen's LU decompositions reference the heap).
+  double scale = 0.0;
+  for (int i = 0; i < 8; ++i) scale = std::fmax(scale, A.row(i).cwiseAbs().maxCoeff());
+  if (!(scale > 0.0)) return false;
+  for (int c = 0; c < 8; ++c) {
+    int pivot = c;
+    for (int r = c + 1; r < 8; ++r)
+      if (std::fabs(A(r, c)) > std::fabs(A(pivot, c))) pivot = r;
+    if (!(std::fabs(A(pivot, c)) > 1e-12 * scale)) return false;  // degenerate corners
+    if (pivot != c) {
+      A.row(c).swap(A.row(pivot));
+      std::swap(b(c), b(pivot));
+    }
+    for (int r = c + 1; r < 8; ++r) {
+      const double f = A(r, c) / A(c, c);
+      A.row(r).tail(8 - c) -= f * A.row(c).tail(8 - c);
+      b(r) -= f * b(c);
+    }
+  }
+  Eigen::Matrix<double, 8, 1> h;
+  for (int r = 7; r >= 0; --r) {
+    double acc = b(r);
+    for (int c = r + 1; c < 8; ++c) acc -= A(r, c) * h(c);
+    h(r) = acc / A(r, r);
+  }
   if (!h.allFinite()) return false;
   H << h(0), h(1), h(2), h(3), h(4), h(5), h(6), h(7), 1.0;
   return true;
@@ -97,38 +118,46 @@ Status checkRing(const GrayView& image, const CameraModel& camera, const SignSpe
   const double r_white = 0.5 * (r_corner + spec.white_radius_m);
   const double r_ring = 0.5 * (spec.white_radius_m + spec.disc_radius_m);
   const float e_contrast = out.white - out.black;
-  std::array<bool, kRingDirections> ring{};
+  // Per direction: the ring seen, no ring (the disc is seen but nothing darker beyond it), or
+  // unknown (the disc sample is not white: occluder, shade edge, outside the frame).
+  std::array<bool, kRingDirections> no_ring{};
+  int seen = 0;
   for (int k = 0; k < kRingDirections; ++k) {
     const double phi = kTwoPi * (k + 0.5) / kRingDirections;
     const double c = std::cos(phi), s = std::sin(phi);
     const float w = sampleSignPoint(image, camera, H, r_white * c, r_white * s);
     const float r = sampleSignPoint(image, camera, H, r_ring * c, r_ring * s);
     const float disc_contrast = w - out.black;
-    ring[static_cast<std::size_t>(k)] =
-        w >= 0.0f && r >= 0.0f && disc_contrast > 0.0f &&
-        disc_contrast >= config.min_white_contrast * e_contrast &&
-        w - r >= config.min_ring_depth * disc_contrast;
-    if (!ring[static_cast<std::size_t>(k)]) ++out.failed_directions;
+    if (!(w >= 0.0f && r >= 0.0f && disc_contrast > 0.0f &&
+          disc_contrast >= config.min_white_contrast * e_contrast))
+      continue;  // unknown
+    if (w - r >= config.min_ring_depth * disc_contrast) {
+      ++seen;
+    } else {
+      no_ring[static_cast<std::size_t>(k)] = true;
+      ++out.failed_directions;
+    }
   }
-  // Smallest arc holding every failed direction = N - the longest circular run of passes.
-  int longest_pass = 0;
-  if (out.failed_directions == 0) {
-    longest_pass = kRingDirections;
-  } else {
+  out.ring_directions = seen;
+  // Smallest arc holding every no-ring direction = N - the longest circular run without one.
+  int longest_pass = kRingDirections;
+  if (out.failed_directions > 0) {
+    longest_pass = 0;
     int run = 0;
     for (int k = 0; k < 2 * kRingDirections; ++k) {
-      if (ring[static_cast<std::size_t>(k % kRingDirections)]) {
+      if (!no_ring[static_cast<std::size_t>(k % kRingDirections)]) {
         ++run;
         if (run > longest_pass) longest_pass = run;
       } else {
         run = 0;
       }
     }
-    if (longest_pass > kRingDirections) longest_pass = kRingDirections;
   }
   out.failed_arc = kRingDirections - longest_pass;
   if (out.failed_arc > config.max_failed_arc_directions)
     return Status(StatusCode::kNotFound, "no red ring around the E");
+  if (2 * seen < kRingDirections)
+    return Status(StatusCode::kNotFound, "red ring seen in fewer than half the directions");
   return Status::ok();
 }
 

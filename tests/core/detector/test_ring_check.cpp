@@ -132,6 +132,16 @@ TEST(DetectorRingCheck, RejectsTwoOccludedSectors) {
   EXPECT_GT(r.detection.ring_failed_arc, 8);
 }
 
+TEST(DetectorRingCheck, AcceptsTheSignBehindADarkPost) {
+  // A dark vertical post (gray 60) over 0.10 m < x < 0.175 m, right of the E: it crosses the
+  // ring at the top and at the bottom, where the disc sample is no longer white (unknown).
+  const Verified r = verify(draw([](double x, double y) {
+    if (x > 0.10 && x < 0.175) return 60.0;
+    return sign(x, y);
+  }));
+  ASSERT_TRUE(r.status.isOk()) << r.status.message();
+}
+
 TEST(DetectorRingCheck, AcceptsTheSignWithAShadedHalf) {
   // Light x 0.4 on the sign beyond x = 0.10 m (a shade edge between the E and the ring): the
   // shaded disc and ring are compared with each other, not with the lit E.
@@ -157,6 +167,26 @@ TEST(DetectorRingCheck, NoHeapAllocation) {
                          static_cast<float>(kCentrePx), 40, *det);
   });
   EXPECT_TRUE(s.isOk()) << s.message();
+}
+
+TEST(DetectorRingCheck, DegenerateOrNonFiniteCornersAreAnError) {
+  const std::vector<std::uint8_t> img = draw(sign);
+  Patch patch, templ;
+  renderTemplate(SignSpec{}, templ);
+  patch = templ;
+  const CameraModel camera;
+  RingCheckResult result;
+  Quad corners;
+  corners.fill(Eigen::Vector2f(100.0f, 100.0f));  // all four corners at one point
+  EXPECT_EQ(checkRing(GrayView(img.data(), kSide, kSide), camera, SignSpec{}, corners, patch,
+                      templ, RingCheckConfig{}, result)
+                .code(),
+            StatusCode::kInvalidArgument);
+  corners[1] = Eigen::Vector2f(std::nanf(""), 0.0f);
+  EXPECT_EQ(checkRing(GrayView(img.data(), kSide, kSide), camera, SignSpec{}, corners, patch,
+                      templ, RingCheckConfig{}, result)
+                .code(),
+            StatusCode::kInvalidArgument);
 }
 
 TEST(DetectorRingCheck, ConfigurationErrorsNameTheField) {

@@ -295,6 +295,7 @@ TEST(DetectorSeedSearch, CandidateBesideTheEIsVerifiedFromADarkerSeed) {
   for (const float scales : {0.0f, 3.0f}) {
     DetectorConfig config;
     config.seed_search_scales = scales;
+    config.verifier.ring.enabled = false;  // drawE draws the E on paper, without the ring
     auto det = std::make_unique<Detector>();
     ASSERT_TRUE(det->configure(SignSpec{}, DetectorCamera{}, config, accept_all, nullptr).isOk());
     ASSERT_TRUE(det->detectFromKeypoints(view, kps->span(), *found).isOk());

@@ -11,12 +11,15 @@
 // ring when
 //   W_k - B >= min_white_contrast * (P_W - B)   (W_k really is the white disc), and
 //   W_k - R_k >= min_ring_depth * (W_k - B)     (the ring is darker than the disc beside it),
-// with B / P_W the mean of the resampled E patch over the template's black / white pixels.
-// Both tests compare points a few pixels apart, so a lit/shaded half of the sign scales W_k,
-// R_k together and leaves the test unchanged. The sign is accepted when every direction without
-// the ring lies in one arc of at most max_failed_arc_directions directions (one occluded or
-// clipped sector); an E on a white field fails on both sides of it (the field's corners are white
-// where the ring must be). Heap-free; ~2 x kRingDirections bicubic samples.
+// with B / P_W the mean of the resampled E patch over the template's black / white pixels. A
+// direction passing the first test but not the second has no ring (white where the ring must
+// be); one failing the first is unknown (an occluder, a shade edge, outside the frame). Both
+// tests compare points a few pixels apart, so a lit/shaded half of the sign scales W_k, R_k
+// together and leaves them unchanged. The sign is accepted when every no-ring direction lies in
+// one arc of at most max_failed_arc_directions directions (one occluded or clipped sector) and
+// the ring is seen in at least half of the directions; an E on a white field has no ring on
+// several sides (the field's corners are white where the ring must be). Heap-free;
+// 2 x kRingDirections bicubic samples.
 #pragma once
 
 #include "signloc/detector/corners.hpp"
@@ -42,8 +45,8 @@ struct RingCheckConfig {
   /// white-minus-black (W - B >= f (P_W - B)); below it the direction does not see the disc (a
   /// shade edge, an occluder, the field's edge). In [0, 1).
   float min_white_contrast = 0.25f;
-  /// Largest arc (in directions of kRingDirections) that may hold every direction without the
-  /// ring: 8 = 90 degrees, one occluded or out-of-frame sector. In [0, kRingDirections).
+  /// Largest arc (in directions of kRingDirections) that may hold every no-ring direction:
+  /// 8 = 90 degrees, one sector covered by a light occluder. In [0, kRingDirections).
   int max_failed_arc_directions = 8;
 
   /// Errors name the field.
@@ -51,7 +54,8 @@ struct RingCheckConfig {
 };
 
 struct RingCheckResult {
-  int failed_directions = 0;  ///< directions without the ring
+  int ring_directions = 0;    ///< directions where the ring is seen
+  int failed_directions = 0;  ///< directions with the disc but no ring beyond it
   int failed_arc = 0;         ///< smallest circular arc (directions) holding all of them
   float black = 0.0f;         ///< B: the E's black level in the patch
   float white = 0.0f;         ///< P_W: the E patch's white level
