@@ -100,7 +100,10 @@ struct GroundRun {
         if (frame != skip) {
           sim::GroundFrameSample s;
           s.stamp_ns = static_cast<std::uint64_t>(next_frame);
-          s.exposure_poses = {Pose2{kStart.x_m - ground_step_m * frame, kStart.y_m, kStart.yaw_rad}};
+          // push_back, not `= {pose}`: GCC 12 for armhf warns (-Wnonnull) on the
+          // initializer-list assignment into an empty vector.
+          s.exposure_poses.push_back(
+              Pose2{kStart.x_m - ground_step_m * frame, kStart.y_m, kStart.yaw_rad});
           s.height_m = sc.ground_camera.height_m;
           MutableGrayView view(px.data(), 160, 120);
           if (textured) {
