@@ -37,7 +37,10 @@ YAML
 $emu "$daemon" --config "$work/null.yaml" > "$work/term.out" 2>&1 &
 pid=$!
 i=0
-while [ $i -lt 600 ] && [ "$(grep -c '^status ' "$work/term.out" 2>/dev/null)" -lt 2 ]; do sleep 0.1; i=$((i + 1)); done
+# Wait for two status lines (the file may not exist yet: count 0 then, not an empty string, or
+# the loop would end at once and SIGTERM would reach the daemon before its handler is set).
+status_lines() { n=$(grep -c '^status ' "$work/term.out" 2>/dev/null); echo "${n:-0}"; }
+while [ $i -lt 600 ] && [ "$(status_lines)" -lt 2 ]; do sleep 0.1; i=$((i + 1)); done
 kill -TERM $pid; wait $pid; rc=$?
 check "SIGTERM: exit 0 (got $rc)" '[ $rc -eq 0 ]'
 check "status lines with both encoders" 'grep -q "^status .*| left .*| right .*dist=0.000m" "$work/term.out"'
