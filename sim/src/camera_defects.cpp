@@ -5,6 +5,7 @@
 #include <cmath>
 #include <random>
 
+#include "signloc/math/rng.hpp"
 #include "signloc/sim/renderer.hpp"
 #include "signloc/sim/scenario.hpp"
 #include "signloc/sim/simulator.hpp"
@@ -15,12 +16,8 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-std::uint64_t mix(std::uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
+/// A 64-bit hash of x: one splitmix64 step from state x (core's generator seeding).
+std::uint64_t mix(std::uint64_t x) { return splitmix64(x); }
 
 /// Portable draws (the standard fixes mt19937_64's sequence, not the distributions').
 class Draws {

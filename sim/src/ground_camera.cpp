@@ -10,18 +10,16 @@
 #include <algorithm>
 #include <cmath>
 
+#include "signloc/math/rng.hpp"
+
 namespace signloc::sim {
 
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-std::uint64_t mix(std::uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
+/// A 64-bit hash of x: one splitmix64 step from state x (core's generator seeding).
+std::uint64_t mix(std::uint64_t x) { return splitmix64(x); }
 
 /// Small deterministic generator (splitmix64): uniform [0, 1) and Gaussian draws.
 class Draw {
