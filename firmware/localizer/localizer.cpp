@@ -59,6 +59,16 @@ SlipConfig localizerSlipConfig() {
   return slip;
 }
 
+DiffDriveParams diffDriveParamsOf(const platform::RobotDescription& robot) {
+  DiffDriveParams dd;
+  dd.ticks_per_rev = static_cast<double>(robot.ticks_per_revolution);
+  dd.left_wheel_radius_m = robot.wheel_radius_left_m;
+  dd.right_wheel_radius_m = robot.wheel_radius_right_m;
+  dd.track_width_m = robot.track_width_m;
+  dd.counter_bits = robot.tick_counter_bits;
+  return dd;
+}
+
 odometry::GroundVoConfig groundVoConfigOf(const platform::RobotDescription& robot) {
   odometry::GroundVoConfig g;
   g.camera.width = robot.ground_width;
@@ -185,12 +195,7 @@ std::string Localizer::configure(const LocalizerFiles& files, const LocalizerOpt
     return files.robot + ": bad initial pose";
   }
 
-  DiffDriveParams dd;
-  dd.ticks_per_rev = static_cast<double>(robot_.ticks_per_revolution);
-  dd.left_wheel_radius_m = robot_.wheel_radius_left_m;
-  dd.right_wheel_radius_m = robot_.wheel_radius_right_m;
-  dd.track_width_m = robot_.track_width_m;
-  dd.counter_bits = robot_.tick_counter_bits;
+  const DiffDriveParams dd = diffDriveParamsOf(robot_);
   const SlipConfig slip = localizerSlipConfig();
   wheel_ = WheelOdometry{};
   selector_ = OdometrySelector{};

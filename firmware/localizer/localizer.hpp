@@ -194,6 +194,9 @@ std::unique_ptr<Detector> makeDetector(const std::string& calib_path, const std:
 SlipConfig localizerSlipConfig();
 /// The ground visual odometry's configuration from robot.yaml's `ground_camera` block.
 odometry::GroundVoConfig groundVoConfigOf(const platform::RobotDescription& robot);
+/// The wheel odometry's geometry from robot.yaml's `wheels` block (radii, track, ticks per
+/// revolution, tick counter width).
+DiffDriveParams diffDriveParamsOf(const platform::RobotDescription& robot);
 
 class Localizer {
  public:

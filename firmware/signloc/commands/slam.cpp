@@ -181,12 +181,7 @@ int runSlam(ToolContext& ctx, const SlamOptions& o) {
         makeDetector(orBesideLog(o.calib, o.log, "calib.yaml"), o.spec, o.weights, ctx.perf, &err);
   WheelOdometry wheel;
   if (err.empty()) {
-    DiffDriveParams dd;
-    dd.ticks_per_rev = static_cast<double>(robot.ticks_per_revolution);
-    dd.left_wheel_radius_m = robot.wheel_radius_left_m;
-    dd.right_wheel_radius_m = robot.wheel_radius_right_m;
-    dd.track_width_m = robot.track_width_m;
-    if (!wheel.configure(dd)) err = robot_path + ": invalid wheel geometry";
+    if (!wheel.configure(firmware::diffDriveParamsOf(robot))) err = robot_path + ": invalid wheel geometry";
   }
   platform::RecordingReader reader;
   if (err.empty()) {

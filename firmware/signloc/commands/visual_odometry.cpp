@@ -86,11 +86,7 @@ int runVoEval(ToolContext& ctx, const VoEvalOptions& o) {
     std::fprintf(stderr, "visual-odometry: %s\n", opened.error.c_str());
     return kExitBadInput;
   }
-  DiffDriveParams dd;
-  dd.ticks_per_rev = static_cast<double>(robot.ticks_per_revolution);
-  dd.left_wheel_radius_m = robot.wheel_radius_left_m;
-  dd.right_wheel_radius_m = robot.wheel_radius_right_m;
-  dd.track_width_m = robot.track_width_m;
+  const DiffDriveParams dd = firmware::diffDriveParamsOf(robot);
   WheelOdometry wheel;
   OdometrySelector selector;
   OdometryCalibrator calibrator;
