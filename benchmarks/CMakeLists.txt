@@ -8,7 +8,7 @@ foreach(src IN LISTS SIGNLOC_BENCH_SOURCES)
 endforeach()
 
 # Detector evaluation renders its own held-out scenes: needs the simulator.
-foreach(name IN ITEMS bench_detector bench_ground_vo)
+foreach(name IN ITEMS bench_detector bench_ground_vo bench_frame_budget)
   if(TARGET ${name})
     target_link_libraries(${name} PRIVATE signloc_sim)
     target_compile_definitions(${name} PRIVATE SIGNLOC_BENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

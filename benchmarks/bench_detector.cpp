@@ -12,7 +12,7 @@
 //   build/host-release/benchmarks/bench_detector [--frames N] [--photo-frames M] [--seed S]
 //       [--weights data/detector/perceptron.txt] [--photos DIR] [--show-pose-failures K]
 //       [--show-misses K] [--perceptron-threshold T] [--seed-search-scales S] [--refine-passes P]
-//       [--rim 0|1] [--ring 0|1] [--stage-times 0|1] [--prefilter 0|1]
+//       [--rim 0|1] [--ring 0|1] [--stage-times 0|1] [--prefilter 0|1] [--frame-budget-ms B]
 //       [--defects N [--distractor-frames M]]
 // --defects N prints instead one row per camera defect on N renders each, and the distractor
 // set (detector_defect_rows.hpp, docs/camera-defects.md).
@@ -103,6 +103,8 @@ int main(int argc, char** argv) {
       defect_frames = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--distractor-frames"))
       distractor_frames = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--frame-budget-ms"))
+      config.frame_budget_ms = static_cast<float>(std::atof(argv[i + 1]));
   }
   const auto spec = platform::readSignSpecFile(spec_path);
   const auto w = platform::readPerceptronFile(weights);
@@ -122,7 +124,11 @@ int main(int argc, char** argv) {
   dc.cx = cam.cx;
   dc.cy = cam.cy;
   auto det = std::make_unique<Detector>();  // timed, no perf counters (see the header comment)
-  if (!det->configure(spec.spec, dc, config, w.perceptron, nullptr)) return 1;
+  // With --frame-budget-ms its deadlines need a clock: the thread CPU time (work, not load).
+  auto budget_clock = std::make_unique<PerfRegistry>(&threadCpuClock);
+  if (!det->configure(spec.spec, dc, config, w.perceptron,
+                      config.frame_budget_ms > 0.0f ? budget_clock.get() : nullptr))
+    return 1;
   if (defect_frames > 0) {
     bench::runDefectRows(*det, spec.spec, cam, test_photos, seed, defect_frames,
                          distractor_frames);

@@ -17,7 +17,8 @@ Pose2 refinedMode(const ParticleFilter& pf, const Pose2& mode, double radius_m, 
 
 std::unique_ptr<Detector> makeDetector(const std::string& calib_path, const std::string& spec_path,
                                        const std::string& weights_path, PerfRegistry* perf,
-                                       std::string* error, DetectorCamera* camera) {
+                                       std::string* error, DetectorCamera* camera,
+                                       double frame_budget_ms) {
   const auto cal = platform::readDetectorCalibration(calib_path);
   if (!cal.ok) {
     *error = cal.error;
@@ -35,8 +36,9 @@ std::unique_ptr<Detector> makeDetector(const std::string& calib_path, const std:
     return nullptr;
   }
   auto detector = std::make_unique<Detector>();
-  const Status s =
-      detector->configure(spec.spec, cal.camera, DetectorConfig{}, weights.perceptron, perf);
+  DetectorConfig config;
+  config.frame_budget_ms = static_cast<float>(frame_budget_ms);
+  const Status s = detector->configure(spec.spec, cal.camera, config, weights.perceptron, perf);
   if (!s) {
     *error = std::string("detector: ") + s.message() + " (" + calib_path + ", " + spec_path + ")";
     return nullptr;
@@ -128,7 +130,8 @@ std::string Localizer::configure(const LocalizerFiles& files, const LocalizerOpt
   if (err.empty()) err = platform::loadSignMap(files.map, &map_);
   if (err.empty() && map_.signs.empty()) err = files.map + ": the map has no signs";
   if (!err.empty()) return err;
-  detector_ = makeDetector(files.calib, files.spec, files.weights, perf, &err, &camera_);
+  detector_ = makeDetector(files.calib, files.spec, files.weights, perf, &err, &camera_,
+                           o.frame_budget_ms);
   if (!detector_) return err;
   found_ = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
 

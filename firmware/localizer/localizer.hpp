@@ -46,6 +46,8 @@ struct LocalizerFiles {
 struct LocalizerOptions {
   std::uint64_t seed = 1;
   int particles = 1000;
+  /// Detector frame budget, ms (DetectorConfig::frame_budget_ms; 0 = unbounded).
+  double frame_budget_ms = 0.0;
   /// Prediction noise = robot.yaml's odometry sigmas x noise_scale. The filter predicts at the
   /// ticks' rate (~50 Hz) with the CALIBRATED wheel odometry; without the calibration a scale
   /// of 20 is needed to cover the nominal geometry's systematic drift, which makes the cloud
@@ -187,7 +189,8 @@ Pose2 refinedMode(const ParticleFilter& pf, const Pose2& mode, double radius_m =
 /// *error (naming the file) on failure. `camera`, when given, receives the calibration.
 std::unique_ptr<Detector> makeDetector(const std::string& calib_path, const std::string& spec_path,
                                        const std::string& weights_path, PerfRegistry* perf,
-                                       std::string* error, DetectorCamera* camera = nullptr);
+                                       std::string* error, DetectorCamera* camera = nullptr,
+                                       double frame_budget_ms = 0.0);
 
 /// The slip switch's thresholds the pipeline uses (tuned for 50 Hz ticks; localizer.cpp);
 /// `signloc slam` and `signloc visual-odometry` dead-reckon with the same.

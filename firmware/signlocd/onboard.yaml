@@ -58,6 +58,7 @@ recording:
 #  init: pose               # pose (robot.yaml's initial_pose) | global (anywhere; docs/global-localization.md)
 #  region: [-5, -5, 25, 20] # global start region x0, y0, x1, y1 [m] (default: where the signs can be seen)
 #  wheel_period_ms: 10      # at most one wheel reading per this interval into the filter
+#  frame_budget_ms: 0       # detector work bound per frame (0 = unbounded; docs/realtime.md)
 #  max_frame_age_ms: 500    # older frames are not detected (counted stale): the loop catches up
 # Replay backends (no hardware): a recording (`signloc simulate`'s DIR/log.mcap, or one this
 # daemon recorded) played through the same threads at its recorded pace, or `speed` x faster.

@@ -93,6 +93,7 @@ localization:
   weights: w.txt
   particles: 500
   wheel_period_ms: 20
+  frame_budget_ms: 8
   odometry_calibration: false
   alpha_slow: 0.02
   alpha_fast: 0.4
@@ -114,6 +115,7 @@ localization:
   EXPECT_EQ(c.localization.calib, "/abs/calib.yaml");
   EXPECT_EQ(c.localization.particles, 500);
   EXPECT_DOUBLE_EQ(c.localization.wheel_period_ms, 20.0);
+  EXPECT_DOUBLE_EQ(c.localization.frame_budget_ms, 8.0);
   EXPECT_FALSE(c.localization.odometry_calibration);
   EXPECT_DOUBLE_EQ(c.localization.alpha_slow, 0.02);
   EXPECT_DOUBLE_EQ(c.localization.alpha_fast, 0.4);
@@ -135,6 +137,7 @@ localization:
   EXPECT_EQ(none.localization.inject_after_collapses, 3);
   EXPECT_FALSE(none.localization.global_init);
   EXPECT_FALSE(none.localization.has_region);
+  EXPECT_DOUBLE_EQ(none.localization.frame_budget_ms, 0.0);
   EXPECT_FALSE(none.replay.present);
 }
 
@@ -161,6 +164,8 @@ TEST(OnboardConfig, BadReplayOrLocalizationIsAClearError) {
   expectError(
       "localization: {map: m, calib: c, robot: r, sign: s, weights: w, inject_after_collapses: 0}",
       "localization.inject_after_collapses: 0 is outside");
+  expectError("localization: {map: m, calib: c, robot: r, sign: s, weights: w, frame_budget_ms: -2}",
+              "localization.frame_budget_ms: -2 is outside");
   expectError("localization: {map: m, calib: c, robot: r, sign: s, weights: w, kidnap_sigma_m: -1}",
               "localization.kidnap_sigma_m: -1 is outside");
   expectError(

@@ -9,6 +9,7 @@
 #include <Eigen/Geometry>
 
 #include "alloc_counter.hpp"
+#include "shipped_detector_inputs.hpp"
 #include "signloc/detector/detector.hpp"
 #include "signloc/platform/perceptron_file.hpp"
 #include "signloc/platform/sign_spec_file.hpp"
@@ -18,21 +19,11 @@ using namespace signloc;
 
 namespace {
 
-struct Fixture {
-  SignSpec spec;
-  Perceptron perceptron;
+struct Fixture : test::ShippedDetectorInputs {
   std::unique_ptr<Detector> det = std::make_unique<Detector>();
   std::unique_ptr<FixedVector<Detection, limits::kMaxDetectionsPerFrame>> found =
       std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
   Fixture() {
-    const auto s =
-        platform::readSignSpecFile(std::string(SIGNLOC_SOURCE_DIR) + "/data/signs/parking-e.yaml");
-    const auto w = platform::readPerceptronFile(std::string(SIGNLOC_SOURCE_DIR) +
-                                                "/data/detector/perceptron.txt");
-    EXPECT_TRUE(s.ok) << s.error;
-    EXPECT_TRUE(w.ok) << w.error;
-    spec = s.spec;
-    perceptron = w.perceptron;
     EXPECT_TRUE(
         det->configure(spec, DetectorCamera{}, DetectorConfig{}, perceptron, nullptr).isOk());
   }

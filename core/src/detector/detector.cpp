@@ -1,5 +1,6 @@
 #include "signloc/detector/detector.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 
@@ -20,6 +21,17 @@ Status Detector::configure(const SignSpec& spec, const DetectorCamera& camera,
   if (!(config.seed_search_scales >= 0.0f) || !std::isfinite(config.seed_search_scales) ||
       !(config.seed_search_max_px >= 1.0f) || !std::isfinite(config.seed_search_max_px))
     return Status(StatusCode::kInvalidArgument, "bad detector seed search settings");
+  if (!(config.frame_budget_ms >= 0.0f) || !std::isfinite(config.frame_budget_ms))
+    return Status(StatusCode::kInvalidArgument,
+                  "detector frame_budget_ms must be finite and >= 0 (0 = unbounded)");
+  if (config.budget_max_described < 1)
+    return Status(StatusCode::kInvalidArgument, "detector budget_max_described must be >= 1");
+  if (config.budget_max_verified < 1 ||
+      config.budget_max_verified > static_cast<int>(limits::kMaxCandidatesPerFrame))
+    return Status(StatusCode::kInvalidArgument,
+                  "detector budget_max_verified must be in [1, kMaxCandidatesPerFrame]");
+  if (!(config.budget_sift_share > 0.0f) || !(config.budget_sift_share <= 1.0f))
+    return Status(StatusCode::kInvalidArgument, "detector budget_sift_share must be in (0, 1]");
   SIGNLOC_RETURN_IF_ERROR(verifier_.configure(spec, camera, config.verifier, perf));
   config_ = config;
   perceptron_ = perceptron;
@@ -27,11 +39,18 @@ Status Detector::configure(const SignSpec& spec, const DetectorCamera& camera,
   sift_.~SiftDetector();
   new (&sift_) SiftDetector(config.sift, perf);
   if (config.prefilter_keypoints) sift_.setKeypointFilter(&Detector::keepKeypoint, this);
+  clock_ = perf != nullptr ? perf->clock() : nullptr;
   if (perf != nullptr) {
     perf_total_ = perf->add("detector.total", PerfKind::kElapsed);
     perf_sift_ = perf->add("detector.sift", PerfKind::kElapsed);
     perf_classify_ = perf->add("detector.classify", PerfKind::kElapsed);
+    if (config.frame_budget_ms > 0.0f) {
+      perf_skipped_keypoints_ = perf->add("detector.budget_skipped_keypoints", PerfKind::kCount);
+      perf_skipped_octaves_ = perf->add("detector.budget_skipped_octaves", PerfKind::kCount);
+      perf_skipped_candidates_ = perf->add("detector.budget_skipped_candidates", PerfKind::kCount);
+    }
   }
+  slowest_verify_ns_ = 0;
   configured_ = true;
   return Status::ok();
 }
@@ -50,6 +69,22 @@ Status Detector::detect(const GrayView& image, IVector<Detection>& out) noexcept
   if (!configured_) return Status(StatusCode::kInvalidArgument, "detector not configured");
   PerfScope total(perf_total_);
   SIGNLOC_RETURN_IF_ERROR(checkImage(image));
+  const bool budgeted = config_.frame_budget_ms > 0.0f;
+  SiftBudget budget;
+  verify_deadline_ns_ = 0;
+  if (budgeted) {
+    budget.max_described = config_.budget_max_described;
+    if (clock_ != nullptr) {  // (verify_deadline_ns_ > 0 implies a clock)
+      const std::int64_t t0 = clock_();
+      const double budget_ns = static_cast<double>(config_.frame_budget_ms) * 1e6;
+      budget.deadline_ns =
+          t0 + static_cast<std::int64_t>(budget_ns * static_cast<double>(config_.budget_sift_share));
+      verify_deadline_ns_ = t0 + static_cast<std::int64_t>(budget_ns);
+      // A maximum decaying by 1/8 per frame: one preempted verification fades out.
+      slowest_verify_ns_ -= slowest_verify_ns_ / 8;
+    }
+  }
+  SIGNLOC_RETURN_IF_ERROR(sift_.setBudget(budget));
   {
     PerfScope scope(perf_sift_);
     frame_ = image;
@@ -58,7 +93,17 @@ Status Detector::detect(const GrayView& image, IVector<Detection>& out) noexcept
     SIGNLOC_RETURN_IF_ERROR(s);
   }
   const Status s = detectFromKeypoints(image, keypoints_.span(), out);
+  verify_deadline_ns_ = 0;
   stats_.prefiltered = sift_.stats().rejected_filter;
+  stats_.described = sift_.stats().described;
+  stats_.budget_skipped_keypoints = sift_.stats().budget_skipped_keypoints;
+  stats_.budget_skipped_octaves = sift_.stats().budget_skipped_octaves;
+  const auto count = [](PerfCounter* c, std::uint32_t n) {
+    if (c != nullptr) c->increment(n);
+  };
+  count(perf_skipped_keypoints_, stats_.budget_skipped_keypoints);
+  count(perf_skipped_octaves_, stats_.budget_skipped_octaves);
+  count(perf_skipped_candidates_, stats_.budget_skipped_candidates);
   return s;
 }
 
@@ -200,16 +245,29 @@ Status Detector::detectFromKeypoints(const GrayView& image, Span<const Keypoint>
         candidates_[j - 1] = t;
       }
   }
+  const std::uint32_t max_verified = config_.frame_budget_ms > 0.0f
+                                         ? static_cast<std::uint32_t>(config_.budget_max_verified)
+                                         : static_cast<std::uint32_t>(candidates_.size());
   for (const Candidate& c : candidates_) {
     const Keypoint& kp = keypoints[c.index];
     if (insideAny(out, Eigen::Vector2f(kp.u, kp.v))) {
       ++stats_.duplicates;
       continue;
     }
+    // Late: no verification is started that would, at the slowest one seen so far, end after
+    // the frame's deadline.
+    const std::int64_t t_verify = verify_deadline_ns_ > 0 ? clock_() : 0;
+    if (stats_.verified >= max_verified ||
+        (verify_deadline_ns_ > 0 && t_verify + slowest_verify_ns_ > verify_deadline_ns_)) {
+      ++stats_.budget_skipped_candidates;
+      continue;
+    }
     ++stats_.verified;
     Detection d;
     bool retried = false;
     const Status s = verifyKeypoint(image, kp, &d, retried);
+    if (verify_deadline_ns_ > 0)
+      slowest_verify_ns_ = std::max(slowest_verify_ns_, clock_() - t_verify);
     if (retried) {
       ++stats_.seed_retries;
       // The keypoint was outside the E, so the duplicate test above did not see this E.

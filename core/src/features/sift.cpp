@@ -7,6 +7,7 @@
 // across targets.
 #include "signloc/features/sift.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -637,6 +638,13 @@ void SiftDetector::blur(const Pixel* src, Pixel* dst, int width, int height, flo
     blurColumns(acc, up, dn, k, r, width);
     padAndRow(acc, y);
   }
+}
+
+Status SiftDetector::setBudget(const SiftBudget& budget) noexcept {
+  if (budget.max_described < 0)
+    return Status(StatusCode::kInvalidArgument, "sift: budget max_described is negative");
+  budget_ = budget;
+  return Status::ok();
 }
 
 bool SiftDetector::wouldKeep(float response, const IVector<Keypoint>& out) const noexcept {
@@ -1282,15 +1290,83 @@ __attribute__((noinline)) void SiftDetector::refine(Layer& L, int x, int y, floa
   if (cx > width - 2) cx = width - 2;
   if (cy < 1) cy = 1;
   if (cy > height - 2) cy = height - 2;
+  if (budget_.max_described > 0) {
+    // Described after the layer's search, the most promising first (flushDeferred).
+    Deferred dk{kp.u, kp.v, kp.scale, kp.response, kp.octave, kp.layer, gauss, xo, yo,
+                sigma_oct, cx, cy};
+    if (!deferred_.push_back(dk)) ++stats_.budget_skipped_keypoints;
+    return;
+  }
+  queuePending(L, kp, gauss, xo, yo, sigma_oct, cx, cy, out);
+}
+
+void SiftDetector::queuePending(Layer& L, const Keypoint& kp, const Pixel* gauss, float x,
+                                float y, float sigma_oct, int cx, int cy,
+                                IVector<Keypoint>& out) noexcept {
   Pending& q = pending_[static_cast<std::size_t>(n_pending_++)];
   q.kp = kp;
   q.gauss = gauss;
-  q.x = xo;
-  q.y = yo;
+  q.x = x;
+  q.y = y;
   q.sigma_oct = sigma_oct;
   q.cx = cx;
   q.cy = cy;
   if (n_pending_ == kPendingBatch) flushPending(L, out);
+}
+
+// The layer's deferred keypoints: all of them, in the order refine() found them, when they fit
+// the quota (then the output is that of the unbudgeted path: the same calls in the same order);
+// otherwise the `quota` largest |response| (ties: the earlier found), still in found order.
+void SiftDetector::flushDeferred(Layer& L, std::size_t quota, IVector<Keypoint>& out) noexcept {
+  const std::size_t n = deferred_.size();
+  float cut = -1.0f;        // describe responses > cut, and ...
+  std::size_t at_cut = 0;   // ... this many equal to cut (the first found)
+  if (n > quota) {
+    for (std::size_t i = 0; i < n; ++i) deferred_rank_[i] = deferred_[i].response;
+    if (quota == 0) {
+      cut = 1e30f;
+    } else {
+      float* r = deferred_rank_.data();
+      std::nth_element(r, r + (n - quota), r + n);  // heap-free selection
+      cut = r[n - quota];
+      std::size_t above = 0;
+      for (std::size_t i = 0; i < n; ++i)
+        if (deferred_[i].response > cut) ++above;
+      at_cut = quota - above;
+    }
+    stats_.budget_skipped_keypoints += static_cast<std::uint32_t>(n - quota);
+  }
+  std::size_t queued = 0;
+  const bool timed = budget_.deadline_ns > 0 && clock_ != nullptr;
+  bool late = false;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Deferred& d = deferred_[i];
+    if (n > quota) {
+      if (d.response < cut) continue;
+      if (d.response == cut) {
+        if (at_cut == 0) continue;
+        --at_cut;
+      }
+    }
+    // Late: the rest of the layer's selection is skipped too (checked once per batch).
+    if (timed && !late && queued % kPendingBatch == 0 && queued > 0)
+      late = clock_() > budget_.deadline_ns;
+    if (late) {
+      ++stats_.budget_skipped_keypoints;
+      continue;
+    }
+    ++queued;
+    Keypoint kp;
+    kp.u = d.u;
+    kp.v = d.v;
+    kp.scale = d.scale;
+    kp.response = d.response;
+    kp.octave = d.octave;
+    kp.layer = d.layer;
+    queuePending(L, kp, d.gauss, d.x, d.y, d.sigma_oct, d.cx, d.cy, out);
+    ++described_;
+  }
+  deferred_.clear();
 }
 
 // Orientations of the pending keypoints, then their descriptors, in the order refine() queued
@@ -1300,6 +1376,7 @@ __attribute__((noinline)) void SiftDetector::refine(Layer& L, int x, int y, floa
 void SiftDetector::flushPending(Layer& L, IVector<Keypoint>& out) noexcept {
   if (n_pending_ == 0) return;
   const std::int64_t t0 = now();
+  stats_.described += static_cast<std::uint32_t>(n_pending_);
   for (int i = 0; i < n_pending_; ++i) {
     Pending& q = pending_[static_cast<std::size_t>(i)];
     q.n_ori = orientations(q.gauss, L.width, L.height, q.cx, q.cy, q.sigma_oct, q.angles);
@@ -1323,7 +1400,7 @@ void SiftDetector::flushPending(Layer& L, IVector<Keypoint>& out) noexcept {
 }
 
 void SiftDetector::detectLayer(int octave, int layer, int width, int height, int base_slot,
-                               IVector<Keypoint>& out) noexcept {
+                               std::size_t quota, IVector<Keypoint>& out) noexcept {
   const std::int64_t t_start = now();
   const SiftParams& p = params_;
   const int s = p.intervals;
@@ -1404,6 +1481,7 @@ void SiftDetector::detectLayer(int octave, int layer, int width, int height, int
     const int ne = keepExtrema(xs, nc, g, y * w, w, width);
     for (int k = 0; k < ne; ++k) refine(L, xs[k], y, d_c[xs[k]], out);
   }
+  if (budget_.max_described > 0) flushDeferred(L, quota, out);
   flushPending(L, out);
   timers_.orientation_ns += L.t_ori;
   timers_.descriptor_ns += L.t_desc;
@@ -1494,8 +1572,20 @@ Status SiftDetector::detect(const GrayView& image, IVector<Keypoint>& out) noexc
   // decimation moves it by half a pixel of the octave it decimates.
   octave_offset_ = 0.0f;
 
+  // Describe budget: the layers' shares (SiftBudget::max_described).
+  const std::size_t max_described = static_cast<std::size_t>(budget_.max_described);
+  const int total_layers = n_oct * s + extra;
+  const std::size_t reserve =
+      total_layers > 0 ? max_described / (2 * static_cast<std::size_t>(total_layers)) : 0;
+  int layers_done = 0;
+  described_ = 0;
+  deferred_.clear();
   for (int o = 0; o < n_oct; ++o) {
     if (width < 2 * p.border_px + 3 || height < 2 * p.border_px + 3) break;
+    if (o > 0 && budget_.deadline_ns > 0 && clock_ != nullptr && clock_() > budget_.deadline_ns) {
+      stats_.budget_skipped_octaves = static_cast<std::uint32_t>(n_oct - o);
+      break;
+    }
     ++stats_.octaves;
     const int first_layer = o == 0 ? 1 - extra : 1;
     std::int64_t t0 = now();
@@ -1508,7 +1598,15 @@ Status SiftDetector::detect(const GrayView& image, IVector<Keypoint>& out) noexc
       t0 = now();
       blur(level(slot(i + 1)), level(slot(i + 2)), width, height, sig_inc[i + 2 + kSigOffset]);
       timers_.pyramid_ns += now() - t0;
-      detectLayer(o + first_octave, i, width, height, base_slot, out);
+      std::size_t quota = 0;
+      if (max_described > 0) {
+        const std::size_t left = max_described - described_;
+        const std::size_t after = static_cast<std::size_t>(
+            total_layers - layers_done - 1 > 0 ? total_layers - layers_done - 1 : 0);
+        quota = left > reserve * after ? left - reserve * after : std::min(left, reserve);
+      }
+      ++layers_done;
+      detectLayer(o + first_octave, i, width, height, base_slot, quota, out);
     }
     if (o + 1 < n_oct) {
       t0 = now();

@@ -525,6 +525,10 @@ void registerLocalizeCommand(CLI::App& app, ToolContext& ctx) {
   cmd->add_option("--region", o.region,
                   "Global start region x0,y0,x1,y1 [m] (default: where the map's signs can be "
                   "seen from)");
+  cmd->add_option("--frame-budget-ms", o.pipeline.frame_budget_ms,
+                  "Detector frame budget [ms]: bounded work per stage, what it skipped in the "
+                  "profile (0 = unbounded; docs/realtime.md)")
+      ->check(CLI::Range(0.0, 10000.0));
   cmd->add_option("--noise-scale", o.pipeline.noise_scale,
                   "Prediction noise = this x robot.yaml's odometry sigmas");
   cmd->add_option(

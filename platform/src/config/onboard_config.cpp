@@ -194,7 +194,8 @@ void parseLocalization(const YAML::Node& n, const std::string& config_dir, Onboa
   checkKeys(n, p,
             {"map", "calib", "robot", "sign", "weights", "seed", "particles", "noise_scale",
              "odometry_calibration", "alpha_slow", "alpha_fast", "kidnap_sigma_m",
-             "inject_after_collapses", "wheel_period_ms", "max_frame_age_ms", "init", "region"});
+             "inject_after_collapses", "wheel_period_ms", "max_frame_age_ms", "init", "region",
+             "frame_budget_ms"});
   l.enabled = true;
   l.map = getPath(n, "map", p, config_dir);
   l.calib = getPath(n, "calib", p, config_dir);
@@ -235,6 +236,7 @@ void parseLocalization(const YAML::Node& n, const std::string& config_dir, Onboa
     throw ConfigError{p + ".alpha_fast: must be greater than alpha_slow" + where(n)};
   l.wheel_period_ms = getDouble(n, "wheel_period_ms", p, 10.0, 0.0, 10000.0);
   l.max_frame_age_ms = getDouble(n, "max_frame_age_ms", p, 500.0, 1.0, 1e9);
+  l.frame_budget_ms = getDouble(n, "frame_budget_ms", p, 0.0, 0.0, 10000.0);
 }
 
 void parseRoot(const YAML::Node& root, const std::string& config_dir, OnboardConfig& out) {

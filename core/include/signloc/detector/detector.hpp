@@ -10,6 +10,8 @@
 //   det->detect(gray, found);                              // per frame: no heap allocation
 //
 // Perf counters: detector.total, detector.sift, detector.classify, plus the verifier's.
+// DetectorConfig::frame_budget_ms bounds the work per frame (docs/realtime.md); with a budget,
+// kCount counters detector.budget_skipped_{keypoints,octaves,candidates} sum what it skipped.
 #pragma once
 
 #include <cstdint>
@@ -66,6 +68,23 @@ struct DetectorConfig {
   /// The prefilter's blob walk gives up (keeps the keypoint) after this many blob pixels
   /// without reaching the ROI's edge; <= 0: no limit.
   int prefilter_max_pixels = 32;
+  /// Frame budget, milliseconds per detect(); 0 = unbounded (every keypoint described, every
+  /// candidate verified, every octave searched). With a budget the work per stage is bounded:
+  /// at most budget_max_described keypoints described (SiftBudget: by |response| within a
+  /// layer, a reserve per layer for the coarser scales), at most budget_max_verified candidates
+  /// verified (best perceptron score first; none that would end after the budget at the recent
+  /// slowest verification's time, a maximum decaying by 1/8 per frame), and SIFT skips
+  /// its remaining (coarsest) octaves once budget_sift_share of the budget has passed. The
+  /// deadlines need the PerfRegistry's clock (configure()); without one only the counts bound.
+  /// What was skipped is in DetectorStats (budget_*). docs/realtime.md.
+  float frame_budget_ms = 0.0f;
+  /// K: refined keypoints described per frame under a budget. Normal 640 x 480 frames describe
+  /// far fewer after the prefilter (docs/realtime.md), so the bound binds on clutter only.
+  int budget_max_described = 512;
+  /// C: candidates verified per frame under a budget, [1, limits::kMaxCandidatesPerFrame].
+  int budget_max_verified = 24;
+  /// Fraction of the budget after which SIFT starts no further octave, (0, 1].
+  float budget_sift_share = 0.6f;
 };
 
 /// What happened to the candidates of the last frame (evaluation / debugging).
@@ -79,6 +98,11 @@ struct DetectorStats {
   std::uint32_t detections_dropped = 0;  ///< beyond the output's capacity
   std::uint32_t seed_retries = 0;        ///< candidates verified again from a darker seed
   std::uint32_t prefiltered = 0;         ///< keypoints dropped inside SIFT (prefilter_keypoints)
+  // Frame budget (DetectorConfig::frame_budget_ms): what it skipped.
+  std::uint32_t described = 0;                  ///< SIFT keypoints described (<= K)
+  std::uint32_t budget_skipped_keypoints = 0;   ///< refined but not described (K)
+  std::uint32_t budget_skipped_octaves = 0;     ///< SIFT octaves not searched (late)
+  std::uint32_t budget_skipped_candidates = 0;  ///< candidates not verified (C, or late)
 };
 
 class Detector {
@@ -127,9 +151,15 @@ class Detector {
   GrayView frame_;  ///< the frame SIFT is working on (for keepKeypoint)
   Blob probe_blob_;
   bool configured_ = false;
+  MonotonicClockFn clock_ = nullptr;  ///< the PerfRegistry's (frame budget deadlines)
+  std::int64_t verify_deadline_ns_ = 0;  ///< detect(): no verification after this (0 = none)
+  std::int64_t slowest_verify_ns_ = 0;   ///< recent longest verifyKeypoint() under a budget
   PerfCounter* perf_total_ = nullptr;
   PerfCounter* perf_sift_ = nullptr;
   PerfCounter* perf_classify_ = nullptr;
+  PerfCounter* perf_skipped_keypoints_ = nullptr;  ///< kCount, with a frame budget only
+  PerfCounter* perf_skipped_octaves_ = nullptr;
+  PerfCounter* perf_skipped_candidates_ = nullptr;
   struct Candidate {
     float score;
     std::uint32_t index;

@@ -146,6 +146,28 @@ struct SiftStats {
   std::uint32_t keypoints = 0;        ///< in the output (incl. extra orientations)
   /// Keypoints that did not fit into the output's capacity; the weakest were the ones dropped.
   std::uint32_t overflow = 0;
+  /// Work budget (SiftBudget): refined keypoints not described (beyond the describe budget),
+  /// and octaves not searched because the deadline had passed.
+  std::uint32_t budget_skipped_keypoints = 0;
+  std::uint32_t budget_skipped_octaves = 0;
+  /// Refined keypoints (after the filter) given orientations and descriptors.
+  std::uint32_t described = 0;
+};
+
+/// Bounded work per frame (SiftDetector::setBudget). Off by default: every refined keypoint is
+/// described and every octave searched.
+struct SiftBudget {
+  /// At most this many refined keypoints per frame get orientations and descriptors (each of
+  /// their dominant orientations one descriptor); 0 = no limit. Within a DoG layer the largest
+  /// |response| go first; a layer may use the budget left minus a reserve of
+  /// max_described / (2 x layers) for each layer still to come, so coarse scales keep a share.
+  int max_described = 0;
+  /// Monotonic time (ns, the clock of the PerfRegistry given to the constructor) after which the
+  /// remaining octaves (the coarsest: largest scales, fewest pixels) are skipped, checked
+  /// before each octave after the first, and a layer's remaining selected keypoints are not
+  /// described, checked after each batch of kPendingBatch. 0 = no deadline; ignored without a
+  /// clock.
+  std::int64_t deadline_ns = 0;
 };
 
 /// Optional keypoint filter (SiftDetector::setKeypointFilter): called once per refined keypoint
@@ -191,6 +213,12 @@ class SiftDetector {
     filter_context_ = context;
   }
 
+  /// Installs the work budget for the following detect() calls (SiftBudget{} = unbounded).
+  /// Fails on a negative max_described.
+  [[nodiscard]] Status setBudget(const SiftBudget& budget) noexcept;
+  /// The clock given by the constructor's PerfRegistry (null without one).
+  MonotonicClockFn clock() const noexcept { return clock_; }
+
   const SiftParams& params() const noexcept { return params_; }
   const SiftStats& stats() const noexcept { return stats_; }
 
@@ -216,10 +244,15 @@ class SiftDetector {
   Pixel* level(int slot) noexcept { return levels_[static_cast<std::size_t>(slot)].data(); }
   void blur(const Pixel* src, Pixel* dst, int width, int height, float sigma) noexcept;
   struct Layer;
+  /// `quota`: refined keypoints this layer may describe (with a describe budget).
   void detectLayer(int octave, int layer, int width, int height, int base_slot,
-                   IVector<Keypoint>& out) noexcept;
+                   std::size_t quota, IVector<Keypoint>& out) noexcept;
   void refine(Layer& layer, int x, int y, float v, IVector<Keypoint>& out) noexcept;
   void flushPending(Layer& layer, IVector<Keypoint>& out) noexcept;
+  void queuePending(Layer& layer, const Keypoint& kp, const Pixel* gauss, float x, float y,
+                    float sigma_oct, int cx, int cy, IVector<Keypoint>& out) noexcept;
+  /// Budget: describes the layer's deferred keypoints (at most `quota`, by |response|).
+  void flushDeferred(Layer& layer, std::size_t quota, IVector<Keypoint>& out) noexcept;
   void addKeypoint(const Keypoint& kp, IVector<Keypoint>& out) noexcept;
   bool wouldKeep(float response, const IVector<Keypoint>& out) const noexcept;
   static std::size_t budget(const IVector<Keypoint>& out) noexcept;
@@ -257,6 +290,17 @@ class SiftDetector {
   };
   std::array<Pending, kPendingBatch> pending_{};
   int n_pending_ = 0;
+  /// Budget: a layer's refined keypoints wait here until the layer is searched, then the most
+  /// promising are described (flushDeferred). Unused without a describe budget.
+  struct Deferred {
+    float u, v, scale, response;  ///< the Keypoint's fields (input pixels)
+    std::int16_t octave, layer;
+    const Pixel* gauss;
+    float x, y, sigma_oct;
+    int cx, cy;
+  };
+  SiftBudget budget_{};
+  std::size_t described_ = 0;  ///< detect(): refined keypoints described so far
   SiftKeypointFilter filter_ = nullptr;
   void* filter_context_ = nullptr;
   float octave_offset_ = 0.0f;  ///< detect(): input pixel of the current octave's pixel 0
@@ -268,6 +312,8 @@ class SiftDetector {
 
   // Large buffers last and NOT value-initialised (pages stay untouched until used).
   std::array<std::uint32_t, limits::kMaxKeypoints> heap_;
+  FixedVector<Deferred, limits::kMaxKeypoints> deferred_;
+  std::array<float, limits::kMaxKeypoints> deferred_rank_;  ///< selection scratch
   std::array<float, kRowScratch> row_a_;
   std::array<float, kRowScratch> row_b_;
   /// Extremum scan: D rows y, y + 1 and two of the six 3-wide row extreme rows (detectLayer).

@@ -69,6 +69,9 @@ struct OnboardLocalization {
   /// through the detector (counted as stale): a loop that cannot keep up catches up instead of
   /// falling further behind until the sensor queues overflow and odometry is lost.
   double max_frame_age_ms = 500.0;
+  /// Detector frame budget, ms: bounded work per stage (DetectorConfig::frame_budget_ms,
+  /// docs/realtime.md); 0 = unbounded.
+  double frame_budget_ms = 0.0;
 };
 
 struct OnboardConfig {
