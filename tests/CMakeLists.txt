@@ -263,3 +263,8 @@ endif()
 if(SIGNLOC_SANITIZE AND TARGET signloc_platform_tests)
   set_source_files_properties(platform/test_image_io.cpp PROPERTIES COMPILE_OPTIONS -fno-sanitize=shift)
 endif()
+
+# LD_PRELOAD allocation counter for a running signlocd (scripts/memory-budget); not a test.
+if(NOT SIGNLOC_SANITIZE AND CMAKE_SYSTEM_NAME STREQUAL "Linux")
+  add_library(signloc_alloc_trace MODULE support/alloc_trace_preload.c)
+endif()
