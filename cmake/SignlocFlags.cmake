@@ -14,8 +14,10 @@ target_compile_options(signloc_realtime INTERFACE
 # (aarch64 GCC would otherwise do so and the seeded filter would diverge across boards).
 add_compile_options(-ffp-contract=off)
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(armv7|arm$)")
-  # Debian armhf baseline is ARMv7 + VFPv3-D16 (Raspberry Pi 2+ and every Cortex-A board).
-  add_compile_options(-mfpu=vfpv3-d16)
+  # Debian armhf baseline is ARMv7 + VFPv3-D16 (Raspberry Pi 2+ and every Cortex-A board);
+  # armhf-neon-release sets neon-vfpv4 (Cortex-A7 / A53 / A72 in 32-bit mode).
+  set(SIGNLOC_ARM_FPU "vfpv3-d16" CACHE STRING "ARMv7 -mfpu: vfpv3-d16 (armhf baseline) or neon-vfpv4")
+  add_compile_options(-mfpu=${SIGNLOC_ARM_FPU})
   # GCC warns about the ABI change of passing aligned Eigen types on ARM; it is not a defect here.
   add_compile_options(-Wno-psabi)
 endif()

@@ -86,16 +86,20 @@ std::string ResidualMonitor::warningOnce() {
 }
 
 std::string ResidualMonitor::summary() const {
-  const ResidualStats st = stats();
   char buf[320];
-  std::snprintf(buf, sizeof buf,
+  summary(buf, sizeof buf);
+  return buf;
+}
+
+int ResidualMonitor::summary(char* buf, std::size_t capacity) const {
+  const ResidualStats st = stats();
+  return std::snprintf(buf, capacity,
                 "P3P check-point error median %.2f px (n %zu); innovations median |range| %.3f m, "
                 "|bearing| %.4f rad, |heading| %.4f rad, range scale %+.2f %%, heading bias "
                 "%+.4f rad (n %zu)",
                 st.p3_median_px, st.p3_samples, st.range_median_abs_m, st.bearing_median_abs_rad,
                 st.heading_median_abs_rad, 100.0 * st.range_scale_median, st.heading_median_rad,
                 st.innovation_samples);
-  return buf;
 }
 
 }  // namespace signloc::firmware

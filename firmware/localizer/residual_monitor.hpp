@@ -55,6 +55,9 @@ class ResidualMonitor {
   std::string warningOnce();
   /// One line: "p3 0.21 px (n 234), innovations range 0.031 m bearing ... (n 230)".
   std::string summary() const;
+  /// The same into `buffer` (NUL-terminated, truncated to `capacity`), without allocating: for
+  /// signlocd's status line. Returns what snprintf returns.
+  int summary(char* buffer, std::size_t capacity) const;
   const ResidualExpectations& expectations() const { return expected_; }
 
  private:

@@ -136,13 +136,15 @@ void printEstimate(const char* prefix, signloc::firmware::Localizer& loc, double
     std::printf("%sestimate: none", prefix);
     return;
   }
+  char residuals[320];  // not a std::string: the status line must not allocate
+  loc.residuals().summary(residuals, sizeof residuals);
   std::printf(
       "%sestimate t=%.3fs x=%.3fm y=%.3fm theta=%.4frad sigma x=%.3fm y=%.3fm theta=%.4frad "
       "state=%s modes=%zu | residuals: %s",
       prefix, t_s, e.pose.x_m, e.pose.y_m, e.pose.yaw_rad,
       std::sqrt(std::max(0.0, e.covariance(0, 0))), std::sqrt(std::max(0.0, e.covariance(1, 1))),
       std::sqrt(std::max(0.0, e.covariance(2, 2))), signloc::firmware::toString(e.state), e.modes,
-      loc.residuals().summary().c_str());
+      residuals);
 }
 
 }  // namespace
@@ -347,6 +349,7 @@ int main(int argc, char** argv) {
       static_cast<std::int64_t>(config.localization.max_frame_age_ms * 1e6);
   std::int64_t last_status_ns = t_start;
   std::string last_camera_message;
+  std::uint64_t camera_messages_seen = 0;
   const int decimation = config.recording.enabled ? config.recording.frame_decimation : 0;
 
   while (g_stop_signal.load() == 0) {
@@ -456,9 +459,13 @@ int main(int argc, char** argv) {
       } else {
         std::printf(" | estimate: n/a (no localization: section in the configuration)\n");
       }
-      if (const std::string m = camera_thread->lastMessage(); m != last_camera_message) {
-        if (!m.empty()) std::printf("signlocd: camera: %s\n", m.c_str());
-        last_camera_message = m;
+      // Copied (allocated) only when the camera thread set a message since the last status.
+      if (const std::uint64_t mc = camera_thread->messageCount(); mc != camera_messages_seen) {
+        camera_messages_seen = mc;
+        if (const std::string m = camera_thread->lastMessage(); m != last_camera_message) {
+          if (!m.empty()) std::printf("signlocd: camera: %s\n", m.c_str());
+          last_camera_message = m;
+        }
       }
       frames_at_last_status = frames;
       last_status_ns = now;

@@ -92,6 +92,7 @@ std::string SensorThread::lastMessage() const {
 void SensorThread::setMessage(const std::string& m) {
   std::lock_guard<std::mutex> lock(message_mutex_);
   message_ = m;
+  message_count_.fetch_add(1, std::memory_order_release);
 }
 
 bool SensorThread::sampleArrived(const DeviceStatus& s) {

@@ -104,6 +104,11 @@ class SensorThread {
   const std::string& name() const noexcept { return name_; }
   /// The most recent error or policy message ("" if none).
   std::string lastMessage() const;
+  /// How many messages were set so far: a caller polling lastMessage() copies (allocates) only
+  /// when this changed.
+  std::uint64_t messageCount() const noexcept {
+    return message_count_.load(std::memory_order_acquire);
+  }
   /// Whether the thread runs and finished a bounded wait within `max_age_ns` before `now_ns`.
   bool alive(std::int64_t now_ns, std::int64_t max_age_ns) const noexcept {
     const std::int64_t beat = stats_.heartbeat_ns.load(std::memory_order_relaxed);
@@ -131,6 +136,7 @@ class SensorThread {
   std::thread thread_;
   mutable std::mutex message_mutex_;
   std::string message_;
+  std::atomic<std::uint64_t> message_count_{0};
 };
 
 /// Streams a started Camera into a FramePool + queue.
