@@ -186,7 +186,7 @@ endif()
 if(SIGNLOC_BUILD_FIRMWARE AND NOT CMAKE_CROSSCOMPILING)
   set(SIGNLOCD_REPLAY_ARGS $<TARGET_FILE:signloc> $<TARGET_FILE:signlocd>
       ${CMAKE_CURRENT_BINARY_DIR}/work/signlocd_replay ${PROJECT_SOURCE_DIR})
-  foreach(mode simulate localize kill9)
+  foreach(mode simulate localize kill9 slam)
     add_test(NAME signlocd_replay_${mode}
              COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/signlocd/run_replay_tests.sh ${mode}
                      ${SIGNLOCD_REPLAY_ARGS})
@@ -195,7 +195,7 @@ if(SIGNLOC_BUILD_FIRMWARE AND NOT CMAKE_CROSSCOMPILING)
   set_tests_properties(signlocd_replay_simulate PROPERTIES FIXTURES_SETUP signlocd_replay_run)
   # RUN_SERIAL: live replay at the recording's pace needs a core of its own (the suite runs
   # the other tests in parallel, scripts/test).
-  set_tests_properties(signlocd_replay_localize signlocd_replay_kill9 PROPERTIES
+  set_tests_properties(signlocd_replay_localize signlocd_replay_kill9 signlocd_replay_slam PROPERTIES
                        FIXTURES_REQUIRED signlocd_replay_run RUN_SERIAL TRUE)
 endif()
 

@@ -25,6 +25,7 @@
 
 #include "localizer.hpp"
 #include "service.hpp"
+#include "slam_mode.hpp"
 #include "signloc/build_config.hpp"
 #include "signloc/platform/camera.hpp"
 #include "signloc/platform/clock.hpp"
@@ -176,7 +177,15 @@ int main(int argc, char** argv) {
   // ---- localizer (its files are checked before any device is opened) -----------------------
   std::unique_ptr<signloc::firmware::Localizer> localizer;
   signloc::PerfRegistry perf(&monotonicNs);
-  if (config.localization.enabled) {
+  std::unique_ptr<signloc::firmware::SlamMode> slam;  // localization.mode: slam (slam_mode.hpp)
+  if (config.localization.enabled && config.localization.slam_mode) {
+    slam = std::make_unique<signloc::firmware::SlamMode>();
+    if (const std::string err = slam->configure(config.localization, &perf); !err.empty()) {
+      std::fprintf(stderr, "signlocd: %s: localization: %s\n", config_path.c_str(), err.c_str());
+      return 2;
+    }
+  }
+  if (config.localization.enabled && !slam) {
     const OnboardLocalization& l = config.localization;
     signloc::firmware::LocalizerOptions lo;
     lo.seed = static_cast<std::uint64_t>(l.seed);
@@ -361,6 +370,7 @@ int main(int argc, char** argv) {
       // recording's own time base when replaying (so a faster replay is not a faster robot).
       if (replay) s.t_ns = replay->sensorNs(s.t_ns);
       last_sensor_ns = s.t_ns;
+      if (slam) slam->onSample(s, pool->view(s.slot));  // the pixels are read for frames only
       if (s.kind == SampleKind::kFrame) {
         latency->record(monotonicNowNs() - buffer_ns);  // buffer timestamp -> localization input
         ++frames;
@@ -452,6 +462,8 @@ int main(int argc, char** argv) {
         std::printf("\n");
         if (const std::string w = localizer->takeWarning(); !w.empty())
           std::printf("signlocd: localizer: warning: %s\n", w.c_str());
+      } else if (slam) {
+        slam->printStatus();
       } else {
         std::printf(" | estimate: n/a (no localization: section in the configuration)\n");
       }
@@ -502,6 +514,7 @@ int main(int argc, char** argv) {
     printEstimate("signlocd: final ", *localizer, static_cast<double>(last_sensor_ns) / 1e9);
     std::printf("\n");
   }
+  const bool slam_written = !slam || slam->finish();
   std::printf("signlocd: shutdown (%s) after %.1f s: %llu frames, %llu recorded%s\n",
               sig == SIGTERM  ? "SIGTERM"
               : sig == SIGINT ? "SIGINT"
@@ -511,5 +524,5 @@ int main(int argc, char** argv) {
               static_cast<unsigned long long>(frames),
               static_cast<unsigned long long>(recorded_frames),
               flushed ? "" : (", recorder flush failed: " + flushed.message).c_str());
-  return flushed ? 0 : 1;
+  return flushed && slam_written ? 0 : 1;
 }

@@ -42,6 +42,9 @@ recording:
 # Without this section signlocd records and reports its sensors only ("estimate: n/a").
 # map / calib / robot / sign / weights are required; formats in docs/recording.md.
 #localization:
+#  mode: localize           # localize (read map) | slam (build the map online from robot.yaml's
+#                           # start pose and write it to map, crash-safe; particles default 200)
+#  map_period_s: 10         # slam: write the map every this many seconds (0 = only at the end)
 #  map: /etc/signloc/map.yaml          # the signs' poses (`signloc map` or surveyed)
 #  calib: /etc/signloc/calib.yaml      # camera intrinsics (ROS camera_info YAML)
 #  robot: /etc/signloc/robot.yaml      # wheels, odometry noise, camera extrinsics, start pose

@@ -179,6 +179,28 @@ TEST(OnboardConfig, BadReplayOrLocalizationIsAClearError) {
       "localization.region[1]: expected a number");
 }
 
+// localization.mode: localize (default) | slam, with the slam map's write period and particles.
+TEST(OnboardConfig, LocalizationModeSlam) {
+  const std::string files = "map: m, calib: c, robot: r, sign: s, weights: w";
+  OnboardConfig d;
+  ASSERT_TRUE(parseOnboardConfig("localization: {" + files + "}", "x.yaml", d));
+  EXPECT_FALSE(d.localization.slam_mode);
+  EXPECT_EQ(d.localization.particles, 1000);
+  OnboardConfig c;
+  const DeviceStatus s = parseOnboardConfig(
+      "localization: {" + files + ", mode: slam, map_period_s: 2.5}", "x.yaml", c);
+  ASSERT_TRUE(s) << s.message;
+  EXPECT_TRUE(c.localization.slam_mode);
+  EXPECT_DOUBLE_EQ(c.localization.map_period_s, 2.5);
+  EXPECT_EQ(c.localization.particles, 200);
+  expectError(("localization: {" + files + ", mode: mapping}").c_str(),
+              "localization.mode: expected localize or slam, got 'mapping'");
+  expectError(("localization: {" + files + ", mode: slam, particles: 100000}").c_str(),
+              "localization.particles: 100000 is outside 1..512");
+  expectError(("localization: {" + files + ", mode: slam, map_period_s: -1}").c_str(),
+              "localization.map_period_s: -1 is outside");
+}
+
 TEST(OnboardConfig, MissingFileNamesThePath) {
   OnboardConfig c;
   const DeviceStatus s = loadOnboardConfig("/no/such/onboard.yaml", c);

@@ -7,6 +7,9 @@
 #                                     0.86 m off at the end), and bad localization inputs
 #   run_replay_tests.sh kill9 ...     recording live, kill -9 after ~3 s: every chunk but the
 #                                     last is readable (log-info) and the log replays (localize)
+#   run_replay_tests.sh slam ...      localization mode slam: the map is written periodically
+#                                     and on SIGTERM (mid-replay), localize reads it, and the
+#                                     north sign is mapped within 0.3 m; bad slam inputs
 # Host builds only (the detector under qemu-user would not keep up with the recorded pace).
 set -u
 mode=$1 signloc=$2 daemon=$3 work=$4 src=$5
@@ -94,6 +97,42 @@ localize)
   printf 'camera: {backend: replay}\nencoders: [{name: l, backend: gpiod, line_a: 0, line_b: 1}]\nreplay: {path: x.mcap}\n' > "$w/mixed.yaml"
   "$daemon" --config "$w/mixed.yaml" > "$w/mixed.out" 2>&1; rc=$?
   check "replay mixed with gpiod: exit 2 (got $rc)" '[ $rc -eq 2 ] && grep -q "cannot be mixed" "$w/mixed.out"'
+  ;;
+slam)
+  w=$work/slam; rm -rf "$w"; mkdir -p "$w"
+  config "$w/onboard.yaml" "$(localization "$w/slam-map.yaml")" "  mode: slam" "  map_period_s: 1"
+  "$daemon" --config "$w/onboard.yaml" > "$w/run.out" 2>&1 &
+  pid=$!
+  # Until the north sign is in the periodic map (or the replay's end), then SIGTERM.
+  for i in $(seq 1 80); do
+    grep -q "signs=[1-9]" "$w/run.out" 2>/dev/null && break
+    sleep 0.1
+  done
+  kill -TERM $pid; wait $pid; rc=$?
+  check "SIGTERM: exit 0 (got $rc)" '[ $rc -eq 0 ] && grep -q "shutdown (SIGTERM)" "$w/run.out"'
+  check "status lines carry the slam state" \
+    'grep -q "^status .*| slam detections=[0-9]* signs=[0-9]* map_writes=[0-9]* | estimate t=" "$w/run.out"'
+  check "map written periodically and on SIGTERM" \
+    'grep -Eq "signlocd: slam: .* signs written to $w/slam-map.yaml \(([2-9]|[1-9][0-9]+) writes\)" "$w/run.out"'
+  check "no temporary file left" '[ ! -e "$w/slam-map.yaml.tmp" ]'
+  "$signloc" localize "$run/log.mcap" --map "$w/slam-map.yaml" --calib "$run/calib.yaml" \
+    --robot "$run/robot.yaml" --weights "$src/data/detector/perceptron.txt" --no-progress \
+    -o "$w/out" > "$w/localize.out" 2>&1; rc=$?
+  check "localize reads the slam map (exit 0, got $rc)" '[ $rc -eq 0 ]'
+  # The north sign (7.5, 13.0), facing south: the one the route G -> C looks at.
+  near=$(sed -n 's/.*x_m: \([-0-9.e]*\), y_m: \([-0-9.e]*\),.*/\1 \2/p' "$w/slam-map.yaml" |
+    awk '{ if (sqrt(($1 - 7.5) ^ 2 + ($2 - 13.0) ^ 2) < 0.3) n++ } END { print n + 0 }')
+  check "the north sign mapped within 0.3 m (found $near)" '[ "$near" -ge 1 ]'
+  config "$w/noinit.yaml" "$(localization "$w/m.yaml" | sed "s|$run/robot.yaml|$w/noinit-robot.yaml|")" "  mode: slam"
+  awk '/^initial_pose:/ { skip = 1; next } skip && /^  / { next } { skip = 0; print }' \
+    "$run/robot.yaml" > "$w/noinit-robot.yaml"
+  "$daemon" --config "$w/noinit.yaml" --check > "$w/noinit.out" 2>&1; rc=$?
+  check "slam without robot.yaml's initial_pose: exit 2 naming it (got $rc)" \
+    '[ $rc -eq 2 ] && grep -q "noinit-robot.yaml: slam needs initial_pose" "$w/noinit.out"'
+  config "$w/nodir.yaml" "$(localization "$w/no/such/dir/map.yaml")" "  mode: slam"
+  "$daemon" --config "$w/nodir.yaml" --check > "$w/nodir.out" 2>&1; rc=$?
+  check "slam map in a missing directory: exit 2 naming it (got $rc)" \
+    '[ $rc -eq 2 ] && grep -q "map (the slam output): .*no/such/dir/map.yaml" "$w/nodir.out"'
   ;;
 kill9)
   w=$work/kill9; rm -rf "$w"; mkdir -p "$w"

@@ -32,6 +32,12 @@ inline constexpr std::size_t kMaxClusterCells = 32768;
 inline constexpr std::size_t kMaxBeacons = 256;
 /// P3P returns at most four solutions (Fischler & Bolles 1981).
 inline constexpr std::size_t kMaxP3PSolutions = 4;
+/// Particles of the online SLAM (slam/fastslam.hpp; runtime N <= this). Each carries its own
+/// sign map, so the state is about 2 x N x (kMaxSlamSigns x 128 B): ~4.2 MB at this capacity.
+inline constexpr std::size_t kMaxSlamParticles = 512;
+/// Signs in one particle's map of the online SLAM, tentative ones (seen once) included; a sign
+/// that does not fit is counted (FastSlamCounters::sign_overflow) and not mapped.
+inline constexpr std::size_t kMaxSlamSigns = 32;
 /// Verified signs reported for one frame.
 inline constexpr std::size_t kMaxDetectionsPerFrame = 8;
 /// Candidate "centre of E" keypoints examined per frame before giving up.

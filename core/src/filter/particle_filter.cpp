@@ -4,6 +4,8 @@
 #include <cstring>
 #include <limits>
 
+#include "signloc/filter/motion_model.hpp"
+#include "signloc/filter/particle_weights.hpp"
 #include "signloc/math/deterministic_math.hpp"
 
 namespace signloc {
@@ -141,30 +143,6 @@ SIGNLOC_PF_KERNEL_CLONES
 void expShiftedKernel(const double* __restrict lw, double m, double* __restrict e,
                       std::size_t n) noexcept {
   for (std::size_t i = 0; i < n; ++i) e[i] = det::detExpNonPositive(lw[i] - m);
-}
-
-/// Eq. 1 for every particle with per-particle input noise (nv, nw ~ N(0, 1)); the yaw is wrapped
-/// with one conditional step each way (exact while |turn| < 2 pi, which the caller checks).
-/// Branch-free so it vectorises (AVX2 clone on x86-64, same bits).
-SIGNLOC_PF_KERNEL_CLONES
-void integrateKernel(double* __restrict px, double* __restrict py, double* __restrict pyaw,
-                     const double* __restrict nv, const double* __restrict nw, std::size_t n,
-                     double v_mps, double omega_radps, double sv, double sw, double dt_s) noexcept {
-  for (std::size_t i = 0; i < n; ++i) {
-    // Noise on the inputs, as in the paper: one N(0, sigma^2) draw each for v and omega.
-    const double v = v_mps + sv * nv[i];
-    const double w = omega_radps + sw * nw[i];
-    double s;
-    double c;
-    det::detSinCos(pyaw[i], &s, &c);
-    const double step = v * dt_s;
-    px[i] += step * c;
-    py[i] += step * s;
-    double a = pyaw[i] + w * dt_s;
-    a = a > det::kPi ? a - det::kTwoPi : a;
-    a = a <= -det::kPi ? a + det::kTwoPi : a;
-    pyaw[i] = a;
-  }
 }
 
 }  // namespace
@@ -357,29 +335,8 @@ Status ParticleFilter::initFromSet(Span<const Pose2> poses) noexcept {
 
 void ParticleFilter::integrate(double v_mps, double omega_radps, double dt_s,
                                const MotionNoise& noise) noexcept {
-  // Draws first (the RNG is sequential), then a branch-free loop the compiler vectorises.
-  double* nv = noise_v_.data();
-  double* nw = noise_w_.data();
-  double max_abs_nw = 0.0;
-  Rng rng = rng_;  // a local copy the compiler can keep in registers
-  for (std::size_t i = 0; i < n_; ++i) {
-    nv[i] = rng.normal();
-    const double b = rng.normal();
-    nw[i] = b;
-    const double a = b < 0.0 ? -b : b;
-    max_abs_nw = a > max_abs_nw ? a : max_abs_nw;
-  }
-  rng_ = rng;
-  const double sv = noise.sigma_v_mps;
-  const double sw = noise.sigma_omega_radps;
-  // The single-step wrap below is exact while every |turn| < 2 pi; bound it (with a margin).
-  const double max_turn =
-      ((omega_radps < 0.0 ? -omega_radps : omega_radps) + sw * max_abs_nw) * dt_s;
-  const bool small_turns = max_turn < 3.0;
-  integrateKernel(x_, y_, yaw_, nv, nw, n_, v_mps, omega_radps, sv, sw, dt_s);
-  if (!small_turns) {
-    for (std::size_t i = 0; i < n_; ++i) yaw_[i] = det::wrapAngle(yaw_[i]);
-  }
+  predictUnicycle(x_, y_, yaw_, n_, v_mps, omega_radps, dt_s, noise, &rng_, noise_v_.data(),
+                  noise_w_.data());
 }
 
 Status ParticleFilter::predictDt(double v_mps, double omega_radps, double dt_s,
@@ -727,20 +684,7 @@ Status ParticleFilter::setLogWeights(Span<const double> log_weights) noexcept {
   }
   if (!std::isfinite(m))
     return {StatusCode::kInvalidArgument, "particle filter: every log-weight is -inf"};
-  double sum = 0.0;
-  double sum_sq = 0.0;
-  for (std::size_t i = 0; i < n_; ++i) {
-    const double e = det::detExp(log_weights[i] - m);
-    w_[i] = e;
-    sum += e;
-    sum_sq += e * e;
-  }
-  const double log_sum = det::detLog(sum);
-  for (std::size_t i = 0; i < n_; ++i) {
-    w_[i] /= sum;
-    log_w_[i] = w_[i] > 0.0 ? (log_weights[i] - m) - log_sum : kNoLikelihood;
-  }
-  ess_ = (sum * sum) / sum_sq;
+  ess_ = normaliseLogWeights(log_weights.data(), n_, m, w_.data(), log_w_.data(), kNoLikelihood);
   return Status::ok();
 }
 

@@ -28,6 +28,7 @@
 #include "signloc/geometry/pose.hpp"
 #include "signloc/platform/recording.hpp"
 #include "signloc/sim/sign_slam.hpp"
+#include "slam_online.hpp"
 #include "tool.hpp"
 
 namespace signloc::tool {
@@ -191,6 +192,17 @@ int runSlam(ToolContext& ctx, const SlamOptions& o) {
   if (!err.empty()) {
     std::fprintf(stderr, "slam: %s\n", err.c_str());
     return kExitBadInput;
+  }
+  if (onlineSlamRequested()) {  // --online: the core's FastSLAM over the log (slam_online.hpp)
+    platform::SignMap mapped;
+    const int rc = runOnlineSlam(
+        ctx, o.log, {orBesideLog(o.calib, o.log, "calib.yaml"), robot_path, o.spec, o.weights},
+        o.out_dir, &mapped);
+    SlamOptions online = o;
+    online.target_m = 0.20;
+    online.target_deg = 3.0;
+    if (rc != kExitOk || o.compare.empty()) return rc;
+    return compareMaps(truth, mapped, online) ? kExitOk : kExitFailure;
   }
   const CameraExtrinsics extr = CameraExtrinsics::fromMounting(
       robot.camera_x_m, robot.camera_y_m, robot.camera_z_m, robot.camera_yaw_rad,
@@ -390,6 +402,7 @@ void registerSlamCommand(CLI::App& app, ToolContext& ctx) {
   cmd->add_option("--iterations", o.iterations, "Gauss-Newton iterations per hypothesis")
       ->check(CLI::Range(1, 1000));
   cmd->add_flag("-v,--verbose", o.verbose, "Print each track's association decision");
+  addOnlineSlamOptions(cmd);
   cmd->add_option("--sign", o.spec, "Sign spec YAML");
   cmd->add_option("--weights", o.weights, "Perceptron weights file");
   cmd->callback([&ctx] { ctx.exit_code = runSlam(ctx, o); });

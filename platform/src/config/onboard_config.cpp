@@ -194,8 +194,14 @@ void parseLocalization(const YAML::Node& n, const std::string& config_dir, Onboa
   checkKeys(n, p,
             {"map", "calib", "robot", "sign", "weights", "seed", "particles", "noise_scale",
              "odometry_calibration", "alpha_slow", "alpha_fast", "kidnap_sigma_m",
-             "inject_after_collapses", "wheel_period_ms", "max_frame_age_ms", "init", "region"});
+             "inject_after_collapses", "wheel_period_ms", "max_frame_age_ms", "init", "region",
+             "mode", "map_period_s"});
   l.enabled = true;
+  const std::string mode = getString(n, "mode", p, "localize");
+  if (mode != "localize" && mode != "slam")
+    throw ConfigError{p + ".mode: expected localize or slam, got '" + mode + "'" + where(n)};
+  l.slam_mode = mode == "slam";
+  l.map_period_s = getDouble(n, "map_period_s", p, 10.0, 0.0, 1e6);
   l.map = getPath(n, "map", p, config_dir);
   l.calib = getPath(n, "calib", p, config_dir);
   l.robot = getPath(n, "robot", p, config_dir);
@@ -203,7 +209,8 @@ void parseLocalization(const YAML::Node& n, const std::string& config_dir, Onboa
   l.weights = getPath(n, "weights", p, config_dir);
   l.seed = getInt(n, "seed", p, 1, 0, 1LL << 53);
   l.particles = static_cast<int>(
-      getInt(n, "particles", p, 1000, 1, static_cast<long long>(limits::kMaxParticles)));
+      l.slam_mode ? getInt(n, "particles", p, 200, 1, static_cast<long long>(limits::kMaxSlamParticles))
+                  : getInt(n, "particles", p, 1000, 1, static_cast<long long>(limits::kMaxParticles)));
   l.noise_scale = getDouble(n, "noise_scale", p, 2.0, 0.01, 1000.0);
   l.odometry_calibration = getBool(n, "odometry_calibration", p, true);
   l.alpha_slow = getDouble(n, "alpha_slow", p, 0.05, 0.0, 1.0);

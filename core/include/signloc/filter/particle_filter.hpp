@@ -25,6 +25,7 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "signloc/filter/motion_model.hpp"
 #include "signloc/filter/odometry.hpp"
 #include "signloc/fixed_vector.hpp"
 #include "signloc/limits.hpp"
@@ -34,12 +35,6 @@
 #include "signloc/types.hpp"
 
 namespace signloc {
-
-/// Standard deviations of the zero-mean noise added to each particle's (v, omega) input.
-struct MotionNoise {
-  double sigma_v_mps = 0.05;
-  double sigma_omega_radps = 0.05;
-};
 
 enum class ResampleMethod : std::uint8_t {
   kMultinomial = 0,  ///< selection with replacement (the paper), O(N) via Walker/Vose alias table

@@ -69,6 +69,12 @@ struct OnboardLocalization {
   /// through the detector (counted as stale): a loop that cannot keep up catches up instead of
   /// falling further behind until the sensor queues overflow and odometry is lost.
   double max_frame_age_ms = 500.0;
+  /// `mode: slam`: no map is read; the online SLAM (firmware/signlocd/slam_mode.hpp) builds it
+  /// from robot.yaml's start pose and writes it to `map` (crash-safe) every map_period_s
+  /// seconds of sensor time (0 = only at the end) and on SIGTERM / at the end of a replay.
+  /// `particles` then defaults to 200 (at most limits::kMaxSlamParticles). Default: localize.
+  bool slam_mode = false;
+  double map_period_s = 10.0;
 };
 
 struct OnboardConfig {

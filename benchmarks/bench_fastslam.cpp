@@ -1,0 +1,130 @@
+// The online SLAM step (core/include/signloc/slam/fastslam.hpp): fixed memory and time per
+// particle per detection. Prints
+//   1. the state's bytes for N particles x M signs (FastSlam::stateBytes: both resampling
+//      buffers) and sizeof(FastSlam), the object sized for the capacities;
+//   2. FastSlam::observe() on a map of M = 12 signs per particle (the worst case for time: every
+//      sign within the candidate radius, so each is compared with the detection's two P3P
+//      solutions by Mahalanobis distance), and predictDt() for comparison, at several N.
+//
+//   build/host-release/benchmarks/bench_fastslam [--batches B]
+//
+// Timing: batches of 64 consecutive observe() calls (a detection matching one of the signs,
+// alternating signs; the EKF update, the weights, the ESS resampling when it falls and the
+// tentative-sign sweep included) timed with steady_clock; the figure is the median over batches
+// of batch time / (64 x N), robust against the other processes of a shared machine, and the 10th
+// percentile (p10), what an otherwise idle core gives. Target (issue 18): <= 1 us per particle
+// per detection at 12 signs.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <memory>
+#include <vector>
+
+#include "signloc/slam/fastslam.hpp"
+
+namespace {
+
+using signloc::FastSlam;
+using signloc::FastSlamConfig;
+using signloc::SlamObservation;
+
+constexpr int kBatch = 64;
+constexpr std::size_t kSigns = 12;
+
+/// Sign k of the benchmark map seen from the origin: on a 6 m circle, facing the robot.
+SlamObservation signSeen(std::size_t k) {
+  const double a = 2.0 * M_PI * static_cast<double>(k) / static_cast<double>(kSigns);
+  SlamObservation ob;
+  ob.range_m = 6.0;
+  ob.count = 2;
+  ob.solutions[0] = {6.0 * std::cos(a), 6.0 * std::sin(a), 1.0, std::remainder(a + M_PI, 2 * M_PI)};
+  ob.solutions[1] = {6.0 * std::cos(a) + 0.3, 6.0 * std::sin(a), 1.0,
+                     std::remainder(a + M_PI + 0.5, 2 * M_PI)};
+  return ob;
+}
+
+struct Timing {
+  double median_ns = 0.0;
+  double p10_ns = 0.0;
+};
+
+Timing summarise(std::vector<double>* per_particle_ns) {
+  std::sort(per_particle_ns->begin(), per_particle_ns->end());
+  const std::size_t n = per_particle_ns->size();
+  return {(*per_particle_ns)[n / 2], (*per_particle_ns)[n / 10]};
+}
+
+void run(std::size_t n, int batches) {
+  auto slam = std::make_unique<FastSlam>();
+  FastSlamConfig c;
+  c.num_particles = n;
+  c.seed = 7;
+  if (!slam->configure(c) || !slam->initAtPose({0.0, 0.0, 0.0})) {
+    std::fprintf(stderr, "bench_fastslam: configure failed\n");
+    std::exit(1);
+  }
+  std::int64_t t_ns = 0;
+  // Map 12 signs in every particle (twice each: none tentative).
+  for (int pass = 0; pass < 2; ++pass)
+    for (std::size_t k = 0; k < kSigns; ++k) (void)slam->observe(signSeen(k), t_ns += 1000000);
+  std::vector<SlamObservation> obs;
+  for (std::size_t k = 0; k < kSigns; ++k) obs.push_back(signSeen(k));
+  std::vector<double> observe_ns, predict_ns;
+  std::size_t k = 0;
+  for (int b = 0; b < batches; ++b) {
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int i = 0; i < kBatch; ++i) {
+      (void)slam->observe(obs[k], t_ns += 1000000);
+      k = (k + 1) % kSigns;
+    }
+    const auto t1 = std::chrono::steady_clock::now();
+    for (int i = 0; i < kBatch; ++i)
+      (void)slam->predictDt(0.0, 0.0, 0.0, signloc::OdometrySource::kWheel);  // stays in place
+    const auto t2 = std::chrono::steady_clock::now();
+    const double scale = 1.0 / (static_cast<double>(kBatch) * static_cast<double>(n));
+    observe_ns.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count() * scale);
+    predict_ns.push_back(std::chrono::duration<double, std::nano>(t2 - t1).count() * scale);
+  }
+  const std::size_t mapped = slam->signs(slam->bestParticle()).size();
+  const Timing o = summarise(&observe_ns);
+  const Timing p = summarise(&predict_ns);
+  std::printf("  N = %4zu, %zu signs mapped: observe %7.1f ns (p10 %7.1f) per particle per "
+              "detection; predict %5.1f ns (p10 %5.1f) per particle; %llu resamples%s\n",
+              n, mapped, o.median_ns, o.p10_ns, p.median_ns, p.p10_ns,
+              static_cast<unsigned long long>(slam->counters().resamples),
+              o.median_ns <= 1000.0 ? "" : "  (target 1 us NOT met)");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int batches = 400;
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--batches") == 0 && i + 1 < argc) {
+      batches = std::max(10, std::atoi(argv[++i]));
+    } else {
+      std::fprintf(stderr, "usage: bench_fastslam [--batches B]\n");
+      return 2;
+    }
+  }
+  std::printf("fastslam state (both resampling buffers), bytes; sizeof(SlamSign) = %zu, "
+              "sizeof(FastSlam) = %zu (capacities %zu particles x %zu signs)\n",
+              sizeof(signloc::SlamSign), sizeof(FastSlam), signloc::limits::kMaxSlamParticles,
+              signloc::limits::kMaxSlamSigns);
+  std::printf("  %8s", "N \\ M");
+  const std::size_t ms[] = {12, 16, 32};
+  for (std::size_t m : ms) std::printf(" %12zu", m);
+  std::printf("\n");
+  for (std::size_t n : {100u, 200u, 500u}) {
+    std::printf("  %8zu", n);
+    for (std::size_t m : ms) std::printf(" %12zu", FastSlam::stateBytes(n, m));
+    std::printf("\n");
+  }
+  std::printf("observe() at %zu signs per particle (%d batches of %d detections):\n", kSigns,
+              batches, kBatch);
+  for (std::size_t n : {100u, 200u, 500u}) run(n, batches);
+  return 0;
+}

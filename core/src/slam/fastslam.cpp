@@ -1,0 +1,377 @@
+#include "signloc/slam/fastslam.hpp"
+
+#include <Eigen/LU>
+#include <cmath>
+
+#include "signloc/filter/particle_weights.hpp"
+#include "signloc/math/deterministic_math.hpp"
+
+namespace signloc {
+
+namespace {
+
+bool finite(double v) noexcept {
+  return std::isfinite(v);
+}
+bool positiveFinite(double v) noexcept {
+  return std::isfinite(v) && v > 0.0;
+}
+bool nonNegativeFinite(double v) noexcept {
+  return std::isfinite(v) && v >= 0.0;
+}
+
+}  // namespace
+
+std::size_t slamObservationOf(const PoseSolutions& p3p, const CameraExtrinsics& extrinsics,
+                              double max_tilt_rad, SlamObservation* out) noexcept {
+  out->count = 0;
+  out->range_m = 0.0;
+  std::size_t not_upright = 0;
+  const int count = p3p.count < 0 ? 0 : p3p.count;
+  for (int k = 0; k < count && static_cast<std::size_t>(k) < limits::kMaxP3PSolutions; ++k) {
+    const PoseSolution& p = p3p.solutions[static_cast<std::size_t>(k)];
+    RigidTransform T_CE;
+    T_CE.R = p.R;
+    T_CE.t = p.t;
+    const RigidTransform T_RE = extrinsics.robot_from_camera * T_CE;
+    // y_E (the sign's up axis) against z_R: cos(tilt) = R(2, 1).
+    const double cos_tilt = T_RE.R(2, 1);
+    if (!finite(cos_tilt) || !(cos_tilt >= std::cos(max_tilt_rad)) || !finite(T_RE.t.x()) ||
+        !finite(T_RE.t.y()) || !finite(T_RE.t.z())) {
+      ++not_upright;
+      continue;
+    }
+    SignInRobotPose& s = out->solutions[out->count++];
+    s.x_m = T_RE.t.x();
+    s.y_m = T_RE.t.y();
+    s.z_m = T_RE.t.z();
+    s.yaw_rad = det::detAtan2(T_RE.R(1, 2), T_RE.R(0, 2));  // z_E projected on the ground
+    out->range_m = p.t.norm();
+  }
+  return not_upright;
+}
+
+FastSlam::FastSlam() noexcept
+    : x_(x_a_.data()),
+      y_(y_a_.data()),
+      yaw_(yaw_a_.data()),
+      x_alt_(x_b_.data()),
+      y_alt_(y_b_.data()),
+      yaw_alt_(yaw_b_.data()),
+      maps_(maps_a_.data()),
+      maps_alt_(maps_b_.data()) {}
+
+std::size_t FastSlam::stateBytes(std::size_t n, std::size_t m) noexcept {
+  // Per particle and buffer: the pose, its map's signs and the map's bookkeeping; plus the
+  // weights and the prediction's scratch once.
+  const std::size_t map_overhead = sizeof(SignMap) - kMaxSigns * sizeof(SlamSign);
+  const std::size_t per_particle = 3 * sizeof(double) + m * sizeof(SlamSign) + map_overhead;
+  return 2 * n * per_particle + 4 * n * sizeof(double);
+}
+
+Status FastSlam::configure(const FastSlamConfig& c) noexcept {
+  if (c.num_particles < 1 || c.num_particles > kCapacity)
+    return {StatusCode::kOutOfRange, "fastslam: num_particles must be in 1..kMaxSlamParticles"};
+  if (!nonNegativeFinite(c.wheel_noise.sigma_v_mps) ||
+      !nonNegativeFinite(c.wheel_noise.sigma_omega_radps) ||
+      !nonNegativeFinite(c.visual_noise.sigma_v_mps) ||
+      !nonNegativeFinite(c.visual_noise.sigma_omega_radps))
+    return {StatusCode::kInvalidArgument, "fastslam: motion noise sigmas must be >= 0"};
+  if (!positiveFinite(c.max_dt_s))
+    return {StatusCode::kInvalidArgument, "fastslam: max_dt_s must be > 0"};
+  if (!positiveFinite(c.sigma_xy_m) || !nonNegativeFinite(c.sigma_xy_per_m) ||
+      !positiveFinite(c.sigma_yaw_min_rad) || !nonNegativeFinite(c.sigma_yaw_per_m))
+    return {StatusCode::kInvalidArgument,
+            "fastslam: observation sigmas: sigma_xy_m and sigma_yaw_min_rad must be > 0, the "
+            "per-metre terms >= 0"};
+  if (!positiveFinite(c.max_range_m))
+    return {StatusCode::kInvalidArgument, "fastslam: max_range_m must be > 0"};
+  if (!positiveFinite(c.gate_mahalanobis_sq))
+    return {StatusCode::kInvalidArgument, "fastslam: gate_mahalanobis_sq must be > 0"};
+  if (!finite(c.new_sign_log_likelihood) || c.new_sign_log_likelihood > 0.0)
+    return {StatusCode::kInvalidArgument, "fastslam: new_sign_log_likelihood must be <= 0"};
+  if (!positiveFinite(c.candidate_radius_m))
+    return {StatusCode::kInvalidArgument, "fastslam: candidate_radius_m must be > 0"};
+  if (!nonNegativeFinite(c.tentative_window_s))
+    return {StatusCode::kInvalidArgument, "fastslam: tentative_window_s must be >= 0"};
+  if (!nonNegativeFinite(c.resample_ess_fraction) || c.resample_ess_fraction > 1.0)
+    return {StatusCode::kInvalidArgument, "fastslam: resample_ess_fraction must be in [0, 1]"};
+  if (c.min_export_observations < 1)
+    return {StatusCode::kInvalidArgument, "fastslam: min_export_observations must be >= 1"};
+  config_ = c;
+  configured_ = true;
+  n_ = 0;
+  rng_.reseed(c.seed);
+  counters_ = FastSlamCounters{};
+  ess_ = 0.0;
+  return Status::ok();
+}
+
+Status FastSlam::initAtPose(const Pose2& start) noexcept {
+  if (!configured_) return {StatusCode::kInvalidArgument, "fastslam: not configured"};
+  if (!finite(start.x_m) || !finite(start.y_m) || !finite(start.yaw_rad)) {
+    ++counters_.rejected_nonfinite;
+    return {StatusCode::kInvalidArgument, "fastslam: start pose must be finite"};
+  }
+  n_ = config_.num_particles;
+  const double w = 1.0 / static_cast<double>(n_);
+  const double lw = -det::detLog(static_cast<double>(n_));
+  for (std::size_t i = 0; i < n_; ++i) {
+    x_[i] = start.x_m;
+    y_[i] = start.y_m;
+    yaw_[i] = det::wrapAngle(start.yaw_rad);
+    maps_[i].clear();
+    w_[i] = w;
+    log_w_[i] = lw;
+  }
+  ess_ = static_cast<double>(n_);
+  return Status::ok();
+}
+
+Status FastSlam::predictDt(double v_mps, double omega_radps, double dt_s,
+                           OdometrySource source) noexcept {
+  if (!configured_ || n_ == 0) return {StatusCode::kInvalidArgument, "fastslam: not initialised"};
+  if (!finite(v_mps) || !finite(omega_radps) || !finite(dt_s)) {
+    ++counters_.rejected_nonfinite;
+    return {StatusCode::kInvalidArgument, "fastslam: non-finite velocity or dt"};
+  }
+  if (dt_s < 0.0 || dt_s > config_.max_dt_s) {
+    ++counters_.rejected_dt;
+    return {StatusCode::kOutOfRange, "fastslam: dt outside [0, max_dt_s]"};
+  }
+  const MotionNoise& noise =
+      source == OdometrySource::kVisual ? config_.visual_noise : config_.wheel_noise;
+  predictUnicycle(x_, y_, yaw_, n_, v_mps, omega_radps, dt_s, noise, &rng_, noise_v_.data(),
+                  noise_w_.data());
+  ++counters_.predictions;
+  return Status::ok();
+}
+
+Expected<SlamObservationResult> FastSlam::observe(const SlamObservation& ob,
+                                                  std::int64_t stamp_ns) noexcept {
+  if (!configured_ || n_ == 0)
+    return Status(StatusCode::kInvalidArgument, "fastslam: not initialised");
+  if (ob.count == 0 || ob.count > limits::kMaxP3PSolutions)
+    return Status(StatusCode::kInvalidArgument, "fastslam: observation has no solution");
+  for (std::size_t k = 0; k < ob.count; ++k) {
+    const SignInRobotPose& z = ob.solutions[k];
+    if (!finite(z.x_m) || !finite(z.y_m) || !finite(z.z_m) || !finite(z.yaw_rad)) {
+      ++counters_.rejected_nonfinite;
+      return Status(StatusCode::kInvalidArgument, "fastslam: non-finite observation");
+    }
+  }
+  if (!nonNegativeFinite(ob.range_m)) {
+    ++counters_.rejected_nonfinite;
+    return Status(StatusCode::kInvalidArgument, "fastslam: observation range must be >= 0");
+  }
+  SlamObservationResult result;
+  if (ob.range_m > config_.max_range_m) {
+    ++counters_.far_detections;
+    result.ess = ess_;
+    return result;
+  }
+  const double sp = config_.sigma_xy_m + config_.sigma_xy_per_m * ob.range_m;
+  const double sy_range = config_.sigma_yaw_per_m * ob.range_m;
+  const double sy = sy_range > config_.sigma_yaw_min_rad ? sy_range : config_.sigma_yaw_min_rad;
+  const Eigen::Vector3d q(sp * sp, sp * sp, sy * sy);  // Q's diagonal
+  const double log_det_q = det::detLog(q(0) * q(1) * q(2));
+  const double gate = config_.gate_mahalanobis_sq;
+  const double r2_max = config_.candidate_radius_m * config_.candidate_radius_m;
+  for (std::size_t i = 0; i < n_; ++i) {
+    double s;
+    double c;
+    det::detSinCos(yaw_[i], &s, &c);
+    // The solutions in {M} through this particle's pose.
+    Eigen::Vector3d m[limits::kMaxP3PSolutions];
+    for (std::size_t k = 0; k < ob.count; ++k) {
+      const SignInRobotPose& z = ob.solutions[k];
+      m[k] = Eigen::Vector3d(x_[i] + c * z.x_m - s * z.y_m, y_[i] + s * z.x_m + c * z.y_m,
+                             det::wrapAngle(yaw_[i] + z.yaw_rad));
+    }
+    SignMap& map = maps_[i];
+    double best_score = 1e300;
+    double best_d2 = 0.0;
+    std::size_t best_j = map.size();
+    std::size_t best_k = 0;
+    Eigen::Matrix3d best_s_inv = Eigen::Matrix3d::Zero();
+    double best_log_det = 0.0;
+    for (std::size_t j = 0; j < map.size(); ++j) {
+      const SlamSign& sign = map[j];
+      const double dx = sign.mean(0) - x_[i];
+      const double dy = sign.mean(1) - y_[i];
+      if (dx * dx + dy * dy > r2_max) continue;
+      // Exact cheap pre-gate: nu' S^-1 nu >= |nu_xy|^2 / trace(S_xy), so a solution whose
+      // squared distance exceeds gate x trace(S_xy) cannot pass the gate.
+      const double bound = gate * (sign.covariance(0, 0) + sign.covariance(1, 1) + 2.0 * q(0));
+      unsigned near = 0;
+      for (std::size_t k = 0; k < ob.count; ++k) {
+        const double ex = m[k](0) - sign.mean(0);
+        const double ey = m[k](1) - sign.mean(1);
+        near |= (ex * ex + ey * ey <= bound ? 1u : 0u) << k;
+      }
+      if (near == 0) continue;
+      Eigen::Matrix3d S = sign.covariance;
+      S.diagonal() += q;
+      const double det_s = S.determinant();
+      if (!(det_s > 0.0)) continue;
+      const Eigen::Matrix3d s_inv = S.inverse();
+      const double log_det = det::detLog(det_s);
+      for (std::size_t k = 0; k < ob.count; ++k) {
+        if ((near & (1u << k)) == 0) continue;
+        Eigen::Vector3d nu = m[k] - sign.mean;
+        nu(2) = det::angleDiff(m[k](2), sign.mean(2));
+        const double d2 = nu.dot(s_inv * nu);
+        const double score = d2 + log_det;
+        if (d2 <= gate && score < best_score) {
+          best_score = score;
+          best_d2 = d2;
+          best_j = j;
+          best_k = k;
+          best_s_inv = s_inv;
+          best_log_det = log_det;
+        }
+      }
+    }
+    double log_f;
+    if (best_j < map.size()) {
+      SlamSign& sign = map[best_j];
+      Eigen::Vector3d nu = m[best_k] - sign.mean;
+      nu(2) = det::angleDiff(m[best_k](2), sign.mean(2));
+      const Eigen::Matrix3d K = sign.covariance * best_s_inv;
+      sign.mean += K * nu;
+      sign.mean(2) = det::wrapAngle(sign.mean(2));
+      Eigen::Matrix3d P = (Eigen::Matrix3d::Identity() - K) * sign.covariance;
+      sign.covariance = 0.5 * (P + P.transpose());
+      const double n_obs = static_cast<double>(sign.observations);
+      sign.z_m = (sign.z_m * n_obs + ob.solutions[best_k].z_m) / (n_obs + 1.0);
+      ++sign.observations;
+      sign.last_seen_ns = stamp_ns;
+      log_f = -0.5 * (best_d2 + best_log_det - log_det_q);
+      ++result.associated;
+      ++counters_.associations;
+    } else {
+      const std::size_t k =
+          ob.count == 1 ? 0 : rng_.below(static_cast<std::uint32_t>(ob.count));
+      SlamSign* sign = map.emplace_back();
+      if (sign == nullptr) {
+        ++counters_.sign_overflow;
+      } else {
+        sign->mean = m[k];
+        sign->covariance = q.asDiagonal();
+        sign->z_m = ob.solutions[k].z_m;
+        sign->observations = 1;
+        sign->first_seen_ns = stamp_ns;
+        sign->last_seen_ns = stamp_ns;
+        ++counters_.new_signs;
+      }
+      log_f = config_.new_sign_log_likelihood;
+      ++result.started;
+    }
+    log_w_[i] += log_f;
+  }
+  normalise(log_w_.data());
+  ++counters_.observations;
+  result.ess = ess_;
+  if (ess_ < config_.resample_ess_fraction * static_cast<double>(n_)) {
+    resample();
+    result.resampled = true;
+  }
+  (void)dropTentative(stamp_ns);
+  return result;
+}
+
+void FastSlam::normalise(const double* log_w) noexcept {
+  double mx = -1e308;
+  for (std::size_t i = 0; i < n_; ++i) mx = log_w[i] > mx ? log_w[i] : mx;
+  ess_ = normaliseLogWeights(log_w, n_, mx, w_.data(), log_w_.data(), -1e300);
+}
+
+void FastSlam::resample() noexcept {
+  // Systematic (low variance): one uniform, N evenly spaced pointers over the cumulative weights.
+  const double step = 1.0 / static_cast<double>(n_);
+  const double u0 = rng_.uniform01() * step;
+  std::size_t j = 0;
+  double cum = w_[0];
+  for (std::size_t i = 0; i < n_; ++i) {
+    const double target = u0 + static_cast<double>(i) * step;
+    while (target > cum && j + 1 < n_) cum += w_[++j];
+    x_alt_[i] = x_[j];
+    y_alt_[i] = y_[j];
+    yaw_alt_[i] = yaw_[j];
+    maps_alt_[i] = maps_[j];
+  }
+  double* t = x_;
+  x_ = x_alt_;
+  x_alt_ = t;
+  t = y_;
+  y_ = y_alt_;
+  y_alt_ = t;
+  t = yaw_;
+  yaw_ = yaw_alt_;
+  yaw_alt_ = t;
+  SignMap* mt = maps_;
+  maps_ = maps_alt_;
+  maps_alt_ = mt;
+  const double w = 1.0 / static_cast<double>(n_);
+  const double lw = -det::detLog(static_cast<double>(n_));
+  for (std::size_t i = 0; i < n_; ++i) {
+    w_[i] = w;
+    log_w_[i] = lw;
+  }
+  ess_ = static_cast<double>(n_);
+  ++counters_.resamples;
+}
+
+std::size_t FastSlam::dropTentative(std::int64_t stamp_ns) noexcept {
+  const double window_ns = config_.tentative_window_s * 1e9;
+  std::size_t dropped = 0;
+  for (std::size_t i = 0; i < n_; ++i) {
+    SignMap& map = maps_[i];
+    // Compacting in place keeps the map's order (the export's sign numbering).
+    std::size_t kept = 0;
+    for (std::size_t j = 0; j < map.size(); ++j) {
+      const SlamSign& sign = map[j];
+      const bool expired = sign.observations <= 1 &&
+                           static_cast<double>(stamp_ns - sign.first_seen_ns) > window_ns;
+      if (expired) {
+        ++dropped;
+        continue;
+      }
+      if (kept != j) map[kept] = sign;
+      ++kept;
+    }
+    while (map.size() > kept) map.pop_back();
+  }
+  counters_.dropped_tentative += dropped;
+  return dropped;
+}
+
+std::size_t FastSlam::bestParticle() const noexcept {
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < n_; ++i)
+    if (w_[i] > w_[best]) best = i;
+  return best;
+}
+
+void FastSlam::exportMap(IVector<SlamSign>* out) const noexcept {
+  out->clear();
+  if (n_ == 0) return;
+  for (const SlamSign& sign : maps_[bestParticle()])
+    if (sign.observations >= config_.min_export_observations) (void)out->push_back(sign);
+}
+
+Pose2 FastSlam::meanPose() const noexcept {
+  double sx = 0.0, sy = 0.0, ss = 0.0, sc = 0.0;
+  for (std::size_t i = 0; i < n_; ++i) {
+    double s;
+    double c;
+    det::detSinCos(yaw_[i], &s, &c);
+    sx += w_[i] * x_[i];
+    sy += w_[i] * y_[i];
+    ss += w_[i] * s;
+    sc += w_[i] * c;
+  }
+  return {sx, sy, det::detAtan2(ss, sc)};
+}
+
+}  // namespace signloc
