@@ -38,11 +38,12 @@ struct SlamMapperOptions {
   /// Core tuning (fastslam.hpp); num_particles, seed and the motion noise are set from the
   /// fields below.
   FastSlamConfig slam{};
-  int particles = 200;
+  int particles = 300;
   std::uint64_t seed = 1;
-  /// Prediction noise = robot.yaml's odometry sigmas x noise_scale (at least 0.01 each), as the
-  /// localizer's (LocalizerOptions::noise_scale).
-  double noise_scale = 2.0;
+  /// Prediction noise = robot.yaml's odometry sigmas x noise_scale (at least 0.01 each). 1, not
+  /// the localizer's 2: wider clouds made noisier maps (paper-5 seed 1: scale 4 worst sign
+  /// 0.95 m, scale 1 0.16 m at 500 particles).
+  double noise_scale = 1.0;
   /// Predict with the wheel odometry calibrated online against the visual odometry.
   bool calibrate_odometry = true;
   /// P3P solutions whose sign is tilted more than this from upright are dropped (localize's

@@ -43,7 +43,7 @@ recording:
 # map / calib / robot / sign / weights are required; formats in docs/recording.md.
 #localization:
 #  mode: localize           # localize (read map) | slam (build the map online from robot.yaml's
-#                           # start pose and write it to map, crash-safe; particles default 200)
+#                           # start pose and write it to map, crash-safe; particles default 300)
 #  map_period_s: 10         # slam: write the map every this many seconds (0 = only at the end)
 #  map: /etc/signloc/map.yaml          # the signs' poses (`signloc map` or surveyed)
 #  calib: /etc/signloc/calib.yaml      # camera intrinsics (ROS camera_info YAML)

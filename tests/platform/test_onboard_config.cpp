@@ -192,7 +192,8 @@ TEST(OnboardConfig, LocalizationModeSlam) {
   ASSERT_TRUE(s) << s.message;
   EXPECT_TRUE(c.localization.slam_mode);
   EXPECT_DOUBLE_EQ(c.localization.map_period_s, 2.5);
-  EXPECT_EQ(c.localization.particles, 200);
+  EXPECT_EQ(c.localization.particles, 300);
+  EXPECT_DOUBLE_EQ(c.localization.noise_scale, 1.0);  // SlamMapperOptions::noise_scale
   expectError(("localization: {" + files + ", mode: mapping}").c_str(),
               "localization.mode: expected localize or slam, got 'mapping'");
   expectError(("localization: {" + files + ", mode: slam, particles: 100000}").c_str(),

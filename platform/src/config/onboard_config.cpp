@@ -209,9 +209,9 @@ void parseLocalization(const YAML::Node& n, const std::string& config_dir, Onboa
   l.weights = getPath(n, "weights", p, config_dir);
   l.seed = getInt(n, "seed", p, 1, 0, 1LL << 53);
   l.particles = static_cast<int>(
-      l.slam_mode ? getInt(n, "particles", p, 200, 1, static_cast<long long>(limits::kMaxSlamParticles))
+      l.slam_mode ? getInt(n, "particles", p, 300, 1, static_cast<long long>(limits::kMaxSlamParticles))
                   : getInt(n, "particles", p, 1000, 1, static_cast<long long>(limits::kMaxParticles)));
-  l.noise_scale = getDouble(n, "noise_scale", p, 2.0, 0.01, 1000.0);
+  l.noise_scale = getDouble(n, "noise_scale", p, l.slam_mode ? 1.0 : 2.0, 0.01, 1000.0);
   l.odometry_calibration = getBool(n, "odometry_calibration", p, true);
   l.alpha_slow = getDouble(n, "alpha_slow", p, 0.05, 0.0, 1.0);
   l.alpha_fast = getDouble(n, "alpha_fast", p, 0.5, 0.0, 1.0);

@@ -191,7 +191,10 @@ TEST(FastSlam, OneSightingIsDroppedAfterTheWindow) {
   slam->exportMap(&map);
   ASSERT_EQ(map.size(), 1u);
   EXPECT_EQ(map[0].observations, 2u);
-  EXPECT_LT(map[0].covariance(0, 0), 0.0484 * 0.0484) << "two observations: tighter than one";
+  // Two equal observations: the EKF halves the first one's covariance Q.
+  const double sp = c.sigma_xy_m + c.sigma_xy_per_m * ob.range_m;
+  EXPECT_NEAR(map[0].covariance(0, 0), 0.5 * sp * sp, 1e-12);
+  EXPECT_NEAR(map[0].covariance(0, 1), 0.0, 1e-12);
 }
 
 TEST(FastSlam, FullMapsCountTheOverflow) {

@@ -86,21 +86,24 @@ struct FastSlamConfig {
   MotionNoise wheel_noise{0.05, 0.05};
   MotionNoise visual_noise{0.08, 0.10};
   double max_dt_s = 1.0;  ///< a longer step is rejected (counted), never integrated
-  // Observation noise of one P3P solution in {R} (the offline `signloc slam`'s model,
-  // docs/slam.md): position sigma = a + b * range, yaw sigma = max(c, d * range).
-  double sigma_xy_m = 0.02;
-  double sigma_xy_per_m = 0.012;
-  double sigma_yaw_min_rad = 0.02;
-  double sigma_yaw_per_m = 0.010;
+  // Observation noise of one P3P solution in {R}: position sigma = a + b * range, yaw sigma =
+  // max(c, d * range). Twice the offline `signloc slam`'s model (docs/slam.md): each particle's
+  // pose error since its last re-observation adds to it (paper-5 seeds 1-3: every sign once with
+  // x2, duplicates and phantoms with x1).
+  double sigma_xy_m = 0.04;
+  double sigma_xy_per_m = 0.024;
+  double sigma_yaw_min_rad = 0.04;
+  double sigma_yaw_per_m = 0.020;
   /// Detections farther than this (camera to sign) are not used (counted in far_detections):
   /// P3P's yaw at long range swings by tenths of a radian between frames, and a new sign started
   /// from one collapses the particle weights on the next.
-  double max_range_m = 10.0;
-  /// Association gate on nu' S^-1 nu (3 dof chi-square; 16.27 = 99.9 %).
-  double gate_mahalanobis_sq = 16.27;
+  double max_range_m = 8.0;
+  /// Association gate on nu' S^-1 nu (3 dof chi-square: 16.3 = 99.9 %; 36 leaves room for
+  /// the drift of a revisit, paper-5 seed 2 duplicated a sign with 16.3).
+  double gate_mahalanobis_sq = 36.0;
   /// Log-weight of a particle that starts a new sign for the detection (relative to a perfect
   /// match with a certain sign, 0): -gate / 2, a match at the gate.
-  double new_sign_log_likelihood = -8.135;
+  double new_sign_log_likelihood = -18.0;
   /// Signs farther than this from a particle are not compared (no sign is detected beyond the
   /// detector's range, ~8 m; a cheap test before the Mahalanobis distance).
   double candidate_radius_m = 15.0;

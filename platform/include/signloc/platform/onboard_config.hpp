@@ -72,7 +72,8 @@ struct OnboardLocalization {
   /// `mode: slam`: no map is read; the online SLAM (firmware/signlocd/slam_mode.hpp) builds it
   /// from robot.yaml's start pose and writes it to `map` (crash-safe) every map_period_s
   /// seconds of sensor time (0 = only at the end) and on SIGTERM / at the end of a replay.
-  /// `particles` then defaults to 200 (at most limits::kMaxSlamParticles). Default: localize.
+  /// `particles` then defaults to 300 (at most limits::kMaxSlamParticles) and `noise_scale` to 1
+  /// (firmware::SlamMapperOptions). Default: localize.
   bool slam_mode = false;
   double map_period_s = 10.0;
 };
