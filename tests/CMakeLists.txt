@@ -197,6 +197,17 @@ if(SIGNLOC_BUILD_FIRMWARE AND NOT CMAKE_CROSSCOMPILING)
   # the other tests in parallel, scripts/test).
   set_tests_properties(signlocd_replay_localize signlocd_replay_kill9 PROPERTIES
                        FIXTURES_REQUIRED signlocd_replay_run RUN_SERIAL TRUE)
+  # Fault injection (tests/signlocd/run_fault_tests.sh, docs/platform.md fault table): one test
+  # per fault, each asserting its status-line counter, survival and no loss of recorded data,
+  # on the same simulated run. RUN_SERIAL: replay at 2-4x the recorded pace with deadlines.
+  foreach(fault camera_unplug camera_stall encoder_stop tick_wrap32 tick_wrap64 stamps nonfinite
+          disk_full read_only sigkill sighup)
+    add_test(NAME signlocd_fault_${fault}
+             COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/signlocd/run_fault_tests.sh ${fault}
+                     ${SIGNLOCD_REPLAY_ARGS})
+    set_tests_properties(signlocd_fault_${fault} PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77
+                         FIXTURES_REQUIRED signlocd_replay_run RUN_SERIAL TRUE)
+  endforeach()
 endif()
 
 # ThreadSanitizer (preset host-tsan, option SIGNLOC_TSAN): the tests of the threaded code, label

@@ -23,7 +23,10 @@
 
 #include <CLI/CLI.hpp>
 
+#include "config_reload.hpp"
 #include "localizer.hpp"
+#include "recorder_guard.hpp"
+#include "sample_checks.hpp"
 #include "service.hpp"
 #include "signloc/build_config.hpp"
 #include "signloc/platform/camera.hpp"
@@ -54,6 +57,8 @@ void installSignalHandlers() {
   sigemptyset(&sa.sa_mask);
   sigaction(SIGTERM, &sa, nullptr);
   sigaction(SIGINT, &sa, nullptr);
+  signal(SIGXFSZ, SIG_IGN);  // a file-size limit fails the write (EFBIG) instead of killing
+  signloc::firmware::ConfigReload::installHandler();
 }
 
 std::unique_ptr<Camera> makeCamera(CameraBackend backend,
@@ -104,8 +109,8 @@ class WheelReadings {
   void onEncoder(std::int64_t t_ns, std::uint8_t source, std::int64_t ticks,
                  signloc::firmware::Localizer& loc) {
     if (pending_ && t_ns > t_ns_ && t_ns_ - fed_ns_ >= period_ns_) feed(loc);
-    if (source == 1) left_ = ticks;
-    if (source == 2) right_ = ticks;
+    if (source == 1) left_ = ticks, seen_ |= 1u;
+    if (source == 2) right_ = ticks, seen_ |= 2u;
     t_ns_ = std::max(t_ns_, t_ns);
     pending_ = true;
   }
@@ -119,12 +124,15 @@ class WheelReadings {
 
  private:
   void feed(signloc::firmware::Localizer& loc) {
-    (void)loc.onWheelTicks(t_ns_, left_, right_);
+    // Only once both wheels reported: a count not yet seen is not 0 (a register need not start
+    // at 0, and one that does would make the first interval a jump of its whole value).
+    if (seen_ == 3u) (void)loc.onWheelTicks(t_ns_, left_, right_);
     fed_ns_ = t_ns_;
     pending_ = false;
   }
   std::int64_t period_ns_;
   std::int64_t left_ = 0, right_ = 0;
+  unsigned seen_ = 0;  ///< bit 0: left reported, bit 1: right reported
   std::int64_t t_ns_ = INT64_MIN;
   std::int64_t fed_ns_ = INT64_MIN / 2;
   bool pending_ = false;
@@ -229,6 +237,8 @@ int main(int argc, char** argv) {
     ReplayConfig rc;
     rc.path = config.replay.path;
     rc.speed = config.replay.speed;
+    rc.loop = config.replay.loop;
+    rc.faults = config.replay.faults;
     if (const DeviceStatus s = ReplayTimeline::create(rc, replay); !s) {
       std::fprintf(stderr, "signlocd: %s\n", s.message.c_str());
       return 1;
@@ -281,11 +291,10 @@ int main(int argc, char** argv) {
     std::printf("signlocd: %s\n", vo->describe().c_str());
   }
 
-  std::unique_ptr<Recorder> recorder = makeRecorder(config.recording);
-  if (const DeviceStatus s = recorder->open(config.recording); !s) {
-    std::fprintf(stderr, "signlocd: recording: %s\n", s.message.c_str());
-    return 1;
-  }
+  // A recorder that cannot open (read-only or full disk) is reported; localization runs on.
+  auto recorder = std::make_unique<signloc::firmware::GuardedRecorder>(makeRecorder(config.recording));
+  if (const DeviceStatus s = recorder->open(config.recording); !s)
+    std::printf("signlocd: warning: recording: %s (not recording)\n", s.message.c_str());
   std::printf("signlocd: recorder: %s\n", recorder->describe().c_str());
 
   // ---- threads -------------------------------------------------------------------------------
@@ -338,24 +347,37 @@ int main(int argc, char** argv) {
   bool replay_ended = false;
   std::array<std::int64_t, signloc::PerfCounter::kWindow> scratch{};
   const std::int64_t t_start = monotonicNowNs();
-  const auto period_ns = static_cast<std::int64_t>(config.status_period_s * 1e9);
+  auto period_ns = static_cast<std::int64_t>(config.status_period_s * 1e9);
   std::int64_t next_status = t_start + period_ns;
   std::uint64_t frames = 0, frames_at_last_status = 0, frame_drops = 0, recorded_frames = 0;
   std::uint64_t vo_samples = 0, stale_frames = 0;
-  const auto max_frame_age_ns =
+  auto max_frame_age_ns =
       static_cast<std::int64_t>(config.localization.max_frame_age_ms * 1e6);
   std::int64_t last_status_ns = t_start;
   std::string last_camera_message;
-  const int decimation = config.recording.enabled ? config.recording.frame_decimation : 0;
+  int decimation = config.recording.enabled ? config.recording.frame_decimation : 0;
+  signloc::firmware::SampleChecks checks(localizer ? localizer->robot().tick_counter_bits : 64);
+  signloc::firmware::ConfigReload reload;
 
   while (g_stop_signal.load() == 0) {
     std::int64_t now = monotonicNowNs();
     service.feed(now, threadsAlive(now));
+    checks.poll(now);
+    if (signloc::firmware::ConfigReload::requested()) {
+      std::printf("signlocd: %s\n", reload.apply(config_path, config).c_str());
+      period_ns = static_cast<std::int64_t>(config.status_period_s * 1e9);
+      max_frame_age_ns = static_cast<std::int64_t>(config.localization.max_frame_age_ms * 1e6);
+      decimation = config.recording.enabled ? config.recording.frame_decimation : 0;
+    }
     if (duration_s > 0.0 && now - t_start >= static_cast<std::int64_t>(duration_s * 1e9)) break;
     SensorSample s;
     bool any = false;
     while (merger.next(s, monotonicNowNs())) {
       any = true;
+      if (!checks.accept(s, monotonicNowNs())) {  // a bad stamp or value: counted, dropped
+        if (s.kind == SampleKind::kFrame) pool->release(s.slot);
+        continue;
+      }
       const std::int64_t buffer_ns = s.t_ns;
       // The localizer and the recorder see sensor time: the board's clock live, the
       // recording's own time base when replaying (so a faster replay is not a faster robot).
@@ -431,7 +453,9 @@ int main(int argc, char** argv) {
           std::printf(" dist=%.3fm", static_cast<double>(e.ticks) / e.ticks_per_metre);
         e.edges_at_last_status = e.edges;
       }
-      std::printf(" | out_of_order=%llu", static_cast<unsigned long long>(merger.outOfOrder()));
+      std::printf(" | out_of_order=%llu%s%s%s",
+                  static_cast<unsigned long long>(merger.outOfOrder()), checks.status().c_str(),
+                  recorder->status().c_str(), reload.status().c_str());
       if (service.watchdogEnabled())
         std::printf(" | watchdog pings=%llu withheld=%llu",
                     static_cast<unsigned long long>(service.pings()),
@@ -455,6 +479,8 @@ int main(int argc, char** argv) {
       } else {
         std::printf(" | estimate: n/a (no localization: section in the configuration)\n");
       }
+      if (const std::string m = recorder->takeNewError(); !m.empty())
+        std::printf("signlocd: recording stopped: %s\n", m.c_str());
       if (const std::string m = camera_thread->lastMessage(); m != last_camera_message) {
         if (!m.empty()) std::printf("signlocd: camera: %s\n", m.c_str());
         last_camera_message = m;
@@ -481,6 +507,8 @@ int main(int argc, char** argv) {
   for (EncoderState& e : encoders) e.encoder->close();
   const DeviceStatus flushed = recorder->flush();
   recorder->close();
+  std::printf("signlocd: final counters%s%s%s\n", checks.status().c_str(),
+              recorder->status().c_str(), reload.status().c_str());
   {
     const signloc::PerfStats ls = latency->stats(scratch);
     const signloc::PerfStats es = estimate_latency->stats(scratch);

@@ -76,6 +76,9 @@ class McapRecorder final : public Recorder {
     open_ = false;
   }
   std::string describe() const override { return "recording MCAP to " + path_; }
+  std::uint64_t durableMessages() const override {
+    return writer_.mcap().durableMessageCount();
+  }
 
  private:
   McapResult writePendingTicks() {

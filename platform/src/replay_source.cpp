@@ -1,5 +1,6 @@
 #include "signloc/platform/replay_source.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -24,6 +25,11 @@ DeviceStatus ReplayTimeline::create(const ReplayConfig& config,
   auto t = std::make_shared<ReplayTimeline>();
   t->config_ = config;
   t->first_log_ns_ = ev.stamp_ns;
+  if (config.loop) {  // one pass of the recording: its last stamp
+    std::uint64_t last_ns = ev.stamp_ns;
+    while (reader.next(&ev)) last_ns = std::max(last_ns, ev.stamp_ns);
+    t->loop_span_ns_ = last_ns - t->first_log_ns_ + static_cast<std::uint64_t>(config.loop_gap_ns);
+  }
   t->origin_ns_ = monotonicNowNs() + config.lead_ns;
   out = std::move(t);
   return DeviceStatus::success();
@@ -37,6 +43,10 @@ std::int64_t ReplayTimeline::dueNs(std::uint64_t log_ns) const noexcept {
 std::int64_t ReplayTimeline::sensorNs(std::int64_t mono_ns) const noexcept {
   const double dt_ns = static_cast<double>(mono_ns - origin_ns_) * config_.speed;
   return static_cast<std::int64_t>(first_log_ns_) + static_cast<std::int64_t>(std::llround(dt_ns));
+}
+
+double ReplayTimeline::recordingS(std::uint64_t log_ns) const noexcept {
+  return static_cast<double>(static_cast<std::int64_t>(log_ns - first_log_ns_)) / 1e9;
 }
 
 void ReplayTimeline::sensorFinished() noexcept {
@@ -73,8 +83,17 @@ class ReplayStream {
   bool peek() {
     if (have_) return true;
     if (!open_ || finished_) return false;
-    while (reader_.next(&ev_)) {
-      if (ev_.kind == kind_) return have_ = true;
+    for (;;) {
+      while (reader_.next(&ev_)) {
+        if (ev_.kind != kind_) continue;
+        ev_.stamp_ns += loop_offset_ns_;  // this pass's stamps follow the previous pass's
+        return have_ = true;
+      }
+      if (timeline_->loopSpanNs() == 0 || !passed_one_) break;
+      reader_.rewind();
+      loop_offset_ns_ += timeline_->loopSpanNs();
+      ++loops_;
+      passed_one_ = false;
     }
     finished_ = true;
     timeline_->sensorFinished();
@@ -99,7 +118,16 @@ class ReplayStream {
   }
   const RecordingEvent& event() const { return ev_; }
   std::int64_t dueOfEvent() const { return timeline_->dueNs(ev_.stamp_ns); }
-  void take() { have_ = false; }
+  void take() {
+    have_ = false;
+    passed_one_ = true;
+  }
+  /// Passes of a looped recording completed before the current event.
+  std::uint64_t loops() const { return loops_; }
+  /// Recording time of the current event (the fault plan's clock).
+  double eventS() const { return timeline_->recordingS(ev_.stamp_ns); }
+  const ReplayFaultPlan& faults() const { return timeline_->config().faults; }
+  double speed() const { return timeline_->config().speed; }
   bool finished() const { return finished_; }
   const std::string& path() const { return timeline_->config().path; }
 
@@ -108,7 +136,9 @@ class ReplayStream {
   RecordingEvent::Kind kind_;
   RecordingReader reader_;
   RecordingEvent ev_;
+  std::uint64_t loop_offset_ns_ = 0, loops_ = 0;
   bool open_ = false, have_ = false, finished_ = false;
+  bool passed_one_ = false;  ///< a message of this pass was taken (an empty topic never loops)
 };
 
 class ReplayCamera final : public Camera {
@@ -138,9 +168,12 @@ class ReplayCamera final : public Camera {
       delivered_ = false;
     }
     if (!stream_.waitDue(timeout_ms)) {
+      if (unplugged_)
+        return DeviceStatus::error(ENODEV, "replay: " + stream_.path() + ": camera unplugged");
       ++stats_.timeouts;
       return DeviceStatus::error(ETIMEDOUT, "replay: " + stream_.path() + ": no frame due");
     }
+    if (const DeviceStatus f = injectFault(); !f) return f;
     const RecordingEvent& ev = stream_.event();
     frame.image = ev.frame.view();
     frame.timestamp_ns = stream_.dueOfEvent();
@@ -150,6 +183,9 @@ class ReplayCamera final : public Camera {
     frame.source_format = PixelFormat::kGrey;
     frame.exposure_us = ev.frame.exposure_us;  // as recorded (/camera/exposure), 0 = unknown
     frame.analogue_gain = ev.frame.analogue_gain;
+    const int nonfinite_every = stream_.faults().nonfinite_every;
+    if (nonfinite_every > 0 && (stats_.frames.load() + 1) % nonfinite_every == 0)
+      frame.analogue_gain = static_cast<float>(nonfiniteValue(1));
     delivered_ = true;
     ++stats_.frames;
     return DeviceStatus::success();
@@ -162,9 +198,35 @@ class ReplayCamera final : public Camera {
   }
 
  private:
+  /// The fault plan at the due frame: an unplug or a stall loses it (-ENODEV / -ETIMEDOUT);
+  /// the first frame after an unplug reports the reopen (-EAGAIN) and is delivered next call.
+  DeviceStatus injectFault() {
+    const double t_s = stream_.eventS();
+    const ReplayFaultPlan& plan = stream_.faults();
+    if (cameraUnpluggedAt(plan, t_s)) {
+      stream_.take();
+      if (!unplugged_) ++stats_.disconnects;
+      unplugged_ = true;
+      return DeviceStatus::error(ENODEV, "replay: " + stream_.path() + ": camera unplugged");
+    }
+    if (unplugged_) {
+      unplugged_ = false;
+      ++stats_.reopens;
+      sequence_ = 0;  // a reopened device restarts its sequence numbers
+      return DeviceStatus::error(EAGAIN, "replay: " + stream_.path() + ": camera reopened");
+    }
+    if (cameraStalledAt(plan, t_s)) {
+      stream_.take();
+      ++stats_.timeouts;
+      return DeviceStatus::error(ETIMEDOUT, "replay: " + stream_.path() + ": camera stalled");
+    }
+    return DeviceStatus::success();
+  }
+
   ReplayStream stream_;
   CameraCounters stats_;
   std::string size_;
+  bool unplugged_ = false;
   std::uint32_t sequence_ = 0;
   bool delivered_ = false;
 };
@@ -186,12 +248,35 @@ class ReplayEncoder final : public Encoder {
     // back-to-back polls): the localizer pairs the two wheels' samples by timestamp.
     {
       const WheelTicks& w = stream_.event().ticks;
-      const std::int64_t ticks = wheel_ == 0 ? w.left_ticks : w.right_ticks;
-      const std::int64_t delta = have_previous_ ? ticks - reading_.counts.ticks : 0;
+      const std::int64_t raw = wheel_ == 0 ? w.left_ticks : w.right_ticks;
+      if (stream_.loops() != loops_seen_) {  // a new pass continues the previous pass's count
+        loop_ticks_ += last_raw_ - first_raw_;
+        loops_seen_ = stream_.loops();
+      }
+      if (!have_first_) first_raw_ = raw;
+      have_first_ = true;
+      last_raw_ = raw;
+      const ReplayFaultPlan& plan = stream_.faults();
+      const double t_s = stream_.eventS();
+      if (encoderStoppedAt(plan, wheel_, t_s)) {  // a stopped encoder publishes nothing
+        stream_.take();
+        return DeviceStatus::success();
+      }
+      const std::int64_t ticks = tickRegister(plan, raw + loop_ticks_);
+      // Edges and direction from the true step (a wrapped register still moved a little).
+      const std::int64_t delta = have_previous_ ? raw + loop_ticks_ - previous_total_ : 0;
+      previous_total_ = raw + loop_ticks_;
       reading_.counts.edges += static_cast<std::uint64_t>(std::llabs(delta));
       if (delta != 0) reading_.counts.direction = delta > 0 ? 1 : -1;
       reading_.counts.ticks = ticks;
-      reading_.counts.last_edge_ns = stream_.dueOfEvent();
+      std::int64_t stamp = stream_.dueOfEvent();
+      if (wheel_ == 0) {
+        const bool jump = plan.stamp_jump_s != 0.0 && !jumped_ && t_s >= plan.stamp_jump_at_s;
+        jumped_ = jumped_ || jump;
+        stamp = encoderStamp(plan, reading_.events_read + 1, stamp, reading_.counts.last_edge_ns,
+                             jump, stream_.speed());
+      }
+      reading_.counts.last_edge_ns = stamp;
       reading_.read_ns = monotonicNowNs();
       ++reading_.events_read;
       have_previous_ = true;
@@ -213,6 +298,11 @@ class ReplayEncoder final : public Encoder {
   std::string name_;
   EncoderReading reading_{};
   bool have_previous_ = false;
+  // Looped replay: the count continues across passes (loop_ticks_ added to the recorded one).
+  std::int64_t first_raw_ = 0, last_raw_ = 0, loop_ticks_ = 0, previous_total_ = 0;
+  std::uint64_t loops_seen_ = 0;
+  bool have_first_ = false;
+  bool jumped_ = false;
 };
 
 class ReplayVisualOdometry final : public VisualOdometrySource {
@@ -227,6 +317,12 @@ class ReplayVisualOdometry final : public VisualOdometrySource {
     out.t_ns = stream_.dueOfEvent();
     out.v_mps = stream_.event().vo.v_mps;
     out.omega_radps = stream_.event().vo.omega_radps;
+    ++samples_;
+    const int every = stream_.faults().nonfinite_every;
+    if (every > 0 && samples_ % static_cast<std::uint64_t>(every) == 0) {
+      const double bad = nonfiniteValue(samples_ / static_cast<std::uint64_t>(every));
+      ((samples_ / static_cast<std::uint64_t>(every)) % 2 == 0 ? out.v_mps : out.omega_radps) = bad;
+    }
     stream_.take();
     return DeviceStatus::success();
   }
@@ -234,6 +330,7 @@ class ReplayVisualOdometry final : public VisualOdometrySource {
 
  private:
   ReplayStream stream_;
+  std::uint64_t samples_ = 0;
 };
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include <pthread.h>
 #include <sched.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 
@@ -236,6 +237,13 @@ bool TimeOrderedMerger::next(SensorSample& out, std::int64_t now_ns) noexcept {
     if (head == nullptr) {
       all_have_samples = false;
       continue;
+    }
+    // A head stamped more than hold_ns in the future (a jumped clock) goes at once: ordered by
+    // its stamp it would hold back its queue until the clock reached it (overflowing it).
+    if (head->t_ns - now_ns > hold_ns_) {
+      (void)sources_[i]->tryPop(out);
+      ++out_of_order_;
+      return true;
     }
     if (best == kMaxSources || head->t_ns < best_t) {
       best = i;

@@ -19,6 +19,26 @@ SensorSample at(std::int64_t t, std::uint8_t source) {
   return s;
 }
 
+TEST(TimeOrderedMerger, AFutureStampDoesNotHoldItsQueueBack) {
+  auto a = std::make_unique<SampleQueue>();
+  auto b = std::make_unique<SampleQueue>();
+  TimeOrderedMerger m(100);
+  ASSERT_TRUE(m.addSource(a.get()));
+  ASSERT_TRUE(m.addSource(b.get()));
+  // a's clock jumped 1e6 ns ahead once; b streams samples that are always younger than hold.
+  for (std::int64_t t : {1'001'000, 1010, 1020}) ASSERT_TRUE(a->tryPush(at(t, 0)));
+  ASSERT_TRUE(b->tryPush(at(1150, 1)));
+  SensorSample s;
+  ASSERT_TRUE(m.next(s, 1200));  // the jumped head goes at once, counted out of order
+  EXPECT_EQ(s.t_ns, 1'001'000);
+  EXPECT_EQ(m.outOfOrder(), 1u);
+  ASSERT_TRUE(m.next(s, 1200));
+  EXPECT_EQ(s.t_ns, 1010);
+  ASSERT_TRUE(m.next(s, 1200));
+  EXPECT_EQ(s.t_ns, 1020);
+  EXPECT_EQ(m.outOfOrder(), 1u);  // the later samples are in order
+}
+
 TEST(TimeOrderedMerger, InterleavesSourcesByTimestamp) {
   auto a = std::make_unique<SampleQueue>();
   auto b = std::make_unique<SampleQueue>();

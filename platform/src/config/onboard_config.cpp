@@ -4,6 +4,7 @@
 
 #include <cerrno>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <initializer_list>
 #include <set>
@@ -180,13 +181,42 @@ std::string getPath(const YAML::Node& map, const char* key, const std::string& p
   return resolvePath(v, config_dir);
 }
 
+void parseReplayFaults(const YAML::Node& n, ReplayFaultPlan& f) {
+  const std::string p = "replay.faults";
+  checkKeys(n, p,
+            {"camera_unplug_every_s", "camera_unplug_for_s", "camera_stall_at_s",
+             "camera_stall_for_s", "encoder_stop_index", "encoder_stop_at_s",
+             "encoder_stop_for_s", "tick_counter_bits", "tick_offset", "stamp_backwards_every",
+             "stamp_duplicate_every", "stamp_jump_at_s", "stamp_jump_s", "nonfinite_every"});
+  constexpr double kDay = 86400.0;
+  f.camera_unplug_every_s = getDouble(n, "camera_unplug_every_s", p, 0.0, 0.0, kDay);
+  f.camera_unplug_for_s = getDouble(n, "camera_unplug_for_s", p, 0.5, 0.0, kDay);
+  if (f.camera_unplug_every_s > 0.0 && !(f.camera_unplug_for_s < f.camera_unplug_every_s))
+    throw ConfigError{p + ".camera_unplug_for_s: must be shorter than camera_unplug_every_s" +
+                      where(n)};
+  f.camera_stall_at_s = getDouble(n, "camera_stall_at_s", p, 0.0, 0.0, kDay);
+  f.camera_stall_for_s = getDouble(n, "camera_stall_for_s", p, 0.0, 0.0, kDay);
+  f.encoder_stop_index = static_cast<int>(getInt(n, "encoder_stop_index", p, -1, -1, 1));
+  f.encoder_stop_at_s = getDouble(n, "encoder_stop_at_s", p, 0.0, 0.0, kDay);
+  f.encoder_stop_for_s = getDouble(n, "encoder_stop_for_s", p, 0.0, 0.0, kDay);
+  f.tick_counter_bits = static_cast<int>(getInt(n, "tick_counter_bits", p, 64, 2, 64));
+  f.tick_offset = getInt(n, "tick_offset", p, 0, INT64_MIN, INT64_MAX);
+  f.stamp_backwards_every = static_cast<int>(getInt(n, "stamp_backwards_every", p, 0, 0, 1000000));
+  f.stamp_duplicate_every = static_cast<int>(getInt(n, "stamp_duplicate_every", p, 0, 0, 1000000));
+  f.stamp_jump_at_s = getDouble(n, "stamp_jump_at_s", p, 0.0, 0.0, kDay);
+  f.stamp_jump_s = getDouble(n, "stamp_jump_s", p, 0.0, -kDay, kDay);
+  f.nonfinite_every = static_cast<int>(getInt(n, "nonfinite_every", p, 0, 0, 1000000));
+}
+
 void parseReplay(const YAML::Node& n, const std::string& config_dir, OnboardReplay& r) {
   const std::string p = "replay";
-  checkKeys(n, p, {"path", "speed", "stop_at_end"});
+  checkKeys(n, p, {"path", "speed", "stop_at_end", "loop", "faults"});
   r.present = true;
   r.path = getPath(n, "path", p, config_dir);
   r.speed = getDouble(n, "speed", p, 1.0, 0.01, 1000.0);
   r.stop_at_end = getBool(n, "stop_at_end", p, true);
+  r.loop = getBool(n, "loop", p, false);
+  if (const YAML::Node f = n["faults"]) parseReplayFaults(f, r.faults);
 }
 
 void parseLocalization(const YAML::Node& n, const std::string& config_dir, OnboardLocalization& l) {

@@ -94,6 +94,7 @@ McapResult McapWriter::open(const std::string& path, const McapWriterOptions& op
   chunk_index_.clear();
   chunk_indexes_.clear();
   message_count_ = start_ns_ = end_ns_ = 0;
+  chunk_messages_ = 0;
   path_ = path;
   options_ = options;
   fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
@@ -201,6 +202,7 @@ McapResult McapWriter::write(std::uint16_t channel_id, std::uint64_t time_ns, co
   start_ns_ = std::min(start_ns_, time_ns);
   end_ns_ = std::max(end_ns_, time_ns);
   ++message_count_;
+  ++chunk_messages_;
   ++channel_counts_[channel_id];
   return {};
 }
@@ -266,6 +268,7 @@ McapResult McapWriter::flushChunk() {
   chunk_indexes_.push_back(std::move(idx));
   chunk_records_.clear();
   chunk_index_.clear();
+  chunk_messages_ = 0;
   return {};
 }
 

@@ -79,6 +79,9 @@ class McapWriter {
 
   bool isOpen() const { return fd_ >= 0; }
   std::uint64_t messageCount() const { return message_count_; }
+  /// Messages in chunks already written to the file (after fsync, when fsync_each_chunk): what
+  /// a crash or a full disk from now on cannot take away.
+  std::uint64_t durableMessageCount() const { return message_count_ - chunk_messages_; }
   std::uint32_t chunkCount() const { return static_cast<std::uint32_t>(chunk_indexes_.size()); }
   /// Bytes written to the file so far.
   std::uint64_t bytesWritten() const { return offset_; }
@@ -118,6 +121,7 @@ class McapWriter {
   std::uint64_t chunk_start_ns_ = 0, chunk_end_ns_ = 0;
   std::vector<ChunkIndexRec> chunk_indexes_;
   std::uint64_t message_count_ = 0, start_ns_ = 0, end_ns_ = 0;
+  std::uint64_t chunk_messages_ = 0;  ///< messages buffered in the chunk not yet written
 };
 
 /// CRC-32 (IEEE 802.3, as zlib's crc32 and MCAP) of `size` bytes, continuing from `crc`

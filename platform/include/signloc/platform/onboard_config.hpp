@@ -11,6 +11,7 @@
 #include "signloc/platform/device_status.hpp"
 #include "signloc/platform/encoder.hpp"
 #include "signloc/platform/recorder.hpp"
+#include "signloc/platform/replay_faults.hpp"
 #include "signloc/platform/sensor_threads.hpp"
 
 namespace signloc::platform {
@@ -39,6 +40,9 @@ struct OnboardReplay {
   std::string path;         ///< relative paths: to the configuration file's directory
   double speed = 1.0;       ///< 1 = recorded pace
   bool stop_at_end = true;  ///< signlocd stops (exit 0) once the whole recording was played
+  bool loop = false;        ///< play it again and again, as one endless drive (ReplayConfig::loop)
+  /// `faults:` — sensor faults injected into the replay (tests; replay_faults.hpp).
+  ReplayFaultPlan faults{};
 };
 
 /// `localization:` — the files of the pipeline (firmware/localizer) and its tuning. Relative

@@ -3,6 +3,7 @@
 // format of docs/recording.md) when recording is enabled, else a recorder that drops everything.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -30,6 +31,8 @@ class Recorder {
   virtual DeviceStatus flush() = 0;
   virtual void close() = 0;
   virtual std::string describe() const = 0;
+  /// Messages already durable in the file (a crash or a full disk cannot take them away).
+  virtual std::uint64_t durableMessages() const { return 0; }
 };
 
 /// A recorder that drops everything (recording disabled, or no recorder in this build).

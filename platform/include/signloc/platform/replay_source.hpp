@@ -25,6 +25,7 @@
 #include "signloc/platform/camera.hpp"
 #include "signloc/platform/device_status.hpp"
 #include "signloc/platform/encoder.hpp"
+#include "signloc/platform/replay_faults.hpp"
 #include "signloc/platform/sensor_threads.hpp"
 
 namespace signloc::platform {
@@ -35,6 +36,12 @@ struct ReplayConfig {
   /// Delay between creating the timeline and the recording's first message (lets the threads
   /// start before the first sample is due).
   std::int64_t lead_ns = 200'000'000;
+  /// Play the recording again and again (soak runs): each pass is stamped one recording span
+  /// (last - first stamp + loop_gap_ns) after the previous one and the wheel counts continue
+  /// from where the previous pass ended, so the sensors look like one endless drive.
+  bool loop = false;
+  std::int64_t loop_gap_ns = 100'000'000;
+  ReplayFaultPlan faults{};  ///< injected sensor faults (tests); default: none
 };
 
 class ReplayTimeline {
@@ -47,6 +54,10 @@ class ReplayTimeline {
   std::int64_t dueNs(std::uint64_t log_ns) const noexcept;
   /// The recording's time base for a monotonic stamp produced by dueNs().
   std::int64_t sensorNs(std::int64_t mono_ns) const noexcept;
+  /// Seconds of recording time since its first message (the fault plan's clock).
+  double recordingS(std::uint64_t log_ns) const noexcept;
+  /// Stamp offset of one more pass of a looped recording (0 when not looping).
+  std::uint64_t loopSpanNs() const noexcept { return loop_span_ns_; }
   /// Replay sensors register when opened and report when their stream ended.
   void addSensor() noexcept { sensors_.fetch_add(1); }
   void sensorFinished() noexcept;
@@ -57,6 +68,7 @@ class ReplayTimeline {
  private:
   ReplayConfig config_;
   std::uint64_t first_log_ns_ = 0;
+  std::uint64_t loop_span_ns_ = 0;
   std::int64_t origin_ns_ = 0;
   std::atomic<int> sensors_{0};
   std::atomic<int> finished_{0};

@@ -193,7 +193,8 @@ class VisualOdometryThread final : public SensorThread {
 /// A head sample is released when every other source has a queued sample (so nothing earlier can
 /// still arrive from it) or when it is older than `hold_ns` (a silent source must not stall the
 /// others). A sample that arrives later than hold_ns and is older than one already released is
-/// still delivered and counted in outOfOrder().
+/// still delivered and counted in outOfOrder(). A head stamped more than hold_ns after now_ns
+/// (a jumped clock) is released at once, out of order and counted so.
 class TimeOrderedMerger {
  public:
   static constexpr std::size_t kMaxSources = 8;
