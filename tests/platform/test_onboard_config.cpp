@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdint>
+
 #include <cerrno>
 
 namespace signloc::platform {
@@ -76,6 +79,55 @@ TEST(OnboardConfig, MalformedInputIsAClearError) {
   expectError("recording: {enabled: maybe}", "recording.enabled: expected true or false");
   expectError("- 1\n- 2\n", "config: expected a mapping");
   expectError("lock_memory: sometimes", "lock_memory: expected true or false");
+}
+
+TEST(OnboardConfig, ReplayFaultPlanIsParsedAndRangeChecked) {
+  OnboardConfig c;
+  ASSERT_TRUE(parseOnboardConfig("camera: {backend: replay}\nreplay: {path: r.mcap, loop: true, "
+                                 "faults: {camera_unplug_every_s: 3, tick_counter_bits: 32, "
+                                 "tick_offset: -5, nonfinite_every: 4}}\n",
+                                 "/etc/x.yaml", c));
+  EXPECT_TRUE(c.replay.loop);
+  EXPECT_EQ(c.replay.faults.camera_unplug_every_s, 3.0);
+  EXPECT_EQ(c.replay.faults.tick_counter_bits, 32);
+  EXPECT_EQ(c.replay.faults.tick_offset, -5);
+  EXPECT_EQ(c.replay.faults.nonfinite_every, 4);
+  EXPECT_EQ(c.replay.faults.encoder_stop_index, -1);
+  expectError("replay: {path: r.mcap, faults: {tick_counter_bits: 65}}",
+              "replay.faults.tick_counter_bits: 65 is outside 2..64");
+  expectError("replay: {path: r.mcap, faults: {camera_unplug_every_s: 1, camera_unplug_for_s: 2}}",
+              "replay.faults.camera_unplug_for_s: must be shorter than camera_unplug_every_s");
+  expectError("replay: {path: r.mcap, faults: {camera_stall_for_s: .inf}}",
+              "replay.faults.camera_stall_for_s: expected a finite number");
+  expectError("replay: {path: r.mcap, faults: {unplug: 1}}", "replay.faults.unplug: unknown key");
+}
+
+TEST(ReplayFaultPlan, DecisionsFollowThePlan) {
+  ReplayFaultPlan p;
+  EXPECT_FALSE(cameraUnpluggedAt(p, 3.0));
+  p.camera_unplug_every_s = 3.0;
+  p.camera_unplug_for_s = 0.6;
+  EXPECT_FALSE(cameraUnpluggedAt(p, 0.1));  // not before the first period ends
+  EXPECT_TRUE(cameraUnpluggedAt(p, 3.0));
+  EXPECT_TRUE(cameraUnpluggedAt(p, 6.5));
+  EXPECT_FALSE(cameraUnpluggedAt(p, 6.7));
+  p.tick_counter_bits = 32;
+  p.tick_offset = 4294967290;  // 2^32 - 6
+  EXPECT_EQ(tickRegister(p, 5), 4294967295);
+  EXPECT_EQ(tickRegister(p, 6), 0);
+  p.tick_counter_bits = 64;
+  p.tick_offset = INT64_MAX;
+  EXPECT_EQ(tickRegister(p, 1), INT64_MIN);
+  p.stamp_backwards_every = 3;
+  p.stamp_duplicate_every = 2;
+  EXPECT_EQ(encoderStamp(p, 3, 500, 400, false, 1.0), 400 - 1'000'000);
+  EXPECT_EQ(encoderStamp(p, 2, 500, 400, false, 1.0), 400);
+  EXPECT_EQ(encoderStamp(p, 1, 500, 400, false, 1.0), 500);
+  p.stamp_jump_s = 2.0;
+  EXPECT_EQ(encoderStamp(p, 5, 500, 400, true, 4.0), 500 + 500'000'000);
+  EXPECT_TRUE(std::isnan(nonfiniteValue(1)));
+  EXPECT_TRUE(std::isinf(nonfiniteValue(2)) && nonfiniteValue(2) > 0.0);
+  EXPECT_TRUE(std::isinf(nonfiniteValue(3)) && nonfiniteValue(3) < 0.0);
 }
 
 TEST(OnboardConfig, ReplayAndLocalizationSections) {
