@@ -199,15 +199,19 @@ if(SIGNLOC_BUILD_FIRMWARE AND NOT CMAKE_CROSSCOMPILING)
                        FIXTURES_REQUIRED signlocd_replay_run RUN_SERIAL TRUE)
   # Fault injection (tests/signlocd/run_fault_tests.sh, docs/platform.md fault table): one test
   # per fault, each asserting its status-line counter, survival and no loss of recorded data,
-  # on the same simulated run. RUN_SERIAL: replay at 2-4x the recorded pace with deadlines.
+  # on the same simulated run (replayed at 4-8x; the daemon mostly sleeps). RUN_SERIAL only
+  # where wall-clock gaps are asserted (stall limits, status periods): a starved loop would look
+  # like a stalled sensor.
   foreach(fault camera_unplug camera_stall encoder_stop tick_wrap32 tick_wrap64 stamps nonfinite
           disk_full read_only sigkill sighup)
     add_test(NAME signlocd_fault_${fault}
              COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/signlocd/run_fault_tests.sh ${fault}
                      ${SIGNLOCD_REPLAY_ARGS})
     set_tests_properties(signlocd_fault_${fault} PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77
-                         FIXTURES_REQUIRED signlocd_replay_run RUN_SERIAL TRUE)
+                         FIXTURES_REQUIRED signlocd_replay_run)
   endforeach()
+  set_tests_properties(signlocd_fault_camera_stall signlocd_fault_encoder_stop
+                       signlocd_fault_sighup PROPERTIES RUN_SERIAL TRUE)
 endif()
 
 # ThreadSanitizer (preset host-tsan, option SIGNLOC_TSAN): the tests of the threaded code, label

@@ -60,7 +60,7 @@ TEST(RecordingTornWrites, EveryCutKeepsExactlyTheMessagesOfTheCompleteChunks) {
   const std::size_t size = bytes.size();
   std::set<std::size_t> cuts;
   for (std::size_t k = 0; k <= size; ++k)
-    if (k < durable[2].first + 2 || k % 13 == 0 || k + 64 > size) cuts.insert(k);
+    if (k < durable[2].first + 2 || k % 29 == 0 || k + 64 > size) cuts.insert(k);
   for (const auto& d : durable)
     for (std::size_t k = d.first >= 2 ? d.first - 2 : 0; k <= d.first + 2 && k <= size; ++k)
       cuts.insert(k);

@@ -27,7 +27,7 @@ config() {  # config FILE SPEED FAULTS EXTRA...: replay backends, recording to $
     echo "  - {name: right, backend: replay}"
     echo "visual_odometry: {backend: replay}"
     echo "replay: {path: $run/log.mcap, speed: $speed, faults: {$faults}}"
-    echo "status_period_s: 0.5"
+    echo "status_period_s: 0.25"
     echo "merge_hold_ms: 100"
     echo "recording: {enabled: true, path: ${REC:-$w/rec.mcap}, frame_decimation: 1}"
     for line in "$@"; do echo "$line"; done
@@ -65,22 +65,22 @@ daemon() { "$daemon" --config "$w/onboard.yaml" > "$w/run.out" 2>&1; rc=$?; }
 
 case $mode in
 camera_unplug)  # unplugged for 0.6 s of every 3 s: at 3, 6, 9, 12 s (the 14 s recording)
-  config "$w/onboard.yaml" 4 "camera_unplug_every_s: 3, camera_unplug_for_s: 0.6"
+  config "$w/onboard.yaml" 8 "camera_unplug_every_s: 3, camera_unplug_for_s: 0.6"
   daemon; survived
   check "4 disconnects, 4 reopens (got $(counter disconnects), $(counter reopens))" \
     '[ "$(counter disconnects)" = 4 ] && [ "$(counter reopens)" = 4 ]'
   check "frames after the replugs (>= 10 of 15)" '[ "$(counter frames)" -ge 10 ]'
   no_loss
   ;;
-camera_stall)  # no frame for 6 s of recording time (1.5 s at speed 4)
-  config "$w/onboard.yaml" 4 "camera_stall_at_s: 4, camera_stall_for_s: 6"
+camera_stall)  # no frame for 10 s of recording time (1.25 s at speed 8; the limit is 1 s)
+  config "$w/onboard.yaml" 8 "camera_stall_at_s: 3, camera_stall_for_s: 10"
   daemon; survived
   check "1 camera stall (got $(counter camera_stalls))" '[ "$(counter camera_stalls)" = 1 ]'
-  check "frames again after the stall (>= 8)" '[ "$(counter frames)" -ge 8 ]'
+  check "frames again after the stall (15 - 10 lost)" '[ "$(counter frames)" -ge 5 ]'
   no_loss
   ;;
-encoder_stop)  # the right encoder publishes nothing from 4 s to 10 s
-  config "$w/onboard.yaml" 4 "encoder_stop_index: 1, encoder_stop_at_s: 4, encoder_stop_for_s: 6"
+encoder_stop)  # the right encoder publishes nothing from 3 s to 13 s (1.25 s at speed 8)
+  config "$w/onboard.yaml" 8 "encoder_stop_index: 1, encoder_stop_at_s: 3, encoder_stop_for_s: 10"
   daemon; survived
   check "1 encoder stall (got $(counter encoder_stalls))" '[ "$(counter encoder_stalls)" = 1 ]'
   check "no camera stall (got $(counter camera_stalls))" '[ "$(counter camera_stalls)" = 0 ]'
@@ -96,7 +96,7 @@ tick_wrap32|tick_wrap64)  # the wheel registers pass their end during the drive
     cp "$run/robot.yaml" "$w/robot.yaml"
     faults="tick_offset: 9223372036854770000"
   fi
-  config "$w/onboard.yaml" 2 "$faults" "$(localization "$w/robot.yaml")"
+  config "$w/onboard.yaml" 4 "$faults" "$(localization "$w/robot.yaml")"
   daemon; survived
   check "tick wraps counted (left and right: 2, got $(counter tick_wraps))" '[ "$(counter tick_wraps)" = 2 ]'
   # Odometry through the wrap: the final estimate stays near the route's end (10, 10); odometry
@@ -108,7 +108,7 @@ tick_wrap32|tick_wrap64)  # the wheel registers pass their end during the drive
   no_loss
   ;;
 stamps)  # left-encoder stamps: every 7th out of order, every 5th duplicated, one 30 s jump
-  config "$w/onboard.yaml" 4 \
+  config "$w/onboard.yaml" 8 \
     "stamp_backwards_every: 7, stamp_duplicate_every: 5, stamp_jump_at_s: 6, stamp_jump_s: 30"
   daemon; survived
   check "stamps out of order counted (> 40, got $(counter stamps_backwards))" '[ "$(counter stamps_backwards)" -gt 40 ]'
@@ -130,7 +130,7 @@ nonfinite)  # every 4th visual-odometry sample and frame gain NaN / inf
 disk_full|read_only)
   unshare -rm true 2>/dev/null || { echo "skipped: no user namespaces (unshare -rm)"; exit 77; }
   mkdir -p "$w/disk"
-  REC=$w/disk/rec.mcap config "$w/onboard.yaml" 4 ""
+  REC=$w/disk/rec.mcap config "$w/onboard.yaml" 8 ""
   # disk_full: a 700 kB tmpfs holds the first few 1 s chunks (~140 kB per 640x480 frame).
   opts=size=700k; [ $mode = read_only ] && opts=ro,size=700k
   unshare -rm sh -c "mount -t tmpfs -o $opts tmpfs '$w/disk' &&
@@ -153,7 +153,7 @@ disk_full|read_only)
   fi
   ;;
 sigkill)  # SIGKILL after the recorder reported durable chunks
-  config "$w/onboard.yaml" 2 ""
+  config "$w/onboard.yaml" 4 ""
   "$daemon" --config "$w/onboard.yaml" > "$w/run.out" 2>&1 &
   pid=$!
   for _ in $(seq 100); do
@@ -166,23 +166,23 @@ sigkill)  # SIGKILL after the recorder reported durable chunks
   no_loss "$durable"
   ;;
 sighup)  # reload with a shorter status period, then a broken file (refused), play on
-  config "$w/onboard.yaml" 2 ""
+  config "$w/onboard.yaml" 4 ""
   "$daemon" --config "$w/onboard.yaml" > "$w/run.out" 2>&1 &
   pid=$!
-  sleep 2
-  sed 's/^status_period_s: .*/status_period_s: 0.25/' "$w/onboard.yaml" > "$w/new.yaml"
+  sleep 1
+  sed 's/^status_period_s: .*/status_period_s: 0.1/' "$w/onboard.yaml" > "$w/new.yaml"
   cp "$w/onboard.yaml" "$w/orig.yaml"; cp "$w/new.yaml" "$w/onboard.yaml"
-  kill -HUP $pid; sleep 1.5
+  kill -HUP $pid; sleep 1.2
   sed 's/^status_period_s: .*/status_period_s: .nan/' "$w/orig.yaml" > "$w/onboard.yaml"
   kill -HUP $pid
   wait $pid; rc=$?
   survived
-  check "reload applied (status_period_s 0.25)" 'grep -q "reloaded: status_period_s 0.25" "$w/run.out"'
+  check "reload applied (status_period_s 0.1)" 'grep -q "reloaded: status_period_s 0.1," "$w/run.out"'
   check "broken file refused, naming the key" \
     'grep -q "reload refused, the running configuration stays: .*status_period_s: expected a finite number" "$w/run.out"'
   check "counted: reloads=1 reload_errors=1" '[ "$(counter reloads)" = 1 ] && [ "$(counter reload_errors)" = 1 ]'
-  check "status lines every 0.25 s after the reload (>= 3 within 1 s)" \
-    '[ "$(grep "^status " "$w/run.out" | awk "{ sub(/t=/, \"\", \$2); sub(/s/, \"\", \$2); if (\$2 > 2.3 && \$2 <= 3.3) n++ } END { print n + 0 }")" -ge 3 ]'
+  check "status lines every 0.1 s after the reload (>= 6 within 1 s; 4 before)" \
+    '[ "$(grep "^status " "$w/run.out" | awk "{ sub(/t=/, \"\", \$2); sub(/s/, \"\", \$2); if (\$2 > 1.2 && \$2 <= 2.2) n++ } END { print n + 0 }")" -ge 6 ]'
   no_loss
   ;;
 *) echo "unknown mode $mode"; exit 2 ;;
