@@ -292,7 +292,8 @@ int main(int argc, char** argv) {
   }
 
   // A recorder that cannot open (read-only or full disk) is reported; localization runs on.
-  auto recorder = std::make_unique<signloc::firmware::GuardedRecorder>(makeRecorder(config.recording));
+  auto recorder = std::make_unique<signloc::firmware::GuardedRecorder>(
+      makeRecorder(config.recording), config.recording.enabled);
   if (const DeviceStatus s = recorder->open(config.recording); !s)
     std::printf("signlocd: warning: recording: %s (not recording)\n", s.message.c_str());
   std::printf("signlocd: recorder: %s\n", recorder->describe().c_str());

@@ -49,6 +49,7 @@ std::string GuardedRecorder::takeNewError() {
 
 std::string GuardedRecorder::status() const {
   char line[160];
+  if (!enabled_) return " | recorder off";
   if (failed_)
     std::snprintf(line, sizeof line, " | recorder failed errors=%llu lost=%llu durable=%llu",
                   static_cast<unsigned long long>(errors_), static_cast<unsigned long long>(lost_),

@@ -14,8 +14,9 @@ namespace signloc::firmware {
 
 class GuardedRecorder {
  public:
-  explicit GuardedRecorder(std::unique_ptr<platform::Recorder> recorder)
-      : recorder_(std::move(recorder)) {}
+  /// `enabled`: recording.enabled (the status says "off" otherwise).
+  GuardedRecorder(std::unique_ptr<platform::Recorder> recorder, bool enabled)
+      : recorder_(std::move(recorder)), enabled_(enabled) {}
   /// A failure is returned (for a warning) and kept: recording is off from then on.
   platform::DeviceStatus open(const platform::RecorderConfig& config);
   void write(const platform::SensorSample& sample, const GrayView* image);
@@ -26,12 +27,14 @@ class GuardedRecorder {
   bool failed() const noexcept { return failed_; }
   /// The failure, once (for a log line when it happens); "" otherwise.
   std::string takeNewError();
-  /// " | recorder ok durable=N" or " | recorder failed errors=N lost=N durable=N".
+  /// " | recorder ok durable=N", " | recorder failed errors=N lost=N durable=N" or
+  /// " | recorder off".
   std::string status() const;
 
  private:
   void fail(const std::string& message);
   std::unique_ptr<platform::Recorder> recorder_;
+  bool enabled_;
   bool failed_ = false, reported_ = false;
   std::string error_;
   std::uint64_t errors_ = 0, lost_ = 0;
