@@ -2,12 +2,18 @@
 // defect (docs/camera-defects.md) and all of them together, next to the clean row; then a
 // distractor set (R-6a "No parking", "No stopping", an EXIT plate with the sign's own E) none of
 // which may be detected. Same scenes (seed) in every row: only the defect differs.
+// Under the table, per row, the stage that loses each missed sign (E >= 10 px, <= 50 deg): no
+// SIFT keypoint within 0.3 E heights of the centre, the perceptron rejecting all of them, or the
+// verifier's first failing stage on the best-scoring one (blob, corners, NCC, ring, pose); and
+// the verifier's verdict from the true centre (what a perfect keypoint would give).
 #pragma once
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <map>
+#include <memory>
 #include <random>
 #include <string>
 #include <vector>
@@ -141,11 +147,88 @@ inline void applyFrameDefects(const DefectRow& row, const sim::GroundTruth& gt,
     }
 }
 
+/// The verifier stage named by a kNotFound message of SignVerifier::verify.
+inline const char* stageOf(const Status& s) {
+  if (s) return "verified";
+  const std::string m = s.message();
+  auto has = [&m](const char* w) { return m.find(w) != std::string::npos; };
+  if (has("darker than the threshold")) return "blob (seed not dark)";
+  if (has("region of interest")) return "blob (leaks to the ROI edge)";
+  if (has("too small to be")) return "blob (too small)";
+  if (has("corner") || has("line, not") || has("quad side") || has("open side") ||
+      has("sides do not") || has("blob too small"))
+    return "corners";
+  if (has("E too small")) return "corners";
+  if (has("NCC")) return "ncc";
+  if (has("ring")) return "ring";
+  return "pose";
+}
+
+/// Counts of missed signs per losing stage (see the header comment).
+struct StageBreakdown {
+  std::map<std::string, int> at_keypoint;     ///< the detector's path
+  std::map<std::string, int> at_true_centre;  ///< the verifier from the true centre
+};
+
+/// Diagnoses one missed sign (image `view`, truth `gt`) into `out`.
+inline void diagnoseMiss(Detector& det, SiftDetector& sift, KeypointVector& kps,
+                         SignVerifier& verifier, const GrayView& view, const sim::GroundTruth& gt,
+                         StageBreakdown& out) {
+  const DetectorConfig& cfg = det.config();
+  const auto verifyAt = [&](float u, float v, int roi) {
+    Detection d;
+    Status s = verifier.verify(view, u, v, roi, d);
+    if (!s && roi < cfg.roi_max_half_px && s.code() == StatusCode::kNotFound &&
+        verifier.lastBlobTouchedRoiEdge())
+      s = verifier.verify(view, u, v, cfg.roi_max_half_px, d);
+    return s;
+  };
+  {
+    const int roi = det.roiHalfFor(static_cast<float>(gt.e_height_px) / 4.0f);
+    ++out.at_true_centre[stageOf(verifyAt(static_cast<float>(gt.centre_px.x()),
+                                          static_cast<float>(gt.centre_px.y()), roi))];
+  }
+  if (!sift.detect(view, kps)) kps.clear();
+  const Keypoint* best = nullptr;
+  float best_score = -1e30f;
+  for (const Keypoint& kp : kps) {
+    if ((Eigen::Vector2d(kp.u, kp.v) - gt.centre_px).norm() > 0.3 * gt.e_height_px) continue;
+    const float sc = det.perceptron().score(kp.descriptor);
+    if (sc > best_score) {
+      best_score = sc;
+      best = &kp;
+    }
+  }
+  if (best == nullptr) {
+    ++out.at_keypoint["keypoint"];
+  } else if (!(best_score > cfg.perceptron_threshold)) {
+    ++out.at_keypoint["perceptron"];
+  } else {
+    const char* st = stageOf(verifyAt(best->u, best->v, det.roiHalfFor(best->scale)));
+    ++out.at_keypoint[std::string(st) == "verified" ? "other (cap, seed search)" : st];
+  }
+}
+
+inline std::string formatStages(const std::map<std::string, int>& m) {
+  std::string s;
+  char buf[64];
+  for (const auto& e : m) {
+    std::snprintf(buf, sizeof buf, "%s%s %d", s.empty() ? "" : ", ", e.first.c_str(), e.second);
+    s += buf;
+  }
+  return s.empty() ? "-" : s;
+}
+
 /// Runs every row on `frames` scenes and `distractor_frames` distractors; prints the table.
 inline void runDefectRows(Detector& det, const SignSpec& spec, const sim::SimCamera& cam,
                           const std::vector<std::string>& photos, std::uint64_t seed, int frames,
                           int distractor_frames) {
   auto found = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
+  auto diag_sift = std::make_unique<SiftDetector>(det.config().sift);  // no keypoint filter
+  auto diag_kps = std::make_unique<KeypointVector>();
+  auto diag = std::make_unique<SignVerifier>();
+  if (!diag->configure(spec, det.verifier().camera(), det.config().verifier, nullptr)) return;
+  std::vector<std::pair<std::string, StageBreakdown>> breakdowns;
   sim::SceneRanges ranges;
   ranges.e_height_min_px = 8.0;
   ranges.e_height_max_px = 120.0;
@@ -160,6 +243,7 @@ inline void runDefectRows(Detector& det, const SignSpec& spec, const sim::SimCam
     std::mt19937_64 rng(seed ^ 0xDEFEC7ull);
     int t16 = 0, f16 = 0, t10 = 0, f10 = 0, true_det = 0, pose_ok = 0, false_det = 0;
     double se = 0.0;
+    StageBreakdown stages;
     for (int f = 0; f < frames; ++f) {
       sim::Scene s = sampler.next();
       row.params(s.params);
@@ -184,7 +268,7 @@ inline void runDefectRows(Detector& det, const SignSpec& spec, const sim::SimCam
         gt = sim::renderSign(spec, s.params, s.background, img);
       }
       applyFrameDefects(row, gt, cam, rng, img);
-      if (!det.detect(img.view(), *found)) continue;
+      if (!det.detect(img.view(), *found)) found->clear();
       bool hit = false;
       for (const Detection& d : *found) {
         double e2 = 0.0;
@@ -207,6 +291,8 @@ inline void runDefectRows(Detector& det, const SignSpec& spec, const sim::SimCam
         }
       }
       if (gt.view_angle_deg > 50.0) continue;
+      if (!hit && gt.e_height_px >= 10.0)
+        diagnoseMiss(det, *diag_sift, *diag_kps, *diag, img.view(), gt, stages);
       if (gt.e_height_px >= 16.0) {
         ++t16;
         f16 += hit;
@@ -219,7 +305,13 @@ inline void runDefectRows(Detector& det, const SignSpec& spec, const sim::SimCam
     std::printf("  %-46s %6.1f %% %5d %6.1f %% %5d %9.3f %7.1f %% %7d\n", row.name, pct(f16, t16),
                 t16, pct(f10, t10), t10, true_det ? std::sqrt(se / (4.0 * true_det)) : 0.0,
                 pct(pose_ok, true_det), false_det);
+    breakdowns.emplace_back(row.name, stages);
   }
+  std::printf("missed signs E >= 10 px, <= 50 deg, by losing stage (detector path | verifier from "
+              "the true centre):\n");
+  for (const auto& b : breakdowns)
+    std::printf("  %-46s %s | %s\n", b.first.c_str(), formatStages(b.second.at_keypoint).c_str(),
+                formatStages(b.second.at_true_centre).c_str());
   // Distractors over real photos: every detection is false.
   sim::SceneRanges dr = ranges;
   dr.photo_probability = 1.0;

@@ -50,3 +50,88 @@ TEST(RenderVerify, FrontalSignIsVerifiedWithAccurateCorners) {
   }
   EXPECT_GT(d.ncc, 0.9f);
 }
+
+namespace {
+/// A frontal sign of E height ~`e_px` at gain `gain`, over a noise background.
+sim::GroundTruth renderFrontal(const SignSpec& spec, double e_px, double gain, double blur_px,
+                               sim::Gray8Image& img) {
+  sim::RenderParams p;
+  p.t = Eigen::Vector3d(0.02, 0.01, spec.e_height_m * p.camera.fy / e_px);
+  p.R = sim::signRotation(0.1, 0.05, 0.03);
+  p.gain = gain;
+  p.motion_length_px = blur_px;
+  std::mt19937_64 rng(5);
+  const sim::Gray8Image bg = sim::proceduralBackground(sim::BackgroundKind::kNoise, 640, 480, rng);
+  return sim::renderSign(spec, p, bg, img);
+}
+Status verifyAtTruth(const SignSpec& spec, const VerifierConfig& cfg, const sim::Gray8Image& img,
+                     const sim::GroundTruth& gt, Detection& d) {
+  auto v = std::make_unique<SignVerifier>();
+  sim::SimCamera cam;
+  const Status c = v->configure(spec, toDetectorCamera(cam), cfg, nullptr);
+  if (!c) return c;
+  return v->verify(img.view(), static_cast<float>(gt.centre_px.x()),
+                   static_cast<float>(gt.centre_px.y()), 120, d);
+}
+double maxCornerError(const Detection& d, const sim::GroundTruth& gt) {
+  double worst = 0.0;
+  for (int i = 0; i < 4; ++i)
+    worst = std::max(worst, (d.corners[i].cast<double>() - gt.corners_px[i]).norm());
+  return worst;
+}
+}  // namespace
+
+TEST(RenderVerify, LocalLightFindsASignWithAShadedHalf) {
+  // The sign's right half (u beyond the centre, inside the disc) at 0.4 of the light, the frame
+  // at gain 0.6: the shaded white (~58) is below the paper's threshold floor (80), so the blob
+  // at alpha g_L leaks into the shaded disc and ring; the threshold from the local white does
+  // not, and the halves-normalized NCC accepts the two-tone patch.
+  const SignSpec spec;
+  sim::Gray8Image img;
+  const sim::GroundTruth gt = renderFrontal(spec, 40.0, 0.6, 0.0, img);
+  const double disc_px = gt.e_height_px * spec.disc_radius_m / spec.e_height_m + 2.0;
+  for (int v = 0; v < img.height; ++v)
+    for (int u = 0; u < img.width; ++u)
+      if (u > gt.centre_px.x() && std::hypot(u - gt.centre_px.x(), v - gt.centre_px.y()) < disc_px)
+        img.at(u, v) = static_cast<std::uint8_t>(std::lround(0.4 * img.at(u, v)));
+  VerifierConfig paper;
+  paper.local_light.enabled = false;
+  paper.halves_ncc = false;
+  Detection d;
+  EXPECT_FALSE(verifyAtTruth(spec, paper, img, gt, d).isOk());
+  const Status s = verifyAtTruth(spec, VerifierConfig{}, img, gt, d);
+  ASSERT_TRUE(s.isOk()) << s.message() << " ncc " << d.ncc;
+  EXPECT_LT(d.threshold, 58.0f);
+  EXPECT_LT(maxCornerError(d, gt), 0.7);
+}
+
+TEST(RenderVerify, LocalLightJoinsTheArmsOfABlurredE) {
+  // 6 px of horizontal motion blur on a 28 px E (stem 5.2 px): the smeared stem is lighter than
+  // alpha g_L's floor, so the paper's blob is three separate arms; at 0.6 of the way to the local
+  // white the stem joins them.
+  const SignSpec spec;
+  sim::Gray8Image img;
+  const sim::GroundTruth gt = renderFrontal(spec, 28.0, 1.0, 6.0, img);
+  VerifierConfig paper;
+  paper.local_light.enabled = false;
+  Detection d;
+  EXPECT_FALSE(verifyAtTruth(spec, paper, img, gt, d).isOk());
+  const Status s = verifyAtTruth(spec, VerifierConfig{}, img, gt, d);
+  ASSERT_TRUE(s.isOk()) << s.message() << " ncc " << d.ncc;
+  EXPECT_GT(d.threshold, 80.0f);
+  EXPECT_LT(maxCornerError(d, gt), 1.5);
+}
+
+TEST(RenderVerify, LocalLightConfigIsChecked) {
+  VerifierConfig cfg;
+  cfg.local_light.level = 1.0f;
+  Detection d;
+  sim::Gray8Image img(640, 480);
+  const Status s = verifyAtTruth(SignSpec{}, cfg, img, sim::GroundTruth{}, d);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(s.message()).find("local_light.level"), std::string::npos);
+  cfg.local_light.level = 0.6f;
+  cfg.local_light.min_delta_gray = NAN;
+  EXPECT_EQ(verifyAtTruth(SignSpec{}, cfg, img, sim::GroundTruth{}, d).code(),
+            StatusCode::kInvalidArgument);
+}

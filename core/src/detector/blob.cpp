@@ -4,6 +4,46 @@
 
 namespace signloc {
 
+float localWhiteLevel(const GrayView& image, int u, int v, float g_l, int max_r) noexcept {
+  constexpr float kRise = 24.0f, kMinFall = 12.0f;
+  // The two smallest ray maxima: the second is the result (one ray may cross a corner of the E
+  // and fall back into ink after an anti-aliased pixel).
+  float white = 256.0f, lowest = 256.0f;
+  if (!image.contains(u, v)) return white;
+  for (int d = 0; d < 8; ++d) {
+    static constexpr int kDu[8] = {1, 1, 0, -1, -1, -1, 0, 1};
+    static constexpr int kDv[8] = {0, 1, 1, 1, 0, -1, -1, -1};
+    float m = g_l;
+    bool risen = false;
+    int bright = 0;  // pixels within `fall` of the running maximum
+    for (int t = 1; t <= max_r; ++t) {
+      const int x = u + t * kDu[d], y = v + t * kDv[d];
+      if (!image.contains(x, y)) break;
+      const float g = static_cast<float>(image.at(x, y));
+      const float fall = 0.25f * (m - g_l) > kMinFall ? 0.25f * (m - g_l) : kMinFall;
+      if (g > m) {
+        if (g - m > fall) bright = 0;
+        m = g;
+        if (m - g_l >= kRise) risen = true;
+      }
+      if (g >= m - fall) {
+        ++bright;
+      } else if (risen) {
+        break;
+      }
+    }
+    if (bright < 2) continue;  // a single bright pixel: the ray clipped a corner of the ink
+    if (!risen) continue;
+    if (m < lowest) {
+      white = lowest;
+      lowest = m;
+    } else if (m < white) {
+      white = m;
+    }
+  }
+  return white;
+}
+
 Status BlobExtractor::extract(const GrayView& image, float centre_u, float centre_v,
                               int roi_half_px, const BlobConfig& config, Blob& out) noexcept {
   return grow(image, centre_u, centre_v, roi_half_px, config, 0, out);
@@ -65,6 +105,7 @@ Status BlobExtractor::grow(const GrayView& image, float centre_u, float centre_v
   float th = config.alpha * out.g_l;
   if (th < config.threshold_min) th = config.threshold_min;
   if (th > config.threshold_max) th = config.threshold_max;
+  if (config.fixed_threshold_gray > 0.0f) th = config.fixed_threshold_gray;
   out.threshold = th;
   if (!(static_cast<float>(g_min) < th))
     return Status(StatusCode::kNotFound, "candidate centre is not darker than the threshold");

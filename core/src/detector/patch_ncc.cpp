@@ -110,4 +110,38 @@ float normalizedCrossCorrelation(const Patch& a, const Patch& b) noexcept {
   return static_cast<float>(sab / std::sqrt(saa * sbb));
 }
 
+float halvesNormalizedCrossCorrelation(const Patch& a, const Patch& b) noexcept {
+  constexpr int n = kPatchSide, h = kPatchSide / 2;
+  // Sums per quarter q = 2 * (row >= h) + (col >= h); halves are pairs of quarters.
+  double sa[4] = {}, sb[4] = {}, sab[4] = {}, saa[4] = {}, sbb[4] = {};
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const int q = 2 * (i >= h ? 1 : 0) + (j >= h ? 1 : 0);
+      const double x = a[static_cast<std::size_t>(i) * n + j];
+      const double y = b[static_cast<std::size_t>(i) * n + j];
+      sa[q] += x;
+      sb[q] += y;
+      sab[q] += x * y;
+      saa[q] += x * x;
+      sbb[q] += y * y;
+    }
+  const double count = 2.0 * h * h;  // pixels per half
+  // NCC of the union of quarters q0, q1 and the template's variance there.
+  const auto half = [&](int q0, int q1, double& var_b) {
+    const double ma = (sa[q0] + sa[q1]) / count, mb = (sb[q0] + sb[q1]) / count;
+    const double cab = sab[q0] + sab[q1] - count * ma * mb;
+    const double caa = saa[q0] + saa[q1] - count * ma * ma;
+    const double cbb = sbb[q0] + sbb[q1] - count * mb * mb;
+    var_b = cbb > 0.0 ? cbb : 0.0;
+    return caa > 1e-9 && cbb > 1e-9 ? cab / std::sqrt(caa * cbb) : 0.0;
+  };
+  const auto pair = [&](int q00, int q01, int q10, int q11) {
+    double v0 = 0.0, v1 = 0.0;
+    const double c0 = half(q00, q01, v0), c1 = half(q10, q11, v1);
+    return v0 + v1 > 0.0 ? (v0 * c0 + v1 * c1) / (v0 + v1) : 0.0;
+  };
+  const double left_right = pair(0, 2, 1, 3), top_bottom = pair(0, 1, 2, 3);
+  return static_cast<float>(left_right > top_bottom ? left_right : top_bottom);
+}
+
 }  // namespace signloc

@@ -13,6 +13,13 @@ Status SignVerifier::configure(const SignSpec& spec, const DetectorCamera& camer
   if (!(config.ncc_threshold <= 1.0f) || !(config.ncc_threshold >= -1.0f))
     return Status(StatusCode::kInvalidArgument, "NCC threshold must be in [-1, 1]");
   SIGNLOC_RETURN_IF_ERROR(config.ring.validate());
+  if (!(config.local_light.level > 0.0f && config.local_light.level < 1.0f))
+    return Status(StatusCode::kInvalidArgument, "local_light.level must be in (0, 1)");
+  if (!(config.local_light.min_delta_gray >= 0.0f) ||
+      !std::isfinite(config.local_light.min_delta_gray))
+    return Status(StatusCode::kInvalidArgument, "local_light.min_delta_gray must be >= 0");
+  if (config.local_light.ray_px < 1)
+    return Status(StatusCode::kInvalidArgument, "local_light.ray_px must be >= 1");
   spec_ = spec;
   camera_ = camera;
   camera_model_ = camera.model();
@@ -30,16 +37,65 @@ Status SignVerifier::configure(const SignSpec& spec, const DetectorCamera& camer
   return Status::ok();
 }
 
+float SignVerifier::localLightThreshold(const GrayView& image, const Blob& b) const noexcept {
+  if (!config_.local_light.enabled || !(b.g_l < b.threshold)) return 0.0f;  // seed not dark
+  // A blob passing the blob stage (lost later) is retried at any other threshold; one that
+  // leaked to the ROI's edge only at a lower one (a higher threshold's blob contains it); one
+  // too small never (the prefilter's pixel budget could not rule a higher threshold out).
+  const bool passed = !b.touches_roi_edge && b.pixel_count >= config_.blob.min_pixels;
+  if (!passed && !b.touches_roi_edge) return 0.0f;
+  const float white = localWhiteLevel(image, b.seed_u, b.seed_v, b.g_l, config_.local_light.ray_px);
+  if (!(white <= 255.0f)) return 0.0f;
+  const float th = b.g_l + config_.local_light.level * (white - b.g_l);
+  if (b.touches_roi_edge ? !(th <= b.threshold - config_.local_light.min_delta_gray)
+                         : !(std::fabs(th - b.threshold) >= config_.local_light.min_delta_gray))
+    return 0.0f;
+  return th;
+}
+
+Status SignVerifier::probeBlob(const GrayView& image, float centre_u, float centre_v,
+                               int roi_half_px, int max_pixels, Blob& out) noexcept {
+  const Status s =
+      blob_.probe(image, centre_u, centre_v, roi_half_px, config_.blob, max_pixels, out);
+  if (s || s.code() != StatusCode::kNotFound) return s;
+  const float th = localLightThreshold(image, out);
+  if (!(th > 0.0f)) return s;
+  BlobConfig c = config_.blob;
+  c.fixed_threshold_gray = th;
+  return blob_.probe(image, centre_u, centre_v, roi_half_px, c, max_pixels, retry_blob_) ? Status::ok()
+                                                                                      : s;
+}
+
 Status SignVerifier::verify(const GrayView& image, float centre_u, float centre_v, int roi_half_px,
                             Detection& out) noexcept {
   if (!configured_) return Status(StatusCode::kInvalidArgument, "verifier not configured");
+  Stage failed = Stage::kLater;
+  const Status s =
+      verifyWith(image, centre_u, centre_v, roi_half_px, config_.blob, last_blob_, out, failed);
+  if (s || s.code() != StatusCode::kNotFound || failed == Stage::kLater) return s;
+  const float th = localLightThreshold(image, last_blob_);
+  if (!(th > 0.0f)) return s;
+  BlobConfig c = config_.blob;
+  c.fixed_threshold_gray = th;
+  Stage failed2 = Stage::kLater;
+  const Status s2 = verifyWith(image, centre_u, centre_v, roi_half_px, c, retry_blob_,
+                               retry_detection_, failed2);
+  if (!s2) return s;  // the paper threshold's verdict (and lastBlob()) stand
+  out = retry_detection_;
+  return s2;
+}
+
+Status SignVerifier::verifyWith(const GrayView& image, float centre_u, float centre_v,
+                                int roi_half_px, const BlobConfig& blob, Blob& b, Detection& out,
+                                Stage& failed) noexcept {
   out = Detection{};
   out.centre = Eigen::Vector2f(centre_u, centre_v);
-  Blob& b = last_blob_;
+  failed = Stage::kBlob;
   {
     PerfScope scope(perf_blob_);
-    SIGNLOC_RETURN_IF_ERROR(blob_.extract(image, centre_u, centre_v, roi_half_px, config_.blob, b));
+    SIGNLOC_RETURN_IF_ERROR(blob_.extract(image, centre_u, centre_v, roi_half_px, blob, b));
   }
+  failed = Stage::kCorners;
   out.g_l = b.g_l;
   out.threshold = b.threshold;
   out.blob_pixels = b.pixel_count;
@@ -54,6 +110,7 @@ Status SignVerifier::verify(const GrayView& image, float centre_u, float centre_
       0.5f * ((out.corners[0] - out.corners[2]).norm() + (out.corners[1] - out.corners[3]).norm());
   if (e_height < config_.min_e_height_px)
     return Status(StatusCode::kNotFound, "E too small to verify");
+  failed = Stage::kNcc;
   {
     PerfScope scope(perf_resample_);
     resampleQuad(image, out.corners, patch_);
@@ -61,9 +118,15 @@ Status SignVerifier::verify(const GrayView& image, float centre_u, float centre_
   {
     PerfScope scope(perf_ncc_);
     out.ncc = normalizedCrossCorrelation(patch_, template_);
+    // A shade edge across the sign: each half normalized on its own.
+    if (config_.halves_ncc && !(out.ncc >= config_.ncc_threshold)) {
+      const float halves = halvesNormalizedCrossCorrelation(patch_, template_);
+      if (halves > out.ncc) out.ncc = halves;
+    }
   }
   if (!(out.ncc >= config_.ncc_threshold))
     return Status(StatusCode::kNotFound, "patch does not match the template (NCC)");
+  failed = Stage::kLater;
   if (config_.ring.enabled) {
     PerfScope scope(perf_ring_);
     RingCheckResult ring;

@@ -70,6 +70,28 @@ TEST(DetectorBlob, GrowsTheSyntheticE) {
   EXPECT_FALSE(blob->contains(95, 45));  // gap between arms
 }
 
+TEST(DetectorBlob, LocalWhiteLevelIsTheDarkerNeighbouringWhite) {
+  // The synthetic E with its right half (u >= 80) at 0.4 of the light: the rays from the middle
+  // arm see the lit white (240) on the left and the shaded white (96) on the right.
+  std::vector<std::uint8_t> img;
+  drawE(img, 160, 120, 80.0f, 60.0f, 60.0f, 0.0f);
+  for (int v = 0; v < 120; ++v)
+    for (int u = 80; u < 160; ++u) {
+      std::uint8_t& g = img[static_cast<std::size_t>(v) * 160 + u];
+      g = static_cast<std::uint8_t>(std::lround(0.4 * g));
+    }
+  const GrayView view(img.data(), 160, 120);
+  EXPECT_NEAR(localWhiteLevel(view, 78, 60, 20.0f, 60), 96.0f, 1.0f);
+  // Unshaded: the white of the gap / disc.
+  drawE(img, 160, 120, 80.0f, 60.0f, 60.0f, 0.0f);
+  EXPECT_NEAR(localWhiteLevel(GrayView(img.data(), 160, 120), 78, 60, 20.0f, 60), 240.0f, 1.0f);
+  // All dark: no ray rises, no white.
+  std::vector<std::uint8_t> dark(160 * 120, 15);
+  EXPECT_EQ(localWhiteLevel(GrayView(dark.data(), 160, 120), 80, 60, 15.0f, 60), 256.0f);
+  EXPECT_EQ(localWhiteLevel(GrayView(img.data(), 160, 120), -1, 60, 20.0f, 60),
+            256.0f);  // outside the image
+}
+
 TEST(DetectorBlob, RejectsSeedOnPaperAndRoiEdge) {
   std::vector<std::uint8_t> img;
   drawE(img, 160, 120, 80.0f, 60.0f, 60.0f, 0.0f);
@@ -385,7 +407,20 @@ TEST(DetectorPrefilter, NeverDropsAKeypointTheVerifierAccepts) {
   const KeypointVector& all = det_off->keypoints();
   const KeypointVector& kept = det_on->keypoints();
   EXPECT_GT(det_on->stats().prefiltered, 0u);
-  EXPECT_LT(kept.size(), all.size() / 2);  // most keypoints of this frame cannot verify
+  {
+    // Most keypoints of this frame cannot verify at the paper's threshold (387 of 930 kept);
+    // the local-light retry's lower threshold after a leak keeps dark specks in the texture's
+    // troughs too (480).
+    DetectorConfig paper;
+    paper.verifier.local_light.enabled = false;
+    auto det_p = std::make_unique<Detector>();
+    auto found_p = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
+    ASSERT_TRUE(det_p->configure(SignSpec{}, DetectorCamera{}, paper, accept_all, nullptr).isOk());
+    ASSERT_TRUE(det_p->detect(view, *found_p).isOk());
+    EXPECT_LT(det_p->keypoints().size(), all.size() / 2);
+    EXPECT_LT(kept.size(), all.size() * 11 / 20);
+    EXPECT_LE(det_p->keypoints().size(), kept.size());
+  }
   // Every detection without the prefilter is found with it (more may be: fewer candidates
   // compete for the candidate cap).
   for (const Detection& d : *found) {

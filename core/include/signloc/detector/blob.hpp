@@ -32,7 +32,18 @@ struct BlobConfig {
   float threshold_min = 80.0f;  ///< clamp of th, gray levels
   float threshold_max = 200.0f;
   int min_pixels = 12;  ///< smaller blobs are implausible (noise, a dark speck)
+  /// > 0: binarize at this gray level instead of alpha * g_L (the verifier's local-light retry,
+  /// verifier.hpp); 0 = the paper's rule above.
+  float fixed_threshold_gray = 0.0f;
 };
+
+/// The local white level next to a dark seed: along the 8 rays from (u, v) (at most max_r
+/// pixels, inside the image), the running maximum up to the first fall of more than
+/// max(12, 0.25 (max - g_l)) gray levels after it rose 24 above g_l, i.e. the first bright
+/// plateau beside the ink (the E's gap or the white disc, lit as the ink next to it); the
+/// second smallest over the rays that rose to a plateau of at least 2 pixels (a ray may clip
+/// an inner corner of the E). 256 when fewer than two did (no white nearby).
+float localWhiteLevel(const GrayView& image, int u, int v, float g_l, int max_r) noexcept;
 
 struct Blob {
   int roi_u0 = 0, roi_v0 = 0, roi_w = 0, roi_h = 0;  ///< ROI in image pixels

@@ -34,4 +34,11 @@ void renderTemplate(const SignSpec& spec, Patch& out) noexcept;
 /// Normalized cross-correlation of two patches, in [-1, 1]; 0 when either is constant.
 float normalizedCrossCorrelation(const Patch& a, const Patch& b) noexcept;
 
+/// The NCC with each half of the patch normalized on its own, for a sign whose halves are lit
+/// differently (a shade edge across it): the left / right halves (columns < 32, >= 32) and the
+/// top / bottom halves, each pair's two NCCs averaged with the template's variance in each half
+/// as weights; the larger pair. In [-1, 1]; equals the NCC when the halves share gain and offset
+/// only up to the per-half normalization.
+float halvesNormalizedCrossCorrelation(const Patch& a, const Patch& b) noexcept;
+
 }  // namespace signloc

@@ -22,11 +22,32 @@
 
 namespace signloc {
 
+/// A second verification with a binarization threshold that follows the light around the seed:
+/// th = g_L + level (W - g_L), W = localWhiteLevel() (the darkest bright plateau beside the
+/// ink). Run when the paper's th = alpha g_L lost a candidate with a dark seed: at a lower
+/// threshold when its blob leaked to the ROI's edge (a shaded half whose white is below
+/// alpha g_L), at any other when the blob passed but the corner or NCC stage failed (blur: the
+/// smeared stem lighter than alpha g_L, the arms apart). docs/detector.md.
+struct LocalLightConfig {
+  bool enabled = true;
+  /// Fraction of the way from the seed's black to the local white, in (0, 1).
+  float level = 0.6f;
+  /// The retry runs only when its threshold differs from the first by at least this (gray).
+  float min_delta_gray = 8.0f;
+  /// Longest ray of localWhiteLevel(), pixels (the same for every ROI, so the keypoint
+  /// prefilter and the verifier agree).
+  int ray_px = 48;
+};
+
 struct VerifierConfig {
   BlobConfig blob;
+  LocalLightConfig local_light;
   CornerConfig corners;
   /// NCC of the resampled patch against the template needed to accept a sign.
   float ncc_threshold = 0.80f;
+  /// When the NCC falls short, also try it with the patch's halves normalized separately
+  /// (halvesNormalizedCrossCorrelation: a lit and a shaded half).
+  bool halves_ncc = true;
   /// The red ring must surround an E that passed the NCC (ring_check.hpp).
   RingCheckConfig ring;
   /// Implausible E heights (mean of |p0p2|, |p1p3|, pixels) are rejected before resampling.
@@ -71,10 +92,10 @@ class SignVerifier {
   /// Only the blob stage of verify() (BlobExtractor::probe with this verifier's BlobConfig and
   /// that max_pixels): kOk when verify() might get past it. Leaves lastBlob() alone;
   /// blob().pixels() is empty afterwards (until the next verify()).
+  /// With the local-light retry: kOk when either threshold's blob may pass; `out` is the
+  /// paper threshold's blob.
   [[nodiscard]] Status probeBlob(const GrayView& image, float centre_u, float centre_v,
-                                 int roi_half_px, int max_pixels, Blob& out) noexcept {
-    return blob_.probe(image, centre_u, centre_v, roi_half_px, config_.blob, max_pixels, out);
-  }
+                                 int roi_half_px, int max_pixels, Blob& out) noexcept;
   const BlobExtractor& blob() const noexcept { return blob_; }
   /// The last verify() stopped because the blob reached its ROI's edge (try a larger ROI).
   bool lastBlobTouchedRoiEdge() const noexcept { return last_blob_.touches_roi_edge; }
@@ -86,6 +107,13 @@ class SignVerifier {
   const DetectorCamera& camera() const noexcept { return camera_; }
 
  private:
+  enum class Stage { kBlob, kCorners, kNcc, kLater };
+  /// verify() at one blob configuration; `failed` is the stage that rejected.
+  [[nodiscard]] Status verifyWith(const GrayView& image, float centre_u, float centre_v,
+                                  int roi_half_px, const BlobConfig& blob, Blob& b,
+                                  Detection& out, Stage& failed) noexcept;
+  /// The local-light retry's threshold for blob `b` (<= 0: no retry).
+  float localLightThreshold(const GrayView& image, const Blob& b) const noexcept;
   SignSpec spec_;
   DetectorCamera camera_;
   CameraModel camera_model_;  ///< camera_.model(), for the ring check
@@ -100,6 +128,8 @@ class SignVerifier {
   Patch template_{};
   Patch patch_{};
   Blob last_blob_;
+  Blob retry_blob_;
+  Detection retry_detection_;
   BlobExtractor blob_;
 };
 
