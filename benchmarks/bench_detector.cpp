@@ -12,7 +12,8 @@
 //   build/host-release/benchmarks/bench_detector [--frames N] [--photo-frames M] [--seed S]
 //       [--weights data/detector/perceptron.txt] [--photos DIR] [--show-pose-failures K]
 //       [--show-misses K] [--perceptron-threshold T] [--seed-search-scales S] [--refine-passes P]
-//       [--rim 0|1] [--ring 0|1] [--stage-times 0|1] [--prefilter 0|1]
+//       [--rim 0|1] [--ring 0|1] [--local-light 0|1] [--local-light-after-leak 0|1]
+//       [--halves-ncc 0|1] [--stage-times 0|1] [--prefilter 0|1]
 //       [--defects N [--distractor-frames M]]
 // --defects N prints instead one row per camera defect on N renders each, and the distractor
 // set (detector_defect_rows.hpp, docs/camera-defects.md).
@@ -85,6 +86,12 @@ int main(int argc, char** argv) {
       config.seed_search_scales = static_cast<float>(std::atof(argv[i + 1]));
     else if (!std::strcmp(argv[i], "--rim"))
       config.verifier.refine_pose_on_rim = std::atoi(argv[i + 1]) != 0;
+    else if (!std::strcmp(argv[i], "--local-light"))
+      config.verifier.local_light.enabled = std::atoi(argv[i + 1]) != 0;
+    else if (!std::strcmp(argv[i], "--local-light-after-leak"))
+      config.verifier.local_light.after_leak = std::atoi(argv[i + 1]) != 0;
+    else if (!std::strcmp(argv[i], "--halves-ncc"))
+      config.verifier.halves_ncc = std::atoi(argv[i + 1]) != 0;
     else if (!std::strcmp(argv[i], "--ring"))
       config.verifier.ring.enabled = std::atoi(argv[i + 1]) != 0;
     else if (!std::strcmp(argv[i], "--refine-passes"))

@@ -82,7 +82,7 @@ double maxCornerError(const Detection& d, const sim::GroundTruth& gt) {
 }  // namespace
 
 TEST(RenderVerify, LocalLightFindsASignWithAShadedHalf) {
-  // The sign's right half (u beyond the centre, inside the disc) at 0.4 of the light, the frame
+  // LocalLightConfig::after_leak on. The sign's right half (u beyond the centre, inside the disc) at 0.4 of the light, the frame
   // at gain 0.6: the shaded white (~58) is below the paper's threshold floor (80), so the blob
   // at alpha g_L leaks into the shaded disc and ring; the threshold from the local white does
   // not, and the halves-normalized NCC accepts the two-tone patch.
@@ -99,7 +99,9 @@ TEST(RenderVerify, LocalLightFindsASignWithAShadedHalf) {
   paper.halves_ncc = false;
   Detection d;
   EXPECT_FALSE(verifyAtTruth(spec, paper, img, gt, d).isOk());
-  const Status s = verifyAtTruth(spec, VerifierConfig{}, img, gt, d);
+  VerifierConfig local;
+  local.local_light.after_leak = true;
+  const Status s = verifyAtTruth(spec, local, img, gt, d);
   ASSERT_TRUE(s.isOk()) << s.message() << " ncc " << d.ncc;
   EXPECT_LT(d.threshold, 58.0f);
   EXPECT_LT(maxCornerError(d, gt), 0.7);

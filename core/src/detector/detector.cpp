@@ -68,11 +68,11 @@ Status Detector::attempt(const GrayView& image, float u, float v, int roi, Detec
     // The blob stage's verdict after the ROI retry is the largest ROI's: a blob inside the
     // smaller ROI is the same blob there, and one touching it is tried there anyway.
     blob = &probe_blob_;
-    return verifier_.probeBlob(image, u, v, config_.roi_max_half_px, config_.prefilter_max_pixels,
-                               probe_blob_);
+    return verifier_.probeBlob(image, u, v, config_.roi_max_half_px, roi,
+                               config_.prefilter_max_pixels, probe_blob_);
   }
   const auto once = [&](int r) {
-    const Status s = verifier_.verify(image, u, v, r, *d);
+    const Status s = verifier_.verify(image, u, v, r, roi, *d);
     blob = &verifier_.lastBlob();
     return s;
   };

@@ -43,7 +43,7 @@ float SignVerifier::localLightThreshold(const GrayView& image, const Blob& b) co
   // leaked to the ROI's edge only at a lower one (a higher threshold's blob contains it); one
   // too small never (the prefilter's pixel budget could not rule a higher threshold out).
   const bool passed = !b.touches_roi_edge && b.pixel_count >= config_.blob.min_pixels;
-  if (!passed && !b.touches_roi_edge) return 0.0f;
+  if (!passed && !(b.touches_roi_edge && config_.local_light.after_leak)) return 0.0f;
   const float white = localWhiteLevel(image, b.seed_u, b.seed_v, b.g_l, config_.local_light.ray_px);
   if (!(white <= 255.0f)) return 0.0f;
   const float th = b.g_l + config_.local_light.level * (white - b.g_l);
@@ -54,7 +54,8 @@ float SignVerifier::localLightThreshold(const GrayView& image, const Blob& b) co
 }
 
 Status SignVerifier::probeBlob(const GrayView& image, float centre_u, float centre_v,
-                               int roi_half_px, int max_pixels, Blob& out) noexcept {
+                               int roi_half_px, int leak_retry_roi_half_px, int max_pixels,
+                               Blob& out) noexcept {
   const Status s =
       blob_.probe(image, centre_u, centre_v, roi_half_px, config_.blob, max_pixels, out);
   if (s || s.code() != StatusCode::kNotFound) return s;
@@ -62,12 +63,15 @@ Status SignVerifier::probeBlob(const GrayView& image, float centre_u, float cent
   if (!(th > 0.0f)) return s;
   BlobConfig c = config_.blob;
   c.fixed_threshold_gray = th;
-  return blob_.probe(image, centre_u, centre_v, roi_half_px, c, max_pixels, retry_blob_) ? Status::ok()
-                                                                                      : s;
+  // Only a leak is retried here (a closed blob passed above): in the keypoint's own ROI.
+  return blob_.probe(image, centre_u, centre_v, leak_retry_roi_half_px, c, max_pixels,
+                     retry_blob_)
+             ? Status::ok()
+             : s;
 }
 
 Status SignVerifier::verify(const GrayView& image, float centre_u, float centre_v, int roi_half_px,
-                            Detection& out) noexcept {
+                            int leak_retry_roi_half_px, Detection& out) noexcept {
   if (!configured_) return Status(StatusCode::kInvalidArgument, "verifier not configured");
   Stage failed = Stage::kLater;
   const Status s =
@@ -78,8 +82,9 @@ Status SignVerifier::verify(const GrayView& image, float centre_u, float centre_
   BlobConfig c = config_.blob;
   c.fixed_threshold_gray = th;
   Stage failed2 = Stage::kLater;
-  const Status s2 = verifyWith(image, centre_u, centre_v, roi_half_px, c, retry_blob_,
-                               retry_detection_, failed2);
+  const int roi2 = last_blob_.touches_roi_edge ? leak_retry_roi_half_px : roi_half_px;
+  const Status s2 =
+      verifyWith(image, centre_u, centre_v, roi2, c, retry_blob_, retry_detection_, failed2);
   if (!s2) return s;  // the paper threshold's verdict (and lastBlob()) stand
   out = retry_detection_;
   return s2;

@@ -407,19 +407,30 @@ TEST(DetectorPrefilter, NeverDropsAKeypointTheVerifierAccepts) {
   const KeypointVector& all = det_off->keypoints();
   const KeypointVector& kept = det_on->keypoints();
   EXPECT_GT(det_on->stats().prefiltered, 0u);
+  EXPECT_LT(kept.size(), all.size() / 2);  // most keypoints of this frame cannot verify
   {
-    // Most keypoints of this frame cannot verify at the paper's threshold (387 of 930 kept);
-    // the local-light retry's lower threshold after a leak keeps dark specks in the texture's
-    // troughs too (480).
-    DetectorConfig paper;
-    paper.verifier.local_light.enabled = false;
-    auto det_p = std::make_unique<Detector>();
-    auto found_p = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
-    ASSERT_TRUE(det_p->configure(SignSpec{}, DetectorCamera{}, paper, accept_all, nullptr).isOk());
-    ASSERT_TRUE(det_p->detect(view, *found_p).isOk());
-    EXPECT_LT(det_p->keypoints().size(), all.size() / 2);
-    EXPECT_LT(kept.size(), all.size() * 11 / 20);
-    EXPECT_LE(det_p->keypoints().size(), kept.size());
+    // The local-light retry after a leak (a lower threshold in the keypoint's ROI) keeps the
+    // dark specks in the texture's troughs too, and still only keypoints that may verify.
+    DetectorConfig leak;
+    leak.verifier.local_light.after_leak = true;
+    auto det_l = std::make_unique<Detector>();
+    auto found_l = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
+    ASSERT_TRUE(det_l->configure(SignSpec{}, DetectorCamera{}, leak, accept_all, nullptr).isOk());
+    ASSERT_TRUE(det_l->detect(view, *found_l).isOk());
+    EXPECT_LT(det_l->keypoints().size(), all.size() * 11 / 20);
+    EXPECT_LE(kept.size(), det_l->keypoints().size());
+    DetectorConfig leak_off = leak;
+    leak_off.prefilter_keypoints = false;
+    auto det_lo = std::make_unique<Detector>();
+    auto found_lo = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
+    ASSERT_TRUE(
+        det_lo->configure(SignSpec{}, DetectorCamera{}, leak_off, accept_all, nullptr).isOk());
+    ASSERT_TRUE(det_lo->detect(view, *found_lo).isOk());
+    for (const Detection& d : *found_lo) {
+      bool present = false;
+      for (const Detection& e : *found_l) present = present || d.corners == e.corners;
+      EXPECT_TRUE(present);
+    }
   }
   // Every detection without the prefilter is found with it (more may be: fewer candidates
   // compete for the candidate cap).

@@ -34,6 +34,11 @@ struct LocalLightConfig {
   float level = 0.6f;
   /// The retry runs only when its threshold differs from the first by at least this (gray).
   float min_delta_gray = 8.0f;
+  /// Retry (at a lower threshold, in the keypoint's ROI) also after the blob leaked to the
+  /// ROI's edge: a shade edge across the sign (bench_detector --defects: the shade row), but the
+  /// prefilter then keeps the dark specks of dark textures too (113 -> 171 keypoints described
+  /// per frame, median frame +0.7 ms), so off by default.
+  bool after_leak = false;
   /// Longest ray of localWhiteLevel(), pixels (the same for every ROI, so the keypoint
   /// prefilter and the verifier agree).
   int ray_px = 48;
@@ -87,7 +92,14 @@ class SignVerifier {
   /// kOk: a verified sign in `out`. kNotFound: not a sign (message = the stage that rejected
   /// it; `out` filled as far as the stages went). Other codes: bad input.
   [[nodiscard]] Status verify(const GrayView& image, float centre_u, float centre_v,
-                              int roi_half_px, Detection& out) noexcept;
+                              int roi_half_px, Detection& out) noexcept {
+    return verify(image, centre_u, centre_v, roi_half_px, roi_half_px, out);
+  }
+  /// The same; the local-light retry after a leak runs in the ROI of half-size
+  /// `leak_retry_roi_half_px` (the detector passes the keypoint's own, whatever the first ROI).
+  [[nodiscard]] Status verify(const GrayView& image, float centre_u, float centre_v,
+                              int roi_half_px, int leak_retry_roi_half_px,
+                              Detection& out) noexcept;
 
   /// Only the blob stage of verify() (BlobExtractor::probe with this verifier's BlobConfig and
   /// that max_pixels): kOk when verify() might get past it. Leaves lastBlob() alone;
@@ -95,7 +107,8 @@ class SignVerifier {
   /// With the local-light retry: kOk when either threshold's blob may pass; `out` is the
   /// paper threshold's blob.
   [[nodiscard]] Status probeBlob(const GrayView& image, float centre_u, float centre_v,
-                                 int roi_half_px, int max_pixels, Blob& out) noexcept;
+                                 int roi_half_px, int leak_retry_roi_half_px, int max_pixels,
+                                 Blob& out) noexcept;
   const BlobExtractor& blob() const noexcept { return blob_; }
   /// The last verify() stopped because the blob reached its ROI's edge (try a larger ROI).
   bool lastBlobTouchedRoiEdge() const noexcept { return last_blob_.touches_roi_edge; }
