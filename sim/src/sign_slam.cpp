@@ -44,7 +44,7 @@ struct Problem {
   Pose2 start;
   std::vector<OdometryFactor> odo;  ///< odo[i]: keyframe i -> i+1
   const std::vector<SignObservation>* obs = nullptr;
-  std::vector<Vec3> obs_info;     ///< per observation: diagonal information (x, y, yaw)
+  std::vector<Mat3> obs_info;     ///< per observation: information of (x, y, yaw) in the robot frame
   std::vector<int> obs_sign;      ///< per observation: sign index, -1 = not in the graph
   std::vector<Pose2> odometry;    ///< dead-reckoned keyframes
 };
@@ -71,6 +71,26 @@ void residualAndJacobians(const Pose2& a, const Pose2& b, const Vec3& m, Vec3* r
       0.0, 0.0, 1.0;
 }
 
+}  // namespace
+
+Eigen::Matrix3d signObservationInformation(const SignSlamConfig& c, const SignObservation& o) {
+  const double r = o.range_m, r2 = r * r;
+  const double s_range = c.obs_sigma_range_m + c.obs_sigma_range_per_m2 * r2;
+  const double s_bearing = c.obs_sigma_bearing_m + c.obs_sigma_bearing_per_m * r;
+  const double s_yaw = c.obs_sigma_yaw_rad + c.obs_sigma_yaw_rad_per_m2 * r2;
+  const SignInRobot& first = o.solutions.front();
+  const double los = std::atan2(first.y_m, first.x_m);  // line of sight, robot frame
+  Eigen::Matrix2d R;
+  R << std::cos(los), -std::sin(los), std::sin(los), std::cos(los);
+  const Eigen::Vector2d inv_var(1.0 / (s_range * s_range), 1.0 / (s_bearing * s_bearing));
+  Mat3 info = Mat3::Zero();
+  info.topLeftCorner<2, 2>() = R * inv_var.asDiagonal() * R.transpose();
+  info(2, 2) = 1.0 / (s_yaw * s_yaw);
+  return info;
+}
+
+namespace {
+
 Vec3 asVec(const SignInRobot& s) { return Vec3(s.x_m, s.y_m, s.yaw_rad); }
 
 /// The solution of observation `o` the sign explains best (max-mixture), its whitened residual.
@@ -83,7 +103,7 @@ int bestSolution(const Problem& P, std::size_t o, const Pose2& x, const Pose2& s
   for (std::size_t k = 0; k < ob.solutions.size(); ++k) {
     Vec3 r = pred - asVec(ob.solutions[k]);
     r(2) = wrapAngle(r(2));
-    const double sq = r.cwiseProduct(r).dot(P.obs_info[o]);
+    const double sq = r.dot(P.obs_info[o] * r);
     if (sq < best_sq) {
       best_sq = sq;
       best = static_cast<int>(k);
@@ -132,8 +152,7 @@ void buildNormalEquations(const Problem& P, const GraphState& g, Eigen::SparseMa
           trip.emplace_back(static_cast<int>(r0) + r, static_cast<int>(c0) + c, m(r, c));
   };
   auto addFactor = [&](std::size_t ia, std::size_t ib, const Vec3& r, const Mat3& Ja,
-                       const Mat3& Jb, const Vec3& info) {
-    const Mat3 W = info.asDiagonal();
+                       const Mat3& Jb, const Mat3& W) {
     addBlock(ia, ia, Ja.transpose() * W * Ja);
     addBlock(ib, ib, Jb.transpose() * W * Jb);
     addBlock(ia, ib, Ja.transpose() * W * Jb);
@@ -153,7 +172,7 @@ void buildNormalEquations(const Problem& P, const GraphState& g, Eigen::SparseMa
     Vec3 r;
     Mat3 Ja, Jb;
     residualAndJacobians(g.x[i], g.x[i + 1], P.odo[i].delta, &r, &Ja, &Jb);
-    addFactor(3 * i, 3 * (i + 1), r, Ja, Jb, P.odo[i].info);
+    addFactor(3 * i, 3 * (i + 1), r, Ja, Jb, Mat3(P.odo[i].info.asDiagonal()));
   }
   for (std::size_t o = 0; o < P.obs_sign.size(); ++o) {
     const int s = P.obs_sign[o];
@@ -275,6 +294,16 @@ std::vector<Track> buildTracks(const Problem& P, const std::vector<double>& t_s)
   return tracks;
 }
 
+void chooseTrackSolutions(const Problem& P, Track* t) {
+  std::vector<Pose2> poses;
+  std::vector<SignObservation> members;
+  for (std::size_t m : t->members) {
+    members.push_back((*P.obs)[m]);
+    poses.push_back(P.odometry[members.back().keyframe]);
+  }
+  t->solution = chooseTrackSolutions(*P.cfg, poses, members);
+}
+
 /// Attaches track `t` to sign `s` (or a new sign when s < 0) in `g`, initialising the new
 /// keyframes (index >= graph_keyframes) by the rigid correction that brings the track onto the
 /// sign; returns the sign index used.
@@ -298,6 +327,61 @@ void detach(Problem* P, const Track& t) {
 }
 
 }  // namespace
+
+std::vector<int> chooseTrackSolutions(const SignSlamConfig& config,
+                                      const std::vector<Pose2>& robot_poses,
+                                      const std::vector<SignObservation>& detections) {
+  const std::size_t n = std::min(robot_poses.size(), detections.size());
+  std::vector<Mat3> info(n);
+  std::vector<std::size_t> by_range(n);
+  for (std::size_t m = 0; m < n; ++m) {
+    info[m] = signObservationInformation(config, detections[m]);
+    by_range[m] = m;
+  }
+  std::sort(by_range.begin(), by_range.end(), [&](std::size_t a, std::size_t b) {
+    return detections[a].range_m < detections[b].range_m;
+  });
+  by_range.resize(std::min<std::size_t>(n, config.track_solution_candidates));
+  double best_cost = std::numeric_limits<double>::infinity();
+  std::vector<int> choice(n, 0), trial(n, 0);
+  for (std::size_t c : by_range) {
+    for (const SignInRobot& candidate : detections[c].solutions) {
+      const Pose2 ref = signInMap(robot_poses[c], candidate);
+      double total = 0.0;
+      for (std::size_t m = 0; m < n; ++m) {
+        const Vec3 pred = relative(robot_poses[m], ref);
+        double best_sq = std::numeric_limits<double>::infinity();
+        for (std::size_t k = 0; k < detections[m].solutions.size(); ++k) {
+          Vec3 r = pred - asVec(detections[m].solutions[k]);
+          r(2) = wrapAngle(r(2));
+          const double sq = r.dot(info[m] * r);
+          if (sq < best_sq) {
+            best_sq = sq;
+            trial[m] = static_cast<int>(k);
+          }
+        }
+        total += std::min(best_sq, config.outlier_whitened_sq);
+      }
+      if (total < best_cost) {
+        best_cost = total;
+        choice = trial;
+      }
+    }
+  }
+  return choice;
+}
+
+void SignSlamConfig::scaleSigmas(double odometry, double observation) {
+  odom_sigma_xy_per_sqrt_m *= odometry;
+  odom_sigma_yaw_per_sqrt_m *= odometry;
+  odom_sigma_yaw_per_sqrt_rad *= odometry;
+  obs_sigma_range_m *= observation;
+  obs_sigma_range_per_m2 *= observation;
+  obs_sigma_bearing_m *= observation;
+  obs_sigma_bearing_per_m *= observation;
+  obs_sigma_yaw_rad *= observation;
+  obs_sigma_yaw_rad_per_m2 *= observation;
+}
 
 std::string runSignSlam(const std::vector<Pose2>& odometry, const std::vector<double>& keyframe_t_s,
                         const Pose2& start, const std::vector<SignObservation>& observations,
@@ -334,18 +418,17 @@ std::string runSignSlam(const std::vector<Pose2>& odometry, const std::vector<do
     P.odo.push_back(f);
   }
   for (const SignObservation& o : observations) {
-    const double sxy = config.obs_sigma_xy_m + config.obs_sigma_xy_per_m * o.range_m;
-    const double syaw =
-        std::max(config.obs_sigma_yaw_min_rad, config.obs_sigma_yaw_rad_per_m * o.range_m);
-    P.obs_info.emplace_back(1.0 / (sxy * sxy), 1.0 / (sxy * sxy), 1.0 / (syaw * syaw));
+    P.obs_info.push_back(signObservationInformation(config, o));
   }
   P.obs_sign.assign(observations.size(), -1);
 
   std::vector<Track> tracks = buildTracks(P, keyframe_t_s);
   std::vector<Track> kept;
   for (Track& t : tracks) {
-    if (t.members.size() >= config.min_track_detections)
+    if (t.members.size() >= config.min_track_detections) {
+      chooseTrackSolutions(P, &t);
       kept.push_back(t);
+    }
     else
       ++result->tracks_dropped;
   }

@@ -55,9 +55,13 @@ Drive simulateDrive(unsigned seed) {
       SignObservation ob;
       ob.keyframe = d.truth.size() - 1;
       ob.range_m = range;
-      const double sxy = 0.01 + 0.005 * range, syaw = 0.004 * range;
-      SignInRobot good{rel.x_m + sxy * n01(rng), rel.y_m + sxy * n01(rng), 0.9,
-                       wrapAngle(rel.yaw_rad + syaw * n01(rng))};
+      // P3P's error structure (docs/slam.md): range error growing with range^2, a bearing
+      // error of a fraction of a pixel, the facing the least certain.
+      const double noisy_range = range + (0.005 + 0.002 * range * range) * n01(rng);
+      const double noisy_bearing = bearing + 0.0005 * n01(rng);
+      const double syaw = 0.004 * range;
+      SignInRobot good{noisy_range * std::cos(noisy_bearing), noisy_range * std::sin(noisy_bearing),
+                       0.9, wrapAngle(rel.yaw_rad + syaw * n01(rng))};
       // P3P's mirror: the sign turned the other way about the viewing ray.
       SignInRobot mirror = good;
       mirror.yaw_rad = wrapAngle(2.0 * (bearing + M_PI) - rel.yaw_rad);
@@ -146,6 +150,76 @@ TEST(SignSlam, BadInputIsNamed) {
   EXPECT_NE(runSignSlam(d.odometry, d.t_s, Pose2{}, obs, SignSlamConfig{}, &r)
                 .find("without solutions"),
             std::string::npos);
+}
+
+// P3P measures the bearing far better than the range: the information is that of
+// diag(sigma_range, sigma_bearing) turned onto the line of sight.
+SignObservation observationAt(double x_m, double y_m, double yaw_rad) {
+  SignObservation o;
+  o.range_m = std::hypot(x_m, y_m);
+  o.solutions.push_back(SignInRobot{x_m, y_m, 0.9, yaw_rad});
+  return o;
+}
+
+TEST(SignSlam, ObservationInformationIsTightAcrossTheLineOfSight) {
+  const SignSlamConfig cfg;
+  const SignObservation ahead = observationAt(10.0, 0.0, M_PI);
+  const double s_range = cfg.obs_sigma_range_m + cfg.obs_sigma_range_per_m2 * 100.0;
+  const double s_bearing = cfg.obs_sigma_bearing_m + cfg.obs_sigma_bearing_per_m * 10.0;
+  const double s_yaw = cfg.obs_sigma_yaw_rad + cfg.obs_sigma_yaw_rad_per_m2 * 100.0;
+  const Eigen::Matrix3d a = signObservationInformation(cfg, ahead);
+  EXPECT_NEAR(a(0, 0), 1.0 / (s_range * s_range), 1e-9 * a(0, 0));
+  EXPECT_NEAR(a(1, 1), 1.0 / (s_bearing * s_bearing), 1e-9 * a(1, 1));
+  EXPECT_NEAR(a(2, 2), 1.0 / (s_yaw * s_yaw), 1e-9 * a(2, 2));
+  EXPECT_GT(a(1, 1), 100.0 * a(0, 0));
+  const Eigen::Matrix3d l = signObservationInformation(cfg, observationAt(0.0, 10.0, -M_PI / 2));
+  EXPECT_NEAR(l(0, 0), a(1, 1), 1e-6 * a(1, 1));
+  EXPECT_NEAR(l(1, 1), a(0, 0), 1e-6 * a(1, 1));
+  const Eigen::Matrix3d d =
+      signObservationInformation(cfg, observationAt(std::sqrt(50.0), std::sqrt(50.0), M_PI));
+  const Eigen::Vector2d along(std::sqrt(0.5), std::sqrt(0.5)), across(-std::sqrt(0.5), std::sqrt(0.5));
+  EXPECT_NEAR(along.dot(d.topLeftCorner<2, 2>() * along), a(0, 0), 1e-6 * a(1, 1));
+  EXPECT_NEAR(across.dot(d.topLeftCorner<2, 2>() * across), a(1, 1), 1e-6 * a(1, 1));
+  SignSlamConfig halved;
+  halved.scaleSigmas(1.0, 0.5);
+  EXPECT_NEAR(signObservationInformation(halved, ahead)(0, 0), 4.0 * a(0, 0), 1e-6 * a(0, 0));
+}
+
+// A drive past one sign whose every detection lists P3P's mirror solution first: the mirror
+// turns with the bearing (by twice its change, ~0.6 rad here) while the true solution stays put,
+// so the whole track picks the true one for every detection.
+TEST(SignSlam, ChoosesTheP3PSolutionTheWholeTrackAgreesOn) {
+  const Pose2 sign{12.0, 3.0, M_PI};
+  std::mt19937 rng(7);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  std::vector<Pose2> odometry;
+  std::vector<double> t_s;
+  std::vector<SignObservation> obs;
+  for (int i = 0; i <= 28; ++i) {
+    const Pose2 p{0.25 * i, 0.0, 0.2};
+    odometry.push_back(p);
+    t_s.push_back(0.5 * i);
+    const Pose2 rel = compose(inverse(p), sign);
+    const double range = std::hypot(rel.x_m, rel.y_m), bearing = std::atan2(rel.y_m, rel.x_m);
+    SignInRobot good{rel.x_m + 0.003 * n01(rng), rel.y_m + 0.003 * n01(rng), 0.9,
+                     wrapAngle(rel.yaw_rad + 0.01 * n01(rng))};
+    SignInRobot mirror = good;
+    mirror.yaw_rad = wrapAngle(2.0 * (bearing + M_PI) - rel.yaw_rad);
+    SignObservation ob;
+    ob.keyframe = odometry.size() - 1;
+    ob.range_m = range;
+    ob.solutions.push_back(mirror);
+    ob.solutions.push_back(good);
+    obs.push_back(ob);
+  }
+  const std::vector<int> chosen = chooseTrackSolutions(SignSlamConfig{}, odometry, obs);
+  ASSERT_EQ(chosen.size(), obs.size());
+  for (std::size_t m = 0; m < chosen.size(); ++m) EXPECT_EQ(chosen[m], 1) << "detection " << m;
+  SignSlamResult r;
+  ASSERT_EQ(runSignSlam(odometry, t_s, odometry.front(), obs, SignSlamConfig{}, &r), "");
+  ASSERT_EQ(r.signs.size(), 1u);
+  EXPECT_LT(std::hypot(r.signs[0].x_m - sign.x_m, r.signs[0].y_m - sign.y_m), 0.05);
+  EXPECT_LT(std::fabs(wrapAngle(r.signs[0].yaw_rad - sign.yaw_rad)), 2.0 * M_PI / 180.0);
 }
 
 }  // namespace

@@ -273,13 +273,7 @@ int runSlam(ToolContext& ctx, const SlamOptions& o) {
   cfg.min_sign_observations = static_cast<std::size_t>(o.min_observations);
   cfg.association_gate = o.association_gate;
   cfg.iterations = o.iterations;
-  cfg.odom_sigma_xy_per_sqrt_m *= o.odometry_sigma_scale;
-  cfg.odom_sigma_yaw_per_sqrt_m *= o.odometry_sigma_scale;
-  cfg.odom_sigma_yaw_per_sqrt_rad *= o.odometry_sigma_scale;
-  cfg.obs_sigma_xy_m *= o.observation_sigma_scale;
-  cfg.obs_sigma_xy_per_m *= o.observation_sigma_scale;
-  cfg.obs_sigma_yaw_rad_per_m *= o.observation_sigma_scale;
-  cfg.obs_sigma_yaw_min_rad *= o.observation_sigma_scale;
+  cfg.scaleSigmas(o.odometry_sigma_scale, o.observation_sigma_scale);
   sim::SignSlamResult res;
   err = sim::runSignSlam(kf_odo, kf_t, robot.initial_pose, observations, cfg, &res);
   if (!err.empty()) {

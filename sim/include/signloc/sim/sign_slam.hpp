@@ -13,6 +13,7 @@
 // Units: metres, radians, seconds. Host-side: allocates freely.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstddef>
 #include <string>
 #include <vector>
@@ -38,21 +39,27 @@ struct SignSlamConfig {
   /// Odometry factor noise per keyframe step: sigma^2 = a^2 * distance + b^2 * |turn| + floor.
   double odom_sigma_xy_per_sqrt_m = 0.03;     ///< position, m per sqrt(m) driven
   double odom_sigma_yaw_per_sqrt_m = 0.010;   ///< heading, rad per sqrt(m) driven
-  double odom_sigma_yaw_per_sqrt_rad = 0.02;  ///< heading, rad per sqrt(rad) turned
-  /// Observation noise in the robot frame (P3P, docs/localize.md's error budget): the sign's
-  /// position sigma = a + b * range; its relative yaw sigma = c * range (the yaw of the sign in
-  /// the camera is what P3P gets wrong, its position much less).
-  double obs_sigma_xy_m = 0.02;
-  double obs_sigma_xy_per_m = 0.012;
-  double obs_sigma_yaw_rad_per_m = 0.010;
-  double obs_sigma_yaw_min_rad = 0.02;
+  double odom_sigma_yaw_per_sqrt_rad = 0.05;  ///< heading, rad per sqrt(rad) turned (slip in turns)
+  /// Observation noise of one P3P solution (the sign's pose in the robot frame), r the range:
+  /// along the line of sight sigma = a + b r^2 (the range comes from the sign's apparent size),
+  /// across it sigma = c + d r (the bearing from the E's pixel position), the sign's facing
+  /// sigma = e + f r^2 (P3P's weakest output).
+  double obs_sigma_range_m = 0.01;
+  double obs_sigma_range_per_m2 = 0.004;
+  double obs_sigma_bearing_m = 0.002;
+  double obs_sigma_bearing_per_m = 0.001;
+  double obs_sigma_yaw_rad = 0.01;
+  double obs_sigma_yaw_rad_per_m2 = 0.0006;
   /// Huber threshold on an observation's whitened residual norm (robust kernel).
-  double huber_k = 2.5;
+  double huber_k = 1.5;
   /// Track building (odometry frame, consecutive detections of one sign): a detection joins a
   /// track whose last member is within these and at most max_gap_s older.
   double track_radius_m = 0.6;
   double track_yaw_rad = 0.35;
   double track_max_gap_s = 3.0;
+  /// A track's P3P solutions are chosen by the candidate sign pose (each solution of its this
+  /// many closest detections) that the most members agree with (docs/slam.md).
+  std::size_t track_solution_candidates = 12;
   /// Tracks with fewer detections are dropped (outliers, false detections).
   std::size_t min_track_detections = 2;
   /// A known sign is a candidate for a track when the track's sign estimate (the graph so far
@@ -73,6 +80,9 @@ struct SignSlamConfig {
   /// Gauss-Newton iterations per hypothesis and at the end.
   int iterations = 12;
   int final_iterations = 30;
+
+  /// Multiplies the odometry sigmas by `odometry` and the observation sigmas by `observation`.
+  void scaleSigmas(double odometry, double observation);
 };
 
 struct SlamSign {
@@ -106,6 +116,21 @@ struct SignSlamResult {
   std::size_t optimisations = 0;   ///< Gauss-Newton solves run (hypotheses + final)
   double final_cost = 0.0;
 };
+
+/// Information matrix of one observation's (x, y, yaw) in the robot frame: diag(1 / sigma_range^2,
+/// 1 / sigma_bearing^2) rotated onto the line of sight to its first solution, 1 / sigma_yaw^2.
+Eigen::Matrix3d signObservationInformation(const SignSlamConfig& config, const SignObservation& o);
+
+/// The P3P solution index of each detection of one track (consecutive detections of one sign;
+/// `robot_poses[m]` the odometry pose of detection m). Each solution of the track's
+/// `track_solution_candidates` closest detections is a candidate sign pose; every detection
+/// scores it by its best-fitting solution's whitened squared residual (capped at
+/// `outlier_whitened_sq`); the candidate with the lowest sum fixes each detection's solution. The
+/// true solutions of one sign agree from every viewpoint while a mirror solution turns with the
+/// bearing, so a track that moves decides it, whichever solution the detector lists first.
+std::vector<int> chooseTrackSolutions(const SignSlamConfig& config,
+                                      const std::vector<Pose2>& robot_poses,
+                                      const std::vector<SignObservation>& detections);
 
 /// Maps the signs. `odometry[i]` is keyframe i's dead-reckoned pose (any frame; only relative
 /// motions are used), `keyframe_t_s[i]` its time; `start` anchors keyframe 0 in the map.
