@@ -5,7 +5,8 @@ find_package(CLI11 REQUIRED)
 # once here and used by both `signloc localize` (offline) and `signlocd` (live).
 add_library(signloc_localizer STATIC ${CMAKE_CURRENT_SOURCE_DIR}/localizer/localizer.cpp
             ${CMAKE_CURRENT_SOURCE_DIR}/localizer/belief_modes.cpp
-            ${CMAKE_CURRENT_SOURCE_DIR}/localizer/residual_monitor.cpp)
+            ${CMAKE_CURRENT_SOURCE_DIR}/localizer/residual_monitor.cpp
+            ${CMAKE_CURRENT_SOURCE_DIR}/localizer/sign_offsets.cpp)
 target_include_directories(signloc_localizer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/localizer)
 target_link_libraries(signloc_localizer PUBLIC signloc_platform signloc_core PRIVATE signloc_warnings)
 signloc_record_stack_usage(signloc_localizer)

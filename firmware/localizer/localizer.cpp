@@ -87,6 +87,10 @@ odometry::GroundVoConfig groundVoConfigOf(const platform::RobotDescription& robo
 
 namespace {
 
+/// Yaw-correction updates after which, no sign being found rotated, the residual monitor's
+/// general warning is given.
+constexpr std::size_t kOffsetVerdictUpdates = 100;
+
 /// The bounding box of the points a sign can be seen from: within range_m of a sign and within
 /// incidence_rad of its normal (the fan is sampled every 0.1 rad; its corners are on the arc or
 /// at the sign).
@@ -176,6 +180,8 @@ std::string Localizer::configure(const LocalizerFiles& files, const LocalizerOpt
     beacons_.push_back(SignPose{s.x_m, s.y_m, s.z_m, s.yaw_rad}.mapFromBeacon());
     sign_height_m_ += s.z_m / static_cast<double>(map_.signs.size());
   }
+  map_beacons_ = beacons_;
+  offsets_.reset(map_beacons_, o.sign_offsets);
   global_ = o.global_init || !robot_.has_initial_pose;
   if (o.has_region && !validRegion(o.region))
     return "localizer: the start region must be finite with x1 > x0 and y1 > y0";
@@ -351,7 +357,8 @@ std::size_t Localizer::onFrame(std::int64_t stamp_ns, GrayView image, FrameExpos
     if (sols.empty()) continue;
     ++counters_.detections;
     ++used;
-    monitor_.addCheckPoint(best_p3_px);
+    monitor_.addCheckPoint(best_p3_px, std::hypot(double(d.centre.x()) - camera_.cx,
+                                                  double(d.centre.y()) - camera_.cy));
     if (state_ == LocalizerState::kInitializing) resetFromDetection(in_beacon);
     if (state_ == LocalizerState::kTracking) recordInnovation(sols);
     DetectionReport report;
@@ -401,7 +408,11 @@ std::size_t Localizer::onFrame(std::int64_t stamp_ns, GrayView image, FrameExpos
   }
   if (used > 0) updateState();
   if (!warning_given_) {
-    warning_ = monitor_.warningOnce();
+    // Once the yaw corrections run, a sign they find rotated is the specific verdict; the
+    // monitor's general one follows if none is found.
+    if (offsets_.enabled()) warning_ = offsets_.warningOnce(map_beacons_);
+    if (warning_.empty() && (!offsets_.enabled() || offsets_.totalUpdates() >= kOffsetVerdictUpdates))
+      warning_ = monitor_.warningOnce();
     warning_given_ = !warning_.empty();
   }
   return used;
@@ -436,8 +447,9 @@ void Localizer::recordInnovation(const FixedVector<PolarPose, limits::kMaxP3PSol
                sh = options_.sigma_heading_rad;
   double best_q = std::numeric_limits<double>::infinity();
   double dr = 0.0, db = 0.0, dh = 0.0, range = 0.0;
-  for (const Pose2& b : beacons_) {
-    const PolarPose e = detPolarOf(at, b);  // the estimate in {B}
+  std::size_t sign = 0;
+  for (std::size_t i = 0; i < beacons_.size(); ++i) {
+    const PolarPose e = detPolarOf(at, beacons_[i]);  // the estimate in {B}
     if (!(std::fabs(e.bearing_rad) < 1.5707963267948966)) continue;
     for (const PolarPose& m : sols) {
       const double r = m.range_m - e.range_m;
@@ -450,11 +462,14 @@ void Localizer::recordInnovation(const FixedVector<PolarPose, limits::kMaxP3PSol
         db = br;
         dh = h;
         range = e.range_m;
+        sign = i;
       }
     }
   }
   if (!std::isfinite(best_q)) return;
   monitor_.addInnovation(range, dr, db, dh);
+  if (monitor_.headingDisagrees()) offsets_.enable();
+  offsets_.addHeadingInnovation(sign, dh, &beacons_);
   adaptSigmas();
 }
 

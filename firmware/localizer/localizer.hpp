@@ -20,6 +20,7 @@
 
 #include "belief_modes.hpp"
 #include "residual_monitor.hpp"
+#include "sign_offsets.hpp"
 #include "signloc/detector/detector.hpp"
 #include "signloc/filter/odometry.hpp"
 #include "signloc/filter/odometry_calibration.hpp"
@@ -122,6 +123,8 @@ struct LocalizerOptions {
   double adapt_max_factor = 4.0;
   /// What clean inputs produce, for the residual warning (residual_monitor.hpp).
   ResidualExpectations expected{};
+  /// Per-sign yaw corrections of map.yaml from the heading innovations (sign_offsets.hpp).
+  SignOffsetConfig sign_offsets{};
 };
 
 /// Counts of what the pipeline did (for the summary and signlocd's status line).
@@ -250,6 +253,8 @@ class Localizer {
   /// The belief's modes (heaviest first) as of the last frame with a detection.
   const std::vector<BeliefMode>& modes() const { return modes_.modes(); }
   const ResidualMonitor& residuals() const { return monitor_; }
+  /// The per-sign yaw corrections applied to map.yaml's signs.
+  const SignOffsets& signOffsets() const { return offsets_; }
   /// The residual warning, once: "" until a statistic looks wrong, then one sentence naming the
   /// input, then "" again (see ResidualMonitor::warningOnce).
   std::string takeWarning() {
@@ -269,7 +274,8 @@ class Localizer {
   /// calib.yaml's image size, pixels (frames of another size are counted, not detected).
   int calibrationWidth() const { return camera_.width; }
   int calibrationHeight() const { return camera_.height; }
-  /// The map's signs as beacon poses in {M} (the correction's landmarks), in map order.
+  /// The map's signs as beacon poses in {M} (the correction's landmarks, yaw-corrected by
+  /// signOffsets()), in map order.
   const std::vector<Pose2>& beacons() const { return beacons_; }
   /// The camera's mounting (robot.yaml), T_RC with {C} the optical frame.
   const CameraExtrinsics& extrinsics() const { return extrinsics_; }
@@ -302,7 +308,9 @@ class Localizer {
   OdometryCalibrator calibrator_;
   std::unique_ptr<odometry::GroundVisualOdometry> ground_vo_;  ///< null: no ground camera
   CameraExtrinsics extrinsics_{};
-  std::vector<Pose2> beacons_;
+  std::vector<Pose2> beacons_;      ///< the map's signs with their yaw corrections (offsets_)
+  std::vector<Pose2> map_beacons_;  ///< the map's signs as map.yaml gives them
+  SignOffsets offsets_;
   std::vector<Pose2> injection_poses_;     ///< capacity reserved in configure (no per-frame alloc)
   std::vector<double> injection_weights_;  ///< the kidnap prior per pose (same capacity)
   /// The belief's pose when it was last unimodal (>= 80 % of the weight within 2 m / 0.6 rad of

@@ -8,12 +8,36 @@ namespace signloc::firmware {
 
 void ResidualMonitor::reset(const ResidualExpectations& expected) {
   expected_ = expected;
-  p3_ = dr_ = db_ = dh_ = scale_ = Ring{};
+  p3_ = p3_radius_ = dr_ = db_ = dh_ = scale_ = Ring{};
   warned_ = false;
 }
 
-void ResidualMonitor::addCheckPoint(double p3_px) {
-  if (std::isfinite(p3_px)) p3_.push(p3_px);
+void ResidualMonitor::addCheckPoint(double p3_px, double radius_px) {
+  if (!std::isfinite(p3_px)) return;
+  p3_.push(p3_px);
+  p3_radius_.push(std::isfinite(radius_px) && radius_px >= 0.0 ? radius_px : -1.0);
+}
+
+bool ResidualMonitor::radialSplit(double* inner_px, double* outer_px, double* radius_px) const {
+  const std::size_t n = p3_.size();
+  std::array<double, kWindow> r;
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    if (p3_radius_.v[i] >= 0.0) r[k++] = p3_radius_.v[i];
+  if (k < 2 * expected_.min_samples) return false;
+  std::nth_element(r.begin(), r.begin() + static_cast<std::ptrdiff_t>(k / 2),
+                   r.begin() + static_cast<std::ptrdiff_t>(k));
+  const double split = r[k / 2];
+  Ring inner, outer;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (p3_radius_.v[i] < 0.0) continue;
+    (p3_radius_.v[i] < split ? inner : outer).push(p3_.v[i]);
+  }
+  if (inner.size() == 0 || outer.size() == 0) return false;
+  *inner_px = median(inner, false);
+  *outer_px = median(outer, false);
+  *radius_px = split;
+  return true;
 }
 
 void ResidualMonitor::addInnovation(double range_m, double d_range_m, double d_bearing_rad,
@@ -50,6 +74,11 @@ ResidualStats ResidualMonitor::stats() const {
   return st;
 }
 
+bool ResidualMonitor::headingDisagrees() const {
+  return dr_.n >= expected_.settle_samples + kWindow &&
+         median(dh_, true) > expected_.factor * expected_.heading_rad;
+}
+
 std::string ResidualMonitor::warningOnce() {
   if (warned_) return "";
   const ResidualStats st = stats();
@@ -58,11 +87,28 @@ std::string ResidualMonitor::warningOnce() {
   const bool settled = dr_.n >= e.settle_samples + kWindow;
   char buf[400];
   buf[0] = '\0';
+  double inner_px = 0.0, outer_px = 0.0, split_px = 0.0;
   if (p3_.size() >= e.min_samples && st.p3_median_px > e.factor * e.p3_px) {
-    std::snprintf(buf, sizeof buf,
-                  "the P3P check-point error is %.2f px median, %.1fx the expected %.2f px: is "
-                  "calib.yaml's distortion right?",
-                  st.p3_median_px, st.p3_median_px / e.p3_px, e.p3_px);
+    const bool split = radialSplit(&inner_px, &outer_px, &split_px);
+    if (split && outer_px >= e.radial_ratio * inner_px) {
+      std::snprintf(buf, sizeof buf,
+                    "the P3P check-point error is %.2f px median, %.1fx the expected %.2f px, and "
+                    "grows with the distance from the principal point (%.2f px within %.0f px, "
+                    "%.2f px beyond): is calib.yaml's distortion right?",
+                    st.p3_median_px, st.p3_median_px / e.p3_px, e.p3_px, inner_px, split_px,
+                    outer_px);
+    } else if (split) {
+      std::snprintf(buf, sizeof buf,
+                    "the P3P check-point error is %.2f px median, %.1fx the expected %.2f px, "
+                    "alike near and far from the principal point (%.2f / %.2f px): is "
+                    "calib.yaml's focal length or principal point right?",
+                    st.p3_median_px, st.p3_median_px / e.p3_px, e.p3_px, inner_px, outer_px);
+    } else {
+      std::snprintf(buf, sizeof buf,
+                    "the P3P check-point error is %.2f px median, %.1fx the expected %.2f px: is "
+                    "calib.yaml (distortion, focal length, principal point) right?",
+                    st.p3_median_px, st.p3_median_px / e.p3_px, e.p3_px);
+    }
   } else if (settled && std::fabs(st.range_scale_median) > e.range_scale) {
     std::snprintf(buf, sizeof buf,
                   "the sign ranges are %+.1f %% off the estimate's (median), a scale error: is "

@@ -1,7 +1,9 @@
 // Running statistics of the localizer's own residuals, and the one warning that names the input
 // that looks wrong (docs/global-localization.md, "Say what is wrong").
 //   - the P3P check-point error: the reprojection error of the sign's 4th corner p3 (pixels) of
-//     the best P3P solution (P3P is solved on p0..p2, so p3 checks the camera model);
+//     the best P3P solution (P3P is solved on p0..p2, so p3 checks the camera model), with the
+//     sign's distance from the principal point (a distortion error grows with it, a focal or
+//     principal-point error does not);
 //   - the innovations of each detection against the estimate while tracking: range, bearing
 //     and heading of the (sign, solution) pair nearest the estimate, in the sign's frame {B}.
 // The last kWindow values of each are kept (fixed arrays; no allocation).
@@ -9,6 +11,7 @@
 
 #include <array>
 #include <cstddef>
+#include <limits>
 #include <string>
 
 namespace signloc::firmware {
@@ -24,6 +27,10 @@ struct ResidualExpectations {
   /// Median range innovation / range above this (a scale error) points at the focal length.
   double range_scale = 0.015;
   std::size_t min_samples = 30;  ///< no verdict from fewer detections
+  /// A check-point error beyond factor x p3_px is radial (a distortion error grows with the
+  /// distance from the principal point) when the median of the detections beyond the median
+  /// radius is at least this many times the median of those within it.
+  double radial_ratio = 2.0;
   /// The innovation verdicts wait until this many innovations have left the window (a wrong
   /// start pose makes the first detections disagree with the estimate until it converges).
   std::size_t settle_samples = 64;
@@ -45,11 +52,16 @@ class ResidualMonitor {
   static constexpr std::size_t kWindow = 128;
 
   void reset(const ResidualExpectations& expected);
-  void addCheckPoint(double p3_px);
+  /// One detection's P3P check-point error, with the distance of the sign's centre from the
+  /// principal point (px; NaN when unknown: then the error is not split by radius).
+  void addCheckPoint(double p3_px, double radius_px = std::numeric_limits<double>::quiet_NaN());
   /// One detection's innovation (measured - expected from the estimate) at range_m.
   void addInnovation(double range_m, double d_range_m, double d_bearing_rad,
                      double d_heading_rad);
   ResidualStats stats() const;
+  /// Whether the settled innovations' median |heading| is beyond factor x expected: the
+  /// signature of a sign whose yaw in map.yaml is off (it turns every pose derived from it).
+  bool headingDisagrees() const;
   /// "" or, the first time a statistic is beyond its expectation, one sentence naming the input
   /// that looks wrong; "" ever after (the warning is given once).
   std::string warningOnce();
@@ -65,9 +77,12 @@ class ResidualMonitor {
     std::size_t size() const { return n < kWindow ? n : kWindow; }
   };
   static double median(const Ring& r, bool absolute);
+  /// Medians of the check-point errors within and beyond the median radius; false when fewer
+  /// than 2 x min_samples carry a radius.
+  bool radialSplit(double* inner_px, double* outer_px, double* radius_px) const;
 
   ResidualExpectations expected_{};
-  Ring p3_, dr_, db_, dh_, scale_;
+  Ring p3_, p3_radius_, dr_, db_, dh_, scale_;
   bool warned_ = false;
 };
 

@@ -71,7 +71,7 @@ TEST(ResidualMonitor, CleanResidualsGiveNoWarning) {
   EXPECT_NE(m.summary().find("0.15 px"), std::string::npos);
 }
 
-TEST(ResidualMonitor, LargeCheckPointErrorNamesTheDistortionOnce) {
+TEST(ResidualMonitor, LargeCheckPointErrorWithoutRadiiNamesTheCalibrationOnce) {
   ResidualMonitor m;
   m.reset(firmware::ResidualExpectations{});
   for (int i = 0; i < 29; ++i) m.addCheckPoint(1.3);
@@ -79,8 +79,38 @@ TEST(ResidualMonitor, LargeCheckPointErrorNamesTheDistortionOnce) {
   m.addCheckPoint(1.3);
   const std::string w = m.warningOnce();
   EXPECT_NE(w.find("1.30 px median"), std::string::npos) << w;
-  EXPECT_NE(w.find("calib.yaml's distortion"), std::string::npos) << w;
+  EXPECT_NE(w.find("calib.yaml (distortion, focal length, principal point)"), std::string::npos)
+      << w;
   EXPECT_EQ(m.warningOnce(), "");  // once
+}
+
+TEST(ResidualMonitor, CheckPointErrorGrowingWithRadiusNamesTheDistortion) {
+  // A radial distortion error: the check-point error grows like r^2 away from the principal
+  // point (0.2 px at the centre, 4.2 px at 300 px).
+  ResidualMonitor m;
+  m.reset(firmware::ResidualExpectations{});
+  for (int i = 0; i < 100; ++i) {
+    const double r_px = 3.0 * i;
+    m.addCheckPoint(0.2 + 4.0 * (r_px / 300.0) * (r_px / 300.0), r_px);
+  }
+  const std::string w = m.warningOnce();
+  EXPECT_NE(w.find("grows with the distance from the principal point"), std::string::npos) << w;
+  EXPECT_NE(w.find("calib.yaml's distortion right?"), std::string::npos) << w;
+  EXPECT_EQ(w.find("focal"), std::string::npos) << w;
+}
+
+TEST(ResidualMonitor, CheckPointErrorAlikeAcrossTheImageNamesFocalOrPrincipalPoint) {
+  ResidualMonitor m;
+  m.reset(firmware::ResidualExpectations{});
+  for (int i = 0; i < 100; ++i) m.addCheckPoint(i % 2 ? 1.2 : 1.4, 3.0 * i);
+  const std::string w = m.warningOnce();
+  EXPECT_NE(w.find("focal length or principal point"), std::string::npos) << w;
+  EXPECT_EQ(w.find("distortion"), std::string::npos) << w;
+  // A clean camera: small errors at every radius, no warning.
+  ResidualMonitor clean;
+  clean.reset(firmware::ResidualExpectations{});
+  for (int i = 0; i < 100; ++i) clean.addCheckPoint(0.05 + 0.2 * (i / 100.0), 3.0 * i);
+  EXPECT_EQ(clean.warningOnce(), "");
 }
 
 TEST(ResidualMonitor, RangeScaleNamesTheFocalLengthAndOffsetsNameTheMap) {

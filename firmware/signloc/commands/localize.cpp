@@ -467,6 +467,7 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
         loc->globalStart() ? "global" : "robot.yaml's initial_pose", firmware::toString(loc->state()),
         loc->modeCount(), by_state[0], by_state[1], by_state[2], by_state[3], lc.resets, lc.gated);
     std::printf("  residuals: %s\n", loc->residuals().summary().c_str());
+    std::printf("  %s\n", loc->signOffsets().summary().c_str());
     for (const std::string& w : warnings) std::printf("  warning: %s\n", w.c_str());
     if (!truth.empty()) {
       double sum = 0.0;
@@ -519,6 +520,9 @@ void registerLocalizeCommand(CLI::App& app, ToolContext& ctx) {
   cmd->add_option("--adapt-max", o.pipeline.adapt_max_factor,
                   "Adaptive correction sigmas: at most this x the configured sigmas")
       ->check(CLI::Range(1.0, 100.0));
+  cmd->add_option("--map-yaw-gain", o.pipeline.sign_offsets.gain,
+                  "Per-sign yaw corrections of map.yaml: gain on the heading innovations (0 = off)")
+      ->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--init", o.init,
                   "Start: pose (robot.yaml's initial_pose) or global (anywhere in the region, "
                   "any heading; also when robot.yaml has no initial_pose)");
