@@ -1,5 +1,5 @@
 // Running statistics of the localizer's own residuals, and the one warning that names the input
-// that looks wrong (docs/global-localization.md, "Say what is wrong").
+// that looks wrong (docs/global-localization.md, "Warnings").
 //   - the P3P check-point error: the reprojection error of the sign's 4th corner p3 (pixels) of
 //     the best P3P solution (P3P is solved on p0..p2, so p3 checks the camera model), with the
 //     sign's distance from the principal point (a distortion error grows with it, a focal or
