@@ -411,7 +411,8 @@ std::size_t Localizer::onFrame(std::int64_t stamp_ns, GrayView image, FrameExpos
     // Once the yaw corrections run, a sign they find rotated is the specific verdict; the
     // monitor's general one follows if none is found.
     if (offsets_.enabled()) warning_ = offsets_.warningOnce(map_beacons_);
-    if (warning_.empty() && (!offsets_.enabled() || offsets_.totalUpdates() >= kOffsetVerdictUpdates))
+    if (warning_.empty() &&
+        (!offsets_.enabled() || offsets_.totalUpdates() >= kOffsetVerdictUpdates))
       warning_ = monitor_.warningOnce();
     warning_given_ = !warning_.empty();
   }

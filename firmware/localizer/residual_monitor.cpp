@@ -114,10 +114,9 @@ std::string ResidualMonitor::warningOnce() {
                   "the sign ranges are %+.1f %% off the estimate's (median), a scale error: is "
                   "calib.yaml's focal length right?",
                   100.0 * st.range_scale_median);
-  } else if (settled &&
-             (st.range_median_abs_m > e.factor * e.range_m ||
-              st.bearing_median_abs_rad > e.factor * e.bearing_rad ||
-              st.heading_median_abs_rad > e.factor * e.heading_rad)) {
+  } else if (settled && (st.range_median_abs_m > e.factor * e.range_m ||
+                         st.bearing_median_abs_rad > e.factor * e.bearing_rad ||
+                         st.heading_median_abs_rad > e.factor * e.heading_rad)) {
     std::snprintf(buf, sizeof buf,
                   "the detections disagree with the estimate by %.3f m / %.3f rad / %.3f rad "
                   "(range / bearing / heading, median), over %.0fx the expected: is map.yaml "

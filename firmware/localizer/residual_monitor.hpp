@@ -56,8 +56,7 @@ class ResidualMonitor {
   /// principal point (px; NaN when unknown: then the error is not split by radius).
   void addCheckPoint(double p3_px, double radius_px = std::numeric_limits<double>::quiet_NaN());
   /// One detection's innovation (measured - expected from the estimate) at range_m.
-  void addInnovation(double range_m, double d_range_m, double d_bearing_rad,
-                     double d_heading_rad);
+  void addInnovation(double range_m, double d_range_m, double d_bearing_rad, double d_heading_rad);
   ResidualStats stats() const;
   /// Whether the settled innovations' median |heading| is beyond factor x expected: the
   /// signature of a sign whose yaw in map.yaml is off (it turns every pose derived from it).

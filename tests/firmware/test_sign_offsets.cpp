@@ -13,7 +13,8 @@ using firmware::SignOffsets;
 namespace {
 
 std::vector<Pose2> fiveSigns() {
-  return {{-3.0, 7.5, 0.0}, {18.0, 5.0, 3.1}, {7.5, 13.0, -1.5}, {7.5, -3.0, 1.5}, {17.0, 12.0, -2.3}};
+  return {
+      {-3.0, 7.5, 0.0}, {18.0, 5.0, 3.1}, {7.5, 13.0, -1.5}, {7.5, -3.0, 1.5}, {17.0, 12.0, -2.3}};
 }
 
 }  // namespace
@@ -62,7 +63,7 @@ TEST(SignOffsets, BoundedGatedAndRobustToBadInput) {
   for (int i = 0; i < 2000; ++i) o.addHeadingInnovation(2, 0.29, &used);  // no feedback
   EXPECT_LE(std::fabs(o.offsetRad(2)), c.max_rad + 1e-12);
   const double before = o.offsetRad(2);
-  o.addHeadingInnovation(2, 0.5, &used);          // beyond gate_rad
+  o.addHeadingInnovation(2, 0.5, &used);           // beyond gate_rad
   o.addHeadingInnovation(2, std::nan(""), &used);  // not finite
   o.addHeadingInnovation(99, 0.1, &used);          // no such sign
   EXPECT_EQ(o.offsetRad(2), before);
