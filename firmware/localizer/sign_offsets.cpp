@@ -60,6 +60,7 @@ std::string SignOffsets::warningOnce(const std::vector<Pose2>& map_beacons) {
 }
 
 std::string SignOffsets::summary() const {
+  if (!(config_.gain > 0.0)) return "map yaw corrections: off (gain 0)";
   if (!enabled_) return "map yaw corrections: off (the headings agree)";
   std::string s = "map yaw corrections [deg]:";
   char buf[32];
