@@ -6,6 +6,7 @@ find_package(CLI11 REQUIRED)
 add_library(signloc_localizer STATIC ${CMAKE_CURRENT_SOURCE_DIR}/localizer/localizer.cpp
             ${CMAKE_CURRENT_SOURCE_DIR}/localizer/belief_modes.cpp
             ${CMAKE_CURRENT_SOURCE_DIR}/localizer/residual_monitor.cpp
+            ${CMAKE_CURRENT_SOURCE_DIR}/localizer/sign_offsets.cpp
             ${CMAKE_CURRENT_SOURCE_DIR}/localizer/slam_mapper.cpp)
 target_include_directories(signloc_localizer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/localizer)
 target_link_libraries(signloc_localizer PUBLIC signloc_platform signloc_core PRIVATE signloc_warnings)
