@@ -10,12 +10,34 @@ target_include_directories(signloc_localizer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/
 target_link_libraries(signloc_localizer PUBLIC signloc_platform signloc_core PRIVATE signloc_warnings)
 signloc_record_stack_usage(signloc_localizer)
 
-# Foxglove output (docs/foxglove.md): well-known-schema JSON and the result MCAP writer.
+# Foxglove output (docs/foxglove.md): well-known-schema JSON, the channels' messages and the
+# result MCAP writer.
 add_library(signloc_foxglove STATIC ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/foxglove_json.cpp
+            ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/foxglove_messages.cpp
             ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/result_mcap.cpp)
 target_include_directories(signloc_foxglove PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/foxglove)
 target_link_libraries(signloc_foxglove PUBLIC signloc_sim signloc_platform signloc_core
                       PRIVATE signloc_warnings)
+
+# signlocd's live stream (docs/foxglove.md): a Foxglove WebSocket server on websocketpp over
+# standalone asio, with nlohmann-json. All three are header-only Debian packages in /usr/include
+# (libwebsocketpp-dev, libasio-dev, nlohmann-json3-dev; scripts/setup), so the host and the cross
+# builds use the same headers.
+find_path(SIGNLOC_WEBSOCKETPP_INCLUDE_DIR websocketpp/server.hpp)
+find_path(SIGNLOC_ASIO_INCLUDE_DIR asio.hpp)
+find_path(SIGNLOC_NLOHMANN_JSON_INCLUDE_DIR nlohmann/json.hpp)
+if(NOT SIGNLOC_WEBSOCKETPP_INCLUDE_DIR OR NOT SIGNLOC_ASIO_INCLUDE_DIR
+   OR NOT SIGNLOC_NLOHMANN_JSON_INCLUDE_DIR)
+  message(FATAL_ERROR "signlocd's live stream needs libwebsocketpp-dev, libasio-dev and "
+                      "nlohmann-json3-dev (scripts/setup installs them)")
+endif()
+find_package(Threads REQUIRED)
+add_library(signloc_foxglove_live STATIC ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/live_server.cpp)
+target_include_directories(signloc_foxglove_live SYSTEM PRIVATE ${SIGNLOC_WEBSOCKETPP_INCLUDE_DIR}
+                           ${SIGNLOC_ASIO_INCLUDE_DIR} ${SIGNLOC_NLOHMANN_JSON_INCLUDE_DIR})
+target_compile_definitions(signloc_foxglove_live PRIVATE ASIO_STANDALONE)
+target_link_libraries(signloc_foxglove_live PUBLIC signloc_foxglove signloc_localizer
+                      signloc_platform_config PRIVATE Threads::Threads signloc_warnings)
 
 # `signloc` — the command-line tool. Every subcommand lives in commands/<name>.cpp and is listed
 # once in commands/registry.cpp.
@@ -41,8 +63,8 @@ signloc_unity_build(signloc)
 file(GLOB SIGNLOCD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/signlocd/*.cpp)
 add_executable(signlocd ${SIGNLOCD_SOURCES})
 signloc_unity_build(signlocd)
-target_link_libraries(signlocd PRIVATE signloc_localizer signloc_platform signloc_platform_config
-                      signloc_core CLI11::CLI11 signloc_warnings)
+target_link_libraries(signlocd PRIVATE signloc_localizer signloc_foxglove_live signloc_platform
+                      signloc_platform_config signloc_core CLI11::CLI11 signloc_warnings)
 if(TARGET signloc_platform_libcamera)
   target_link_libraries(signlocd PRIVATE signloc_platform_libcamera)
 endif()

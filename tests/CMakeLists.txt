@@ -197,6 +197,16 @@ if(SIGNLOC_BUILD_FIRMWARE AND NOT CMAKE_CROSSCOMPILING)
   # the other tests in parallel, scripts/test).
   set_tests_properties(signlocd_replay_localize signlocd_replay_kill9 PROPERTIES
                        FIXTURES_REQUIRED signlocd_replay_run RUN_SERIAL TRUE)
+  # The live stream with real clients (tests/foxglove/live_client.js): the @foxglove/ws-protocol
+  # client decodes every channel against its advertised schema; a stalled client neither blocks
+  # the daemon nor grows its memory. SKIP without node or the npm packages (scripts/setup).
+  add_test(NAME signlocd_live_stream
+           COMMAND sh -c "command -v node >/dev/null || { echo 'SKIP: node is not installed'; exit 77; }; exec node \"$@\"" sh
+                   ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/live_client.js $<TARGET_FILE:signlocd>
+                   ${CMAKE_CURRENT_BINARY_DIR}/work/signlocd_replay/run ${PROJECT_SOURCE_DIR}
+                   ${CMAKE_CURRENT_BINARY_DIR}/work/signlocd_live_stream)
+  set_tests_properties(signlocd_live_stream PROPERTIES FIXTURES_REQUIRED signlocd_replay_run
+                       RUN_SERIAL TRUE SKIP_RETURN_CODE 77 TIMEOUT 120 LABELS foxglove)
 endif()
 
 # ThreadSanitizer (preset host-tsan, option SIGNLOC_TSAN): the tests of the threaded code, label

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "foxglove_json.hpp"
+#include "foxglove_messages.hpp"
 #include "signloc/detector/verifier.hpp"
 #include "signloc/filter/particle_filter.hpp"
 #include "signloc/geometry/pose.hpp"
@@ -41,9 +42,6 @@ inline constexpr const char* kTopicSigns = "/map/signs";
 inline constexpr const char* kTopicAnnotations = "/camera/annotations";
 inline constexpr const char* kTopicCalibration = "/camera/calibration";
 inline constexpr const char* kTopicLog = "/log";
-
-/// foxglove.Log levels.
-enum class LogLevel : int { kDebug = 1, kInfo = 2, kWarning = 3, kError = 4 };
 
 struct ResultMcapOptions {
   /// At most this many particles per /localization/particles message (every k-th particle,
@@ -107,7 +105,6 @@ class ResultMcapWriter {
     std::uint16_t* id;
   };
   void writeJson(std::uint16_t channel, std::uint64_t stamp_ns);
-  void writePoseInFrame(std::uint16_t channel, std::uint64_t stamp_ns, const Pose2& map_robot);
   void writeStatic(std::uint64_t stamp_ns);
   void keep(const platform::McapResult& r);
 
@@ -118,6 +115,7 @@ class ResultMcapWriter {
   bool static_written_ = false;
   JsonWriter json_;
   std::vector<Detection> frame_detections_;
+  std::vector<Pose2> particles_kept_;
   bool have_ticks_ = false;
   platform::WheelTicks last_ticks_;
   Pose2 odom_robot_{};

@@ -326,6 +326,7 @@ std::size_t Localizer::onFrame(std::int64_t stamp_ns, GrayView image, FrameExpos
   if (!configured_) return 0;
   PerfScope scope(c_frame_);
   ++counters_.frames;
+  found_->clear();
   if (image.width != camera_.width || image.height != camera_.height) {
     ++counters_.size_mismatch_frames;
     return 0;

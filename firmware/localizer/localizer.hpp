@@ -273,6 +273,11 @@ class Localizer {
   const std::vector<Pose2>& beacons() const { return beacons_; }
   /// The camera's mounting (robot.yaml), T_RC with {C} the optical frame.
   const CameraExtrinsics& extrinsics() const { return extrinsics_; }
+  /// What the detector found in the latest onFrame (display; every finding, also those whose
+  /// P3P solutions were all rejected); empty before the first frame.
+  Span<const Detection> frameDetections() const {
+    return found_ ? Span<const Detection>(found_->data(), found_->size()) : Span<const Detection>();
+  }
   /// The particle filter (its particles, for display); configure() must have succeeded.
   const ParticleFilter& filter() const { return *pf_; }
 

@@ -38,6 +38,7 @@
 #ifdef SIGNLOC_HAVE_LIBCAMERA
 #include "signloc/platform/libcamera_camera.hpp"
 #endif
+#include "live_server.hpp"
 
 namespace {
 
@@ -287,6 +288,18 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::printf("signlocd: recorder: %s\n", recorder->describe().c_str());
+  // Foxglove live stream (docs/foxglove.md): its own thread; the loop only offers snapshots.
+  std::unique_ptr<signloc::foxglove::LiveStream> live;
+  if (config.live_stream.enabled) {
+    std::string err;
+    live = signloc::foxglove::startLiveStream(config.live_stream, config.localization.calib,
+                                              *localizer, &err);
+    if (!live) {
+      std::fprintf(stderr, "signlocd: %s: live_stream: %s\n", config_path.c_str(), err.c_str());
+      return 1;
+    }
+    std::printf("signlocd: live stream: %s (foxglove.websocket.v1)\n", live->url().c_str());
+  }
 
   // ---- threads -------------------------------------------------------------------------------
   TimeOrderedMerger merger(static_cast<std::int64_t>(config.merge_hold_ms * 1e6));
@@ -380,6 +393,9 @@ int main(int argc, char** argv) {
         const bool keep = decimation > 0 && frames % static_cast<std::uint64_t>(decimation) == 0;
         if (keep) ++recorded_frames;
         (void)recorder->write(s, keep ? &image : nullptr);
+        if (live)
+          live->offerFrame(s.t_ns, image, localizer.get(), encoders.empty() ? 0 : encoders[0].ticks,
+                           encoders.size() < 2 ? 0 : encoders[1].ticks);
         pool->release(s.slot);
       } else if (s.kind == SampleKind::kVisualOdometry) {
         ++vo_samples;
@@ -438,6 +454,7 @@ int main(int argc, char** argv) {
                     static_cast<unsigned long long>(service.withheld()));
       if (vo_thread)
         std::printf(" | visual_odometry %llu", static_cast<unsigned long long>(vo_samples));
+      if (live) std::printf(" | %s", live->statusText().c_str());
       if (localizer) {
         const signloc::PerfStats fs = frame_time->stats(scratch);
         const signloc::PerfStats es = estimate_latency->stats(scratch);
@@ -450,8 +467,10 @@ int main(int argc, char** argv) {
             static_cast<double>(es.median_ns) / 1e6, static_cast<double>(es.p99_ns) / 1e6);
         printEstimate("", *localizer, static_cast<double>(last_sensor_ns) / 1e9);
         std::printf("\n");
-        if (const std::string w = localizer->takeWarning(); !w.empty())
+        if (const std::string w = localizer->takeWarning(); !w.empty()) {
           std::printf("signlocd: localizer: warning: %s\n", w.c_str());
+          if (live) live->offerWarning(last_sensor_ns, w);
+        }
       } else {
         std::printf(" | estimate: n/a (no localization: section in the configuration)\n");
       }
@@ -470,6 +489,8 @@ int main(int argc, char** argv) {
   // ---- shutdown ----------------------------------------------------------------------------
   const int sig = g_stop_signal.load();
   service.stopping();
+  if (live) std::printf("signlocd: %s\n", live->statusText().c_str());
+  live.reset();
   camera_thread->requestStop();
   for (EncoderState& e : encoders) e.thread->requestStop();
   if (vo_thread) vo_thread->requestStop();

@@ -67,7 +67,8 @@ function fileReadable(path) {
   };
 }
 
-/// A decoder per channel id: (message) => void, throwing Failure.
+/// A decoder per channel id: (message {data, logTime}) => the decoded value, throwing Failure.
+/// Also used for the live stream's advertised channels (live_client.js).
 function makeDecoders(path, schemas, channels) {
   const ajv = new Ajv({ strict: true, allErrors: false });
   const decoders = new Map();
@@ -110,6 +111,7 @@ function makeDecoders(path, schemas, channels) {
           const ns = BigInt(value.timestamp.sec) * 1000000000n + BigInt(value.timestamp.nsec);
           check(ns === msg.logTime, `${where}: timestamp ${ns} != log time ${msg.logTime}`);
         }
+        return value;
       });
     } else if (schema.encoding === "ros2msg") {
       check(channel.messageEncoding === "cdr", `${where}: ros2msg with ${channel.messageEncoding}`);
@@ -123,6 +125,7 @@ function makeDecoders(path, schemas, channels) {
           const ns = BigInt(value.header.stamp.sec) * 1000000000n + BigInt(value.header.stamp.nanosec);
           check(ns === msg.logTime, `${where}: header.stamp ${ns} != log time ${msg.logTime}`);
         }
+        return value;
       });
     } else {
       throw new Failure(`${where}: schema encoding '${schema.encoding}' has no decoder here`);
@@ -258,4 +261,5 @@ async function main() {
   }
 }
 
-main();
+module.exports = { makeDecoders, Failure };
+if (require.main === module) main();

@@ -215,5 +215,44 @@ TEST(OnboardConfig, CameraExposureFields) {
   expectError("camera: {stall_timeout_ms: 10}", "camera.stall_timeout_ms: 10 is outside 100..");
 }
 
+TEST(OnboardConfig, LiveStreamSection) {
+  const std::string loc =
+      "localization: {map: m.yaml, calib: c.yaml, robot: r.yaml, sign: s.yaml, weights: w.txt}\n";
+  OnboardConfig c;
+  const DeviceStatus s = parseOnboardConfig(
+      loc + "live_stream: {address: 0.0.0.0, port: 0, rate_hz: 5, image_downsample: 4, "
+            "max_particles: 50, queue_slots: 3, max_clients: 2, client_buffer_kib: 64}",
+      "onboard.yaml", c);
+  ASSERT_TRUE(s) << s.message;
+  EXPECT_TRUE(c.live_stream.enabled);
+  EXPECT_EQ(c.live_stream.address, "0.0.0.0");
+  EXPECT_EQ(c.live_stream.port, 0);
+  EXPECT_DOUBLE_EQ(c.live_stream.rate_hz, 5.0);
+  EXPECT_EQ(c.live_stream.image_downsample, 4);
+  EXPECT_EQ(c.live_stream.max_particles, 50);
+  EXPECT_EQ(c.live_stream.queue_slots, 3);
+  EXPECT_EQ(c.live_stream.max_clients, 2);
+  EXPECT_EQ(c.live_stream.client_buffer_kib, 64);
+  OnboardConfig d;
+  ASSERT_TRUE(parseOnboardConfig(loc + "live_stream: {}", "onboard.yaml", d));
+  EXPECT_TRUE(d.live_stream.enabled);
+  EXPECT_EQ(d.live_stream.address, "127.0.0.1");  // loopback unless asked
+  EXPECT_EQ(d.live_stream.port, 8765);
+  EXPECT_DOUBLE_EQ(d.live_stream.rate_hz, 10.0);
+  OnboardConfig off;
+  ASSERT_TRUE(parseOnboardConfig("live_stream: {enabled: false}", "onboard.yaml", off));
+  EXPECT_FALSE(off.live_stream.enabled);
+  expectError("live_stream: {}", "live_stream: needs the localization: section");
+  const std::string bad = loc + "live_stream: ";
+  expectError((bad + "{rate_hz: 0}").c_str(), "live_stream.rate_hz: 0 is outside 0.1..100");
+  expectError((bad + "{rate_hz: .inf}").c_str(), "live_stream.rate_hz: expected a finite number");
+  expectError((bad + "{port: 70000}").c_str(), "live_stream.port: 70000 is outside 0..65535");
+  expectError((bad + "{image_downsample: 0}").c_str(), "live_stream.image_downsample: 0 is outside 1..16");
+  expectError((bad + "{client_buffer_kib: 1}").c_str(), "live_stream.client_buffer_kib: 1 is outside");
+  expectError((bad + "{queue_slots: 100}").c_str(), "live_stream.queue_slots: 100 is outside 1..16");
+  expectError((bad + "{address: ''}").c_str(), "live_stream.address: empty");
+  expectError((bad + "{adress: x}").c_str(), "live_stream.adress: unknown key");
+}
+
 }  // namespace
 }  // namespace signloc::platform

@@ -237,12 +237,31 @@ void parseLocalization(const YAML::Node& n, const std::string& config_dir, Onboa
   l.max_frame_age_ms = getDouble(n, "max_frame_age_ms", p, 500.0, 1.0, 1e9);
 }
 
+void parseLiveStream(const YAML::Node& n, OnboardLiveStream& l) {
+  const std::string p = "live_stream";
+  checkKeys(n, p,
+            {"enabled", "address", "port", "rate_hz", "image_downsample", "max_particles",
+             "queue_slots", "max_clients", "client_buffer_kib"});
+  l.enabled = getBool(n, "enabled", p, true);
+  l.address = getString(n, "address", p, l.address);
+  if (l.address.empty()) throw ConfigError{p + ".address: empty" + where(n["address"])};
+  l.port = static_cast<int>(getInt(n, "port", p, l.port, 0, 65535));
+  l.rate_hz = getDouble(n, "rate_hz", p, l.rate_hz, 0.1, 100.0);
+  l.image_downsample = static_cast<int>(getInt(n, "image_downsample", p, l.image_downsample, 1, 16));
+  l.max_particles = static_cast<int>(getInt(n, "max_particles", p, l.max_particles, 1,
+                                            static_cast<long long>(limits::kMaxParticles)));
+  l.queue_slots = static_cast<int>(getInt(n, "queue_slots", p, l.queue_slots, 1, 16));
+  l.max_clients = static_cast<int>(getInt(n, "max_clients", p, l.max_clients, 1, 64));
+  l.client_buffer_kib =
+      static_cast<int>(getInt(n, "client_buffer_kib", p, l.client_buffer_kib, 16, 65536));
+}
+
 void parseRoot(const YAML::Node& root, const std::string& config_dir, OnboardConfig& out) {
   if (!root || root.IsNull())
     throw ConfigError{"empty document (expected camera:, encoders:, ...)"};
   checkKeys(root, "config",
             {"camera", "encoders", "status_period_s", "merge_hold_ms", "recording",
-             "visual_odometry", "replay", "localization", "lock_memory"});
+             "visual_odometry", "replay", "localization", "lock_memory", "live_stream"});
   if (root["camera"]) parseCamera(root["camera"], out.camera);
   if (const YAML::Node enc = root["encoders"]) {
     if (!enc.IsSequence()) throw ConfigError{"encoders: expected a list" + where(enc)};
@@ -274,6 +293,9 @@ void parseRoot(const YAML::Node& root, const std::string& config_dir, OnboardCon
   }
   if (const YAML::Node r = root["replay"]) parseReplay(r, config_dir, out.replay);
   if (const YAML::Node l = root["localization"]) parseLocalization(l, config_dir, out.localization);
+  if (const YAML::Node l = root["live_stream"]) parseLiveStream(l, out.live_stream);
+  if (out.live_stream.enabled && !out.localization.enabled)
+    throw ConfigError{"live_stream: needs the localization: section (it streams its results)"};
   // Replay sensors stamp samples on the recording's timeline: they cannot be mixed with live
   // ones (whose stamps are the board's clock), and they need the recording.
   const bool cam_replay = out.camera.backend == CameraBackend::kReplay;

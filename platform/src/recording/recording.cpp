@@ -311,6 +311,10 @@ bool getDouble(const std::map<std::string, std::string>& f, const char* key, dou
 
 }  // namespace
 
+std::string imageSchemaRos2msg() {
+  return kImageSchema;
+}
+
 std::vector<std::uint8_t> encodeImageCdr(std::uint64_t stamp_ns, GrayView image,
                                          const std::string& frame_id) {
   std::vector<std::uint8_t> out;

@@ -71,6 +71,23 @@ struct OnboardLocalization {
   double max_frame_age_ms = 500.0;
 };
 
+/// `live_stream:` — signlocd's Foxglove WebSocket server (docs/foxglove.md, "Live stream").
+/// Needs the localization: section. Absent or enabled: false = no server, no cost.
+struct OnboardLiveStream {
+  bool enabled = false;
+  std::string address = "127.0.0.1";  ///< listen address; loopback = this machine only
+  int port = 8765;                    ///< TCP port (Foxglove's default); 0 = any free port
+  /// Snapshots per second at most (one per camera frame at most): 0.1..100.
+  double rate_hz = 10.0;
+  int image_downsample = 2;  ///< the image is sent at 1/N of its width and height: 1..16
+  int max_particles = 200;   ///< particles per cloud message at most: 1..kMaxParticles
+  /// Snapshots between the localization loop and the server thread (a full ring drops): 1..16.
+  int queue_slots = 2;
+  int max_clients = 4;  ///< further connections are refused: 1..64
+  /// Unsent data per client above which it gets no new message (counted): 16..65536 KiB.
+  int client_buffer_kib = 1024;
+};
+
 struct OnboardConfig {
   OnboardCamera camera{};
   std::vector<OnboardEncoder> encoders;
@@ -81,6 +98,7 @@ struct OnboardConfig {
   bool visual_odometry_replay = false;  ///< `visual_odometry: {backend: replay}`
   OnboardReplay replay{};
   OnboardLocalization localization{};
+  OnboardLiveStream live_stream{};
   /// mlockall(MCL_CURRENT | MCL_FUTURE) once every device and thread is started, so the loop
   /// never waits on a page fault; not permitted (no CAP_IPC_LOCK / LimitMEMLOCK) is a warning.
   bool lock_memory = false;

@@ -157,6 +157,8 @@ class RecordingReader {
 /// Encoders of the message payloads (exposed for tests and for other writers).
 std::vector<std::uint8_t> encodeImageCdr(std::uint64_t stamp_ns, GrayView image,
                                          const std::string& frame_id);
+/// The ros2msg definition of sensor_msgs/msg/Image that /camera/image is written with.
+std::string imageSchemaRos2msg();
 /// Decodes a sensor_msgs/msg/Image (CDR, little endian, mono8); false + *why on damage.
 bool decodeImageCdr(const std::uint8_t* data, std::size_t size, GrayFrame* frame, std::string* why);
 
