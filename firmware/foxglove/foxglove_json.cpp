@@ -1,5 +1,7 @@
 #include "foxglove_json.hpp"
 
+#include <charconv>
+
 #include <Eigen/Geometry>
 #include <cinttypes>
 #include <cmath>
@@ -62,9 +64,12 @@ JsonWriter& JsonWriter::value(double v) {
     out_ += "null";
     return *this;
   }
+  // std::to_chars with a precision formats as printf's %.10g does, several times faster (the
+  // live stream writes ~1500 numbers per snapshot).
   char buf[32];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  out_ += buf;
+  const std::to_chars_result r =
+      std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general, 10);
+  out_.append(buf, r.ptr);
   return *this;
 }
 

@@ -2,6 +2,7 @@
 
 #include <pthread.h>
 #include <sched.h>
+#include <time.h>
 
 #include <algorithm>
 #include <array>
@@ -34,8 +35,18 @@ using Json = nlohmann::json;
 
 constexpr const char* kSubprotocol = "foxglove.websocket.v1";
 constexpr std::uint8_t kOpMessageData = 0x01;  // binary: op, u32 subscription, u64 time, payload
-/// How often the server thread looks for new snapshots (the ring is lock-free: no wake-up).
-constexpr auto kPollPeriod = std::chrono::milliseconds(10);
+/// How often the server thread looks for new snapshots (the ring is lock-free: the producer
+/// wakes nobody): half the snapshot period, within [5, 50] ms.
+std::chrono::microseconds pollPeriod(double rate_hz) {
+  const double us = std::clamp(0.5e6 / rate_hz, 5e3, 50e3);
+  return std::chrono::microseconds(static_cast<std::int64_t>(us));
+}
+
+std::int64_t threadCpuNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
 
 /// The channels, in advertise order (channel id = index + 1).
 enum Channel : std::size_t {
@@ -86,6 +97,18 @@ void downsample(const std::uint8_t* in, int in_w, int in_h, int d, std::vector<s
                 int* out_w, int* out_h) {
   const int w = in_w / d, h = in_h / d;
   out->resize(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
+  *out_w = w;
+  *out_h = h;
+  if (d == 2) {  // the default: a loop the compiler vectorizes
+    for (int y = 0; y < h; ++y) {
+      const std::uint8_t* r0 = in + static_cast<std::ptrdiff_t>(2 * y) * in_w;
+      const std::uint8_t* r1 = r0 + in_w;
+      std::uint8_t* o = out->data() + static_cast<std::ptrdiff_t>(y) * w;
+      for (int x = 0; x < w; ++x)
+        o[x] = static_cast<std::uint8_t>((r0[2 * x] + r0[2 * x + 1] + r1[2 * x] + r1[2 * x + 1] + 2) / 4);
+    }
+    return;
+  }
   const int area = d * d;
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
@@ -97,8 +120,6 @@ void downsample(const std::uint8_t* in, int in_w, int in_h, int d, std::vector<s
       (*out)[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) +
              static_cast<std::size_t>(x)] = static_cast<std::uint8_t>((sum + area / 2) / area);
     }
-  *out_w = w;
-  *out_h = h;
 }
 
 }  // namespace
@@ -118,12 +139,15 @@ struct LiveStream::Impl {
   std::atomic<std::uint64_t> head{0}, tail{0};
   std::int64_t last_offer_ns = INT64_MIN / 2;
   std::int64_t period_ns = 0;
+  std::chrono::microseconds poll_period{10000};
   std::atomic<int> subscriptions{0};  ///< over every client: 0 = offerFrame does nothing
 
   // ---- counters ----
   std::atomic<int> clients_count{0};
   std::atomic<std::uint64_t> snapshots{0}, queue_drops{0}, sent{0}, client_drops{0};
   std::atomic<std::size_t> max_buffered{0};
+  std::atomic<std::int64_t> server_cpu_ns{0};  ///< the server thread's CPU time so far
+  std::int64_t offer_ns = 0;                   ///< CPU time of offerFrame (the loop's share)
 
   // ---- server thread only ----
   struct Client {
@@ -152,13 +176,14 @@ struct LiveStream::Impl {
       client_drops.fetch_add(1, std::memory_order_relaxed);
       return;
     }
-    frame.resize(1 + 4 + 8 + size);
-    char* p = frame.data();
-    p[0] = static_cast<char>(kOpMessageData);
+    // Header, then the payload appended (a resize would zero-fill it first).
+    char header[13];
+    header[0] = static_cast<char>(kOpMessageData);
     const auto id = static_cast<std::uint32_t>(sub);
-    for (int i = 0; i < 4; ++i) p[1 + i] = static_cast<char>((id >> (8 * i)) & 0xffu);
-    for (int i = 0; i < 8; ++i) p[5 + i] = static_cast<char>((stamp_ns >> (8 * i)) & 0xffu);
-    if (size > 0) std::memcpy(p + 13, data, size);
+    for (int i = 0; i < 4; ++i) header[1 + i] = static_cast<char>((id >> (8 * i)) & 0xffu);
+    for (int i = 0; i < 8; ++i) header[5 + i] = static_cast<char>((stamp_ns >> (8 * i)) & 0xffu);
+    frame.assign(header, sizeof header);
+    frame.append(static_cast<const char*>(data), size);
     con->send(frame.data(), frame.size(), websocketpp::frame::opcode::binary);
     sent.fetch_add(1, std::memory_order_relaxed);
     const std::size_t buffered = con->get_buffered_amount();
@@ -360,7 +385,8 @@ struct LiveStream::Impl {
       ++t;
       tail.store(t, std::memory_order_release);
     }
-    timer.expires_after(kPollPeriod);
+    server_cpu_ns.store(threadCpuNs(), std::memory_order_relaxed);
+    timer.expires_after(poll_period);
     timer.async_wait([this](const asio::error_code& ec) {
       if (!ec) poll();
     });
@@ -382,7 +408,8 @@ struct LiveStream::Impl {
     if (subscriptions.load(std::memory_order_relaxed) == 0) return nullptr;
     if (rate_limited) {
       const std::int64_t now = platform::monotonicNowNs();
-      if (now - last_offer_ns < period_ns) return nullptr;
+      // 10 % slack: a camera at the stream's rate, with jitter, is not halved.
+      if (now - last_offer_ns < period_ns - period_ns / 10) return nullptr;
       last_offer_ns = now;
     }
     const std::uint64_t h = head.load(std::memory_order_relaxed);
@@ -404,6 +431,7 @@ std::unique_ptr<LiveStream> LiveStream::start(const LiveStreamOptions& options,
   m.options = options;
   m.scene = scene;
   m.period_ns = options.rate_hz > 0.0 ? static_cast<std::int64_t>(1e9 / options.rate_hz) : 0;
+  m.poll_period = pollPeriod(options.rate_hz > 0.0 ? options.rate_hz : 10.0);
   m.image_schema = platform::imageSchemaRos2msg();
   m.slots.resize(static_cast<std::size_t>(std::max(1, options.queue_slots)));
   for (Snapshot& s : m.slots) {
@@ -460,7 +488,7 @@ std::unique_ptr<LiveStream> LiveStream::start(const LiveStreamOptions& options,
   }
   const asio::ip::tcp::endpoint bound = m.server.get_local_endpoint(ec);
   m.url = "ws://" + options.address + ":" + std::to_string(ec ? options.port : bound.port());
-  m.poll();
+  asio::post(m.io, [self] { self->poll(); });  // on the server thread (its CPU clock)
   m.thread = std::thread([self] {
     // Below every normal thread: the sensor and filter threads are never delayed by it.
     sched_param sp{};
@@ -469,6 +497,7 @@ std::unique_ptr<LiveStream> LiveStream::start(const LiveStreamOptions& options,
     for (;;) {
       try {
         self->io.run();
+        self->server_cpu_ns.store(threadCpuNs());
         break;
       } catch (const std::exception& e) {
         std::cerr << "signlocd: live stream: " << e.what() << "\n";
@@ -498,6 +527,7 @@ void LiveStream::offerFrame(std::int64_t stamp_ns, GrayView image, firmware::Loc
                             std::int64_t left_ticks, std::int64_t right_ticks) {
   Snapshot* s = impl_->claim(true);
   if (s == nullptr) return;
+  const std::int64_t t0 = threadCpuNs();
   s->is_warning = false;
   s->stamp_ns = stamp_ns;
   s->width = std::clamp(image.width, 0, limits::kMaxImageWidth);
@@ -525,6 +555,7 @@ void LiveStream::offerFrame(std::int64_t stamp_ns, GrayView image, firmware::Loc
   }
   impl_->snapshots.fetch_add(1, std::memory_order_relaxed);
   impl_->commit();
+  impl_->offer_ns += threadCpuNs() - t0;
 }
 
 void LiveStream::offerWarning(std::int64_t stamp_ns, const std::string& message) {
@@ -546,19 +577,22 @@ LiveStreamStats LiveStream::stats() const {
   st.messages_sent = impl_->sent.load();
   st.client_drops = impl_->client_drops.load();
   st.max_buffered_bytes = impl_->max_buffered.load();
+  st.server_cpu_ns = impl_->server_cpu_ns.load();
+  st.offer_ns = impl_->offer_ns;
   return st;
 }
 
 std::string LiveStream::statusText() const {
   const LiveStreamStats st = stats();
-  char line[256];
+  char line[320];
   std::snprintf(line, sizeof line,
                 "live clients=%d snapshots=%llu queue_drops=%llu sent=%llu client_drops=%llu "
-                "max_buffered_kib=%zu",
+                "max_buffered_kib=%zu cpu_ms server=%.1f loop=%.1f",
                 st.clients, static_cast<unsigned long long>(st.snapshots),
                 static_cast<unsigned long long>(st.queue_drops),
                 static_cast<unsigned long long>(st.messages_sent),
-                static_cast<unsigned long long>(st.client_drops), st.max_buffered_bytes / 1024);
+                static_cast<unsigned long long>(st.client_drops), st.max_buffered_bytes / 1024,
+                static_cast<double>(st.server_cpu_ns) / 1e6, static_cast<double>(st.offer_ns) / 1e6);
   return line;
 }
 

@@ -56,7 +56,11 @@ struct LiveStreamStats {
   std::uint64_t queue_drops = 0;    ///< offerFrame found no free slot
   std::uint64_t messages_sent = 0;  ///< data messages handed to a client's socket
   std::uint64_t client_drops = 0;   ///< data messages not sent: the client's buffer was full
-  std::size_t max_buffered_bytes = 0;  ///< the largest unsent backlog any client had
+  /// The largest backlog queued for a client, after a send (not counting the batch being
+  /// written, which is at most as large: the whole backlog is below 2 x (limit + one snapshot)).
+  std::size_t max_buffered_bytes = 0;
+  std::int64_t server_cpu_ns = 0;  ///< the server thread's CPU time (CLOCK_THREAD_CPUTIME_ID)
+  std::int64_t offer_ns = 0;       ///< the localization loop's CPU time in offerFrame
 };
 
 class LiveStream {
@@ -77,7 +81,8 @@ class LiveStream {
   /// A foxglove.Log WARNING line (from the localization loop; dropped when the ring is full).
   void offerWarning(std::int64_t stamp_ns, const std::string& message);
   LiveStreamStats stats() const;
-  /// "live clients=1 snapshots=... queue_drops=... sent=... client_drops=... max_buffered_kib=..."
+  /// "live clients=1 snapshots=... queue_drops=... sent=... client_drops=... max_buffered_kib=...
+  /// cpu_ms server=... loop=..."
   std::string statusText() const;
 
   struct Impl;

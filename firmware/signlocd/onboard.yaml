@@ -59,6 +59,19 @@ recording:
 #  region: [-5, -5, 25, 20] # global start region x0, y0, x1, y1 [m] (default: where the signs can be seen)
 #  wheel_period_ms: 10      # at most one wheel reading per this interval into the filter
 #  max_frame_age_ms: 500    # older frames are not detected (counted stale): the loop catches up
+# Foxglove live stream (docs/foxglove.md): a foxglove.websocket.v1 server on its own idle-priority
+# thread, streaming the channels of `signloc localize --mcap`; needs the localization: section.
+# Open it in Foxglove (Open connection -> Foxglove WebSocket, ws://ROBOT:8765) with the layout
+# /usr/share/signloc/foxglove/signloc-layout.json. On loopback, reach it through `ssh -L 8765:localhost:8765`.
+#live_stream:
+#  address: 127.0.0.1       # loopback: this machine only; 0.0.0.0 = every interface
+#  port: 8765               # 0 = any free port (printed at start)
+#  rate_hz: 10              # snapshots per second at most (0.1..100; one per camera frame at most)
+#  image_downsample: 2      # the image at 1/N of its width and height (1..16)
+#  max_particles: 200       # particles per cloud message
+#  queue_slots: 2           # snapshots between the loop and the server thread; full = dropped (counted)
+#  max_clients: 4
+#  client_buffer_kib: 1024  # a client's unsent data above this: its new messages are dropped (counted)
 # Replay backends (no hardware): a recording (`signloc simulate`'s DIR/log.mcap, or one this
 # daemon recorded) played through the same threads at its recorded pace, or `speed` x faster.
 # Replay and live backends cannot be mixed.

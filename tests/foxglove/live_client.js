@@ -10,6 +10,7 @@
 //   the advertised ros2msg definition for the CDR image); it unsubscribes from the particles
 //   after three and must get no more;
 // - a stalled client connects, subscribes to every channel and never reads again.
+// Also: a live_stream.address that is no IP address stops signlocd with exit 1, naming it.
 // Passes when: the replay runs to its end (exit 0) with no stale frame; every channel decoded;
 // the reading client got every snapshot's image (the stalled one did not hold it back), sized
 // as the advertised calibration says; the stalled client's messages were dropped
@@ -66,6 +67,13 @@ const check = (cond, what) => {
 };
 
 const emulator = (process.env.EMULATOR || "").split(" ").filter((s) => s);
+// A listen address that is no IP address: exit 1 before any thread starts, naming it.
+const badConfig = path.join(work, "bad-address.yaml");
+fs.writeFileSync(badConfig, fs.readFileSync(config, "utf8").replace("{port: 0,", "{address: robot.local, port: 0,"));
+const bad = require("child_process").spawnSync(emulator[0] || daemon,
+  [...emulator.slice(1), ...(emulator.length ? [daemon] : []), "--config", badConfig], { encoding: "utf8" });
+check(bad.status === 1 && /live_stream: robot\.local:0: not an IP address/.test(bad.stderr),
+      `a bad live_stream.address is an error naming it (exit ${bad.status}: ${(bad.stderr || "").trim()})`);
 const argv = [...emulator, daemon, "--config", config];
 const proc = spawn(argv[0], argv.slice(1), { stdio: ["ignore", "pipe", "pipe"] });
 let out = "";
