@@ -85,9 +85,8 @@ class LiveStream {
   /// cpu_ms server=... loop=..."
   std::string statusText() const;
 
-  struct Impl;
-
  private:
+  struct Impl;
   explicit LiveStream(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
