@@ -206,7 +206,8 @@ if(SIGNLOC_BUILD_FIRMWARE AND NOT CMAKE_CROSSCOMPILING)
                    ${CMAKE_CURRENT_BINARY_DIR}/work/signlocd_replay/run ${PROJECT_SOURCE_DIR}
                    ${CMAKE_CURRENT_BINARY_DIR}/work/signlocd_live_stream)
   set_tests_properties(signlocd_live_stream PROPERTIES FIXTURES_REQUIRED signlocd_replay_run
-                       RUN_SERIAL TRUE SKIP_RETURN_CODE 77 TIMEOUT 120 LABELS foxglove)
+                       RUN_SERIAL TRUE SKIP_RETURN_CODE 77 TIMEOUT 120 LABELS foxglove
+                       ENVIRONMENT "SIGNLOC_SANITIZE=$<BOOL:${SIGNLOC_SANITIZE}>")
 endif()
 
 # ThreadSanitizer (preset host-tsan, option SIGNLOC_TSAN): the tests of the threaded code, label

@@ -15,7 +15,8 @@
 // the reading client got every snapshot's image (the stalled one did not hold it back), sized
 // as the advertised calibration says; the stalled client's messages were dropped
 // (client_drops > 0) with its backlog within the bound (<= 2 x (client buffer + one image));
-// and the daemon's resident memory did not grow by more than 4 MB after the stall began.
+// and the daemon's resident memory did not grow by more than 4 MB after the stall began (not
+// asserted when SIGNLOC_SANITIZE=1: the sanitizer's allocator grows it anyway).
 // Exit 0 = pass, 1 = fail, 77 = skipped (no node packages).
 "use strict";
 
@@ -203,8 +204,10 @@ async function main() {
   if (calibration)
     check(imageSizes.size === 1 && imageSizes.has(`${calibration.width}x${calibration.height}`),
           `images ${[...imageSizes].join(",")} match the advertised calibration ${calibration.width}x${calibration.height}`);
-  check(rssAtStall > 0 && rssMax - rssAtStall <= 4096,
-        `resident memory after the stall: ${rssAtStall} kB -> at most ${rssMax} kB (<= +4096 kB)`);
+  // Under a sanitizer the allocator's quarantine and shadow grow the RSS anyway: reported only.
+  const rssWhat = `resident memory after the stall: ${rssAtStall} kB -> at most ${rssMax} kB (<= +4096 kB)`;
+  if (process.env.SIGNLOC_SANITIZE === "1") console.log(`info ${rssWhat} (sanitizer build: not asserted)`);
+  else check(rssAtStall > 0 && rssMax - rssAtStall <= 4096, rssWhat);
   if (failures.length > 0) {
     console.log(`signlocd output (${path.join(work, "signlocd.out")}):\n${out.split("\n").slice(-15).join("\n")}`);
     process.exit(1);
