@@ -151,6 +151,8 @@ struct FrameExposure {
   std::int64_t stamp_ns = 0;     ///< the frame's sensor timestamp
   std::int32_t exposure_us = 0;  ///< exposure time, microseconds
   float analogue_gain = 0.0f;
+  /// Exposure time in seconds (0 = not reported), the unit of motion-blur models.
+  double exposure_s() const noexcept { return exposure_us * 1e-6; }
 };
 
 /// The estimate as the localizer reports it, with its uncertainty and the belief's state.

@@ -1,5 +1,5 @@
-// `signlocd` — onboard daemon: one thread per sensor (camera, each wheel encoder, visual
-// odometry when replayed) publishes time-stamped samples into lock-free queues; the main thread
+// `signlocd` — onboard daemon: one thread per sensor (each camera: cameras.hpp; each wheel
+// encoder; visual odometry when replayed) publishes time-stamped samples into lock-free queues; the main thread
 // (the localization loop) consumes them in timestamp order, feeds the localizer (the same
 // pipeline as `signloc localize`: firmware/localizer), offers them to the recorder and prints a
 // status line every status_period_s: rates, drops, capture latency (buffer timestamp -> loop),
@@ -23,6 +23,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "cameras.hpp"
 #include "localizer.hpp"
 #include "service.hpp"
 #include "signloc/build_config.hpp"
@@ -54,30 +55,6 @@ void installSignalHandlers() {
   sigemptyset(&sa.sa_mask);
   sigaction(SIGTERM, &sa, nullptr);
   sigaction(SIGINT, &sa, nullptr);
-}
-
-std::unique_ptr<Camera> makeCamera(CameraBackend backend,
-                                   const std::shared_ptr<ReplayTimeline>& replay,
-                                   std::string& why_not) {
-  why_not.clear();
-  switch (backend) {
-    case CameraBackend::kReplay:
-      return makeReplayCamera(replay);
-    case CameraBackend::kV4l2:
-      return makeV4l2Camera();
-    case CameraBackend::kLibcamera:
-#ifdef SIGNLOC_HAVE_LIBCAMERA
-      return makeLibcameraCamera();
-#else
-      why_not =
-          "camera.backend libcamera: this build has no libcamera backend "
-          "(SIGNLOC_WITH_LIBCAMERA=OFF)";
-      return nullptr;
-#endif
-    case CameraBackend::kNone:
-      return makeNullCamera();
-  }
-  return nullptr;
 }
 
 struct EncoderState {
@@ -197,13 +174,10 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "signlocd: %s: localization: %s\n", config_path.c_str(), err.c_str());
       return 2;
     }
-    const signloc::platform::CameraConfig& cc = config.camera.camera;
-    if (cc.width != localizer->calibrationWidth() || cc.height != localizer->calibrationHeight()) {
-      std::fprintf(stderr,
-                   "signlocd: %s: camera.width/height %dx%d differ from the image size %dx%d of "
-                   "the calibration %s\n",
-                   config_path.c_str(), cc.width, cc.height, localizer->calibrationWidth(),
-                   localizer->calibrationHeight(), l.calib.c_str());
+    if (const std::string e =
+            signloc::firmware::checkCamerasAgainstLocalizer(config, config_path, *localizer);
+        !e.empty()) {
+      std::fprintf(stderr, "signlocd: %s\n", e.c_str());
       return 2;
     }
     if (localizer->globalStart()) {
@@ -236,20 +210,14 @@ int main(int argc, char** argv) {
   }
 
   // ---- sensors (opened before any thread starts: failures are reported and fatal) ----------
-  std::string why_not;
-  std::unique_ptr<Camera> camera = makeCamera(config.camera.backend, replay, why_not);
-  if (!camera) {
-    std::fprintf(stderr, "signlocd: %s: %s\n", config_path.c_str(), why_not.c_str());
-    return 2;
+  signloc::firmware::CameraSet cameras;
+  {
+    int code = 1;
+    if (const std::string e = cameras.open(config, config_path, replay, &code); !e.empty()) {
+      std::fprintf(stderr, "signlocd: %s\n", e.c_str());
+      return code;
+    }
   }
-  if (DeviceStatus s = camera->open(config.camera.camera); !s || !(s = camera->start())) {
-    std::fprintf(stderr, "signlocd: camera: %s\n", s.message.c_str());
-    return 1;
-  }
-  std::printf("signlocd: camera: %s\n", camera->describe().c_str());
-  auto pool = std::make_unique<FramePool>(static_cast<std::size_t>(config.camera.frame_pool),
-                                          config.camera.camera.width, config.camera.camera.height);
-  auto camera_thread = std::make_unique<CameraThread>("camera", 0, *camera, *pool);
 
   std::vector<EncoderState> encoders(config.encoders.size());
   for (std::size_t i = 0; i < encoders.size(); ++i) {
@@ -290,8 +258,7 @@ int main(int argc, char** argv) {
 
   // ---- threads -------------------------------------------------------------------------------
   TimeOrderedMerger merger(static_cast<std::int64_t>(config.merge_hold_ms * 1e6));
-  (void)merger.addSource(&camera_thread->queue());
-  camera_thread->start(config.camera.thread);
+  cameras.start(merger);
   for (std::size_t i = 0; i < encoders.size(); ++i) {
     (void)merger.addSource(&encoders[i].thread->queue());
     encoders[i].thread->start(config.encoders[i].thread);
@@ -302,8 +269,7 @@ int main(int argc, char** argv) {
   }
   // Scheduling messages appear once the threads applied their policy.
   std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  if (const std::string m = camera_thread->lastMessage(); !m.empty())
-    std::printf("signlocd: warning: %s\n", m.c_str());
+  cameras.printMessages("signlocd: warning: ");
   for (EncoderState& e : encoders)
     if (const std::string m = e.thread->lastMessage(); !m.empty())
       std::printf("signlocd: warning: %s\n", m.c_str());
@@ -317,11 +283,11 @@ int main(int argc, char** argv) {
   }
   signloc::firmware::ServiceNotifier service;
   std::printf("signlocd: %s\n", service.describe().c_str());
-  service.ready("running: " + camera->describe());
+  service.ready("running: " + cameras.describe());
   // A sensor thread is alive when it finished a bounded wait (<= ~100 ms) within this time.
   constexpr std::int64_t kThreadStallNs = 1'000'000'000;
   const auto threadsAlive = [&](std::int64_t now_ns) {
-    if (!camera_thread->alive(now_ns, kThreadStallNs)) return false;
+    if (!cameras.alive(now_ns, kThreadStallNs)) return false;
     for (const EncoderState& e : encoders)
       if (!e.thread->alive(now_ns, kThreadStallNs)) return false;
     return !vo_thread || vo_thread->alive(now_ns, kThreadStallNs);
@@ -340,18 +306,23 @@ int main(int argc, char** argv) {
   const std::int64_t t_start = monotonicNowNs();
   const auto period_ns = static_cast<std::int64_t>(config.status_period_s * 1e9);
   std::int64_t next_status = t_start + period_ns;
-  std::uint64_t frames = 0, frames_at_last_status = 0, frame_drops = 0, recorded_frames = 0;
+  std::uint64_t frames = 0, frame_drops = 0, recorded_frames = 0;
   std::uint64_t vo_samples = 0, stale_frames = 0;
   const auto max_frame_age_ns =
       static_cast<std::int64_t>(config.localization.max_frame_age_ms * 1e6);
   std::int64_t last_status_ns = t_start;
-  std::string last_camera_message;
+  int exit_code = 0;  // kExitCameraUnavailable when a camera stayed away too long
   const int decimation = config.recording.enabled ? config.recording.frame_decimation : 0;
 
   while (g_stop_signal.load() == 0) {
     std::int64_t now = monotonicNowNs();
     service.feed(now, threadsAlive(now));
     if (duration_s > 0.0 && now - t_start >= static_cast<std::int64_t>(duration_s * 1e9)) break;
+    if (const std::string gone = cameras.unavailableTooLong(now); !gone.empty()) {
+      std::fprintf(stderr, "signlocd: %s\n", gone.c_str());
+      exit_code = signloc::firmware::kExitCameraUnavailable;
+      break;
+    }
     SensorSample s;
     bool any = false;
     while (merger.next(s, monotonicNowNs())) {
@@ -361,11 +332,23 @@ int main(int argc, char** argv) {
       // recording's own time base when replaying (so a faster replay is not a faster robot).
       if (replay) s.t_ns = replay->sensorNs(s.t_ns);
       last_sensor_ns = s.t_ns;
-      if (s.kind == SampleKind::kFrame) {
+      signloc::firmware::CameraUnit* cam =
+          s.kind == SampleKind::kFrame ? cameras.ofSample(s) : nullptr;
+      if (cam != nullptr && cam->config.role == CameraRole::kGround) {
+        ++cam->frames;
+        if (localizer) {
+          wheels.before(s.t_ns, *localizer);
+          if (signloc::firmware::onGroundFrame(*localizer, s.t_ns, cam->pool->view(s.slot),
+                                               *recorder))
+            ++vo_samples;
+        }
+        cam->pool->release(s.slot);
+      } else if (cam != nullptr) {
         latency->record(monotonicNowNs() - buffer_ns);  // buffer timestamp -> localization input
         ++frames;
+        ++cam->frames;
         frame_drops += s.dropped_before;
-        const signloc::GrayView image = pool->view(s.slot);
+        const signloc::GrayView image = cam->pool->view(s.slot);
         if (localizer && monotonicNowNs() - buffer_ns > max_frame_age_ns) {
           ++stale_frames;  // the loop is behind: odometry first, this frame is not detected
         } else if (localizer) {
@@ -380,7 +363,7 @@ int main(int argc, char** argv) {
         const bool keep = decimation > 0 && frames % static_cast<std::uint64_t>(decimation) == 0;
         if (keep) ++recorded_frames;
         (void)recorder->write(s, keep ? &image : nullptr);
-        pool->release(s.slot);
+        cam->pool->release(s.slot);
       } else if (s.kind == SampleKind::kVisualOdometry) {
         ++vo_samples;
         if (localizer) {
@@ -388,7 +371,7 @@ int main(int argc, char** argv) {
           localizer->onVisualOdometry(s.t_ns, s.v_mps, s.omega_radps);
         }
         (void)recorder->write(s, nullptr);
-      } else if (s.source >= 1 && s.source <= encoders.size()) {
+      } else if (s.kind == SampleKind::kEncoder && s.source >= 1 && s.source <= encoders.size()) {
         EncoderState& e = encoders[s.source - 1];
         e.ticks = s.ticks;
         e.edges = s.edges;
@@ -409,18 +392,11 @@ int main(int argc, char** argv) {
     if (now >= next_status) {
       const double dt_s = static_cast<double>(now - last_status_ns) / 1e9;
       const signloc::PerfStats ls = latency->stats(scratch);
-      const CameraStats cs = camera->stats();
-      std::printf(
-          "status t=%.1fs camera %.1f fps frames=%llu dropped=%llu pool_full=%llu queue_full=%llu "
-          "disconnects=%llu reopens=%llu latency_ms median=%.2f p99=%.2f max=%.2f",
-          static_cast<double>(now - t_start) / 1e9,
-          static_cast<double>(frames - frames_at_last_status) / dt_s,
-          static_cast<unsigned long long>(frames), static_cast<unsigned long long>(cs.dropped),
-          static_cast<unsigned long long>(camera_thread->stats().no_free_slot.load()),
-          static_cast<unsigned long long>(camera_thread->stats().queue_full.load()),
-          static_cast<unsigned long long>(cs.disconnects),
-          static_cast<unsigned long long>(cs.reopens), static_cast<double>(ls.median_ns) / 1e6,
-          static_cast<double>(ls.p99_ns) / 1e6, static_cast<double>(ls.max_ns) / 1e6);
+      std::printf("status t=%.1fs ", static_cast<double>(now - t_start) / 1e9);
+      cameras.printStatus(dt_s);
+      std::printf(" | latency_ms median=%.2f p99=%.2f max=%.2f",
+                  static_cast<double>(ls.median_ns) / 1e6, static_cast<double>(ls.p99_ns) / 1e6,
+                  static_cast<double>(ls.max_ns) / 1e6);
       for (EncoderState& e : encoders) {
         std::printf(" | %s %.0f edges/s ticks=%lld glitches=%u queue_full=%llu",
                     e.thread->name().c_str(),
@@ -436,7 +412,7 @@ int main(int argc, char** argv) {
         std::printf(" | watchdog pings=%llu withheld=%llu",
                     static_cast<unsigned long long>(service.pings()),
                     static_cast<unsigned long long>(service.withheld()));
-      if (vo_thread)
+      if (vo_thread || config.cameraOf(CameraRole::kGround) != nullptr)
         std::printf(" | visual_odometry %llu", static_cast<unsigned long long>(vo_samples));
       if (localizer) {
         const signloc::PerfStats fs = frame_time->stats(scratch);
@@ -455,11 +431,7 @@ int main(int argc, char** argv) {
       } else {
         std::printf(" | estimate: n/a (no localization: section in the configuration)\n");
       }
-      if (const std::string m = camera_thread->lastMessage(); m != last_camera_message) {
-        if (!m.empty()) std::printf("signlocd: camera: %s\n", m.c_str());
-        last_camera_message = m;
-      }
-      frames_at_last_status = frames;
+      cameras.printMessages("signlocd: ");
       last_status_ns = now;
       next_status += period_ns;
       if (next_status < now) next_status = now + period_ns;
@@ -470,14 +442,11 @@ int main(int argc, char** argv) {
   // ---- shutdown ----------------------------------------------------------------------------
   const int sig = g_stop_signal.load();
   service.stopping();
-  camera_thread->requestStop();
   for (EncoderState& e : encoders) e.thread->requestStop();
   if (vo_thread) vo_thread->requestStop();
-  camera_thread->join();
+  cameras.stop();
   for (EncoderState& e : encoders) e.thread->join();
   if (vo_thread) vo_thread->join();
-  camera->stop();
-  camera->close();
   for (EncoderState& e : encoders) e.encoder->close();
   const DeviceStatus flushed = recorder->flush();
   recorder->close();
@@ -497,8 +466,10 @@ int main(int argc, char** argv) {
     wheels.finish(*localizer);
     const signloc::firmware::LocalizerCounters& lc = localizer->counters();
     std::printf(
-        "signlocd: localizer: %zu frames, %zu detections, %zu corrections, %zu wheel readings\n",
-        lc.frames, lc.detections, lc.corrections, lc.wheel_readings);
+        "signlocd: localizer: %zu frames, %zu detections, %zu corrections, %zu wheel readings, "
+        "%zu ground frames, %zu gave visual odometry\n",
+        lc.frames, lc.detections, lc.corrections, lc.wheel_readings, lc.ground_frames,
+        lc.ground_vo_used);
     printEstimate("signlocd: final ", *localizer, static_cast<double>(last_sensor_ns) / 1e9);
     std::printf("\n");
   }
@@ -506,10 +477,11 @@ int main(int argc, char** argv) {
               sig == SIGTERM  ? "SIGTERM"
               : sig == SIGINT ? "SIGINT"
               : replay_ended  ? "end of replay"
+              : exit_code != 0 ? "camera unavailable"
                               : "duration reached",
               static_cast<double>(monotonicNowNs() - t_start) / 1e9,
               static_cast<unsigned long long>(frames),
               static_cast<unsigned long long>(recorded_frames),
               flushed ? "" : (", recorder flush failed: " + flushed.message).c_str());
-  return flushed ? 0 : 1;
+  return exit_code != 0 ? exit_code : flushed ? 0 : 1;
 }

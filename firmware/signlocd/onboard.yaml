@@ -16,7 +16,15 @@ camera:
   exposure_us: 0           # 0 = automatic exposure; else manual exposure time, microseconds
   analogue_gain: 0         # 0 = automatic; else >= 1 (libcamera only)
   stall_timeout_ms: 2000   # libcamera: no frame for this long = camera lost (restart to reopen)
+  max_unavailable_s: 0     # gone (unplugged / lost) this long: exit 3 so systemd restarts us; 0 = wait
   thread: {fifo_priority: 0, cpu: -1}   # SCHED_FIFO 1..99 when permitted; -1 = any CPU
+# Several cameras: `cameras:` instead of `camera:`, a list of the keys above plus `role`
+# (required: signs = the sign detector, calib.yaml; ground = visual odometry from a downward
+# camera, robot.yaml's ground_camera, same width/height) and `name` (default: the role). One
+# capture thread each; at most one ground camera; replay plays /camera/ground/image for it.
+#cameras:
+#  - {role: signs, backend: libcamera, width: 640, height: 480, fps: 30}
+#  - {role: ground, backend: v4l2, device: /dev/video1, width: 160, height: 120, fps: 60, format: GREY}
 encoders:                  # one thread each; quadrature = 4 ticks per cycle
   - name: left
     backend: gpiod         # gpiod | none | replay (encoders[0] = left wheel, [1] = right)

@@ -113,8 +113,10 @@ class ReplayStream {
 
 class ReplayCamera final : public Camera {
  public:
-  explicit ReplayCamera(std::shared_ptr<ReplayTimeline> t)
-      : stream_(std::move(t), RecordingEvent::Kind::kFrame) {}
+  ReplayCamera(std::shared_ptr<ReplayTimeline> t, RecordingEvent::Kind kind)
+      : stream_(std::move(t), kind), topic_(kind == RecordingEvent::Kind::kGroundFrame
+                                               ? kTopicGroundImage
+                                               : kTopicCameraImage) {}
   DeviceStatus open(const CameraConfig& config) override {
     if (DeviceStatus s = stream_.open(); !s) return s;
     if (stream_.peek()) {
@@ -123,11 +125,17 @@ class ReplayCamera final : public Camera {
         const std::string msg = "replay: " + stream_.path() + ": frames are " +
                                 std::to_string(f.width) + "x" + std::to_string(f.height) +
                                 " but camera.width x camera.height is " +
-                                std::to_string(config.width) + "x" + std::to_string(config.height);
+                                std::to_string(config.width) + "x" + std::to_string(config.height) +
+                                " (" + topic_ + ")";
         stream_.close();
         return DeviceStatus::error(EINVAL, msg);
       }
       size_ = std::to_string(f.width) + "x" + std::to_string(f.height);
+    } else if (std::string(topic_) == kTopicGroundImage) {
+      // A ground camera without frames would leave the visual odometry silently off.
+      stream_.close();
+      return DeviceStatus::error(ENODATA, "replay: " + stream_.path() + ": no " + topic_ +
+                                              " frames (a recording without a ground camera)");
     }
     return DeviceStatus::success();
   }
@@ -158,11 +166,13 @@ class ReplayCamera final : public Camera {
   void close() override { stream_.close(); }
   CameraStats stats() const override { return stats_.snapshot(); }
   std::string describe() const override {
-    return "replay of " + stream_.path() + " (" + (size_.empty() ? "no frames" : size_) + ")";
+    return "replay of " + stream_.path() + " " + topic_ + " (" +
+           (size_.empty() ? "no frames" : size_) + ")";
   }
 
  private:
   ReplayStream stream_;
+  const char* topic_;
   CameraCounters stats_;
   std::string size_;
   std::uint32_t sequence_ = 0;
@@ -239,7 +249,11 @@ class ReplayVisualOdometry final : public VisualOdometrySource {
 }  // namespace
 
 std::unique_ptr<Camera> makeReplayCamera(std::shared_ptr<ReplayTimeline> timeline) {
-  return std::make_unique<ReplayCamera>(std::move(timeline));
+  return std::make_unique<ReplayCamera>(std::move(timeline), RecordingEvent::Kind::kFrame);
+}
+
+std::unique_ptr<Camera> makeReplayGroundCamera(std::shared_ptr<ReplayTimeline> timeline) {
+  return std::make_unique<ReplayCamera>(std::move(timeline), RecordingEvent::Kind::kGroundFrame);
 }
 
 std::unique_ptr<Encoder> makeReplayEncoder(std::shared_ptr<ReplayTimeline> timeline, int wheel) {

@@ -123,6 +123,12 @@ CameraThread::~CameraThread() {
 void CameraThread::step() {
   CameraFrame f;
   const DeviceStatus s = camera_.next(100, f);
+  if (s.code == -ENODEV) {
+    if (unavailable_since_ns_.load(std::memory_order_relaxed) == 0)
+      unavailable_since_ns_.store(monotonicNowNs(), std::memory_order_relaxed);
+  } else if (s.code != -ETIMEDOUT) {
+    unavailable_since_ns_.store(0, std::memory_order_relaxed);  // a frame, or "reopened"
+  }
   if (!sampleArrived(s)) return;
   // The pool's free list is filled by the consumer only (SPSC); a slot this thread could not
   // publish is kept as its spare instead of being handed back.

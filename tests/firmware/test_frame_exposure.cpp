@@ -29,6 +29,7 @@ struct Seen {
   std::int64_t stamp_ns;
   std::int32_t exposure_us;
   float analogue_gain;
+  double exposure_s;
 };
 
 // Runs `camera` through the sensor-thread path into a Localizer until `n` frames arrived (or
@@ -54,7 +55,7 @@ std::vector<Seen> runToLocalizer(Camera& camera, std::size_t n, ToSensorNs to_se
     const std::int64_t t_ns = to_sensor_ns(s.t_ns);
     (void)localizer.onFrame(t_ns, pool.view(s.slot), {t_ns, s.exposure_us, s.analogue_gain});
     const firmware::FrameExposure& e = localizer.lastFrameExposure();
-    seen.push_back({e.stamp_ns, e.exposure_us, e.analogue_gain});
+    seen.push_back({e.stamp_ns, e.exposure_us, e.analogue_gain, e.exposure_s()});
     pool.release(s.slot);
   }
   thread.requestStop();
@@ -97,6 +98,7 @@ TEST(FrameExposure, ReplayedRecordingExposureReachesTheLocalizer) {
     // The replayed stamp maps back to the recording's time base within the clock's rounding.
     EXPECT_NEAR(static_cast<double>(seen[i].stamp_ns), static_cast<double>(stamps[i]), 1000.0);
     EXPECT_EQ(seen[i].exposure_us, exposures[i]) << "frame " << i;
+    EXPECT_DOUBLE_EQ(seen[i].exposure_s, exposures[i] * 1e-6) << "frame " << i;
     EXPECT_FLOAT_EQ(seen[i].analogue_gain, gains[i]) << "frame " << i;
   }
   std::remove(path.c_str());

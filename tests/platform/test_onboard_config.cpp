@@ -26,13 +26,13 @@ TEST(OnboardConfig, ParsesEveryField) {
   OnboardConfig c;
   const DeviceStatus s = parseOnboardConfig(kGood, "onboard.yaml", c);
   ASSERT_TRUE(s) << s.message;
-  EXPECT_EQ(c.camera.backend, CameraBackend::kV4l2);
-  EXPECT_EQ(c.camera.camera.device, "/dev/video2");
-  EXPECT_EQ(c.camera.camera.fps, 15);
-  EXPECT_EQ(c.camera.camera.width, 640);
-  EXPECT_EQ(c.camera.camera.format, PixelFormat::kYuyv);
-  EXPECT_EQ(c.camera.thread.fifo_priority, 40);
-  EXPECT_EQ(c.camera.thread.cpu, 1);
+  EXPECT_EQ(c.cameras[0].backend, CameraBackend::kV4l2);
+  EXPECT_EQ(c.cameras[0].camera.device, "/dev/video2");
+  EXPECT_EQ(c.cameras[0].camera.fps, 15);
+  EXPECT_EQ(c.cameras[0].camera.width, 640);
+  EXPECT_EQ(c.cameras[0].camera.format, PixelFormat::kYuyv);
+  EXPECT_EQ(c.cameras[0].thread.fifo_priority, 40);
+  EXPECT_EQ(c.cameras[0].thread.cpu, 1);
   ASSERT_EQ(c.encoders.size(), 2u);
   EXPECT_EQ(c.encoders[0].encoder.name, "left");
   EXPECT_EQ(c.encoders[0].encoder.line_a, 17u);
@@ -103,7 +103,7 @@ localization:
 )",
                                             "/etc/signloc/onboard.yaml", c);
   ASSERT_TRUE(s) << s.message;
-  EXPECT_EQ(c.camera.backend, CameraBackend::kReplay);
+  EXPECT_EQ(c.cameras[0].backend, CameraBackend::kReplay);
   EXPECT_EQ(c.encoders[1].backend, EncoderBackend::kReplay);
   EXPECT_TRUE(c.visual_odometry_replay);
   EXPECT_EQ(c.replay.path, "/etc/signloc/run/log.mcap");  // relative to the config's directory
@@ -197,22 +197,95 @@ TEST(OnboardConfig, ShippedExampleParses) {
 TEST(OnboardConfig, CameraExposureFields) {
   OnboardConfig d;
   ASSERT_TRUE(parseOnboardConfig("camera: {backend: libcamera}", "onboard.yaml", d));
-  EXPECT_EQ(d.camera.camera.exposure_us, 0);
-  EXPECT_EQ(d.camera.camera.analogue_gain, 0.0);
-  EXPECT_EQ(d.camera.camera.stall_timeout_ms, 2000);
+  EXPECT_EQ(d.cameras[0].camera.exposure_us, 0);
+  EXPECT_EQ(d.cameras[0].camera.analogue_gain, 0.0);
+  EXPECT_EQ(d.cameras[0].camera.stall_timeout_ms, 2000);
   OnboardConfig c;
   const DeviceStatus s = parseOnboardConfig(
       "camera: {backend: libcamera, exposure_us: 8000, analogue_gain: 2.5, stall_timeout_ms: 900}",
       "onboard.yaml", c);
   ASSERT_TRUE(s) << s.message;
-  EXPECT_EQ(c.camera.camera.exposure_us, 8000);
-  EXPECT_DOUBLE_EQ(c.camera.camera.analogue_gain, 2.5);
-  EXPECT_EQ(c.camera.camera.stall_timeout_ms, 900);
+  EXPECT_EQ(c.cameras[0].camera.exposure_us, 8000);
+  EXPECT_DOUBLE_EQ(c.cameras[0].camera.analogue_gain, 2.5);
+  EXPECT_EQ(c.cameras[0].camera.stall_timeout_ms, 900);
   expectError("camera: {exposure_us: -5}", "camera.exposure_us: -5 is outside 0..");
   expectError("camera: {exposure_us: 1.5}", "camera.exposure_us: expected an integer");
   expectError("camera: {analogue_gain: 0.5}", "camera.analogue_gain: 0.500000 is below 1");
   expectError("camera: {analogue_gain: .nan}", "camera.analogue_gain: expected a finite number");
   expectError("camera: {stall_timeout_ms: 10}", "camera.stall_timeout_ms: 10 is outside 100..");
+}
+
+
+// `cameras:` — several cameras, each with a role and its own backend, format and rate; the
+// single `camera:` section is one signs camera.
+TEST(OnboardConfig, CamerasWithRoles) {
+  OnboardConfig c;
+  const DeviceStatus s = parseOnboardConfig(R"(
+cameras:
+  - {role: signs, backend: v4l2, device: /dev/video0, format: YUYV, fps: 30}
+  - {name: floor, role: ground, backend: v4l2, device: /dev/video1, width: 160, height: 120,
+     fps: 60, format: GREY, max_unavailable_s: 5, thread: {fifo_priority: 20}}
+)",
+                                            "onboard.yaml", c);
+  ASSERT_TRUE(s) << s.message;
+  ASSERT_EQ(c.cameras.size(), 2u);
+  EXPECT_EQ(c.cameras[0].name, "signs");
+  EXPECT_EQ(c.cameras[0].role, CameraRole::kSigns);
+  EXPECT_EQ(c.cameras[0].key, "cameras[0]");
+  EXPECT_EQ(c.cameras[1].name, "floor");
+  EXPECT_EQ(c.cameras[1].role, CameraRole::kGround);
+  EXPECT_EQ(c.cameras[1].camera.device, "/dev/video1");
+  EXPECT_EQ(c.cameras[1].camera.width, 160);
+  EXPECT_EQ(c.cameras[1].camera.fps, 60);
+  EXPECT_EQ(c.cameras[1].camera.format, PixelFormat::kGrey);
+  EXPECT_DOUBLE_EQ(c.cameras[1].max_unavailable_s, 5.0);
+  EXPECT_EQ(c.cameras[1].thread.fifo_priority, 20);
+  EXPECT_EQ(c.cameraOf(CameraRole::kGround), &c.cameras[1]);
+  OnboardConfig old;
+  ASSERT_TRUE(parseOnboardConfig("camera: {device: /dev/video3}", "onboard.yaml", old));
+  ASSERT_EQ(old.cameras.size(), 1u);
+  EXPECT_EQ(old.cameras[0].role, CameraRole::kSigns);
+  EXPECT_EQ(old.cameras[0].key, "camera");
+  EXPECT_EQ(old.cameras[0].camera.device, "/dev/video3");
+  EXPECT_DOUBLE_EQ(old.cameras[0].max_unavailable_s, 0.0);
+  OnboardConfig none;
+  ASSERT_TRUE(parseOnboardConfig("status_period_s: 1", "onboard.yaml", none));
+  ASSERT_EQ(none.cameras.size(), 1u);  // the default: one v4l2 signs camera
+  EXPECT_EQ(none.cameras[0].camera.device, "/dev/video0");
+}
+
+TEST(OnboardConfig, BadCamerasAreAClearError) {
+  expectError("camera: {}\ncameras: [{role: signs}]", "give either camera: (one signs camera) or cameras:");
+  expectError("cameras: []", "cameras: expected a list of at least one camera");
+  expectError("cameras: {role: signs}", "cameras: expected a list of at least one camera");
+  expectError("cameras: [{role: signs}, {role: ground}, {name: a, role: signs}, {name: b, role: signs}, "
+              "{name: c, role: signs}]",
+              "cameras: 5 cameras, at most 4");
+  expectError("cameras: [{backend: v4l2}]", "cameras[0].role: required (signs or ground)");
+  expectError("cameras: [{role: sky}]", "cameras[0].role: 'sky' is not one of signs, ground");
+  expectError("cameras: [{role: signs}, {role: signs}]", "cameras[1].name: duplicate name 'signs'");
+  expectError("cameras: [{role: signs, name: \"\"}]", "cameras[0].name: empty");
+  expectError("cameras: [{role: ground}, {name: g2, role: ground}]",
+              "cameras[1].role: a second ground camera");
+  expectError("cameras: [{role: ground, fps: 5000}]", "cameras[0].fps: 5000 is outside 0..1000");
+  expectError("cameras: [{role: ground, colour: red}]", "cameras[0].colour: unknown key");
+  expectError("camera: {role: ground}", "camera.role: unknown key");
+  expectError("cameras: [{role: signs, max_unavailable_s: -1}]",
+              "cameras[0].max_unavailable_s: -1 is outside 0..86400");
+  expectError("camera: {max_unavailable_s: 0.1, reopen_interval_ms: 200}",
+              "camera.max_unavailable_s: 0.1 s is shorter than reopen_interval_ms 200");
+  expectError("cameras: [{role: signs}, {name: s2, role: signs}]\nrecording: {enabled: true}",
+              "cameras: 2 signs cameras; localization: and recording: take one");
+  expectError("cameras: [{role: signs, backend: replay}, {role: ground, backend: replay}]\n"
+              "visual_odometry: {backend: replay}\nreplay: {path: x.mcap}",
+              "visual_odometry: backend replay and a ground camera both give visual odometry");
+  expectError("cameras: [{role: signs, backend: replay}, {role: ground, backend: v4l2}]\n"
+              "replay: {path: x.mcap}",
+              "replay and live (v4l2 / libcamera / gpiod) backends cannot be mixed");
+  expectError("cameras: [{role: signs}, {role: ground}, {name: a, role: signs}, {name: b, role: signs}]\n"
+              "encoders: [{line_a: 1, line_b: 2}, {line_a: 3, line_b: 4}, {line_a: 5, line_b: 6}, "
+              "{line_a: 7, line_b: 8}]",
+              "encoders: 4 encoders, at most 3 beside 4 camera(s)");
 }
 
 }  // namespace

@@ -106,5 +106,59 @@ TEST(ReplaySource, ErrorsNameTheRecording) {
   std::remove(rc.path.c_str());
 }
 
+
+// The ground camera (`role: ground`, backend replay) plays /camera/ground/image, not
+// /camera/image; a recording without ground frames is an error naming it and the channel.
+TEST(ReplaySource, GroundCameraPlaysTheGroundChannel) {
+  const std::string path = ::testing::TempDir() + "replay_ground.mcap";
+  {
+    RecordingWriter w;
+    ASSERT_TRUE(w.open(path).ok());
+    ASSERT_TRUE(w.addGroundCamera().ok());
+    std::vector<std::uint8_t> sign(64 * 48, 1), ground(16 * 12);
+    for (int i = 0; i < 3; ++i) {
+      const std::uint64_t t_ns = 1'000'000'000 + static_cast<std::uint64_t>(i) * 20'000'000;
+      ground[0] = static_cast<std::uint8_t>(10 + i);
+      ASSERT_TRUE(w.writeGroundFrame(t_ns, GrayView(ground.data(), 16, 12)).ok());
+      if (i == 1) {
+        ASSERT_TRUE(w.writeFrame(t_ns, GrayView(sign.data(), 64, 48)).ok());
+      }
+    }
+    ASSERT_TRUE(w.close().ok());
+  }
+  ReplayConfig rc;
+  rc.path = path;
+  rc.lead_ns = 10'000'000;
+  std::shared_ptr<ReplayTimeline> timeline;
+  ASSERT_TRUE(ReplayTimeline::create(rc, timeline));
+  auto camera = makeReplayGroundCamera(timeline);
+  CameraConfig cc;
+  cc.width = 16;
+  cc.height = 12;
+  ASSERT_TRUE(camera->open(cc));
+  EXPECT_NE(camera->describe().find("/camera/ground/image (16x12)"), std::string::npos)
+      << camera->describe();
+  for (int i = 0; i < 3; ++i) {
+    CameraFrame f;
+    DeviceStatus s = camera->next(100, f);
+    for (int tries = 0; tries < 20 && !s; ++tries) s = camera->next(100, f);
+    ASSERT_TRUE(s) << s.message;
+    EXPECT_EQ(f.image.width, 16);
+    EXPECT_EQ(f.image.at(0, 0), 10 + i);
+    EXPECT_NEAR(static_cast<double>(timeline->sensorNs(f.timestamp_ns)), 1e9 + 2e7 * i, 1000.0);
+  }
+  camera->close();
+  const std::string plain = writeRecording("replay_no_ground.mcap");
+  rc.path = plain;
+  ASSERT_TRUE(ReplayTimeline::create(rc, timeline));
+  auto none = makeReplayGroundCamera(timeline);
+  const DeviceStatus s = none->open(cc);
+  EXPECT_EQ(s.code, -ENODATA);
+  EXPECT_NE(s.message.find(plain + ": no /camera/ground/image frames"), std::string::npos)
+      << s.message;
+  std::remove(path.c_str());
+  std::remove(plain.c_str());
+}
+
 }  // namespace
 }  // namespace signloc::platform

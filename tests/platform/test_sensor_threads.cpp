@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cerrno>
 #include <chrono>
 #include <memory>
@@ -139,6 +140,65 @@ TEST(CameraThread, HeartbeatShowsARunningThreadOnly) {
   thread.requestStop();
   thread.join();
   EXPECT_FALSE(thread.alive(monotonicNowNs(), kMaxAgeNs));  // run() returned
+}
+
+// A camera that delivers frames, then reports itself gone (-ENODEV, as an unplugged V4L2 device
+// or a parked libcamera camera does), then comes back (-EAGAIN "reopened", frames again).
+class VanishingCamera final : public Camera {
+ public:
+  std::atomic<int> phase{0};  ///< 0 frames, 1 gone, 2 reopened + frames
+  DeviceStatus open(const CameraConfig&) override { return DeviceStatus::success(); }
+  DeviceStatus start() override { return DeviceStatus::success(); }
+  DeviceStatus next(int, CameraFrame& f) override {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    const int p = phase.load();
+    if (p == 1) return DeviceStatus::error(ENODEV, "vanishing: device is gone; waiting to reopen");
+    if (p == 2 && !reopened_) {
+      reopened_ = true;
+      return DeviceStatus::error(EAGAIN, "vanishing: reopened, streaming again");
+    }
+    f.image = GrayView(pixels_, 8, 4);
+    f.timestamp_ns = monotonicNowNs();
+    return DeviceStatus::success();
+  }
+  void stop() override {}
+  void close() override {}
+  CameraStats stats() const override { return {}; }
+  std::string describe() const override { return "vanishing"; }
+
+ private:
+  bool reopened_ = false;
+  std::uint8_t pixels_[32] = {};
+};
+
+TEST(CameraThread, UnavailableSinceTracksAGoneCameraUntilItIsBack) {
+  VanishingCamera cam;
+  FramePool pool(2, 8, 4);
+  CameraThread thread("cam", 0, cam, pool);
+  thread.start(ThreadPolicy{});
+  const auto waitFor = [&](auto pred) {
+    for (int i = 0; i < 500 && !pred(); ++i) {
+      SensorSample s;
+      while (thread.queue().tryPop(s)) pool.release(s.slot);
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    return pred();
+  };
+  EXPECT_TRUE(waitFor([&] { return thread.stats().samples.load() >= 3; }));
+  EXPECT_EQ(thread.unavailableSinceNs(), 0);
+  const std::int64_t gone_ns = monotonicNowNs();
+  cam.phase = 1;
+  ASSERT_TRUE(waitFor([&] { return thread.unavailableSinceNs() != 0; }));
+  const std::int64_t since = thread.unavailableSinceNs();
+  EXPECT_GE(since, gone_ns);
+  // Further -ENODEV calls keep the first instant (the outage's start).
+  std::this_thread::sleep_for(std::chrono::milliseconds(30));
+  EXPECT_EQ(thread.unavailableSinceNs(), since);
+  EXPECT_NE(thread.lastMessage().find("device is gone"), std::string::npos);
+  cam.phase = 2;
+  EXPECT_TRUE(waitFor([&] { return thread.unavailableSinceNs() == 0; }));
+  thread.requestStop();
+  thread.join();
 }
 
 TEST(CameraThread, ReleasedSlotsAreReused) {

@@ -2,9 +2,11 @@
 # signlocd on a replayed recording (no hardware): the replay camera + encoders + visual odometry
 # play `signloc simulate`'s log.mcap through the sensor threads at twice its pace.
 #   run_replay_tests.sh simulate SIGNLOC SIGNLOCD WORK SOURCE_DIR  (fixture: writes WORK/run)
-#   run_replay_tests.sh localize ...  live localization; the final estimate is checked against
-#                                     ground truth (<= 0.30 m, <= 0.15 rad; odometry alone is
-#                                     0.86 m off at the end), and bad localization inputs
+#   run_replay_tests.sh localize ...  live localization with two cameras (signs + ground, the
+#                                     visual odometry computed from the ground frames); the
+#                                     final estimate is checked against ground truth (<= 0.30 m,
+#                                     <= 0.15 rad; odometry alone is 0.86 m off at the end), and
+#                                     bad localization and camera inputs
 #   run_replay_tests.sh kill9 ...     recording live, kill -9 after ~3 s: every chunk but the
 #                                     last is readable (log-info) and the log replays (localize)
 # Host builds only (the detector under qemu-user would not keep up with the recorded pace).
@@ -42,13 +44,21 @@ simulate)
   ;;
 localize)
   w=$work/localize; rm -rf "$w"; mkdir -p "$w"
-  config "$w/onboard.yaml" "$(localization map.yaml)"
+  two_cameras="cameras: [{role: signs, backend: replay}, {name: floor, role: ground, backend: replay, width: 160, height: 120, frame_pool: 32}]"
+  config "$w/onboard.yaml" "$(localization map.yaml)" "$two_cameras"
+  sed -i -e '/^camera: /d' -e '/^visual_odometry: /d' "$w/onboard.yaml"
   cp "$run/map.yaml" "$w/map.yaml"  # a relative path: resolved against the config's directory
   "$daemon" --config "$w/onboard.yaml" > "$w/run.out" 2>&1; rc=$?
   check "replay runs to its end, exit 0 (got $rc)" \
     '[ $rc -eq 0 ] && grep -q "shutdown (end of replay)" "$w/run.out"'
   check "status lines carry the estimate" \
     'grep -q "^status .*localizer detections=[0-9]* .*| estimate t=[0-9.]*s x=" "$w/run.out"'
+  # Both cameras stream (the ground one at 2 x 30 fps), and the ground frames give odometry.
+  check "status lines show both cameras' rates" \
+    'grep -Eq "^status t=[0-9.]+s camera signs [0-9.]+ fps frames=[1-9][0-9]* .* \| camera floor [0-9]{2,}\.[0-9] fps frames=[1-9][0-9]* dropped=0 " "$w/run.out"'
+  check "most ground frames gave visual odometry" \
+    'grep "^signlocd: localizer: " "$w/run.out" | awk "{ for (i = 1; i <= NF; ++i) if (\$i == \"ground\") { n = \$(i - 1); u = \$(i + 2) } } END { exit !(n > 300 && u > 0.9 * n) }"'
+  grep "^signlocd: localizer: " "$w/run.out"
   final=$(grep "^signlocd: final estimate" "$w/run.out")
   echo "$final"
   # The ground-truth pose nearest the estimate's time; position and heading errors.
@@ -83,6 +93,19 @@ localize)
   "$daemon" --config "$w/size.yaml" --check > "$w/size.out" 2>&1; rc=$?
   check "camera size differs from the calibration: exit 2 naming both (got $rc)" \
     '[ $rc -eq 2 ] && grep -q "size.yaml: camera.width/height 320x240 differ from the image size 640x480 of the calibration $run/calib.yaml" "$w/size.out"'
+  config "$w/gsize.yaml" "$(localization "$run/map.yaml")" \
+    "cameras: [{role: signs, backend: replay}, {role: ground, backend: replay, width: 80, height: 60}]"
+  sed -i -e '/^camera: /d' -e '/^visual_odometry: /d' "$w/gsize.yaml"
+  "$daemon" --config "$w/gsize.yaml" --check > "$w/gsize.out" 2>&1; rc=$?
+  check "ground camera size differs from robot.yaml's ground_camera: exit 2 naming both (got $rc)" \
+    '[ $rc -eq 2 ] && grep -q "gsize.yaml: cameras\[1\].width/height 80x60 differ from ground_camera.s 160x120 in $run/robot.yaml" "$w/gsize.out"'
+  awk '/^ground_camera:/ { skip = 1; next } /^[^ #]/ { skip = 0 } !skip' "$run/robot.yaml" > "$w/robot_noground.yaml"
+  config "$w/noground.yaml" "$(localization "$run/map.yaml" | sed "s|$run/robot.yaml|$w/robot_noground.yaml|")" \
+    "$two_cameras"
+  sed -i -e '/^camera: /d' -e '/^visual_odometry: /d' "$w/noground.yaml"
+  "$daemon" --config "$w/noground.yaml" --check > "$w/noground.out" 2>&1; rc=$?
+  check "ground camera without robot.yaml ground_camera: exit 2 (got $rc)" \
+    '[ $rc -eq 2 ] && grep -q "noground.yaml: cameras\[1\]: a ground camera, but .*robot_noground.yaml has no ground_camera block" "$w/noground.out"'
   config "$w/nokey.yaml" "localization: {map: $run/map.yaml}"
   "$daemon" --config "$w/nokey.yaml" > "$w/nokey.out" 2>&1; rc=$?
   check "localization without calib: exit 2 (got $rc)" \

@@ -34,12 +34,12 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64)$")
                    ${CMAKE_CURRENT_BINARY_DIR}/vivid ${SIGNLOC_VM_DAEMON})
   set_tests_properties(vm_vivid_camera PROPERTIES LABELS vm SKIP_RETURN_CODE 77 TIMEOUT 240
                        ENVIRONMENT "${SIGNLOC_VM_ENV}")
-  if(TARGET signloc_platform_libcamera)
+  if(TARGET signloc_platform_libcamera AND TARGET signloc_localizer)
     # libcamera's Vimc pipeline handler on vimc (dynamically linked: libcamera has no static
     # library; run-vimc.sh copies the shared libraries and the vimc IPA into the guest).
     add_executable(signloc_vm_libcamera_probe libcamera/vm_libcamera_probe.cpp)
     target_link_libraries(signloc_vm_libcamera_probe PRIVATE signloc_platform_libcamera
-                          signloc_core signloc_warnings)
+                          signloc_localizer signloc_core signloc_warnings)
     add_dependencies(signloc_vm_payloads signloc_vm_libcamera_probe)
     add_test(NAME vm_vimc_libcamera
              COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run-vimc.sh $<TARGET_FILE:signloc_vm_probe>

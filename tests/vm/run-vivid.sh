@@ -2,8 +2,11 @@
 # x86-64 VM with Debian's kernel and the vivid driver: runs `signloc_vm_probe camera` (the V4L2
 # backend: YUYV + GREY 640x480 streaming, unplug by sysfs unbind, reopen after bind) and
 # `signloc_vm_probe pipeline` (capture thread -> merger latency) as the guest's init.
-# With SIGNLOCD, also runs the daemon (dynamically linked; its libraries are copied from the
-# host with ldd) on vivid for a few seconds: live capture thread, status lines, clean stop.
+# vivid is loaded with two devices (n_devs=2). With SIGNLOCD, also runs the daemon (dynamically
+# linked; its libraries are copied from the host with ldd) on both at once for a few seconds:
+# two cameras (signs on /dev/video0, ground on /dev/video1), each in its own capture thread,
+# both rates checked in the status lines, clean stop; then again with the ground camera's
+# max_unavailable_s and vivid.1 unbound under it: signlocd must exit 3 naming the camera.
 #   run-vivid.sh PROBE WORKDIR [SIGNLOCD]     exit 0 pass, 1 fail, 77 skipped
 set -euo pipefail
 source "$(dirname "$0")/lib.sh"
@@ -27,16 +30,19 @@ if [ -n "$daemon" ] && [ -x "$daemon" ]; then
   cp "$daemon" "$root/bin/signlocd"
   copy_libs "$root" "$daemon"
   cat > "$root/vivid.yaml" <<'YAML'
-camera: {backend: v4l2, device: /dev/video0, format: YUYV, fps: 30, thread: {fifo_priority: 10}}
+cameras:
+  - {role: signs, backend: v4l2, device: /dev/video0, format: YUYV, fps: 25, thread: {fifo_priority: 10}}
+  - {role: ground, backend: v4l2, device: /dev/video1, format: GREY, width: 320, height: 180, fps: 60}
 status_period_s: 1.0
 YAML
+  sed 's/fps: 60}/fps: 60, max_unavailable_s: 1}/' "$root/vivid.yaml" > "$root/vivid-unplug.yaml"
 fi
 echo "$run_daemon" > "$root/run_daemon"
 cat > "$root/init" <<'INIT'
 #!/bin/sh
 mount -t proc proc /proc; mount -t sysfs sys /sys; mount -t devtmpfs dev /dev
 for m in /mods/*.ko; do
-  case $m in *vivid.ko) insmod $m n_devs=1 node_types=0x1 ;; *) insmod $m ;; esac || echo "insmod $m failed"
+  case $m in *vivid.ko) insmod $m n_devs=2 node_types=0x1,0x1 ;; *) insmod $m ;; esac || echo "insmod $m failed"
 done
 /bin/signloc_vm_probe camera /dev/video0 /sys/bus/platform/drivers/vivid vivid.0; r1=$?
 /bin/signloc_vm_probe pipeline /dev/video0; r2=$?
@@ -45,6 +51,10 @@ if [ "$(cat /run_daemon)" = 1 ]; then
   /bin/signlocd --config /vivid.yaml --duration-s 4 > /tmp/daemon.out 2>&1; r3=$?
   sed 's/^/DAEMON /' /tmp/daemon.out
   echo "DAEMON_EXIT=$r3"
+  (sleep 2; echo vivid.1 > /sys/bus/platform/drivers/vivid/unbind) &
+  /bin/signlocd --config /vivid-unplug.yaml --duration-s 10 > /tmp/unplug.out 2>&1
+  echo "UNPLUG_EXIT=$?"
+  sed 's/^/UNPLUG /' /tmp/unplug.out
 fi
 /bin/signloc_vm_probe poweroff $((r1 | r2 | r3))
 INIT
@@ -53,17 +63,25 @@ pack_initramfs "$root" "$work/initramfs.cpio.gz"
 
 log=$work/serial.log
 run_x86_vm "$kernel" "$work/initramfs.cpio.gz" "$log"
-grep -aE '^(CHECK|FIGURE|V4L2TEST|PIPELINETEST|DAEMON|TEST_EXIT_CODE|  )' "$log" | tr -d '\r' || true
+grep -aE '^(CHECK|FIGURE|V4L2TEST|PIPELINETEST|DAEMON|UNPLUG|TEST_EXIT_CODE|  )' "$log" | tr -d '\r' || true
 rc=$guest_rc
 [ -n "$rc" ] || { echo "FAIL: the guest did not report an exit code (qemu status $qemu_status; see $log)"; exit 1; }
 grep -aq '^V4L2TEST PASS' "$log" || { echo "FAIL: no V4L2TEST PASS in $log"; exit 1; }
 grep -aq '^PIPELINETEST PASS' "$log" || { echo "FAIL: no PIPELINETEST PASS in $log"; exit 1; }
 [ "$rc" = 0 ] || { echo "FAIL: guest test exit code $rc"; exit 1; }
 if [ "$run_daemon" = 1 ]; then
-  # At least one status line with frames counted, and a clean stop.
-  tr -d '\r' < "$log" | grep -aqE '^DAEMON status .* frames=[1-9]' ||
-    { echo "FAIL: signlocd status shows no frames"; exit 1; }
+  # Both cameras stream at once: a status line (after the first) with each at >= 75 % of the
+  # rate vivid gives its size (webcam input: 1/25 s at 640x480, 1/60 s at 320x180), a clean stop.
+  tr -d '\r' < "$log" | grep -a '^DAEMON status ' | sed 1d | awk '
+    { for (i = 1; i < NF; ++i) if ($i == "camera") rate[$(i + 1)] = $(i + 2) }
+    rate["signs"] >= 20 && rate["ground"] >= 45 { ok = 1 }
+    END { exit !ok }' ||
+    { echo "FAIL: signlocd status does not show signs >= 20 fps (vivid: 25 at 640x480) and ground >= 45 fps (60 at 320x180)"; exit 1; }
   tr -d '\r' < "$log" | grep -aq '^DAEMON signlocd: shutdown (duration reached)' ||
     { echo "FAIL: signlocd did not shut down cleanly"; exit 1; }
+  tr -d '\r' < "$log" | grep -aq '^UNPLUG_EXIT=3' ||
+    { echo "FAIL: signlocd did not exit 3 with its ground camera unplugged"; exit 1; }
+  tr -d '\r' < "$log" | grep -aqE '^UNPLUG signlocd: camera ground unavailable for [0-9.]+ s \(max_unavailable_s 1\): /dev/video1: .*exiting so that the service manager restarts signlocd' ||
+    { echo "FAIL: no clear message naming the unavailable camera"; exit 1; }
 fi
 echo "PASS"

@@ -104,11 +104,28 @@ ThreadPolicy parseThread(const YAML::Node& parent, const std::string& path) {
   return p;
 }
 
-void parseCamera(const YAML::Node& n, OnboardCamera& cam) {
-  const std::string p = "camera";
-  checkKeys(n, p,
-            {"backend", "device", "width", "height", "fps", "buffers", "format", "frame_pool",
-             "reopen_interval_ms", "exposure_us", "analogue_gain", "stall_timeout_ms", "thread"});
+/// One camera: `camera:` (p = "camera", the single signs camera) or `cameras[i]` (role required).
+OnboardCamera parseCamera(const YAML::Node& n, const std::string& p, bool in_list) {
+  if (in_list)
+    checkKeys(n, p,
+              {"name", "role", "backend", "device", "width", "height", "fps", "buffers", "format",
+               "frame_pool", "reopen_interval_ms", "exposure_us", "analogue_gain",
+               "stall_timeout_ms", "max_unavailable_s", "thread"});
+  else
+    checkKeys(n, p,
+              {"backend", "device", "width", "height", "fps", "buffers", "format", "frame_pool",
+               "reopen_interval_ms", "exposure_us", "analogue_gain", "stall_timeout_ms",
+               "max_unavailable_s", "thread"});
+  OnboardCamera cam;
+  cam.key = p;
+  if (in_list) {
+    if (!n["role"]) throw ConfigError{p + ".role: required (signs or ground)" + where(n)};
+    cam.role = getChoice(n, "role", p, "signs", {"signs", "ground"}) == "ground"
+                   ? CameraRole::kGround
+                   : CameraRole::kSigns;
+    cam.name = getString(n, "name", p, toString(cam.role));
+    if (cam.name.empty()) throw ConfigError{p + ".name: empty" + where(n["name"])};
+  }
   const std::string backend =
       getChoice(n, "backend", p, "v4l2", {"v4l2", "libcamera", "none", "replay"});
   cam.backend = backend == "v4l2"        ? CameraBackend::kV4l2
@@ -135,7 +152,49 @@ void parseCamera(const YAML::Node& n, OnboardCamera& cam) {
                       "' (auto, GREY, YUYV, UYVY, NV12, YU12, RGB3, BGR3)" + where(n["format"])};
   cam.frame_pool = static_cast<int>(
       getInt(n, "frame_pool", p, 4, 2, static_cast<long long>(FramePool::kMaxSlots)));
+  cam.max_unavailable_s = getDouble(n, "max_unavailable_s", p, 0.0, 0.0, 86400.0);
+  // Giving up before the first reopen attempt would restart on every short glitch.
+  if (cam.max_unavailable_s > 0.0 && cam.max_unavailable_s * 1000.0 < c.reopen_interval_ms) {
+    std::ostringstream m;
+    m << p << ".max_unavailable_s: " << cam.max_unavailable_s
+      << " s is shorter than reopen_interval_ms " << c.reopen_interval_ms
+      << " (0 = wait forever, else at least one reopen interval)" << where(n["max_unavailable_s"]);
+    throw ConfigError{m.str()};
+  }
   cam.thread = parseThread(n, p);
+  return cam;
+}
+
+/// `camera:` (one signs camera) or `cameras:` (a list with roles); the default is one v4l2
+/// signs camera.
+void parseCameras(const YAML::Node& root, std::vector<OnboardCamera>& out) {
+  const YAML::Node one = root["camera"], list = root["cameras"];
+  if (one && list)
+    throw ConfigError{"cameras: give either camera: (one signs camera) or cameras: (a list), "
+                      "not both" + where(list)};
+  if (one) {
+    out = {parseCamera(one, "camera", false)};
+    return;
+  }
+  if (!list) return;
+  if (!list.IsSequence() || list.size() == 0)
+    throw ConfigError{"cameras: expected a list of at least one camera" + where(list)};
+  if (list.size() > kMaxOnboardCameras)
+    throw ConfigError{"cameras: " + std::to_string(list.size()) + " cameras, at most " +
+                      std::to_string(kMaxOnboardCameras) + where(list)};
+  out.clear();
+  std::set<std::string> names;
+  int ground = 0;
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const std::string p = "cameras[" + std::to_string(i) + "]";
+    out.push_back(parseCamera(list[i], p, true));
+    const OnboardCamera& c = out.back();
+    if (!names.insert(c.name).second)
+      throw ConfigError{p + ".name: duplicate name '" + c.name + "'" + where(list[i])};
+    if (c.role == CameraRole::kGround && ++ground > 1)
+      throw ConfigError{p + ".role: a second ground camera (robot.yaml describes one "
+                        "ground_camera)" + where(list[i]["role"])};
+  }
 }
 
 OnboardEncoder parseEncoder(const YAML::Node& n, std::size_t index) {
@@ -241,14 +300,17 @@ void parseRoot(const YAML::Node& root, const std::string& config_dir, OnboardCon
   if (!root || root.IsNull())
     throw ConfigError{"empty document (expected camera:, encoders:, ...)"};
   checkKeys(root, "config",
-            {"camera", "encoders", "status_period_s", "merge_hold_ms", "recording",
+            {"camera", "cameras", "encoders", "status_period_s", "merge_hold_ms", "recording",
              "visual_odometry", "replay", "localization", "lock_memory"});
-  if (root["camera"]) parseCamera(root["camera"], out.camera);
+  parseCameras(root, out.cameras);
   if (const YAML::Node enc = root["encoders"]) {
     if (!enc.IsSequence()) throw ConfigError{"encoders: expected a list" + where(enc)};
-    if (enc.size() > TimeOrderedMerger::kMaxSources - 1)
-      throw ConfigError{"encoders: at most " + std::to_string(TimeOrderedMerger::kMaxSources - 1) +
-                        " encoders" + where(enc)};
+    // Every camera, every encoder and the replayed visual odometry is one merger source.
+    const std::size_t max_encoders = TimeOrderedMerger::kMaxSources - 1 - out.cameras.size();
+    if (enc.size() > max_encoders)
+      throw ConfigError{"encoders: " + std::to_string(enc.size()) + " encoders, at most " +
+                        std::to_string(max_encoders) + " beside " +
+                        std::to_string(out.cameras.size()) + " camera(s)" + where(enc)};
     std::set<std::string> names;
     for (std::size_t i = 0; i < enc.size(); ++i) {
       out.encoders.push_back(parseEncoder(enc[i], i));
@@ -276,10 +338,20 @@ void parseRoot(const YAML::Node& root, const std::string& config_dir, OnboardCon
   if (const YAML::Node l = root["localization"]) parseLocalization(l, config_dir, out.localization);
   // Replay sensors stamp samples on the recording's timeline: they cannot be mixed with live
   // ones (whose stamps are the board's clock), and they need the recording.
-  const bool cam_replay = out.camera.backend == CameraBackend::kReplay;
-  const bool cam_live =
-      out.camera.backend == CameraBackend::kV4l2 || out.camera.backend == CameraBackend::kLibcamera;
-  bool any_replay = cam_replay || out.visual_odometry_replay, any_live = cam_live;
+  bool any_replay = out.visual_odometry_replay, any_live = false;
+  int signs = 0;
+  for (const OnboardCamera& c : out.cameras) {
+    any_replay = any_replay || c.backend == CameraBackend::kReplay;
+    any_live = any_live || c.backend == CameraBackend::kV4l2 || c.backend == CameraBackend::kLibcamera;
+    signs += c.role == CameraRole::kSigns ? 1 : 0;
+  }
+  if (signs > 1 && (out.localization.enabled || out.recording.enabled))
+    throw ConfigError{"cameras: " + std::to_string(signs) +
+                      " signs cameras; localization: and recording: take one (one calibration, "
+                      "one /camera/image channel)"};
+  if (out.visual_odometry_replay && out.cameraOf(CameraRole::kGround) != nullptr)
+    throw ConfigError{"visual_odometry: backend replay and a ground camera both give visual "
+                      "odometry: choose one"};
   for (const OnboardEncoder& e : out.encoders) {
     any_replay = any_replay || e.backend == EncoderBackend::kReplay;
     any_live = any_live || e.backend == EncoderBackend::kGpiod;
@@ -297,6 +369,10 @@ void parseRoot(const YAML::Node& root, const std::string& config_dir, OnboardCon
 }
 
 }  // namespace
+
+const char* toString(CameraRole role) noexcept {
+  return role == CameraRole::kGround ? "ground" : "signs";
+}
 
 DeviceStatus parseOnboardConfig(const std::string& text, const std::string& name,
                                 OnboardConfig& out) {

@@ -1,6 +1,8 @@
 # The scenario signlocd's replay tests play (CI): tests/data/localize/tiny.yaml shortened to the
 # route G -> C (14 s) with the camera at 1 Hz, so that the live loop (detector ~0.3-0.4 s per
 # frame under ASan) keeps up with the recording played at twice its pace. Seconds, not minutes.
+# With the ground camera of paper-5-ground.yaml: signlocd runs both cameras, the visual odometry
+# computed from the ground frames.
 name: signlocd-replay
 seed: 1
 groundtruth_rate_hz: 50
@@ -87,3 +89,11 @@ camera:
     roll_deg: 0.0
     pitch_deg: -5.0           # negative = tilted up, toward the signs
     yaw_deg: 0.0
+
+ground_camera:              # paper-5-ground.yaml's (docs/visual-odometry.md)
+  width: 160
+  height: 120
+  rate_hz: 30
+  x_m: 0.25
+  height_m: 0.20
+  surface: asphalt

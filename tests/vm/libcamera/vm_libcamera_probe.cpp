@@ -1,7 +1,9 @@
 // signloc_vm_libcamera_probe: guest side of the x86-64 + vimc VM test (tests/vm/run-vimc.sh).
 // Drives signloc's libcamera backend on the kernel's vimc driver through libcamera's own Vimc
 // pipeline handler (media graph, pipeline configuration, buffer allocation, requests), and the
-// frames through the capture thread -> SPSC queue -> time-ordered merger path signlocd runs.
+// frames through the capture thread -> SPSC queue -> time-ordered merger -> Localizer::onFrame
+// path signlocd runs (the sensor timestamp and exposure each frame arrives with are checked
+// against what the backend set for it).
 // Dynamically linked (libcamera ships no static library): run-vimc.sh copies its libraries.
 //
 //   signloc_vm_libcamera_probe SYSFS_DRIVER SYSFS_DEVICE     e.g. /sys/bus/platform/drivers/vimc vimc.0
@@ -13,11 +15,14 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
 #include "../vm_probe.hpp"
+#include "localizer.hpp"
 #include "signloc/platform/camera.hpp"
 #include "signloc/platform/clock.hpp"
 #include "signloc/platform/libcamera_camera.hpp"
@@ -68,9 +73,52 @@ StreamResult streamDirect(Camera& cam, int n, int width, int height,
   return r;
 }
 
-// The frames through CameraThread -> FramePool -> SampleQueue -> TimeOrderedMerger, as signlocd
-// consumes them: buffer timestamp -> core input latency, rate, monotonic stamps, gray size.
-void streamPipeline(Camera& cam, const CameraConfig& c, int n, Checker& check) {
+// Passes a camera through and remembers, per sequence number, the sensor timestamp, exposure and
+// gain the backend set in each frame (read by the capture thread, checked by the consumer).
+class BackendValues final : public Camera {
+ public:
+  struct Values {
+    std::int64_t t_ns;
+    std::int32_t exposure_us;
+    float gain;
+  };
+  explicit BackendValues(Camera& cam) : cam_(cam) {}
+  DeviceStatus open(const CameraConfig& c) override { return cam_.open(c); }
+  DeviceStatus start() override { return cam_.start(); }
+  DeviceStatus next(int timeout_ms, CameraFrame& f) override {
+    const DeviceStatus s = cam_.next(timeout_ms, f);
+    if (s) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      values_[f.sequence] = {f.timestamp_ns, f.exposure_us, f.analogue_gain};
+    }
+    return s;
+  }
+  void stop() override { cam_.stop(); }
+  void close() override { cam_.close(); }
+  CameraStats stats() const override { return cam_.stats(); }
+  std::string describe() const override { return cam_.describe(); }
+  bool find(std::uint32_t sequence, Values& out) const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto it = values_.find(sequence);
+    if (it == values_.end()) return false;
+    out = it->second;
+    return true;
+  }
+
+ private:
+  Camera& cam_;
+  mutable std::mutex mutex_;
+  std::map<std::uint32_t, Values> values_;
+};
+
+// The frames through CameraThread -> FramePool -> SampleQueue -> TimeOrderedMerger ->
+// Localizer::onFrame, as signlocd consumes them: buffer timestamp -> core input latency, rate,
+// monotonic stamps, gray size, and the stamp / exposure / gain the localizer received with each
+// frame equal to what the backend set (from libcamera's request metadata).
+void streamPipeline(Camera& backend, const CameraConfig& c, int n, Checker& check) {
+  BackendValues cam(backend);
+  signloc::firmware::Localizer localizer;  // not configured: keeps the frame's exposure only
+  int values_equal = 0, exposure_reported = 0;
   auto pool = std::make_unique<FramePool>(4, c.width, c.height);
   auto thread = std::make_unique<CameraThread>("camera", 0, cam, *pool);
   ThreadPolicy policy;
@@ -92,6 +140,14 @@ void streamPipeline(Camera& cam, const CameraConfig& c, int n, Checker& check) {
     const std::int64_t core_ns = monotonicNowNs();
     const signloc::GrayView img = pool->view(sample.slot);
     if (img.width != c.width || img.height != c.height) size_ok = false;
+    (void)localizer.onFrame(sample.t_ns, img,
+                            {sample.t_ns, sample.exposure_us, sample.analogue_gain});
+    const signloc::firmware::FrameExposure& e = localizer.lastFrameExposure();
+    BackendValues::Values set{};
+    if (cam.find(sample.sequence, set) && e.stamp_ns == set.t_ns &&
+        e.exposure_us == set.exposure_us && e.analogue_gain == set.gain)
+      ++values_equal;
+    if (e.exposure_us > 0) ++exposure_reported;
     if (!to_core_ms.empty() && sample.t_ns <= last_ns) monotonic = false;
     if (to_core_ms.empty()) {
       first_ns = sample.t_ns;
@@ -124,6 +180,14 @@ void streamPipeline(Camera& cam, const CameraConfig& c, int n, Checker& check) {
                "timestamp rate " + std::to_string(fps) + " matches the arrival rate " +
                    std::to_string(fps_in));
   check.expect(thread->stats().queue_full.load() == 0, "no queue overflow");
+  std::printf("FIGURE libcamera_frame_metadata frames=%d stamp_exposure_gain_as_set=%d "
+              "exposure_reported=%d last_exposure_us=%d last_gain=%.2f\n",
+              got, values_equal, exposure_reported, localizer.lastFrameExposure().exposure_us,
+              static_cast<double>(localizer.lastFrameExposure().analogue_gain));
+  check.expect(got > 0 && values_equal == got,
+               "the localizer received every frame with the sensor timestamp, exposure and gain "
+               "the backend set (" + std::to_string(values_equal) + " of " + std::to_string(got) +
+                   ")");
   printLatency("libcamera_latency_ms buffer_timestamp->core_input", to_core_ms);
 }
 

@@ -1,9 +1,10 @@
-// The onboard configuration of signlocd (`signlocd --config onboard.yaml`): which camera and
+// The onboard configuration of signlocd (`signlocd --config onboard.yaml`): which cameras and
 // encoders to open, their threads' scheduling, status output and recording. Parsed strictly:
 // unknown keys, wrong types and out-of-range values are errors naming the file, the key and
 // the line (library target signloc::platform_config, yaml-cpp).
 #pragma once
 
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -19,12 +20,28 @@ namespace signloc::platform {
 enum class CameraBackend { kV4l2, kLibcamera, kNone, kReplay };
 enum class EncoderBackend { kGpiod, kNone, kReplay };
 
+/// What a camera's frames are for: kSigns = the sign detector (calib.yaml, robot.yaml's camera
+/// extrinsics); kGround = the ground-facing visual odometry (robot.yaml's ground_camera).
+enum class CameraRole { kSigns, kGround };
+const char* toString(CameraRole role) noexcept;
+
+/// One camera (`cameras:` list entry, or the single `camera:` section = one kSigns camera).
 struct OnboardCamera {
+  std::string name = "signs";  ///< unique; names the thread and the status-line group
+  std::string key = "camera";  ///< where it was configured ("camera" or "cameras[i]"), for messages
+  CameraRole role = CameraRole::kSigns;
   CameraBackend backend = CameraBackend::kV4l2;
   CameraConfig camera{};
   int frame_pool = 4;  ///< gray frame slots between the capture thread and the consumer
   ThreadPolicy thread{};
+  /// A camera that stays unavailable (unplugged, or parked by the libcamera backend, which can
+  /// only reopen in a new process) this long makes signlocd exit with status 3, so that the
+  /// service manager restarts it (Restart=on-failure); seconds, 0 = wait forever.
+  double max_unavailable_s = 0.0;
 };
+
+/// Most cameras signlocd runs (each has a capture thread and a frame pool).
+inline constexpr std::size_t kMaxOnboardCameras = 4;
 
 struct OnboardEncoder {
   EncoderBackend backend = EncoderBackend::kGpiod;
@@ -72,7 +89,9 @@ struct OnboardLocalization {
 };
 
 struct OnboardConfig {
-  OnboardCamera camera{};
+  /// At least one; at most one kGround camera, and at most one kSigns camera when localizing or
+  /// recording (one calibration, one /camera/image channel).
+  std::vector<OnboardCamera> cameras{OnboardCamera{}};
   std::vector<OnboardEncoder> encoders;
   double status_period_s = 1.0;
   double merge_hold_ms =
@@ -84,6 +103,13 @@ struct OnboardConfig {
   /// mlockall(MCL_CURRENT | MCL_FUTURE) once every device and thread is started, so the loop
   /// never waits on a page fault; not permitted (no CAP_IPC_LOCK / LimitMEMLOCK) is a warning.
   bool lock_memory = false;
+
+  /// The first camera of `role`, or nullptr.
+  const OnboardCamera* cameraOf(CameraRole role) const noexcept {
+    for (const OnboardCamera& c : cameras)
+      if (c.role == role) return &c;
+    return nullptr;
+  }
 };
 
 /// Parses YAML text; `name` (the file path) prefixes every message. `out` is unchanged on error.

@@ -65,6 +65,8 @@ class ReplayTimeline {
 
 /// Plays /camera/image. open() checks that the frames have the configured size.
 std::unique_ptr<Camera> makeReplayCamera(std::shared_ptr<ReplayTimeline> timeline);
+/// Plays /camera/ground/image (the ground-facing camera), likewise.
+std::unique_ptr<Camera> makeReplayGroundCamera(std::shared_ptr<ReplayTimeline> timeline);
 /// Plays one wheel of /odometry/wheel_ticks (wheel 0 = left, 1 = right).
 std::unique_ptr<Encoder> makeReplayEncoder(std::shared_ptr<ReplayTimeline> timeline, int wheel);
 /// Plays /odometry/visual (call open() first).

@@ -138,10 +138,17 @@ class CameraThread final : public SensorThread {
  public:
   CameraThread(std::string name, std::uint8_t source, Camera& camera, FramePool& pool);
   ~CameraThread() override;
+  /// CLOCK_MONOTONIC ns since which the camera reports itself gone (-ENODEV: unplugged and not
+  /// reopened yet, or parked by the libcamera backend); 0 while it delivers frames or merely
+  /// times out. Any thread may read it.
+  std::int64_t unavailableSinceNs() const noexcept {
+    return unavailable_since_ns_.load(std::memory_order_relaxed);
+  }
 
  private:
   void step() override;
   Camera& camera_;
+  std::atomic<std::int64_t> unavailable_since_ns_{0};
   FramePool& pool_;
   std::int64_t spare_ = -1;  ///< a slot acquired but not published (reused for the next frame)
 };
