@@ -6,7 +6,8 @@
 # linked; its libraries are copied from the host with ldd) on both at once for a few seconds:
 # two cameras (signs on /dev/video0, ground on /dev/video1), each in its own capture thread,
 # both rates checked in the status lines, clean stop; then again with the ground camera's
-# max_unavailable_s and vivid.1 unbound under it: signlocd must exit 3 naming the camera.
+# max_unavailable_s and vivid unbound under it (its one platform device vivid.0 holds both
+# instances): signlocd must exit 3 naming the ground camera.
 #   run-vivid.sh PROBE WORKDIR [SIGNLOCD]     exit 0 pass, 1 fail, 77 skipped
 set -euo pipefail
 source "$(dirname "$0")/lib.sh"
@@ -51,7 +52,7 @@ if [ "$(cat /run_daemon)" = 1 ]; then
   /bin/signlocd --config /vivid.yaml --duration-s 4 > /tmp/daemon.out 2>&1; r3=$?
   sed 's/^/DAEMON /' /tmp/daemon.out
   echo "DAEMON_EXIT=$r3"
-  (sleep 2; echo vivid.1 > /sys/bus/platform/drivers/vivid/unbind) &
+  (sleep 2; echo vivid.0 > /sys/bus/platform/drivers/vivid/unbind) &
   /bin/signlocd --config /vivid-unplug.yaml --duration-s 10 > /tmp/unplug.out 2>&1
   echo "UNPLUG_EXIT=$?"
   sed 's/^/UNPLUG /' /tmp/unplug.out
@@ -70,13 +71,16 @@ grep -aq '^V4L2TEST PASS' "$log" || { echo "FAIL: no V4L2TEST PASS in $log"; exi
 grep -aq '^PIPELINETEST PASS' "$log" || { echo "FAIL: no PIPELINETEST PASS in $log"; exit 1; }
 [ "$rc" = 0 ] || { echo "FAIL: guest test exit code $rc"; exit 1; }
 if [ "$run_daemon" = 1 ]; then
-  # Both cameras stream at once: a status line (after the first) with each at >= 75 % of the
-  # rate vivid gives its size (webcam input: 1/25 s at 640x480, 1/60 s at 320x180), a clean stop.
+  # Both cameras stream at once, each at its own rate (vivid's webcam input: 1/25 s at 640x480,
+  # 1/60 s at 320x180): every status line after the first shows each at >= 40 % of it (TCG on a
+  # loaded host skips frames: counted as dropped) and the ground camera at > 1.5 x the signs
+  # camera's rate (2.4 x nominal: two independent streams). Then a clean stop.
   tr -d '\r' < "$log" | grep -a '^DAEMON status ' | sed 1d | awk '
-    { for (i = 1; i < NF; ++i) if ($i == "camera") rate[$(i + 1)] = $(i + 2) }
-    rate["signs"] >= 20 && rate["ground"] >= 45 { ok = 1 }
-    END { exit !ok }' ||
-    { echo "FAIL: signlocd status does not show signs >= 20 fps (vivid: 25 at 640x480) and ground >= 45 fps (60 at 320x180)"; exit 1; }
+    { for (i = 1; i < NF; ++i) if ($i == "camera") rate[$(i + 1)] = $(i + 2); n++
+      if (rate["signs"] >= 10 && rate["ground"] >= 24 && rate["ground"] > 1.5 * rate["signs"]) ok++
+      printf "FIGURE signlocd_two_cameras %s signs %s fps ground %s fps\n", $3, rate["signs"], rate["ground"] }
+    END { exit !(n >= 2 && ok == n) }' ||
+    { echo "FAIL: signlocd status does not show signs >= 10 fps and ground >= 24 fps and > 1.5 x signs in every line"; exit 1; }
   tr -d '\r' < "$log" | grep -aq '^DAEMON signlocd: shutdown (duration reached)' ||
     { echo "FAIL: signlocd did not shut down cleanly"; exit 1; }
   tr -d '\r' < "$log" | grep -aq '^UNPLUG_EXIT=3' ||
