@@ -1,11 +1,12 @@
 // `signlocd` — onboard daemon: one thread per sensor (each camera: cameras.hpp; each wheel
-// encoder; visual odometry when replayed) publishes time-stamped samples into lock-free queues; the main thread
-// (the localization loop) consumes them in timestamp order, feeds the localizer (the same
-// pipeline as `signloc localize`: firmware/localizer), offers them to the recorder and prints a
-// status line every status_period_s: rates, drops, capture latency (buffer timestamp -> loop),
-// frame -> estimate latency, encoder counts and the current estimate (x, y, theta and their
-// standard deviations). SIGTERM / SIGINT stop it cleanly (threads joined, streaming stopped,
-// recorder flushed); with the replay backends it also stops at the end of the recording.
+// encoder; visual odometry when replayed) publishes time-stamped samples into lock-free queues;
+// the main thread (the localization loop) consumes them in timestamp order, feeds the localizer
+// (the same pipeline as `signloc localize`: firmware/localizer), offers them to the recorder and
+// prints a status line every status_period_s: per-camera rates and drops, capture latency
+// (buffer timestamp -> loop), frame -> estimate latency, encoder counts and the current estimate
+// (x, y, theta and their standard deviations). SIGTERM / SIGINT stop it cleanly (threads joined,
+// streaming stopped, recorder flushed); with the replay backends it also stops at the end of the
+// recording; a camera unavailable beyond its max_unavailable_s exits 3 (cameras.hpp).
 #include <signal.h>
 
 #include <algorithm>
