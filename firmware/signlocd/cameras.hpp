@@ -34,7 +34,8 @@ struct CameraUnit {
   std::string last_message;  ///< the thread's last message already printed
 };
 
-/// Why a camera was given up (CameraSet::unavailableTooLong), for the exit message.
+/// signlocd's exit status when a camera stayed unavailable beyond its max_unavailable_s
+/// (CameraSet::unavailableTooLong): non-zero, so systemd's Restart=on-failure restarts it.
 inline constexpr int kExitCameraUnavailable = 3;
 
 class CameraSet {
