@@ -3,7 +3,8 @@
 # play `signloc simulate`'s log.mcap through the sensor threads at twice its pace.
 #   run_replay_tests.sh simulate SIGNLOC SIGNLOCD WORK SOURCE_DIR  (fixture: writes WORK/run)
 #   run_replay_tests.sh localize ...  live localization with two cameras (signs + ground, the
-#                                     visual odometry computed from the ground frames); the
+#                                     visual odometry computed from the ground frames; at the
+#                                     recorded pace); the
 #                                     final estimate is checked against ground truth (<= 0.30 m,
 #                                     <= 0.15 rad; odometry alone is 0.86 m off at the end), and
 #                                     bad localization and camera inputs
@@ -46,7 +47,9 @@ localize)
   w=$work/localize; rm -rf "$w"; mkdir -p "$w"
   two_cameras="cameras: [{role: signs, backend: replay}, {name: floor, role: ground, backend: replay, width: 160, height: 120, frame_pool: 32}]"
   config "$w/onboard.yaml" "$(localization map.yaml)" "$two_cameras"
-  sed -i -e '/^camera: /d' -e '/^visual_odometry: /d' "$w/onboard.yaml"
+  # At the recorded pace: at twice it, a loaded ASan host's loop (detector ~1 s per frame) held
+  # every ground slot, lost half the ground frames and the estimate (docs/visual-odometry.md).
+  sed -i -e '/^camera: /d' -e '/^visual_odometry: /d' -e 's/speed: 2/speed: 1/' "$w/onboard.yaml"
   cp "$run/map.yaml" "$w/map.yaml"  # a relative path: resolved against the config's directory
   "$daemon" --config "$w/onboard.yaml" > "$w/run.out" 2>&1; rc=$?
   check "replay runs to its end, exit 0 (got $rc)" \
