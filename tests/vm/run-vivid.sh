@@ -72,15 +72,16 @@ grep -aq '^PIPELINETEST PASS' "$log" || { echo "FAIL: no PIPELINETEST PASS in $l
 [ "$rc" = 0 ] || { echo "FAIL: guest test exit code $rc"; exit 1; }
 if [ "$run_daemon" = 1 ]; then
   # Both cameras stream at once, each at its own rate (vivid's webcam input: 1/25 s at 640x480,
-  # 1/60 s at 320x180): every status line after the first shows each at >= 40 % of it (TCG on a
-  # loaded host skips frames: counted as dropped) and the ground camera at > 1.3 x the signs
-  # camera's rate (2.4 x nominal: two independent streams). Then a clean stop.
+  # 1/60 s at 320x180): every status line after the first shows both streaming (>= 2 fps) and
+  # the ground camera at > 1.3 x the signs camera's rate (2.4 x nominal: two independent
+  # streams). Absolute rates are not checked: TCG on a loaded host skips frames (counted as
+  # dropped), 16-27 / 28-49 fps at load 14, 6-7 / 10-13 fps at load 27. Then a clean stop.
   tr -d '\r' < "$log" | grep -a '^DAEMON status ' | sed 1d | awk '
     { for (i = 1; i < NF; ++i) if ($i == "camera") rate[$(i + 1)] = $(i + 2); n++
-      if (rate["signs"] >= 10 && rate["ground"] >= 24 && rate["ground"] > 1.3 * rate["signs"]) ok++
+      if (rate["signs"] >= 2 && rate["ground"] > 1.3 * rate["signs"]) ok++
       printf "FIGURE signlocd_two_cameras %s signs %s fps ground %s fps\n", $3, rate["signs"], rate["ground"] }
     END { exit !(n >= 2 && ok == n) }' ||
-    { echo "FAIL: signlocd status does not show signs >= 10 fps and ground >= 24 fps and > 1.3 x signs in every line"; exit 1; }
+    { echo "FAIL: signlocd status does not show both cameras >= 2 fps and ground > 1.3 x signs in every line"; exit 1; }
   tr -d '\r' < "$log" | grep -aq '^DAEMON signlocd: shutdown (duration reached)' ||
     { echo "FAIL: signlocd did not shut down cleanly"; exit 1; }
   tr -d '\r' < "$log" | grep -aq '^UNPLUG_EXIT=3' ||
