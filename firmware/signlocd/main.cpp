@@ -1,11 +1,12 @@
-// `signlocd` — onboard daemon: one thread per sensor (camera, each wheel encoder, visual
-// odometry when replayed) publishes time-stamped samples into lock-free queues; the main thread
-// (the localization loop) consumes them in timestamp order, feeds the localizer (the same
-// pipeline as `signloc localize`: firmware/localizer), offers them to the recorder and prints a
-// status line every status_period_s: rates, drops, capture latency (buffer timestamp -> loop),
-// frame -> estimate latency, encoder counts and the current estimate (x, y, theta and their
-// standard deviations). SIGTERM / SIGINT stop it cleanly (threads joined, streaming stopped,
-// recorder flushed); with the replay backends it also stops at the end of the recording.
+// `signlocd` — onboard daemon: one thread per sensor (each camera: cameras.hpp; each wheel
+// encoder; visual odometry when replayed) publishes time-stamped samples into lock-free queues;
+// the main thread (the localization loop) consumes them in timestamp order, feeds the localizer
+// (the same pipeline as `signloc localize`: firmware/localizer), offers them to the recorder and
+// prints a status line every status_period_s: per-camera rates and drops, capture latency
+// (buffer timestamp -> loop), frame -> estimate latency, encoder counts and the current estimate
+// (x, y, theta and their standard deviations). SIGTERM / SIGINT stop it cleanly (threads joined,
+// streaming stopped, recorder flushed); with the replay backends it also stops at the end of the
+// recording; a camera unavailable beyond its max_unavailable_s exits 3 (cameras.hpp).
 #include <signal.h>
 
 #include <algorithm>
@@ -23,6 +24,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "cameras.hpp"
 #include "config_reload.hpp"
 #include "localizer.hpp"
 #include "recorder_guard.hpp"
@@ -61,30 +63,6 @@ void installSignalHandlers() {
   sigaction(SIGINT, &sa, nullptr);
   signal(SIGXFSZ, SIG_IGN);  // a file-size limit fails the write (EFBIG) instead of killing
   signloc::firmware::ConfigReload::installHandler();
-}
-
-std::unique_ptr<Camera> makeCamera(CameraBackend backend,
-                                   const std::shared_ptr<ReplayTimeline>& replay,
-                                   std::string& why_not) {
-  why_not.clear();
-  switch (backend) {
-    case CameraBackend::kReplay:
-      return makeReplayCamera(replay);
-    case CameraBackend::kV4l2:
-      return makeV4l2Camera();
-    case CameraBackend::kLibcamera:
-#ifdef SIGNLOC_HAVE_LIBCAMERA
-      return makeLibcameraCamera();
-#else
-      why_not =
-          "camera.backend libcamera: this build has no libcamera backend "
-          "(SIGNLOC_WITH_LIBCAMERA=OFF)";
-      return nullptr;
-#endif
-    case CameraBackend::kNone:
-      return makeNullCamera();
-  }
-  return nullptr;
 }
 
 struct EncoderState {
@@ -218,13 +196,10 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "signlocd: %s: localization: %s\n", config_path.c_str(), err.c_str());
       return 2;
     }
-    const signloc::platform::CameraConfig& cc = config.camera.camera;
-    if (cc.width != localizer->calibrationWidth() || cc.height != localizer->calibrationHeight()) {
-      std::fprintf(stderr,
-                   "signlocd: %s: camera.width/height %dx%d differ from the image size %dx%d of "
-                   "the calibration %s\n",
-                   config_path.c_str(), cc.width, cc.height, localizer->calibrationWidth(),
-                   localizer->calibrationHeight(), l.calib.c_str());
+    if (const std::string e =
+            signloc::firmware::checkCamerasAgainstLocalizer(config, config_path, *localizer);
+        !e.empty()) {
+      std::fprintf(stderr, "signlocd: %s\n", e.c_str());
       return 2;
     }
     if (localizer->globalStart()) {
@@ -259,20 +234,14 @@ int main(int argc, char** argv) {
   }
 
   // ---- sensors (opened before any thread starts: failures are reported and fatal) ----------
-  std::string why_not;
-  std::unique_ptr<Camera> camera = makeCamera(config.camera.backend, replay, why_not);
-  if (!camera) {
-    std::fprintf(stderr, "signlocd: %s: %s\n", config_path.c_str(), why_not.c_str());
-    return 2;
+  signloc::firmware::CameraSet cameras;
+  {
+    int code = 1;
+    if (const std::string e = cameras.open(config, config_path, replay, &code); !e.empty()) {
+      std::fprintf(stderr, "signlocd: %s\n", e.c_str());
+      return code;
+    }
   }
-  if (DeviceStatus s = camera->open(config.camera.camera); !s || !(s = camera->start())) {
-    std::fprintf(stderr, "signlocd: camera: %s\n", s.message.c_str());
-    return 1;
-  }
-  std::printf("signlocd: camera: %s\n", camera->describe().c_str());
-  auto pool = std::make_unique<FramePool>(static_cast<std::size_t>(config.camera.frame_pool),
-                                          config.camera.camera.width, config.camera.camera.height);
-  auto camera_thread = std::make_unique<CameraThread>("camera", 0, *camera, *pool);
 
   std::vector<EncoderState> encoders(config.encoders.size());
   for (std::size_t i = 0; i < encoders.size(); ++i) {
@@ -330,8 +299,7 @@ int main(int argc, char** argv) {
 
   // ---- threads -------------------------------------------------------------------------------
   TimeOrderedMerger merger(static_cast<std::int64_t>(config.merge_hold_ms * 1e6));
-  (void)merger.addSource(&camera_thread->queue());
-  camera_thread->start(config.camera.thread);
+  cameras.start(merger);
   for (std::size_t i = 0; i < encoders.size(); ++i) {
     (void)merger.addSource(&encoders[i].thread->queue());
     encoders[i].thread->start(config.encoders[i].thread);
@@ -342,8 +310,7 @@ int main(int argc, char** argv) {
   }
   // Scheduling messages appear once the threads applied their policy.
   std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  if (const std::string m = camera_thread->lastMessage(); !m.empty())
-    std::printf("signlocd: warning: %s\n", m.c_str());
+  cameras.printMessages("signlocd: warning: ");
   for (EncoderState& e : encoders)
     if (const std::string m = e.thread->lastMessage(); !m.empty())
       std::printf("signlocd: warning: %s\n", m.c_str());
@@ -357,11 +324,11 @@ int main(int argc, char** argv) {
   }
   signloc::firmware::ServiceNotifier service;
   std::printf("signlocd: %s\n", service.describe().c_str());
-  service.ready("running: " + camera->describe());
+  service.ready("running: " + cameras.describe());
   // A sensor thread is alive when it finished a bounded wait (<= ~100 ms) within this time.
   constexpr std::int64_t kThreadStallNs = 1'000'000'000;
   const auto threadsAlive = [&](std::int64_t now_ns) {
-    if (!camera_thread->alive(now_ns, kThreadStallNs)) return false;
+    if (!cameras.alive(now_ns, kThreadStallNs)) return false;
     for (const EncoderState& e : encoders)
       if (!e.thread->alive(now_ns, kThreadStallNs)) return false;
     return !vo_thread || vo_thread->alive(now_ns, kThreadStallNs);
@@ -380,13 +347,12 @@ int main(int argc, char** argv) {
   const std::int64_t t_start = monotonicNowNs();
   auto period_ns = static_cast<std::int64_t>(config.status_period_s * 1e9);
   std::int64_t next_status = t_start + period_ns;
-  std::uint64_t frames = 0, frames_at_last_status = 0, frame_drops = 0, recorded_frames = 0;
+  std::uint64_t frames = 0, frame_drops = 0, recorded_frames = 0;
   std::uint64_t vo_samples = 0, stale_frames = 0;
   auto max_frame_age_ns =
       static_cast<std::int64_t>(config.localization.max_frame_age_ms * 1e6);
   std::int64_t last_status_ns = t_start;
-  std::string last_camera_message;
-  std::uint64_t camera_messages_seen = 0;
+  int exit_code = 0;  // kExitCameraUnavailable when a camera stayed away too long
   int decimation = config.recording.enabled ? config.recording.frame_decimation : 0;
   signloc::firmware::SampleChecks checks(localizer ? localizer->robot().tick_counter_bits : 64);
   signloc::firmware::ConfigReload reload;
@@ -402,12 +368,19 @@ int main(int argc, char** argv) {
       decimation = config.recording.enabled ? config.recording.frame_decimation : 0;
     }
     if (duration_s > 0.0 && now - t_start >= static_cast<std::int64_t>(duration_s * 1e9)) break;
+    if (const std::string gone = cameras.unavailableTooLong(now); !gone.empty()) {
+      std::fprintf(stderr, "signlocd: %s\n", gone.c_str());
+      exit_code = signloc::firmware::kExitCameraUnavailable;
+      break;
+    }
     SensorSample s;
     bool any = false;
     while (merger.next(s, monotonicNowNs())) {
       any = true;
       if (!checks.accept(s, monotonicNowNs())) {  // a bad stamp or value: counted, dropped
-        if (s.kind == SampleKind::kFrame) pool->release(s.slot);
+        if (signloc::firmware::CameraUnit* c =
+                s.kind == SampleKind::kFrame ? cameras.ofSample(s) : nullptr)
+          c->pool->release(s.slot);
         continue;
       }
       const std::int64_t buffer_ns = s.t_ns;
@@ -415,12 +388,25 @@ int main(int argc, char** argv) {
       // recording's own time base when replaying (so a faster replay is not a faster robot).
       if (replay) s.t_ns = replay->sensorNs(s.t_ns);
       last_sensor_ns = s.t_ns;
-      if (slam) slam->onSample(s, pool->view(s.slot));  // the pixels are read for frames only
-      if (s.kind == SampleKind::kFrame) {
+      signloc::firmware::CameraUnit* cam =
+          s.kind == SampleKind::kFrame ? cameras.ofSample(s) : nullptr;
+      if (slam && (cam == nullptr || cam->config.role == CameraRole::kSigns))
+        slam->onSample(s, cam != nullptr ? cam->pool->view(s.slot) : signloc::GrayView{});
+      if (cam != nullptr && cam->config.role == CameraRole::kGround) {
+        ++cam->frames;
+        if (localizer) {
+          wheels.before(s.t_ns, *localizer);
+          if (signloc::firmware::onGroundFrame(*localizer, s.t_ns, cam->pool->view(s.slot),
+                                               *recorder))
+            ++vo_samples;
+        }
+        cam->pool->release(s.slot);
+      } else if (cam != nullptr) {
         latency->record(monotonicNowNs() - buffer_ns);  // buffer timestamp -> localization input
         ++frames;
+        ++cam->frames;
         frame_drops += s.dropped_before;
-        const signloc::GrayView image = pool->view(s.slot);
+        const signloc::GrayView image = cam->pool->view(s.slot);
         if (localizer && monotonicNowNs() - buffer_ns > max_frame_age_ns) {
           ++stale_frames;  // the loop is behind: odometry first, this frame is not detected
         } else if (localizer) {
@@ -438,7 +424,7 @@ int main(int argc, char** argv) {
         if (live)
           live->offerFrame(s.t_ns, image, localizer.get(), encoders.empty() ? 0 : encoders[0].ticks,
                            encoders.size() < 2 ? 0 : encoders[1].ticks);
-        pool->release(s.slot);
+        cam->pool->release(s.slot);
       } else if (s.kind == SampleKind::kVisualOdometry) {
         ++vo_samples;
         if (localizer) {
@@ -446,7 +432,7 @@ int main(int argc, char** argv) {
           localizer->onVisualOdometry(s.t_ns, s.v_mps, s.omega_radps);
         }
         (void)recorder->write(s, nullptr);
-      } else if (s.source >= 1 && s.source <= encoders.size()) {
+      } else if (s.kind == SampleKind::kEncoder && s.source >= 1 && s.source <= encoders.size()) {
         EncoderState& e = encoders[s.source - 1];
         e.ticks = s.ticks;
         e.edges = s.edges;
@@ -467,18 +453,11 @@ int main(int argc, char** argv) {
     if (now >= next_status) {
       const double dt_s = static_cast<double>(now - last_status_ns) / 1e9;
       const signloc::PerfStats ls = latency->stats(scratch);
-      const CameraStats cs = camera->stats();
-      std::printf(
-          "status t=%.1fs camera %.1f fps frames=%llu dropped=%llu pool_full=%llu queue_full=%llu "
-          "disconnects=%llu reopens=%llu latency_ms median=%.2f p99=%.2f max=%.2f",
-          static_cast<double>(now - t_start) / 1e9,
-          static_cast<double>(frames - frames_at_last_status) / dt_s,
-          static_cast<unsigned long long>(frames), static_cast<unsigned long long>(cs.dropped),
-          static_cast<unsigned long long>(camera_thread->stats().no_free_slot.load()),
-          static_cast<unsigned long long>(camera_thread->stats().queue_full.load()),
-          static_cast<unsigned long long>(cs.disconnects),
-          static_cast<unsigned long long>(cs.reopens), static_cast<double>(ls.median_ns) / 1e6,
-          static_cast<double>(ls.p99_ns) / 1e6, static_cast<double>(ls.max_ns) / 1e6);
+      std::printf("status t=%.1fs ", static_cast<double>(now - t_start) / 1e9);
+      cameras.printStatus(dt_s);
+      std::printf(" | latency_ms median=%.2f p99=%.2f max=%.2f",
+                  static_cast<double>(ls.median_ns) / 1e6, static_cast<double>(ls.p99_ns) / 1e6,
+                  static_cast<double>(ls.max_ns) / 1e6);
       for (EncoderState& e : encoders) {
         std::printf(" | %s %.0f edges/s ticks=%lld glitches=%u queue_full=%llu",
                     e.thread->name().c_str(),
@@ -496,7 +475,7 @@ int main(int argc, char** argv) {
         std::printf(" | watchdog pings=%llu withheld=%llu",
                     static_cast<unsigned long long>(service.pings()),
                     static_cast<unsigned long long>(service.withheld()));
-      if (vo_thread)
+      if (vo_thread || config.cameraOf(CameraRole::kGround) != nullptr)
         std::printf(" | visual_odometry %llu", static_cast<unsigned long long>(vo_samples));
       if (live) std::printf(" | %s", live->statusText().c_str());
       if (localizer) {
@@ -522,15 +501,7 @@ int main(int argc, char** argv) {
       }
       if (const std::string m = recorder->takeNewError(); !m.empty())
         std::printf("signlocd: recording stopped: %s\n", m.c_str());
-      // Copied (allocated) only when the camera thread set a message since the last status.
-      if (const std::uint64_t mc = camera_thread->messageCount(); mc != camera_messages_seen) {
-        camera_messages_seen = mc;
-        if (const std::string m = camera_thread->lastMessage(); m != last_camera_message) {
-          if (!m.empty()) std::printf("signlocd: camera: %s\n", m.c_str());
-          last_camera_message = m;
-        }
-      }
-      frames_at_last_status = frames;
+      cameras.printMessages("signlocd: ");
       last_status_ns = now;
       next_status += period_ns;
       if (next_status < now) next_status = now + period_ns;
@@ -543,14 +514,11 @@ int main(int argc, char** argv) {
   service.stopping();
   if (live) std::printf("signlocd: %s\n", live->statusText().c_str());
   live.reset();
-  camera_thread->requestStop();
   for (EncoderState& e : encoders) e.thread->requestStop();
   if (vo_thread) vo_thread->requestStop();
-  camera_thread->join();
+  cameras.stop();
   for (EncoderState& e : encoders) e.thread->join();
   if (vo_thread) vo_thread->join();
-  camera->stop();
-  camera->close();
   for (EncoderState& e : encoders) e.encoder->close();
   const DeviceStatus flushed = recorder->flush();
   recorder->close();
@@ -572,8 +540,10 @@ int main(int argc, char** argv) {
     wheels.finish(*localizer);
     const signloc::firmware::LocalizerCounters& lc = localizer->counters();
     std::printf(
-        "signlocd: localizer: %zu frames, %zu detections, %zu corrections, %zu wheel readings\n",
-        lc.frames, lc.detections, lc.corrections, lc.wheel_readings);
+        "signlocd: localizer: %zu frames, %zu detections, %zu corrections, %zu wheel readings, "
+        "%zu ground frames, %zu gave visual odometry\n",
+        lc.frames, lc.detections, lc.corrections, lc.wheel_readings, lc.ground_frames,
+        lc.ground_vo_used);
     printEstimate("signlocd: final ", *localizer, static_cast<double>(last_sensor_ns) / 1e9);
     std::printf("\n");
   }
@@ -582,10 +552,11 @@ int main(int argc, char** argv) {
               sig == SIGTERM  ? "SIGTERM"
               : sig == SIGINT ? "SIGINT"
               : replay_ended  ? "end of replay"
+              : exit_code != 0 ? "camera unavailable"
                               : "duration reached",
               static_cast<double>(monotonicNowNs() - t_start) / 1e9,
               static_cast<unsigned long long>(frames),
               static_cast<unsigned long long>(recorded_frames),
               flushed ? "" : (", recorder flush failed: " + flushed.message).c_str());
-  return flushed && slam_written ? 0 : 1;
+  return exit_code != 0 ? exit_code : flushed && slam_written ? 0 : 1;
 }
