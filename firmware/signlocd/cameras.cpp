@@ -170,7 +170,8 @@ std::string checkCamerasAgainstLocalizer(const OnboardConfig& config,
   return "";
 }
 
-bool onGroundFrame(Localizer& localizer, std::int64_t t_ns, GrayView image, Recorder& recorder) {
+bool onGroundFrame(Localizer& localizer, std::int64_t t_ns, GrayView image,
+                   GuardedRecorder& recorder) {
   const odometry::GroundVoEstimate e = localizer.onGroundFrame(t_ns, image);
   if (!e.ok()) return false;
   SensorSample vo;
@@ -178,7 +179,7 @@ bool onGroundFrame(Localizer& localizer, std::int64_t t_ns, GrayView image, Reco
   vo.t_ns = t_ns;
   vo.v_mps = e.velocity.v_mps;
   vo.omega_radps = e.velocity.omega_radps;
-  (void)recorder.write(vo, nullptr);
+  recorder.write(vo, nullptr);
   return true;
 }
 

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "localizer.hpp"
+#include "recorder_guard.hpp"
 #include "signloc/platform/camera.hpp"
 #include "signloc/platform/onboard_config.hpp"
 #include "signloc/platform/recorder.hpp"
@@ -83,6 +84,6 @@ std::string checkCamerasAgainstLocalizer(const platform::OnboardConfig& config,
 /// is fed to the filter by the localizer and handed to the recorder as a /odometry/visual
 /// sample. Returns whether the frame gave an estimate.
 bool onGroundFrame(Localizer& localizer, std::int64_t t_ns, GrayView image,
-                   platform::Recorder& recorder);
+                   GuardedRecorder& recorder);
 
 }  // namespace signloc::firmware

@@ -390,8 +390,11 @@ int main(int argc, char** argv) {
       last_sensor_ns = s.t_ns;
       signloc::firmware::CameraUnit* cam =
           s.kind == SampleKind::kFrame ? cameras.ofSample(s) : nullptr;
-      if (slam && (cam == nullptr || cam->config.role == CameraRole::kSigns))
-        slam->onSample(s, cam != nullptr ? cam->pool->view(s.slot) : signloc::GrayView{});
+      if (slam && (cam == nullptr || cam->config.role == CameraRole::kSigns)) {
+        signloc::GrayView pixels{};  // read for frames only
+        if (cam != nullptr) pixels = cam->pool->view(s.slot);
+        slam->onSample(s, pixels);
+      }
       if (cam != nullptr && cam->config.role == CameraRole::kGround) {
         ++cam->frames;
         if (localizer) {
