@@ -6,5 +6,5 @@
 # multiply-add out, and GCC vectorises float code for ARMv7 NEON only under
 # -funsafe-math-optimizations (NEON flushes denormals), which the build never sets.
 include(${CMAKE_CURRENT_LIST_DIR}/arm-linux-gnueabihf.cmake)
-set(CMAKE_C_FLAGS_INIT "-march=armv7-a -mfloat-abi=hard -mtune=cortex-a7")
-set(CMAKE_CXX_FLAGS_INIT "-march=armv7-a -mfloat-abi=hard -mtune=cortex-a7")
+set(CMAKE_C_FLAGS_INIT "-march=armv7-a -mfpu=neon-vfpv4 -mfloat-abi=hard -mtune=cortex-a7")
+set(CMAKE_CXX_FLAGS_INIT "-march=armv7-a -mfpu=neon-vfpv4 -mfloat-abi=hard -mtune=cortex-a7")
