@@ -38,6 +38,12 @@ add_library(signloc_foxglove_live STATIC ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/li
 target_include_directories(signloc_foxglove_live SYSTEM PRIVATE ${SIGNLOC_WEBSOCKETPP_INCLUDE_DIR}
                            ${SIGNLOC_ASIO_INCLUDE_DIR} ${SIGNLOC_NLOHMANN_JSON_INCLUDE_DIR})
 target_compile_definitions(signloc_foxglove_live PRIVATE ASIO_STANDALONE)
+# asio's strand and completion handlers use std::atomic_thread_fence, which GCC's ThreadSanitizer
+# does not instrument (-Wtsan); the live server's own ring uses acquire/release atomics, which it
+# does instrument, so the host-tsan build keeps the warning off for the library's headers only.
+if(SIGNLOC_TSAN)
+  target_compile_options(signloc_foxglove_live PRIVATE -Wno-tsan)
+endif()
 target_link_libraries(signloc_foxglove_live PUBLIC signloc_foxglove signloc_localizer
                       signloc_platform_config PRIVATE Threads::Threads signloc_warnings)
 
