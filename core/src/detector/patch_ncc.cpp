@@ -117,8 +117,8 @@ float halvesNormalizedCrossCorrelation(const Patch& a, const Patch& b) noexcept 
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j) {
       const int q = 2 * (i >= h ? 1 : 0) + (j >= h ? 1 : 0);
-      const double x = a[static_cast<std::size_t>(i) * n + j];
-      const double y = b[static_cast<std::size_t>(i) * n + j];
+      const double x = static_cast<double>(a[static_cast<std::size_t>(i) * n + j]);
+      const double y = static_cast<double>(b[static_cast<std::size_t>(i) * n + j]);
       sa[q] += x;
       sb[q] += y;
       sab[q] += x * y;
