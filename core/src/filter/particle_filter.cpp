@@ -168,10 +168,7 @@ ParticleFilter::ParticleFilter() noexcept
 Status ParticleFilter::configure(const ParticleFilterConfig& c) noexcept {
   if (c.num_particles < 1 || c.num_particles > kCapacity)
     return {StatusCode::kOutOfRange, "particle filter: num_particles must be in 1..kMaxParticles"};
-  if (!nonNegativeFinite(c.wheel_noise.sigma_v_mps) ||
-      !nonNegativeFinite(c.wheel_noise.sigma_omega_radps) ||
-      !nonNegativeFinite(c.visual_noise.sigma_v_mps) ||
-      !nonNegativeFinite(c.visual_noise.sigma_omega_radps))
+  if (!c.wheel_noise.valid() || !c.visual_noise.valid())
     return {StatusCode::kInvalidArgument, "particle filter: motion noise sigmas must be >= 0"};
   if (!positiveFinite(c.max_dt_s))
     return {StatusCode::kInvalidArgument, "particle filter: max_dt_s must be > 0"};

@@ -72,10 +72,7 @@ std::size_t FastSlam::stateBytes(std::size_t n, std::size_t m) noexcept {
 Status FastSlam::configure(const FastSlamConfig& c) noexcept {
   if (c.num_particles < 1 || c.num_particles > kCapacity)
     return {StatusCode::kOutOfRange, "fastslam: num_particles must be in 1..kMaxSlamParticles"};
-  if (!nonNegativeFinite(c.wheel_noise.sigma_v_mps) ||
-      !nonNegativeFinite(c.wheel_noise.sigma_omega_radps) ||
-      !nonNegativeFinite(c.visual_noise.sigma_v_mps) ||
-      !nonNegativeFinite(c.visual_noise.sigma_omega_radps))
+  if (!c.wheel_noise.valid() || !c.visual_noise.valid())
     return {StatusCode::kInvalidArgument, "fastslam: motion noise sigmas must be >= 0"};
   if (!positiveFinite(c.max_dt_s))
     return {StatusCode::kInvalidArgument, "fastslam: max_dt_s must be > 0"};

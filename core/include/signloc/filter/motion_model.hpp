@@ -8,6 +8,7 @@
 // x86-64, aarch64 and armhf.
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 
 #include "signloc/math/rng.hpp"
@@ -18,6 +19,12 @@ namespace signloc {
 struct MotionNoise {
   double sigma_v_mps = 0.05;
   double sigma_omega_radps = 0.05;
+
+  /// Both sigmas finite and >= 0 (0 = that input is taken as exact).
+  [[nodiscard]] bool valid() const noexcept {
+    return std::isfinite(sigma_v_mps) && sigma_v_mps >= 0.0 && std::isfinite(sigma_omega_radps) &&
+           sigma_omega_radps >= 0.0;
+  }
 };
 
 /// Eq. 1 for n particles stored as three arrays: x += (v + sv e_v) dt cos(yaw), y += ... sin,
