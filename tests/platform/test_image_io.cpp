@@ -154,19 +154,22 @@ TEST(ImageIo, LoadsJpeg) {
   EXPECT_LT(max_err, 12.0);  // lossy, quality 95
 }
 
-// A JPEG whose Huffman table declares more than 256 codes: stb_image would write past its
-// table (found by tests/fuzz/fuzz_image_decode); refused before stb sees it.
+// JPEGs whose Huffman table declares more than 256 codes: stb_image would write past its table
+// (found by tests/fuzz/fuzz_image_decode); refused before stb sees it. The second one's table
+// is cut short by the end of the file, where stb reads zeros.
 TEST(ImageIo, JpegWithAnOversizedHuffmanTableIsRefused) {
-  const std::string path = std::string(SIGNLOC_SOURCE_DIR) +
-                           "/tests/fuzz/corpus/image_decode/"
-                           "crash-27a0b39809445f339e3eb95e508219efe3a3fbbd";
-  GrayImage img;
-  std::string error;
-  EXPECT_FALSE(loadGrayImage(path, img, error));
-  EXPECT_NE(error.find(path + ": corrupt JPEG (a Huffman table with more than 256 codes)"),
-            std::string::npos)
-      << error;
-  EXPECT_TRUE(img.pixels.empty());
+  for (const char* name : {"crash-27a0b39809445f339e3eb95e508219efe3a3fbbd",
+                           "crash-e4a71a49376a47147de67d66509d2eec3d9dcba1"}) {
+    const std::string path =
+        std::string(SIGNLOC_SOURCE_DIR) + "/tests/fuzz/corpus/image_decode/" + name;
+    GrayImage img;
+    std::string error;
+    EXPECT_FALSE(loadGrayImage(path, img, error));
+    EXPECT_NE(error.find(path + ": corrupt JPEG (a Huffman table with more than 256 codes)"),
+              std::string::npos)
+        << error;
+    EXPECT_TRUE(img.pixels.empty());
+  }
 }
 
 TEST(ImageIo, MissingFile) {

@@ -74,10 +74,10 @@ bool jpegHuffmanTablesFit(const std::uint8_t* b, std::size_t n) {
     if (marker == 0xC4) {
       std::size_t p = i + 4;
       while (p < end && p < n) {
-        if (p + 17 > n) return true;  // stb reads zeros past the end: sums stay small
-        std::size_t codes = 0;
-        for (int k = 1; k <= 16; ++k) codes += b[p + k];
+        std::size_t codes = 0;  // stb reads zeros past the end: count only the bytes there
+        for (std::size_t k = 1; k <= 16 && p + k < n; ++k) codes += b[p + k];
         if (codes > 256) return false;
+        if (p + 17 > n) return true;
         p += 17 + codes;
       }
     }
