@@ -4,7 +4,9 @@
 //      buffers) and sizeof(FastSlam), the object sized for the capacities;
 //   2. FastSlam::observe() on a map of M = 12 signs per particle (the worst case for time: every
 //      sign within the candidate radius, so each is compared with the detection's two P3P
-//      solutions by Mahalanobis distance), and predictDt() for comparison, at several N.
+//      solutions by Mahalanobis distance), and predictDt() for comparison, at several N, with
+//      FastSLAM 1.0's update and with 2.0's proposal (FastSlamConfig::proposal: gating with the
+//      motion covariance per solution, the pose drawn from the proposal).
 //
 //   build/host-release/benchmarks/bench_fastslam [--batches B]
 //
@@ -57,11 +59,13 @@ Timing summarise(std::vector<double>* per_particle_ns) {
   return {(*per_particle_ns)[n / 2], (*per_particle_ns)[n / 10]};
 }
 
-void run(std::size_t n, int batches) {
+void run(std::size_t n, int batches, bool proposal) {
   auto slam = std::make_unique<FastSlam>();
   FastSlamConfig c;
   c.num_particles = n;
   c.seed = 7;
+  c.proposal = proposal;
+  c.proposal_min_observations = 1;
   if (!slam->configure(c) || !slam->initAtPose({0.0, 0.0, 0.0})) {
     std::fprintf(stderr, "bench_fastslam: configure failed\n");
     std::exit(1);
@@ -91,9 +95,9 @@ void run(std::size_t n, int batches) {
   const std::size_t mapped = slam->signs(slam->bestParticle()).size();
   const Timing o = summarise(&observe_ns);
   const Timing p = summarise(&predict_ns);
-  std::printf("  N = %4zu, %zu signs mapped: observe %7.1f ns (p10 %7.1f) per particle per "
+  std::printf("  %s N = %4zu, %zu signs mapped: observe %7.1f ns (p10 %7.1f) per particle per "
               "detection; predict %5.1f ns (p10 %5.1f) per particle; %llu resamples%s\n",
-              n, mapped, o.median_ns, o.p10_ns, p.median_ns, p.p10_ns,
+              proposal ? "2.0" : "1.0", n, mapped, o.median_ns, o.p10_ns, p.median_ns, p.p10_ns,
               static_cast<unsigned long long>(slam->counters().resamples),
               o.median_ns <= 1000.0 ? "" : "  (target 1 us NOT met)");
 }
@@ -125,6 +129,7 @@ int main(int argc, char** argv) {
   }
   std::printf("observe() at %zu signs per particle (%d batches of %d detections):\n", kSigns,
               batches, kBatch);
-  for (std::size_t n : {100u, 200u, 500u}) run(n, batches);
+  for (const bool proposal : {false, true})
+    for (std::size_t n : {100u, 200u, 500u}) run(n, batches, proposal);
   return 0;
 }

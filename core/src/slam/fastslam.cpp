@@ -1,5 +1,6 @@
 #include "signloc/slam/fastslam.hpp"
 
+#include <Eigen/Cholesky>
 #include <Eigen/LU>
 #include <cmath>
 
@@ -18,6 +19,21 @@ bool positiveFinite(double v) noexcept {
 }
 bool nonNegativeFinite(double v) noexcept {
   return std::isfinite(v) && v >= 0.0;
+}
+
+/// A solution z (the sign in {R}) in {M} through the robot pose (x, y, yaw = atan2(sn, cs)).
+Eigen::Vector3d solutionInMap(const SignInRobotPose& z, double x_m, double y_m, double yaw_rad,
+                              double sn, double cs) noexcept {
+  return {x_m + cs * z.x_m - sn * z.y_m, y_m + sn * z.x_m + cs * z.y_m,
+          det::wrapAngle(yaw_rad + z.yaw_rad)};
+}
+
+/// d m / d (x, y, yaw) of a sign solution m = pose (+) z, m in {M}, at the robot's (x, y).
+Eigen::Matrix3d poseJacobian(const Eigen::Vector3d& m, double x_m, double y_m) noexcept {
+  Eigen::Matrix3d H = Eigen::Matrix3d::Identity();
+  H(0, 2) = -(m(1) - y_m);
+  H(1, 2) = m(0) - x_m;
+  return H;
 }
 
 }  // namespace
@@ -63,10 +79,10 @@ FastSlam::FastSlam() noexcept
 
 std::size_t FastSlam::stateBytes(std::size_t n, std::size_t m) noexcept {
   // Per particle and buffer: the pose, its map's signs and the map's bookkeeping; plus the
-  // weights and the prediction's scratch once.
+  // weights, the prediction's scratch and the proposal's motion covariance once.
   const std::size_t map_overhead = sizeof(SignMap) - kMaxSigns * sizeof(SlamSign);
   const std::size_t per_particle = 3 * sizeof(double) + m * sizeof(SlamSign) + map_overhead;
-  return 2 * n * per_particle + 4 * n * sizeof(double);
+  return 2 * n * per_particle + 4 * n * sizeof(double) + sizeof(Eigen::Matrix3d);
 }
 
 Status FastSlam::configure(const FastSlamConfig& c) noexcept {
@@ -76,6 +92,9 @@ Status FastSlam::configure(const FastSlamConfig& c) noexcept {
     return {StatusCode::kInvalidArgument, "fastslam: motion noise sigmas must be >= 0"};
   if (!positiveFinite(c.max_dt_s))
     return {StatusCode::kInvalidArgument, "fastslam: max_dt_s must be > 0"};
+  if (!nonNegativeFinite(c.sigma_xy_per_sqrt_m) || !nonNegativeFinite(c.sigma_yaw_per_sqrt_rad))
+    return {StatusCode::kInvalidArgument,
+            "fastslam: sigma_xy_per_sqrt_m and sigma_yaw_per_sqrt_rad must be >= 0"};
   if (!positiveFinite(c.sigma_xy_m) || !nonNegativeFinite(c.sigma_xy_per_m) ||
       !positiveFinite(c.sigma_yaw_min_rad) || !nonNegativeFinite(c.sigma_yaw_per_m))
     return {StatusCode::kInvalidArgument,
@@ -121,6 +140,7 @@ Status FastSlam::initAtPose(const Pose2& start) noexcept {
     w_[i] = w;
     log_w_[i] = lw;
   }
+  motion_cov_.setZero();
   ess_ = static_cast<double>(n_);
   return Status::ok();
 }
@@ -136,8 +156,33 @@ Status FastSlam::predictDt(double v_mps, double omega_radps, double dt_s,
     ++counters_.rejected_dt;
     return {StatusCode::kOutOfRange, "fastslam: dt outside [0, max_dt_s]"};
   }
-  const MotionNoise& noise =
+  const MotionNoise& input =
       source == OdometrySource::kVisual ? config_.visual_noise : config_.wheel_noise;
+  MotionNoise noise = input;
+  if (dt_s > 0.0) {
+    const double a = config_.sigma_xy_per_sqrt_m;
+    const double b = config_.sigma_yaw_per_sqrt_rad;
+    noise.sigma_v_mps =
+        std::sqrt(input.sigma_v_mps * input.sigma_v_mps + a * a * std::fabs(v_mps) / dt_s);
+    noise.sigma_omega_radps = std::sqrt(input.sigma_omega_radps * input.sigma_omega_radps +
+                                        b * b * std::fabs(omega_radps) / dt_s);
+  }
+  // Sigma_x <- F Sigma_x F' + G diag(sv^2, sw^2) G', linearised about particle 0's heading (the
+  // particles' headings differ by far less than the linearisation needs).
+  double s;
+  double c;
+  det::detSinCos(yaw_[0], &s, &c);
+  const double d = v_mps * dt_s;
+  Eigen::Matrix3d F = Eigen::Matrix3d::Identity();
+  F(0, 2) = -d * s;
+  F(1, 2) = d * c;
+  Eigen::Matrix<double, 3, 2> G = Eigen::Matrix<double, 3, 2>::Zero();
+  G(0, 0) = dt_s * c;
+  G(1, 0) = dt_s * s;
+  G(2, 1) = dt_s;
+  const Eigen::Vector2d input_var(noise.sigma_v_mps * noise.sigma_v_mps,
+                                  noise.sigma_omega_radps * noise.sigma_omega_radps);
+  motion_cov_ = F * motion_cov_ * F.transpose() + G * input_var.asDiagonal() * G.transpose();
   predictUnicycle(x_, y_, yaw_, n_, v_mps, omega_radps, dt_s, noise, &rng_, noise_v_.data(),
                   noise_w_.data());
   ++counters_.predictions;
@@ -174,32 +219,54 @@ Expected<SlamObservationResult> FastSlam::observe(const SlamObservation& ob,
   const double log_det_q = det::detLog(q(0) * q(1) * q(2));
   const double gate = config_.gate_mahalanobis_sq;
   const double r2_max = config_.candidate_radius_m * config_.candidate_radius_m;
+  // The proposal needs Sigma_x^-1: a floor of (0.1 mm)^2 and (0.1 mrad)^2 keeps it invertible
+  // when the robot stood still (no lateral motion noise); non-finite: FastSLAM 1.0 this time.
+  Eigen::Matrix3d motion_cov = motion_cov_;
+  motion_cov.diagonal().array() += 1e-8;
+  const double det_x = motion_cov.determinant();
+  const bool use_proposal = config_.proposal && std::isfinite(det_x) && det_x > 0.0;
+  const Eigen::Matrix3d motion_info =
+      use_proposal ? Eigen::Matrix3d(motion_cov.inverse()) : Eigen::Matrix3d::Zero();
+  Eigen::Matrix3d posterior_cov_sum = Eigen::Matrix3d::Zero();
+  std::size_t proposals = 0;
   for (std::size_t i = 0; i < n_; ++i) {
     double s;
     double c;
     det::detSinCos(yaw_[i], &s, &c);
     // The solutions in {M} through this particle's pose.
     Eigen::Vector3d m[limits::kMaxP3PSolutions];
+    // With the proposal, the pose uncertainty seen through each solution: H_k Sigma_x H_k'
+    // (H_k = d m_k / d pose), added to S for gating, scoring and the weight.
+    Eigen::Matrix3d pose_cov_in_m[limits::kMaxP3PSolutions];
+    double pose_trace_xy = 0.0;
     for (std::size_t k = 0; k < ob.count; ++k) {
-      const SignInRobotPose& z = ob.solutions[k];
-      m[k] = Eigen::Vector3d(x_[i] + c * z.x_m - s * z.y_m, y_[i] + s * z.x_m + c * z.y_m,
-                             det::wrapAngle(yaw_[i] + z.yaw_rad));
+      m[k] = solutionInMap(ob.solutions[k], x_[i], y_[i], yaw_[i], s, c);
+      if (use_proposal) {
+        const Eigen::Matrix3d H = poseJacobian(m[k], x_[i], y_[i]);
+        pose_cov_in_m[k] = H * motion_cov * H.transpose();
+        const double t = pose_cov_in_m[k](0, 0) + pose_cov_in_m[k](1, 1);
+        pose_trace_xy = t > pose_trace_xy ? t : pose_trace_xy;
+      }
     }
     SignMap& map = maps_[i];
     double best_score = 1e300;
     double best_d2 = 0.0;
     std::size_t best_j = map.size();
     std::size_t best_k = 0;
-    Eigen::Matrix3d best_s_inv = Eigen::Matrix3d::Zero();
+    bool best_proposal = false;
+    Eigen::Matrix3d best_c_inv = Eigen::Matrix3d::Zero();
     double best_log_det = 0.0;
     for (std::size_t j = 0; j < map.size(); ++j) {
       const SlamSign& sign = map[j];
       const double dx = sign.mean(0) - x_[i];
       const double dy = sign.mean(1) - y_[i];
       if (dx * dx + dy * dy > r2_max) continue;
+      const bool proposal_j =
+          use_proposal && sign.observations >= config_.proposal_min_observations;
       // Exact cheap pre-gate: nu' S^-1 nu >= |nu_xy|^2 / trace(S_xy), so a solution whose
       // squared distance exceeds gate x trace(S_xy) cannot pass the gate.
-      const double bound = gate * (sign.covariance(0, 0) + sign.covariance(1, 1) + 2.0 * q(0));
+      const double bound = gate * (sign.covariance(0, 0) + sign.covariance(1, 1) + 2.0 * q(0) +
+                                   (proposal_j ? pose_trace_xy : 0.0));
       unsigned near = 0;
       for (std::size_t k = 0; k < ob.count; ++k) {
         const double ex = m[k](0) - sign.mean(0);
@@ -209,22 +276,34 @@ Expected<SlamObservationResult> FastSlam::observe(const SlamObservation& ob,
       if (near == 0) continue;
       Eigen::Matrix3d S = sign.covariance;
       S.diagonal() += q;
-      const double det_s = S.determinant();
+      // Without the proposal C = S for every solution: inverted once per sign.
+      const double det_s = proposal_j ? 1.0 : S.determinant();
       if (!(det_s > 0.0)) continue;
-      const Eigen::Matrix3d s_inv = S.inverse();
-      const double log_det = det::detLog(det_s);
+      const Eigen::Matrix3d s_inv =
+          proposal_j ? Eigen::Matrix3d::Zero() : Eigen::Matrix3d(S.inverse());
+      const double log_det_s = proposal_j ? 0.0 : det::detLog(det_s);
       for (std::size_t k = 0; k < ob.count; ++k) {
         if ((near & (1u << k)) == 0) continue;
+        Eigen::Matrix3d c_inv = s_inv;
+        double log_det = log_det_s;
+        if (proposal_j) {
+          const Eigen::Matrix3d C = S + pose_cov_in_m[k];
+          const double det_c = C.determinant();
+          if (!(det_c > 0.0)) continue;
+          c_inv = C.inverse();
+          log_det = det::detLog(det_c);
+        }
         Eigen::Vector3d nu = m[k] - sign.mean;
         nu(2) = det::angleDiff(m[k](2), sign.mean(2));
-        const double d2 = nu.dot(s_inv * nu);
+        const double d2 = nu.dot(c_inv * nu);
         const double score = d2 + log_det;
         if (d2 <= gate && score < best_score) {
           best_score = score;
           best_d2 = d2;
           best_j = j;
           best_k = k;
-          best_s_inv = s_inv;
+          best_proposal = proposal_j;
+          best_c_inv = c_inv;
           best_log_det = log_det;
         }
       }
@@ -234,7 +313,34 @@ Expected<SlamObservationResult> FastSlam::observe(const SlamObservation& ob,
       SlamSign& sign = map[best_j];
       Eigen::Vector3d nu = m[best_k] - sign.mean;
       nu(2) = det::angleDiff(m[best_k](2), sign.mean(2));
-      const Eigen::Matrix3d K = sign.covariance * best_s_inv;
+      log_f = -0.5 * (best_d2 + best_log_det - log_det_q);
+      Eigen::Matrix3d S = sign.covariance;
+      S.diagonal() += q;
+      const Eigen::Matrix3d s_inv = best_proposal ? Eigen::Matrix3d(S.inverse()) : best_c_inv;
+      if (best_proposal) {
+        const Eigen::Matrix3d H = poseJacobian(m[best_k], x_[i], y_[i]);
+        const Eigen::Matrix3d Ht_s_inv = H.transpose() * s_inv;
+        const Eigen::Matrix3d post_cov = (Ht_s_inv * H + motion_info).inverse();
+        const Eigen::Vector3d mu =
+            Eigen::Vector3d(x_[i], y_[i], yaw_[i]) - post_cov * (Ht_s_inv * nu);
+        const Eigen::LLT<Eigen::Matrix3d> llt(0.5 * (post_cov + post_cov.transpose()));
+        if (llt.info() == Eigen::Success) {
+          const Eigen::Vector3d e(rng_.normal(), rng_.normal(), rng_.normal());
+          const Eigen::Vector3d pose = mu + llt.matrixL() * e;
+          x_[i] = pose(0);
+          y_[i] = pose(1);
+          yaw_[i] = det::wrapAngle(pose(2));
+          // The solution in {M} through the drawn pose.
+          det::detSinCos(yaw_[i], &s, &c);
+          const Eigen::Vector3d mk =
+              solutionInMap(ob.solutions[best_k], x_[i], y_[i], yaw_[i], s, c);
+          nu = mk - sign.mean;
+          nu(2) = det::angleDiff(mk(2), sign.mean(2));
+          posterior_cov_sum += post_cov;
+          ++proposals;
+        }
+      }
+      const Eigen::Matrix3d K = sign.covariance * s_inv;
       sign.mean += K * nu;
       sign.mean(2) = det::wrapAngle(sign.mean(2));
       Eigen::Matrix3d P = (Eigen::Matrix3d::Identity() - K) * sign.covariance;
@@ -243,12 +349,10 @@ Expected<SlamObservationResult> FastSlam::observe(const SlamObservation& ob,
       sign.z_m = (sign.z_m * n_obs + ob.solutions[best_k].z_m) / (n_obs + 1.0);
       ++sign.observations;
       sign.last_seen_ns = stamp_ns;
-      log_f = -0.5 * (best_d2 + best_log_det - log_det_q);
       ++result.associated;
       ++counters_.associations;
     } else {
-      const std::size_t k =
-          ob.count == 1 ? 0 : rng_.below(static_cast<std::uint32_t>(ob.count));
+      const std::size_t k = ob.count == 1 ? 0 : rng_.below(static_cast<std::uint32_t>(ob.count));
       SlamSign* sign = map.emplace_back();
       if (sign == nullptr) {
         ++counters_.sign_overflow;
@@ -265,6 +369,13 @@ Expected<SlamObservationResult> FastSlam::observe(const SlamObservation& ob,
       ++result.started;
     }
     log_w_[i] += log_f;
+  }
+  if (proposals > 0) {
+    // The particles' poses now carry the detection: the next proposal starts from their
+    // posterior spread (the mean of the proposals' covariances), not from the motion since the
+    // last prediction.
+    motion_cov_ = posterior_cov_sum / static_cast<double>(proposals);
+    counters_.proposals += proposals;
   }
   normalise(log_w_.data());
   ++counters_.observations;
@@ -328,8 +439,8 @@ std::size_t FastSlam::dropTentative(std::int64_t stamp_ns) noexcept {
     std::size_t kept = 0;
     for (std::size_t j = 0; j < map.size(); ++j) {
       const SlamSign& sign = map[j];
-      const bool expired = sign.observations <= 1 &&
-                           static_cast<double>(stamp_ns - sign.first_seen_ns) > window_ns;
+      const bool expired =
+          sign.observations <= 1 && static_cast<double>(stamp_ns - sign.first_seen_ns) > window_ns;
       if (expired) {
         ++dropped;
         continue;

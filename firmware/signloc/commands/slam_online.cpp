@@ -18,6 +18,10 @@ struct OnlineOptions {
   std::uint64_t seed = 1;
   double noise_scale = firmware::SlamMapperOptions{}.noise_scale;
   double max_range_m = FastSlamConfig{}.max_range_m;
+  bool proposal = FastSlamConfig{}.proposal;
+  int proposal_min_observations = static_cast<int>(FastSlamConfig{}.proposal_min_observations);
+  double turn_sigma = FastSlamConfig{}.sigma_yaw_per_sqrt_rad;
+  double distance_sigma = FastSlamConfig{}.sigma_xy_per_sqrt_m;
 };
 OnlineOptions g_online;
 
@@ -38,6 +42,17 @@ void addOnlineSlamOptions(CLI::App* cmd) {
   cmd->add_option("--max-range", g_online.max_range_m,
                   "--online: detections farther than this are not used, m")
       ->check(CLI::Range(0.5, 100.0));
+  cmd->add_flag("--proposal,!--no-proposal", g_online.proposal,
+                "--online: FastSLAM 2.0's proposal (a known sign corrects each particle's pose)");
+  cmd->add_option("--proposal-min-observations", g_online.proposal_min_observations,
+                  "--online: the proposal only for signs seen at least this often")
+      ->check(CLI::Range(1, 1000000));
+  cmd->add_option("--turn-sigma", g_online.turn_sigma,
+                  "--online: prediction heading noise per sqrt(rad) turned, rad")
+      ->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--distance-sigma", g_online.distance_sigma,
+                  "--online: prediction position noise per sqrt(m) driven, m")
+      ->check(CLI::Range(0.0, 1.0));
 }
 
 bool onlineSlamRequested() {
@@ -52,6 +67,11 @@ int runOnlineSlam(ToolContext& ctx, const std::string& log, const firmware::Slam
   mo.seed = g_online.seed;
   mo.noise_scale = g_online.noise_scale;
   mo.slam.max_range_m = g_online.max_range_m;
+  mo.slam.proposal = g_online.proposal;
+  mo.slam.proposal_min_observations =
+      static_cast<std::uint32_t>(g_online.proposal_min_observations);
+  mo.slam.sigma_yaw_per_sqrt_rad = g_online.turn_sigma;
+  mo.slam.sigma_xy_per_sqrt_m = g_online.distance_sigma;
   std::string err = mapper->configure(files, mo, ctx.perf);
   platform::RecordingReader reader;
   if (err.empty()) {
@@ -117,11 +137,13 @@ int runOnlineSlam(ToolContext& ctx, const std::string& log, const firmware::Slam
       FastSlam::stateBytes(static_cast<std::size_t>(g_online.particles), limits::kMaxSlamSigns));
   std::printf(
       "  per particle x detection: %llu re-observations, %llu new signs, %llu tentative dropped, "
-      "%llu overflowed; %llu resamples; %llu detections beyond %.1f m not used\n",
+      "%llu overflowed; %llu poses drawn from the proposal; %llu resamples; %llu detections beyond "
+      "%.1f m not used\n",
       static_cast<unsigned long long>(sc.associations),
       static_cast<unsigned long long>(sc.new_signs),
       static_cast<unsigned long long>(sc.dropped_tentative),
       static_cast<unsigned long long>(sc.sign_overflow),
+      static_cast<unsigned long long>(sc.proposals),
       static_cast<unsigned long long>(sc.resamples),
       static_cast<unsigned long long>(sc.far_detections), g_online.max_range_m);
   for (const platform::MapSign& s : map->signs)

@@ -232,6 +232,13 @@ TEST(FastSlam, BadInputIsRejectedAndNamed) {
   c = FastSlamConfig{};
   c.min_export_observations = 0;
   EXPECT_FALSE(slam->configure(c).isOk());
+  c = FastSlamConfig{};
+  c.sigma_yaw_per_sqrt_rad = -0.1;
+  s = slam->configure(c);
+  EXPECT_NE(std::string(s.message()).find("sigma_yaw_per_sqrt_rad"), std::string::npos);
+  c = FastSlamConfig{};
+  c.sigma_xy_per_sqrt_m = std::nan("");
+  EXPECT_FALSE(slam->configure(c).isOk());
 
   ASSERT_TRUE(slam->configure(FastSlamConfig{}).isOk());
   SlamObservation ob;
@@ -251,6 +258,74 @@ TEST(FastSlam, BadInputIsRejectedAndNamed) {
   EXPECT_EQ(slam->counters().rejected_dt, 1u);
   EXPECT_EQ(slam->counters().rejected_nonfinite, 3u);
   EXPECT_EQ(slam->counters().observations, 0u);
+}
+
+double spreadYaw(const FastSlam& slam) {
+  double m = 0.0, m2 = 0.0;
+  for (std::size_t i = 0; i < slam.size(); ++i) m += slam.particle(i).yaw_rad;
+  m /= static_cast<double>(slam.size());
+  for (std::size_t i = 0; i < slam.size(); ++i) m2 += std::pow(slam.particle(i).yaw_rad - m, 2);
+  return std::sqrt(m2 / static_cast<double>(slam.size()));
+}
+
+TEST(FastSlam, TurnNoiseGrowsWithTheTurn) {
+  // 90 deg turned in place at 0.6 rad/s: input noise alone spreads the headings by
+  // 0.02 x sqrt(0.02 s x 2.6 s) = 0.005 rad; b = 0.05 rad/sqrt(rad) adds 0.05 x sqrt(pi/2).
+  for (const double b : {0.0, 0.05}) {
+    auto slam = std::make_unique<FastSlam>();
+    FastSlamConfig c = testConfig(500, 9);
+    c.sigma_yaw_per_sqrt_rad = b;
+    ASSERT_TRUE(slam->configure(c).isOk());
+    ASSERT_TRUE(slam->initAtPose({0.0, 0.0, 0.0}).isOk());
+    const double omega = 0.6, dt = 0.02;
+    for (int i = 0; i < static_cast<int>(M_PI / 2.0 / omega / dt); ++i)
+      ASSERT_TRUE(slam->predictDt(0.0, omega, dt, OdometrySource::kWheel).isOk());
+    const double expected = std::sqrt(0.02 * 0.02 * 2.6 * dt + b * b * M_PI / 2.0);
+    EXPECT_NEAR(spreadYaw(*slam), expected, 0.15 * expected) << "b " << b;
+  }
+}
+
+TEST(FastSlam, ProposalPullsThePosesOntoAKnownSign) {
+  // A sign mapped from the start is seen again from the same place after odometry claims
+  // 0.5 m of forward motion (motion sigma ~0.2 m, the sign's ~0.01 m). FastSLAM 2.0's proposal
+  // gates with the motion's uncertainty and draws every particle back onto the sign; FastSLAM
+  // 1.0 gates with the sign's alone, so most particles start a second sign.
+  for (int proposal = 0; proposal < 2; ++proposal) {
+    auto slam = std::make_unique<FastSlam>();
+    FastSlamConfig c = testConfig(200, 4);
+    c.proposal = proposal == 1;
+    c.proposal_min_observations = 1;
+    c.sigma_xy_per_sqrt_m = 0.3;
+    c.sigma_xy_m = 0.01;
+    c.sigma_xy_per_m = 0.0;
+    ASSERT_TRUE(slam->configure(c).isOk());
+    ASSERT_TRUE(slam->initAtPose({0.0, 0.0, 0.0}).isOk());
+    SlamObservation ob;
+    ob.count = 1;
+    ob.range_m = 4.0;
+    ob.solutions[0] = {4.0, 0.0, 1.0, M_PI};
+    for (int k = 0; k < 10; ++k) {
+      ASSERT_TRUE(slam->predictDt(0.0, 0.0, 0.02, OdometrySource::kWheel).isOk());
+      ASSERT_TRUE(slam->observe(ob, k * 100'000'000LL).isOk());
+    }
+    for (int i = 0; i < 50; ++i)
+      ASSERT_TRUE(slam->predictDt(0.5, 0.0, 0.02, OdometrySource::kWheel).isOk());
+    ASSERT_TRUE(slam->observe(ob, 2'000'000'000LL).isOk());
+    const FastSlamCounters& n = slam->counters();
+    if (proposal == 1) {
+      EXPECT_EQ(n.associations, 10u * c.num_particles);
+      EXPECT_EQ(n.proposals, n.associations) << "each re-observation drew the pose";
+      double mean = 0.0, m2 = 0.0;
+      for (std::size_t i = 0; i < slam->size(); ++i) mean += slam->particle(i).x_m / 200.0;
+      for (std::size_t i = 0; i < slam->size(); ++i)
+        m2 += std::pow(slam->particle(i).x_m - mean, 2) / 200.0;
+      EXPECT_LT(std::fabs(mean), 0.05);
+      EXPECT_LT(std::sqrt(m2), 0.03) << "the sign's sigma, not the motion's";
+    } else {
+      EXPECT_EQ(n.proposals, 0u);
+      EXPECT_LT(n.associations, 9u * c.num_particles + 40u);
+    }
+  }
 }
 
 TEST(FastSlam, ObservationKeepsTheUprightSolutions) {
@@ -278,8 +353,10 @@ TEST(FastSlam, ObservationKeepsTheUprightSolutions) {
 }
 
 TEST(FastSlam, StateBytesScaleWithParticlesAndSigns) {
-  EXPECT_EQ(FastSlam::stateBytes(200, 12) * 2,
-            FastSlam::stateBytes(400, 12));
+  // Linear in N plus the proposal's one motion covariance.
+  EXPECT_EQ(FastSlam::stateBytes(400, 12) - FastSlam::stateBytes(200, 12),
+            FastSlam::stateBytes(200, 12) - FastSlam::stateBytes(0, 12));
+  EXPECT_EQ(FastSlam::stateBytes(0, 12), sizeof(Eigen::Matrix3d));
   EXPECT_GT(FastSlam::stateBytes(200, 24), FastSlam::stateBytes(200, 12));
   EXPECT_LE(FastSlam::stateBytes(limits::kMaxSlamParticles, limits::kMaxSlamSigns),
             sizeof(FastSlam));

@@ -14,12 +14,17 @@
 //     Q = diag(sp^2, sp^2, sy^2), sp = a + b range, sy = max(c, d range). Q is isotropic in
 //     position, so it is the same in {R} and {M} and the measurement Jacobian (a rotation)
 //     drops out. The pair (j, k) with the smallest nu' S^-1 nu + log det S (maximum likelihood)
-//     is associated when nu' S^-1 nu <= gate (Mahalanobis); the sign then gets the EKF update
-//     K = P S^-1, s += K nu, P = (I - K) P, and the particle the weight N(nu; 0, S) relative to
-//     N(0; 0, Q). When nothing is within the gate the detection starts a new sign at m_k, k drawn
-//     uniformly among the solutions (the particles sample the P3P ambiguity; the wrong ones stop
-//     explaining later detections and are resampled away), P = Q, with the weight
-//     exp(new_sign_log_likelihood);
+//     is associated when nu' S^-1 nu <= gate (Mahalanobis). With `proposal` on (FastSLAM 2.0,
+//     Montemerlo et al., IJCAI 2003), for signs seen >= proposal_min_observations times, S is
+//     replaced by C = S + H Sigma_x H' in the gate, the score and the weight (Sigma_x the motion
+//     noise accumulated since the last detection, shared by all particles; H = d m_k / d pose),
+//     and the particle's pose is drawn from the proposal that conditions it on the matched sign:
+//     Sigma = (H' S^-1 H + Sigma_x^-1)^-1, mu = pose - Sigma H' S^-1 nu, pose ~ N(mu, Sigma).
+//     The weight is N(nu; 0, C) relative to N(0; 0, Q). The sign then gets the EKF update with
+//     nu at the particle's (drawn) pose: K = P S^-1, s += K nu, P = (I - K) P. When nothing is
+//     within the gate the detection starts a new sign at m_k, k drawn uniformly among the
+//     solutions (the particles sample the P3P ambiguity; the wrong ones stop explaining later
+//     detections and are resampled away), P = Q, with the weight exp(new_sign_log_likelihood);
 //   - resampling: systematic, when the ESS falls below resample_ess_fraction x N; each new
 //     particle copies its ancestor's map (only its signs, not the capacity);
 //   - tentative signs: a sign still seen only once tentative_window_s after it was started is
@@ -86,6 +91,13 @@ struct FastSlamConfig {
   MotionNoise wheel_noise{0.05, 0.05};
   MotionNoise visual_noise{0.08, 0.10};
   double max_dt_s = 1.0;  ///< a longer step is rejected (counted), never integrated
+  /// Odometry error that grows with the motion, added to the input sigmas of each step as
+  /// sigma_v^2 += a^2 |v| / dt, sigma_omega^2 += b^2 |omega| / dt (a step's variance a^2 d over
+  /// a distance d driven, b^2 |dtheta| over a turn): white input noise alone spreads a 90 deg
+  /// turn by ~0.4 deg while wheel odometry errs by ~3 deg there (docs/slam.md's noise model);
+  /// a cloud narrower than the drift cannot hold the true path. 0 = input noise only.
+  double sigma_xy_per_sqrt_m = 0.0;
+  double sigma_yaw_per_sqrt_rad = 0.0;
   // Observation noise of one P3P solution in {R}: position sigma = a + b * range, yaw sigma =
   // max(c, d * range). Twice the offline `signloc slam`'s model (docs/slam.md): each particle's
   // pose error since its last re-observation adds to it (paper-5 seeds 1-3: every sign once with
@@ -113,6 +125,13 @@ struct FastSlamConfig {
   double resample_ess_fraction = 0.5;
   /// exportMap() keeps the signs observed at least this often (>= 1).
   std::uint32_t min_export_observations = 3;
+  /// FastSLAM 2.0 proposal (see above): a detection of a mapped sign corrects each particle's
+  /// pose before the sign's update. Off: on paper-5 it made the maps worse with this motion
+  /// model (docs/slam.md, "tried").
+  bool proposal = false;
+  /// The proposal only for signs observed at least this often: a sign started from a wrong P3P
+  /// solution would otherwise pull the particle's path along with it.
+  std::uint32_t proposal_min_observations = 10;
 };
 
 /// Event counters (monotonic since configure()).
@@ -127,6 +146,7 @@ struct FastSlamCounters {
   std::uint64_t sign_overflow = 0;       ///< new signs that did not fit (kMaxSlamSigns)
   std::uint64_t resamples = 0;
   std::uint64_t far_detections = 0;  ///< farther than max_range_m (not used)
+  std::uint64_t proposals = 0;       ///< particle x detection pairs whose pose the proposal drew
 };
 
 struct SlamObservationResult {
@@ -209,6 +229,9 @@ class FastSlam {
   std::array<double, kCapacity> log_w_{};  ///< scratch: log w_i + log f_i
   std::array<double, kCapacity> noise_v_{};
   std::array<double, kCapacity> noise_w_{};
+  /// Motion noise accumulated since the last detection, (x_m, y_m, yaw_rad) in {M} about the
+  /// weighted mean pose: the proposal's Sigma_x.
+  Eigen::Matrix3d motion_cov_ = Eigen::Matrix3d::Zero();
   double ess_ = 0.0;
   FastSlamCounters counters_{};
 };
