@@ -154,9 +154,10 @@ expect_match("${err}" "bad.tum" "malformed poses named")
 
 # ---- signloc slam: the same log, no poses and no map (docs/slam.md) ------------------------------
 # The two signs in view are mapped once each (no duplicate, no phantom) within 0.45 m / 3 deg:
-# the route has no loop, so the second sign rests on ~10 m of dead reckoning (its sigma is
-# ~0.2 m; scripts/eval-slam prints the issue's targets on paper-5 and campus-12); the map carries each
-# sign's observations and covariance. --compare exits 1 here: three true signs are never seen.
+# the route has no loop, so the second sign rests on ~10 m of dead reckoning (seed 3: sigma
+# 0.36 m, error 0.37 m; scripts/eval-slam prints the issue's targets on paper-5 and campus-12);
+# the map carries each sign's observations and covariance. --compare exits 1 here: three true
+# signs are never seen.
 run_tool(rc out err slam ${RUN}/log.mcap --calib ${RUN}/calib.yaml --robot ${RUN}/robot.yaml
          --weights ${WEIGHTS} --compare ${RUN}/map.yaml -o ${WORK_DIR}/slam)
 message(STATUS "${out}")
