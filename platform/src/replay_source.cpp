@@ -16,13 +16,14 @@ DeviceStatus ReplayTimeline::create(const ReplayConfig& config,
                                     std::shared_ptr<ReplayTimeline>& out) {
   if (!(config.speed > 0.0) || !std::isfinite(config.speed))
     return DeviceStatus::error(EINVAL, config.path + ": replay speed must be > 0");
+  auto t = std::make_shared<ReplayTimeline>();
   RecordingReader reader;
+  reader.shareScratch(t->scratch_);
   const McapResult r = reader.open(config.path);
   if (!r.ok()) return DeviceStatus::error(ENOENT, "replay: " + r.error);
   RecordingEvent ev;
   if (!reader.next(&ev))
     return DeviceStatus::error(ENODATA, "replay: " + config.path + ": no readable messages");
-  auto t = std::make_shared<ReplayTimeline>();
   t->config_ = config;
   t->first_log_ns_ = ev.stamp_ns;
   if (config.loop) {  // one pass of the recording: its last stamp
@@ -59,6 +60,22 @@ bool ReplayTimeline::allFinished() const noexcept {
 
 namespace {
 
+/// The topics a stream of `kind` reads (a camera's exposure annotates its frames).
+std::vector<std::string> topicsOf(RecordingEvent::Kind kind) {
+  switch (kind) {
+    case RecordingEvent::Kind::kFrame:
+      return {kTopicCameraImage, kTopicCameraExposure};
+    case RecordingEvent::Kind::kGroundFrame:
+      return {kTopicGroundImage};
+    case RecordingEvent::Kind::kWheelTicks:
+      return {kTopicWheelTicks};
+    case RecordingEvent::Kind::kVisualOdometry:
+      return {kTopicVisualOdometry};
+    default:
+      return {};  // every topic
+  }
+}
+
 /// One topic of the recording, delivered at its due time.
 class ReplayStream {
  public:
@@ -67,6 +84,8 @@ class ReplayStream {
 
   DeviceStatus open() {
     close();
+    reader_.shareScratch(timeline_->chunkScratch());
+    reader_.setTopicFilter(topicsOf(kind_));
     const McapResult r = reader_.open(timeline_->config().path);
     if (!r.ok()) return DeviceStatus::error(ENOENT, "replay: " + r.error);
     open_ = true;
@@ -144,9 +163,9 @@ class ReplayStream {
 class ReplayCamera final : public Camera {
  public:
   ReplayCamera(std::shared_ptr<ReplayTimeline> t, RecordingEvent::Kind kind)
-      : stream_(std::move(t), kind), topic_(kind == RecordingEvent::Kind::kGroundFrame
-                                               ? kTopicGroundImage
-                                               : kTopicCameraImage) {}
+      : stream_(std::move(t), kind),
+        topic_(kind == RecordingEvent::Kind::kGroundFrame ? kTopicGroundImage : kTopicCameraImage) {
+  }
   DeviceStatus open(const CameraConfig& config) override {
     if (DeviceStatus s = stream_.open(); !s) return s;
     if (stream_.peek()) {

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "alloc_counter.hpp"
 #include "signloc/platform/mcap_reader.hpp"
 #include "signloc/platform/mcap_writer.hpp"
 #include "signloc/platform/recording.hpp"
@@ -438,7 +439,8 @@ TEST(RecordingReader, CameraExposureReachesTheFrameOfItsStamp) {
     got.emplace_back(ev.stamp_ns, ev.frame.exposure_us);
     if (ev.stamp_ns == 10) gain10 = ev.frame.analogue_gain;
   }
-  EXPECT_EQ(got, (std::vector<std::pair<std::uint64_t, std::int32_t>>{{10, 8000}, {20, 0}, {30, 12345}}));
+  EXPECT_EQ(
+      got, (std::vector<std::pair<std::uint64_t, std::int32_t>>{{10, 8000}, {20, 0}, {30, 12345}}));
   EXPECT_FLOAT_EQ(gain10, 2.5f);
   EXPECT_TRUE(r.issues().empty()) << joined(r.issues());
   EXPECT_EQ(r.ignored(), 0u);
@@ -464,8 +466,61 @@ TEST(RecordingReader, BadCameraExposureIsAnIssueAndTheFrameStaysUnknown) {
   ASSERT_TRUE(r.next(&ev));
   EXPECT_EQ(ev.kind, RecordingEvent::Kind::kFrame);
   EXPECT_EQ(ev.frame.exposure_us, 0);
-  EXPECT_TRUE(anyIssueContains(r.issues(), "/camera/exposure message at 5 ns", "exposure_us must be"))
+  EXPECT_TRUE(
+      anyIssueContains(r.issues(), "/camera/exposure message at 5 ns", "exposure_us must be"))
       << joined(r.issues());
+  std::remove(path.c_str());
+}
+
+// A topic filter keeps only its topics; readers sharing a scratch read the same events as a
+// reader of its own; after the first three messages (the caller's, the pending and the decoded
+// message buffer in the pool), reading allocates nothing.
+TEST(RecordingReader, FilteredReadersShareAScratchAndAllocateNothingOnceWarm) {
+  const std::string path = tempPath("filtered");
+  RecordingWriter w;
+  McapWriterOptions opt;
+  opt.chunk_size_bytes = 3 * 64 * 48;  // a chunk every three frames
+  ASSERT_TRUE(w.open(path, opt).ok());
+  std::vector<std::uint8_t> pixels(64 * 48);
+  constexpr int kFrames = 30;
+  for (int i = 0; i < kFrames; ++i) {
+    const auto t_ns = static_cast<std::uint64_t>(i) * 10'000'000;
+    pixels[0] = static_cast<std::uint8_t>(i);
+    ASSERT_TRUE(w.writeFrame(t_ns, GrayView(pixels.data(), 64, 48)).ok());
+    ASSERT_TRUE(w.write(WheelTicks{t_ns + 1, i, -i}).ok());
+    ASSERT_TRUE(w.write(VisualOdometry{t_ns + 2, 0.5, 0.1}).ok());
+  }
+  ASSERT_TRUE(w.close().ok());
+  auto scratch = std::make_shared<McapChunkScratch>();
+  RecordingReader frames, ticks;
+  frames.shareScratch(scratch);
+  ticks.shareScratch(scratch);
+  frames.setTopicFilter({kTopicCameraImage});
+  ticks.setTopicFilter({kTopicWheelTicks});
+  ASSERT_TRUE(frames.open(path).ok());
+  ASSERT_TRUE(ticks.open(path).ok());
+  ASSERT_GE(frames.mcap().chunkCount(), 8u);
+  RecordingEvent f, t;
+  int n_frames = 0, n_ticks = 0;
+  std::uint64_t allocations = 0;
+  for (int i = 0; i < kFrames; ++i) {
+    const test::AllocationScope scope;
+    const bool got_frame = frames.next(&f), got_ticks = ticks.next(&t);
+    if (i >= 3) allocations += scope.allocations();
+    ASSERT_TRUE(got_frame && got_ticks) << i;
+    EXPECT_EQ(f.kind, RecordingEvent::Kind::kFrame);
+    EXPECT_EQ(f.frame.pixels[0], static_cast<std::uint8_t>(i));
+    EXPECT_EQ(t.kind, RecordingEvent::Kind::kWheelTicks);
+    EXPECT_EQ(t.ticks.left_ticks, i);
+    n_frames += 1;
+    n_ticks += 1;
+  }
+  EXPECT_FALSE(frames.next(&f));  // nothing but the filtered topic
+  EXPECT_FALSE(ticks.next(&t));
+  EXPECT_EQ(n_frames, kFrames);
+  EXPECT_EQ(n_ticks, kFrames);
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_TRUE(frames.issues().empty()) << joined(frames.issues());
   std::remove(path.c_str());
 }
 

@@ -114,6 +114,7 @@ McapResult McapReader::open(const std::string& path) {
   issues_.clear();
   schemas_.clear();
   channels_.clear();
+  declared_.clear();
   chunks_.clear();
   has_summary_ = false;
   chunks_skipped_ = 0;
@@ -136,7 +137,28 @@ McapResult McapReader::open(const std::string& path) {
     return a.start_ns != b.start_ns ? a.start_ns < b.start_ns : a.offset < b.offset;
   });
   reported_.assign(chunks_.size(), false);
+  reserveScratch();
   return {};
+}
+
+void McapReader::reserveScratch() {
+  // The largest chunk's buffers, now: decoding then allocates nothing. A plain size beyond
+  // kMaxReservedPlain (a damaged header, unchecked until the chunk is decoded) is not reserved.
+  constexpr std::uint64_t kMaxReservedPlain = 256u << 20;
+  std::uint64_t record = 0, plain = 0;
+  for (const ChunkRef& c : chunks_) {
+    record = std::max(record, c.record_size);
+    if (c.plain_size <= kMaxReservedPlain) plain = std::max(plain, c.plain_size);
+  }
+  try {
+    if (!scratch_) scratch_ = std::make_shared<McapChunkScratch>();
+    const std::lock_guard<std::mutex> lock(scratch_->mutex);
+    scratch_->record.reserve(static_cast<std::size_t>(record));
+    scratch_->plain.reserve(static_cast<std::size_t>(plain));
+    if (scratch_->zstd == nullptr) scratch_->zstd = ZSTD_createDCtx();
+  } catch (const std::bad_alloc&) {
+    // decoding reports a chunk it has no memory for
+  }
 }
 
 bool McapReader::parseChunkHeader(std::uint64_t offset, ChunkRef* ref, std::string* why) {
@@ -191,6 +213,7 @@ bool McapReader::parseChunkHeader(std::uint64_t offset, ChunkRef* ref, std::stri
   ref->record_size = kRecordPrefix + len;
   ref->start_ns = start;
   ref->end_ns = end;
+  ref->plain_size = usize;
   ref->loose_message = false;
   return true;
 }
@@ -385,10 +408,45 @@ void McapReader::readSummary() {
   }
 }
 
-void McapReader::parseRecords(const std::uint8_t* data, std::size_t size, bool in_chunk,
-                              std::uint64_t chunk_offset, std::vector<Pending>* out,
-                              std::string* why) {
-  (void)chunk_offset;
+McapChunkScratch::~McapChunkScratch() {
+  ZSTD_freeDCtx(zstd);
+}
+
+bool McapReader::wanted(std::uint16_t channel_id) const {
+  if (topics_.empty()) return true;
+  const auto it = channels_.find(channel_id);
+  if (it == channels_.end()) return false;
+  return std::find(topics_.begin(), topics_.end(), it->second.topic) != topics_.end();
+}
+
+std::vector<std::uint8_t> McapReader::spareBuffer(std::size_t size) {
+  // Best fit: the smallest spare buffer that holds `size`, else the largest (it grows).
+  std::size_t best = spare_.size();
+  for (std::size_t i = 0; i < spare_.size(); ++i) {
+    const std::size_t cap = spare_[i].capacity();
+    if (best == spare_.size()) {
+      best = i;
+      continue;
+    }
+    const std::size_t best_cap = spare_[best].capacity();
+    const bool fits = cap >= size, best_fits = best_cap >= size;
+    if ((fits && (!best_fits || cap < best_cap)) || (!fits && !best_fits && cap > best_cap))
+      best = i;
+  }
+  std::vector<std::uint8_t> out;
+  if (best < spare_.size()) {
+    out = std::move(spare_[best]);
+    spare_[best] = std::move(spare_.back());
+    spare_.pop_back();
+  }
+  // Headroom: messages of one topic differ by a few bytes (numbers printed in JSON).
+  if (out.capacity() < size) out.reserve(size + size / 4 + 64);
+  return out;
+}
+
+void McapReader::parseRecords(const std::uint8_t* data, std::size_t size, const ChunkRef& ref,
+                              std::vector<Pending>* out, std::string* why) {
+  const bool in_chunk = !ref.loose_message;
   ByteReader r(data, size);
   while (r.ok() && r.remaining() > 0) {
     const std::uint8_t op = r.u8();
@@ -400,55 +458,85 @@ void McapReader::parseRecords(const std::uint8_t* data, std::size_t size, bool i
     }
     ByteReader c(r.here(), static_cast<std::size_t>(len));
     if (op == kMessage) {
-      Pending p;
-      p.message.channel_id = c.u16();
-      p.message.sequence = c.u32();
-      p.message.log_time_ns = c.u64();
-      p.message.publish_time_ns = c.u64();
+      McapMessage m;
+      m.channel_id = c.u16();
+      m.sequence = c.u32();
+      m.log_time_ns = c.u64();
+      m.publish_time_ns = c.u64();
       if (!c.ok()) {
         *why = "a message record is too short";
         return;
       }
-      p.message.data.assign(c.here(), c.here() + c.remaining());
-      out->push_back(std::move(p));
-    } else if (in_chunk && op == kSchema) {
-      McapSchema s;
-      if (parseSchema(c, &s)) addSchema(s);
-    } else if (in_chunk && op == kChannel) {
-      McapChannel ch;
-      if (parseChannel(c, &ch)) addChannel(ch);
+      if (in_chunk && (m.log_time_ns < ref.start_ns || m.log_time_ns > ref.end_ns)) {
+        *why = "a message's time lies outside the chunk's time range (damaged header)";
+        return;
+      }
+      if (wanted(m.channel_id)) {
+        m.data = spareBuffer(c.remaining());
+        m.data.assign(c.here(), c.here() + c.remaining());
+        out->push_back(Pending{0, std::move(m)});
+      }
+    } else if (in_chunk && (op == kSchema || op == kChannel) && !declaredAlready(op, c)) {
+      bool ok;
+      if (op == kSchema) {
+        McapSchema s;
+        ok = parseSchema(c, &s);
+        if (ok) addSchema(s);
+      } else {
+        McapChannel ch;
+        ok = parseChannel(c, &ch);
+        if (ok) addChannel(ch);
+      }
+      // Remembered as declared (a chunk repeats the declarations its messages use).
+      std::vector<std::uint8_t>& raw = declared_[std::uint32_t{op} << 16 | peekId(r.here(), len)];
+      if (ok) raw.assign(r.here(), r.here() + len);
     }
     r.skip(len);
   }
 }
 
+std::uint16_t McapReader::peekId(const std::uint8_t* content, std::uint64_t size) {
+  ByteReader c(content, static_cast<std::size_t>(size));
+  return c.u16();
+}
+
+bool McapReader::declaredAlready(std::uint8_t op, const ByteReader& content) const {
+  const auto it =
+      declared_.find(std::uint32_t{op} << 16 | peekId(content.here(), content.remaining()));
+  return it != declared_.end() && it->second.size() == content.remaining() &&
+         std::memcmp(it->second.data(), content.here(), content.remaining()) == 0;
+}
+
 void McapReader::loadChunk(const ChunkRef& ref) {
   const std::size_t index = static_cast<std::size_t>(&ref - chunks_.data());
   std::string why;
-  std::vector<Pending> messages;
+  decoded_.clear();
   try {
-    decodeChunk(ref, &messages, &why);
+    if (!scratch_) scratch_ = std::make_shared<McapChunkScratch>();
+    const std::lock_guard<std::mutex> lock(scratch_->mutex);
+    decodeChunk(ref, &decoded_, &why);
   } catch (const std::bad_alloc&) {
     why = "not enough memory to decode it";
-    messages.clear();
   }
-  finishChunk(ref, index, &messages, why);
+  finishChunk(ref, index, &decoded_, why);
 }
 
 void McapReader::decodeChunk(const ChunkRef& ref, std::vector<Pending>* out, std::string* why_out) {
   std::string& why = *why_out;
   std::vector<Pending>& messages = *out;
-  std::vector<std::uint8_t> record(static_cast<std::size_t>(ref.record_size));
+  std::vector<std::uint8_t>& record = scratch_->record;
+  record.resize(static_cast<std::size_t>(ref.record_size));
   if (!readAt(ref.offset, record.data(), record.size())) {
     why = "cannot be read (" + std::string(std::strerror(errno)) + ")";
   } else if (ref.loose_message) {
-    parseRecords(record.data(), record.size(), false, ref.offset, &messages, &why);
+    parseRecords(record.data(), record.size(), ref, &messages, &why);
   } else {
     ByteReader r(record.data(), record.size());
     r.u8();
     r.u64();
-    const std::uint64_t start = r.u64();
-    const std::uint64_t end = r.u64();
+    ChunkRef span = ref;  // the time range as stored now
+    span.start_ns = r.u64();
+    span.end_ns = r.u64();
     const std::uint64_t usize = r.u64();
     const std::uint32_t stored_crc = r.u32();
     const std::string compression = r.str();
@@ -456,7 +544,8 @@ void McapReader::decodeChunk(const ChunkRef& ref, std::vector<Pending>* out, std
     if (!r.ok() || clen != r.remaining()) {
       why = "header changed since indexing (damaged)";
     } else {
-      std::vector<std::uint8_t> plain;
+      std::vector<std::uint8_t>& plain = scratch_->plain;
+      plain.clear();
       const std::uint8_t* src = r.here();
       const std::size_t n = static_cast<std::size_t>(clen);
       if (compression.empty()) {
@@ -481,7 +570,10 @@ void McapReader::decodeChunk(const ChunkRef& ref, std::vector<Pending>* out, std
       if (!why.empty()) {
         // reported below
       } else if (compression == "zstd") {
-        const std::size_t got = ZSTD_decompress(plain.data(), plain.size(), src, n);
+        if (scratch_->zstd == nullptr) scratch_->zstd = ZSTD_createDCtx();
+        if (scratch_->zstd == nullptr) throw std::bad_alloc();
+        const std::size_t got =
+            ZSTD_decompressDCtx(scratch_->zstd, plain.data(), plain.size(), src, n);
         if (ZSTD_isError(got))
           why = std::string("zstd data does not decompress (") + ZSTD_getErrorName(got) + ")";
         else if (got != usize)
@@ -523,15 +615,7 @@ void McapReader::decodeChunk(const ChunkRef& ref, std::vector<Pending>* out, std
         if (crc != stored_crc)
           why = "CRC mismatch (stored " + hex32(stored_crc) + ", computed " + hex32(crc) + ")";
       }
-      if (why.empty()) parseRecords(plain.data(), plain.size(), true, ref.offset, &messages, &why);
-      if (why.empty()) {
-        for (const Pending& p : messages) {
-          if (p.message.log_time_ns < start || p.message.log_time_ns > end) {
-            why = "a message's time lies outside the chunk's time range (damaged header)";
-            break;
-          }
-        }
-      }
+      if (why.empty()) parseRecords(plain.data(), plain.size(), span, &messages, &why);
     }
   }
 }
@@ -540,6 +624,8 @@ void McapReader::finishChunk(const ChunkRef& ref, std::size_t index, std::vector
                              const std::string& why) {
   std::vector<Pending>& messages = *decoded;
   if (!why.empty()) {
+    for (Pending& p : messages) spare_.push_back(std::move(p.message.data));
+    messages.clear();
     if (!reported_[index]) {
       reported_[index] = true;
       ++chunks_skipped_;
@@ -574,13 +660,20 @@ bool McapReader::next(McapMessage* message) {
   }
   if (heap_.empty()) return false;
   std::pop_heap(heap_.begin(), heap_.end(), later);
-  *message = std::move(heap_.back().message);
+  McapMessage& m = heap_.back().message;
+  message->channel_id = m.channel_id;
+  message->sequence = m.sequence;
+  message->log_time_ns = m.log_time_ns;
+  message->publish_time_ns = m.publish_time_ns;
+  message->data.swap(m.data);
+  spare_.push_back(std::move(m.data));  // the caller's previous buffer, for the next chunk
   heap_.pop_back();
   return true;
 }
 
 void McapReader::rewind() {
   next_chunk_ = 0;
+  for (Pending& p : heap_) spare_.push_back(std::move(p.message.data));
   heap_.clear();
   order_ = 0;
 }

@@ -167,8 +167,9 @@ std::string jsonNumber(double v) {
 
 /// A flat JSON object {"key": number | string | null, ...}: values kept as text (numbers) or
 /// unescaped strings. Returns false on anything else.
-bool parseFlatJson(const std::uint8_t* data, std::size_t size,
-                   std::map<std::string, std::string>* fields, std::string* why) {
+bool parseFlatJson(const std::uint8_t* data, std::size_t size, FlatJsonFields* fields,
+                   std::string* why) {
+  fields->count = 0;
   const char* p = reinterpret_cast<const char*>(data);
   const char* end = p + size;
   auto ws = [&] {
@@ -238,7 +239,14 @@ bool parseFlatJson(const std::uint8_t* data, std::size_t size,
   if (p < end && *p == '}') return true;
   while (true) {
     ws();
-    std::string key;
+    if (fields->count == FlatJsonFields::kMaxFields) {
+      *why = "more than " + std::to_string(FlatJsonFields::kMaxFields) + " JSON fields";
+      return false;
+    }
+    std::string& key = fields->field[fields->count].first;
+    std::string& value = fields->field[fields->count].second;
+    key.clear();
+    value.clear();
     if (!parseString(&key)) {
       *why = "bad JSON key";
       return false;
@@ -250,7 +258,6 @@ bool parseFlatJson(const std::uint8_t* data, std::size_t size,
     }
     ++p;
     ws();
-    std::string value;
     if (p < end && *p == '"') {
       if (!parseString(&value)) {
         *why = "bad JSON string";
@@ -263,7 +270,7 @@ bool parseFlatJson(const std::uint8_t* data, std::size_t size,
         return false;
       }
     }
-    (*fields)[key] = value;
+    ++fields->count;
     ws();
     if (p < end && *p == ',') {
       ++p;
@@ -275,41 +282,53 @@ bool parseFlatJson(const std::uint8_t* data, std::size_t size,
   }
 }
 
-bool getInt(const std::map<std::string, std::string>& f, const char* key, std::int64_t* v,
-            std::string* why) {
-  auto it = f.find(key);
-  if (it == f.end()) {
+bool getInt(const FlatJsonFields& f, const char* key, std::int64_t* v, std::string* why) {
+  const std::string* text = f.find(key);
+  if (text == nullptr) {
     *why = std::string("missing field '") + key + "'";
     return false;
   }
   char* stop = nullptr;
   errno = 0;
-  *v = std::strtoll(it->second.c_str(), &stop, 10);
+  *v = std::strtoll(text->c_str(), &stop, 10);
   if (*stop != '\0' || errno != 0) {
-    *why = std::string("field '") + key + "' is not an integer: " + it->second;
+    *why = std::string("field '") + key + "' is not an integer: " + *text;
     return false;
   }
   return true;
 }
 
-bool getDouble(const std::map<std::string, std::string>& f, const char* key, double* v,
-               std::string* why, bool required = true) {
-  auto it = f.find(key);
-  if (it == f.end()) {
+bool getDouble(const FlatJsonFields& f, const char* key, double* v, std::string* why,
+               bool required = true) {
+  const std::string* text = f.find(key);
+  if (text == nullptr) {
     if (!required) return true;
     *why = std::string("missing field '") + key + "'";
     return false;
   }
   char* stop = nullptr;
-  *v = std::strtod(it->second.c_str(), &stop);
+  *v = std::strtod(text->c_str(), &stop);
   if (*stop != '\0' || !std::isfinite(*v)) {
-    *why = std::string("field '") + key + "' is not a finite number: " + it->second;
+    *why = std::string("field '") + key + "' is not a finite number: " + *text;
     return false;
   }
   return true;
 }
 
 }  // namespace
+
+FlatJsonFields::FlatJsonFields() {
+  for (auto& [key, value] : field) {
+    key.reserve(32);
+    value.reserve(32);  // "%.17g" prints at most 24 characters
+  }
+}
+
+const std::string* FlatJsonFields::find(const char* key) const {
+  for (std::size_t i = count; i-- > 0;)
+    if (field[i].first == key) return &field[i].second;
+  return nullptr;
+}
 
 std::string imageSchemaRos2msg() {
   return kImageSchema;
@@ -438,11 +457,11 @@ McapResult RecordingWriter::writeFrame(std::uint64_t stamp_ns, GrayView image,
     return McapResult{"camera frame at " + std::to_string(stamp_ns) +
                       " ns is empty or has a bad stride"};
   if (exposure_us > 0) {
-    const McapResult r = writeJson(exposure_, stamp_ns,
-                                   "{\"stamp_ns\":" + std::to_string(stamp_ns) +
-                                       ",\"exposure_us\":" + std::to_string(exposure_us) +
-                                       ",\"analogue_gain\":" +
-                                       jsonNumber(static_cast<double>(analogue_gain)) + "}");
+    const McapResult r =
+        writeJson(exposure_, stamp_ns,
+                  "{\"stamp_ns\":" + std::to_string(stamp_ns) +
+                      ",\"exposure_us\":" + std::to_string(exposure_us) +
+                      ",\"analogue_gain\":" + jsonNumber(static_cast<double>(analogue_gain)) + "}");
     if (!r.ok()) return r;
   }
   const std::vector<std::uint8_t> bytes = encodeImageCdr(stamp_ns, image, frame_id);
@@ -504,7 +523,7 @@ std::vector<std::string> RecordingReader::issues() const {
 }
 
 bool RecordingReader::next(RecordingEvent* ev) {
-  McapMessage m;
+  McapMessage& m = message_;
   while (mcap_.next(&m)) {
     auto it = mcap_.channels().find(m.channel_id);
     if (it == mcap_.channels().end()) {
@@ -525,16 +544,15 @@ bool RecordingReader::next(RecordingEvent* ev) {
       ev->frame.analogue_gain = exposed ? analogue_gain_ : 0.0f;
     } else if (topic == kTopicCameraExposure) {
       // Not an event of its own: it annotates the frame of the same stamp that follows it.
-      std::map<std::string, std::string> f;
+      const FlatJsonFields& f = json_;
       std::int64_t exposure_us = 0;
       double gain = 0.0;
-      ok = parseFlatJson(m.data.data(), m.data.size(), &f, &why) &&
+      ok = parseFlatJson(m.data.data(), m.data.size(), &json_, &why) &&
            getInt(f, "exposure_us", &exposure_us, &why) &&
            getDouble(f, "analogue_gain", &gain, &why, false);
       if (ok && (exposure_us <= 0 || exposure_us > INT32_MAX || !(gain >= 0.0))) {
         ok = false;
-        why = "exposure_us must be 1.." + std::to_string(INT32_MAX) +
-              " and analogue_gain >= 0";
+        why = "exposure_us must be 1.." + std::to_string(INT32_MAX) + " and analogue_gain >= 0";
       }
       if (ok) {
         exposure_stamp_ns_ = m.log_time_ns;
@@ -544,8 +562,8 @@ bool RecordingReader::next(RecordingEvent* ev) {
       }
     } else if (topic == kTopicWheelTicks || topic == kTopicVisualOdometry ||
                topic == kTopicControlPoint || topic == kTopicGroundTruthPose) {
-      std::map<std::string, std::string> f;
-      ok = parseFlatJson(m.data.data(), m.data.size(), &f, &why);
+      const FlatJsonFields& f = json_;
+      ok = parseFlatJson(m.data.data(), m.data.size(), &json_, &why);
       if (ok && topic == kTopicWheelTicks) {
         ev->kind = RecordingEvent::Kind::kWheelTicks;
         ev->ticks.stamp_ns = m.log_time_ns;
@@ -559,10 +577,10 @@ bool RecordingReader::next(RecordingEvent* ev) {
       } else if (ok && topic == kTopicControlPoint) {
         ev->kind = RecordingEvent::Kind::kControlPoint;
         ev->control_point.stamp_ns = m.log_time_ns;
-        auto n = f.find("name");
-        ok = n != f.end() && !n->second.empty();
+        const std::string* name = f.find("name");
+        ok = name != nullptr && !name->empty();
         if (ok)
-          ev->control_point.name = n->second;
+          ev->control_point.name = *name;
         else
           why = "missing field 'name'";
       } else if (ok) {

@@ -12,14 +12,29 @@
 // of the file (a recorder killed with -9: no summary, no footer) ends the scan; an unknown or
 // damaged record header makes the reader search forward for the next valid chunk.
 // Only open() fails, and only when the file is missing, unreadable, empty or not MCAP.
+//
+// Memory: a chunk is read and decompressed into a McapChunkScratch (reused: its buffers keep
+// the largest chunk's size, its zstd context lives as long as it does); readers of one file may
+// share one scratch, whose mutex then serialises their chunk decoding, so that they hold one
+// chunk's bytes between them. setTopicFilter() keeps only the messages of the named topics
+// (the others are not copied out of the chunk), and message buffers are recycled: a reader that
+// is handed back the same McapMessage each time allocates nothing once its buffers have grown.
 #pragma once
 
 #include <cstdint>
 #include <map>
+#include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
 #include "signloc/platform/mcap_writer.hpp"
+
+struct ZSTD_DCtx_s;  // zstd.h's ZSTD_DCtx
+
+namespace signloc::platform::mcap_detail {
+class ByteReader;
+}
 
 namespace signloc::platform {
 
@@ -43,6 +58,18 @@ struct McapMessage {
   std::vector<std::uint8_t> data;
 };
 
+/// Buffers and decoder state of one chunk being decoded (see the memory note above).
+struct McapChunkScratch {
+  McapChunkScratch() = default;
+  ~McapChunkScratch();
+  McapChunkScratch(const McapChunkScratch&) = delete;
+  McapChunkScratch& operator=(const McapChunkScratch&) = delete;
+  std::mutex mutex;                  ///< held while a reader decodes a chunk into it
+  std::vector<std::uint8_t> record;  ///< the chunk record as stored (compressed)
+  std::vector<std::uint8_t> plain;   ///< its records, decompressed
+  ::ZSTD_DCtx_s* zstd = nullptr;     ///< created at the first zstd chunk
+};
+
 class McapReader {
  public:
   McapReader() = default;
@@ -58,6 +85,11 @@ class McapReader {
   bool next(McapMessage* message);
   /// Starts the iteration again from the first message (issues() keeps what was found).
   void rewind();
+  /// Only messages on these topics are returned (empty: all, the default); the others, and
+  /// messages on channels not declared, are skipped while a chunk is decoded.
+  void setTopicFilter(std::vector<std::string> topics) { topics_ = std::move(topics); }
+  /// Decode chunks in `scratch` (shared with other readers) instead of a private one.
+  void shareScratch(std::shared_ptr<McapChunkScratch> scratch) { scratch_ = std::move(scratch); }
 
   /// Problems found so far (open() and next() both add to it), one sentence each.
   const std::vector<std::string>& issues() const { return issues_; }
@@ -76,7 +108,8 @@ class McapReader {
     std::uint64_t offset = 0;       ///< of the record (its opcode byte)
     std::uint64_t record_size = 0;  ///< prefix + content
     std::uint64_t start_ns = 0, end_ns = 0;
-    bool loose_message = false;  ///< a Message record outside any chunk
+    std::uint64_t plain_size = 0;  ///< uncompressed records (0 for a loose message)
+    bool loose_message = false;    ///< a Message record outside any chunk
   };
   struct Pending {
     std::uint64_t order;  ///< file order, for stable ties
@@ -90,11 +123,17 @@ class McapReader {
   bool resync(std::uint64_t from, std::uint64_t* found);
   bool parseChunkHeader(std::uint64_t offset, ChunkRef* ref, std::string* why);
   void loadChunk(const ChunkRef& ref);
+  void reserveScratch();
   void decodeChunk(const ChunkRef& ref, std::vector<Pending>* out, std::string* why);
   void finishChunk(const ChunkRef& ref, std::size_t index, std::vector<Pending>* decoded,
                    const std::string& why);
-  void parseRecords(const std::uint8_t* data, std::size_t size, bool in_chunk,
-                    std::uint64_t chunk_offset, std::vector<Pending>* out, std::string* why);
+  void parseRecords(const std::uint8_t* data, std::size_t size, const ChunkRef& ref,
+                    std::vector<Pending>* out, std::string* why);
+  bool wanted(std::uint16_t channel_id) const;
+  static std::uint16_t peekId(const std::uint8_t* content, std::uint64_t size);
+  /// A schema/channel record byte-identical to the last one of its id parsed in a chunk.
+  bool declaredAlready(std::uint8_t op, const mcap_detail::ByteReader& content) const;
+  std::vector<std::uint8_t> spareBuffer(std::size_t size);
   void addSchema(const McapSchema& schema);
   void addChannel(const McapChannel& channel);
 
@@ -112,6 +151,12 @@ class McapReader {
   std::vector<Pending> heap_;
   std::uint64_t order_ = 0;
   std::vector<bool> reported_;  ///< per chunk: damage already reported (rewind does not repeat)
+  std::vector<std::string> topics_;               ///< setTopicFilter()
+  std::shared_ptr<McapChunkScratch> scratch_;     ///< created at the first chunk if not shared
+  std::vector<Pending> decoded_;                  ///< the chunk being decoded
+  std::vector<std::vector<std::uint8_t>> spare_;  ///< message buffers to reuse
+  /// (opcode << 16 | id) -> the schema/channel record last parsed from a chunk.
+  std::map<std::uint32_t, std::vector<std::uint8_t>> declared_;
 };
 
 }  // namespace signloc::platform

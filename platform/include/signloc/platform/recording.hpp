@@ -10,7 +10,8 @@
 //   /events/control_point  jsonschema signloc.ControlPoint    {"stamp_ns","name"}
 //   /groundtruth/pose      jsonschema signloc.GroundTruthPose
 //   {"stamp_ns","x_m","y_m","z_m","yaw_rad"}
-//   /camera/exposure       jsonschema signloc.CameraExposure {"stamp_ns","exposure_us","analogue_gain"}:
+//   /camera/exposure       jsonschema signloc.CameraExposure
+//   {"stamp_ns","exposure_us","analogue_gain"}:
 //                          the exposure the camera reported for the frame of the same stamp;
 //                          written just before that frame, only when the camera reported one
 //                          (recordings without it read as exposure 0 = unknown)
@@ -19,6 +20,7 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "signloc/image.hpp"
@@ -128,11 +130,26 @@ struct RecordingEvent {
   GroundTruthPose ground_truth;
 };
 
+/// The fields of a flat JSON object (numbers as text, strings unescaped), parsed into strings
+/// that are reused from message to message (no allocation once they have grown).
+struct FlatJsonFields {
+  static constexpr std::size_t kMaxFields = 16;  ///< more is reported as damage
+  FlatJsonFields();  ///< reserves room for 32-character keys and values
+  std::pair<std::string, std::string> field[kMaxFields];
+  std::size_t count = 0;
+  /// The value of `key` (the last one if repeated), or nullptr.
+  const std::string* find(const char* key) const;
+};
+
 /// Reads a recording in time order. Damaged chunks and undecodable messages are skipped and
 /// described in issues(); messages on other topics are ignored (counted in ignored()).
 class RecordingReader {
  public:
   McapResult open(const std::string& path);
+  /// Only these topics are decoded (McapReader::setTopicFilter; empty = all).
+  void setTopicFilter(std::vector<std::string> topics) { mcap_.setTopicFilter(std::move(topics)); }
+  /// Decode chunks in a scratch shared with other readers of the file (McapReader::shareScratch).
+  void shareScratch(std::shared_ptr<McapChunkScratch> s) { mcap_.shareScratch(std::move(s)); }
   /// Next decoded event; false at the end.
   bool next(RecordingEvent* event);
   void rewind() {
@@ -146,6 +163,8 @@ class RecordingReader {
 
  private:
   McapReader mcap_;
+  McapMessage message_;  ///< reused: its buffer goes back to mcap_ on the next call
+  FlatJsonFields json_;  ///< reused by every JSON message
   /// The last /camera/exposure message, for the frame of the same stamp.
   std::uint64_t exposure_stamp_ns_ = UINT64_MAX;
   std::int32_t exposure_us_ = 0;

@@ -13,7 +13,9 @@
 // left wheel, index 1 the right (the order the MCAP recorder writes them in). Every recorded
 // message is one reading, never batched with the next (published even when the count did not
 // change, as the recording has it).
-// Each sensor reads the file with its own RecordingReader (bounded memory: one chunk at a time).
+// Each sensor reads the file with its own RecordingReader, keeping only its topic's messages;
+// the readers decode chunks one at a time in the timeline's shared McapChunkScratch (memory:
+// one chunk's bytes, plus what each sensor keeps of it).
 // At the end of the recording a sensor reports nothing more (timeouts) and counts as finished.
 #pragma once
 
@@ -25,6 +27,7 @@
 #include "signloc/platform/camera.hpp"
 #include "signloc/platform/device_status.hpp"
 #include "signloc/platform/encoder.hpp"
+#include "signloc/platform/mcap_reader.hpp"
 #include "signloc/platform/replay_faults.hpp"
 #include "signloc/platform/sensor_threads.hpp"
 
@@ -64,6 +67,8 @@ class ReplayTimeline {
   bool allFinished() const noexcept;
   /// CLOCK_MONOTONIC when the last sensor finished (0 while any is still playing).
   std::int64_t finishedNs() const noexcept { return finished_at_ns_.load(); }
+  /// The chunk decoding buffers the sensors' readers share.
+  const std::shared_ptr<McapChunkScratch>& chunkScratch() const noexcept { return scratch_; }
 
  private:
   ReplayConfig config_;
@@ -73,6 +78,7 @@ class ReplayTimeline {
   std::atomic<int> sensors_{0};
   std::atomic<int> finished_{0};
   std::atomic<std::int64_t> finished_at_ns_{0};
+  std::shared_ptr<McapChunkScratch> scratch_ = std::make_shared<McapChunkScratch>();
 };
 
 /// Plays /camera/image. open() checks that the frames have the configured size.
