@@ -41,10 +41,14 @@ std::string ConfigReload::apply(const std::string& path, platform::OnboardConfig
   return line;
 }
 
+void ConfigReload::formatStatus(char* out, std::size_t size) const {
+  std::snprintf(out, size, " | reloads=%llu reload_errors=%llu",
+                static_cast<unsigned long long>(reloads_), static_cast<unsigned long long>(errors_));
+}
+
 std::string ConfigReload::status() const {
   char line[96];
-  std::snprintf(line, sizeof line, " | reloads=%llu reload_errors=%llu",
-                static_cast<unsigned long long>(reloads_), static_cast<unsigned long long>(errors_));
+  formatStatus(line, sizeof line);
   return line;
 }
 

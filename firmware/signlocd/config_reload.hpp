@@ -5,6 +5,7 @@
 // the other keys take effect at the next start (the reload says so).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
 
@@ -22,6 +23,8 @@ class ConfigReload {
   std::string apply(const std::string& path, platform::OnboardConfig& running);
   /// " | reloads=N reload_errors=M".
   std::string status() const;
+  /// The same into `out` (no allocation: the periodic status line).
+  void formatStatus(char* out, std::size_t size) const;
 
  private:
   std::uint64_t reloads_ = 0, errors_ = 0;

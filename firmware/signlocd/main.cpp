@@ -471,9 +471,12 @@ int main(int argc, char** argv) {
           std::printf(" dist=%.3fm", static_cast<double>(e.ticks) / e.ticks_per_metre);
         e.edges_at_last_status = e.edges;
       }
+      char checks_status[256], reload_status[96];  // stack buffers: the loop does not allocate
+      checks.formatStatus(checks_status, sizeof checks_status);
+      reload.formatStatus(reload_status, sizeof reload_status);
       std::printf(" | out_of_order=%llu%s%s%s",
-                  static_cast<unsigned long long>(merger.outOfOrder()), checks.status().c_str(),
-                  recorder->status().c_str(), reload.status().c_str());
+                  static_cast<unsigned long long>(merger.outOfOrder()), checks_status,
+                  recorder->status().c_str(), reload_status);
       if (service.watchdogEnabled())
         std::printf(" | watchdog pings=%llu withheld=%llu",
                     static_cast<unsigned long long>(service.pings()),

@@ -85,8 +85,13 @@ void SampleChecks::poll(std::int64_t now_ns) noexcept {
 
 std::string SampleChecks::status() const {
   char line[256];
+  formatStatus(line, sizeof line);
+  return line;
+}
+
+void SampleChecks::formatStatus(char* out, std::size_t size) const {
   const SampleFaultCounters& c = counters_;
-  std::snprintf(line, sizeof line,
+  std::snprintf(out, size,
                 " | faults stamps_backwards=%llu stamps_duplicate=%llu stamps_future=%llu "
                 "nonfinite=%llu tick_wraps=%llu camera_stalls=%llu encoder_stalls=%llu",
                 static_cast<unsigned long long>(c.stamps_backwards),
@@ -96,7 +101,6 @@ std::string SampleChecks::status() const {
                 static_cast<unsigned long long>(c.tick_wraps),
                 static_cast<unsigned long long>(c.camera_stalls),
                 static_cast<unsigned long long>(c.encoder_stalls));
-  return line;
 }
 
 }  // namespace signloc::firmware

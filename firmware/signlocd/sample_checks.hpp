@@ -7,6 +7,7 @@
 // memory (no allocation per sample).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
 
@@ -44,6 +45,8 @@ class SampleChecks {
   const SampleFaultCounters& counters() const noexcept { return counters_; }
   /// " | faults stamps_backwards=N ... encoder_stalls=N" for the status line.
   std::string status() const;
+  /// The same into `out` (no allocation: the periodic status line).
+  void formatStatus(char* out, std::size_t size) const;
 
  private:
   struct Source {

@@ -198,7 +198,9 @@ class ReplayCamera final : public Camera {
       if (unplugged_)
         return DeviceStatus::error(ENODEV, "replay: " + stream_.path() + ": camera unplugged");
       ++stats_.timeouts;
-      return DeviceStatus::error(ETIMEDOUT, "replay: " + stream_.path() + ": no frame due");
+      // Short enough for std::string's inline buffer: a timeout allocates nothing (the sensor
+      // thread does not show timeout messages; describe() names the recording).
+      return DeviceStatus::error(ETIMEDOUT, "no frame due");
     }
     if (const DeviceStatus f = injectFault(); !f) return f;
     const RecordingEvent& ev = stream_.event();
@@ -341,8 +343,7 @@ class ReplayVisualOdometry final : public VisualOdometrySource {
   DeviceStatus open() override { return stream_.open(); }
   DeviceStatus next(int timeout_ms, VisualOdometryReading& out) override {
     if (!stream_.waitDue(timeout_ms))
-      return DeviceStatus::error(ETIMEDOUT,
-                                 "replay: " + stream_.path() + ": no visual odometry due");
+      return DeviceStatus::error(ETIMEDOUT, "no VO due");  // inline: no allocation
     out.t_ns = stream_.dueOfEvent();
     out.v_mps = stream_.event().vo.v_mps;
     out.omega_radps = stream_.event().vo.omega_radps;
