@@ -43,7 +43,8 @@ std::string ConfigReload::apply(const std::string& path, platform::OnboardConfig
 
 void ConfigReload::formatStatus(char* out, std::size_t size) const {
   std::snprintf(out, size, " | reloads=%llu reload_errors=%llu",
-                static_cast<unsigned long long>(reloads_), static_cast<unsigned long long>(errors_));
+                static_cast<unsigned long long>(reloads_),
+                static_cast<unsigned long long>(errors_));
 }
 
 std::string ConfigReload::status() const {

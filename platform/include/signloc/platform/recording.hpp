@@ -134,7 +134,7 @@ struct RecordingEvent {
 /// that are reused from message to message (no allocation once they have grown).
 struct FlatJsonFields {
   static constexpr std::size_t kMaxFields = 16;  ///< more is reported as damage
-  FlatJsonFields();  ///< reserves room for 32-character keys and values
+  FlatJsonFields();                              ///< reserves room for 32-character keys and values
   std::pair<std::string, std::string> field[kMaxFields];
   std::size_t count = 0;
   /// The value of `key` (the last one if repeated), or nullptr.
