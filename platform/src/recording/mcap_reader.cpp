@@ -143,8 +143,9 @@ McapResult McapReader::open(const std::string& path) {
 
 void McapReader::reserveScratch() {
   // The largest chunk's buffers, now: decoding then allocates nothing. A plain size beyond
-  // kMaxReservedPlain (a damaged header, unchecked until the chunk is decoded) is not reserved.
-  constexpr std::uint64_t kMaxReservedPlain = 256u << 20;
+  // kMaxReservedPlain (16 x the writer's default chunk; a damaged header is unchecked until the
+  // chunk is decoded) is not reserved: such a chunk gets its buffer when decoded.
+  constexpr std::uint64_t kMaxReservedPlain = 64u << 20;
   std::uint64_t record = 0, plain = 0;
   for (const ChunkRef& c : chunks_) {
     record = std::max(record, c.record_size);
