@@ -435,13 +435,20 @@ std::vector<std::uint8_t> McapReader::spareBuffer(std::size_t size) {
       best = i;
   }
   std::vector<std::uint8_t> out;
+  // Headroom: messages of one topic differ by a few bytes (numbers printed in JSON).
+  const std::size_t room = size + size / 4 + 64;
   if (best < spare_.size()) {
     out = std::move(spare_[best]);
     spare_[best] = std::move(spare_.back());
     spare_.pop_back();
+  } else {
+    // The pool ran dry (more messages pending than ever): it grows by half the buffers in
+    // use, so that later chunks with a few messages more are decoded without allocating
+    // (reserved, untouched memory is not resident).
+    const std::size_t in_use = heap_.size() + decoded_.size() + 1;
+    for (std::size_t i = 0; i < in_use / 2 + 1; ++i) spare_.emplace_back().reserve(room);
   }
-  // Headroom: messages of one topic differ by a few bytes (numbers printed in JSON).
-  if (out.capacity() < size) out.reserve(size + size / 4 + 64);
+  if (out.capacity() < size) out.reserve(room);
   return out;
 }
 
