@@ -16,6 +16,7 @@ signloc_record_stack_usage(signloc_localizer)
 # result MCAP writer.
 add_library(signloc_foxglove STATIC ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/foxglove_json.cpp
             ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/foxglove_messages.cpp
+            ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/foxglove_cdr.cpp
             ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/result_mcap.cpp)
 target_include_directories(signloc_foxglove PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/foxglove)
 target_link_libraries(signloc_foxglove PUBLIC signloc_sim signloc_platform signloc_core

@@ -20,6 +20,7 @@
 #include <websocketpp/config/asio_no_tls.hpp>
 #include <websocketpp/server.hpp>
 
+#include "foxglove_cdr.hpp"
 #include "foxglove_messages.hpp"
 #include "signloc/platform/clock.hpp"
 #include "signloc/platform/recording.hpp"
@@ -61,6 +62,7 @@ enum Channel : std::size_t {
   kLog,
   kChannelCount
 };
+static_assert(kChannelCount == kLiveChannelCount, "live_server.hpp names the channel count");
 struct ChannelInfo {
   const char* topic;
   const char* schema_name;
@@ -70,22 +72,31 @@ constexpr std::array<ChannelInfo, kChannelCount> kChannels = {{
     {"/camera/annotations", "foxglove.ImageAnnotations"},
     {"/camera/calibration", "foxglove.CameraCalibration"},
     {"/localization/estimate", "foxglove.PoseInFrame"},
-    {"/localization/particles", "foxglove.PosesInFrame"},
+    {"/localization/particles", kPosesInFrameRos2Name},
     {"/localization/detections", "foxglove.SceneUpdate"},
     {"/tf", "foxglove.FrameTransforms"},
     {"/map/signs", "foxglove.SceneUpdate"},
     {"/log", "foxglove.Log"},
 }};
 
-/// One hand-over from the localization loop; capacities reserved at start.
+constexpr std::uint32_t bit(std::size_t channel) { return 1u << channel; }
+/// The channels a frame snapshot feeds (the others are static or warnings).
+constexpr std::uint32_t kFrameChannels = bit(kImage) | bit(kAnnotations) | bit(kEstimate) |
+                                         bit(kParticles) | bit(kDetections) | bit(kTransforms);
+
+/// One hand-over from the localization loop: plain data, capacities reserved at start. A part
+/// is filled only when a channel that needs it had a subscriber at offerFrame (the has_* flags).
 struct Snapshot {
   bool is_warning = false;
   std::int64_t stamp_ns = 0;
+  bool image_turn = false;  ///< a snapshot at image_rate_hz: the image and its annotations
+  bool has_image = false;
   int width = 0, height = 0;
   std::vector<std::uint8_t> pixels;  ///< width x height, packed
-  bool has_estimate = false;
-  Pose2 estimate{};
-  std::vector<Pose2> particles;
+  bool has_particles = false;
+  std::vector<Pose2> particles;     ///< every particle (the estimate; every k-th is the cloud)
+  std::vector<double> log_weights;  ///< theirs
+  bool has_detections = false;
   std::array<Detection, limits::kMaxDetectionsPerFrame> detections{};
   std::size_t detection_count = 0;
   std::int64_t left_ticks = 0, right_ticks = 0;
@@ -139,14 +150,23 @@ struct LiveStream::Impl {
   std::atomic<std::uint64_t> head{0}, tail{0};
   std::int64_t last_offer_ns = INT64_MIN / 2;
   std::int64_t period_ns = 0;
+  std::int64_t last_image_ns = INT64_MIN / 2;
+  std::int64_t image_period_ns = 0;
+  std::int64_t last_claim_ns = 0;  ///< monotonic time of the latest claim (the loop's)
   std::chrono::microseconds poll_period{10000};
-  std::atomic<int> subscriptions{0};  ///< over every client: 0 = offerFrame does nothing
+  /// Bit c set = some client subscribes to channel c (kept by the server thread): offerFrame
+  /// copies only what a subscribed channel needs, and nothing while no per-frame one is set.
+  std::atomic<std::uint32_t> wanted{0};
 
   // ---- counters ----
   std::atomic<int> clients_count{0};
-  std::atomic<std::uint64_t> snapshots{0}, queue_drops{0}, sent{0}, client_drops{0};
+  std::atomic<std::uint64_t> snapshots{0}, image_snapshots{0}, queue_drops{0}, sent{0},
+      client_drops{0};
   std::atomic<std::size_t> max_buffered{0};
   std::atomic<std::int64_t> server_cpu_ns{0};  ///< the server thread's CPU time so far
+  /// Server-thread CPU time per channel (encoding + sending), and its messages encoded.
+  std::array<std::atomic<std::int64_t>, kChannelCount> channel_cpu_ns{};
+  std::array<std::atomic<std::uint64_t>, kChannelCount> channel_encoded{};
   std::int64_t offer_ns = 0;                   ///< CPU time of offerFrame (the loop's share)
 
   // ---- server thread only ----
@@ -157,9 +177,15 @@ struct LiveStream::Impl {
   std::map<Hdl, Client, std::owner_less<Hdl>> clients;
   JsonWriter json;
   std::string frame;  ///< a binary message being assembled
-  std::vector<std::uint8_t> small;
+  std::vector<std::uint8_t> small;  ///< the shrunk image
+  std::vector<Pose2> cloud;         ///< every k-th particle
+  std::vector<std::uint8_t> binary;  ///< a CDR message being encoded
+  /// The snapshot's particles, for Localizer::estimate's computation (allocated at start).
+  std::unique_ptr<ParticleFilter> estimator = std::make_unique<ParticleFilter>();
+  bool estimator_ok = false;
   std::string image_schema;
   std::uint64_t latest_stamp_ns = 0;
+  std::int64_t mark_ns = 0;  ///< this thread's CPU clock after the latest charge()
   bool have_ticks = false;
   platform::WheelTicks last_ticks{};
   Pose2 odom_robot{};
@@ -196,18 +222,28 @@ struct LiveStream::Impl {
   /// Encodes `channel`'s message once (`encode` fills json) for every client subscribed to it.
   template <typename Encode>
   void broadcastJson(std::size_t channel, std::uint64_t stamp_ns, Encode encode) {
-    bool encoded = false;
-    for (auto& [hdl, c] : clients) {
-      if (c.subscription[channel] < 0) continue;
-      if (!encoded) encode();
-      encoded = true;
-      sendJson(hdl, c, channel, stamp_ns);
-    }
+    if ((wanted.load(std::memory_order_relaxed) & bit(channel)) == 0) return;
+    encode();
+    for (auto& [hdl, c] : clients) sendJson(hdl, c, channel, stamp_ns);
+    account(channel);
   }
-  bool anySubscribed(std::size_t channel) const {
+  /// The CPU time since mark_ns goes to `channel` (one clock read per message: a read costs
+  /// microseconds on some virtual machines).
+  void charge(std::size_t channel) {
+    const std::int64_t now = threadCpuNs();
+    channel_cpu_ns[channel].fetch_add(now - mark_ns, std::memory_order_relaxed);
+    mark_ns = now;
+  }
+  void account(std::size_t channel) {
+    charge(channel);
+    channel_encoded[channel].fetch_add(1, std::memory_order_relaxed);
+  }
+  void updateWanted() {
+    std::uint32_t mask = 0;
     for (const auto& kv : clients)
-      if (kv.second.subscription[channel] >= 0) return true;
-    return false;
+      for (std::size_t ch = 0; ch < kChannelCount; ++ch)
+        if (kv.second.subscription[ch] >= 0) mask |= 1u << ch;
+    wanted.store(mask, std::memory_order_relaxed);
   }
 
   void status(Hdl hdl, int level, const std::string& message) {
@@ -239,12 +275,14 @@ struct LiveStream::Impl {
                  {"sessionId", std::to_string(platform::monotonicNowNs())}};
     Json channels = Json::array();
     for (std::size_t i = 0; i < kChannelCount; ++i) {
-      const bool cdr = i == kImage;
+      const bool cdr = i == kImage || i == kParticles;
       channels.push_back({{"id", i + 1},
                           {"topic", kChannels[i].topic},
                           {"encoding", cdr ? "cdr" : "json"},
                           {"schemaName", kChannels[i].schema_name},
-                          {"schema", cdr ? image_schema : schemaJson(kChannels[i].schema_name)},
+                          {"schema", i == kImage       ? image_schema
+                                     : i == kParticles ? posesInFrameSchemaRos2msg()
+                                                       : schemaJson(kChannels[i].schema_name)},
                           {"schemaEncoding", cdr ? "ros2msg" : "jsonschema"}});
     }
     const Json advertise = {{"op", "advertise"}, {"channels", channels}};
@@ -256,8 +294,8 @@ struct LiveStream::Impl {
   void onClose(Hdl hdl) {
     const auto it = clients.find(hdl);
     if (it == clients.end()) return;
-    subscriptions.fetch_sub(static_cast<int>(it->second.channel_of.size()));
     clients.erase(it);
+    updateWanted();
     clients_count.store(static_cast<int>(clients.size()));
   }
 
@@ -312,7 +350,7 @@ struct LiveStream::Impl {
         }
         c.channel_of[static_cast<std::uint32_t>(id)] = ch;
         c.subscription[ch] = static_cast<std::int64_t>(id);
-        subscriptions.fetch_add(1);
+        updateWanted();
         sendStatic(hdl, c, ch);
       }
     } else if (op == "unsubscribe" && j.contains("subscriptionIds") &&
@@ -323,17 +361,31 @@ struct LiveStream::Impl {
         if (f == c.channel_of.end()) continue;
         c.subscription[f->second] = -1;
         c.channel_of.erase(f);
-        subscriptions.fetch_sub(1);
+        updateWanted();
       }
     } else {
       status(hdl, 1, "unsupported op '" + op + "' (signlocd serves subscribe / unsubscribe)");
     }
   }
 
+  /// Localizer::estimate of the snapshot's particles: the same mode search and mean shift, on
+  /// this thread (its CPU time is counted to /localization/estimate).
+  bool estimateOf(const Snapshot& s, Pose2* out) {
+    FilterEstimate e;
+    const bool ok = estimator_ok && estimator->initFromSet(Span<const Pose2>(s.particles.data(), s.particles.size())).isOk() &&
+                    estimator->setLogWeights(
+                        Span<const double>(s.log_weights.data(), s.log_weights.size())).isOk() &&
+                    estimator->estimate(&e).isOk();
+    if (ok) *out = firmware::refinedMode(*estimator, e.mode.pose);
+    charge(kEstimate);
+    return ok;
+  }
+
   // ---------------------------------------------------------------------------------------
   void publish(const Snapshot& s) {
     const auto stamp = static_cast<std::uint64_t>(std::max<std::int64_t>(0, s.stamp_ns));
     latest_stamp_ns = stamp;
+    mark_ns = threadCpuNs();
     if (s.is_warning) {
       broadcastJson(kLog, stamp, [&] {
         logMessage(json, stamp, LogLevel::kWarning, s.warning.data(), "signlocd");
@@ -346,26 +398,37 @@ struct LiveStream::Impl {
     last_ticks = ticks;
     have_ticks = true;
 
-    broadcastJson(kAnnotations, stamp, [&] {
-      annotationsMessage(json, stamp, s.detections.data(), s.detection_count,
-                         options.image_downsample);
-    });
-    if (s.has_estimate) {
-      broadcastJson(kEstimate, stamp, [&] { poseInFrameMessage(json, stamp, s.estimate); });
+    if (s.has_detections) {
+      if (s.image_turn)  // with the image they are drawn on (the Image panel pairs by stamp)
+        broadcastJson(kAnnotations, stamp, [&] {
+          annotationsMessage(json, stamp, s.detections.data(), s.detection_count,
+                             options.image_downsample);
+        });
+      if (s.detection_count > 0)
+        broadcastJson(kDetections, stamp, [&] {
+          raysMessage(json, stamp, s.detections.data(), s.detection_count, options.ray_lifetime_s);
+        });
+    }
+    const std::uint32_t want = wanted.load(std::memory_order_relaxed);
+    Pose2 estimate{};
+    if (s.has_particles && (want & (bit(kEstimate) | bit(kTransforms))) != 0 &&
+        estimateOf(s, &estimate)) {
+      broadcastJson(kEstimate, stamp, [&] { poseInFrameMessage(json, stamp, estimate); });
       broadcastJson(kTransforms, stamp, [&] {
-        robotTransformsMessage(json, stamp, s.estimate, odom_robot, scene.robot_camera);
-      });
-      broadcastJson(kParticles, stamp, [&] {
-        particlesMessage(json, stamp, s.particles.data(), s.particles.size());
+        robotTransformsMessage(json, stamp, estimate, odom_robot, scene.robot_camera);
       });
     }
-    if (s.detection_count > 0)
-      broadcastJson(kDetections, stamp, [&] {
-        raysMessage(json, stamp, s.detections.data(), s.detection_count, options.ray_lifetime_s);
-      });
+    if (s.has_particles && (want & bit(kParticles)) != 0) {
+      const std::size_t stride = particleStride(s.particles.size(), options.max_particles);
+      cloud.clear();
+      for (std::size_t i = 0; i < s.particles.size(); i += stride) cloud.push_back(s.particles[i]);
+      posesInFrameCdr(&binary, stamp, kMapFrame, cloud.data(), cloud.size());
+      for (auto& [hdl, c] : clients) send(hdl, c, kParticles, stamp, binary.data(), binary.size());
+      account(kParticles);
+    }
     // The image last: the small messages go out even when it takes a client's buffer past the
     // limit, and the next snapshot's image waits until the client has read this one.
-    if (anySubscribed(kImage)) {
+    if (s.has_image && (wanted.load(std::memory_order_relaxed) & bit(kImage)) != 0) {
       int w = s.width, h = s.height;
       const std::uint8_t* px = s.pixels.data();
       if (options.image_downsample > 1) {
@@ -375,6 +438,7 @@ struct LiveStream::Impl {
       const std::vector<std::uint8_t> cdr =
           platform::encodeImageCdr(stamp, GrayView(px, w, h), kCameraFrame);
       for (auto& [hdl, c] : clients) send(hdl, c, kImage, stamp, cdr.data(), cdr.size());
+      account(kImage);
     }
   }
 
@@ -404,13 +468,14 @@ struct LiveStream::Impl {
 
   // ---- producer side (the localization loop) -----------------------------------------
   /// The slot to fill, or null (rate limit, nobody subscribed, ring full: counted).
-  Snapshot* claim(bool rate_limited) {
-    if (subscriptions.load(std::memory_order_relaxed) == 0) return nullptr;
+  Snapshot* claim(bool rate_limited, std::uint32_t needs) {
+    if ((wanted.load(std::memory_order_relaxed) & needs) == 0) return nullptr;
     if (rate_limited) {
       const std::int64_t now = platform::monotonicNowNs();
       // 10 % slack: a camera at the stream's rate, with jitter, is not halved.
       if (now - last_offer_ns < period_ns - period_ns / 10) return nullptr;
       last_offer_ns = now;
+      last_claim_ns = now;
     }
     const std::uint64_t h = head.load(std::memory_order_relaxed);
     if (h - tail.load(std::memory_order_acquire) >= slots.size()) {
@@ -431,12 +496,19 @@ std::unique_ptr<LiveStream> LiveStream::start(const LiveStreamOptions& options,
   m.options = options;
   m.scene = scene;
   m.period_ns = options.rate_hz > 0.0 ? static_cast<std::int64_t>(1e9 / options.rate_hz) : 0;
+  m.image_period_ns = options.image_rate_hz > 0.0
+                          ? std::max(m.period_ns, static_cast<std::int64_t>(1e9 / options.image_rate_hz))
+                          : m.period_ns;
   m.poll_period = pollPeriod(options.rate_hz > 0.0 ? options.rate_hz : 10.0);
   m.image_schema = platform::imageSchemaRos2msg();
+  m.estimator_ok = m.estimator->configure(scene.filter_config).isOk();
+  m.cloud.reserve(std::max<std::size_t>(1, scene.particle_count));
+  m.binary.reserve(64 + 56 * static_cast<std::size_t>(std::max(1, options.max_particles)));
   m.slots.resize(static_cast<std::size_t>(std::max(1, options.queue_slots)));
   for (Snapshot& s : m.slots) {
     s.pixels.reserve(limits::kMaxImagePixels);
-    s.particles.reserve(static_cast<std::size_t>(std::max(1, options.max_particles)));
+    s.particles.reserve(std::max<std::size_t>(1, scene.particle_count));
+    s.log_weights.reserve(std::max<std::size_t>(1, scene.particle_count));
   }
   const std::string where = options.address + ":" + std::to_string(options.port);
 
@@ -525,41 +597,58 @@ std::string LiveStream::url() const {
 
 void LiveStream::offerFrame(std::int64_t stamp_ns, GrayView image, firmware::Localizer* localizer,
                             std::int64_t left_ticks, std::int64_t right_ticks) {
-  Snapshot* s = impl_->claim(true);
+  Snapshot* s = impl_->claim(true, kFrameChannels);
   if (s == nullptr) return;
   const std::int64_t t0 = threadCpuNs();
+  const std::uint32_t wanted = impl_->wanted.load(std::memory_order_relaxed);
   s->is_warning = false;
   s->stamp_ns = stamp_ns;
-  s->width = std::clamp(image.width, 0, limits::kMaxImageWidth);
-  s->height = std::clamp(image.height, 0, limits::kMaxImageHeight);
-  s->pixels.resize(static_cast<std::size_t>(s->width) * static_cast<std::size_t>(s->height));
-  for (int y = 0; y < s->height; ++y)
-    std::memcpy(s->pixels.data() + static_cast<std::ptrdiff_t>(y) * s->width, image.row(y),
-                static_cast<std::size_t>(s->width));
   s->left_ticks = left_ticks;
   s->right_ticks = right_ticks;
-  s->has_estimate = false;
+  s->image_turn = impl_->last_claim_ns - impl_->last_image_ns >=
+                  impl_->image_period_ns - impl_->image_period_ns / 10;
+  if (s->image_turn) impl_->last_image_ns = impl_->last_claim_ns;
+  s->has_image = s->image_turn && (wanted & bit(kImage)) != 0;
+  if (s->has_image) {
+    impl_->image_snapshots.fetch_add(1, std::memory_order_relaxed);
+    s->width = std::clamp(image.width, 0, limits::kMaxImageWidth);
+    s->height = std::clamp(image.height, 0, limits::kMaxImageHeight);
+    s->pixels.resize(static_cast<std::size_t>(s->width) * static_cast<std::size_t>(s->height));
+    for (int y = 0; y < s->height; ++y)
+      std::memcpy(s->pixels.data() + static_cast<std::ptrdiff_t>(y) * s->width, image.row(y),
+                  static_cast<std::size_t>(s->width));
+  }
+  // Every particle with its weight: the server thread computes the estimate (mode search and
+  // mean shift, the dearest part) and takes the cloud from them. A set larger than the
+  // capacity reserved at start (the localizer's count) is cut (not expected: N is fixed).
   s->particles.clear();
-  s->detection_count = 0;
-  FilterEstimate e;
-  if (localizer != nullptr && localizer->estimate(&e)) {
-    s->has_estimate = true;
-    s->estimate = e.mode.pose;
+  s->log_weights.clear();
+  s->has_particles =
+      localizer != nullptr &&
+      (wanted & (bit(kEstimate) | bit(kTransforms) | bit(kParticles))) != 0 &&
+      localizer->filter().size() > 0;
+  if (s->has_particles) {
     const ParticleFilter& f = localizer->filter();
-    const std::size_t stride = particleStride(f.size(), impl_->options.max_particles);
-    for (std::size_t i = 0; i < f.size() && s->particles.size() < s->particles.capacity();
-         i += stride)
+    const std::size_t n = std::min(f.size(), s->particles.capacity());
+    for (std::size_t i = 0; i < n; ++i) {
       s->particles.push_back(f.particle(i));
+      s->log_weights.push_back(f.logWeight(i));
+    }
+  }
+  s->detection_count = 0;
+  s->has_detections =
+      localizer != nullptr &&
+      (wanted & (bit(kDetections) | (s->image_turn ? bit(kAnnotations) : 0u))) != 0;
+  if (s->has_detections)
     for (const Detection& d : localizer->frameDetections())
       if (s->detection_count < s->detections.size()) s->detections[s->detection_count++] = d;
-  }
   impl_->snapshots.fetch_add(1, std::memory_order_relaxed);
   impl_->commit();
   impl_->offer_ns += threadCpuNs() - t0;
 }
 
 void LiveStream::offerWarning(std::int64_t stamp_ns, const std::string& message) {
-  Snapshot* s = impl_->claim(false);
+  Snapshot* s = impl_->claim(false, bit(kLog));
   if (s == nullptr) return;
   s->is_warning = true;
   s->stamp_ns = stamp_ns;
@@ -573,12 +662,17 @@ LiveStreamStats LiveStream::stats() const {
   LiveStreamStats st;
   st.clients = impl_->clients_count.load();
   st.snapshots = impl_->snapshots.load();
+  st.image_snapshots = impl_->image_snapshots.load();
   st.queue_drops = impl_->queue_drops.load();
   st.messages_sent = impl_->sent.load();
   st.client_drops = impl_->client_drops.load();
   st.max_buffered_bytes = impl_->max_buffered.load();
   st.server_cpu_ns = impl_->server_cpu_ns.load();
   st.offer_ns = impl_->offer_ns;
+  for (std::size_t c = 0; c < kChannelCount; ++c) {
+    st.channel_cpu_ns[c] = impl_->channel_cpu_ns[c].load();
+    st.channel_encoded[c] = impl_->channel_encoded[c].load();
+  }
   return st;
 }
 
@@ -587,13 +681,24 @@ std::string LiveStream::statusText() const {
   char line[320];
   std::snprintf(line, sizeof line,
                 "live clients=%d snapshots=%llu queue_drops=%llu sent=%llu client_drops=%llu "
-                "max_buffered_kib=%zu cpu_ms server=%.1f loop=%.1f",
+                "max_buffered_kib=%zu images=%llu cpu_ms server=%.1f loop=%.1f",
                 st.clients, static_cast<unsigned long long>(st.snapshots),
                 static_cast<unsigned long long>(st.queue_drops),
                 static_cast<unsigned long long>(st.messages_sent),
                 static_cast<unsigned long long>(st.client_drops), st.max_buffered_bytes / 1024,
+                static_cast<unsigned long long>(st.image_snapshots),
                 static_cast<double>(st.server_cpu_ns) / 1e6, static_cast<double>(st.offer_ns) / 1e6);
-  return line;
+  std::string text = line;
+  const char* sep = " us_per_msg";
+  for (std::size_t c = 0; c < kChannelCount; ++c) {
+    if (st.channel_encoded[c] == 0) continue;
+    std::snprintf(line, sizeof line, "%s %s=%.0f", sep, kChannels[c].topic,
+                  static_cast<double>(st.channel_cpu_ns[c]) / 1e3 /
+                      static_cast<double>(st.channel_encoded[c]));
+    text += line;
+    sep = "";
+  }
+  return text;
 }
 
 std::unique_ptr<LiveStream> startLiveStream(const platform::OnboardLiveStream& config,
@@ -604,6 +709,7 @@ std::unique_ptr<LiveStream> startLiveStream(const platform::OnboardLiveStream& c
   o.address = config.address;
   o.port = config.port;
   o.rate_hz = config.rate_hz;
+  o.image_rate_hz = config.image_rate_hz;
   o.image_downsample = config.image_downsample;
   o.max_particles = config.max_particles;
   o.queue_slots = config.queue_slots;
@@ -618,10 +724,13 @@ std::unique_ptr<LiveStream> startLiveStream(const platform::OnboardLiveStream& c
   scene.signs = localizer.map().signs;
   scene.robot = localizer.robot();
   scene.robot_camera = localizer.extrinsics().robot_from_camera;
+  scene.filter_config = localizer.filter().config();
+  scene.particle_count = localizer.filter().size();
   char banner[200];
   std::snprintf(banner, sizeof banner,
-                "signlocd: %zu map signs, %zu particles; live stream at <= %.1f Hz, image 1/%d",
-                scene.signs.size(), localizer.filter().size(), o.rate_hz, o.image_downsample);
+                "signlocd: %zu map signs, %zu particles; live stream at <= %.1f Hz, image 1/%d at <= %.1f Hz",
+                scene.signs.size(), localizer.filter().size(), o.rate_hz, o.image_downsample,
+                std::min(o.image_rate_hz, o.rate_hz));
   scene.banner = banner;
   return LiveStream::start(o, scene, error);
 }

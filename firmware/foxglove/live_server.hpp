@@ -16,6 +16,7 @@
 // send buffer is set to the same size).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -27,10 +28,14 @@
 
 namespace signloc::foxglove {
 
+/// The channels the live server advertises.
+inline constexpr std::size_t kLiveChannelCount = 9;
+
 struct LiveStreamOptions {
   std::string address = "127.0.0.1";  ///< listen address (loopback: only this machine)
   int port = 8765;                    ///< TCP port; 0 = any free port (printed at start)
   double rate_hz = 10.0;              ///< at most this many snapshots per second
+  double image_rate_hz = 5.0;         ///< of which carry the image at most (above rate_hz: all)
   int image_downsample = 2;           ///< the image is sent at 1/N of its width and height
   int max_particles = 200;            ///< particles per cloud message at most
   int queue_slots = 2;                ///< snapshots between the loop and the server thread
@@ -46,6 +51,10 @@ struct LiveScene {
   platform::CameraCalibration calibration;
   platform::RobotDescription robot;  ///< wheel geometry of the "odom" dead reckoning
   RigidTransform robot_camera;       ///< T_RC, {C} optical
+  /// The localizer's filter configuration and particle count: the server thread computes
+  /// Localizer::estimate's refined mode from a copy of the particles with the same settings.
+  ParticleFilterConfig filter_config;
+  std::size_t particle_count = 0;
   std::string banner;  ///< the INFO line /log opens with (what the daemon runs)
 };
 
@@ -53,6 +62,7 @@ struct LiveScene {
 struct LiveStreamStats {
   int clients = 0;
   std::uint64_t snapshots = 0;      ///< taken by offerFrame
+  std::uint64_t image_snapshots = 0;  ///< of which carried the image
   std::uint64_t queue_drops = 0;    ///< offerFrame found no free slot
   std::uint64_t messages_sent = 0;  ///< data messages handed to a client's socket
   std::uint64_t client_drops = 0;   ///< data messages not sent: the client's buffer was full
@@ -61,6 +71,10 @@ struct LiveStreamStats {
   std::size_t max_buffered_bytes = 0;
   std::int64_t server_cpu_ns = 0;  ///< the server thread's CPU time (CLOCK_THREAD_CPUTIME_ID)
   std::int64_t offer_ns = 0;       ///< the localization loop's CPU time in offerFrame
+  /// Per channel (advertise order), the server thread's CPU time encoding and
+  /// sending its messages, and how many it encoded (once for every subscribed client).
+  std::array<std::int64_t, kLiveChannelCount> channel_cpu_ns{};
+  std::array<std::uint64_t, kLiveChannelCount> channel_encoded{};
 };
 
 class LiveStream {
@@ -75,14 +89,17 @@ class LiveStream {
   /// "ws://address:port" (the bound port when options.port was 0).
   std::string url() const;
   /// From the localization loop, after the frame at stamp_ns went through the localizer
-  /// (`localizer` may be null: image only). left/right: the wheels' cumulative counts.
+  /// (`localizer`: configured, or null: image only). left/right: the wheels' cumulative counts.
+  /// Copies only what a subscribed channel needs: the pixels for the image, the estimate
+  /// (Localizer::estimate) for the estimate and /tf, every k-th particle for the cloud, the
+  /// detections for annotations and rays.
   void offerFrame(std::int64_t stamp_ns, GrayView image, firmware::Localizer* localizer,
                   std::int64_t left_ticks, std::int64_t right_ticks);
   /// A foxglove.Log WARNING line (from the localization loop; dropped when the ring is full).
   void offerWarning(std::int64_t stamp_ns, const std::string& message);
   LiveStreamStats stats() const;
   /// "live clients=1 snapshots=... queue_drops=... sent=... client_drops=... max_buffered_kib=...
-  /// cpu_ms server=... loop=..."
+  /// images=... cpu_ms server=... loop=... us_per_msg /camera/image=... ..." (the channels encoded so far)
   std::string statusText() const;
 
  private:

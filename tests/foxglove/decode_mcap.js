@@ -11,7 +11,9 @@
 //   enum values); a message with a `timestamp` field must carry its MCAP log time;
 // - `ros2msg` + `cdr` channels: decoded by @foxglove/rosmsg2-serialization from the embedded
 //   message definition; a sensor_msgs/msg/Image must be mono8 with step * height data bytes and
-//   header.stamp equal to its log time;
+//   header.stamp equal to its log time; a Foxglove schema under its ROS 2 name
+//   (foxglove_msgs/msg/X) must have the fields @foxglove/schemas generates for X and carry its
+//   log time (PosesInFrame: a frame, poses, unit quaternions);
 // - every channel has at least one message, and every --expect topic is a channel;
 // - --layout LAYOUT (a Foxglove layout file): every topic it names is a channel of the file,
 //   and every message path it plots ("/topic.a.b") resolves to a number in that topic's first
@@ -26,6 +28,7 @@ const fs = require("fs");
 const { McapIndexedReader, McapStreamReader } = require("@mcap/core");
 const { loadDecompressHandlers } = require("@mcap/support");
 const published = require("@foxglove/schemas/jsonschema");
+const { foxgloveMessageSchemas, generateRosMsgDefinition } = require("@foxglove/schemas/internal");
 const { parse: parseMessageDefinition } = require("@foxglove/rosmsg");
 const { MessageReader } = require("@foxglove/rosmsg2-serialization");
 const Ajv = require("ajv");
@@ -115,9 +118,28 @@ function makeDecoders(path, schemas, channels) {
       });
     } else if (schema.encoding === "ros2msg") {
       check(channel.messageEncoding === "cdr", `${where}: ros2msg with ${channel.messageEncoding}`);
-      const reader = new MessageReader(parseMessageDefinition(text, { ros2: true }));
+      const definitions = parseMessageDefinition(text, { ros2: true });
+      const reader = new MessageReader(definitions);
+      // A Foxglove schema under its ROS 2 name: the fields @foxglove/schemas generates for it.
+      const foxglove = /^foxglove_msgs\/msg\/(\w+)$/.exec(schema.name);
+      if (foxglove) {
+        const reference = foxgloveMessageSchemas[foxglove[1]];
+        check(reference !== undefined, `${where}: ${schema.name} is not a published Foxglove schema`);
+        const fields = (fs) => JSON.stringify(fs.map((f) => [f.name, f.type, Boolean(f.isArray)]));
+        const ours = fields(definitions[0].definitions);
+        const theirs = fields(generateRosMsgDefinition(reference, { rosVersion: 2 }).fields);
+        check(ours === theirs, `${where}: ${schema.name} differs from @foxglove/schemas:\n  ours:      ${ours}\n  published: ${theirs}`);
+      }
       decoders.set(id, (msg) => {
         const value = reader.readMessage(msg.data);
+        if (foxglove && value.timestamp !== undefined) {
+          const ns = BigInt(value.timestamp.sec) * 1000000000n + BigInt(value.timestamp.nanosec ?? value.timestamp.nsec);
+          check(ns === msg.logTime, `${where}: timestamp ${ns} != log time ${msg.logTime}`);
+        }
+        if (schema.name === "foxglove_msgs/msg/PosesInFrame")
+          check(value.frame_id !== "" && value.poses.length > 0 &&
+                  value.poses.every((p) => Math.abs(Math.hypot(p.orientation.z, p.orientation.w) - 1) < 1e-9),
+                `${where}: frame_id '${value.frame_id}', ${value.poses.length} poses, unit planar quaternions`);
         if (schema.name === "sensor_msgs/msg/Image") {
           check(value.encoding === "mono8", `${where}: encoding ${value.encoding}`);
           check(value.step >= value.width && value.data.length === value.step * value.height,

@@ -2,7 +2,8 @@
 // signlocd's live stream against real clients (ctest signlocd_live_stream):
 //   node live_client.js SIGNLOCD RUN_DIR SOURCE_DIR WORK_DIR
 // Starts signlocd on the replay backends (RUN_DIR/log.mcap at its recorded pace, the localizer on
-// RUN_DIR's map, calib and robot) with `live_stream: {port: 0, client_buffer_kib: 64}` and
+// RUN_DIR's map, calib and robot; its camera at 1 Hz) with `live_stream: {port: 0,
+// client_buffer_kib: 64, image_rate_hz: 0.5}` (every other snapshot carries the image) and
 // connects two clients while it runs:
 // - the @foxglove/ws-protocol FoxgloveClient (over the `ws` package) subscribes to every
 //   advertised channel and decodes each message against the schema the channel advertised
@@ -12,7 +13,8 @@
 // - a stalled client connects, subscribes to every channel and never reads again.
 // Also: a live_stream.address that is no IP address stops signlocd with exit 1, naming it.
 // Passes when: the replay runs to its end (exit 0) with no stale frame; every channel decoded;
-// the reading client got every snapshot's image (the stalled one did not hold it back), sized
+// the image went with every other snapshot and the reading client got them (the stalled one did
+// not hold it back), sized
 // as the advertised calibration says; the stalled client's messages were dropped
 // (client_drops > 0) with its backlog within the bound (<= 2 x (client buffer + one image));
 // and the daemon's resident memory did not grow by more than 4 MB over the stall, measured from
@@ -59,7 +61,7 @@ fs.writeFileSync(config, [
   `  robot: ${run}/robot.yaml`,
   `  sign: ${src}/data/signs/parking-e.yaml`,
   `  weights: ${src}/data/detector/perceptron.txt`,
-  `live_stream: {port: 0, client_buffer_kib: ${kClientBufferKib}}`,
+  `live_stream: {port: 0, client_buffer_kib: ${kClientBufferKib}, image_rate_hz: 0.5}`,
   "",
 ].join("\n"));
 
@@ -184,19 +186,21 @@ async function main() {
   for (const [topic, n] of counts) check(n > 0, `${topic}: ${n} messages`);
   check(particlesAtUnsubscribe === 3 && counts.get("/localization/particles") === 3,
         `unsubscribed /localization/particles after 3: ${counts.get("/localization/particles")} received`);
-  const live = /signlocd: live clients=\d+ snapshots=(\d+) queue_drops=(\d+) sent=(\d+) client_drops=(\d+) max_buffered_kib=(\d+)/.exec(out);
+  const live = /signlocd: live clients=\d+ snapshots=(\d+) queue_drops=(\d+) sent=(\d+) client_drops=(\d+) max_buffered_kib=(\d+) images=(\d+)/.exec(out);
   check(live !== null, "signlocd reported the stream's counters at shutdown");
   if (live) {
-    const [snapshots, , , clientDrops, maxBufferedKib] = live.slice(1).map(Number);
+    const [snapshots, , , clientDrops, maxBufferedKib, imageSnapshots] = live.slice(1).map(Number);
     console.log(`     ${live[0]}`);
-    // The reading client is served to the end: most snapshots' images, the last ones among
+    // The reading client is served to the end: most images (snapshots at image_rate_hz carry
+    // one), the last ones among
     // them (its own buffer may overflow when the idle-priority server thread gets no CPU on a
     // loaded machine; that is the drop policy too).
     const images = counts.get("/camera/image") || 0;
     const final = /final estimate t=([0-9.]+)s/.exec(out);
     const lastSnapshotNs = BigInt(Math.round((final ? Number(final[1]) : 0) * 1e9));
-    check(snapshots > 0 && images >= Math.ceil(snapshots / 2) && lastImageNs >= lastSnapshotNs - 3000000000n,
-          `the reading client got ${images} images of ${snapshots} snapshots, the last at ` +
+    check(imageSnapshots >= snapshots / 3 && imageSnapshots <= snapshots / 2 + 1 && images >= Math.ceil(imageSnapshots / 2) &&
+            lastImageNs >= lastSnapshotNs - 3000000000n,
+          `the reading client got ${images} images of ${imageSnapshots} (of ${snapshots} snapshots), the last at ` +
             `${Number(lastImageNs) / 1e9} s of the replay's ${Number(lastSnapshotNs) / 1e9} s (not held back by the stalled one)`);
     check(clientDrops > 0, `the stalled client's messages were dropped (${clientDrops})`);
     const imageKib = calibration ? (calibration.width * calibration.height) / 1024 : 0;

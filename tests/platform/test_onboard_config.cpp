@@ -300,14 +300,15 @@ TEST(OnboardConfig, LiveStreamSection) {
       "localization: {map: m.yaml, calib: c.yaml, robot: r.yaml, sign: s.yaml, weights: w.txt}\n";
   OnboardConfig c;
   const DeviceStatus s = parseOnboardConfig(
-      loc + "live_stream: {address: 0.0.0.0, port: 0, rate_hz: 5, image_downsample: 4, "
-            "max_particles: 50, queue_slots: 3, max_clients: 2, client_buffer_kib: 64}",
+      loc + "live_stream: {address: 0.0.0.0, port: 0, rate_hz: 5, image_rate_hz: 2, "
+            "image_downsample: 4, max_particles: 50, queue_slots: 3, max_clients: 2, client_buffer_kib: 64}",
       "onboard.yaml", c);
   ASSERT_TRUE(s) << s.message;
   EXPECT_TRUE(c.live_stream.enabled);
   EXPECT_EQ(c.live_stream.address, "0.0.0.0");
   EXPECT_EQ(c.live_stream.port, 0);
   EXPECT_DOUBLE_EQ(c.live_stream.rate_hz, 5.0);
+  EXPECT_DOUBLE_EQ(c.live_stream.image_rate_hz, 2.0);
   EXPECT_EQ(c.live_stream.image_downsample, 4);
   EXPECT_EQ(c.live_stream.max_particles, 50);
   EXPECT_EQ(c.live_stream.queue_slots, 3);
@@ -319,6 +320,7 @@ TEST(OnboardConfig, LiveStreamSection) {
   EXPECT_EQ(d.live_stream.address, "127.0.0.1");  // loopback unless asked
   EXPECT_EQ(d.live_stream.port, 8765);
   EXPECT_DOUBLE_EQ(d.live_stream.rate_hz, 10.0);
+  EXPECT_DOUBLE_EQ(d.live_stream.image_rate_hz, 5.0);
   OnboardConfig off;
   ASSERT_TRUE(parseOnboardConfig("live_stream: {enabled: false}", "onboard.yaml", off));
   EXPECT_FALSE(off.live_stream.enabled);
@@ -326,6 +328,8 @@ TEST(OnboardConfig, LiveStreamSection) {
   const std::string bad = loc + "live_stream: ";
   expectError((bad + "{rate_hz: 0}").c_str(), "live_stream.rate_hz: 0 is outside 0.1..100");
   expectError((bad + "{rate_hz: .inf}").c_str(), "live_stream.rate_hz: expected a finite number");
+  expectError((bad + "{image_rate_hz: 0.01}").c_str(),
+              "live_stream.image_rate_hz: 0.01 is outside 0.1..100");
   expectError((bad + "{port: 70000}").c_str(), "live_stream.port: 70000 is outside 0..65535");
   expectError((bad + "{image_downsample: 0}").c_str(), "live_stream.image_downsample: 0 is outside 1..16");
   expectError((bad + "{client_buffer_kib: 1}").c_str(), "live_stream.client_buffer_kib: 1 is outside");

@@ -337,13 +337,14 @@ void parseLocalization(const YAML::Node& n, const std::string& config_dir, Onboa
 void parseLiveStream(const YAML::Node& n, OnboardLiveStream& l) {
   const std::string p = "live_stream";
   checkKeys(n, p,
-            {"enabled", "address", "port", "rate_hz", "image_downsample", "max_particles",
+            {"enabled", "address", "port", "rate_hz", "image_rate_hz", "image_downsample", "max_particles",
              "queue_slots", "max_clients", "client_buffer_kib"});
   l.enabled = getBool(n, "enabled", p, true);
   l.address = getString(n, "address", p, l.address);
   if (l.address.empty()) throw ConfigError{p + ".address: empty" + where(n["address"])};
   l.port = static_cast<int>(getInt(n, "port", p, l.port, 0, 65535));
   l.rate_hz = getDouble(n, "rate_hz", p, l.rate_hz, 0.1, 100.0);
+  l.image_rate_hz = getDouble(n, "image_rate_hz", p, l.image_rate_hz, 0.1, 100.0);
   l.image_downsample = static_cast<int>(getInt(n, "image_downsample", p, l.image_downsample, 1, 16));
   l.max_particles = static_cast<int>(getInt(n, "max_particles", p, l.max_particles, 1,
                                             static_cast<long long>(limits::kMaxParticles)));
