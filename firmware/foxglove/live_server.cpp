@@ -37,9 +37,9 @@ using Json = nlohmann::json;
 constexpr const char* kSubprotocol = "foxglove.websocket.v1";
 constexpr std::uint8_t kOpMessageData = 0x01;  // binary: op, u32 subscription, u64 time, payload
 /// How often the server thread looks for new snapshots (the ring is lock-free: the producer
-/// wakes nobody): half the snapshot period, within [5, 50] ms.
+/// wakes nobody): half the snapshot period, within [5, 100] ms (each wake-up costs syscalls).
 std::chrono::microseconds pollPeriod(double rate_hz) {
-  const double us = std::clamp(0.5e6 / rate_hz, 5e3, 50e3);
+  const double us = std::clamp(0.5e6 / rate_hz, 5e3, 100e3);
   return std::chrono::microseconds(static_cast<std::int64_t>(us));
 }
 
@@ -372,10 +372,14 @@ struct LiveStream::Impl {
   /// this thread (its CPU time is counted to /localization/estimate).
   bool estimateOf(const Snapshot& s, Pose2* out) {
     FilterEstimate e;
-    const bool ok = estimator_ok && estimator->initFromSet(Span<const Pose2>(s.particles.data(), s.particles.size())).isOk() &&
-                    estimator->setLogWeights(
-                        Span<const double>(s.log_weights.data(), s.log_weights.size())).isOk() &&
-                    estimator->estimate(&e).isOk();
+    const Span<const double> log_w(s.log_weights.data(), s.log_weights.size());
+    // Equal weights (after each resampling, until the next correction) are initFromSet's own.
+    const bool uniform = std::all_of(log_w.begin(), log_w.end(),
+                                     [&](double lw) { return lw == log_w.front(); });
+    const bool ok =
+        estimator_ok &&
+        estimator->initFromSet(Span<const Pose2>(s.particles.data(), s.particles.size())).isOk() &&
+        (uniform || estimator->setLogWeights(log_w).isOk()) && estimator->estimate(&e).isOk();
     if (ok) *out = firmware::refinedMode(*estimator, e.mode.pose);
     charge(kEstimate);
     return ok;

@@ -34,8 +34,8 @@ inline constexpr std::size_t kLiveChannelCount = 9;
 struct LiveStreamOptions {
   std::string address = "127.0.0.1";  ///< listen address (loopback: only this machine)
   int port = 8765;                    ///< TCP port; 0 = any free port (printed at start)
-  double rate_hz = 10.0;              ///< at most this many snapshots per second
-  double image_rate_hz = 5.0;         ///< of which carry the image at most (above rate_hz: all)
+  double rate_hz = 5.0;               ///< at most this many snapshots per second
+  double image_rate_hz = 2.5;         ///< of which carry the image at most (above rate_hz: all)
   int image_downsample = 2;           ///< the image is sent at 1/N of its width and height
   int max_particles = 200;            ///< particles per cloud message at most
   int queue_slots = 2;                ///< snapshots between the loop and the server thread

@@ -78,8 +78,8 @@ recording:
 #live_stream:
 #  address: 127.0.0.1       # loopback: this machine only; 0.0.0.0 = every interface
 #  port: 8765               # 0 = any free port (printed at start)
-#  rate_hz: 10              # snapshots per second at most (0.1..100; one per camera frame at most)
-#  image_rate_hz: 5         # of which carry the camera image at most (0.1..100)
+#  rate_hz: 5               # snapshots per second at most (0.1..100; one per camera frame at most)
+#  image_rate_hz: 2.5       # of which carry the camera image and its annotations (0.1..100)
 #  image_downsample: 2      # the image at 1/N of its width and height (1..16)
 #  max_particles: 200       # particles per cloud message
 #  queue_slots: 2           # snapshots between the loop and the server thread; full = dropped (counted)

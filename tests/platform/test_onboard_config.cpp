@@ -319,8 +319,8 @@ TEST(OnboardConfig, LiveStreamSection) {
   EXPECT_TRUE(d.live_stream.enabled);
   EXPECT_EQ(d.live_stream.address, "127.0.0.1");  // loopback unless asked
   EXPECT_EQ(d.live_stream.port, 8765);
-  EXPECT_DOUBLE_EQ(d.live_stream.rate_hz, 10.0);
-  EXPECT_DOUBLE_EQ(d.live_stream.image_rate_hz, 5.0);
+  EXPECT_DOUBLE_EQ(d.live_stream.rate_hz, 5.0);
+  EXPECT_DOUBLE_EQ(d.live_stream.image_rate_hz, 2.5);
   OnboardConfig off;
   ASSERT_TRUE(parseOnboardConfig("live_stream: {enabled: false}", "onboard.yaml", off));
   EXPECT_FALSE(off.live_stream.enabled);

@@ -108,11 +108,12 @@ struct OnboardLiveStream {
   bool enabled = false;
   std::string address = "127.0.0.1";  ///< listen address; loopback = this machine only
   int port = 8765;                    ///< TCP port (Foxglove's default); 0 = any free port
-  /// Snapshots per second at most (one per camera frame at most): 0.1..100.
-  double rate_hz = 10.0;
+  /// Snapshots per second at most (one per camera frame at most): 0.1..100. The default keeps
+  /// the stream's CPU within 2 % of the daemon's (docs/foxglove.md, figures).
+  double rate_hz = 5.0;
   /// Snapshots per second that carry the camera image at most (its bytes and copies dominate
   /// the stream's cost): 0.1..100; above rate_hz = every snapshot.
-  double image_rate_hz = 5.0;
+  double image_rate_hz = 2.5;
   int image_downsample = 2;  ///< the image is sent at 1/N of its width and height: 1..16
   int max_particles = 200;   ///< particles per cloud message at most: 1..kMaxParticles
   /// Snapshots between the localization loop and the server thread (a full ring drops): 1..16.
