@@ -5,12 +5,14 @@
 // the estimate, the decimated particle cloud, the detection rays, the transform tree, the map's
 // signs and the log (an INFO line on subscription, then the localizer's warnings).
 //
-// Threads: the localization loop calls offerFrame() after a frame; it copies a snapshot (the
-// frame's pixels, the estimate, every k-th particle, the frame's detections, the wheel counts)
-// into a free slot of a fixed ring (`queue_slots`, allocated at start) or, when none is free,
-// counts a drop: it never waits, never allocates and does nothing while no client subscribes.
+// Threads: the localization loop calls offerFrame() after a frame; it copies plain data (the
+// frame's pixels at image_rate_hz, every particle with its log-weight, the frame's detections,
+// the wheel counts; each only while a channel needing it is subscribed) into a free slot of a
+// fixed ring (`queue_slots`, allocated at start) or, when none is free, counts a drop: it never
+// waits, never allocates, computes no estimate and does nothing while no client subscribes.
 // The server thread (SCHED_IDLE: it runs only when the sensor and filter threads leave a core
-// idle) takes the snapshots, encodes them and sends them with websocketpp over asio. A client
+// idle) takes the snapshots, computes the estimate from the particles, encodes the channels
+// (JSON; the image and the cloud CDR) and sends them with websocketpp over asio. A client
 // whose unsent data exceeds client_buffer_bytes gets no new message until it has read (counted
 // per client); so a client that stops reading costs at most that buffer (the socket's kernel
 // send buffer is set to the same size).
