@@ -14,9 +14,10 @@
 //       [--show-misses K] [--perceptron-threshold T] [--seed-search-scales S] [--refine-passes P]
 //       [--rim 0|1] [--ring 0|1] [--local-light 0|1] [--local-light-after-leak 0|1]
 //       [--halves-ncc 0|1] [--stage-times 0|1] [--prefilter 0|1] [--frame-budget-ms B]
-//       [--defects N [--distractor-frames M]]
+//       [--defects N [--distractor-frames M] [--defect-rows TEXT]]
 // --defects N prints instead one row per camera defect on N renders each, and the distractor
-// set (detector_defect_rows.hpp, docs/camera-defects.md).
+// set (detector_defect_rows.hpp, docs/camera-defects.md); --defect-rows: only the rows whose
+// name contains TEXT.
 // --show-misses prints, for missed signs without a keypoint on the E, the keypoints within one
 // E height (offset and scale in E heights, octave, perceptron score).
 // Held-out: the scene seed differs from `signloc train`'s, and backgrounds use the odd-indexed
@@ -63,6 +64,7 @@ struct Bucket {
 int main(int argc, char** argv) {
   int frames = 1000, photo_frames = 1000, show_pose_failures = 0, show_misses = 0;
   int defect_frames = 0, distractor_frames = 2000;
+  const char* defect_rows = "";
   bool stage_times = true;
   DetectorConfig config;  // defaults; --perceptron-threshold / --seed-search-scales override
   std::uint64_t seed = 20261214;
@@ -106,6 +108,8 @@ int main(int argc, char** argv) {
       stage_times = std::atoi(argv[i + 1]) != 0;
     else if (!std::strcmp(argv[i], "--photos"))
       photos_dir = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--defect-rows"))
+      defect_rows = argv[i + 1];
     else if (!std::strcmp(argv[i], "--defects"))
       defect_frames = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--distractor-frames"))
@@ -138,7 +142,7 @@ int main(int argc, char** argv) {
     return 1;
   if (defect_frames > 0) {
     bench::runDefectRows(*det, spec.spec, cam, test_photos, seed, defect_frames,
-                         distractor_frames);
+                         distractor_frames, defect_rows);
     return 0;
   }
   // Stage timers (thread CPU time): a second detector's perf counters, reported per frame below.

@@ -219,10 +219,11 @@ inline std::string formatStages(const std::map<std::string, int>& m) {
   return s.empty() ? "-" : s;
 }
 
-/// Runs every row on `frames` scenes and `distractor_frames` distractors; prints the table.
+/// Runs every row whose name contains `rows` on `frames` scenes and `distractor_frames`
+/// distractors; prints the table.
 inline void runDefectRows(Detector& det, const SignSpec& spec, const sim::SimCamera& cam,
                           const std::vector<std::string>& photos, std::uint64_t seed, int frames,
-                          int distractor_frames) {
+                          int distractor_frames, const std::string& rows) {
   auto found = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
   auto diag_sift = std::make_unique<SiftDetector>(det.config().sift);  // no keypoint filter
   auto diag_kps = std::make_unique<KeypointVector>();
@@ -239,6 +240,7 @@ inline void runDefectRows(Detector& det, const SignSpec& spec, const sim::SimCam
   std::printf("  %-46s %14s %14s %9s %9s %7s\n", "defect", "recall E>=16", "recall 10-16",
               "corner px", "pose ok", "false");
   for (const DefectRow& row : defectRows()) {
+    if (std::string(row.name).find(rows) == std::string::npos) continue;
     sim::SceneSampler sampler(cam, ranges, photos, seed);
     std::mt19937_64 rng(seed ^ 0xDEFEC7ull);
     int t16 = 0, f16 = 0, t10 = 0, f10 = 0, true_det = 0, pose_ok = 0, false_det = 0;

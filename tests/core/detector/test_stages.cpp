@@ -396,9 +396,10 @@ TEST(DetectorPrefilter, NeverDropsAKeypointTheVerifierAccepts) {
   off.prefilter_keypoints = false;
   auto det_off = std::make_unique<Detector>();
   auto det_on = std::make_unique<Detector>();
+  DetectorConfig no_leak;  // the local-light retry after a leak: below
+  no_leak.verifier.local_light.after_leak = false;
   ASSERT_TRUE(det_off->configure(SignSpec{}, DetectorCamera{}, off, accept_all, nullptr).isOk());
-  ASSERT_TRUE(det_on->configure(SignSpec{}, DetectorCamera{}, DetectorConfig{}, accept_all, nullptr)
-                  .isOk());
+  ASSERT_TRUE(det_on->configure(SignSpec{}, DetectorCamera{}, no_leak, accept_all, nullptr).isOk());
   auto found = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
   auto found_on = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
   ASSERT_TRUE(det_off->detect(view, *found).isOk());
@@ -409,10 +410,10 @@ TEST(DetectorPrefilter, NeverDropsAKeypointTheVerifierAccepts) {
   EXPECT_GT(det_on->stats().prefiltered, 0u);
   EXPECT_LT(kept.size(), all.size() / 2);  // most keypoints of this frame cannot verify
   {
-    // The local-light retry after a leak (a lower threshold in the keypoint's ROI) keeps the
-    // dark specks in the texture's troughs too, and still only keypoints that may verify.
+    // The local-light retry after a leak (a lower threshold in the keypoint's ROI; the
+    // default) keeps the dark specks in the texture's troughs too, and still only keypoints
+    // that may verify.
     DetectorConfig leak;
-    leak.verifier.local_light.after_leak = true;
     auto det_l = std::make_unique<Detector>();
     auto found_l = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
     ASSERT_TRUE(det_l->configure(SignSpec{}, DetectorCamera{}, leak, accept_all, nullptr).isOk());

@@ -35,10 +35,11 @@ struct LocalLightConfig {
   /// The retry runs only when its threshold differs from the first by at least this (gray).
   float min_delta_gray = 8.0f;
   /// Retry (at a lower threshold, in the keypoint's ROI) also after the blob leaked to the
-  /// ROI's edge: a shade edge across the sign (bench_detector --defects: the shade row), but the
-  /// prefilter then keeps the dark specks of dark textures too (113 -> 171 keypoints described
-  /// per frame, median frame +0.7 ms), so off by default.
-  bool after_leak = false;
+  /// ROI's edge: a shade edge across the sign, or a white below the threshold floor (dark frame,
+  /// vignetting; bench_detector --defects: the shade and "all" rows). The prefilter then keeps
+  /// the dark specks of dark textures too (113 -> 171 keypoints described per frame, median
+  /// frame +0.7 ms, within the 5 ms budget).
+  bool after_leak = true;
   /// Longest ray of localWhiteLevel(), pixels (the same for every ROI, so the keypoint
   /// prefilter and the verifier agree).
   int ray_px = 48;
