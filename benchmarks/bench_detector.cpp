@@ -14,7 +14,8 @@
 //       [--show-misses K] [--perceptron-threshold T] [--seed-search-scales S] [--refine-passes P]
 //       [--rim 0|1] [--ring 0|1] [--local-light 0|1] [--local-light-after-leak 0|1]
 //       [--halves-ncc 0|1] [--stage-times 0|1] [--prefilter 0|1] [--frame-budget-ms B]
-//       [--defects N [--distractor-frames M]]
+//       [--defects N [--distractor-frames M]] [--sift-extra-layers N] [--sift-contrast C]
+// --sift-* override trainedDetectorSiftParams() (only meaningful with weights trained on them).
 // --defects N prints instead one row per camera defect on N renders each, and the distractor
 // set (detector_defect_rows.hpp, docs/camera-defects.md).
 // --show-misses prints, for missed signs without a keypoint on the E, the keypoints within one
@@ -110,6 +111,10 @@ int main(int argc, char** argv) {
       defect_frames = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--distractor-frames"))
       distractor_frames = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--sift-extra-layers"))
+      config.sift.first_octave_extra_layers = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--sift-contrast"))
+      config.sift.contrast_threshold = static_cast<float>(std::atof(argv[i + 1]));
     else if (!std::strcmp(argv[i], "--frame-budget-ms"))
       config.frame_budget_ms = static_cast<float>(std::atof(argv[i + 1]));
   }

@@ -14,6 +14,7 @@
 #include "signloc/platform/perceptron_file.hpp"
 #include "signloc/platform/sign_spec_file.hpp"
 #include "signloc/sim/renderer.hpp"
+#include "signloc/sim/scenes.hpp"
 
 using namespace signloc;
 
@@ -78,6 +79,37 @@ TEST(DetectorFrames, GoldenRendersGiveCornersAndTheTruePose) {
     }
     EXPECT_TRUE(pose_found) << "distance " << g.distance_m << " yaw " << g.yaw_deg;
   }
+}
+
+// Es of 10-16 px (8-12 m at f = 520 px) on procedural backgrounds with the sampler's gain,
+// offset, noise, defocus and motion blur: the finest DoG layers of trainedDetectorSiftParams()
+// give their middle arm a keypoint the perceptron accepts (docs/sift.md): 14 of these 16 are
+// found; without the two extra first-octave layers (and weights trained without them) 8.
+TEST(DetectorFrames, SmallSignsAtEightToTwelveMetresAreFound) {
+  Fixture f;
+  sim::SceneRanges ranges;
+  ranges.e_height_min_px = 10.0;
+  ranges.e_height_max_px = 16.0;
+  ranges.max_yaw_deg = 40.0;
+  sim::SceneSampler sampler(sim::SimCamera{}, ranges, {}, 16);
+  constexpr int kFrames = 16;
+  int found = 0;
+  for (int k = 0; k < kFrames; ++k) {
+    const sim::Scene s = sampler.next();
+    sim::Gray8Image img;
+    const sim::GroundTruth gt = sim::renderSign(f.spec, s.params, s.background, img);
+    ASSERT_TRUE(f.det->detect(img.view(), *f.found).isOk());
+    for (const Detection& d : *f.found) {
+      double e2 = 0.0;
+      for (int i = 0; i < 4; ++i)
+        e2 += (d.corners[i].cast<double>() - gt.corners_px[i]).squaredNorm();
+      if (std::sqrt(e2 / 4.0) < 0.15 * gt.e_height_px) {
+        ++found;
+        break;
+      }
+    }
+  }
+  EXPECT_GE(found, 12) << "of " << kFrames;
 }
 
 TEST(DetectorFrames, SignFreeFrameHasNoDetection) {

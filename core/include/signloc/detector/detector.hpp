@@ -25,14 +25,17 @@
 namespace signloc {
 
 /// The SIFT operating point the shipped perceptron weights were trained on: Lowe's / OpenCV's
-/// settings without upsampling, every-second-pixel decimation, 3 descriptor samples per cell.
-/// The perceptron classifies descriptors, so the detector must compute them as in training
-/// (`signloc train` uses DetectorConfig{}.sift too). SiftParams{} differs (a finer first octave,
-/// a lower contrast threshold, centred decimation, a cheaper descriptor and orientation window;
-/// docs/sift.md); moving the detector to it needs retrained weights (docs/detector.md).
+/// settings without upsampling but with two finer first-octave layers (ladder from 1.0 px),
+/// every-second-pixel decimation, 3 descriptor samples per cell. The two extra layers give
+/// Es of 10-16 px (middle arm ~h/14 = 0.7-1.1 px) a keypoint on the E; at 0 the finest DoG
+/// layer is 2 px and most of them have none (docs/sift.md). The perceptron classifies
+/// descriptors, so the detector must compute them as in training (`signloc train` uses
+/// DetectorConfig{}.sift too). SiftParams{} differs (one extra layer, a lower contrast
+/// threshold, centred decimation, a cheaper descriptor and orientation window; docs/sift.md);
+/// any change here needs retrained weights (docs/detector.md).
 inline SiftParams trainedDetectorSiftParams() noexcept {
   SiftParams p;
-  p.first_octave_extra_layers = 0;
+  p.first_octave_extra_layers = 2;
   p.contrast_threshold = 0.04f;
   p.centred_decimation = false;
   p.orientation_radius_sigmas = 3.0f;
