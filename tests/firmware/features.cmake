@@ -78,7 +78,7 @@ message(STATUS "ok: default ${count}, no extra layer ${n_no_extra}, upsampled ${
 # The detector's parameters (--detector-params) equal their options spelled out.
 run_tool(rc so se features ${DATA}/scene_160x120.pgm -o ${WORK_DIR}/preset.key --detector-params)
 run_tool(rc2 so2 se2 features ${DATA}/scene_160x120.pgm -o ${WORK_DIR}/spelled.key
-         --extra-layers 0 --contrast-threshold 0.04 --decimation every-second
+         --extra-layers 2 --contrast-threshold 0.04 --decimation every-second
          --descriptor-samples 3 --orientation-radius 3)
 file(READ ${WORK_DIR}/preset.key preset_key)
 file(READ ${WORK_DIR}/spelled.key spelled_key)
