@@ -97,7 +97,7 @@ if(SIGNLOC_STACK_USAGE AND Python3_FOUND)
   add_test(NAME stack_budget
            COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/stack-budget ${PROJECT_BINARY_DIR}
                    ${_entry_args}
-                   --resolve "CameraThread::step=Camera::next\\("
+                   --resolve "CameraThread::step=(Camera::next|Processor::process)\\("
                    --resolve "EncoderThread::step=Encoder::(read|next|poll)"
                    --resolve "SensorThread::run=Thread::step\\("
                    --recursion "_Rb_tree.*::_M_(copy|erase)=64"

@@ -58,6 +58,13 @@ SlipConfig localizerSlipConfig() {
   slip.exit_omega_radps = 0.05;
   slip.enter_samples = 2;
   slip.exit_samples = 10;
+  // A slower slip (a heading error of a few 0.01 rad/s, below the per-sample noise) shows in
+  // the residuals integrated over ~0.5 s: there the ticks' quantisation stays at one tick
+  // (~0.4 mrad) and the visual odometry's noise integrates to ~5 mrad / 5 mm (computed at 30 Hz
+  // or recorded at 10 Hz with 0.02 sigmas), so 15 mrad / 30 mm are ~3 sigma.
+  slip.window_s = 0.5;
+  slip.enter_distance_m = 0.03;
+  slip.enter_heading_rad = 0.015;
   return slip;
 }
 

@@ -43,6 +43,7 @@ std::string CameraSet::open(const OnboardConfig& config, const std::string& conf
                             const std::shared_ptr<ReplayTimeline>& replay, int* exit_code) {
   units_.clear();
   units_.reserve(config.cameras.size());
+  first_other_ = config.encoders.size() + 1;
   for (const OnboardCamera& c : config.cameras) {
     CameraUnit u;
     u.config = c;
@@ -65,11 +66,36 @@ std::string CameraSet::open(const OnboardConfig& config, const std::string& conf
   return "";
 }
 
+std::string CameraSet::attachGroundOdometry(const odometry::GroundVoConfig& config,
+                                            const ReplayTimeline* replay) {
+  for (CameraUnit& u : units_) {
+    if (u.config.role != CameraRole::kGround) continue;
+    u.odometry = std::make_unique<GroundOdometryProcessor>();
+    if (const Status s = u.odometry->configure(config, replay); !s)
+      return "camera " + u.config.name + ": ground visual odometry: " + s.message();
+  }
+  return "";
+}
+
+std::uint64_t CameraSet::groundOdometryFrames() const {
+  std::uint64_t n = 0;
+  for (const CameraUnit& u : units_)
+    if (u.odometry) n += u.odometry->frames();
+  return n;
+}
+
+std::uint64_t CameraSet::groundOdometryEstimates() const {
+  std::uint64_t n = 0;
+  for (const CameraUnit& u : units_)
+    if (u.odometry) n += u.odometry->count(odometry::GroundVoVerdict::kOk);
+  return n;
+}
+
 void CameraSet::start(TimeOrderedMerger& merger) {
   for (std::size_t i = 0; i < units_.size(); ++i) {
     CameraUnit& u = units_[i];
-    u.thread = std::make_unique<CameraThread>("cam_" + u.config.name, static_cast<std::uint8_t>(i),
-                                              *u.camera, *u.pool);
+    u.thread = std::make_unique<CameraThread>("cam_" + u.config.name, source(i), *u.camera,
+                                              *u.pool, u.odometry.get());
     (void)merger.addSource(&u.thread->queue());
     u.thread->start(u.config.thread);
   }
@@ -96,6 +122,7 @@ void CameraSet::printStatus(double dt_s) {
     CameraUnit& u = units_[i];
     const CameraStats cs = u.camera->stats();
     const SensorThreadStats& ts = u.thread->stats();
+    if (u.odometry) u.frames = u.odometry->frames();  // processed in the capture thread
     std::printf(
         "%scamera %s %.1f fps frames=%llu dropped=%llu pool_full=%llu queue_full=%llu "
         "disconnects=%llu reopens=%llu",
@@ -106,6 +133,13 @@ void CameraSet::printStatus(double dt_s) {
         static_cast<unsigned long long>(ts.queue_full.load()),
         static_cast<unsigned long long>(cs.disconnects),
         static_cast<unsigned long long>(cs.reopens));
+    if (u.odometry) {
+      const std::uint64_t ok = u.odometry->count(odometry::GroundVoVerdict::kOk);
+      std::printf(" vo estimates=%llu rejected=%llu dropped_intervals=%llu",
+                  static_cast<unsigned long long>(ok),
+                  static_cast<unsigned long long>(u.odometry->frames() - ok),
+                  static_cast<unsigned long long>(u.odometry->dropped()));
+    }
     u.frames_at_last_status = u.frames;
   }
 }
@@ -168,19 +202,6 @@ std::string checkCamerasAgainstLocalizer(const OnboardConfig& config,
              "x" + std::to_string(r.ground_height) + " in " + l.robot;
   }
   return "";
-}
-
-bool onGroundFrame(Localizer& localizer, std::int64_t t_ns, GrayView image,
-                   GuardedRecorder& recorder) {
-  const odometry::GroundVoEstimate e = localizer.onGroundFrame(t_ns, image);
-  if (!e.ok()) return false;
-  SensorSample vo;
-  vo.kind = SampleKind::kVisualOdometry;
-  vo.t_ns = t_ns;
-  vo.v_mps = e.velocity.v_mps;
-  vo.omega_radps = e.velocity.omega_radps;
-  recorder.write(vo, nullptr);
-  return true;
 }
 
 }  // namespace signloc::firmware

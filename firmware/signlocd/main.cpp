@@ -299,6 +299,14 @@ int main(int argc, char** argv) {
 
   // ---- threads -------------------------------------------------------------------------------
   TimeOrderedMerger merger(static_cast<std::int64_t>(config.merge_hold_ms * 1e6));
+  if (localizer && localizer->hasGroundCamera()) {
+    if (const std::string e = cameras.attachGroundOdometry(
+            signloc::firmware::groundVoConfigOf(localizer->robot()), replay.get());
+        !e.empty()) {
+      std::fprintf(stderr, "signlocd: %s\n", e.c_str());
+      return 2;
+    }
+  }
   cameras.start(merger);
   for (std::size_t i = 0; i < encoders.size(); ++i) {
     (void)merger.addSource(&encoders[i].thread->queue());
@@ -396,13 +404,7 @@ int main(int argc, char** argv) {
         slam->onSample(s, pixels);
       }
       if (cam != nullptr && cam->config.role == CameraRole::kGround) {
-        ++cam->frames;
-        if (localizer) {
-          wheels.before(s.t_ns, *localizer);
-          if (signloc::firmware::onGroundFrame(*localizer, s.t_ns, cam->pool->view(s.slot),
-                                               *recorder))
-            ++vo_samples;
-        }
+        ++cam->frames;  // no localizer: its visual odometry runs in the capture thread
         cam->pool->release(s.slot);
       } else if (cam != nullptr) {
         latency->record(monotonicNowNs() - buffer_ns);  // buffer timestamp -> localization input
@@ -545,8 +547,9 @@ int main(int argc, char** argv) {
     std::printf(
         "signlocd: localizer: %zu frames, %zu detections, %zu corrections, %zu wheel readings, "
         "%zu ground frames, %zu gave visual odometry\n",
-        lc.frames, lc.detections, lc.corrections, lc.wheel_readings, lc.ground_frames,
-        lc.ground_vo_used);
+        lc.frames, lc.detections, lc.corrections, lc.wheel_readings,
+        lc.ground_frames + static_cast<std::size_t>(cameras.groundOdometryFrames()),
+        lc.ground_vo_used + static_cast<std::size_t>(cameras.groundOdometryEstimates()));
     printEstimate("signlocd: final ", *localizer, static_cast<double>(last_sensor_ns) / 1e9);
     std::printf("\n");
   }

@@ -8,6 +8,7 @@
 #include <cstring>
 
 #include "signloc/platform/clock.hpp"
+#include "signloc/platform/replay_source.hpp"
 
 namespace signloc::platform {
 
@@ -114,8 +115,9 @@ bool SensorThread::publish(const SensorSample& s) noexcept {
   return true;
 }
 
-CameraThread::CameraThread(std::string name, std::uint8_t source, Camera& camera, FramePool& pool)
-    : SensorThread(std::move(name), source), camera_(camera), pool_(pool) {}
+CameraThread::CameraThread(std::string name, std::uint8_t source, Camera& camera, FramePool& pool,
+                           FrameProcessor* processor)
+    : SensorThread(std::move(name), source), camera_(camera), pool_(pool), processor_(processor) {}
 
 CameraThread::~CameraThread() {
   requestStop();
@@ -132,6 +134,14 @@ void CameraThread::step() {
     unavailable_since_ns_.store(0, std::memory_order_relaxed);  // a frame, or "reopened"
   }
   if (!sampleArrived(s)) return;
+  if (processor_ != nullptr) {
+    SensorSample out;
+    if (!processor_->process(f, out)) return;
+    out.source = source_;
+    out.published_ns = monotonicNowNs();
+    (void)publish(out);
+    return;
+  }
   // The pool's free list is filled by the consumer only (SPSC); a slot this thread could not
   // publish is kept as its spare instead of being handed back.
   std::uint32_t slot = 0;
@@ -165,6 +175,34 @@ void CameraThread::step() {
   sample.analogue_gain = f.analogue_gain;
   sample.published_ns = monotonicNowNs();
   if (!publish(sample)) spare_ = slot;
+}
+
+GroundOdometryProcessor::GroundOdometryProcessor()
+    : vo_(std::make_unique<odometry::GroundVisualOdometry>()) {}
+
+GroundOdometryProcessor::~GroundOdometryProcessor() = default;
+
+Status GroundOdometryProcessor::configure(const odometry::GroundVoConfig& config,
+                                          const ReplayTimeline* replay) noexcept {
+  replay_ = replay;
+  return vo_->configure(config);
+}
+
+bool GroundOdometryProcessor::process(const CameraFrame& frame, SensorSample& out) noexcept {
+  const std::int64_t sensor_ns =
+      replay_ != nullptr ? replay_->sensorNs(frame.timestamp_ns) : frame.timestamp_ns;
+  const odometry::GroundVoEstimate e = vo_->update(frame.image, sensor_ns);
+  frames_.fetch_add(1, std::memory_order_relaxed);
+  counts_[static_cast<std::size_t>(e.verdict)].fetch_add(1, std::memory_order_relaxed);
+  if (e.after_drop) dropped_.fetch_add(1, std::memory_order_relaxed);
+  if (!e.ok()) return false;
+  out.kind = SampleKind::kVisualOdometry;
+  out.t_ns = frame.timestamp_ns;
+  out.sequence = frame.sequence;
+  out.dropped_before = frame.dropped_before;
+  out.v_mps = e.velocity.v_mps;
+  out.omega_radps = e.velocity.omega_radps;
+  return true;
 }
 
 EncoderThread::EncoderThread(std::string name, std::uint8_t source, Encoder& encoder)

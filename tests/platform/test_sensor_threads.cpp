@@ -7,6 +7,7 @@
 #include <chrono>
 #include <memory>
 #include <thread>
+#include <vector>
 
 #include "signloc/platform/clock.hpp"
 
@@ -243,6 +244,109 @@ TEST(CameraThread, ReleasedSlotsAreReused) {
   thread.join();
   EXPECT_EQ(static_cast<std::uint64_t>(got) + thread.stats().no_free_slot.load(), 50u);
   EXPECT_GT(got, 2);  // more frames than slots: released slots were reused
+}
+
+// A frame processor in the capture thread: every frame is turned into one small sample there;
+// the pool is never used, so a consumer that holds on to nothing still gets every frame.
+class MeanGray final : public FrameProcessor {
+ public:
+  bool process(const CameraFrame& f, SensorSample& out) noexcept override {
+    out.kind = SampleKind::kVisualOdometry;
+    out.t_ns = f.timestamp_ns;
+    out.v_mps = f.image.at(0, 0);
+    return f.sequence % 4 != 3;  // every fourth frame publishes nothing
+  }
+};
+
+TEST(CameraThread, AFrameProcessorPublishesItsSamplesInsteadOfFrames) {
+  FakeCamera cam(20);
+  FramePool pool(1, 8, 4);  // one slot, never released below: without the processor 19 lost
+  MeanGray processor;
+  CameraThread thread("cam", 2, cam, pool, &processor);
+  thread.start(ThreadPolicy{});
+  const std::int64_t deadline = monotonicNowNs() + 5000000000LL;
+  while (thread.stats().samples.load() < 15 && monotonicNowNs() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  thread.requestStop();
+  thread.join();
+  EXPECT_EQ(thread.stats().no_free_slot.load(), 0u);
+  int got = 0;
+  SensorSample s;
+  while (thread.queue().tryPop(s)) {
+    EXPECT_EQ(s.kind, SampleKind::kVisualOdometry);
+    EXPECT_EQ(s.source, 2);
+    EXPECT_EQ(s.v_mps, static_cast<double>(s.t_ns - 1000));  // frame k: gray k, stamp 1000 + k
+    EXPECT_NE((s.t_ns - 1000) % 4, 3);
+    ++got;
+  }
+  EXPECT_EQ(got, 15);
+}
+
+// A downward camera over white-noise ground moving 3 px down the image per 30 Hz frame (the
+// robot driving forward, GroundCameraModel's defaults: 1.67 mm / px).
+class GroundCamera final : public Camera {
+ public:
+  static constexpr int kW = 160, kH = 120, kStepPx = 3, kFrames = 40;
+  GroundCamera() : texture_(static_cast<std::size_t>(kW) * (kH + kStepPx * kFrames)) {
+    std::uint32_t x = 7;
+    for (auto& p : texture_) {
+      x = x * 1664525u + 1013904223u;
+      p = static_cast<std::uint8_t>(64 + (x >> 25));
+    }
+  }
+  DeviceStatus open(const CameraConfig&) override { return DeviceStatus::success(); }
+  DeviceStatus start() override { return DeviceStatus::success(); }
+  DeviceStatus next(int, CameraFrame& f) override {
+    if (produced_ >= kFrames) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      return DeviceStatus::error(ETIMEDOUT, "ground: done");
+    }
+    // Frame k shows texture row r at image row r + 3 k - offset: the content moves down.
+    const std::size_t top = static_cast<std::size_t>(kStepPx) * (kFrames - produced_);
+    f.image = GrayView(texture_.data() + top * kW, kW, kH);
+    f.timestamp_ns = 1'000'000'000 + 33'333'333LL * produced_;
+    f.sequence = static_cast<std::uint32_t>(produced_++);
+    return DeviceStatus::success();
+  }
+  void stop() override {}
+  void close() override {}
+  CameraStats stats() const override { return {}; }
+  std::string describe() const override { return "ground"; }
+
+ private:
+  std::vector<std::uint8_t> texture_;
+  int produced_ = 0;
+};
+
+TEST(GroundOdometryProcessor, ComputesTheVelocitiesInTheCaptureThread) {
+  GroundCamera cam;
+  FramePool pool(1, GroundCamera::kW, GroundCamera::kH);
+  GroundOdometryProcessor vo;
+  odometry::GroundVoConfig bad;
+  bad.camera.height_m = -1.0;
+  EXPECT_FALSE(vo.configure(bad, nullptr).isOk());
+  ASSERT_TRUE(vo.configure(odometry::GroundVoConfig{}, nullptr).isOk());
+  CameraThread thread("ground", 1, cam, pool, &vo);
+  thread.start(ThreadPolicy{});
+  const std::int64_t deadline = monotonicNowNs() + 20000000000LL;
+  while (vo.frames() < GroundCamera::kFrames && monotonicNowNs() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  thread.requestStop();
+  thread.join();
+  EXPECT_EQ(vo.frames(), static_cast<std::uint64_t>(GroundCamera::kFrames));
+  EXPECT_EQ(vo.count(odometry::GroundVoVerdict::kFirstFrame), 1u);
+  EXPECT_EQ(vo.count(odometry::GroundVoVerdict::kOk), GroundCamera::kFrames - 1u);
+  const double v_expected = GroundCamera::kStepPx * (0.2 / 120.0) / 0.033333333;
+  int got = 0;
+  SensorSample s;
+  while (thread.queue().tryPop(s)) {
+    EXPECT_EQ(s.kind, SampleKind::kVisualOdometry);
+    EXPECT_NEAR(s.v_mps, v_expected, 0.01 * v_expected);
+    EXPECT_NEAR(s.omega_radps, 0.0, 0.01);
+    EXPECT_EQ(s.t_ns, 1'000'000'000 + 33'333'333LL * (got + 1));
+    ++got;
+  }
+  EXPECT_EQ(got, GroundCamera::kFrames - 1);
 }
 
 class FakeEncoder final : public Encoder {

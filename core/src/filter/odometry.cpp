@@ -105,6 +105,13 @@ Status SlipDetector::configure(const SlipConfig& config) noexcept {
             "slip detector: exit thresholds must not exceed enter thresholds (hysteresis)"};
   if (config.enter_samples < 1 || config.exit_samples < 1)
     return {StatusCode::kInvalidArgument, "slip detector: sample counts must be >= 1"};
+  if (!nonNegativeFinite(config.window_s) || !nonNegativeFinite(config.enter_distance_m) ||
+      !nonNegativeFinite(config.enter_heading_rad))
+    return {StatusCode::kInvalidArgument,
+            "slip detector: window_s and its thresholds must be >= 0 and finite"};
+  if (config.window_s > 0.0 && (config.enter_distance_m <= 0.0 || config.enter_heading_rad <= 0.0))
+    return {StatusCode::kInvalidArgument,
+            "slip detector: with window_s > 0, enter_distance_m and enter_heading_rad must be > 0"};
   config_ = config;
   reset();
   return Status::ok();
@@ -113,6 +120,48 @@ Status SlipDetector::configure(const SlipConfig& config) noexcept {
 void SlipDetector::reset() noexcept {
   slipping_ = false;
   run_ = 0;
+  residual_m_ = 0.0;
+  residual_rad_ = 0.0;
+  has_wheel_ = false;
+  has_visual_ = false;
+}
+
+void SlipDetector::integrate(const VelocitySample& wheel, const VelocitySample& visual) noexcept {
+  if (config_.window_s <= 0.0) return;
+  const double dt_s = static_cast<double>(wheel.stamp_ns - wheel_.stamp_ns) * 1e-9;
+  if (has_wheel_ && dt_s > 0.0 && dt_s <= config_.window_s) {
+    before_ = wheel_;
+    wheel_.distance_m += wheel.v_mps * dt_s;
+    wheel_.heading_rad += wheel.omega_radps * dt_s;
+  } else {  // the first wheel sample, or after a gap: everything restarts
+    has_visual_ = false;
+    residual_m_ = 0.0;
+    residual_rad_ = 0.0;
+    before_ = wheel_;
+    before_.stamp_ns = wheel.stamp_ns;
+  }
+  wheel_.stamp_ns = wheel.stamp_ns;
+  has_wheel_ = true;
+  const std::int64_t tv = visual.stamp_ns;
+  if ((has_visual_ && tv == at_visual_.stamp_ns) || tv < before_.stamp_ns || tv > wheel_.stamp_ns)
+    return;  // not a new visual sample, or not inside this wheel interval
+  const std::int64_t span = wheel_.stamp_ns - before_.stamp_ns;
+  const double f = span > 0 ? static_cast<double>(tv - before_.stamp_ns) / static_cast<double>(span)
+                            : 1.0;
+  const WheelIntegral now{tv, before_.distance_m + f * (wheel_.distance_m - before_.distance_m),
+                          before_.heading_rad + f * (wheel_.heading_rad - before_.heading_rad)};
+  const double dv_s = static_cast<double>(tv - at_visual_.stamp_ns) * 1e-9;
+  if (has_visual_ && dv_s > 0.0 && dv_s <= config_.window_s) {
+    const double keep = std::exp(-dv_s / config_.window_s);
+    residual_m_ = residual_m_ * keep + (now.distance_m - at_visual_.distance_m) - visual.v_mps * dv_s;
+    residual_rad_ =
+        residual_rad_ * keep + (now.heading_rad - at_visual_.heading_rad) - visual.omega_radps * dv_s;
+  } else {
+    residual_m_ = 0.0;
+    residual_rad_ = 0.0;
+  }
+  at_visual_ = now;
+  has_visual_ = true;
 }
 
 bool SlipDetector::update(const VelocitySample& wheel, const VelocitySample& visual) noexcept {
@@ -121,10 +170,15 @@ bool SlipDetector::update(const VelocitySample& wheel, const VelocitySample& vis
     ++rejected_;
     return slipping_;
   }
+  integrate(wheel, visual);
   const double dv = std::fabs(wheel.v_mps - visual.v_mps);
   const double dw = std::fabs(wheel.omega_radps - visual.omega_radps);
+  const bool windowed = config_.window_s > 0.0;
+  const double rd = std::fabs(residual_m_), rw = std::fabs(residual_rad_);
   if (!slipping_) {
-    const bool disagree = dv > config_.enter_v_mps || dw > config_.enter_omega_radps;
+    const bool disagree = dv > config_.enter_v_mps || dw > config_.enter_omega_radps ||
+                          (windowed && (rd > config_.enter_distance_m ||
+                                        rw > config_.enter_heading_rad));
     run_ = disagree ? run_ + 1 : 0;
     if (run_ >= config_.enter_samples) {
       slipping_ = true;
@@ -132,7 +186,9 @@ bool SlipDetector::update(const VelocitySample& wheel, const VelocitySample& vis
       ++transitions_;
     }
   } else {
-    const bool agree = dv < config_.exit_v_mps && dw < config_.exit_omega_radps;
+    const bool agree = dv < config_.exit_v_mps && dw < config_.exit_omega_radps &&
+                       (!windowed || (rd < 0.5 * config_.enter_distance_m &&
+                                      rw < 0.5 * config_.enter_heading_rad));
     run_ = agree ? run_ + 1 : 0;
     if (run_ >= config_.exit_samples) {
       slipping_ = false;

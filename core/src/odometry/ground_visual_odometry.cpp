@@ -73,7 +73,7 @@ Status GroundVisualOdometry::configure(const GroundVoConfig& c) noexcept {
       !(std::isfinite(c.min_texture_gray) && c.min_texture_gray >= 0.0) ||
       !(c.max_shift_px > 0.0 && c.max_shift_px < kN / 2) ||
       !finitePositive(c.max_rigidity_error_px) || !finitePositive(c.max_dt_s) ||
-      !(std::isfinite(c.drop_factor) && c.drop_factor > 1.0))
+      !(std::isfinite(c.drop_factor) && c.drop_factor > 1.0) || !finitePositive(c.max_accel_mps2))
     return Status(StatusCode::kInvalidArgument,
                   "ground visual odometry: a threshold is out of its range (see GroundVoConfig)");
   config_ = c;
@@ -96,6 +96,7 @@ Status GroundVisualOdometry::configure(const GroundVoConfig& c) noexcept {
   }
   has_previous_ = false;
   last_dt_s_ = 0.0;
+  last_rate_px_s_ = -1.0;
   counts_ = {};
   dropped_ = 0;
   configured_ = true;
@@ -329,7 +330,12 @@ GroundVoEstimate GroundVisualOdometry::finish(GroundVoEstimate e, std::int64_t s
     has_previous_ = true;
     previous_stamp_ns_ = stamp_ns;
   }
-  if (e.ok()) last_dt_s_ = e.dt_s;
+  if (e.ok()) {
+    last_dt_s_ = e.dt_s;
+    last_rate_px_s_ = e.max_shift_px / e.dt_s;
+  } else if (!keep_reference) {
+    last_rate_px_s_ = -1.0;  // a restart: the motion before it says nothing about the next one
+  }
   ++counts_[static_cast<std::size_t>(e.verdict)];
   return e;
 }
@@ -353,7 +359,12 @@ GroundVoEstimate GroundVisualOdometry::update(GrayView image, std::int64_t stamp
   e.dt_s = static_cast<double>(stamp_ns - previous_stamp_ns_) * 1e-9;
   e.after_drop = last_dt_s_ > 0.0 && e.dt_s > config_.drop_factor * last_dt_s_;
   if (e.after_drop) ++dropped_;
-  if (e.dt_s > config_.max_dt_s) {
+  // The farthest the ground can have moved (bounded acceleration from the last shift rate):
+  // at kN - max_shift_px it may alias into the accepted range, so the interval restarts.
+  const double accel_px_s2 = config_.max_accel_mps2 * 0.5 * (m.fx_px + m.fy_px) / m.height_m;
+  const double reach_px =
+      last_rate_px_s_ >= 0.0 ? (last_rate_px_s_ + 0.5 * accel_px_s2 * e.dt_s) * e.dt_s : 0.0;
+  if (e.dt_s > config_.max_dt_s || reach_px >= kN - config_.max_shift_px) {
     e.verdict = GroundVoVerdict::kGap;
     return finish(e, stamp_ns);
   }

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <vector>
 
 namespace signloc {
 namespace {
@@ -164,6 +165,68 @@ TEST(SlipDetector, SwitchesWithHysteresis) {
   // Non-finite inputs are ignored and counted.
   EXPECT_TRUE(d.update({NAN, 0.0, 0}, vis));
   EXPECT_EQ(d.rejectedCount(), 1u);
+}
+
+/// Detector states over 20 s of 50 Hz wheel samples whose heading comes from quantised
+/// cumulative counts (1 mrad steps: up to 0.05 rad/s per-sample noise) against a visual
+/// odometry with 0.03 rad/s of noise; the wheels' heading rate is `slip_radps` too high from 5
+/// to 7 s. Returns the times of the detector's transitions.
+std::vector<double> slowSlipTransitions(const SlipConfig& c, double slip_radps) {
+  SlipDetector d;
+  EXPECT_TRUE(d.configure(c).isOk());
+  constexpr double kQuantumRad = 0.001, kDt = 0.02;
+  std::uint32_t lcg = 12345;
+  const auto noise = [&] {  // uniform in [-0.5, 0.5), std 0.29
+    lcg = lcg * 1664525u + 1013904223u;
+    return (lcg >> 8) / 16777216.0 - 0.5;
+  };
+  double heading = 0.0, prev_counted = 0.0;
+  std::vector<double> transitions;
+  bool slipping = false;
+  for (int k = 1; k <= 1000; ++k) {
+    const double t = k * kDt;
+    const double omega = 0.2 * std::sin(0.3 * t);
+    heading += (omega + (t > 5.0 && t <= 7.0 ? slip_radps : 0.0)) * kDt;
+    const double counted = std::floor(heading / kQuantumRad) * kQuantumRad;
+    const auto stamp = static_cast<std::int64_t>(std::llround(t * 1e9));
+    const VelocitySample wheel{0.3, (counted - prev_counted) / kDt, stamp};
+    prev_counted = counted;
+    const VelocitySample vis{0.3, omega + 0.1 * noise(), stamp};
+    if (d.update(wheel, vis) != slipping) {
+      slipping = !slipping;
+      transitions.push_back(t);
+    }
+  }
+  return transitions;
+}
+
+TEST(SlipDetector, IntegratedResidualsCatchASlowSlip) {
+  SlipConfig c;  // the per-sample thresholds above the quantisation noise
+  c.enter_v_mps = 0.08;
+  c.enter_omega_radps = 0.10;
+  c.exit_v_mps = 0.04;
+  c.exit_omega_radps = 0.05;
+  c.enter_samples = 2;
+  c.exit_samples = 10;
+  // A 0.05 rad/s slip stays below them: never detected per sample.
+  EXPECT_TRUE(slowSlipTransitions(c, 0.05).empty());
+  c.window_s = 0.5;
+  c.enter_distance_m = 0.03;
+  c.enter_heading_rad = 0.015;
+  EXPECT_TRUE(slowSlipTransitions(c, 0.0).empty());  // the noise alone: no false switch
+  const std::vector<double> t = slowSlipTransitions(c, 0.05);
+  ASSERT_EQ(t.size(), 2u);
+  EXPECT_GT(t[0], 5.0);
+  EXPECT_LT(t[0], 5.6);  // within ~0.5 s (0.015 rad of heading error)
+  EXPECT_GT(t[1], 7.0);
+  EXPECT_LT(t[1], 8.5);  // grip again once the integral decayed
+  // A window without thresholds is a configuration error.
+  c.enter_heading_rad = 0.0;
+  SlipDetector d;
+  EXPECT_FALSE(d.configure(c).isOk());
+  c.enter_heading_rad = 0.015;
+  c.window_s = NAN;
+  EXPECT_FALSE(d.configure(c).isOk());
 }
 
 TEST(SlipDetector, RejectsInvertedThresholds) {

@@ -204,6 +204,44 @@ TEST(GroundVisualOdometry, DroppedFrameIsDetectedAndBridged) {
   EXPECT_TRUE(vo->update(view(m, px), kPeriodNs * 6 + 500000000).ok());
 }
 
+// Phase correlation measures a patch shift modulo the 64 px patch, and within max_dt_s the
+// ground can move much further (0.6 m/s x 0.25 s = 90 px at 1.67 mm / px): after a long
+// interval (lost frames) at speed, a frame whose shift may alias (>= 64 - max_shift_px = 44 px
+// at the acceleration bound) restarts (kGap) instead of giving a small wrong velocity.
+TEST(GroundVisualOdometry, LongIntervalsAtSpeedRestartInsteadOfAliasing) {
+  auto vo = std::make_unique<GroundVisualOdometry>();
+  ASSERT_TRUE(vo->configure(testConfig()).isOk());
+  const GroundCameraModel& m = vo->config().camera;
+  const double px_m = m.height_m / m.fx_px, dt = kPeriodNs * 1e-9;
+  std::vector<std::uint8_t> px;
+  int accepted = 0, restarted = 0;
+  for (const double v : {-0.3, 0.15, 0.6, 0.8})
+    for (const std::int64_t gap_ns : {100000000, 200000000, 240000000})
+      for (const double turn_rad : {0.0, 0.03}) {
+        vo->reset();
+        double x = 0.17 * gap_ns * 1e-9 + 3.0 * v;  // a new place each time
+        for (int k = 0; k < 2; ++k) {  // at speed v
+          render(m, x + v * dt * k, 0.1, 0.0, &px);
+          (void)vo->update(view(m, px), kPeriodNs * k);
+        }
+        x += v * dt;
+        const double dx = v * gap_ns * 1e-9;
+        render(m, x + dx, 0.1, turn_rad, &px);
+        const GroundVoEstimate e = vo->update(view(m, px), kPeriodNs + gap_ns);
+        const double shift_px = std::fabs(dx) / px_m;
+        if (e.ok()) {
+          ++accepted;
+          EXPECT_NEAR(e.velocity.v_mps * e.dt_s, dx, 0.005) << v << " m/s over " << gap_ns;
+        }
+        if (shift_px >= 44.0) {
+          EXPECT_EQ(e.verdict, GroundVoVerdict::kGap) << shift_px << " px";
+        }
+        if (e.verdict == GroundVoVerdict::kGap) ++restarted;
+      }
+  EXPECT_GT(accepted, 0);  // the short, slow intervals are bridged
+  EXPECT_GT(restarted, 0);
+}
+
 TEST(GroundVisualOdometry, BadFramesAndConfigurationsAreReported) {
   auto vo = std::make_unique<GroundVisualOdometry>();
   GroundVoConfig c = testConfig();

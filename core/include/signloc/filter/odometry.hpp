@@ -6,6 +6,11 @@
 // - SlipDetector: compares the two; "slipping" starts when the disagreement exceeds the enter
 //   thresholds for enter_samples consecutive comparisons and ends when it stays below the (lower)
 //   exit thresholds for exit_samples comparisons (hysteresis, so the source does not chatter).
+//   With window_s > 0 the residuals are also integrated (a leaky integral, time constant
+//   window_s): between consecutive visual samples, the wheels' distance and heading (their
+//   integral interpolated at the visual stamps, so that neither source lags the other) minus
+//   the visual ones. A slip too slow for the per-sample thresholds, whose floor is the ticks'
+//   quantisation noise, still shows there: the quantisation of cumulative counts does not add up.
 // - OdometrySelector: the paper's policy: wheel odometry most of the time, visual odometry while
 //   slipping; reports which source it chose so the filter uses that source's noise.
 //
@@ -86,11 +91,19 @@ struct SlipConfig {
   double exit_omega_radps = 0.10;
   int enter_samples = 2;  ///< consecutive disagreeing comparisons to declare slipping
   int exit_samples = 5;   ///< consecutive agreeing comparisons to declare grip again
+  /// Time constant of the integrated residuals, seconds (0 = off): they measure the distance
+  /// and heading by which the sources disagree over about the last window_s.
+  double window_s = 0.0;
+  /// |integrated v residual| above this counts toward slipping; grip needs it below half.
+  double enter_distance_m = 0.0;
+  /// |integrated omega residual| above this counts toward slipping; grip needs it below half.
+  double enter_heading_rad = 0.0;
 };
 
 class SlipDetector {
  public:
-  /// Exit thresholds must not exceed the enter ones; counts >= 1; all finite.
+  /// Exit thresholds must not exceed the enter ones; counts >= 1; all finite; with a window,
+  /// its thresholds > 0.
   [[nodiscard]] Status configure(const SlipConfig& config) noexcept;
   /// One comparison; returns whether the robot is (now) considered slipping. Non-finite inputs
   /// are ignored (counted in rejectedCount()) and leave the state as it was.
@@ -98,11 +111,32 @@ class SlipDetector {
   bool slipping() const noexcept { return slipping_; }
   std::uint64_t rejectedCount() const noexcept { return rejected_; }
   std::uint64_t transitions() const noexcept { return transitions_; }
+  /// The integrated residuals (wheel - visual; 0 without a window), metres and radians.
+  double integratedDistanceM() const noexcept { return residual_m_; }
+  double integratedHeadingRad() const noexcept { return residual_rad_; }
   void reset() noexcept;
 
  private:
+  /// The wheels' integral at a time: distance and heading since the detector started.
+  struct WheelIntegral {
+    std::int64_t stamp_ns = 0;
+    double distance_m = 0.0;
+    double heading_rad = 0.0;
+  };
+  /// Advances the wheels' integral to `wheel` and, when a new visual sample lies inside the
+  /// wheel interval, the residuals over the interval since the previous visual sample
+  /// (restarting after gaps longer than the window).
+  void integrate(const VelocitySample& wheel, const VelocitySample& visual) noexcept;
+
   SlipConfig config_{};
   bool slipping_ = false;
+  double residual_m_ = 0.0;
+  double residual_rad_ = 0.0;
+  WheelIntegral wheel_{};    ///< at the last wheel sample
+  WheelIntegral before_{};   ///< at the one before (the interval a visual stamp falls into)
+  WheelIntegral at_visual_{};  ///< interpolated at the last visual sample used
+  bool has_wheel_ = false;
+  bool has_visual_ = false;
   int run_ = 0;  ///< consecutive comparisons pointing to the other state
   std::uint64_t rejected_ = 0;
   std::uint64_t transitions_ = 0;

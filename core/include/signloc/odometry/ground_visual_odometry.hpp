@@ -86,6 +86,11 @@ struct GroundVoConfig {
   /// An interval longer than this many times the previous accepted one counts as dropped
   /// frame(s) (droppedFrameCount()); the estimate over it is still made when it passes.
   double drop_factor = 1.5;
+  /// Bound on the acceleration of the ground under the patches, m/s^2. Phase correlation
+  /// measures a shift modulo the patch (kN px): from the last accepted shift rate r, over dt
+  /// the ground moves at most (r + a dt / 2) dt; an interval over which that reaches
+  /// kN - max_shift_px (the smallest shift aliasing into the accepted range) restarts (kGap).
+  double max_accel_mps2 = 3.0;
 };
 
 /// Why a frame gave no velocity (kOk: it did).
@@ -93,7 +98,7 @@ enum class GroundVoVerdict : std::uint8_t {
   kOk = 0,
   kFirstFrame,     ///< nothing to compare with yet (also after a gap)
   kBadFrame,       ///< wrong size / empty image, or time not advancing
-  kGap,            ///< interval longer than max_dt_s
+  kGap,            ///< interval longer than max_dt_s, or long enough to alias (max_accel_mps2)
   kTextureless,    ///< a patch has too little texture
   kWeakPeak,       ///< a patch's correlation peak is below min_peak
   kTooFast,        ///< a patch shift beyond max_shift_px
@@ -130,7 +135,10 @@ class GroundVisualOdometry {
   /// is older than max_dt_s (then kGap and a restart from the frame after).
   [[nodiscard]] GroundVoEstimate update(GrayView image, std::int64_t stamp_ns) noexcept;
   /// Forgets the previous frame (the next update() is a kFirstFrame).
-  void reset() noexcept { has_previous_ = false; }
+  void reset() noexcept {
+    has_previous_ = false;
+    last_rate_px_s_ = -1.0;
+  }
 
   const GroundVoConfig& config() const noexcept { return config_; }
   std::uint64_t acceptedCount() const noexcept { return counts_[0]; }
@@ -179,6 +187,7 @@ class GroundVisualOdometry {
   bool has_previous_ = false;
   std::int64_t previous_stamp_ns_ = 0;
   double last_dt_s_ = 0.0;
+  double last_rate_px_s_ = -1.0;  ///< the last accepted frame's largest shift / dt; < 0: none
   std::array<std::uint64_t, 8> counts_{};
   std::uint64_t dropped_ = 0;
 };

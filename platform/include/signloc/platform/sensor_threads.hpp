@@ -8,6 +8,7 @@
 // slot) is counted.
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -18,6 +19,7 @@
 
 #include "signloc/concurrency/spsc_queue.hpp"
 #include "signloc/image.hpp"
+#include "signloc/odometry/ground_visual_odometry.hpp"
 #include "signloc/platform/camera.hpp"
 #include "signloc/platform/device_status.hpp"
 #include "signloc/platform/encoder.hpp"
@@ -139,10 +141,61 @@ class SensorThread {
   std::atomic<std::uint64_t> message_count_{0};
 };
 
-/// Streams a started Camera into a FramePool + queue.
+/// Work a CameraThread does on every frame in its own thread instead of publishing the frame
+/// (a ground camera's visual odometry): the pixels never leave the capture thread, only the
+/// small sample process() fills is published, so a slow consumer loses no frames.
+class FrameProcessor {
+ public:
+  virtual ~FrameProcessor() = default;
+  /// Runs on the capture thread for every frame (`frame.image` is valid during the call); must
+  /// neither block nor allocate. Fills `out` (kind, t_ns, payload; the thread sets source and
+  /// published_ns) and returns whether to publish it.
+  virtual bool process(const CameraFrame& frame, SensorSample& out) noexcept = 0;
+};
+
+class ReplayTimeline;
+
+/// A ground camera's visual odometry inside its capture thread: every frame goes through the
+/// core's GroundVisualOdometry (docs/visual-odometry.md); an accepted estimate is published as a
+/// kVisualOdometry sample (v, omega over [previous frame, this frame], stamped with the frame's
+/// CLOCK_MONOTONIC time), a rejected frame publishes nothing and is counted by its verdict: the
+/// slip switch then falls back to the wheels. Heap-free per frame; the counters are atomics
+/// (read from any thread), everything else belongs to the capture thread once it started.
+class GroundOdometryProcessor final : public FrameProcessor {
+ public:
+  using Verdict = odometry::GroundVoVerdict;
+  static constexpr std::size_t kVerdicts = 8;  ///< kOk .. kInconsistent
+  GroundOdometryProcessor();
+  ~GroundOdometryProcessor() override;
+  /// Validates and applies the configuration (robot.yaml's ground_camera block). `replay`
+  /// (may be null: live) maps the frames' stamps to the recording's time base, in which the
+  /// intervals are measured (a replay at 2x would otherwise double the velocities); it must
+  /// outlive the processor.
+  [[nodiscard]] Status configure(const odometry::GroundVoConfig& config,
+                                 const ReplayTimeline* replay) noexcept;
+  bool process(const CameraFrame& frame, SensorSample& out) noexcept override;
+  std::uint64_t frames() const noexcept { return frames_.load(std::memory_order_relaxed); }
+  /// Frames that gave `verdict` (kOk: published estimates).
+  std::uint64_t count(Verdict verdict) const noexcept {
+    return counts_[static_cast<std::size_t>(verdict)].load(std::memory_order_relaxed);
+  }
+  /// Intervals longer than drop_factor x the previous one (dropped frames, estimated across).
+  std::uint64_t dropped() const noexcept { return dropped_.load(std::memory_order_relaxed); }
+
+ private:
+  std::unique_ptr<odometry::GroundVisualOdometry> vo_;  ///< ~140 KB: on the heap, made once
+  const ReplayTimeline* replay_ = nullptr;
+  std::atomic<std::uint64_t> frames_{0};
+  std::array<std::atomic<std::uint64_t>, kVerdicts> counts_{};
+  std::atomic<std::uint64_t> dropped_{0};
+};
+
+/// Streams a started Camera into a FramePool + queue, or, with a FrameProcessor, publishes
+/// what the processor makes of each frame (the pool is then not used).
 class CameraThread final : public SensorThread {
  public:
-  CameraThread(std::string name, std::uint8_t source, Camera& camera, FramePool& pool);
+  CameraThread(std::string name, std::uint8_t source, Camera& camera, FramePool& pool,
+               FrameProcessor* processor = nullptr);
   ~CameraThread() override;
   /// CLOCK_MONOTONIC ns since which the camera reports itself gone (-ENODEV: unplugged and not
   /// reopened yet, or parked by the libcamera backend); 0 while it delivers frames or merely
@@ -156,6 +209,7 @@ class CameraThread final : public SensorThread {
   Camera& camera_;
   std::atomic<std::int64_t> unavailable_since_ns_{0};
   FramePool& pool_;
+  FrameProcessor* processor_;  ///< null: frames are published through the pool
   std::int64_t spare_ = -1;  ///< a slot acquired but not published (reused for the next frame)
 };
 
