@@ -8,7 +8,6 @@
 #include <cstring>
 
 #include "signloc/platform/clock.hpp"
-#include "signloc/platform/replay_source.hpp"
 
 namespace signloc::platform {
 
@@ -183,14 +182,14 @@ GroundOdometryProcessor::GroundOdometryProcessor()
 GroundOdometryProcessor::~GroundOdometryProcessor() = default;
 
 Status GroundOdometryProcessor::configure(const odometry::GroundVoConfig& config,
-                                          const ReplayTimeline* replay) noexcept {
-  replay_ = replay;
+                                          const StampMapper* stamps) noexcept {
+  stamps_ = stamps;
   return vo_->configure(config);
 }
 
 bool GroundOdometryProcessor::process(const CameraFrame& frame, SensorSample& out) noexcept {
   const std::int64_t sensor_ns =
-      replay_ != nullptr ? replay_->sensorNs(frame.timestamp_ns) : frame.timestamp_ns;
+      stamps_ != nullptr ? stamps_->sensorNs(frame.timestamp_ns) : frame.timestamp_ns;
   const odometry::GroundVoEstimate e = vo_->update(frame.image, sensor_ns);
   frames_.fetch_add(1, std::memory_order_relaxed);
   counts_[static_cast<std::size_t>(e.verdict)].fetch_add(1, std::memory_order_relaxed);

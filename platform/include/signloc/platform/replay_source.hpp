@@ -44,7 +44,7 @@ struct ReplayConfig {
   ReplayFaultPlan faults{};  ///< injected sensor faults (tests); default: none
 };
 
-class ReplayTimeline {
+class ReplayTimeline final : public StampMapper {
  public:
   /// Opens `config.path` to find the recording's first stamp. Errors name the file.
   static DeviceStatus create(const ReplayConfig& config, std::shared_ptr<ReplayTimeline>& out);
@@ -53,7 +53,7 @@ class ReplayTimeline {
   /// CLOCK_MONOTONIC time at which a message stamped log_ns is due.
   std::int64_t dueNs(std::uint64_t log_ns) const noexcept;
   /// The recording's time base for a monotonic stamp produced by dueNs().
-  std::int64_t sensorNs(std::int64_t mono_ns) const noexcept;
+  std::int64_t sensorNs(std::int64_t mono_ns) const noexcept override;
   /// Seconds of recording time since its first message (the fault plan's clock).
   double recordingS(std::uint64_t log_ns) const noexcept;
   /// Stamp offset of one more pass of a looped recording (0 when not looping).

@@ -153,7 +153,13 @@ class FrameProcessor {
   virtual bool process(const CameraFrame& frame, SensorSample& out) noexcept = 0;
 };
 
-class ReplayTimeline;
+/// Maps a CLOCK_MONOTONIC stamp to the time base a sensor's intervals are measured in (a
+/// replay plays its recording faster: ReplayTimeline).
+class StampMapper {
+ public:
+  virtual ~StampMapper() = default;
+  virtual std::int64_t sensorNs(std::int64_t mono_ns) const noexcept = 0;
+};
 
 /// A ground camera's visual odometry inside its capture thread: every frame goes through the
 /// core's GroundVisualOdometry (docs/visual-odometry.md); an accepted estimate is published as a
@@ -167,12 +173,12 @@ class GroundOdometryProcessor final : public FrameProcessor {
   static constexpr std::size_t kVerdicts = 8;  ///< kOk .. kInconsistent
   GroundOdometryProcessor();
   ~GroundOdometryProcessor() override;
-  /// Validates and applies the configuration (robot.yaml's ground_camera block). `replay`
+  /// Validates and applies the configuration (robot.yaml's ground_camera block). `stamps`
   /// (may be null: live) maps the frames' stamps to the recording's time base, in which the
   /// intervals are measured (a replay at 2x would otherwise double the velocities); it must
   /// outlive the processor.
   [[nodiscard]] Status configure(const odometry::GroundVoConfig& config,
-                                 const ReplayTimeline* replay) noexcept;
+                                 const StampMapper* stamps) noexcept;
   bool process(const CameraFrame& frame, SensorSample& out) noexcept override;
   std::uint64_t frames() const noexcept { return frames_.load(std::memory_order_relaxed); }
   /// Frames that gave `verdict` (kOk: published estimates).
@@ -184,7 +190,7 @@ class GroundOdometryProcessor final : public FrameProcessor {
 
  private:
   std::unique_ptr<odometry::GroundVisualOdometry> vo_;  ///< ~140 KB: on the heap, made once
-  const ReplayTimeline* replay_ = nullptr;
+  const StampMapper* stamps_ = nullptr;
   std::atomic<std::uint64_t> frames_{0};
   std::array<std::atomic<std::uint64_t>, kVerdicts> counts_{};
   std::atomic<std::uint64_t> dropped_{0};
