@@ -162,6 +162,10 @@ std::string Localizer::configure(const LocalizerFiles& files, const LocalizerOpt
     return "localizer: kidnap_sigma_m and kidnap_floor must be >= 0";
   if (o.inject_after_collapses < 1 || !(o.collapse_fraction > 0.0 && o.collapse_fraction <= 1.0))
     return "localizer: inject_after_collapses must be >= 1 and collapse_fraction in (0, 1]";
+  if (!(o.collapse_max_range_m >= 0.0) || !(o.collapse_range_fraction >= 0.0) ||
+      !(o.collapse_azimuth_rad >= 0.0))
+    return "localizer: collapse_max_range_m, collapse_range_fraction and collapse_azimuth_rad "
+           "must be >= 0 (collapse_max_range_m 0 = every detection counts)";
   fc.alpha_slow = o.alpha_slow;
   fc.alpha_fast = o.alpha_fast;
   fc.injection_region = {map_.signs[0].x_m, map_.signs[0].y_m, map_.signs[0].x_m,
@@ -192,10 +196,12 @@ std::string Localizer::configure(const LocalizerFiles& files, const LocalizerOpt
       !(o.visible_incidence_rad < 1.5707963267948966) || !(o.reset_sigma_xy_m >= 0.0) ||
       !(o.reset_sigma_per_m >= 0.0) || !(o.reset_sigma_yaw_rad >= 0.0) ||
       !(o.mode_weight > 0.0 && o.mode_weight < 1.0) || !(o.mode_radius_m > 0.0) ||
-      !(o.mode_yaw_rad > 0.0) || !(o.ambiguous_unseen_likelihood > 0.0) ||
+      !(o.mode_yaw_rad > 0.0) || !(o.covariance_inflation >= 1.0) ||
+      !(o.covariance_inflation < 1e6) || !(o.ambiguous_unseen_likelihood > 0.0) ||
       !(o.ambiguous_unseen_likelihood <= 1.0) || !(o.gate_log_likelihood < 0.0))
     return "localizer: global-start options out of range (visible range > 0, incidence in "
-           "(0, pi/2), sigmas >= 0, mode weight in (0, 1), unseen likelihood in (0, 1], gate < 0)";
+           "(0, pi/2), sigmas >= 0, mode weight in (0, 1), covariance inflation >= 1, unseen "
+           "likelihood in (0, 1], gate < 0)";
   start_region_ = o.has_region ? o.region
                                : visibleRegion(beacons_, o.visible_range_m, o.visible_incidence_rad);
   if (global_) {
@@ -364,7 +370,16 @@ std::size_t Localizer::onFrame(std::int64_t stamp_ns, GrayView image, FrameExpos
     monitor_.addCheckPoint(best_p3_px, std::hypot(double(d.centre.x()) - camera_.cx,
                                                   double(d.centre.y()) - camera_.cy));
     if (state_ == LocalizerState::kInitializing) resetFromDetection(in_beacon);
-    if (state_ == LocalizerState::kTracking) recordInnovation(sols);
+    // The innovation against the estimate before this detection's correction: for the residual
+    // monitor while tracking, and for telling a far sign's orientation error from a collapse.
+    Innovation inn;
+    if (state_ == LocalizerState::kTracking || options_.alpha_slow > 0.0)
+      inn = nearestInnovation(sols);
+    if (state_ == LocalizerState::kTracking) {
+      const Eigen::Vector3d ray =
+          camera_.bearing(Eigen::Vector2d(double(d.centre.x()), double(d.centre.y())));
+      recordInnovation(inn, ray.x() / ray.z());
+    }
     DetectionReport report;
     if (observer_) {
       FilterEstimate before{};
@@ -380,7 +395,17 @@ std::size_t Localizer::onFrame(std::int64_t stamp_ns, GrayView image, FrameExpos
     const bool gated = r.isOk() && r.value().log_max_likelihood < options_.gate_log_likelihood;
     if (gated) ++counters_.gated;
     bool allow_injection = false;
-    if (options_.alpha_slow > 0.0) {
+    double nearest_m = std::numeric_limits<double>::infinity();
+    for (const PolarPose& p : sols) nearest_m = std::min(nearest_m, p.range_m);
+    // Beyond collapse_max_range_m a sign's P3P orientation scatters: a disagreement that is only
+    // a rotation about the sign (range and azimuth agree) is no evidence of a lost belief.
+    const bool orientation_only =
+        inn.valid && std::fabs(inn.d_range_m) <= options_.collapse_range_fraction * inn.range_m &&
+        std::fabs(wrapAngle(inn.d_bearing_rad - inn.d_heading_rad)) <=
+            options_.collapse_azimuth_rad;
+    const bool counts = !(options_.collapse_max_range_m > 0.0) ||
+                        nearest_m <= options_.collapse_max_range_m || !orientation_only;
+    if (options_.alpha_slow > 0.0 && counts) {
       const bool collapsed = r.isOk() && std::exp(r.value().log_mean_likelihood) <
                                              options_.collapse_fraction * pf_->wSlow();
       collapses_ = collapsed ? collapses_ + 1 : 0;
@@ -444,15 +469,15 @@ void Localizer::resetFromDetection(const FixedVector<Pose2, limits::kMaxP3PSolut
   }
 }
 
-void Localizer::recordInnovation(const FixedVector<PolarPose, limits::kMaxP3PSolutions>& sols) {
+Localizer::Innovation Localizer::nearestInnovation(
+    const FixedVector<PolarPose, limits::kMaxP3PSolutions>& sols) {
+  Innovation out;
   FilterEstimate est;
-  if (!estimate(&est)) return;
+  if (!estimate(&est)) return out;
   const Pose2 at = est.mode.pose;
   const double sr = options_.sigma_range_m, sb = options_.sigma_bearing_rad,
                sh = options_.sigma_heading_rad;
   double best_q = std::numeric_limits<double>::infinity();
-  double dr = 0.0, db = 0.0, dh = 0.0, range = 0.0;
-  std::size_t sign = 0;
   for (std::size_t i = 0; i < beacons_.size(); ++i) {
     const PolarPose e = detPolarOf(at, beacons_[i]);  // the estimate in {B}
     if (!(std::fabs(e.bearing_rad) < 1.5707963267948966)) continue;
@@ -463,18 +488,19 @@ void Localizer::recordInnovation(const FixedVector<PolarPose, limits::kMaxP3PSol
       const double q = r * r / (sr * sr) + br * br / (sb * sb) + h * h / (sh * sh);
       if (q < best_q) {
         best_q = q;
-        dr = r;
-        db = br;
-        dh = h;
-        range = e.range_m;
-        sign = i;
+        out = Innovation{true, r, br, h, e.range_m, i};
       }
     }
   }
-  if (!std::isfinite(best_q)) return;
-  monitor_.addInnovation(range, dr, db, dh);
+  return out;
+}
+
+void Localizer::recordInnovation(const Innovation& inn, double image_x) {
+  if (!inn.valid) return;
+  monitor_.addInnovation(inn.range_m, inn.d_range_m, inn.d_bearing_rad, inn.d_heading_rad);
+  monitor_.addRadialResidual(image_x, inn.d_bearing_rad - inn.d_heading_rad);
   if (monitor_.headingDisagrees()) offsets_.enable();
-  offsets_.addHeadingInnovation(sign, dh, &beacons_);
+  offsets_.addHeadingInnovation(inn.sign, inn.d_heading_rad, &beacons_);
   adaptSigmas();
 }
 
@@ -517,7 +543,8 @@ bool Localizer::estimateWithCovariance(LocalizerEstimate* out) {
   if (state_ == LocalizerState::kTracking) {
     out->covariance = windowEstimate(*pf_, est.mode.pose, options_.mode_radius_m,
                                      options_.mode_yaw_rad, 3)
-                          .covariance;
+                          .covariance *
+                      options_.covariance_inflation;
   } else {
     // Several modes (or none yet): the second moment of every particle about the reported
     // pose, so the covariance says how far the truth may be.

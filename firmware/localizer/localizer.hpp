@@ -87,6 +87,18 @@ struct LocalizerOptions {
   /// and with 2 its estimate jumped 2 m for 0.2 s (docs/localize.md, "Kidnapping").
   int inject_after_collapses = 3;
   double collapse_fraction = 0.1;
+  /// A detection whose nearest P3P solution is farther than collapse_max_range_m (m) and whose
+  /// innovation against the estimate is only a rotation about the sign (|range innovation| <=
+  /// collapse_range_fraction x range, |bearing - heading innovation| <= collapse_azimuth_rad)
+  /// neither counts towards a collapse nor resets the count: beyond ~12 m a sign spans under
+  /// ~25 px and its P3P orientation scatters by 0.2-0.5 rad with blur (paper-5-real seed 1 at
+  /// 13-15 m: range within 3 %, azimuth within 0.05 rad), so three such detections in a row
+  /// would declare a right belief lost and inject around poses metres off. A kidnap moves the
+  /// range or the azimuth too. The correction still applies (the likelihood's floor bounds
+  /// the damage). collapse_max_range_m 0 = every detection counts.
+  double collapse_max_range_m = 12.0;
+  double collapse_range_fraction = 0.05;
+  double collapse_azimuth_rad = 0.1;
   double unseen_range_m = ParticleFilterConfig{}.unseen_max_range_m;
 
   // Global localization (docs/global-localization.md). Also chosen when robot.yaml has no
@@ -110,6 +122,13 @@ struct LocalizerOptions {
   double mode_weight = 0.05;
   double mode_radius_m = 2.5;
   double mode_yaw_rad = 0.8;
+  /// The tracking covariance reported is the mode window's particle covariance times this
+  /// (>= 1). The cloud reflects the modelled, independent noise only; the P3P errors of one
+  /// sign are correlated over consecutive frames, which the cloud does not hold. Chosen as the
+  /// factor that centres the mean NEES of global-start seeds 1-17 (1.8-6.5 at 1) in [1.5, 6]
+  /// (their geometric mean 3.4 -> 3); seeds 18-20 and the clean seeds check it
+  /// (docs/global-localization.md).
+  double covariance_inflation = 1.15;
   /// Negative information while the belief is ambiguous or initializing (1 = off). Only then:
   /// with one mode it moved paper-5 seed 5's worst point (docs/localize.md); with several it is
   /// what tells identical signs apart while one sign is in view.
@@ -299,7 +318,17 @@ class Localizer {
   /// Global start: re-draws every particle around the poses this detection allows.
   void resetFromDetection(const FixedVector<Pose2, limits::kMaxP3PSolutions>& in_beacon);
   /// Innovation of the detection against the estimate (nearest sign x solution), into monitor_.
-  void recordInnovation(const FixedVector<PolarPose, limits::kMaxP3PSolutions>& sols);
+  /// A detection against the estimate: the (sign, solution) pair nearest it, measured -
+  /// expected in the sign's frame {B} (valid = false: no estimate or no sign in front of it).
+  struct Innovation {
+    bool valid = false;
+    double d_range_m = 0.0, d_bearing_rad = 0.0, d_heading_rad = 0.0, range_m = 0.0;
+    std::size_t sign = 0;
+  };
+  Innovation nearestInnovation(const FixedVector<PolarPose, limits::kMaxP3PSolutions>& sols);
+  /// Feeds the residual monitor, the yaw corrections and the adaptive sigmas. image_x: x/z of
+  /// the sign centre's ray (the calibration's undistortion; NaN when unknown).
+  void recordInnovation(const Innovation& innovation, double image_x);
   /// Modes and state after a frame.
   void updateState();
   /// The correction's sigmas from the innovations (LocalizerOptions::adapt_gain).

@@ -9,6 +9,8 @@ namespace signloc::firmware {
 void ResidualMonitor::reset(const ResidualExpectations& expected) {
   expected_ = expected;
   p3_ = p3_radius_ = dr_ = db_ = dh_ = scale_ = Ring{};
+  radial_sum_rad_ = 0.0;
+  radial_n_ = 0;
   warned_ = false;
 }
 
@@ -51,6 +53,18 @@ void ResidualMonitor::addInnovation(double range_m, double d_range_m, double d_b
   scale_.push(d_range_m / range_m);
 }
 
+void ResidualMonitor::addRadialResidual(double image_x, double d_azimuth_rad) {
+  if (!std::isfinite(image_x) || !std::isfinite(d_azimuth_rad) ||
+      !(std::fabs(image_x) >= expected_.radial_min_x))
+    return;
+  // Image x grows to the right, the azimuth to the left: a sign right of the centre seen
+  // nearer it has a positive azimuth innovation, one left of it a negative one.
+  const double inward = image_x > 0.0 ? d_azimuth_rad : -d_azimuth_rad;
+  radial_sum_rad_ +=
+      std::min(std::max(inward, -expected_.radial_clip_rad), expected_.radial_clip_rad);
+  ++radial_n_;
+}
+
 double ResidualMonitor::median(const Ring& r, bool absolute) {
   const std::size_t n = r.size();
   if (n == 0) return 0.0;
@@ -71,6 +85,8 @@ ResidualStats ResidualMonitor::stats() const {
   st.heading_median_abs_rad = median(dh_, true);
   st.range_scale_median = median(scale_, false);
   st.heading_median_rad = median(dh_, false);
+  st.radial_samples = radial_n_;
+  st.radial_mean_rad = radial_n_ > 0 ? radial_sum_rad_ / static_cast<double>(radial_n_) : 0.0;
   return st;
 }
 
@@ -109,6 +125,15 @@ std::string ResidualMonitor::warningOnce() {
                     "calib.yaml (distortion, focal length, principal point) right?",
                     st.p3_median_px, st.p3_median_px / e.p3_px, e.p3_px);
     }
+  } else if (st.radial_samples >= e.radial_min_samples &&
+             st.radial_mean_rad > e.radial_inward_rad) {
+    std::snprintf(buf, sizeof buf,
+                  "the signs off the image centre are seen %.3f rad (%.1f deg) nearer the centre "
+                  "than the estimate puts them (mean over %zu detections; right inputs give ~0, "
+                  "the limit is %.3f rad), as an uncorrected barrel distortion does: is "
+                  "calib.yaml's distortion right?",
+                  st.radial_mean_rad, st.radial_mean_rad * 57.29577951308232, st.radial_samples,
+                  e.radial_inward_rad);
   } else if (settled && std::fabs(st.range_scale_median) > e.range_scale) {
     std::snprintf(buf, sizeof buf,
                   "the sign ranges are %+.1f %% off the estimate's (median), a scale error: is "
@@ -131,20 +156,21 @@ std::string ResidualMonitor::warningOnce() {
 }
 
 std::string ResidualMonitor::summary() const {
-  char buf[320];
+  char buf[400];
   summary(buf, sizeof buf);
   return buf;
 }
 
 int ResidualMonitor::summary(char* buf, std::size_t capacity) const {
   const ResidualStats st = stats();
-  return std::snprintf(buf, capacity,
-                "P3P check-point error median %.2f px (n %zu); innovations median |range| %.3f m, "
-                "|bearing| %.4f rad, |heading| %.4f rad, range scale %+.2f %%, heading bias "
-                "%+.4f rad (n %zu)",
-                st.p3_median_px, st.p3_samples, st.range_median_abs_m, st.bearing_median_abs_rad,
-                st.heading_median_abs_rad, 100.0 * st.range_scale_median, st.heading_median_rad,
-                st.innovation_samples);
+  return std::snprintf(
+      buf, capacity,
+      "P3P check-point error median %.2f px (n %zu); innovations median |range| %.3f m, "
+      "|bearing| %.4f rad, |heading| %.4f rad, range scale %+.2f %%, heading bias "
+      "%+.4f rad (n %zu); radial image residual %+.4f rad (n %zu)",
+      st.p3_median_px, st.p3_samples, st.range_median_abs_m, st.bearing_median_abs_rad,
+      st.heading_median_abs_rad, 100.0 * st.range_scale_median, st.heading_median_rad,
+      st.innovation_samples, st.radial_mean_rad, st.radial_samples);
 }
 
 }  // namespace signloc::firmware

@@ -5,8 +5,14 @@
 //     sign's distance from the principal point (a distortion error grows with it, a focal or
 //     principal-point error does not);
 //   - the innovations of each detection against the estimate while tracking: range, bearing
-//     and heading of the (sign, solution) pair nearest the estimate, in the sign's frame {B}.
-// The last kWindow values of each are kept (fixed arrays; no allocation).
+//     and heading of the (sign, solution) pair nearest the estimate, in the sign's frame {B};
+//   - the radial image residual: the innovation of the sign's azimuth from the robot
+//     (d_bearing - d_heading, rad) signed so that > 0 is "seen nearer the image centre than the
+//     estimate puts it", for signs off the centre column (|x/z| >= radial_min_x). A barrel lens
+//     whose distortion the calibration lacks pulls every such sign inwards, wherever it is and
+//     whichever sign it is; map and start errors pull in either direction.
+// The last kWindow values of each are kept (fixed arrays; no allocation); the radial residual is
+// accumulated over the whole run (a clipped mean).
 #pragma once
 
 #include <array>
@@ -34,6 +40,16 @@ struct ResidualExpectations {
   /// The innovation verdicts wait until this many innovations have left the window (a wrong
   /// start pose makes the first detections disagree with the estimate until it converges).
   std::size_t settle_samples = 64;
+  /// Radial image residual (distortion): only signs with |x/z| >= radial_min_x in the image
+  /// (normalised coordinates, 0.15 = 78 px at f = 520) count, each clipped to
+  /// +-radial_clip_rad; after radial_min_samples of them a mean beyond radial_inward_rad
+  /// names the distortion. paper-5 seed 1 (docs/global-localization.md): right inputs -0.000,
+  /// focal +2 % / principal point +4 px +0.007 (running mean <= 0.014 after 150), map
+  /// sigma 10 cm / 5 deg -0.005, calibration without distortion +0.026 rad.
+  double radial_min_x = 0.15;
+  double radial_clip_rad = 0.1;
+  double radial_inward_rad = 0.02;
+  std::size_t radial_min_samples = 150;
 };
 
 struct ResidualStats {
@@ -45,6 +61,8 @@ struct ResidualStats {
   double heading_median_abs_rad = 0.0;
   double range_scale_median = 0.0;  ///< median of (range innovation / range): a scale error
   double heading_median_rad = 0.0;  ///< signed: a bias
+  std::size_t radial_samples = 0;   ///< detections off the centre column (all time)
+  double radial_mean_rad = 0.0;     ///< their clipped mean radial residual (> 0: inwards)
 };
 
 class ResidualMonitor {
@@ -57,6 +75,11 @@ class ResidualMonitor {
   void addCheckPoint(double p3_px, double radius_px = std::numeric_limits<double>::quiet_NaN());
   /// One detection's innovation (measured - expected from the estimate) at range_m.
   void addInnovation(double range_m, double d_range_m, double d_bearing_rad, double d_heading_rad);
+  /// The same detection's radial image residual: image_x = x/z of the sign centre's undistorted
+  /// ray (camera frame, x right), d_azimuth_rad = d_bearing - d_heading (the sign's azimuth from
+  /// the robot, measured - expected, counter-clockwise). Ignored when not finite or within
+  /// radial_min_x of the centre column.
+  void addRadialResidual(double image_x, double d_azimuth_rad);
   ResidualStats stats() const;
   /// Whether the settled innovations' median |heading| is beyond factor x expected: the
   /// signature of a sign whose yaw in map.yaml is off (it turns every pose derived from it).
@@ -85,6 +108,8 @@ class ResidualMonitor {
 
   ResidualExpectations expected_{};
   Ring p3_, p3_radius_, dr_, db_, dh_, scale_;
+  double radial_sum_rad_ = 0.0;
+  std::size_t radial_n_ = 0;
   bool warned_ = false;
 };
 

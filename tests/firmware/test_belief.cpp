@@ -113,6 +113,42 @@ TEST(ResidualMonitor, CheckPointErrorAlikeAcrossTheImageNamesFocalOrPrincipalPoi
   EXPECT_EQ(clean.warningOnce(), "");
 }
 
+TEST(ResidualMonitor, SignsSeenNearerTheCentreNameTheDistortion) {
+  // An uncorrected barrel lens: signs right of the centre column (x/z > 0) are seen with a
+  // larger (more leftward) azimuth than the estimate gives, signs left of it with a smaller one.
+  ResidualMonitor m;
+  m.reset(firmware::ResidualExpectations{});
+  for (int i = 0; i < 149; ++i) {
+    const double x = (i % 2 ? 0.3 : -0.4);
+    m.addCheckPoint(0.12);
+    m.addRadialResidual(x, x > 0.0 ? 0.03 : -0.03);
+    m.addRadialResidual(0.05, 0.5);  // near the centre column: ignored
+  }
+  EXPECT_EQ(m.warningOnce(), "");  // fewer than radial_min_samples
+  m.addRadialResidual(0.3, 0.5);     // clipped to radial_clip_rad
+  EXPECT_EQ(m.stats().radial_samples, 150u);
+  EXPECT_NEAR(m.stats().radial_mean_rad, (149 * 0.03 + 0.1) / 150.0, 1e-12);
+  const std::string w = m.warningOnce();
+  EXPECT_NE(w.find("nearer the centre"), std::string::npos) << w;
+  EXPECT_NE(w.find("calib.yaml's distortion right?"), std::string::npos) << w;
+  EXPECT_NE(m.summary().find("radial image residual +0.0305 rad (n 150)"), std::string::npos)
+      << m.summary();
+  // Outwards (a pincushion error, or a map or start error on one side) or alternating: silent.
+  for (const double sign : {-1.0, 0.0}) {
+    ResidualMonitor other;
+    other.reset(firmware::ResidualExpectations{});
+    for (int i = 0; i < 400; ++i) {
+      const double x = (i % 2 ? 0.3 : -0.4);
+      const double inward = sign != 0.0 ? sign * 0.03 : (i % 4 < 2 ? 0.05 : -0.05);
+      other.addRadialResidual(x, x > 0.0 ? inward : -inward);
+    }
+    other.addRadialResidual(std::nan(""), 0.1);
+    other.addRadialResidual(0.3, std::nan(""));
+    EXPECT_EQ(other.stats().radial_samples, 400u);
+    EXPECT_EQ(other.warningOnce(), "") << sign;
+  }
+}
+
 TEST(ResidualMonitor, RangeScaleNamesTheFocalLengthAndOffsetsNameTheMap) {
   ResidualMonitor scale;
   scale.reset(firmware::ResidualExpectations{});

@@ -272,6 +272,18 @@ TEST(Localizer, ConfigureErrorsNameTheFileOrOption) {
   o = {};
   o.collapse_fraction = std::numeric_limits<double>::quiet_NaN();
   EXPECT_NE(optionError(o), "");
+  o = {};
+  o.collapse_max_range_m = -1.0;
+  EXPECT_NE(optionError(o).find("collapse_max_range_m"), std::string::npos);
+  o = {};
+  o.collapse_azimuth_rad = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_NE(optionError(o).find("collapse_azimuth_rad"), std::string::npos);
+  o = {};
+  o.collapse_range_fraction = -0.1;
+  EXPECT_NE(optionError(o), "");
+  o = {};
+  o.covariance_inflation = 0.9;
+  EXPECT_NE(optionError(o).find("covariance inflation"), std::string::npos);
   // Capacity: more particles than the filter's fixed arrays hold.
   o = {};
   o.particles = static_cast<int>(limits::kMaxParticles) + 1;
@@ -283,6 +295,8 @@ TEST(Localizer, ConfigureErrorsNameTheFileOrOption) {
   o.inject_after_collapses = 1;
   o.kidnap_sigma_m = 0.0;
   o.kidnap_floor = 0.0;
+  o.collapse_max_range_m = 0.0;
+  o.covariance_inflation = 1.0;
   o.particles = static_cast<int>(limits::kMaxParticles);
   EXPECT_EQ(optionError(o), "");
   // A failed configure leaves the localizer unconfigured (no half-configured pipeline runs).
