@@ -125,9 +125,8 @@ struct LocalizerOptions {
   /// The tracking covariance reported is the mode window's particle covariance times this
   /// (>= 1). The cloud reflects the modelled, independent noise only; the P3P errors of one
   /// sign are correlated over consecutive frames, which the cloud does not hold. Chosen as the
-  /// factor that centres the mean NEES of global-start seeds 1-17 (1.8-6.5 at 1) in [1.5, 6]
-  /// (their geometric mean 3.4 -> 3); seeds 18-20 and the clean seeds check it
-  /// (docs/global-localization.md).
+  /// factor that centres the mean NEES spread of global-start seeds 1-17 at 1 (1.8-6.5, its
+  /// geometric mean 3.4 -> 3); measured with it: docs/global-localization.md.
   double covariance_inflation = 1.15;
   /// Negative information while the belief is ambiguous or initializing (1 = off). Only then:
   /// with one mode it moved paper-5 seed 5's worst point (docs/localize.md); with several it is
