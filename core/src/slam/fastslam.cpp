@@ -326,7 +326,9 @@ Expected<SlamObservationResult> FastSlam::observe(const SlamObservation& ob,
         const Eigen::LLT<Eigen::Matrix3d> llt(0.5 * (post_cov + post_cov.transpose()));
         if (llt.info() == Eigen::Success) {
           const Eigen::Vector3d e(rng_.normal(), rng_.normal(), rng_.normal());
-          const Eigen::Vector3d pose = mu + llt.matrixL() * e;
+          // A dense copy of L: Eigen's triangular product keeps a heap fallback for large sizes.
+          const Eigen::Matrix3d lower = llt.matrixL();
+          const Eigen::Vector3d pose = mu + lower * e;
           x_[i] = pose(0);
           y_[i] = pose(1);
           yaw_[i] = det::wrapAngle(pose(2));
