@@ -172,6 +172,24 @@ TEST(ImageIo, JpegWithAnOversizedHuffmanTableIsRefused) {
   }
 }
 
+// A PGM whose height has 80 digits: stb_image would overflow the int it sums them in (found by
+// tests/fuzz/fuzz_image_decode); refused before stb sees it.
+TEST(ImageIo, PgmWithAHugeHeaderNumberIsRefused) {
+  const std::string path = std::string(SIGNLOC_SOURCE_DIR) +
+                           "/tests/fuzz/corpus/image_decode/"
+                           "crash-3cb59743d880ceb4e5cf3ed866e4a5011c0fb0a2";
+  GrayImage img;
+  std::string error;
+  EXPECT_FALSE(loadGrayImage(path, img, error));
+  EXPECT_NE(error.find(path + ": corrupt PGM/PPM header (a width, height or maxval of 10^9 or "
+                              "more)"),
+            std::string::npos)
+      << error;
+  EXPECT_TRUE(img.pixels.empty());
+  const std::string ok = writeBytes("wide_number.pgm", textBytes("P5 2 0000000001 255\n\x10\x20"));
+  EXPECT_TRUE(loadGrayImage(ok, img, error)) << error;
+}
+
 TEST(ImageIo, MissingFile) {
   expectError(tempPath("does_not_exist.png"), "cannot open");
 }

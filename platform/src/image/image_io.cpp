@@ -98,19 +98,39 @@ bool pngComplete(const std::uint8_t* b, std::size_t n) {
   return false;
 }
 
+/// Skips a PNM header's whitespace and comments from b[i].
+void skipPnmSpace(const std::uint8_t* b, std::size_t n, std::size_t& i) {
+  for (;;) {
+    while (i < n && (b[i] == ' ' || b[i] == '\t' || b[i] == '\n' || b[i] == '\r')) ++i;
+    if (i < n && b[i] == '#') {
+      while (i < n && b[i] != '\n') ++i;
+      continue;
+    }
+    return;
+  }
+}
+
+/// stb_image sums a PNM header's width, height and maxval digits in an int (signed overflow
+/// from 2^31 on, found by tests/fuzz/fuzz_image_decode): each must stay below 10^9.
+bool pnmNumbersFit(const std::uint8_t* b, std::size_t n) {
+  std::size_t i = 2;
+  for (int f = 0; f < 3; ++f) {
+    skipPnmSpace(b, n, i);
+    std::uint64_t value = 0;
+    while (i < n && b[i] >= '0' && b[i] <= '9') {
+      value = value * 10 + (b[i++] - '0');
+      if (value >= 1000000000u) return false;
+    }
+  }
+  return true;
+}
+
 /// stb_image accepts a PNM whose pixel data is cut short; check the size the header implies.
 bool pnmComplete(const std::uint8_t* b, std::size_t n) {
   std::size_t i = 2;
   std::uint64_t fields[3] = {0, 0, 0};
   for (int f = 0; f < 3; ++f) {
-    for (;;) {  // whitespace and comments
-      while (i < n && (b[i] == ' ' || b[i] == '\t' || b[i] == '\n' || b[i] == '\r')) ++i;
-      if (i < n && b[i] == '#') {
-        while (i < n && b[i] != '\n') ++i;
-        continue;
-      }
-      break;
-    }
+    skipPnmSpace(b, n, i);
     if (i >= n || b[i] < '0' || b[i] > '9') return false;
     while (i < n && b[i] >= '0' && b[i] <= '9' && fields[f] < (std::uint64_t{1} << 40))
       fields[f] = fields[f] * 10 + (b[i++] - '0');
@@ -137,6 +157,8 @@ bool decodeGrayImage(const std::uint8_t* bytes, std::size_t size, const std::str
   // Before any stb call: stbi_info already reads the tables in front of the frame header.
   if (format == Format::kJpeg && !jpegHuffmanTablesFit(bytes, size))
     return fail(error, name, "corrupt JPEG (a Huffman table with more than 256 codes)");
+  if (format == Format::kPnm && !pnmNumbersFit(bytes, size))
+    return fail(error, name, "corrupt PGM/PPM header (a width, height or maxval of 10^9 or more)");
   int w = 0, h = 0, channels = 0;
   if (stbi_info_from_memory(bytes, len, &w, &h, &channels) == 0) {
     const char* why = stbi_failure_reason();
