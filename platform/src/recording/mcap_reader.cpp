@@ -107,6 +107,19 @@ void McapReader::addChannel(const McapChannel& channel) {
   channels_[channel.id] = channel;
 }
 
+bool McapReader::addDeclaration(std::uint8_t op, ByteReader& content) {
+  if (op == kSchema) {
+    McapSchema schema;
+    if (!parseSchema(content, &schema)) return false;
+    addSchema(schema);
+    return true;
+  }
+  McapChannel channel;
+  if (!parseChannel(content, &channel)) return false;
+  addChannel(channel);
+  return true;
+}
+
 McapResult McapReader::open(const std::string& path) {
   if (fd_ >= 0) ::close(fd_);
   fd_ = -1;
@@ -292,17 +305,7 @@ void McapReader::scan() {
         std::vector<std::uint8_t> content(static_cast<std::size_t>(len));
         if (readAt(pos + kRecordPrefix, content.data(), content.size())) {
           ByteReader r(content.data(), content.size());
-          bool ok;
-          if (op == kSchema) {
-            McapSchema s;
-            ok = parseSchema(r, &s);
-            if (ok) addSchema(s);
-          } else {
-            McapChannel c;
-            ok = parseChannel(r, &c);
-            if (ok) addChannel(c);
-          }
-          if (!ok)
+          if (!addDeclaration(op, r))
             issue("offset " + std::to_string(pos) + ": damaged " +
                   (op == kSchema ? "schema" : "channel") + " record skipped");
         }
@@ -374,12 +377,8 @@ void McapReader::readSummary() {
       return;
     }
     ByteReader c(s.here(), static_cast<std::size_t>(len));
-    if (op == kSchema) {
-      McapSchema sc;
-      if (parseSchema(c, &sc)) addSchema(sc);
-    } else if (op == kChannel) {
-      McapChannel ch;
-      if (parseChannel(c, &ch)) addChannel(ch);
+    if (op == kSchema || op == kChannel) {
+      (void)addDeclaration(op, c);
     } else if (op == kChunkIndex) {
       ChunkRef ref;
       ref.start_ns = c.u64();
@@ -485,16 +484,7 @@ void McapReader::parseRecords(const std::uint8_t* data, std::size_t size, const 
         out->push_back(Pending{0, std::move(m)});
       }
     } else if (in_chunk && (op == kSchema || op == kChannel) && !declaredAlready(op, c)) {
-      bool ok;
-      if (op == kSchema) {
-        McapSchema s;
-        ok = parseSchema(c, &s);
-        if (ok) addSchema(s);
-      } else {
-        McapChannel ch;
-        ok = parseChannel(c, &ch);
-        if (ok) addChannel(ch);
-      }
+      const bool ok = addDeclaration(op, c);
       // Remembered as declared (a chunk repeats the declarations its messages use).
       std::vector<std::uint8_t>& raw = declared_[std::uint32_t{op} << 16 | peekId(r.here(), len)];
       if (ok) raw.assign(r.here(), r.here() + len);

@@ -136,6 +136,8 @@ class McapReader {
   std::vector<std::uint8_t> spareBuffer(std::size_t size);
   void addSchema(const McapSchema& schema);
   void addChannel(const McapChannel& channel);
+  /// Parses a schema (op kSchema) or channel record and adds it; false if it is damaged.
+  bool addDeclaration(std::uint8_t op, mcap_detail::ByteReader& content);
 
   int fd_ = -1;
   std::string path_;
