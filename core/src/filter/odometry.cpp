@@ -4,6 +4,7 @@
 #include <cstring>
 
 #include "signloc/math/deterministic_math.hpp"
+#include "signloc/math/finite.hpp"
 
 namespace signloc {
 
@@ -16,15 +17,6 @@ const char* toString(OdometrySource source) noexcept {
   }
   return "unknown";
 }
-
-namespace {
-bool positiveFinite(double v) noexcept {
-  return std::isfinite(v) && v > 0.0;
-}
-bool nonNegativeFinite(double v) noexcept {
-  return std::isfinite(v) && v >= 0.0;
-}
-}  // namespace
 
 std::int64_t wrappedTickDelta(std::int64_t now, std::int64_t previous, int bits) noexcept {
   // Unsigned arithmetic wraps by definition; keep the low `bits` bits and sign-extend them.

@@ -2,23 +2,18 @@
 
 #include <cmath>
 
+#include "signloc/math/finite.hpp"
+
 namespace signloc {
 
-namespace {
-bool nonNegativeFinite(double v) noexcept {
-  return std::isfinite(v) && v >= 0.0;
-}
-}  // namespace
-
 Status OdometryCalibrator::configure(const OdometryCalibrationConfig& c) noexcept {
-  if (!(std::isfinite(c.prior_weight) && c.prior_weight > 0.0))
+  if (!positiveFinite(c.prior_weight))
     return {StatusCode::kInvalidArgument, "odometry calibration: prior_weight must be > 0"};
   if (!nonNegativeFinite(c.min_v_mps) || !nonNegativeFinite(c.min_omega_radps) ||
       !nonNegativeFinite(c.max_interval_mismatch_s))
     return {StatusCode::kInvalidArgument,
             "odometry calibration: thresholds must be finite and >= 0"};
-  if (!(std::isfinite(c.max_residual_v_mps) && c.max_residual_v_mps > 0.0) ||
-      !(std::isfinite(c.max_residual_omega_radps) && c.max_residual_omega_radps > 0.0))
+  if (!positiveFinite(c.max_residual_v_mps) || !positiveFinite(c.max_residual_omega_radps))
     return {StatusCode::kInvalidArgument, "odometry calibration: residual gates must be > 0"};
   *this = OdometryCalibrator{};
   config_ = c;

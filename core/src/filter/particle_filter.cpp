@@ -7,6 +7,7 @@
 #include "signloc/filter/motion_model.hpp"
 #include "signloc/filter/particle_weights.hpp"
 #include "signloc/math/deterministic_math.hpp"
+#include "signloc/math/finite.hpp"
 
 namespace signloc {
 
@@ -16,12 +17,6 @@ constexpr double kNoLikelihood = -1e300;  // log-likelihood of "no (beacon, solu
 
 bool finite(double v) noexcept {
   return std::isfinite(v);
-}
-bool positiveFinite(double v) noexcept {
-  return std::isfinite(v) && v > 0.0;
-}
-bool nonNegativeFinite(double v) noexcept {
-  return std::isfinite(v) && v >= 0.0;
 }
 
 bool validRegion(const Region2& r) noexcept {

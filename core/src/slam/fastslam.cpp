@@ -6,6 +6,7 @@
 
 #include "signloc/filter/particle_weights.hpp"
 #include "signloc/math/deterministic_math.hpp"
+#include "signloc/math/finite.hpp"
 
 namespace signloc {
 
@@ -13,12 +14,6 @@ namespace {
 
 bool finite(double v) noexcept {
   return std::isfinite(v);
-}
-bool positiveFinite(double v) noexcept {
-  return std::isfinite(v) && v > 0.0;
-}
-bool nonNegativeFinite(double v) noexcept {
-  return std::isfinite(v) && v >= 0.0;
 }
 
 /// A solution z (the sign in {R}) in {M} through the robot pose (x, y, yaw = atan2(sn, cs)).
