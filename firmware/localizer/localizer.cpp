@@ -35,7 +35,9 @@ std::unique_ptr<Detector> makeDetector(const std::string& calib_path, const std:
     *error = weights.error;
     return nullptr;
   }
-  auto detector = std::make_unique<Detector>();
+  // Default-initialised (not make_unique's value-initialisation, which zero-fills all of it):
+  // buffers sized for the build's largest image stay untouched, hence not resident, until used.
+  std::unique_ptr<Detector> detector(new Detector);
   DetectorConfig config;
   config.frame_budget_ms = static_cast<float>(frame_budget_ms);
   const Status s = detector->configure(spec.spec, cal.camera, config, weights.perceptron, perf);

@@ -33,8 +33,9 @@ const char* mcapCompressionName(McapCompression compression) noexcept;
 struct McapWriterOptions {
   McapCompression compression = McapCompression::kZstd;
   int zstd_level = 3;
-  /// A chunk is closed when its uncompressed records reach this size...
-  std::size_t chunk_size_bytes = 4u << 20;
+  /// A chunk is closed when its uncompressed records reach this size (a reader holds one chunk
+  /// decoded and the messages it keeps of up to two: 1 MiB is three 640 x 480 frames)...
+  std::size_t chunk_size_bytes = 1u << 20;
   /// ... or when it spans this much log time (bounds what a crash loses in a live recording).
   std::uint64_t chunk_duration_ns = 2'000'000'000ull;
   /// fsync() after every chunk (live recording on a board); off for offline simulation.
