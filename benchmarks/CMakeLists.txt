@@ -15,6 +15,14 @@ foreach(name IN ITEMS bench_detector bench_ground_vo bench_frame_budget)
   endif()
 endforeach()
 
+# bench_localize_frames replays a recording through the firmware's localizer.
+if(TARGET bench_localize_frames AND TARGET signloc_localizer)
+  target_link_libraries(bench_localize_frames PRIVATE signloc_localizer)
+  target_compile_definitions(bench_localize_frames PRIVATE SIGNLOC_BENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+elseif(TARGET bench_localize_frames)
+  set_target_properties(bench_localize_frames PROPERTIES EXCLUDE_FROM_ALL TRUE)
+endif()
+
 # bench_p3p: the seeded P3P problem sets are shared with the tests (tests/support/p3p_problems.hpp);
 # optionally compares against OpenCV's cv::solveP3P (benchmark-only dependency, never core).
 if(TARGET bench_p3p)

@@ -320,6 +320,8 @@ class Localizer {
   }
   /// The particle filter (its particles, for display); configure() must have succeeded.
   const ParticleFilter& filter() const { return *pf_; }
+  /// The detector's work in the latest onFrame; configure() must have succeeded.
+  const DetectorStats& detectorStats() const { return detector_->stats(); }
 
  private:
   void setInjectionPoses(const FixedVector<Pose2, limits::kMaxP3PSolutions>& in_beacon);
