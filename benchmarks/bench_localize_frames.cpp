@@ -5,12 +5,14 @@
 //
 //   build/host-release/benchmarks/bench_localize_frames [--recording build/demo/run]
 //       [--passes P] [--particles N] [--frame-budget-ms B] [--clock cpu|wall] [--slowest K]
+//       [--stages 1]
 //
 // The replay is deterministic (same recording, seed and options), so frame i costs the same work
 // in every pass: "per-frame min" takes each frame's least time over the P passes, which removes
 // what the host did to one pass (preemption, and on a VM the stolen time the guest's thread
 // clock counts) without leaving any frame out. Each pass's own median / p99 / max is printed too.
-// The K slowest frames (by the per-frame min) are listed with what the detector did in them.
+// The K slowest frames (by the per-frame min) are listed with what the detector did in them;
+// --stages 1 prints the last pass's stage counters (PerfRegistry report).
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -65,7 +67,7 @@ void printStats(const char* what, std::vector<double> ms) {
 
 int main(int argc, char** argv) {
   std::string run = "build/demo/run";
-  int passes = 3, particles = 1000, slowest = 10;
+  int passes = 3, particles = 1000, slowest = 10, stages = 0;
   double budget_ms = 0.0;
   MonotonicClockFn clock = &threadCpuNs;
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -77,6 +79,8 @@ int main(int argc, char** argv) {
       particles = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--frame-budget-ms"))
       budget_ms = std::atof(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--stages"))
+      stages = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--slowest"))
       slowest = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--clock"))
@@ -145,6 +149,11 @@ int main(int argc, char** argv) {
     const std::size_t worst = static_cast<std::size_t>(std::max_element(ms.begin(), ms.end()) - ms.begin());
     std::printf("  its max: frame %zu, %ld page faults, %ld involuntary context switches in it\n",
                 worst, faults[worst], preempted[worst]);
+    if (stages != 0 && p + 1 == passes) {
+      static char report[16384];
+      perf->writeReport(report, sizeof report);
+      std::fputs(report, stdout);
+    }
   }
   std::vector<double> best = pass_ms[0];
   for (const std::vector<double>& ms : pass_ms)

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include "signloc/platform/detector_calibration.hpp"
 #include "signloc/platform/perceptron_file.hpp"
@@ -40,7 +41,18 @@ std::unique_ptr<Detector> makeDetector(const std::string& calib_path, const std:
   std::unique_ptr<Detector> detector(new Detector);
   DetectorConfig config;
   config.frame_budget_ms = static_cast<float>(frame_budget_ms);
-  const Status s = detector->configure(spec.spec, cal.camera, config, weights.perceptron, perf);
+  Status s = detector->configure(spec.spec, cal.camera, config, weights.perceptron, nullptr);
+  if (s) {
+    // Start-up warm-up, unprofiled: one blank frame of the camera's size faults in the pages
+    // every frame uses (SIFT's Gaussian levels), so the first real frame does not pay for them.
+    const std::vector<std::uint8_t> blank(
+        static_cast<std::size_t>(cal.camera.width) * static_cast<std::size_t>(cal.camera.height), 128);
+    FixedVector<Detection, limits::kMaxDetectionsPerFrame> none;
+    (void)detector->detect(GrayView(blank.data(), cal.camera.width, cal.camera.height,
+                                    cal.camera.width),
+                           none);
+    s = detector->configure(spec.spec, cal.camera, config, weights.perceptron, perf);
+  }
   if (!s) {
     *error = std::string("detector: ") + s.message() + " (" + calib_path + ", " + spec_path + ")";
     return nullptr;
