@@ -7,8 +7,12 @@
  *   alloc-trace: thread NAME: N allocations (B bytes) since SIGUSR1
  *   alloc-trace: N allocations (B bytes) since SIGUSR1
  * to stderr (async-signal-safe: write only), so the count covers the live loop up to the
- * signal, not the shutdown. The counters are atomic; nothing here allocates. */
+ * signal, not the shutdown, and the call stacks of the first kTraces allocations counted,
+ *   alloc-trace: backtrace K: B bytes, thread NAME
+ * followed by backtrace_symbols_fd() lines (binary(+offset): addr2line -e BINARY offset).
+ * The counters are atomic; nothing here allocates (backtrace() is loaded at start). */
 #define _GNU_SOURCE
+#include <execinfo.h>
 #include <signal.h>
 #include <stdatomic.h>
 #include <stddef.h>
@@ -33,6 +37,15 @@ static atomic_ulong g_slot_count[kSlots];
 static atomic_ulong g_slot_bytes[kSlots];
 static atomic_int g_slots_used;
 static atomic_flag g_table_lock = ATOMIC_FLAG_INIT;
+/* Call stacks of the first allocations counted. */
+enum { kTraces = 4, kTraceFrames = 24 };
+static void* g_trace[kTraces][kTraceFrames];
+static int g_trace_frames[kTraces];
+static size_t g_trace_bytes[kTraces];
+static int g_trace_slot[kTraces];
+static atomic_int g_traces_claimed;
+static atomic_int g_traces_done[kTraces];
+
 static __thread int tls_slot __attribute__((tls_model("initial-exec"))) = -1;
 
 static int slotOfThisThread(void) {
@@ -59,6 +72,14 @@ static void note(size_t n) {
     const int k = slotOfThisThread();
     atomic_fetch_add_explicit(&g_slot_count[k], 1, memory_order_relaxed);
     atomic_fetch_add_explicit(&g_slot_bytes[k], n, memory_order_relaxed);
+    /* Claimed before backtrace() runs: an allocation inside it cannot recurse past kTraces. */
+    const int t = atomic_fetch_add(&g_traces_claimed, 1);
+    if (t < kTraces) {
+      g_trace_bytes[t] = n;
+      g_trace_slot[t] = k;
+      g_trace_frames[t] = backtrace(g_trace[t], kTraceFrames);
+      atomic_store(&g_traces_done[t], 1);
+    }
   }
 }
 
@@ -116,6 +137,21 @@ static void report(int sig) {
     reportLine(name, atomic_load(&g_slot_count[i]), atomic_load(&g_slot_bytes[i]));
   }
   reportLine(NULL, atomic_load(&g_count), atomic_load(&g_bytes));
+  for (int t = 0; t < kTraces; ++t) {
+    if (!atomic_load(&g_traces_done[t])) continue;
+    char line[96], name[17];
+    memcpy(name, g_names[g_trace_slot[t]], 16);
+    name[16] = 0;
+    char* q = putText(line, "alloc-trace: backtrace ");
+    q = putNumber(q, (unsigned long)t + 1);
+    q = putText(q, ": ");
+    q = putNumber(q, (unsigned long)g_trace_bytes[t]);
+    q = putText(q, " bytes, thread ");
+    q = putText(q, name);
+    q = putText(q, "\n");
+    if (write(2, line, (size_t)(q - line)) < 0) return;
+    backtrace_symbols_fd(g_trace[t], g_trace_frames[t], 2);
+  }
 }
 
 static void start(int sig) {
@@ -124,6 +160,8 @@ static void start(int sig) {
 }
 
 __attribute__((constructor)) static void installHandlers(void) {
+  void* warm[2];
+  (void)backtrace(warm, 2); /* loads the unwinder (it allocates once) before counting starts */
   struct sigaction sa;
   memset(&sa, 0, sizeof sa);
   sa.sa_flags = SA_RESTART;
