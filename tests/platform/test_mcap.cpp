@@ -503,6 +503,24 @@ TEST(RecordingReader, BadCameraExposureIsAnIssueAndTheFrameStaysUnknown) {
   std::remove(path.c_str());
 }
 
+// The default chunk closes at 1 MiB of records: three 640 x 480 frames (a replaying reader holds
+// one chunk decoded and the frames it keeps of up to two, docs/realtime.md's memory budget).
+TEST(RecordingWriter, DefaultChunksCloseAtOneMiBOfRecords) {
+  const std::string path = tempPath("default_chunks");
+  RecordingWriter w;
+  ASSERT_TRUE(w.open(path, McapWriterOptions{}).ok());
+  std::vector<std::uint8_t> pixels(640 * 480);
+  constexpr int kFrames = 9;  // 0.9 s: the 2 s duration limit does not bind
+  for (int i = 0; i < kFrames; ++i)
+    ASSERT_TRUE(w.writeFrame(static_cast<std::uint64_t>(i) * 100'000'000,
+                             GrayView(pixels.data(), 640, 480)).ok());
+  ASSERT_TRUE(w.close().ok());
+  RecordingReader r;
+  ASSERT_TRUE(r.open(path).ok());
+  EXPECT_EQ(r.mcap().chunkCount(), 3u);
+  std::remove(path.c_str());
+}
+
 // A topic filter keeps only its topics; readers sharing a scratch read the same events as a
 // reader of its own; after the first three messages (the caller's, the pending and the decoded
 // message buffer in the pool), reading allocates nothing.
