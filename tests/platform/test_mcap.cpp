@@ -503,8 +503,8 @@ TEST(RecordingReader, BadCameraExposureIsAnIssueAndTheFrameStaysUnknown) {
   std::remove(path.c_str());
 }
 
-// The default chunk closes at 1 MiB of records: three 640 x 480 frames (a replaying reader holds
-// one chunk decoded and the frames it keeps of up to two, docs/realtime.md's memory budget).
+// The default chunk closes at 1 MiB of records: three 640 x 480 frames (a replaying reader's
+// memory scales with it: docs/realtime.md's memory budget).
 TEST(RecordingWriter, DefaultChunksCloseAtOneMiBOfRecords) {
   const std::string path = tempPath("default_chunks");
   RecordingWriter w;

@@ -33,8 +33,8 @@ const char* mcapCompressionName(McapCompression compression) noexcept;
 struct McapWriterOptions {
   McapCompression compression = McapCompression::kZstd;
   int zstd_level = 3;
-  /// A chunk is closed when its uncompressed records reach this size (a reader holds one chunk
-  /// decoded and the messages it keeps of up to two: 1 MiB is three 640 x 480 frames)...
+  /// A chunk is closed when its uncompressed records reach this size (a reader's memory scales
+  /// with it: the decoded chunk and the messages it keeps; 1 MiB holds three 640 x 480 frames)...
   std::size_t chunk_size_bytes = 1u << 20;
   /// ... or when it spans this much log time (bounds what a crash loses in a live recording).
   std::uint64_t chunk_duration_ns = 2'000'000'000ull;
