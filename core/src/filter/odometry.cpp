@@ -109,6 +109,12 @@ Status SlipDetector::configure(const SlipConfig& config) noexcept {
       !nonNegativeFinite(config.enter_heading_rad))
     return {StatusCode::kInvalidArgument,
             "slip detector: window_s and its thresholds must be >= 0 and finite"};
+  if (!nonNegativeFinite(config.max_accel_mps2) || !nonNegativeFinite(config.max_turn_accel_radps2))
+    return {StatusCode::kInvalidArgument,
+            "slip detector: max_accel_mps2 and max_turn_accel_radps2 must be >= 0 and finite"};
+  if (config.window_s <= 0.0 && (config.max_accel_mps2 > 0.0 || config.max_turn_accel_radps2 > 0.0))
+    return {StatusCode::kInvalidArgument,
+            "slip detector: max_accel_mps2 / max_turn_accel_radps2 need window_s > 0"};
   if (config.window_s > 0.0 && (config.enter_distance_m <= 0.0 || config.enter_heading_rad <= 0.0))
     return {StatusCode::kInvalidArgument,
             "slip detector: with window_s > 0, enter_distance_m and enter_heading_rad must be > 0"};
@@ -124,12 +130,17 @@ void SlipDetector::reset() noexcept {
   residual_rad_ = 0.0;
   has_wheel_ = false;
   has_visual_ = false;
+  visual_interval_s_ = 0.0;
+  wheel_interval_s_ = 0.0;
+  sample_v_mps_ = 0.0;
+  sample_omega_radps_ = 0.0;
 }
 
 void SlipDetector::integrate(const VelocitySample& wheel, const VelocitySample& visual) noexcept {
   if (config_.window_s <= 0.0) return;
   const double dt_s = static_cast<double>(wheel.stamp_ns - wheel_.stamp_ns) * 1e-9;
   if (has_wheel_ && dt_s > 0.0 && dt_s <= config_.window_s) {
+    wheel_interval_s_ = dt_s;
     before_ = wheel_;
     wheel_.distance_m += wheel.v_mps * dt_s;
     wheel_.heading_rad += wheel.omega_radps * dt_s;
@@ -137,6 +148,8 @@ void SlipDetector::integrate(const VelocitySample& wheel, const VelocitySample& 
     has_visual_ = false;
     residual_m_ = 0.0;
     residual_rad_ = 0.0;
+    visual_interval_s_ = 0.0;
+    wheel_interval_s_ = 0.0;
     before_ = wheel_;
     before_.stamp_ns = wheel.stamp_ns;
   }
@@ -156,9 +169,13 @@ void SlipDetector::integrate(const VelocitySample& wheel, const VelocitySample& 
     residual_m_ = residual_m_ * keep + (now.distance_m - at_visual_.distance_m) - visual.v_mps * dv_s;
     residual_rad_ =
         residual_rad_ * keep + (now.heading_rad - at_visual_.heading_rad) - visual.omega_radps * dv_s;
+    wheel_v_over_visual_mps_ = (now.distance_m - at_visual_.distance_m) / dv_s;
+    wheel_omega_over_visual_radps_ = (now.heading_rad - at_visual_.heading_rad) / dv_s;
+    visual_interval_s_ = dv_s;
   } else {
     residual_m_ = 0.0;
     residual_rad_ = 0.0;
+    visual_interval_s_ = 0.0;
   }
   at_visual_ = now;
   has_visual_ = true;
@@ -171,8 +188,28 @@ bool SlipDetector::update(const VelocitySample& wheel, const VelocitySample& vis
     return slipping_;
   }
   integrate(wheel, visual);
-  const double dv = std::fabs(wheel.v_mps - visual.v_mps);
-  const double dw = std::fabs(wheel.omega_radps - visual.omega_radps);
+  double dv_signed = wheel.v_mps - visual.v_mps;
+  double dw_signed = wheel.omega_radps - visual.omega_radps;
+  if (visual_interval_s_ > 0.0 &&
+      (config_.max_accel_mps2 > 0.0 || config_.max_turn_accel_radps2 > 0.0)) {
+    // wheel - visual = (wheel over the visual interval - visual) + (wheel now - wheel over the
+    // visual interval); of the second term, what the acceleration limit allows over the lag
+    // between the intervals' centres is motion the visual sample could not see yet.
+    const double lag_s = std::fabs(
+        static_cast<double>(wheel.stamp_ns - visual.stamp_ns) * 1e-9 -
+        0.5 * (wheel_interval_s_ - visual_interval_s_));
+    const auto explained = [lag_s](double change, double limit) {
+      const double bound = limit * lag_s;
+      return std::fmax(-bound, std::fmin(bound, change));
+    };
+    dv_signed -= explained(wheel.v_mps - wheel_v_over_visual_mps_, config_.max_accel_mps2);
+    dw_signed -= explained(wheel.omega_radps - wheel_omega_over_visual_radps_,
+                           config_.max_turn_accel_radps2);
+  }
+  sample_v_mps_ = dv_signed;
+  sample_omega_radps_ = dw_signed;
+  const double dv = std::fabs(dv_signed);
+  const double dw = std::fabs(dw_signed);
   const bool windowed = config_.window_s > 0.0;
   const double rd = std::fabs(residual_m_), rw = std::fabs(residual_rad_);
   if (!slipping_) {

@@ -8,7 +8,10 @@
 //            odometry, switched to the visual odometry while the slip switch says "slipping"
 //            (the localizer's OdometryCalibrator + OdometrySelector, same settings),
 // each with its path-length error (% of the distance), its heading drift (degrees per 10 m) and
-// its position errors at the control points. Writes OUT/{wheels,visual,fused}.tum.
+// its position errors at the control points, and the slip switch against the truth (the wheels
+// slip where they and the ground truth disagree by > 5 mm or 5 mrad over 0.1 s): its episodes
+// with no true slip in them or the 0.5 s before (false), and the true slip episodes it caught,
+// with the delay. Writes OUT/{wheels,visual,fused}.tum.
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -58,6 +61,86 @@ class DeadReckoning {
   std::vector<platform::StampedPose> trajectory_;
 };
 
+/// The slip switch scored against the ground truth, one wheel step at a time.
+class SlipScore {
+ public:
+  explicit SlipScore(const std::vector<platform::StampedPose>& truth) : truth_(truth) {}
+  /// A wheel step (calibrated velocities over dt_s ending at t_s) and the switch's state.
+  void step(double t_s, double dt_s, const VelocitySample& wheel, bool flagged) {
+    const Pose2 a = sim::poseAt(truth_, t_s - dt_s), b = sim::poseAt(truth_, t_s);
+    const double mid = a.yaw_rad + 0.5 * wrapAngle(b.yaw_rad - a.yaw_rad);
+    const double ds = (b.x_m - a.x_m) * std::cos(mid) + (b.y_m - a.y_m) * std::sin(mid);
+    recent_.push_back({t_s, wheel.v_mps * dt_s - ds,
+                       wheel.omega_radps * dt_s - wrapAngle(b.yaw_rad - a.yaw_rad)});
+    while (recent_.front().t_s <= t_s - 0.1 + 1e-9) recent_.erase(recent_.begin());
+    double em = 0.0, er = 0.0;
+    for (const Residual& r : recent_) {
+      em += r.m;
+      er += r.rad;
+    }
+    const bool slipping = std::fabs(em) > 0.005 || std::fabs(er) > 0.005;
+    steps_.push_back({t_s, dt_s, slipping, flagged});
+  }
+  void print() const {
+    // Runs of flagged and of truly slipping steps (true runs merged across gaps < 0.5 s).
+    struct Run {
+      double start_s, end_s;
+    };
+    std::vector<Run> flags, slips;
+    double flagged_s = 0.0;
+    for (std::size_t i = 0; i < steps_.size(); ++i) {
+      const Step& s = steps_[i];
+      if (s.flagged) flagged_s += s.dt_s;
+      if (s.flagged && (i == 0 || !steps_[i - 1].flagged)) flags.push_back({s.t_s, s.t_s});
+      if (s.flagged) flags.back().end_s = s.t_s;
+      if (s.slipping) {
+        if (slips.empty() || s.t_s - slips.back().end_s >= 0.5) slips.push_back({s.t_s, s.t_s});
+        slips.back().end_s = s.t_s;
+      }
+    }
+    std::size_t false_n = 0, caught = 0;
+    double false_s = 0.0, delay_sum = 0.0, delay_max = 0.0;
+    for (const Run& f : flags) {
+      bool any = false;
+      for (const Run& r : slips) any = any || (r.start_s <= f.end_s && r.end_s >= f.start_s - 0.5);
+      if (!any) {
+        ++false_n;
+        false_s += f.end_s - f.start_s + 0.02;
+      }
+    }
+    for (const Run& r : slips) {
+      double first = -1.0;
+      for (const Step& s : steps_)
+        if (s.flagged && s.t_s >= r.start_s - 0.1 && s.t_s <= r.end_s) {
+          first = s.t_s;
+          break;
+        }
+      if (first < 0.0) continue;
+      ++caught;
+      const double delay = std::fmax(0.0, first - r.start_s);
+      delay_sum += delay;
+      delay_max = std::fmax(delay_max, delay);
+    }
+    std::printf(
+        "  slip switch: flagged %.1f s in %zu episodes; false (no true slip): %zu episodes, %.1f s; "
+        "true slips caught %zu of %zu, delay mean %.3f s, max %.3f s\n",
+        flagged_s, flags.size(), false_n, false_s, caught, slips.size(),
+        caught ? delay_sum / static_cast<double>(caught) : 0.0, delay_max);
+  }
+
+ private:
+  struct Residual {
+    double t_s, m, rad;
+  };
+  struct Step {
+    double t_s, dt_s;
+    bool slipping, flagged;
+  };
+  const std::vector<platform::StampedPose>& truth_;
+  std::vector<Residual> recent_;
+  std::vector<Step> steps_;
+};
+
 int runVoEval(ToolContext& ctx, const VoEvalOptions& o) {
   platform::RobotDescription robot;
   std::string err = platform::loadRobotDescription(o.robot, &robot);
@@ -97,6 +180,7 @@ int runVoEval(ToolContext& ctx, const VoEvalOptions& o) {
   }
   const Pose2 start = truth.front().pose;
   DeadReckoning dr_wheel(start), dr_visual(start), dr_fused(start);
+  SlipScore slip_score(truth);
   PerfCounter* c_vo = ctx.perf->add("visual_odometry.frame", PerfKind::kElapsed);
   std::size_t frames = 0, used = 0, visual_steps = 0;
   double prev_vo_s = -1.0;
@@ -130,8 +214,10 @@ int runVoEval(ToolContext& ctx, const VoEvalOptions& o) {
       if (!v.isOk()) continue;
       dr_wheel.step(t_s, v.value().v_mps, v.value().omega_radps, wheel.lastIntervalS());
       calibrator.onWheel(v.value());
-      const OdometryChoice c = selector.select(calibrator.apply(v.value()));
+      const VelocitySample calibrated = calibrator.apply(v.value());
+      const OdometryChoice c = selector.select(calibrated);
       if (c.source == OdometrySource::kVisual) ++visual_steps;
+      slip_score.step(t_s, wheel.lastIntervalS(), calibrated, c.slipping);
       dr_fused.step(t_s, c.velocity.v_mps, c.velocity.omega_radps, wheel.lastIntervalS());
     }
   }
@@ -177,6 +263,7 @@ int runVoEval(ToolContext& ctx, const VoEvalOptions& o) {
     std::printf("  recorded %s\n", platform::kTopicVisualOdometry);
   std::printf("  fused: %zu of the wheel steps predicted with the visual odometry (slip)\n",
               visual_steps);
+  slip_score.print();
   std::printf("  %-8s %12s %18s %14s %14s\n", "source", "path err %", "heading deg/10m",
               "cp mean m", "cp max m");
   const struct {

@@ -200,14 +200,20 @@ std::vector<double> slowSlipTransitions(const SlipConfig& c, double slip_radps) 
   return transitions;
 }
 
-TEST(SlipDetector, IntegratedResidualsCatchASlowSlip) {
-  SlipConfig c;  // the per-sample thresholds above the quantisation noise
+/// Per-sample thresholds above the ticks' quantisation noise, without a window.
+SlipConfig perSampleThresholds() {
+  SlipConfig c;
   c.enter_v_mps = 0.08;
   c.enter_omega_radps = 0.10;
   c.exit_v_mps = 0.04;
   c.exit_omega_radps = 0.05;
   c.enter_samples = 2;
   c.exit_samples = 10;
+  return c;
+}
+
+TEST(SlipDetector, IntegratedResidualsCatchASlowSlip) {
+  SlipConfig c = perSampleThresholds();
   // A 0.05 rad/s slip stays below them: never detected per sample.
   EXPECT_TRUE(slowSlipTransitions(c, 0.05).empty());
   c.window_s = 0.5;
@@ -226,6 +232,69 @@ TEST(SlipDetector, IntegratedResidualsCatchASlowSlip) {
   EXPECT_FALSE(d.configure(c).isOk());
   c.enter_heading_rad = 0.015;
   c.window_s = NAN;
+  EXPECT_FALSE(d.configure(c).isOk());
+}
+
+/// A drive from rest: v ramps to 0.5 m/s at 0.3 m/s^2, then a 0.6 rad/s turn starts and ends
+/// at 1.2 rad/s^2 (2 to 5 s); wheel samples at 50 Hz and visual ones at 10 Hz, each the exact
+/// mean over its own interval (stamped at its end), fed as the pipeline does (OdometrySelector).
+/// The wheels' heading rate is `slip_radps` too high from 3.0 to 3.5 s (a one-sided spin in the
+/// turn). Returns the times at which the switch changes state.
+std::vector<double> rampTransitions(const SlipConfig& c, double slip_radps) {
+  OdometrySelector sel;
+  EXPECT_TRUE(sel.configure(c, 200 * kMs).isOk());
+  const auto v = [](double t) { return std::fmin(0.5, 0.3 * t); };
+  const auto omega = [](double t) {
+    const double up = std::fmin(0.6, std::fmax(0.0, 1.2 * (t - 2.0)));
+    return std::fmin(up, std::fmax(0.0, 1.2 * (5.0 - t)));
+  };
+  const auto mean = [](const auto& f, double a, double b) {
+    double sum = 0.0;
+    for (int i = 0; i < 100; ++i) sum += f(a + (b - a) * (i + 0.5) / 100.0);
+    return sum / 100.0;
+  };
+  std::vector<double> transitions;
+  bool slipping = false;
+  for (int k = 1; k <= 400; ++k) {
+    const double t = k * 0.02;
+    const auto stamp = static_cast<std::int64_t>(std::llround(t * 1e9));
+    if (k % 5 == 0) sel.onVisual({mean(v, t - 0.1, t), mean(omega, t - 0.1, t), stamp});
+    const double spin = (t > 3.0 + 1e-9 && t <= 3.5 + 1e-9) ? slip_radps : 0.0;
+    const OdometryChoice choice =
+        sel.select({mean(v, t - 0.02, t), mean(omega, t - 0.02, t) + spin, stamp});
+    if (choice.slipping != slipping) {
+      slipping = choice.slipping;
+      transitions.push_back(t);
+    }
+  }
+  return transitions;
+}
+
+TEST(SlipDetector, AccelerationsAndTurnTransitionsAreNoSlip) {
+  SlipConfig c = perSampleThresholds();
+  c.window_s = 0.5;
+  c.enter_distance_m = 0.03;
+  c.enter_heading_rad = 0.015;
+  // Compared with the older, longer visual interval, the turn's start looks like slip.
+  EXPECT_FALSE(rampTransitions(c, 0.0).empty());
+  c.max_accel_mps2 = 0.45;
+  c.max_turn_accel_radps2 = 1.5;
+  EXPECT_TRUE(rampTransitions(c, 0.0).empty());
+  // A slip's step change beyond the acceleration limit is still caught at once, inside the turn.
+  const std::vector<double> t = rampTransitions(c, 0.35);
+  ASSERT_EQ(t.size(), 2u);
+  EXPECT_GT(t[0], 3.0);
+  EXPECT_LT(t[0], 3.13);
+  EXPECT_GT(t[1], 4.9);  // grip once the integrated 0.175 rad decayed below 7.5 mrad (~1.6 s)
+  EXPECT_LT(t[1], 5.3);
+  // The allowance needs the window (the wheels' integral over the visual interval).
+  SlipDetector d;
+  c.window_s = 0.0;
+  EXPECT_FALSE(d.configure(c).isOk());
+  c.window_s = 0.5;
+  c.max_turn_accel_radps2 = NAN;
+  EXPECT_FALSE(d.configure(c).isOk());
+  c.max_turn_accel_radps2 = -1.0;
   EXPECT_FALSE(d.configure(c).isOk());
 }
 

@@ -11,6 +11,11 @@
 //   integral interpolated at the visual stamps, so that neither source lags the other) minus
 //   the visual ones. A slip too slow for the per-sample thresholds, whose floor is the ticks'
 //   quantisation noise, still shows there: the quantisation of cumulative counts does not add up.
+//   The per-sample comparison pits the latest wheel interval against an older, longer visual
+//   one; with max_accel_mps2 / max_turn_accel_radps2 > 0 (and a window) the part of the wheels'
+//   change since the visual interval that the robot's acceleration limit can explain over the
+//   lag between the two intervals' centres is not counted as disagreement (accelerations and
+//   turn starts and ends are no slip; a slip's step change is, beyond that bound).
 // - OdometrySelector: the paper's policy: wheel odometry most of the time, visual odometry while
 //   slipping; reports which source it chose so the filter uses that source's noise.
 //
@@ -98,6 +103,12 @@ struct SlipConfig {
   double enter_distance_m = 0.0;
   /// |integrated omega residual| above this counts toward slipping; grip needs it below half.
   double enter_heading_rad = 0.0;
+  /// The robot's largest genuine |dv/dt|, m/s^2 (0 = off; needs window_s > 0): up to this
+  /// times the lag between the wheel and the visual intervals' centres, the wheels' speed change
+  /// since the visual interval is not disagreement.
+  double max_accel_mps2 = 0.0;
+  /// Likewise the largest genuine |d omega/dt|, rad/s^2 (0 = off; needs window_s > 0).
+  double max_turn_accel_radps2 = 0.0;
 };
 
 class SlipDetector {
@@ -111,6 +122,10 @@ class SlipDetector {
   bool slipping() const noexcept { return slipping_; }
   std::uint64_t rejectedCount() const noexcept { return rejected_; }
   std::uint64_t transitions() const noexcept { return transitions_; }
+  /// The per-sample residuals of the last comparison (wheel - visual, less the acceleration
+  /// allowance), m/s and rad/s.
+  double sampleResidualMps() const noexcept { return sample_v_mps_; }
+  double sampleResidualRadps() const noexcept { return sample_omega_radps_; }
   /// The integrated residuals (wheel - visual; 0 without a window), metres and radians.
   double integratedDistanceM() const noexcept { return residual_m_; }
   double integratedHeadingRad() const noexcept { return residual_rad_; }
@@ -135,6 +150,14 @@ class SlipDetector {
   WheelIntegral wheel_{};    ///< at the last wheel sample
   WheelIntegral before_{};   ///< at the one before (the interval a visual stamp falls into)
   WheelIntegral at_visual_{};  ///< interpolated at the last visual sample used
+  /// The wheels' mean velocities over the last visual sample's interval and that interval, s
+  /// (0: unknown).
+  double wheel_v_over_visual_mps_ = 0.0;
+  double wheel_omega_over_visual_radps_ = 0.0;
+  double visual_interval_s_ = 0.0;
+  double wheel_interval_s_ = 0.0;  ///< of the last wheel sample
+  double sample_v_mps_ = 0.0;
+  double sample_omega_radps_ = 0.0;
   bool has_wheel_ = false;
   bool has_visual_ = false;
   int run_ = 0;  ///< consecutive comparisons pointing to the other state
