@@ -64,10 +64,9 @@ SlipConfig localizerSlipConfig() {
   // Slip switch thresholds: below the defaults so that a one-sided slip of 30 % at 0.3 m/s
   // (omega residual ~0.18 rad/s) is caught; the residual noise at 50 Hz ticks + 10 Hz visual
   // odometry is ~0.04 rad/s (1 tick quantisation) and 0.03-0.04 m/s (its 0.02 m/s plus 5 % of the
-  // speed from bumps): v at 0.12 m/s (3-4 sigma), since every false switch lets the visual
-  // odometry's heading noise in (a one-sided slip shows in omega first: 2 / track x its v).
+  // speed from bumps), and a false switch only costs the visual odometry's (similar) noise.
   SlipConfig slip;
-  slip.enter_v_mps = 0.12;
+  slip.enter_v_mps = 0.08;
   slip.enter_omega_radps = 0.10;
   slip.exit_v_mps = 0.04;
   slip.exit_omega_radps = 0.05;
@@ -80,11 +79,10 @@ SlipConfig localizerSlipConfig() {
   slip.window_s = 0.5;
   slip.enter_distance_m = 0.03;
   slip.enter_heading_rad = 0.015;
-  // The visual sample a wheel sample is compared with is older and longer (10 Hz: its centre
-  // 40-140 ms behind), so a turn's start or end (1 rad/s^2 x 0.14 s = 0.14 rad/s) would look like
-  // slip: the simulated robot's limits (0.3 m/s^2, 1 rad/s^2) explain that part.
-  slip.max_accel_mps2 = 0.3;
-  slip.max_turn_accel_radps2 = 1.0;
+  // No acceleration allowance (max_accel_mps2 / max_turn_accel_radps2 0): with it (0.3 m/s^2,
+  // 1 rad/s^2, enter 0.12 m/s) false switches fall 31-64 -> 0-4 per run, but the wheel noise
+  // levels below were set with the switches' visual noise in them (NEES 2.49 -> 1.12 on paper-5
+  // seed 1) and campus-12's slam maps get worse (docs/filter.md): on once those are re-tuned.
   return slip;
 }
 
