@@ -9,6 +9,13 @@ set(SIGNLOC_FUZZ_SECONDS 4 CACHE STRING "Seconds each harness fuzzes in ctest af
 set(SIGNLOC_FUZZ_HARNESSES
     mcap_file mcap_records calibration run_files onboard_config scenario sign_spec perceptron
     image_decode pixel_convert detect)
+# SIFT's pixel loops without comparison tracing (-fsanitize-coverage=trace-cmp, part of
+# fuzzer-no-link): its hooks on their loop-bound compares took two thirds of fuzz_detect's time
+# and guide nothing (the compared values are image sizes, not input bytes). Edge coverage, ASan
+# and UBSan stay.
+set_property(SOURCE ${PROJECT_SOURCE_DIR}/core/src/features/sift.cpp
+             DIRECTORY ${PROJECT_SOURCE_DIR}/core APPEND PROPERTY COMPILE_OPTIONS
+             -fno-sanitize-coverage=trace-cmp)
 foreach(name IN LISTS SIGNLOC_FUZZ_HARNESSES)
   add_executable(fuzz_${name} fuzz_${name}.cpp)
   target_link_libraries(fuzz_${name} PRIVATE signloc_sim signloc_platform_config signloc_platform

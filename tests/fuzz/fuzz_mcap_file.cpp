@@ -10,6 +10,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   static signloc::fuzz::InputFile file(".mcap");
   const std::string& path = file.write(data, size);
   signloc::platform::RecordingReader reader;
+  reader.shareScratch(signloc::fuzz::chunkScratch());
   if (!reader.open(path).ok()) return 0;
   signloc::platform::RecordingEvent event;
   std::size_t n = 0;

@@ -45,6 +45,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   static signloc::fuzz::InputFile input(".mcap");
   const std::string& path = input.write(file.data(), file.size());
   signloc::platform::RecordingReader reader;
+  reader.shareScratch(signloc::fuzz::chunkScratch());
   if (!reader.open(path).ok()) return 0;
   signloc::platform::RecordingEvent event;
   while (reader.next(&event)) {

@@ -1,5 +1,6 @@
-// Shared helpers of the libFuzzer harnesses (tests/fuzz/): inputs as text, and inputs handed to
-// loaders that read a path (a per-process file on tmpfs, rewritten for every input).
+// Shared helpers of the libFuzzer harnesses (tests/fuzz/): inputs as text, inputs handed to
+// loaders that read a path (a per-process file on tmpfs, rewritten for every input), and the
+// MCAP readers' shared chunk scratch.
 #pragma once
 
 #include <fcntl.h>
@@ -8,7 +9,10 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
+#include <memory>
 #include <string>
+
+#include "signloc/platform/mcap_reader.hpp"
 
 namespace signloc::fuzz {
 
@@ -46,5 +50,13 @@ class InputFile {
  private:
   std::string path_;
 };
+
+/// One chunk scratch for every input of a process, shared by its readers as the replay's readers
+/// share theirs: its buffers and zstd context are made once and grow to the largest input's,
+/// not allocated (up to the 64 MB a header may claim) and freed again for every input.
+inline std::shared_ptr<platform::McapChunkScratch> chunkScratch() {
+  static const auto scratch = std::make_shared<platform::McapChunkScratch>();
+  return scratch;
+}
 
 }  // namespace signloc::fuzz

@@ -340,6 +340,71 @@ TEST(McapWriter, DataSectionAndSummaryCrcsAreThoseOfTheFileBytes) {
   std::remove(path.c_str());
 }
 
+// The summary's ChunkIndex records are read back from the data section at close(): each must
+// name a chunk's offset, length, times and sizes and its MessageIndex records, also when the
+// summary is longer than the piece close() writes at once (3000 chunks: about 290 kB).
+TEST(McapWriter, ChunkIndexesOfALongRecordingDescribeEveryChunk) {
+  const std::string path = tempPath("chunk_indexes");
+  McapWriter w;
+  ASSERT_TRUE(w.open(path, McapWriterOptions{McapCompression::kNone}).ok());
+  std::uint16_t a = 0, b = 0, schema = 0;
+  ASSERT_TRUE(w.addSchema("s", "jsonschema", "{}", &schema).ok());
+  ASSERT_TRUE(w.addChannel("/a", "json", schema, {}, &a).ok());
+  ASSERT_TRUE(w.addChannel("/b", "json", schema, {}, &b).ok());
+  constexpr int kChunks = 3000;
+  for (int i = 0; i < kChunks; ++i) {
+    ASSERT_TRUE(w.write(a, 10 * i, "{}", 2).ok());
+    if (i % 3 == 0) {
+      ASSERT_TRUE(w.write(b, 10 * i + 5, "{\"x\":1}", 7).ok());
+    }
+    ASSERT_TRUE(w.flushChunk().ok());
+  }
+  ASSERT_TRUE(w.close().ok());
+  EXPECT_EQ(w.chunkCount(), static_cast<std::uint32_t>(kChunks));
+  const std::vector<std::uint8_t> f = readFile(path);
+  auto le = [&](std::uint64_t at, int n) {
+    std::uint64_t v = 0;
+    for (int i = n - 1; i >= 0; --i) v = (v << 8) | f.at(static_cast<std::size_t>(at) + i);
+    return v;
+  };
+  const std::uint64_t footer = f.size() - 8 - 29;
+  ASSERT_EQ(f[footer], 0x02);
+  EXPECT_EQ(le(footer + 25, 4),
+            crc32(f.data() + le(footer + 9, 8), footer + 25 - le(footer + 9, 8)));
+  int indexes = 0;
+  for (std::uint64_t pos = le(footer + 9, 8); pos < footer; pos += 9 + le(pos + 1, 8)) {
+    if (f[pos] != 0x08) continue;  // ChunkIndex
+    const std::uint64_t chunk = le(pos + 25, 8), length = le(pos + 33, 8);
+    ASSERT_EQ(f[chunk], 0x06) << "ChunkIndex " << indexes;
+    EXPECT_EQ(9 + le(chunk + 1, 8), length);
+    EXPECT_EQ(le(pos + 9, 8), le(chunk + 9, 8));    // message_start_time
+    EXPECT_EQ(le(pos + 17, 8), le(chunk + 17, 8));  // message_end_time
+    EXPECT_EQ(le(pos + 9, 8), 10u * indexes);
+    const std::uint64_t n_offsets = le(pos + 41, 4) / 10;
+    EXPECT_EQ(n_offsets, indexes % 3 == 0 ? 2u : 1u);
+    std::uint64_t index_end = chunk + length;
+    for (std::uint64_t k = 0; k < n_offsets; ++k) {
+      const std::uint64_t at = pos + 45 + 10 * k;
+      EXPECT_EQ(le(at, 2), k == 0 ? a : b);
+      EXPECT_EQ(le(at + 2, 8), index_end);
+      ASSERT_EQ(f[index_end], 0x07);
+      EXPECT_EQ(le(index_end + 9, 2), le(at, 2));
+      index_end += 9 + le(index_end + 1, 8);
+    }
+    const std::uint64_t tail = pos + 45 + 10 * n_offsets;
+    EXPECT_EQ(le(tail, 8), index_end - chunk - length);  // message_index_length
+    EXPECT_EQ(le(tail + 8, 4), 0u);                      // compression ""
+    EXPECT_EQ(le(tail + 12, 8), le(chunk + 41, 8));      // compressed_size
+    EXPECT_EQ(le(tail + 20, 8), le(chunk + 25, 8));      // uncompressed_size
+    ++indexes;
+  }
+  EXPECT_EQ(indexes, kChunks);
+  RecordingReader r;
+  ASSERT_TRUE(r.open(path).ok());
+  EXPECT_TRUE(r.issues().empty()) << joined(r.issues());
+  std::remove(path.c_str());
+}
+
 TEST(McapReader, MessagesOfOverlappingChunksComeOutInTimeOrder) {
   const std::string path = tempPath("overlap");
   McapWriter w;

@@ -237,10 +237,12 @@ bool McapReader::parseChunkHeader(std::uint64_t offset, ChunkRef* ref, std::stri
 
 bool McapReader::resync(std::uint64_t from, std::uint64_t* found) {
   constexpr std::size_t kWindow = 1u << 20;
-  std::vector<std::uint8_t> window(kWindow);
-  for (std::uint64_t base = from; base < file_size_; base += kWindow) {
+  if (from >= file_size_) return false;
+  std::vector<std::uint8_t> window(  // no more than the rest of the file
+      static_cast<std::size_t>(std::min<std::uint64_t>(kWindow, file_size_ - from)));
+  for (std::uint64_t base = from; base < file_size_; base += window.size()) {
     const std::size_t n =
-        static_cast<std::size_t>(std::min<std::uint64_t>(kWindow, file_size_ - base));
+        static_cast<std::size_t>(std::min<std::uint64_t>(window.size(), file_size_ - base));
     if (!readAt(base, window.data(), n)) return false;
     for (std::size_t i = 0; i < n; ++i) {
       if (window[i] != kChunk) continue;

@@ -92,12 +92,13 @@ McapResult McapWriter::open(const std::string& path, const McapWriterOptions& op
   channel_counts_.clear();
   chunk_records_.clear();
   chunk_index_.clear();
-  chunk_indexes_.clear();
+  chunk_count_ = 0;
   message_count_ = start_ns_ = end_ns_ = 0;
   chunk_messages_ = 0;
   path_ = path;
   options_ = options;
-  fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  // Read and write: close() reads the chunk headers back for the summary.
+  fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd_ < 0) return fail(std::string("cannot create: ") + std::strerror(errno));
   std::vector<std::uint8_t> out;
   ByteWriter w(&out);
@@ -106,7 +107,9 @@ McapResult McapWriter::open(const std::string& path, const McapWriterOptions& op
   w.str(options.profile);
   w.str(options.library);
   w.endRecord(at);
-  return writeBytes(out, true);
+  McapResult r = writeBytes(out, true);
+  data_start_ = offset_;
+  return r;
 }
 
 McapResult McapWriter::addSchema(const std::string& name, const std::string& encoding,
@@ -212,7 +215,7 @@ McapResult McapWriter::flushChunk() {
   if (!sticky_error_.empty()) return McapResult{sticky_error_};
   if (chunk_records_.empty()) return {};
   // Compress.
-  std::vector<std::uint8_t> compressed;
+  std::vector<std::uint8_t>& compressed = chunk_compressed_;
   const std::uint8_t* payload = chunk_records_.data();
   std::size_t payload_size = chunk_records_.size();
   if (options_.compression == McapCompression::kZstd) {
@@ -235,7 +238,8 @@ McapResult McapWriter::flushChunk() {
     payload = compressed.data();
     payload_size = n;
   }
-  std::vector<std::uint8_t> out;
+  std::vector<std::uint8_t>& out = chunk_out_;
+  out.clear();
   out.reserve(payload_size + 256);
   ByteWriter w(&out);
   const std::size_t at = w.beginRecord(kChunk);
@@ -247,11 +251,8 @@ McapResult McapWriter::flushChunk() {
   w.u64(payload_size);
   w.bytes(payload, payload_size);
   w.endRecord(at);
-  ChunkIndexRec idx{chunk_start_ns_, chunk_end_ns_,        offset_, out.size(), {}, 0,
-                    payload_size,    chunk_records_.size()};
-  const std::size_t indexes_start = out.size();
   for (const auto& [channel, entries] : chunk_index_) {
-    idx.index_offsets[channel] = offset_ + out.size();
+    if (entries.empty()) continue;
     const std::size_t mi = w.beginRecord(kMessageIndex);
     w.u16(channel);
     const std::size_t arr = w.beginBlock32();
@@ -262,110 +263,168 @@ McapResult McapWriter::flushChunk() {
     w.endBlock32(arr);
     w.endRecord(mi);
   }
-  idx.index_length = out.size() - indexes_start;
   McapResult r = writeBytes(out, true);
   if (!r.ok()) return r;  // the chunk stays buffered; nothing on disk was touched
-  chunk_indexes_.push_back(std::move(idx));
+  ++chunk_count_;
   chunk_records_.clear();
-  chunk_index_.clear();
+  for (auto& entry : chunk_index_) entry.second.clear();
   chunk_messages_ = 0;
+  return {};
+}
+
+bool McapWriter::readBack(std::uint64_t offset, void* data, std::size_t size) const {
+  auto* p = static_cast<std::uint8_t*>(data);
+  while (size > 0) {
+    const ssize_t n = ::pread(fd_, p, size, static_cast<off_t>(offset));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    p += n;
+    size -= static_cast<std::size_t>(n);
+    offset += static_cast<std::uint64_t>(n);
+  }
+  return true;
+}
+
+McapResult McapWriter::appendChunkIndexes(std::vector<std::uint8_t>& out,
+                                          std::size_t* summary_begin, std::uint32_t* summary_crc) {
+  constexpr std::size_t kFlushBytes = 256u << 10;  // bounds `out` for recordings of any length
+  auto le = [](const std::uint8_t* p, int n) {
+    std::uint64_t v = 0;
+    for (int i = n - 1; i >= 0; --i) v = (v << 8) | p[i];
+    return v;
+  };
+  const std::uint64_t data_end = offset_;  // the DataEnd record is still in `out`
+  ByteWriter w(&out);
+  std::uint8_t head[kRecordPrefix + 8 + 8 + 8 + 4 + 4];
+  std::uint64_t pos = data_start_;
+  while (pos < data_end) {
+    if (!readBack(pos, head, kRecordPrefix))
+      return fail("cannot read back the record at offset " + std::to_string(pos));
+    const std::uint64_t record_end = pos + kRecordPrefix + le(head + 1, 8);
+    if (head[0] != kChunk) {  // a Schema or Channel between chunks
+      pos = record_end;
+      continue;
+    }
+    // Chunk: start, end, uncompressed size, CRC, compression (u32 length + name), compressed size.
+    std::uint8_t compressed_size[8];
+    if (!readBack(pos, head, sizeof head) ||
+        !readBack(pos + sizeof head + le(head + 37, 4), compressed_size, sizeof compressed_size))
+      return fail("cannot read back the chunk at offset " + std::to_string(pos));
+    const std::size_t at = w.beginRecord(kChunkIndex);
+    w.u64(le(head + 9, 8));
+    w.u64(le(head + 17, 8));
+    w.u64(pos);
+    w.u64(record_end - pos);
+    const std::size_t offsets = w.beginBlock32();
+    std::uint64_t index = record_end;  // its MessageIndex records follow it, one per channel
+    std::uint8_t mi[kRecordPrefix + 2];
+    while (index < data_end && readBack(index, mi, kRecordPrefix) && mi[0] == kMessageIndex) {
+      if (!readBack(index, mi, sizeof mi))
+        return fail("cannot read back the message index at offset " + std::to_string(index));
+      w.u16(static_cast<std::uint16_t>(le(mi + kRecordPrefix, 2)));
+      w.u64(index);
+      index += kRecordPrefix + le(mi + 1, 8);
+    }
+    w.endBlock32(offsets);
+    w.u64(index - record_end);
+    w.str(mcapCompressionName(options_.compression));
+    w.u64(le(compressed_size, 8));
+    w.u64(le(head + 25, 8));
+    w.endRecord(at);
+    pos = index;
+    if (out.size() >= kFlushBytes) {
+      *summary_crc = crc32(out.data() + *summary_begin, out.size() - *summary_begin, *summary_crc);
+      McapResult r = writeBytes(out, false);
+      if (!r.ok()) return r;
+      out.clear();
+      *summary_begin = 0;
+    }
+  }
   return {};
 }
 
 McapResult McapWriter::close() {
   if (!isOpen()) return McapResult{path_.empty() ? "writer not open" : path_ + ": writer not open"};
   McapResult r = flushChunk();
-  if (r.ok()) {
-    std::vector<std::uint8_t> out;
-    ByteWriter w(&out);
-    std::size_t at = w.beginRecord(kDataEnd);
-    w.u32(data_crc_);
-    w.endRecord(at);
-    const std::uint64_t summary_start = offset_ + out.size();
-    struct Group {
-      std::uint8_t opcode;
-      std::uint64_t start, length;
-    };
-    std::vector<Group> groups;
-    auto group = [&](std::uint8_t opcode, std::size_t begin) {
-      if (out.size() > begin)
-        groups.push_back(
-            Group{opcode, offset_ + begin, static_cast<std::uint64_t>(out.size() - begin)});
-    };
-    std::size_t begin = out.size();
-    for (const SchemaRec& s : schemas_) {
-      at = w.beginRecord(kSchema);
-      w.u16(s.id);
-      w.str(s.name);
-      w.str(s.encoding);
-      w.str(s.data);
-      w.endRecord(at);
-    }
-    group(kSchema, begin);
-    begin = out.size();
-    for (const ChannelRec& c : channels_)
-      writeChannel(w, c.id, c.schema_id, c.topic, c.encoding, c.metadata);
-    group(kChannel, begin);
-    begin = out.size();
-    at = w.beginRecord(kStatistics);
-    w.u64(message_count_);
-    w.u16(static_cast<std::uint16_t>(schemas_.size()));
-    w.u32(static_cast<std::uint32_t>(channels_.size()));
-    w.u32(0);  // attachments
-    w.u32(0);  // metadata
-    w.u32(static_cast<std::uint32_t>(chunk_indexes_.size()));
-    w.u64(start_ns_);
-    w.u64(end_ns_);
-    std::size_t m = w.beginBlock32();
-    for (const auto& [channel, count] : channel_counts_) {
-      w.u16(channel);
-      w.u64(count);
-    }
-    w.endBlock32(m);
-    w.endRecord(at);
-    group(kStatistics, begin);
-    begin = out.size();
-    for (const ChunkIndexRec& c : chunk_indexes_) {
-      at = w.beginRecord(kChunkIndex);
-      w.u64(c.start_ns);
-      w.u64(c.end_ns);
-      w.u64(c.offset);
-      w.u64(c.length);
-      m = w.beginBlock32();
-      for (const auto& [channel, off] : c.index_offsets) {
-        w.u16(channel);
-        w.u64(off);
-      }
-      w.endBlock32(m);
-      w.u64(c.index_length);
-      w.str(mcapCompressionName(options_.compression));
-      w.u64(c.compressed_size);
-      w.u64(c.uncompressed_size);
-      w.endRecord(at);
-    }
-    group(kChunkIndex, begin);
-    const std::uint64_t summary_offset_start = offset_ + out.size();
-    for (const Group& g : groups) {
-      at = w.beginRecord(kSummaryOffset);
-      w.u8(g.opcode);
-      w.u64(g.start);
-      w.u64(g.length);
-      w.endRecord(at);
-    }
-    const std::size_t summary_begin = static_cast<std::size_t>(summary_start - offset_);
-    at = w.beginRecord(kFooter);
-    w.u64(summary_start);
-    w.u64(summary_offset_start);
-    w.patch64(at, 8 + 8 + 4);  // the length must be in place before it is hashed
-    // Summary CRC: from the summary's first byte through the footer's summary_offset_start.
-    w.u32(crc32(out.data() + summary_begin, out.size() - summary_begin));
-    w.endRecord(at);
-    w.bytes(kMagic, sizeof kMagic);
-    r = writeBytes(out, true);
-  }
+  if (r.ok()) r = writeSummary();
   if (::close(fd_) != 0 && r.ok()) r = fail(std::string("close failed: ") + std::strerror(errno));
   fd_ = -1;
   return r;
+}
+
+McapResult McapWriter::writeSummary() {
+  std::vector<std::uint8_t> out;
+  ByteWriter w(&out);
+  std::size_t at = w.beginRecord(kDataEnd);
+  w.u32(data_crc_);
+  w.endRecord(at);
+  const std::uint64_t summary_start = offset_ + out.size();
+  // File offsets: `out` may be written in pieces while the chunk indexes are appended.
+  auto here = [&] { return offset_ + out.size(); };
+  struct Group {
+    std::uint8_t opcode;
+    std::uint64_t start, length;
+  };
+  std::vector<Group> groups;
+  auto group = [&](std::uint8_t opcode, std::uint64_t begin) {
+    if (here() > begin) groups.push_back(Group{opcode, begin, here() - begin});
+  };
+  std::uint64_t begin = here();
+  for (const SchemaRec& s : schemas_) {
+    at = w.beginRecord(kSchema);
+    w.u16(s.id);
+    w.str(s.name);
+    w.str(s.encoding);
+    w.str(s.data);
+    w.endRecord(at);
+  }
+  group(kSchema, begin);
+  begin = here();
+  for (const ChannelRec& c : channels_)
+    writeChannel(w, c.id, c.schema_id, c.topic, c.encoding, c.metadata);
+  group(kChannel, begin);
+  begin = here();
+  at = w.beginRecord(kStatistics);
+  w.u64(message_count_);
+  w.u16(static_cast<std::uint16_t>(schemas_.size()));
+  w.u32(static_cast<std::uint32_t>(channels_.size()));
+  w.u32(0);  // attachments
+  w.u32(0);  // metadata
+  w.u32(chunk_count_);
+  w.u64(start_ns_);
+  w.u64(end_ns_);
+  const std::size_t m = w.beginBlock32();
+  for (const auto& [channel, count] : channel_counts_) {
+    w.u16(channel);
+    w.u64(count);
+  }
+  w.endBlock32(m);
+  w.endRecord(at);
+  group(kStatistics, begin);
+  begin = here();
+  // Summary CRC: from the summary's first byte through the footer's summary_offset_start,
+  // continued over the pieces of `out` written early.
+  std::uint32_t summary_crc = 0;
+  std::size_t summary_begin = static_cast<std::size_t>(summary_start - offset_);
+  McapResult r = appendChunkIndexes(out, &summary_begin, &summary_crc);
+  if (!r.ok()) return r;
+  group(kChunkIndex, begin);
+  const std::uint64_t summary_offset_start = here();
+  for (const Group& g : groups) {
+    at = w.beginRecord(kSummaryOffset);
+    w.u8(g.opcode);
+    w.u64(g.start);
+    w.u64(g.length);
+    w.endRecord(at);
+  }
+  at = w.beginRecord(kFooter);
+  w.u64(summary_start);
+  w.u64(summary_offset_start);
+  w.patch64(at, 8 + 8 + 4);  // the length must be in place before it is hashed
+  w.u32(crc32(out.data() + summary_begin, out.size() - summary_begin, summary_crc));
+  w.endRecord(at);
+  w.bytes(kMagic, sizeof kMagic);
+  return writeBytes(out, true);
 }
 
 }  // namespace signloc::platform

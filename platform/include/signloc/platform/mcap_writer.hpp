@@ -15,6 +15,10 @@
 //
 // Schemas and channels are written in the data section outside chunks, so a corrupt chunk never
 // takes a channel definition with it.
+//
+// Memory does not grow with the recording's length: the writer keeps no per-chunk state (close()
+// reads each chunk's header and message-index records back from the file to build the summary's
+// ChunkIndex records), and the buffers of the current chunk are reused from chunk to chunk.
 #pragma once
 
 #include <cstdint>
@@ -82,7 +86,7 @@ class McapWriter {
   /// Messages in chunks already written to the file (after fsync, when fsync_each_chunk): what
   /// a crash or a full disk from now on cannot take away.
   std::uint64_t durableMessageCount() const { return message_count_ - chunk_messages_; }
-  std::uint32_t chunkCount() const { return static_cast<std::uint32_t>(chunk_indexes_.size()); }
+  std::uint32_t chunkCount() const { return chunk_count_; }
   /// Bytes written to the file so far.
   std::uint64_t bytesWritten() const { return offset_; }
 
@@ -96,14 +100,17 @@ class McapWriter {
     std::string topic, encoding;
     std::map<std::string, std::string> metadata;
   };
-  struct ChunkIndexRec {
-    std::uint64_t start_ns, end_ns, offset, length;
-    std::map<std::uint16_t, std::uint64_t> index_offsets;
-    std::uint64_t index_length, compressed_size, uncompressed_size;
-  };
-
   McapResult fail(const std::string& what);
   McapResult writeBytes(const std::vector<std::uint8_t>& bytes, bool flush);
+  /// DataEnd, the summary, the summary offsets, the footer and the closing magic.
+  McapResult writeSummary();
+  /// Appends the summary's ChunkIndex records to `out`, read back from the data section
+  /// [data_start_, offset_); writes `out` to the file whenever it exceeds a bound, continuing
+  /// the summary CRC in *summary_crc over what it wrote.
+  McapResult appendChunkIndexes(std::vector<std::uint8_t>& out, std::size_t* summary_begin,
+                                std::uint32_t* summary_crc);
+  /// pread() of exactly `size` bytes at `offset` of the file being written.
+  bool readBack(std::uint64_t offset, void* data, std::size_t size) const;
 
   int fd_ = -1;
   std::string path_;
@@ -115,11 +122,15 @@ class McapWriter {
   std::vector<ChannelRec> channels_;
   std::map<std::uint16_t, std::uint32_t> sequence_;
   std::map<std::uint16_t, std::uint64_t> channel_counts_;
-  // Current chunk.
+  // Current chunk (its buffers keep their capacity; a channel without messages in it has an
+  // empty entry in chunk_index_).
   std::vector<std::uint8_t> chunk_records_;
   std::map<std::uint16_t, std::vector<std::pair<std::uint64_t, std::uint64_t>>> chunk_index_;
+  std::vector<std::uint8_t> chunk_compressed_, chunk_out_;
   std::uint64_t chunk_start_ns_ = 0, chunk_end_ns_ = 0;
-  std::vector<ChunkIndexRec> chunk_indexes_;
+  std::uint64_t data_start_ =
+      0;  ///< file offset after the Header: the first Schema, Channel or Chunk
+  std::uint32_t chunk_count_ = 0;
   std::uint64_t message_count_ = 0, start_ns_ = 0, end_ns_ = 0;
   std::uint64_t chunk_messages_ = 0;  ///< messages buffered in the chunk not yet written
 };
