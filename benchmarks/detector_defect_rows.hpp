@@ -9,6 +9,7 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <functional>
@@ -35,7 +36,13 @@ struct DefectRow {
   double vignetting = 0.0;    ///< light lost at the corners
   bool sensor_noise = false;  ///< shot + read noise of paper-5-real's sensor
   double occluder_probability = 0.0;  ///< a post covering 30 % of the disc's width
+  /// The post beside the E (over the disc and ring, 0-3 cm from the E's side) instead of
+  /// anywhere within 0.7 disc radii of the centre.
+  bool occluder_beside_e = false;
 };
+
+/// Where a row's post lies relative to the E (columns of the image; the post is vertical).
+enum class OccluderPlace { kNone, kClearOfE, kOverE, kOverCorner };
 
 inline std::vector<DefectRow> defectRows() {
   auto none = [](sim::RenderParams&) {};
@@ -75,6 +82,10 @@ inline std::vector<DefectRow> defectRows() {
   DefectRow occ{"occluder over 30 % of the disc", none};
   occ.occluder_probability = 1.0;
   rows.push_back(occ);
+  DefectRow beside{"occluder over the disc beside the E", none};
+  beside.occluder_probability = 1.0;
+  beside.occluder_beside_e = true;
+  rows.push_back(beside);
   DefectRow all{"all (paper-5-real-like)", [](sim::RenderParams& p) {
                   p.motion_length_px = std::max(p.motion_length_px, 5.0);
                   p.motion_angle_rad = 0.0;
@@ -114,10 +125,12 @@ inline sim::Gray8Image renderFace(const sim::Scene& s, double radius_m,
   return out;
 }
 
-/// The frame-level defects of a row (gradient, vignetting, sensor noise, occluder), in place.
-inline void applyFrameDefects(const DefectRow& row, const sim::GroundTruth& gt,
-                              const sim::SimCamera& cam, std::mt19937_64& rng,
-                              sim::Gray8Image& img) {
+/// The frame-level defects of a row (gradient, vignetting, sensor noise, occluder), in place;
+/// returns where the post lies: clear of the E's columns, over the E but no corner (a correct
+/// detection is possible), over a corner (within half a pixel of its columns: none is).
+inline OccluderPlace applyFrameDefects(const DefectRow& row, const sim::GroundTruth& gt,
+                                       const sim::SimCamera& cam, std::mt19937_64& rng,
+                                       sim::Gray8Image& img) {
   std::uniform_real_distribution<double> U(0.0, 1.0);
   std::normal_distribution<double> N(0.0, 1.0);
   const double r_corner2 = cam.cx * cam.cx + cam.cy * cam.cy;
@@ -125,8 +138,19 @@ inline void applyFrameDefects(const DefectRow& row, const sim::GroundTruth& gt,
   if (U(rng) < row.occluder_probability) {
     const double radius_px = 0.5 * gt.e_height_px / 0.24 * 0.5;  // disc radius: E = 0.24 of 0.5
     const double centre = gt.centre_px.x() + (2.0 * U(rng) - 1.0) * radius_px * 0.7;
-    occ_u0 = static_cast<int>(std::lround(centre - 0.3 * radius_px));
-    occ_u1 = static_cast<int>(std::lround(centre + 0.3 * radius_px));
+    double lo = centre - 0.3 * radius_px, hi = centre + 0.3 * radius_px;
+    if (row.occluder_beside_e) {
+      double e_lo = 1e9, e_hi = -1e9;
+      for (const Eigen::Vector2d& c : gt.corners_px) {
+        e_lo = std::min(e_lo, c.x());
+        e_hi = std::max(e_hi, c.x());
+      }
+      const double gap_px = U(rng) * 0.03 * gt.e_height_px / 0.24;
+      lo = U(rng) < 0.5 ? e_hi + gap_px : e_lo - gap_px - 0.6 * radius_px;
+      hi = lo + 0.6 * radius_px;
+    }
+    occ_u0 = static_cast<int>(std::lround(lo));
+    occ_u1 = static_cast<int>(std::lround(hi));
     occ_v0 = static_cast<int>(std::lround(gt.centre_px.y() - 3.0 * radius_px));
     occ_v1 = static_cast<int>(std::lround(gt.centre_px.y() + 3.0 * radius_px));
   }
@@ -145,6 +169,17 @@ inline void applyFrameDefects(const DefectRow& row, const sim::GroundTruth& gt,
       }
       img.at(u, v) = static_cast<std::uint8_t>(std::clamp(std::lround(g), 0L, 255L));
     }
+  if (occ_u0 > occ_u1) return OccluderPlace::kNone;
+  double e_lo = 1e9, e_hi = -1e9;
+  bool corner = false;
+  for (const Eigen::Vector2d& c : gt.corners_px) {
+    e_lo = std::min(e_lo, c.x());
+    e_hi = std::max(e_hi, c.x());
+    corner = corner || (c.x() > occ_u0 - 0.5 && c.x() < occ_u1 + 0.5);
+  }
+  if (corner) return OccluderPlace::kOverCorner;
+  return occ_u1 + 0.5 < e_lo || occ_u0 - 0.5 > e_hi ? OccluderPlace::kClearOfE
+                                                    : OccluderPlace::kOverE;
 }
 
 /// The verifier stage named by a kNotFound message of SignVerifier::verify.
@@ -230,6 +265,8 @@ inline void runDefectRows(Detector& det, const SignSpec& spec, const sim::SimCam
   auto diag = std::make_unique<SignVerifier>();
   if (!diag->configure(spec, det.verifier().camera(), det.config().verifier, nullptr)) return;
   std::vector<std::pair<std::string, StageBreakdown>> breakdowns;
+  // Per occluder row: E >= 16 px signs (<= 50 deg) and hits by OccluderPlace (1..3).
+  std::vector<std::pair<std::string, std::array<int, 8>>> places;
   sim::SceneRanges ranges;
   ranges.e_height_min_px = 8.0;
   ranges.e_height_max_px = 120.0;
@@ -246,6 +283,7 @@ inline void runDefectRows(Detector& det, const SignSpec& spec, const sim::SimCam
     int t16 = 0, f16 = 0, t10 = 0, f10 = 0, true_det = 0, pose_ok = 0, false_det = 0;
     double se = 0.0;
     StageBreakdown stages;
+    std::array<int, 8> place_counts{};
     for (int f = 0; f < frames; ++f) {
       sim::Scene s = sampler.next();
       row.params(s.params);
@@ -269,7 +307,7 @@ inline void runDefectRows(Detector& det, const SignSpec& spec, const sim::SimCam
       } else {
         gt = sim::renderSign(spec, s.params, s.background, img);
       }
-      applyFrameDefects(row, gt, cam, rng, img);
+      const OccluderPlace place = applyFrameDefects(row, gt, cam, rng, img);
       if (!det.detect(img.view(), *found)) found->clear();
       bool hit = false;
       for (const Detection& d : *found) {
@@ -298,6 +336,9 @@ inline void runDefectRows(Detector& det, const SignSpec& spec, const sim::SimCam
       if (gt.e_height_px >= 16.0) {
         ++t16;
         f16 += hit;
+        const int p = static_cast<int>(place);
+        place_counts[static_cast<std::size_t>(2 * p)] += 1;
+        place_counts[static_cast<std::size_t>(2 * p + 1)] += hit;
       } else if (gt.e_height_px >= 10.0) {
         ++t10;
         f10 += hit;
@@ -308,7 +349,15 @@ inline void runDefectRows(Detector& det, const SignSpec& spec, const sim::SimCam
                 t16, pct(f10, t10), t10, true_det ? std::sqrt(se / (4.0 * true_det)) : 0.0,
                 pct(pose_ok, true_det), false_det);
     breakdowns.emplace_back(row.name, stages);
+    if (row.occluder_probability > 0.0) places.emplace_back(row.name, place_counts);
   }
+  std::printf("occluder rows, E >= 16 px found / signs by where the post lies (clear of the E's "
+              "columns | over the E, no corner | over a corner: no correct detection possible | "
+              "no post):\n");
+  for (const auto& p : places)
+    std::printf("  %-46s %d / %d | %d / %d | %d / %d | %d / %d\n", p.first.c_str(), p.second[3],
+                p.second[2], p.second[5], p.second[4], p.second[7], p.second[6], p.second[1],
+                p.second[0]);
   std::printf("missed signs E >= 10 px, <= 50 deg, by losing stage (detector path | verifier from "
               "the true centre):\n");
   for (const auto& b : breakdowns)

@@ -102,6 +102,10 @@ Eigen::Vector3d bearingWith(const CameraModel& m, const Eigen::Vector2d& px) noe
   return b;
 }
 constexpr int kRimProfiles = 48;
+/// Rim points are kept within max(kRimMinTrimPx, kRimTrimMedians x median) px of the projected
+/// rim (findRimEdges).
+constexpr double kRimMinTrimPx = 1.0;
+constexpr double kRimTrimMedians = 2.5;
 
 float sampleBilinear(const GrayView& img, double x, double y) noexcept {
   if (!(x >= 0.0) || !(y >= 0.0) || !(x <= img.width - 1.001) || !(y <= img.height - 1.001))
@@ -115,13 +119,17 @@ float sampleBilinear(const GrayView& img, double x, double y) noexcept {
 
 // Edge points of the white disc's rim (white -> red ring going outward), as undistorted
 // normalised coordinates, searched along radial profiles within +-w px of the rim projected with
-// (R, t). Returns how many were found.
+// (R, t). A post or person over the disc has the rim's signature too (white, then dark), at any
+// offset: points farther from the projected rim than max(kRimMinTrimPx, kRimTrimMedians x the
+// median offset) are dropped (bench_detector --defects, "occluder over the disc beside the E":
+// pose ok 81.1 -> 98.8 %). Returns how many were kept.
 int findRimEdges(const GrayView& img, const CameraModel& model, double radius,
                  const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
                  std::array<Eigen::Vector2d, kRimProfiles>& out) noexcept {
   double cu = 0.0, cv = 0.0;
   if (!model.bearingToPixel(t, cu, cv)) return 0;
   int n = 0;
+  std::array<double, kRimProfiles> offset{};  // |edge - projected rim|, px
   for (int k = 0; k < kRimProfiles; ++k) {
     const double phi = det::kTwoPi * k / kRimProfiles;
     const Eigen::Vector3d X =
@@ -159,9 +167,19 @@ int findRimEdges(const GrayView& img, const CameraModel& model, double radius,
     if (!(std::fabs(best) <= half)) continue;
     Eigen::Vector3d b;
     if (!model.pixelToBearing(qu + best * d.x(), qv + best * d.y(), b)) continue;
+    offset[static_cast<std::size_t>(n)] = std::fabs(best);
     out[static_cast<std::size_t>(n++)] = b.head<2>() / b.z();
   }
-  return n;
+  if (n == 0) return 0;
+  std::array<double, kRimProfiles> sorted = offset;
+  std::nth_element(sorted.begin(), sorted.begin() + n / 2, sorted.begin() + n);
+  const double limit =
+      std::max(kRimMinTrimPx, kRimTrimMedians * sorted[static_cast<std::size_t>(n / 2)]);
+  int kept = 0;
+  for (int i = 0; i < n; ++i)
+    if (offset[static_cast<std::size_t>(i)] <= limit)
+      out[static_cast<std::size_t>(kept++)] = out[static_cast<std::size_t>(i)];
+  return kept;
 }
 
 // Residuals in normalised image units: the four corners' reprojection errors (8) and, per rim

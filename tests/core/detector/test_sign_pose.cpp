@@ -132,6 +132,22 @@ std::vector<std::uint8_t> renderSignGray(const DetectorCamera& cam, const SignSp
   return img;
 }
 
+// Over `trials` sets of corners with 0.15 px noise (seed 3): the sums of the best solution's
+// rotation error (deg) from the corners alone and with the rim in `view`.
+void sumRotationErrors(const SignView& sv, const GrayView& view, int trials, double& sum_corners,
+                       double& sum_rim) {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 0.15);
+  for (int trial = 0; trial < trials; ++trial) {
+    const Quad q = cornersSeen(sv.cam, sv.spec, sv.R, sv.t, [&] { return noise(rng); });
+    PoseSolutions plain, rim;
+    ASSERT_TRUE(solveSignPose(sv.spec, sv.cam, q, plain));
+    ASSERT_TRUE(solveSignPose(sv.spec, sv.cam, q, rim, &view));
+    sum_corners += bestRotationErrorDeg(plain, sv.R);
+    sum_rim += bestRotationErrorDeg(rim, sv.R);
+  }
+}
+
 // Near frontal the tilt is weakly determined by four noisy corners; the white disc's rim (1.4x
 // the corners' distance from the centre, 48 edge points) pins it down (docs/detector.md).
 TEST(DetectorPose, RimEdgesSharpenTheTiltNearFrontal) {
@@ -142,22 +158,37 @@ TEST(DetectorPose, RimEdgesSharpenTheTiltNearFrontal) {
   const Eigen::Vector3d& t = sv.t;
   const std::vector<std::uint8_t> img = renderSignGray(cam, spec, R, t);
   const GrayView view(img.data(), cam.width, cam.height);
-  std::mt19937 rng(3);
-  std::normal_distribution<double> noise(0.0, 0.15);
-  double sum_corners = 0.0, sum_rim = 0.0;
   constexpr int kTrials = 20;
-  for (int trial = 0; trial < kTrials; ++trial) {
-    const Quad q = cornersSeen(cam, spec, R, t, [&] { return noise(rng); });
-    PoseSolutions plain, rim;
-    ASSERT_TRUE(solveSignPose(spec, cam, q, plain));
-    ASSERT_TRUE(solveSignPose(spec, cam, q, rim, &view));
-    sum_corners += bestRotationErrorDeg(plain, R);
-    sum_rim += bestRotationErrorDeg(rim, R);
-  }
+  double sum_corners = 0.0, sum_rim = 0.0;
+  sumRotationErrors(sv, view, kTrials, sum_corners, sum_rim);
   std::printf("mean best rotation error: corners only %.2f deg, with rim %.2f deg\n",
               sum_corners / kTrials, sum_rim / kTrials);
   EXPECT_LT(sum_rim, 0.6 * sum_corners);
   EXPECT_LT(sum_rim / kTrials, 4.0);  // measured 2.65 deg (corners only: 7.03 deg)
+}
+
+// A dark post (gray 60) over the disc beside the E, 1-16 cm right of the E's arm ends: the post's
+// edges look like the rim (white, then dark) at any offset from it; those rim points are
+// dropped, so the rim still sharpens the tilt instead of pulling it (bench_detector --defects,
+// "occluder over the disc beside the E").
+TEST(DetectorPose, RimIgnoresAPostOverTheDisc) {
+  const SignView sv(6.0, 6.0);
+  const DetectorCamera& cam = sv.cam;
+  std::vector<std::uint8_t> img = renderSignGray(cam, sv.spec, sv.R, sv.t);
+  const double u0 = cam.project(sv.R * Eigen::Vector3d(0.09, 0.0, 0.0) + sv.t).x();
+  const double u1 = cam.project(sv.R * Eigen::Vector3d(0.24, 0.0, 0.0) + sv.t).x();
+  for (int v = 0; v < cam.height; ++v)
+    for (int u = static_cast<int>(std::ceil(u0)); u <= static_cast<int>(u1); ++u)
+      img[static_cast<std::size_t>(v) * cam.width + u] = 60;
+  const GrayView view(img.data(), cam.width, cam.height);
+  constexpr int kTrials = 20;
+  double sum_corners = 0.0, sum_rim = 0.0;
+  sumRotationErrors(sv, view, kTrials, sum_corners, sum_rim);
+  std::printf("post over the disc, mean best rotation error: corners only %.2f deg, with rim "
+              "%.2f deg\n",
+              sum_corners / kTrials, sum_rim / kTrials);
+  EXPECT_LT(sum_rim, 0.6 * sum_corners);
+  EXPECT_LT(sum_rim / kTrials, 4.0);
 }
 
 // DetectorCamera is configuration only: its projection and undistortion are the geometry
