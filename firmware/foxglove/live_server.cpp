@@ -36,12 +36,15 @@ using Json = nlohmann::json;
 
 constexpr const char* kSubprotocol = "foxglove.websocket.v1";
 constexpr std::uint8_t kOpMessageData = 0x01;  // binary: op, u32 subscription, u64 time, payload
-/// How often the server thread looks for new snapshots (the ring is lock-free: the producer
-/// wakes nobody): half the snapshot period, within [5, 100] ms (each wake-up costs syscalls).
-std::chrono::microseconds pollPeriod(double rate_hz) {
-  const double us = std::clamp(0.5e6 / rate_hz, 5e3, 100e3);
-  return std::chrono::microseconds(static_cast<std::int64_t>(us));
+/// The longest the server thread sleeps while it finds no new snapshot (the ring is lock-free:
+/// the producer wakes nobody): half the snapshot period, within [5, 100] ms.
+std::int64_t maxPollNs(double rate_hz) {
+  return static_cast<std::int64_t>(std::clamp(0.5e9 / rate_hz, 5e6, 100e6));
 }
+/// One CPU-clock read (CLOCK_THREAD_CPUTIME_ID: a system call, ~1-5 us on a virtual machine)
+/// per message of every kTimedEvery-th snapshot gives the per-channel figures; odd, so the
+/// snapshots with and without the image are both sampled.
+constexpr std::uint64_t kTimedEvery = 7;
 
 std::int64_t threadCpuNs() {
   timespec ts{};
@@ -89,6 +92,7 @@ constexpr std::uint32_t kFrameChannels = bit(kImage) | bit(kAnnotations) | bit(k
 struct Snapshot {
   bool is_warning = false;
   std::int64_t stamp_ns = 0;
+  std::int64_t claim_ns = 0;  ///< monotonic time offerFrame took the slot (0: a warning)
   bool image_turn = false;  ///< a snapshot at image_rate_hz: the image and its annotations
   bool has_image = false;
   int width = 0, height = 0;  ///< of the image shrunk by image_downsample
@@ -155,13 +159,15 @@ struct LiveStream::Impl {
   std::int64_t last_image_ns = INT64_MIN / 2;
   std::int64_t image_period_ns = 0;
   std::int64_t last_claim_ns = 0;  ///< monotonic time of the latest claim (the loop's)
-  std::chrono::microseconds poll_period{10000};
+  std::int64_t max_poll_ns = 100'000'000;  ///< maxPollNs(rate_hz)
+  std::int64_t retry_ns = 0;  ///< the server's next sleep while no snapshot comes (doubles)
   /// Bit c set = some client subscribes to channel c (kept by the server thread): offerFrame
   /// copies only what a subscribed channel needs, and nothing while no per-frame one is set.
   std::atomic<std::uint32_t> wanted{0};
 
   // ---- counters ----
   std::atomic<int> clients_count{0};
+  std::atomic<int> subscribed_count{0};  ///< clients with at least one subscription
   std::atomic<std::uint64_t> snapshots{0}, image_snapshots{0}, queue_drops{0}, sent{0},
       client_drops{0};
   std::atomic<std::size_t> max_buffered{0};
@@ -169,7 +175,12 @@ struct LiveStream::Impl {
   /// Server-thread CPU time per channel (encoding + sending), and its messages encoded.
   std::array<std::atomic<std::int64_t>, kChannelCount> channel_cpu_ns{};
   std::array<std::atomic<std::uint64_t>, kChannelCount> channel_encoded{};
-  std::int64_t offer_ns = 0;                   ///< CPU time of offerFrame (the loop's share)
+  /// offerFrame's CPU time (the loop's share): measured on every kTimedEvery-th snapshot,
+  /// offer_ns = their sum x offers / timed_offers.
+  std::int64_t timed_offer_ns = 0;
+  std::uint64_t offers = 0, timed_offers = 0;
+  std::atomic<std::int64_t> offer_ns{0};
+  std::array<std::atomic<std::uint64_t>, kChannelCount> channel_timed{};  ///< messages timed
 
   // ---- server thread only ----
   struct Client {
@@ -178,18 +189,38 @@ struct LiveStream::Impl {
   };
   std::map<Hdl, Client, std::owner_less<Hdl>> clients;
   JsonWriter json;
-  std::string frame;  ///< a binary message being assembled
+  std::array<std::vector<Server::message_ptr>, kChannelCount> message_pool;  ///< takeMessage
   std::vector<std::uint8_t> binary;  ///< a CDR message being encoded
   std::string image_schema;
   std::uint64_t latest_stamp_ns = 0;
   std::int64_t mark_ns = 0;  ///< this thread's CPU clock after the latest charge()
+  std::uint64_t published = 0;  ///< snapshots published
+  bool timed = false;  ///< this snapshot's messages are timed (every kTimedEvery-th)
   bool have_ticks = false;
   platform::WheelTicks last_ticks{};
   Pose2 odom_robot{};
 
   // ---------------------------------------------------------------------------------------
-  void send(Hdl hdl, Client& c, std::size_t channel, std::uint64_t stamp_ns, const void* data,
-            std::size_t size) {
+  /// A binary message of `channel` free for reuse (no queue holds it any more), or a new one:
+  /// the pool keeps at most kPooledPerChannel per channel, so in steady state a snapshot
+  /// allocates nothing and its payload is written once, in place (websocketpp sends a prepared
+  /// message as it is: no copy for framing).
+  static constexpr std::size_t kPooledPerChannel = 4;
+  Server::message_ptr takeMessage(std::size_t channel) {
+    std::vector<Server::message_ptr>& pool = message_pool[channel];
+    for (const Server::message_ptr& m : pool)
+      if (m.use_count() == 1) return m;
+    auto m = std::make_shared<Server::message_ptr::element_type>(
+        Server::message_ptr::element_type::con_msg_man_ptr(), websocketpp::frame::opcode::binary);
+    if (pool.size() < kPooledPerChannel) pool.push_back(m);
+    return m;
+  }
+  /// Sends `channel`'s message to client c (when it subscribes and its backlog is below the
+  /// limit): op 1, u32 subscription id, u64 stamp, then the body_size bytes that
+  /// fill(std::uint8_t*) writes.
+  template <typename Fill>
+  void send(Hdl hdl, Client& c, std::size_t channel, std::uint64_t stamp_ns, std::size_t body_size,
+            Fill fill) {
     const std::int64_t sub = c.subscription[channel];
     if (sub < 0) return;
     websocketpp::lib::error_code ec;
@@ -199,22 +230,32 @@ struct LiveStream::Impl {
       client_drops.fetch_add(1, std::memory_order_relaxed);
       return;
     }
-    // Header, then the payload appended (a resize would zero-fill it first).
-    char header[13];
-    header[0] = static_cast<char>(kOpMessageData);
+    const Server::message_ptr msg = takeMessage(channel);
+    std::string& payload = msg->get_raw_payload();
+    payload.resize(13 + body_size);
+    auto* p = reinterpret_cast<std::uint8_t*>(&payload[0]);
+    p[0] = kOpMessageData;
     const auto id = static_cast<std::uint32_t>(sub);
-    for (int i = 0; i < 4; ++i) header[1 + i] = static_cast<char>((id >> (8 * i)) & 0xffu);
-    for (int i = 0; i < 8; ++i) header[5 + i] = static_cast<char>((stamp_ns >> (8 * i)) & 0xffu);
-    frame.assign(header, sizeof header);
-    frame.append(static_cast<const char*>(data), size);
-    con->send(frame.data(), frame.size(), websocketpp::frame::opcode::binary);
+    for (int i = 0; i < 4; ++i) p[1 + i] = static_cast<std::uint8_t>((id >> (8 * i)) & 0xffu);
+    for (int i = 0; i < 8; ++i) p[5 + i] = static_cast<std::uint8_t>((stamp_ns >> (8 * i)) & 0xffu);
+    fill(p + 13);
+    namespace frame = websocketpp::frame;
+    msg->set_header(frame::prepare_header(frame::basic_header(frame::opcode::binary, payload.size(),
+                                                              true, false),
+                                          frame::extended_header(payload.size())));
+    msg->set_prepared(true);
+    if (con->send(msg)) return;  // not open (closing)
     sent.fetch_add(1, std::memory_order_relaxed);
     const std::size_t buffered = con->get_buffered_amount();
     if (buffered > max_buffered.load(std::memory_order_relaxed))
       max_buffered.store(buffered, std::memory_order_relaxed);
   }
+  void sendBytes(Hdl hdl, Client& c, std::size_t channel, std::uint64_t stamp_ns, const void* data,
+                 std::size_t size) {
+    send(hdl, c, channel, stamp_ns, size, [&](std::uint8_t* out) { std::memcpy(out, data, size); });
+  }
   void sendJson(Hdl hdl, Client& c, std::size_t channel, std::uint64_t stamp_ns) {
-    send(hdl, c, channel, stamp_ns, json.str().data(), json.str().size());
+    sendBytes(hdl, c, channel, stamp_ns, json.str().data(), json.str().size());
   }
   /// Encodes `channel`'s message once (`encode` fills json) for every client subscribed to it.
   template <typename Encode>
@@ -224,23 +265,27 @@ struct LiveStream::Impl {
     for (auto& [hdl, c] : clients) sendJson(hdl, c, channel, stamp_ns);
     account(channel);
   }
-  /// The CPU time since mark_ns goes to `channel` (one clock read per message: a read costs
-  /// microseconds on some virtual machines).
-  void charge(std::size_t channel) {
+  /// Counts `channel`'s message; in a timed snapshot the CPU time since mark_ns goes to it.
+  void account(std::size_t channel) {
+    channel_encoded[channel].fetch_add(1, std::memory_order_relaxed);
+    if (!timed) return;
     const std::int64_t now = threadCpuNs();
     channel_cpu_ns[channel].fetch_add(now - mark_ns, std::memory_order_relaxed);
+    channel_timed[channel].fetch_add(1, std::memory_order_relaxed);
     mark_ns = now;
-  }
-  void account(std::size_t channel) {
-    charge(channel);
-    channel_encoded[channel].fetch_add(1, std::memory_order_relaxed);
   }
   void updateWanted() {
     std::uint32_t mask = 0;
-    for (const auto& kv : clients)
+    int subscribed = 0;
+    for (const auto& kv : clients) {
+      std::uint32_t own = 0;
       for (std::size_t ch = 0; ch < kChannelCount; ++ch)
-        if (kv.second.subscription[ch] >= 0) mask |= 1u << ch;
+        if (kv.second.subscription[ch] >= 0) own |= 1u << ch;
+      mask |= own;
+      subscribed += own != 0 ? 1 : 0;
+    }
     wanted.store(mask, std::memory_order_relaxed);
+    subscribed_count.store(subscribed, std::memory_order_relaxed);
   }
 
   void status(Hdl hdl, int level, const std::string& message) {
@@ -369,7 +414,8 @@ struct LiveStream::Impl {
   void publish(const Snapshot& s) {
     const auto stamp = static_cast<std::uint64_t>(std::max<std::int64_t>(0, s.stamp_ns));
     latest_stamp_ns = stamp;
-    mark_ns = threadCpuNs();
+    timed = published++ % kTimedEvery == 0;
+    if (timed) mark_ns = threadCpuNs();
     if (s.is_warning) {
       broadcastJson(kLog, stamp, [&] {
         logMessage(json, stamp, LogLevel::kWarning, s.warning.data(), "signlocd");
@@ -401,7 +447,7 @@ struct LiveStream::Impl {
     }
     if (s.has_cloud && (wanted.load(std::memory_order_relaxed) & bit(kParticles)) != 0) {
       posesInFrameCdr(&binary, stamp, kMapFrame, s.cloud.data(), s.cloud.size());
-      for (auto& [hdl, c] : clients) send(hdl, c, kParticles, stamp, binary.data(), binary.size());
+      for (auto& [hdl, c] : clients) sendBytes(hdl, c, kParticles, stamp, binary.data(), binary.size());
       account(kParticles);
     }
     // The image last: the small messages go out even when it takes a client's buffer past the
@@ -409,20 +455,36 @@ struct LiveStream::Impl {
     if (s.has_image && (wanted.load(std::memory_order_relaxed) & bit(kImage)) != 0) {
       const std::vector<std::uint8_t> cdr =
           platform::encodeImageCdr(stamp, GrayView(s.pixels.data(), s.width, s.height), kCameraFrame);
-      for (auto& [hdl, c] : clients) send(hdl, c, kImage, stamp, cdr.data(), cdr.size());
+      for (auto& [hdl, c] : clients) sendBytes(hdl, c, kImage, stamp, cdr.data(), cdr.size());
       account(kImage);
     }
   }
 
+  /// Publishes the new snapshots, then sleeps until the next one is due: a period after the
+  /// latest one's claim, plus a tenth (the camera's frames and the loop's work jitter it); when
+  /// none came, a tenth of the period, doubling up to max_poll_ns. So a wake-up mostly finds one.
   void poll() {
     std::uint64_t t = tail.load(std::memory_order_relaxed);
+    std::int64_t latest_claim_ns = 0;
+    const bool any = t < head.load(std::memory_order_acquire);
     while (t < head.load(std::memory_order_acquire)) {
-      publish(slots[t % slots.size()]);
+      const Snapshot& s = slots[t % slots.size()];
+      publish(s);
+      latest_claim_ns = std::max(latest_claim_ns, s.claim_ns);
       ++t;
       tail.store(t, std::memory_order_release);
     }
-    server_cpu_ns.store(threadCpuNs(), std::memory_order_relaxed);
-    timer.expires_after(poll_period);
+    if (any) server_cpu_ns.store(threadCpuNs(), std::memory_order_relaxed);
+    const std::int64_t period = std::max<std::int64_t>(period_ns, 10'000'000);
+    std::int64_t sleep_ns = retry_ns;
+    if (latest_claim_ns > 0) {
+      sleep_ns = latest_claim_ns + period + period / 10 - platform::monotonicNowNs();
+      retry_ns = std::min(period / 10, max_poll_ns);
+    } else if (!any) {
+      retry_ns = std::min(2 * retry_ns, max_poll_ns);
+    }
+    sleep_ns = std::clamp<std::int64_t>(sleep_ns, 1'000'000, period + period / 10);
+    timer.expires_after(std::chrono::nanoseconds(sleep_ns));
     timer.async_wait([this](const asio::error_code& ec) {
       if (!ec) poll();
     });
@@ -472,7 +534,8 @@ std::unique_ptr<LiveStream> LiveStream::start(const LiveStreamOptions& options,
   m.image_period_ns = options.image_rate_hz > 0.0
                           ? std::max(m.period_ns, static_cast<std::int64_t>(1e9 / options.image_rate_hz))
                           : m.period_ns;
-  m.poll_period = pollPeriod(options.rate_hz > 0.0 ? options.rate_hz : 10.0);
+  m.max_poll_ns = maxPollNs(options.rate_hz > 0.0 ? options.rate_hz : 10.0);
+  m.retry_ns = m.max_poll_ns;
   m.image_schema = platform::imageSchemaRos2msg();
   m.binary.reserve(64 + 56 * static_cast<std::size_t>(std::max(1, options.max_particles)));
   m.slots.resize(static_cast<std::size_t>(std::max(1, options.queue_slots)));
@@ -570,10 +633,12 @@ void LiveStream::offerFrame(std::int64_t stamp_ns, GrayView image, firmware::Loc
                             std::int64_t left_ticks, std::int64_t right_ticks) {
   Snapshot* s = impl_->claim(true, kFrameChannels);
   if (s == nullptr) return;
-  const std::int64_t t0 = threadCpuNs();
+  const bool timed = impl_->offers++ % kTimedEvery == 0;
+  const std::int64_t t0 = timed ? threadCpuNs() : 0;
   const std::uint32_t wanted = impl_->wanted.load(std::memory_order_relaxed);
   s->is_warning = false;
   s->stamp_ns = stamp_ns;
+  s->claim_ns = impl_->last_claim_ns;
   s->left_ticks = left_ticks;
   s->right_ticks = right_ticks;
   s->image_turn = impl_->last_claim_ns - impl_->last_image_ns >=
@@ -616,7 +681,13 @@ void LiveStream::offerFrame(std::int64_t stamp_ns, GrayView image, firmware::Loc
       if (s->detection_count < s->detections.size()) s->detections[s->detection_count++] = d;
   impl_->snapshots.fetch_add(1, std::memory_order_relaxed);
   impl_->commit();
-  impl_->offer_ns += threadCpuNs() - t0;
+  if (timed) {
+    impl_->timed_offer_ns += threadCpuNs() - t0;
+    ++impl_->timed_offers;
+    impl_->offer_ns.store(impl_->timed_offer_ns * static_cast<std::int64_t>(impl_->offers) /
+                              static_cast<std::int64_t>(impl_->timed_offers),
+                          std::memory_order_relaxed);
+  }
 }
 
 void LiveStream::offerWarning(std::int64_t stamp_ns, const std::string& message) {
@@ -624,6 +695,7 @@ void LiveStream::offerWarning(std::int64_t stamp_ns, const std::string& message)
   if (s == nullptr) return;
   s->is_warning = true;
   s->stamp_ns = stamp_ns;
+  s->claim_ns = 0;
   const std::size_t n = std::min(message.size(), s->warning.size() - 1);
   std::memcpy(s->warning.data(), message.data(), n);
   s->warning[n] = '\0';
@@ -640,12 +712,17 @@ LiveStreamStats LiveStream::stats() const {
   st.client_drops = impl_->client_drops.load();
   st.max_buffered_bytes = impl_->max_buffered.load();
   st.server_cpu_ns = impl_->server_cpu_ns.load();
-  st.offer_ns = impl_->offer_ns;
+  st.offer_ns = impl_->offer_ns.load();
   for (std::size_t c = 0; c < kChannelCount; ++c) {
     st.channel_cpu_ns[c] = impl_->channel_cpu_ns[c].load();
     st.channel_encoded[c] = impl_->channel_encoded[c].load();
+    st.channel_timed[c] = impl_->channel_timed[c].load();
   }
   return st;
+}
+
+int LiveStream::subscribedClients() const {
+  return impl_->subscribed_count.load(std::memory_order_relaxed);
 }
 
 std::string LiveStream::statusText() const {
@@ -663,10 +740,10 @@ std::string LiveStream::statusText() const {
   std::string text = line;
   const char* sep = " us_per_msg";
   for (std::size_t c = 0; c < kChannelCount; ++c) {
-    if (st.channel_encoded[c] == 0) continue;
+    if (st.channel_timed[c] == 0) continue;
     std::snprintf(line, sizeof line, "%s %s=%.0f", sep, kChannels[c].topic,
                   static_cast<double>(st.channel_cpu_ns[c]) / 1e3 /
-                      static_cast<double>(st.channel_encoded[c]));
+                      static_cast<double>(st.channel_timed[c]));
     text += line;
     sep = "";
   }

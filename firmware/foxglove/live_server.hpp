@@ -68,11 +68,15 @@ struct LiveStreamStats {
   /// The largest backlog queued for a client, after a send (not counting the batch being
   /// written, which is at most as large: the whole backlog is below 2 x (limit + one snapshot)).
   std::size_t max_buffered_bytes = 0;
-  std::int64_t server_cpu_ns = 0;  ///< the server thread's CPU time (CLOCK_THREAD_CPUTIME_ID)
-  std::int64_t offer_ns = 0;       ///< the localization loop's CPU time in offerFrame
-  /// Per channel (advertise order), the server thread's CPU time encoding and
-  /// sending its messages, and how many it encoded (once for every subscribed client).
+  /// The server thread's CPU time (CLOCK_THREAD_CPUTIME_ID), after its latest snapshot.
+  std::int64_t server_cpu_ns = 0;
+  /// The localization loop's CPU time in offerFrame: every 7th call timed, scaled to all.
+  std::int64_t offer_ns = 0;
+  /// Per channel (advertise order): the server thread's CPU time encoding and sending the
+  /// messages of every 7th snapshot (channel_timed of them), and how many it encoded (once for
+  /// every subscribed client).
   std::array<std::int64_t, kLiveChannelCount> channel_cpu_ns{};
+  std::array<std::uint64_t, kLiveChannelCount> channel_timed{};
   std::array<std::uint64_t, kLiveChannelCount> channel_encoded{};
 };
 
@@ -97,6 +101,8 @@ class LiveStream {
   /// A foxglove.Log WARNING line (from the localization loop; dropped when the ring is full).
   void offerWarning(std::int64_t stamp_ns, const std::string& message);
   LiveStreamStats stats() const;
+  /// Connected clients that subscribe to at least one channel (signlocd's wait_for_clients).
+  int subscribedClients() const;
   /// "live clients=1 snapshots=... queue_drops=... sent=... client_drops=... max_buffered_kib=...
   /// images=... cpu_ms server=... loop=... us_per_msg /camera/image=... ..." (the channels encoded so far)
   std::string statusText() const;

@@ -292,6 +292,14 @@ int main(int argc, char** argv) {
       return 1;
     }
     std::printf("signlocd: live stream: %s (foxglove.websocket.v1)\n", live->url().c_str());
+    if (config.live_stream.wait_for_clients > 0) {  // the stream shows the run from its start
+      std::printf("signlocd: live stream: waiting for %d subscribed clients\n",
+                  config.live_stream.wait_for_clients);
+      while (live->subscribedClients() < config.live_stream.wait_for_clients &&
+             g_stop_signal.load() == 0)
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      if (replay) replay->restartClock();
+    }
   }
 
   // ---- threads -------------------------------------------------------------------------------

@@ -36,6 +36,10 @@ DeviceStatus ReplayTimeline::create(const ReplayConfig& config,
   return DeviceStatus::success();
 }
 
+void ReplayTimeline::restartClock() noexcept {
+  origin_ns_ = monotonicNowNs() + config_.lead_ns;
+}
+
 std::int64_t ReplayTimeline::dueNs(std::uint64_t log_ns) const noexcept {
   const double dt_ns = static_cast<double>(static_cast<std::int64_t>(log_ns - first_log_ns_));
   return origin_ns_ + static_cast<std::int64_t>(std::llround(dt_ns / config_.speed));

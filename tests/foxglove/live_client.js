@@ -3,8 +3,8 @@
 //   node live_client.js SIGNLOCD RUN_DIR SOURCE_DIR WORK_DIR
 // Starts signlocd on the replay backends (RUN_DIR/log.mcap at its recorded pace, the localizer on
 // RUN_DIR's map, calib and robot; its camera at 1 Hz) with `live_stream: {port: 0,
-// client_buffer_kib: 64, image_rate_hz: 0.5}` (every other snapshot carries the image) and
-// connects two clients while it runs:
+// client_buffer_kib: 64, image_rate_hz: 0.5, wait_for_clients: 2}` (every other snapshot carries
+// the image; the replay starts once both clients subscribed) and connects two clients:
 // - the @foxglove/ws-protocol FoxgloveClient (over the `ws` package) subscribes to every
 //   advertised channel and decodes each message against the schema the channel advertised
 //   (decode_mcap.js's decoders: ajv on the advertised jsonschema and on @foxglove/schemas', and
@@ -61,7 +61,8 @@ fs.writeFileSync(config, [
   `  robot: ${run}/robot.yaml`,
   `  sign: ${src}/data/signs/parking-e.yaml`,
   `  weights: ${src}/data/detector/perceptron.txt`,
-  `live_stream: {port: 0, client_buffer_kib: ${kClientBufferKib}, image_rate_hz: 0.5}`,
+  // The replay starts once both clients subscribed (a loaded machine delays their handshakes).
+  `live_stream: {port: 0, client_buffer_kib: ${kClientBufferKib}, image_rate_hz: 0.5, wait_for_clients: 2}`,
   "",
 ].join("\n"));
 

@@ -301,7 +301,8 @@ TEST(OnboardConfig, LiveStreamSection) {
   OnboardConfig c;
   const DeviceStatus s = parseOnboardConfig(
       loc + "live_stream: {address: 0.0.0.0, port: 0, rate_hz: 5, image_rate_hz: 2, "
-            "image_downsample: 4, max_particles: 50, queue_slots: 3, max_clients: 2, client_buffer_kib: 64}",
+            "image_downsample: 4, max_particles: 50, queue_slots: 3, max_clients: 2, client_buffer_kib: 64, "
+            "wait_for_clients: 2}",
       "onboard.yaml", c);
   ASSERT_TRUE(s) << s.message;
   EXPECT_TRUE(c.live_stream.enabled);
@@ -314,6 +315,7 @@ TEST(OnboardConfig, LiveStreamSection) {
   EXPECT_EQ(c.live_stream.queue_slots, 3);
   EXPECT_EQ(c.live_stream.max_clients, 2);
   EXPECT_EQ(c.live_stream.client_buffer_kib, 64);
+  EXPECT_EQ(c.live_stream.wait_for_clients, 2);
   OnboardConfig d;
   ASSERT_TRUE(parseOnboardConfig(loc + "live_stream: {}", "onboard.yaml", d));
   EXPECT_TRUE(d.live_stream.enabled);
@@ -333,6 +335,8 @@ TEST(OnboardConfig, LiveStreamSection) {
   expectError((bad + "{port: 70000}").c_str(), "live_stream.port: 70000 is outside 0..65535");
   expectError((bad + "{image_downsample: 0}").c_str(), "live_stream.image_downsample: 0 is outside 1..16");
   expectError((bad + "{client_buffer_kib: 1}").c_str(), "live_stream.client_buffer_kib: 1 is outside");
+  expectError((bad + "{max_clients: 2, wait_for_clients: 3}").c_str(),
+              "live_stream.wait_for_clients: 3 is outside 0..2");
   expectError((bad + "{queue_slots: 100}").c_str(), "live_stream.queue_slots: 100 is outside 1..16");
   expectError((bad + "{address: ''}").c_str(), "live_stream.address: empty");
   expectError((bad + "{adress: x}").c_str(), "live_stream.adress: unknown key");

@@ -338,7 +338,7 @@ void parseLiveStream(const YAML::Node& n, OnboardLiveStream& l) {
   const std::string p = "live_stream";
   checkKeys(n, p,
             {"enabled", "address", "port", "rate_hz", "image_rate_hz", "image_downsample", "max_particles",
-             "queue_slots", "max_clients", "client_buffer_kib"});
+             "queue_slots", "max_clients", "client_buffer_kib", "wait_for_clients"});
   l.enabled = getBool(n, "enabled", p, true);
   l.address = getString(n, "address", p, l.address);
   if (l.address.empty()) throw ConfigError{p + ".address: empty" + where(n["address"])};
@@ -352,6 +352,8 @@ void parseLiveStream(const YAML::Node& n, OnboardLiveStream& l) {
   l.max_clients = static_cast<int>(getInt(n, "max_clients", p, l.max_clients, 1, 64));
   l.client_buffer_kib =
       static_cast<int>(getInt(n, "client_buffer_kib", p, l.client_buffer_kib, 16, 65536));
+  l.wait_for_clients =
+      static_cast<int>(getInt(n, "wait_for_clients", p, l.wait_for_clients, 0, l.max_clients));
 }
 
 void parseRoot(const YAML::Node& root, const std::string& config_dir, OnboardConfig& out) {

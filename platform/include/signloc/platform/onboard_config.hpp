@@ -121,6 +121,9 @@ struct OnboardLiveStream {
   int max_clients = 4;  ///< further connections are refused: 1..64
   /// Unsent data per client above which it gets no new message (counted): 16..65536 KiB.
   int client_buffer_kib = 1024;
+  /// The sensor threads (and a replay) start once this many clients subscribed to a channel:
+  /// 0..max_clients, 0 = at once (a replay shown from its first frame; tests).
+  int wait_for_clients = 0;
 };
 
 struct OnboardConfig {

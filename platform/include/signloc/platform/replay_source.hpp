@@ -53,6 +53,9 @@ class ReplayTimeline final : public StampMapper {
   static DeviceStatus create(const ReplayConfig& config, std::shared_ptr<ReplayTimeline>& out);
 
   const ReplayConfig& config() const noexcept { return config_; }
+  /// The first message is due lead_ns from now (a start held back, e.g. until a live-stream
+  /// client subscribed); only before any sensor thread runs.
+  void restartClock() noexcept;
   /// CLOCK_MONOTONIC time at which a message stamped log_ns is due.
   std::int64_t dueNs(std::uint64_t log_ns) const noexcept;
   /// The recording's time base for a monotonic stamp produced by dueNs().
