@@ -117,13 +117,18 @@ void downsample(const GrayView& in, int d, std::uint8_t* out) {
       std::memcpy(out + static_cast<std::ptrdiff_t>(y) * w, in.row(y), static_cast<std::size_t>(w));
     return;
   }
-  if (d == 2) {  // the default: a loop the compiler vectorizes
+  if (d == 2) {  // the default: each pixel pair read as one 16-bit word (contiguous loads the
+                 // compiler vectorizes; the sum of its two bytes is the same in either order)
     for (int y = 0; y < h; ++y) {
       const std::uint8_t* r0 = in.row(2 * y);
       const std::uint8_t* r1 = in.row(2 * y + 1);
       std::uint8_t* o = out + static_cast<std::ptrdiff_t>(y) * w;
-      for (int x = 0; x < w; ++x)
-        o[x] = static_cast<std::uint8_t>((r0[2 * x] + r0[2 * x + 1] + r1[2 * x] + r1[2 * x + 1] + 2) / 4);
+      for (int x = 0; x < w; ++x) {
+        std::uint16_t a = 0, b = 0;
+        std::memcpy(&a, r0 + 2 * x, 2);
+        std::memcpy(&b, r1 + 2 * x, 2);
+        o[x] = static_cast<std::uint8_t>(((a & 0xffu) + (a >> 8) + (b & 0xffu) + (b >> 8) + 2u) >> 2);
+      }
     }
     return;
   }
