@@ -177,7 +177,8 @@ struct LiveStream::Impl {
       client_drops{0};
   std::atomic<std::size_t> max_buffered{0};
   std::atomic<std::int64_t> server_cpu_ns{0};  ///< the server thread's CPU time so far
-  /// Server-thread CPU time per channel (encoding + sending), and its messages encoded.
+  /// Server-thread CPU time per channel (encoding + sending) over its channel_timed messages
+  /// (those of every kTimedEvery-th snapshot), and its messages encoded.
   std::array<std::atomic<std::int64_t>, kChannelCount> channel_cpu_ns{};
   std::array<std::atomic<std::uint64_t>, kChannelCount> channel_encoded{};
   /// offerFrame's CPU time (the loop's share): measured on every kTimedEvery-th snapshot,
@@ -208,8 +209,8 @@ struct LiveStream::Impl {
   // ---------------------------------------------------------------------------------------
   /// A binary message of `channel` free for reuse (no queue holds it any more), or a new one:
   /// the pool keeps at most kPooledPerChannel per channel, so in steady state a snapshot
-  /// allocates nothing and its payload is written once, in place (websocketpp sends a prepared
-  /// message as it is: no copy for framing).
+  /// allocates no message and its payload is copied once, into place (websocketpp sends a
+  /// prepared message as it is: no copy for framing).
   static constexpr std::size_t kPooledPerChannel = 4;
   Server::message_ptr takeMessage(std::size_t channel) {
     std::vector<Server::message_ptr>& pool = message_pool[channel];
