@@ -12,8 +12,9 @@
 // subscribed) into a free slot of a fixed ring (`queue_slots`, allocated at start) or, when
 // none is free, counts a drop: it never waits, never allocates and does nothing while no
 // client subscribes. The server thread (SCHED_IDLE: it runs only when the sensor and filter
-// threads leave a core idle) takes the snapshots, encodes the channels (JSON; the image and
-// the cloud CDR) and sends them with websocketpp over asio. A client whose unsent data exceeds
+// threads leave a core idle) wakes when the next snapshot is due (the loop wakes nobody), takes
+// the snapshots, encodes the channels (JSON; the image and the cloud CDR) and sends them with
+// websocketpp over asio, as prepared messages from a small pool. A client whose unsent data exceeds
 // client_buffer_bytes gets no new message until it has read (counted per client); so a client
 // that stops reading costs at most that buffer (the socket's kernel send buffer is set to the
 // same size).

@@ -85,6 +85,7 @@ recording:
 #  queue_slots: 2           # snapshots between the loop and the server thread; full = dropped (counted)
 #  max_clients: 4
 #  client_buffer_kib: 1024  # a client's unsent data above this: its new messages are dropped (counted)
+#  wait_for_clients: 0      # the sensor threads (and a replay) start once this many clients subscribed
 # Replay backends (no hardware): a recording (`signloc simulate`'s DIR/log.mcap, or one this
 # daemon recorded) played through the same threads at its recorded pace, or `speed` x faster.
 # Replay and live backends cannot be mixed.
