@@ -15,11 +15,13 @@
 //       [--rim 0|1] [--ring 0|1] [--local-light 0|1] [--local-light-after-leak 0|1]
 //       [--halves-ncc 0|1] [--stage-times 0|1] [--prefilter 0|1] [--frame-budget-ms B]
 //       [--defects N [--distractor-frames M] [--defect-rows TEXT]] [--sift-extra-layers N]
-//       [--sift-contrast C]
+//       [--sift-contrast C] [--smear 0|1] [--max-smear-per-height F] [--detections-csv FILE]
 // --sift-* override trainedDetectorSiftParams() (only meaningful with weights trained on them).
 // --defects N prints instead one row per camera defect on N renders each, and the distractor
 // set (detector_defect_rows.hpp, docs/camera-defects.md); --defect-rows: only the rows whose
 // name contains TEXT.
+// --detections-csv (with --defects) writes one line per detection of a sign: row, E height,
+// view angle, smear across the left and the top sides (px), corner RMS (px), pose ok.
 // --show-misses prints, for missed signs without a keypoint on the E, the keypoints within one
 // E height (offset and scale in E heights, octave, perceptron score).
 // Held-out: the scene seed differs from `signloc train`'s, and backgrounds use the odd-indexed
@@ -67,6 +69,7 @@ int main(int argc, char** argv) {
   int frames = 1000, photo_frames = 1000, show_pose_failures = 0, show_misses = 0;
   int defect_frames = 0, distractor_frames = 2000;
   const char* defect_rows = "";
+  const char* detections_csv = nullptr;
   bool stage_times = true;
   DetectorConfig config;  // defaults; --perceptron-threshold / --seed-search-scales override
   std::uint64_t seed = 20261214;
@@ -98,6 +101,12 @@ int main(int argc, char** argv) {
       config.verifier.halves_ncc = std::atoi(argv[i + 1]) != 0;
     else if (!std::strcmp(argv[i], "--ring"))
       config.verifier.ring.enabled = std::atoi(argv[i + 1]) != 0;
+    else if (!std::strcmp(argv[i], "--smear"))
+      config.verifier.smear.enabled = std::atoi(argv[i + 1]) != 0;
+    else if (!std::strcmp(argv[i], "--max-smear-per-height"))
+      config.verifier.smear.max_smear_per_height = static_cast<float>(std::atof(argv[i + 1]));
+    else if (!std::strcmp(argv[i], "--detections-csv"))
+      detections_csv = argv[i + 1];
     else if (!std::strcmp(argv[i], "--refine-passes"))
       config.verifier.refine_passes = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--show-misses"))
@@ -148,7 +157,7 @@ int main(int argc, char** argv) {
     return 1;
   if (defect_frames > 0) {
     bench::runDefectRows(*det, spec.spec, cam, test_photos, seed, defect_frames,
-                         distractor_frames, defect_rows);
+                         distractor_frames, defect_rows, detections_csv);
     return 0;
   }
   // Stage timers (thread CPU time): a second detector's perf counters, reported per frame below.

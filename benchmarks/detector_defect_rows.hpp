@@ -161,6 +161,7 @@ inline const char* stageOf(const Status& s) {
   if (has("E too small")) return "corners";
   if (has("NCC")) return "ncc";
   if (has("ring")) return "ring";
+  if (has("smeared")) return "smear";
   return "pose";
 }
 
@@ -220,10 +221,14 @@ inline std::string formatStages(const std::map<std::string, int>& m) {
 }
 
 /// Runs every row whose name contains `rows` on `frames` scenes and `distractor_frames`
-/// distractors; prints the table.
+/// distractors; prints the table (and, with `csv_path`, one line per detection of a sign).
 inline void runDefectRows(Detector& det, const SignSpec& spec, const sim::SimCamera& cam,
                           const std::vector<std::string>& photos, std::uint64_t seed, int frames,
-                          int distractor_frames, const std::string& rows) {
+                          int distractor_frames, const std::string& rows,
+                          const char* csv_path = nullptr) {
+  std::FILE* csv = csv_path != nullptr ? std::fopen(csv_path, "w") : nullptr;
+  if (csv != nullptr)
+    std::fprintf(csv, "row,e_height_px,view_deg,smear_left_px,smear_top_px,corner_rms_px,pose_ok\n");
   auto found = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
   auto diag_sift = std::make_unique<SiftDetector>(det.config().sift);  // no keypoint filter
   auto diag_kps = std::make_unique<KeypointVector>();
@@ -283,14 +288,18 @@ inline void runDefectRows(Detector& det, const SignSpec& spec, const sim::SimCam
         hit = true;
         ++true_det;
         se += e2;
-        for (int k = 0; k < d.pose.count; ++k) {
+        bool ok = false;
+        for (int k = 0; k < d.pose.count && !ok; ++k) {
           const PoseSolution& p = d.pose.solutions[static_cast<std::size_t>(k)];
           const double ang = Eigen::AngleAxisd(p.R * gt.R.transpose()).angle() * 180.0 / M_PI;
-          if (ang < 5.0 && (p.t - gt.t).norm() / gt.t.norm() < 0.05) {
-            ++pose_ok;
-            break;
-          }
+          ok = ang < 5.0 && (p.t - gt.t).norm() / gt.t.norm() < 0.05;
         }
+        pose_ok += ok;
+        if (csv != nullptr)
+          std::fprintf(csv, "\"%s\",%.2f,%.1f,%.2f,%.2f,%.3f,%d\n", row.name, gt.e_height_px,
+                       gt.view_angle_deg, static_cast<double>(d.smear.across_left_px),
+                       static_cast<double>(d.smear.across_top_px),
+                       std::sqrt(e2 / 4.0), ok ? 1 : 0);
       }
       if (gt.view_angle_deg > 50.0) continue;
       if (!hit && gt.e_height_px >= 10.0)
@@ -309,6 +318,7 @@ inline void runDefectRows(Detector& det, const SignSpec& spec, const sim::SimCam
                 pct(pose_ok, true_det), false_det);
     breakdowns.emplace_back(row.name, stages);
   }
+  if (csv != nullptr) std::fclose(csv);
   std::printf("missed signs E >= 10 px, <= 50 deg, by losing stage (detector path | verifier from "
               "the true centre):\n");
   for (const auto& b : breakdowns)

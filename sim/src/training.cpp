@@ -1,5 +1,6 @@
 #include "signloc/sim/training.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace signloc::sim {
@@ -32,12 +33,27 @@ KeypointLabel labelKeypoint(const SignSpec& spec, const GroundTruth& gt, const S
   return KeypointLabel::kIgnore;
 }
 
+void degradeRenderParams(const TrainingDegradations& d, std::mt19937_64& rng, RenderParams& p) {
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  p.motion_length_px = d.motion_min_px + (d.motion_max_px - d.motion_min_px) * U(rng);
+  const double axis = U(rng);
+  p.motion_angle_rad = axis < 0.5 * d.axis_probability ? 0.0
+                       : axis < d.axis_probability     ? 0.5 * M_PI
+                                                       : M_PI * U(rng);
+  if (U(rng) < d.gain_probability) {
+    p.gain = d.gain_min + (0.7 - d.gain_min) * U(rng);
+    p.offset = 0.0;
+  }
+  if (U(rng) < d.defocus_probability) p.defocus_radius_px = d.defocus_max_px * U(rng);
+}
+
 std::vector<TrainingSample> collectSamples(const SignSpec& spec, SceneSampler& sampler,
                                            SiftDetector& sift, KeypointVector& kps, int sign_frames,
                                            int background_frames, int negatives_per_frame,
-                                           std::uint64_t seed) {
+                                           std::uint64_t seed, const TrainingDegradations& degraded) {
   std::vector<TrainingSample> out;
   std::mt19937_64 rng(seed);
+  std::mt19937_64 defect_rng(seed ^ 0xDEFEC7ull);
   auto addNegatives = [&](const std::vector<std::size_t>& idx) {
     const std::size_t n = idx.size();
     const std::size_t k = std::min<std::size_t>(n, static_cast<std::size_t>(negatives_per_frame));
@@ -51,9 +67,11 @@ std::vector<TrainingSample> collectSamples(const SignSpec& spec, SceneSampler& s
       out.push_back(s);
     }
   };
-  for (int f = 0; f < sign_frames + background_frames; ++f) {
-    const bool with_sign = f < sign_frames;
+  const int with_sign_frames = sign_frames + std::max(0, degraded.frames);
+  for (int f = 0; f < with_sign_frames + background_frames; ++f) {
+    const bool with_sign = f < with_sign_frames;
     Scene scene = with_sign ? sampler.next() : sampler.nextBackground();
+    if (with_sign && f >= sign_frames) degradeRenderParams(degraded, defect_rng, scene.params);
     Gray8Image img;
     const GroundTruth gt = renderSign(spec, scene.params, scene.background, img);
     if (!sift.detect(img.view(), kps)) continue;

@@ -4,6 +4,8 @@
 #include <memory>
 #include <random>
 
+#include <Eigen/Geometry>
+
 #include "signloc/detector/verifier.hpp"
 #include "signloc/sim/renderer.hpp"
 
@@ -118,7 +120,11 @@ TEST(RenderVerify, LocalLightJoinsTheArmsOfABlurredE) {
   paper.local_light.enabled = false;
   Detection d;
   EXPECT_FALSE(verifyAtTruth(spec, paper, img, gt, d).isOk());
-  const Status s = verifyAtTruth(spec, VerifierConfig{}, img, gt, d);
+  // The smear check (on by default) rejects this near-frontal sign smeared by 0.2 E heights.
+  EXPECT_FALSE(verifyAtTruth(spec, VerifierConfig{}, img, gt, d).isOk());
+  VerifierConfig local;
+  local.smear.enabled = false;
+  const Status s = verifyAtTruth(spec, local, img, gt, d);
   ASSERT_TRUE(s.isOk()) << s.message() << " ncc " << d.ncc;
   EXPECT_GT(d.threshold, 80.0f);
   EXPECT_LT(maxCornerError(d, gt), 1.5);
@@ -136,4 +142,74 @@ TEST(RenderVerify, LocalLightConfigIsChecked) {
   cfg.local_light.min_delta_gray = NAN;
   EXPECT_EQ(verifyAtTruth(SignSpec{}, cfg, img, sim::GroundTruth{}, d).code(),
             StatusCode::kInvalidArgument);
+}
+
+namespace {
+/// A frontal 32 px E over a noise background with `blur_px` of motion blur at `angle_rad`.
+SmearEstimate smearOfRender(double blur_px, double angle_rad) {
+  const SignSpec spec;
+  sim::RenderParams p;
+  p.t = Eigen::Vector3d(0.02, 0.01, spec.e_height_m * p.camera.fy / 32.0);
+  p.R = sim::signRotation(0.1, 0.05, 0.03);
+  p.motion_length_px = blur_px;
+  p.motion_angle_rad = angle_rad;
+  std::mt19937_64 rng(5);
+  const sim::Gray8Image bg = sim::proceduralBackground(sim::BackgroundKind::kNoise, 640, 480, rng);
+  sim::Gray8Image img;
+  const sim::GroundTruth gt = sim::renderSign(spec, p, bg, img);
+  Quad q;
+  for (int k = 0; k < 4; ++k) q[k] = gt.corners_px[k].cast<float>();
+  return measureSmear(img.view(), spec, q, 20.0f);
+}
+}  // namespace
+
+TEST(RenderVerify, SmearIsMeasuredAcrossTheBlurredSidesOnly) {
+  // A box blur of L px along a side's normal widens its edge to L px (contrast / steepest fall).
+  const SmearEstimate sharp = smearOfRender(0.0, 0.0);
+  EXPECT_LT(sharp.across_left_px, 2.5f);
+  EXPECT_LT(sharp.across_top_px, 2.5f);
+  const SmearEstimate h = smearOfRender(9.0, 0.0);
+  EXPECT_NEAR(h.across_left_px, 9.0f, 2.0f);
+  EXPECT_LT(h.across_top_px, 2.5f);
+  const SmearEstimate v = smearOfRender(9.0, 0.5 * M_PI);
+  EXPECT_NEAR(v.across_top_px, 9.0f, 2.0f);
+  EXPECT_LT(v.across_left_px, 2.5f);
+  const SmearCheckConfig cfg;  // smeared: beyond 4 px or 0.15 E heights (32 px: 4.8)
+  EXPECT_FALSE(isSmeared(sharp, cfg));
+  EXPECT_FALSE(isSmeared(smearOfRender(4.0, 0.0), cfg));
+  EXPECT_TRUE(isSmeared(h, cfg));
+  EXPECT_TRUE(isSmeared(v, cfg));
+  SmearCheckConfig off;
+  off.enabled = false;
+  EXPECT_FALSE(isSmeared(h, off));
+  // A smeared sign stays only when every pose views it at least min_view_deg (40) off frontal.
+  PoseSolution frontal, oblique;
+  frontal.t = Eigen::Vector3d(0.3, 0.0, 3.0);
+  oblique.R = Eigen::AngleAxisd(50.0 * M_PI / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  oblique.t = Eigen::Vector3d(0.0, 0.0, 3.0);
+  const PoseSolution both[2] = {oblique, frontal};
+  EXPECT_EQ(checkSmear(h, cfg, &frontal, 1).code(), StatusCode::kNotFound);
+  EXPECT_TRUE(checkSmear(h, cfg, &oblique, 1).isOk());
+  EXPECT_EQ(checkSmear(h, cfg, both, 2).code(), StatusCode::kNotFound);
+  EXPECT_EQ(checkSmear(h, cfg, nullptr, 0).code(), StatusCode::kNotFound);
+  EXPECT_TRUE(checkSmear(sharp, cfg, nullptr, 0).isOk());
+}
+
+TEST(RenderVerify, SmearConfigIsChecked) {
+  VerifierConfig cfg;
+  cfg.smear.max_smear_per_height = 0.0f;
+  Detection d;
+  sim::Gray8Image img(640, 480);
+  Status s = verifyAtTruth(SignSpec{}, cfg, img, sim::GroundTruth{}, d);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(s.message()).find("smear.max_smear_per_height"), std::string::npos);
+  cfg.smear.max_smear_per_height = 0.15f;
+  cfg.smear.min_view_deg = 91.0f;
+  EXPECT_EQ(verifyAtTruth(SignSpec{}, cfg, img, sim::GroundTruth{}, d).code(),
+            StatusCode::kInvalidArgument);
+  cfg.smear.min_view_deg = 40.0f;
+  cfg.smear.sharp_width_px = NAN;
+  s = verifyAtTruth(SignSpec{}, cfg, img, sim::GroundTruth{}, d);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(s.message()).find("smear.sharp_width_px"), std::string::npos);
 }

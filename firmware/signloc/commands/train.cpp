@@ -2,7 +2,8 @@
 // perceptron (paper §3.1); writes a versioned, checksummed weights file and prints precision /
 // recall on a held-out rendered set (different seed). The shipped data/detector/perceptron.txt
 // is reproduced exactly by:
-//   signloc train -o data/detector/perceptron.txt        (defaults: --seed 1 --frames 1500 ...)
+//   signloc train -o data/detector/perceptron.txt   (defaults: --seed 1 --frames 1500
+//   --degraded-frames 750 ...)
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -47,7 +48,8 @@ int runTrain(const TrainArgs& a) {
   sim::SceneSampler train_sampler(cam, ranges, train_photos, a.opt.seed);
   const auto train =
       sim::collectSamples(spec.spec, train_sampler, *sift, *kps, a.opt.sign_frames,
-                          a.opt.background_frames, a.opt.negatives_per_frame, a.opt.seed + 1);
+                          a.opt.background_frames, a.opt.negatives_per_frame, a.opt.seed + 1,
+                          a.opt.degraded);
   std::size_t pos = 0;
   for (const auto& s : train) pos += s.positive ? 1 : 0;
   std::fprintf(stderr, "signloc train: %zu samples (%zu positive)\n", train.size(), pos);
@@ -55,17 +57,21 @@ int runTrain(const TrainArgs& a) {
       sim::trainPerceptron(train, a.opt.epochs, a.opt.learning_rate, a.opt.l2, a.opt.seed + 2);
   const auto ftrain = sim::evaluateClassifier(p, train);
   sim::SceneSampler test_sampler(cam, ranges, test_photos, a.opt.seed + 1000);
+  // The held-out set degrades the same share of its sign frames.
+  sim::TrainingDegradations test_degraded = a.opt.degraded;
+  test_degraded.frames = static_cast<int>(static_cast<long long>(a.test_frames) *
+                                          a.opt.degraded.frames / a.opt.sign_frames);
   const auto test =
       sim::collectSamples(spec.spec, test_sampler, *sift, *kps, a.test_frames, a.test_frames / 5,
-                          a.opt.negatives_per_frame, a.opt.seed + 1001);
+                          a.opt.negatives_per_frame, a.opt.seed + 1001, test_degraded);
   const auto ftest = sim::evaluateClassifier(p, test);
   char comment[512];
   std::snprintf(comment, sizeof comment,
-                "signloc train --seed %llu --frames %d --background-frames %d --negatives %d "
-                "--epochs %d\ntrain: %zu samples, precision %.4f recall %.4f\n"
+                "signloc train --seed %llu --frames %d --degraded-frames %d "
+                "--background-frames %d --negatives %d --epochs %d\ntrain: %zu samples, precision %.4f recall %.4f\n"
                 "held-out: precision %.4f recall %.4f",
                 static_cast<unsigned long long>(a.opt.seed), a.opt.sign_frames,
-                a.opt.background_frames, a.opt.negatives_per_frame, a.opt.epochs, train.size(),
+                a.opt.degraded.frames, a.opt.background_frames, a.opt.negatives_per_frame, a.opt.epochs, train.size(),
                 ftrain.precision(), ftrain.recall(), ftest.precision(), ftest.recall());
   std::string error;
   if (!platform::writePerceptronFile(a.output, p, comment, error)) {
@@ -96,6 +102,9 @@ void registerTrainCommand(CLI::App& app, ToolContext& ctx) {
   cmd->add_option("--seed", a.opt.seed, "Seed");
   cmd->add_option("--frames", a.opt.sign_frames, "Rendered frames with a sign")
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--degraded-frames", a.opt.degraded.frames,
+                  "Extra sign frames with motion blur, under-exposure, defocus")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--background-frames", a.opt.background_frames, "Sign-free frames")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--negatives", a.opt.negatives_per_frame, "Negatives kept per frame")

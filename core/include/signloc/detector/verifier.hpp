@@ -16,6 +16,7 @@
 #include "signloc/detector/ring_check.hpp"
 #include "signloc/detector/sign_pose.hpp"
 #include "signloc/detector/sign_spec.hpp"
+#include "signloc/detector/smear_check.hpp"
 #include "signloc/image.hpp"
 #include "signloc/profiling.hpp"
 #include "signloc/status.hpp"
@@ -61,6 +62,8 @@ struct VerifierConfig {
   bool refine_corners = true;
   /// Refinement passes; each places its edge profiles on the previous pass's corners.
   int refine_passes = 2;
+  /// Signs whose edges are smeared too far for reliable corners are rejected (smear_check.hpp).
+  SmearCheckConfig smear;
   /// Run P3P on accepted signs (needs the geometry module; see poseSolverAvailable()).
   bool solve_pose = true;
   /// Refine each P3P solution on the four corners plus the white disc's rim edge points
@@ -78,6 +81,7 @@ struct Detection {
   float g_l = 0.0f;
   float threshold = 0.0f;
   int blob_pixels = 0;
+  SmearEstimate smear;  ///< the E's edge widths (measured after the ring check)
   PoseSolutions pose;  ///< all P3P solutions, best p3 reprojection first
 };
 

@@ -14,6 +14,7 @@
 
 #include <array>
 #include <cstdint>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -33,8 +34,24 @@ enum class KeypointLabel { kPositive, kNegative, kIgnore };
 KeypointLabel labelKeypoint(const SignSpec& spec, const GroundTruth& gt, const SimCamera& camera,
                             const Keypoint& kp);
 
+/// Camera defects drawn for the degraded sign frames of a training set (its own RNG stream):
+/// motion blur of a turning or driving robot (mostly horizontal or vertical), under-exposure,
+/// defocus. The E-centre keypoint's descriptor changes with each (docs/camera-defects.md).
+struct TrainingDegradations {
+  int frames = 0;                   ///< degraded sign frames, after the sharp ones
+  double motion_min_px = 2.0;       ///< blur length, uniform in [min, max] px
+  double motion_max_px = 11.0;
+  double axis_probability = 0.7;    ///< blur along the image rows or columns (half each)
+  double gain_probability = 0.4;    ///< under-exposed: gain uniform in [gain_min, 0.7]
+  double gain_min = 0.3;
+  double defocus_probability = 0.3; ///< defocus disc radius uniform in [0, defocus_max_px]
+  double defocus_max_px = 1.5;
+};
+
 struct TrainingOptions {
   int sign_frames = 1500;       ///< rendered frames with a sign
+  /// Degraded sign frames (motion blur, gain, defocus), added to the sharp ones.
+  TrainingDegradations degraded{750};
   int background_frames = 300;  ///< sign-free frames (negatives only)
   int negatives_per_frame = 40;
   int epochs = 40;
@@ -43,11 +60,16 @@ struct TrainingOptions {
   std::uint64_t seed = 1;
 };
 
-/// Renders scenes and collects labelled descriptors.
+/// Renders scenes and collects labelled descriptors: `sign_frames` as sampled, then
+/// `degraded.frames` sign frames with the defects of `degraded`, then `background_frames`.
 std::vector<TrainingSample> collectSamples(const SignSpec& spec, SceneSampler& sampler,
                                            SiftDetector& sift, KeypointVector& scratch,
                                            int sign_frames, int background_frames,
-                                           int negatives_per_frame, std::uint64_t seed);
+                                           int negatives_per_frame, std::uint64_t seed,
+                                           const TrainingDegradations& degraded = {});
+
+/// Applies one draw of `d`'s defects to `p` (motion blur always; gain, defocus by chance).
+void degradeRenderParams(const TrainingDegradations& d, std::mt19937_64& rng, RenderParams& p);
 
 /// Class-balanced logistic-loss SGD on the perceptron (score = w . d/255 + b, decision > 0).
 Perceptron trainPerceptron(const std::vector<TrainingSample>& samples, int epochs,
