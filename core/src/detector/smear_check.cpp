@@ -42,7 +42,8 @@ float edgeWidth(const GrayView& img, const Eigen::Vector2f& p, const Eigen::Vect
 }
 
 float median(float* v, int n) noexcept {
-  std::sort(v, v + n);
+  for (int i = 1; i < n; ++i)  // insertion sort: n <= 6, no recursion (stack budget)
+    for (int j = i; j > 0 && v[j] < v[j - 1]; --j) std::swap(v[j], v[j - 1]);
   return n == 0 ? 0.0f : (n % 2 ? v[n / 2] : 0.5f * (v[n / 2 - 1] + v[n / 2]));
 }
 
