@@ -2,8 +2,7 @@
 // perceptron (paper §3.1); writes a versioned, checksummed weights file and prints precision /
 // recall on a held-out rendered set (different seed). The shipped data/detector/perceptron.txt
 // is reproduced exactly by:
-//   signloc train -o data/detector/perceptron.txt   (defaults: --seed 1 --frames 1500
-//   --degraded-frames 750 ...)
+//   signloc train -o data/detector/perceptron.txt        (defaults: --seed 1 --frames 1500 ...)
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -65,13 +64,16 @@ int runTrain(const TrainArgs& a) {
       sim::collectSamples(spec.spec, test_sampler, *sift, *kps, a.test_frames, a.test_frames / 5,
                           a.opt.negatives_per_frame, a.opt.seed + 1001, test_degraded);
   const auto ftest = sim::evaluateClassifier(p, test);
+  char degraded_arg[48] = "";  // named only when used: the shipped file's command stays as is
+  if (a.opt.degraded.frames > 0)
+    std::snprintf(degraded_arg, sizeof degraded_arg, " --degraded-frames %d", a.opt.degraded.frames);
   char comment[512];
   std::snprintf(comment, sizeof comment,
-                "signloc train --seed %llu --frames %d --degraded-frames %d "
-                "--background-frames %d --negatives %d --epochs %d\ntrain: %zu samples, precision %.4f recall %.4f\n"
+                "signloc train --seed %llu --frames %d%s --background-frames %d --negatives %d "
+                "--epochs %d\ntrain: %zu samples, precision %.4f recall %.4f\n"
                 "held-out: precision %.4f recall %.4f",
-                static_cast<unsigned long long>(a.opt.seed), a.opt.sign_frames,
-                a.opt.degraded.frames, a.opt.background_frames, a.opt.negatives_per_frame, a.opt.epochs, train.size(),
+                static_cast<unsigned long long>(a.opt.seed), a.opt.sign_frames, degraded_arg,
+                a.opt.background_frames, a.opt.negatives_per_frame, a.opt.epochs, train.size(),
                 ftrain.precision(), ftrain.recall(), ftest.precision(), ftest.recall());
   std::string error;
   if (!platform::writePerceptronFile(a.output, p, comment, error)) {

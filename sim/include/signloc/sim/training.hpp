@@ -50,8 +50,9 @@ struct TrainingDegradations {
 
 struct TrainingOptions {
   int sign_frames = 1500;       ///< rendered frames with a sign
-  /// Degraded sign frames (motion blur, gain, defocus), added to the sharp ones.
-  TrainingDegradations degraded{750};
+  /// Degraded sign frames (motion blur, gain, defocus), added to the sharp ones (none in the
+  /// shipped weights: docs/camera-defects.md, "Tried").
+  TrainingDegradations degraded{};
   int background_frames = 300;  ///< sign-free frames (negatives only)
   int negatives_per_frame = 40;
   int epochs = 40;
