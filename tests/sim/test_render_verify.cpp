@@ -120,11 +120,11 @@ TEST(RenderVerify, LocalLightJoinsTheArmsOfABlurredE) {
   paper.local_light.enabled = false;
   Detection d;
   EXPECT_FALSE(verifyAtTruth(spec, paper, img, gt, d).isOk());
-  // The smear check (on by default) rejects this near-frontal sign smeared by 0.2 E heights.
-  EXPECT_FALSE(verifyAtTruth(spec, VerifierConfig{}, img, gt, d).isOk());
-  VerifierConfig local;
-  local.smear.enabled = false;
-  const Status s = verifyAtTruth(spec, local, img, gt, d);
+  // The smear check, when on, rejects this near-frontal sign smeared by 0.2 E heights.
+  VerifierConfig smear;
+  smear.smear.enabled = true;
+  EXPECT_FALSE(verifyAtTruth(spec, smear, img, gt, d).isOk());
+  const Status s = verifyAtTruth(spec, VerifierConfig{}, img, gt, d);
   ASSERT_TRUE(s.isOk()) << s.message() << " ncc " << d.ncc;
   EXPECT_GT(d.threshold, 80.0f);
   EXPECT_LT(maxCornerError(d, gt), 1.5);
@@ -174,7 +174,8 @@ TEST(RenderVerify, SmearIsMeasuredAcrossTheBlurredSidesOnly) {
   const SmearEstimate v = smearOfRender(9.0, 0.5 * M_PI);
   EXPECT_NEAR(v.across_top_px, 9.0f, 2.0f);
   EXPECT_LT(v.across_left_px, 2.5f);
-  const SmearCheckConfig cfg;  // smeared: beyond 4 px or 0.15 E heights (32 px: 4.8)
+  SmearCheckConfig cfg;  // smeared: beyond 4 px or 0.15 E heights (32 px: 4.8)
+  cfg.enabled = true;
   EXPECT_FALSE(isSmeared(sharp, cfg));
   EXPECT_FALSE(isSmeared(smearOfRender(4.0, 0.0), cfg));
   EXPECT_TRUE(isSmeared(h, cfg));

@@ -16,7 +16,9 @@
 namespace signloc {
 
 struct SmearCheckConfig {
-  bool enabled = true;
+  /// Off by default: on held-out renders it drops more correct than wrong poses except at 9 px
+  /// of blur (docs/camera-defects.md, "Tried"); the smear is measured either way.
+  bool enabled = false;
   /// A sign is "smeared" when the smear across its left side or across its top / bottom, less
   /// `sharp_width_px`, exceeds `max_smear_px` or this fraction of its E height (pixels / pixels):
   /// its corners are biased by a fraction of the smear (bench_detector --defects: 9 px of

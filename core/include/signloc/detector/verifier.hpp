@@ -62,7 +62,7 @@ struct VerifierConfig {
   bool refine_corners = true;
   /// Refinement passes; each places its edge profiles on the previous pass's corners.
   int refine_passes = 2;
-  /// Signs whose edges are smeared too far for reliable corners are rejected (smear_check.hpp).
+  /// With `smear.enabled`, signs smeared too far for reliable corners are rejected (smear_check.hpp).
   SmearCheckConfig smear;
   /// Run P3P on accepted signs (needs the geometry module; see poseSolverAvailable()).
   bool solve_pose = true;
