@@ -47,7 +47,8 @@ int runTrain(const TrainArgs& a) {
   sim::SceneSampler train_sampler(cam, ranges, train_photos, a.opt.seed);
   const auto train =
       sim::collectSamples(spec.spec, train_sampler, *sift, *kps, a.opt.sign_frames,
-                          a.opt.background_frames, a.opt.negatives_per_frame, a.opt.seed + 1);
+                          a.opt.background_frames, a.opt.negatives_per_frame, a.opt.seed + 1,
+                          a.opt.degraded);
   std::size_t pos = 0;
   for (const auto& s : train) pos += s.positive ? 1 : 0;
   std::fprintf(stderr, "signloc train: %zu samples (%zu positive)\n", train.size(), pos);
@@ -55,16 +56,23 @@ int runTrain(const TrainArgs& a) {
       sim::trainPerceptron(train, a.opt.epochs, a.opt.learning_rate, a.opt.l2, a.opt.seed + 2);
   const auto ftrain = sim::evaluateClassifier(p, train);
   sim::SceneSampler test_sampler(cam, ranges, test_photos, a.opt.seed + 1000);
+  // The held-out set degrades the same share of its sign frames.
+  sim::TrainingDegradations test_degraded = a.opt.degraded;
+  test_degraded.frames = static_cast<int>(static_cast<long long>(a.test_frames) *
+                                          a.opt.degraded.frames / a.opt.sign_frames);
   const auto test =
       sim::collectSamples(spec.spec, test_sampler, *sift, *kps, a.test_frames, a.test_frames / 5,
-                          a.opt.negatives_per_frame, a.opt.seed + 1001);
+                          a.opt.negatives_per_frame, a.opt.seed + 1001, test_degraded);
   const auto ftest = sim::evaluateClassifier(p, test);
+  char degraded_arg[48] = "";  // named only when used: the shipped file's command stays as is
+  if (a.opt.degraded.frames > 0)
+    std::snprintf(degraded_arg, sizeof degraded_arg, " --degraded-frames %d", a.opt.degraded.frames);
   char comment[512];
   std::snprintf(comment, sizeof comment,
-                "signloc train --seed %llu --frames %d --background-frames %d --negatives %d "
+                "signloc train --seed %llu --frames %d%s --background-frames %d --negatives %d "
                 "--epochs %d\ntrain: %zu samples, precision %.4f recall %.4f\n"
                 "held-out: precision %.4f recall %.4f",
-                static_cast<unsigned long long>(a.opt.seed), a.opt.sign_frames,
+                static_cast<unsigned long long>(a.opt.seed), a.opt.sign_frames, degraded_arg,
                 a.opt.background_frames, a.opt.negatives_per_frame, a.opt.epochs, train.size(),
                 ftrain.precision(), ftrain.recall(), ftest.precision(), ftest.recall());
   std::string error;
@@ -96,6 +104,9 @@ void registerTrainCommand(CLI::App& app, ToolContext& ctx) {
   cmd->add_option("--seed", a.opt.seed, "Seed");
   cmd->add_option("--frames", a.opt.sign_frames, "Rendered frames with a sign")
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--degraded-frames", a.opt.degraded.frames,
+                  "Extra sign frames with motion blur, under-exposure, defocus")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--background-frames", a.opt.background_frames, "Sign-free frames")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--negatives", a.opt.negatives_per_frame, "Negatives kept per frame")
