@@ -13,6 +13,7 @@
 #include <cstring>
 #include <utility>
 
+#include "sift_kernels_neon.hpp"
 #include "target_clones.hpp"
 
 namespace signloc {
@@ -80,7 +81,11 @@ int makeKernel(float sigma, float radius_sigmas, float* k) noexcept {
 
 SIGNLOC_IMAGE_KERNEL void rowDiff(float* __restrict out, const std::uint16_t* __restrict a,
                                   const std::uint16_t* __restrict b, int n) noexcept {
+#if SIGNLOC_SIFT_NEON
+  sift_neon::rowDiffNeon(out, a, b, n);
+#else
   for (int x = 0; x < n; ++x) out[x] = static_cast<float>(a[x]) - static_cast<float>(b[x]);
+#endif
 }
 
 /// hx[x] = max(d[x - 1], d[x], d[x + 1]) and hn[x] = the minimum, for x in [0, n) (d[-1] and
@@ -153,6 +158,13 @@ struct ScanRows {
 /// extremes are pure functions of the rows read, so the overlap writes the same values).
 inline void candidateMaskRow(std::uint8_t* m, const ScanRows& r, float t_max, float t_min,
                              int n) noexcept {
+#if SIGNLOC_SIFT_NEON
+  if (n >= 16) {
+    sift_neon::candidateMaskNeon(m, r.c, r.dn, r.hx_up, r.hx_c, r.hx_dn, r.hn_up, r.hn_c, r.hn_dn,
+                                 t_max, t_min, n);
+    return;
+  }
+#endif
   constexpr int kBlock = 64;
   const int head = n >= kBlock ? n - n % kBlock : n;
   candidateMask(m, r.c, r.dn, r.hx_up, r.hx_c, r.hx_dn, r.hn_up, r.hn_c, r.hn_dn, t_max, t_min,
@@ -599,13 +611,35 @@ void SiftDetector::blur(const Pixel* src, Pixel* dst, int width, int height, flo
   const std::ptrdiff_t w = width;
   const std::uint16_t* up[kMaxKernelRadius + 1];
   const std::uint16_t* dn[kMaxKernelRadius + 1];
-  const auto padAndRow = [&](float* a, int y) {
+  const auto pad = [&](float* a) {
     for (int t = 1; t <= r; ++t) {
       a[-t] = a[reflect101(-t, width)];
       a[width - 1 + t] = a[reflect101(width - 1 + t, width)];
     }
+  };
+  const auto padAndRow = [&](float* a, int y) {
+    pad(a);
     blurRow(dst + y * w, a, row_b_.data(), k, r, width);
   };
+  const auto tapRows = [&](int y) {
+    up[0] = dn[0] = src + y * w;
+    for (int t = 1; t <= r; ++t) {
+      up[t] = src + reflect101(y - t, height) * w;
+      dn[t] = src + reflect101(y + t, height) * w;
+    }
+  };
+#if SIGNLOC_SIFT_NEON
+  // Row by row: the vertical NEON pass loads each tap pair once per output row as it is.
+  if (width >= 8 && sift_neon::blurNeonExact(k, r)) {
+    for (int y = 0; y < height; ++y) {
+      tapRows(y);
+      sift_neon::blurColumnsNeon(acc, up, dn, k, r, width);
+      pad(acc);
+      sift_neon::blurRowNeon(dst + y * w, acc, k, r, width);
+    }
+    return;
+  }
+#endif
   // Rows in fours where the radius is unrolled: two padded rows (radius <= kMaxFixedRadius) in
   // each of row_a_ and row_b_ (row_b_ is the generic radii's scratch, unused here).
   constexpr std::ptrdiff_t kQuadStride = limits::kMaxImageWidth + 2 * kMaxFixedRadius;
@@ -630,11 +664,7 @@ void SiftDetector::blur(const Pixel* src, Pixel* dst, int width, int height, flo
     }
   }
   for (; y < height; ++y) {
-    up[0] = dn[0] = src + y * w;
-    for (int t = 1; t <= r; ++t) {
-      up[t] = src + reflect101(y - t, height) * w;
-      dn[t] = src + reflect101(y + t, height) * w;
-    }
+    tapRows(y);
     blurColumns(acc, up, dn, k, r, width);
     padAndRow(acc, y);
   }
@@ -1467,12 +1497,16 @@ void SiftDetector::detectLayer(int octave, int layer, int width, int height, int
     // per step: one data-dependent loop exit per 64 entries instead of a branch per 8.
     int nc = 0;
     for (int x0 = b; x0 < width - b; x0 += 64) {
+#if SIGNLOC_SIFT_NEON
+      std::uint64_t bits = sift_neon::candidateMaskBits64(mask + x0);
+#else
       std::uint64_t bits = 0;
       for (int j = 0; j < 8; ++j) {
         std::uint64_t word;
         std::memcpy(&word, mask + x0 + 8 * j, sizeof word);
         bits |= ((word * 0x0102040810204080ull) >> 56) << (8 * j);
       }
+#endif
       while (bits != 0) {
         xs[nc++] = static_cast<std::uint16_t>(x0 + __builtin_ctzll(bits));
         bits &= bits - 1;
