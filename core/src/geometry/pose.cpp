@@ -56,6 +56,9 @@ Pose2 SignPose::mapFromBeacon() const noexcept {
 }
 
 double wrapAngle(double angle_rad) noexcept {
+  // Already in (-pi, pi]: remainder's quotient rounds to 0 there (to even at exactly pi), so it
+  // would return the angle itself; the common case skips the libm call.
+  if (angle_rad > -kPi && angle_rad <= kPi) return angle_rad;
   if (!std::isfinite(angle_rad)) return angle_rad;
   double a = std::remainder(angle_rad, 2.0 * kPi);  // [-pi, pi]
   if (a <= -kPi) a += 2.0 * kPi;

@@ -4,6 +4,8 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <cstring>
+#include <vector>
 
 #include "p3p_problems.hpp"
 #include "signloc/geometry/p3p.hpp"
@@ -32,6 +34,26 @@ TEST(Pose, WrapAngle) {
   EXPECT_NEAR(wrapAngle(-kPi), kPi, 1e-12);
   EXPECT_NEAR(wrapAngle(0.5), 0.5, 1e-15);
   EXPECT_NEAR(wrapAngle(-7.0), -7.0 + 2.0 * kPi, 1e-12);
+}
+
+// The same bits as the remainder definition, in the range it returns unchanged, at its ends and
+// outside (wrapAngle skips the libm call for angles already in (-pi, pi]).
+TEST(Pose, WrapAngleBitsEqualRemainder) {
+  const auto reference = [](double a) {
+    double r = std::remainder(a, 2.0 * kPi);
+    if (r <= -kPi) r += 2.0 * kPi;
+    return r;
+  };
+  const auto same = [](double x, double y) { return std::memcmp(&x, &y, sizeof x) == 0; };
+  std::vector<double> angles = {0.0, -0.0, kPi, -kPi, 3.0 * kPi, -3.0 * kPi, 1e300, -1e-300};
+  for (const double edge : {kPi, -kPi, 2.0 * kPi, -2.0 * kPi}) {
+    angles.push_back(std::nextafter(edge, 0.0));
+    angles.push_back(std::nextafter(edge, 2.0 * edge));
+  }
+  for (int i = -4000; i <= 4000; ++i) angles.push_back(i * 0.0031415926);
+  for (const double a : angles) EXPECT_TRUE(same(wrapAngle(a), reference(a))) << a;
+  EXPECT_TRUE(std::isnan(wrapAngle(std::nan(""))));
+  EXPECT_EQ(wrapAngle(INFINITY), INFINITY);
 }
 
 TEST(Pose, RigidTransformInverseAndComposition) {
