@@ -9,9 +9,11 @@
 //   >= 2^-63 (blurNeonExact; the blur takes the portable loops otherwise). A vertical-pass
 //   value is 0 or >= 2^-63 (a sum of non-negative products of such numbers) and each product of
 //   the horizontal pass is 0 or >= 2^-63 x 2^-63 = 2^-126, the smallest normal float.
-// - DoG and the candidate mask: differences of integers below 2^16, exact; the thresholds are
-//   compared with integers, and for an integer v and a subnormal t, v > t exactly when v > 0.
-//   vmaxq / vminq equal the portable selects here: no value is NaN and none is -0 (x - x is +0).
+// - DoG and the candidate mask: differences of integers below 2^16, exact; vmaxq / vminq equal
+//   the portable selects here (no value is NaN, none is -0: x - x is +0). GCC lowers the float
+//   vector compares of arm_neon.h (vcgtq_f32 & co.) lane by lane without -ffast-math, so the
+//   tests compare integers: the DoG values converted exactly, against integer thresholds (for
+//   an integer v, v > t exactly when v > floor(t), and v < t exactly when v < ceil(t)).
 // Rounding is to nearest even in both the NEON and the VFP unit; the float-to-int conversion
 // truncates like static_cast.
 #pragma once
@@ -20,6 +22,7 @@
 #define SIGNLOC_SIFT_NEON 1
 #include <arm_neon.h>
 
+#include <cmath>
 #include <cstdint>
 
 namespace signloc {
@@ -40,60 +43,94 @@ inline void toFloat8(uint16x8_t v, float32x4_t& lo, float32x4_t& hi) noexcept {
   hi = vcvtq_f32_u32(vmovl_u16(vget_high_u16(v)));
 }
 
-/// Vertical pass of one row, as columnsFixed in sift.cpp: acc[x] = k0 * up[0][x], then
-/// += k_t * (up[t][x] + dn[t][x]) for t = 1 .. r, the pair added as integers. n >= 8; the last
-/// eight entries are redone as one block (a pure function of the sources).
+/// Vertical pass of the 8 x G entries at acc + x (G = 1, 2 or 4), as columnsFixed in sift.cpp:
+/// acc[x] = k0 * up[0][x], then += k_t * (up[t][x] + dn[t][x]) for t = 1 .. r, the pair added
+/// as integers.
+template <int G>
+inline __attribute__((always_inline)) void blurColumnsBlock(float* __restrict acc,
+                                                            const std::uint16_t* const* up,
+                                                            const std::uint16_t* const* dn,
+                                                            const float* k, int r,
+                                                            int x) noexcept {
+  float32x4_t s[2 * G];
+  const float32x4_t k0 = vdupq_n_f32(k[0]);
+  for (int g = 0; g < G; ++g) {
+    toFloat8(vld1q_u16(up[0] + x + 8 * g), s[2 * g], s[2 * g + 1]);
+    s[2 * g] = vmulq_f32(k0, s[2 * g]);
+    s[2 * g + 1] = vmulq_f32(k0, s[2 * g + 1]);
+  }
+  for (int t = 1; t <= r; ++t) {
+    const std::uint16_t* a = up[t] + x;
+    const std::uint16_t* b = dn[t] + x;
+    const float32x4_t kt = vdupq_n_f32(k[t]);
+    for (int g = 0; g < G; ++g) {
+      const uint16x8_t ag = vld1q_u16(a + 8 * g);
+      const uint16x8_t bg = vld1q_u16(b + 8 * g);
+      const float32x4_t lo = vcvtq_f32_u32(vaddl_u16(vget_low_u16(ag), vget_low_u16(bg)));
+      const float32x4_t hi = vcvtq_f32_u32(vaddl_u16(vget_high_u16(ag), vget_high_u16(bg)));
+      s[2 * g] = vaddq_f32(s[2 * g], vmulq_f32(kt, lo));
+      s[2 * g + 1] = vaddq_f32(s[2 * g + 1], vmulq_f32(kt, hi));
+    }
+  }
+  for (int i = 0; i < 2 * G; ++i) vst1q_f32(acc + x + 4 * i, s[i]);
+}
+
+/// Horizontal pass of the 8 x G outputs at out + x (G = 1, 2 or 4), as rowFixed in sift.cpp:
+/// out[x] = uint16(int(s + 0.5)) with s = k0 * acc[x], then += k_t * (acc[x - t] + acc[x + t])
+/// for t = 1 .. r.
+template <int G>
+inline __attribute__((always_inline)) void blurRowBlock(std::uint16_t* __restrict out,
+                                                        const float* __restrict acc,
+                                                        const float* k, int r, int x) noexcept {
+  float32x4_t s[2 * G];
+  const float32x4_t k0 = vdupq_n_f32(k[0]);
+  for (int i = 0; i < 2 * G; ++i) s[i] = vmulq_f32(k0, vld1q_f32(acc + x + 4 * i));
+  for (int t = 1; t <= r; ++t) {
+    const float* a = acc + x - t;
+    const float* b = acc + x + t;
+    const float32x4_t kt = vdupq_n_f32(k[t]);
+    for (int i = 0; i < 2 * G; ++i)
+      s[i] = vaddq_f32(s[i], vmulq_f32(kt, vaddq_f32(vld1q_f32(a + 4 * i), vld1q_f32(b + 4 * i))));
+  }
+  // Truncating conversion (static_cast<int>), then the low 16 bits (static_cast<uint16_t>).
+  const float32x4_t half = vdupq_n_f32(0.5f);
+  for (int g = 0; g < G; ++g) {
+    const int32x4_t lo = vcvtq_s32_f32(vaddq_f32(s[2 * g], half));
+    const int32x4_t hi = vcvtq_s32_f32(vaddq_f32(s[2 * g + 1], half));
+    vst1q_u16(out + x + 8 * g,
+              vreinterpretq_u16_s16(vcombine_s16(vmovn_s32(lo), vmovn_s32(hi))));
+  }
+}
+
+/// Vertical pass of one row (blurColumnsBlock) over n >= 8 entries: 32 per step, then 16s, the
+/// last 16 (or 8) redone as one block (a pure function of the sources).
 inline void blurColumnsNeon(float* __restrict acc, const std::uint16_t* const* up,
                             const std::uint16_t* const* dn, const float* k, int r,
                             int n) noexcept {
-  const auto block = [&](int x) {
-    float32x4_t s_lo, s_hi;
-    toFloat8(vld1q_u16(up[0] + x), s_lo, s_hi);
-    const float32x4_t k0 = vdupq_n_f32(k[0]);
-    s_lo = vmulq_f32(k0, s_lo);
-    s_hi = vmulq_f32(k0, s_hi);
-    for (int t = 1; t <= r; ++t) {
-      const uint16x8_t a = vld1q_u16(up[t] + x);
-      const uint16x8_t b = vld1q_u16(dn[t] + x);
-      const float32x4_t kt = vdupq_n_f32(k[t]);
-      const float32x4_t p_lo = vcvtq_f32_u32(vaddl_u16(vget_low_u16(a), vget_low_u16(b)));
-      const float32x4_t p_hi = vcvtq_f32_u32(vaddl_u16(vget_high_u16(a), vget_high_u16(b)));
-      s_lo = vaddq_f32(s_lo, vmulq_f32(kt, p_lo));
-      s_hi = vaddq_f32(s_hi, vmulq_f32(kt, p_hi));
-    }
-    vst1q_f32(acc + x, s_lo);
-    vst1q_f32(acc + x + 4, s_hi);
-  };
   int x = 0;
-  for (; x + 8 <= n; x += 8) block(x);
-  if (x < n) block(n - 8);
+  for (; x + 32 <= n; x += 32) blurColumnsBlock<4>(acc, up, dn, k, r, x);
+  if (n >= 16) {
+    for (; x + 16 <= n; x += 16) blurColumnsBlock<2>(acc, up, dn, k, r, x);
+    if (x < n) blurColumnsBlock<2>(acc, up, dn, k, r, n - 16);
+  } else {
+    blurColumnsBlock<1>(acc, up, dn, k, r, 0);
+    if (n > 8) blurColumnsBlock<1>(acc, up, dn, k, r, n - 8);
+  }
 }
 
-/// Horizontal pass of one padded row, as rowFixed in sift.cpp: out[x] = uint16(int(s + 0.5))
-/// with s = k0 * acc[x], then += k_t * (acc[x - t] + acc[x + t]) for t = 1 .. r (acc[-r] ..
-/// acc[n - 1 + r] valid). n >= 8; the last eight outputs are redone as one block.
+/// Horizontal pass of one padded row (blurRowBlock; acc[-r] .. acc[n - 1 + r] valid) over
+/// n >= 8 outputs, blocked as blurColumnsNeon.
 inline void blurRowNeon(std::uint16_t* __restrict out, const float* __restrict acc,
                         const float* k, int r, int n) noexcept {
-  const float32x4_t half = vdupq_n_f32(0.5f);
-  const auto block = [&](int x) {
-    const float32x4_t k0 = vdupq_n_f32(k[0]);
-    float32x4_t s_lo = vmulq_f32(k0, vld1q_f32(acc + x));
-    float32x4_t s_hi = vmulq_f32(k0, vld1q_f32(acc + x + 4));
-    for (int t = 1; t <= r; ++t) {
-      const float32x4_t kt = vdupq_n_f32(k[t]);
-      const float32x4_t p_lo = vaddq_f32(vld1q_f32(acc + x - t), vld1q_f32(acc + x + t));
-      const float32x4_t p_hi = vaddq_f32(vld1q_f32(acc + x + 4 - t), vld1q_f32(acc + x + 4 + t));
-      s_lo = vaddq_f32(s_lo, vmulq_f32(kt, p_lo));
-      s_hi = vaddq_f32(s_hi, vmulq_f32(kt, p_hi));
-    }
-    // Truncating conversion (static_cast<int>), then the low 16 bits (static_cast<uint16_t>).
-    const int32x4_t i_lo = vcvtq_s32_f32(vaddq_f32(s_lo, half));
-    const int32x4_t i_hi = vcvtq_s32_f32(vaddq_f32(s_hi, half));
-    vst1q_u16(out + x, vreinterpretq_u16_s16(vcombine_s16(vmovn_s32(i_lo), vmovn_s32(i_hi))));
-  };
   int x = 0;
-  for (; x + 8 <= n; x += 8) block(x);
-  if (x < n) block(n - 8);
+  for (; x + 32 <= n; x += 32) blurRowBlock<4>(out, acc, k, r, x);
+  if (n >= 16) {
+    for (; x + 16 <= n; x += 16) blurRowBlock<2>(out, acc, k, r, x);
+    if (x < n) blurRowBlock<2>(out, acc, k, r, n - 16);
+  } else {
+    blurRowBlock<1>(out, acc, k, r, 0);
+    if (n > 8) blurRowBlock<1>(out, acc, k, r, n - 8);
+  }
 }
 
 /// out[x] = float(a[x]) - float(b[x]) (the DoG row), as rowDiff in sift.cpp.
@@ -111,11 +148,12 @@ inline void rowDiffNeon(float* __restrict out, const std::uint16_t* __restrict a
 }
 
 /// Four entries of candidateMask (sift.cpp) at x: the all-ones lanes are the candidates.
+/// t_max = floor(t), t_min = ceil(t) of the float thresholds (see integerThreshold).
 inline uint32x4_t candidateMask4(const float* __restrict c, const float* __restrict dn,
                                  const float* __restrict hx_up, const float* __restrict hx_c,
                                  float* __restrict hx_dn, const float* __restrict hn_up,
                                  const float* __restrict hn_c, float* __restrict hn_dn,
-                                 float32x4_t t_max, float32x4_t t_min, int x) noexcept {
+                                 int32x4_t t_max, int32x4_t t_min, int x) noexcept {
   const float32x4_t l = vld1q_f32(dn + x - 1);
   const float32x4_t m = vld1q_f32(dn + x);
   const float32x4_t r = vld1q_f32(dn + x + 1);
@@ -125,10 +163,20 @@ inline uint32x4_t candidateMask4(const float* __restrict c, const float* __restr
   vst1q_f32(hn_dn + x, hn);
   const float32x4_t mx = vmaxq_f32(vmaxq_f32(vld1q_f32(hx_up + x), vld1q_f32(hx_c + x)), hx);
   const float32x4_t mn = vminq_f32(vminq_f32(vld1q_f32(hn_up + x), vld1q_f32(hn_c + x)), hn);
-  const float32x4_t v = vld1q_f32(c + x);
-  const uint32x4_t is_max = vandq_u32(vcgtq_f32(v, t_max), vcgeq_f32(v, mx));
-  const uint32x4_t is_min = vandq_u32(vcltq_f32(v, t_min), vcleq_f32(v, mn));
+  const int32x4_t v = vcvtq_s32_f32(vld1q_f32(c + x));
+  const int32x4_t mx_i = vcvtq_s32_f32(mx);
+  const int32x4_t mn_i = vcvtq_s32_f32(mn);
+  const uint32x4_t is_max = vandq_u32(vcgtq_s32(v, t_max), vcgeq_s32(v, mx_i));
+  const uint32x4_t is_min = vandq_u32(vcltq_s32(v, t_min), vcleq_s32(v, mn_i));
   return vorrq_u32(is_max, is_min);
+}
+
+/// floor(t) (ceil(t) with up) as an int, t clamped to +-2^20, beyond every DoG value (|D| <
+/// 2^16): for an integer v, v > t exactly when v > floor(t), v < t exactly when v < ceil(t).
+inline std::int32_t integerThreshold(float t, bool up) noexcept {
+  constexpr float kBeyond = 1048576.0f;  // 2^20
+  const float c = t > kBeyond ? kBeyond : (t < -kBeyond ? -kBeyond : t);
+  return static_cast<std::int32_t>(up ? std::ceil(c) : std::floor(c));
 }
 
 /// candidateMask of sift.cpp over n >= 16 entries (mask bytes 0 / 1, the row extremes of dn
@@ -138,8 +186,8 @@ inline void candidateMaskNeon(std::uint8_t* __restrict m, const float* __restric
                               const float* __restrict hx_c, float* __restrict hx_dn,
                               const float* __restrict hn_up, const float* __restrict hn_c,
                               float* __restrict hn_dn, float t_max, float t_min, int n) noexcept {
-  const float32x4_t tx = vdupq_n_f32(t_max);
-  const float32x4_t tn = vdupq_n_f32(t_min);
+  const int32x4_t tx = vdupq_n_s32(integerThreshold(t_max, false));
+  const int32x4_t tn = vdupq_n_s32(integerThreshold(t_min, true));
   const uint8x16_t one = vdupq_n_u8(1);
   const auto block = [&](int x) {
     uint32x4_t q[4];
