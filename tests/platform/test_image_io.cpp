@@ -190,6 +190,25 @@ TEST(ImageIo, PgmWithAHugeHeaderNumberIsRefused) {
   EXPECT_TRUE(loadGrayImage(ok, img, error)) << error;
 }
 
+// The same overflow behind a vertical tab, which stb_image skips as whitespace (found by the CI
+// stage's short fuzz run): the header check reads the numbers as stb does.
+TEST(ImageIo, PgmWithAHugeNumberAfterAVerticalTabIsRefused) {
+  const std::string path = std::string(SIGNLOC_SOURCE_DIR) +
+                           "/tests/fuzz/corpus/image_decode/"
+                           "crash-34db8f041705f03dfd76ee9212fe087051c8bed5";
+  GrayImage img;
+  std::string error;
+  EXPECT_FALSE(loadGrayImage(path, img, error));
+  EXPECT_NE(error.find(path + ": corrupt PGM/PPM header (a width, height or maxval of 10^9 or "
+                              "more)"),
+            std::string::npos)
+      << error;
+  const std::string ok =
+      writeBytes("vt_ff_cr.pgm", textBytes("P5\v2\f# note\r1 255\n\x10\x20"));
+  EXPECT_TRUE(loadGrayImage(ok, img, error)) << error;
+  EXPECT_EQ(img.width, 2);
+}
+
 TEST(ImageIo, MissingFile) {
   expectError(tempPath("does_not_exist.png"), "cannot open");
 }

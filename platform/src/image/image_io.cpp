@@ -98,12 +98,16 @@ bool pngComplete(const std::uint8_t* b, std::size_t n) {
   return false;
 }
 
-/// Skips a PNM header's whitespace and comments from b[i].
+/// Skips a PNM header's whitespace and comments from b[i] by stb_image's own rules (space, \t,
+/// \n, \v, \f, \r; a comment ends at \n or \r): the checks below must read the numbers stb reads.
 void skipPnmSpace(const std::uint8_t* b, std::size_t n, std::size_t& i) {
+  const auto space = [](std::uint8_t c) {
+    return c == ' ' || c == '\t' || c == '\n' || c == '\v' || c == '\f' || c == '\r';
+  };
   for (;;) {
-    while (i < n && (b[i] == ' ' || b[i] == '\t' || b[i] == '\n' || b[i] == '\r')) ++i;
+    while (i < n && space(b[i])) ++i;
     if (i < n && b[i] == '#') {
-      while (i < n && b[i] != '\n') ++i;
+      while (i < n && b[i] != '\n' && b[i] != '\r') ++i;
       continue;
     }
     return;
