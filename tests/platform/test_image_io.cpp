@@ -172,12 +172,10 @@ TEST(ImageIo, JpegWithAnOversizedHuffmanTableIsRefused) {
   }
 }
 
-// A PGM whose height has 80 digits: stb_image would overflow the int it sums them in (found by
-// tests/fuzz/fuzz_image_decode); refused before stb sees it.
-TEST(ImageIo, PgmWithAHugeHeaderNumberIsRefused) {
-  const std::string path = std::string(SIGNLOC_SOURCE_DIR) +
-                           "/tests/fuzz/corpus/image_decode/"
-                           "crash-3cb59743d880ceb4e5cf3ed866e4a5011c0fb0a2";
+// A fuzz corpus input whose PGM header holds a number stb_image would overflow its int on.
+void expectHugePnmNumberRefused(const char* corpus_file) {
+  const std::string path =
+      std::string(SIGNLOC_SOURCE_DIR) + "/tests/fuzz/corpus/image_decode/" + corpus_file;
   GrayImage img;
   std::string error;
   EXPECT_FALSE(loadGrayImage(path, img, error));
@@ -186,6 +184,14 @@ TEST(ImageIo, PgmWithAHugeHeaderNumberIsRefused) {
             std::string::npos)
       << error;
   EXPECT_TRUE(img.pixels.empty());
+}
+
+// A PGM whose height has 80 digits: stb_image would overflow the int it sums them in (found by
+// tests/fuzz/fuzz_image_decode); refused before stb sees it.
+TEST(ImageIo, PgmWithAHugeHeaderNumberIsRefused) {
+  expectHugePnmNumberRefused("crash-3cb59743d880ceb4e5cf3ed866e4a5011c0fb0a2");
+  GrayImage img;
+  std::string error;
   const std::string ok = writeBytes("wide_number.pgm", textBytes("P5 2 0000000001 255\n\x10\x20"));
   EXPECT_TRUE(loadGrayImage(ok, img, error)) << error;
 }
@@ -193,16 +199,9 @@ TEST(ImageIo, PgmWithAHugeHeaderNumberIsRefused) {
 // The same overflow behind a vertical tab, which stb_image skips as whitespace (found by the CI
 // stage's short fuzz run): the header check reads the numbers as stb does.
 TEST(ImageIo, PgmWithAHugeNumberAfterAVerticalTabIsRefused) {
-  const std::string path = std::string(SIGNLOC_SOURCE_DIR) +
-                           "/tests/fuzz/corpus/image_decode/"
-                           "crash-34db8f041705f03dfd76ee9212fe087051c8bed5";
+  expectHugePnmNumberRefused("crash-34db8f041705f03dfd76ee9212fe087051c8bed5");
   GrayImage img;
   std::string error;
-  EXPECT_FALSE(loadGrayImage(path, img, error));
-  EXPECT_NE(error.find(path + ": corrupt PGM/PPM header (a width, height or maxval of 10^9 or "
-                              "more)"),
-            std::string::npos)
-      << error;
   const std::string ok =
       writeBytes("vt_ff_cr.pgm", textBytes("P5\v2\f# note\r1 255\n\x10\x20"));
   EXPECT_TRUE(loadGrayImage(ok, img, error)) << error;
