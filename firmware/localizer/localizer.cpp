@@ -80,9 +80,10 @@ SlipConfig localizerSlipConfig() {
   slip.enter_distance_m = 0.03;
   slip.enter_heading_rad = 0.015;
   // No acceleration allowance (max_accel_mps2 / max_turn_accel_radps2 0): with it (0.3 m/s^2,
-  // 1 rad/s^2, enter 0.12 m/s) false switches fall 31-64 -> 0-4 per run, but the wheel noise
-  // levels below were set with the switches' visual noise in them (NEES 2.49 -> 1.12 on paper-5
-  // seed 1) and campus-12's slam maps get worse (docs/filter.md): on once those are re-tuned.
+  // 1 rad/s^2, enter 0.12 m/s) false switches fall 31-64 -> 0-4 per run, but the filter's wheel
+  // noise levels (ParticleFilterConfig) were set with the switches' visual noise in them (NEES
+  // 2.49 -> 1.12 on paper-5 seed 1) and campus-12's slam maps get worse (docs/filter.md): on once
+  // those are re-tuned.
   return slip;
 }
 

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "signloc/detector/patch_ncc.hpp"
+#include "signloc/math/finite.hpp"
 
 namespace signloc {
 
@@ -83,6 +84,18 @@ SmearEstimate measureSmear(const GrayView& image, const SignSpec& spec, const Qu
   e.across_left_px = median(left, nl);
   e.across_top_px = median(top, nt);
   return e;
+}
+
+Status SmearCheckConfig::validate() const noexcept {
+  if (!positiveFinite(max_smear_per_height))
+    return Status(StatusCode::kInvalidArgument, "smear.max_smear_per_height must be positive");
+  if (!nonNegativeFinite(max_smear_px))
+    return Status(StatusCode::kInvalidArgument, "smear.max_smear_px must be >= 0");
+  if (!(min_view_deg >= 0.0f && min_view_deg <= 90.0f))
+    return Status(StatusCode::kInvalidArgument, "smear.min_view_deg must be in [0, 90]");
+  if (!nonNegativeFinite(sharp_width_px))
+    return Status(StatusCode::kInvalidArgument, "smear.sharp_width_px must be >= 0");
+  return Status::ok();
 }
 
 bool isSmeared(const SmearEstimate& e, const SmearCheckConfig& c) noexcept {

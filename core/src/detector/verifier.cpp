@@ -15,14 +15,7 @@ Status SignVerifier::configure(const SignSpec& spec, const DetectorCamera& camer
   SIGNLOC_RETURN_IF_ERROR(config.ring.validate());
   if (!(config.local_light.level > 0.0f && config.local_light.level < 1.0f))
     return Status(StatusCode::kInvalidArgument, "local_light.level must be in (0, 1)");
-  if (!(config.smear.max_smear_per_height > 0.0f) || !std::isfinite(config.smear.max_smear_per_height))
-    return Status(StatusCode::kInvalidArgument, "smear.max_smear_per_height must be positive");
-  if (!(config.smear.max_smear_px >= 0.0f) || !std::isfinite(config.smear.max_smear_px))
-    return Status(StatusCode::kInvalidArgument, "smear.max_smear_px must be >= 0");
-  if (!(config.smear.min_view_deg >= 0.0f && config.smear.min_view_deg <= 90.0f))
-    return Status(StatusCode::kInvalidArgument, "smear.min_view_deg must be in [0, 90]");
-  if (!(config.smear.sharp_width_px >= 0.0f) || !std::isfinite(config.smear.sharp_width_px))
-    return Status(StatusCode::kInvalidArgument, "smear.sharp_width_px must be >= 0");
+  SIGNLOC_RETURN_IF_ERROR(config.smear.validate());
   if (!(config.local_light.min_delta_gray >= 0.0f) ||
       !std::isfinite(config.local_light.min_delta_gray))
     return Status(StatusCode::kInvalidArgument, "local_light.min_delta_gray must be >= 0");

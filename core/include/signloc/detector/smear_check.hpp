@@ -31,6 +31,9 @@ struct SmearCheckConfig {
   /// A smeared sign is kept only when every pose solution views it at least this far from
   /// frontal (degrees), where a width bias moves the rotation little; without a pose, never.
   float min_view_deg = 40.0f;
+
+  /// kInvalidArgument naming the field ("smear.<field> ...") when a field is out of range.
+  [[nodiscard]] Status validate() const noexcept;
 };
 
 struct SmearEstimate {
