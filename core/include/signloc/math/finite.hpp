@@ -15,4 +15,10 @@ namespace signloc {
   return std::isfinite(v) && v >= 0.0;
 }
 
+/// Single-precision forms: a float field is checked without promotion (-Wdouble-promotion).
+[[nodiscard]] inline bool positiveFinite(float v) noexcept { return std::isfinite(v) && v > 0.0f; }
+[[nodiscard]] inline bool nonNegativeFinite(float v) noexcept {
+  return std::isfinite(v) && v >= 0.0f;
+}
+
 }  // namespace signloc
