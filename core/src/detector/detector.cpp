@@ -216,6 +216,12 @@ Status Detector::detectFromKeypoints(const GrayView& image, Span<const Keypoint>
   out.clear();
   if (!configured_) return Status(StatusCode::kInvalidArgument, "detector not configured");
   SIGNLOC_RETURN_IF_ERROR(checkImage(image));
+  // The verifier may reuse its results within this image (SignVerifier::beginImage).
+  struct ImageScope {
+    SignVerifier& v;
+    explicit ImageScope(SignVerifier& verifier) noexcept : v(verifier) { v.beginImage(); }
+    ~ImageScope() { v.endImage(); }
+  } image_scope(verifier_);
   stats_ = DetectorStats{};
   stats_.keypoints = static_cast<std::uint32_t>(keypoints.size());
   candidates_.clear();

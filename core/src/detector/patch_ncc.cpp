@@ -18,26 +18,46 @@ inline int clampi(int x, int lo, int hi) noexcept {
 inline float cross2(const Eigen::Vector2f& a, const Eigen::Vector2f& b) noexcept {
   return a.x() * b.y() - a.y() * b.x();
 }
-}  // namespace
 
-float sampleBicubic(const GrayView& image, float u, float v) noexcept {
-  const float fu = std::floor(u), fv = std::floor(v);
-  const int iu = static_cast<int>(fu), iv = static_cast<int>(fv);
-  const float du = u - fu, dv = v - fv;
-  float wu[4], wv[4];
-  for (int k = 0; k < 4; ++k) {
-    wu[k] = keys(du - static_cast<float>(k - 1));
-    wv[k] = keys(dv - static_cast<float>(k - 1));
-  }
+// The Keys weights of the four taps at offsets -1, 0, 1, 2 from floor(x); returns floor(x).
+inline int bicubicTaps(float x, float w[4]) noexcept {
+  const float f = std::floor(x);
+  const float d = x - f;
+  for (int k = 0; k < 4; ++k) w[k] = keys(d - static_cast<float>(k - 1));
+  return static_cast<int>(f);
+}
+
+// sum_r wv[r] * sum_c wu[c] * px(r, c), in this order, over the 4 x 4 taps px(r, c).
+template <typename Pixel>
+inline float bicubicSum(const float wu[4], const float wv[4], Pixel px) noexcept {
   float acc = 0.0f;
   for (int r = 0; r < 4; ++r) {
-    const std::uint8_t* row = image.row(clampi(iv + r - 1, 0, image.height - 1));
     float racc = 0.0f;
-    for (int c = 0; c < 4; ++c)
-      racc += wu[c] * static_cast<float>(row[clampi(iu + c - 1, 0, image.width - 1)]);
+    for (int c = 0; c < 4; ++c) racc += wu[c] * static_cast<float>(px(r, c));
     acc += wv[r] * racc;
   }
   return acc;
+}
+
+// sampleBicubic, inlined into resampleQuad: taps inside the image are read without clamping
+// (the same pixels, so the same bits).
+inline float sampleBicubicInline(const GrayView& image, float u, float v) noexcept {
+  float wu[4], wv[4];
+  const int iu = bicubicTaps(u, wu), iv = bicubicTaps(v, wv);
+  if (iu >= 1 && iv >= 1 && iu + 2 < image.width && iv + 2 < image.height) {
+    const std::uint8_t* p = image.row(iv - 1) + (iu - 1);
+    const std::ptrdiff_t stride = image.stride;
+    return bicubicSum(wu, wv, [p, stride](int r, int c) { return p[r * stride + c]; });
+  }
+  return bicubicSum(wu, wv, [&image, iu, iv](int r, int c) {
+    return image.row(clampi(iv + r - 1, 0, image.height - 1))[clampi(iu + c - 1, 0,
+                                                                         image.width - 1)];
+  });
+}
+}  // namespace
+
+float sampleBicubic(const GrayView& image, float u, float v) noexcept {
+  return sampleBicubicInline(image, u, v);
 }
 
 void resampleQuad(const GrayView& image, const Quad& q, Patch& out) noexcept {
@@ -67,7 +87,7 @@ void resampleQuad(const GrayView& image, const Quad& q, Patch& out) noexcept {
       } else {
         p = left + static_cast<float>(j) * inv * hdir;  // degenerate quad: fall back
       }
-      out[static_cast<std::size_t>(i) * n + j] = sampleBicubic(image, p.x(), p.y());
+      out[static_cast<std::size_t>(i) * n + j] = sampleBicubicInline(image, p.x(), p.y());
     }
   }
 }

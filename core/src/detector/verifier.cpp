@@ -105,13 +105,45 @@ Status SignVerifier::verifyWith(const GrayView& image, float centre_u, float cen
   out.g_l = b.g_l;
   out.threshold = b.threshold;
   out.blob_pixels = b.pixel_count;
+  Quad found;  // findCorners' pixel corners: with g_L they determine every later stage
+  const MemoEntry* hit = nullptr;
   {
     PerfScope scope(perf_corners_);
     SIGNLOC_RETURN_IF_ERROR(findCorners(blob_, out.centre, config_.corners, out.corners));
-    if (config_.refine_corners) {
+    found = out.corners;
+    for (int i = 0; memo_on_ && i < memo_size_ && hit == nullptr; ++i) {
+      const MemoEntry& m = memo_[static_cast<std::size_t>(i)];
+      if (m.corners == found && m.g_l == out.g_l) hit = &m;
+    }
+    if (hit == nullptr && config_.refine_corners) {
       for (int pass = 0; pass < config_.refine_passes; ++pass) refineCorners(image, out.corners);
     }
   }
+  if (hit != nullptr) {
+    const Eigen::Vector2f centre = out.centre;
+    out = hit->detection;  // the same g_L; this blob's threshold and size
+    out.centre = centre;
+    out.threshold = b.threshold;
+    out.blob_pixels = b.pixel_count;
+    failed = hit->failed;
+    return hit->status;
+  }
+  const Status s = verifyRefined(image, out, failed);
+  if (memo_on_) {
+    MemoEntry& m = memo_[static_cast<std::size_t>(memo_next_)];
+    m.corners = found;
+    m.g_l = out.g_l;
+    m.status = s;
+    m.failed = failed;
+    m.detection = out;
+    memo_next_ = (memo_next_ + 1) % kMemoEntries;
+    if (memo_size_ < kMemoEntries) ++memo_size_;
+  }
+  return s;
+}
+
+Status SignVerifier::verifyRefined(const GrayView& image, Detection& out,
+                                   Stage& failed) noexcept {
   const float e_height =
       0.5f * ((out.corners[0] - out.corners[2]).norm() + (out.corners[1] - out.corners[3]).norm());
   if (e_height < config_.min_e_height_px)

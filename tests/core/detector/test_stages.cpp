@@ -13,6 +13,8 @@
 #include "signloc/detector/detector.hpp"
 #include "signloc/detector/patch_ncc.hpp"
 #include "signloc/detector/sign_spec.hpp"
+#include "signloc/detector/verifier.hpp"
+#include "signloc/profiling.hpp"
 
 using namespace signloc;
 
@@ -459,4 +461,68 @@ TEST(DetectorPrefilter, NeverDropsAKeypointTheVerifierAccepts) {
   }
   EXPECT_GT(verifying, 2);
   EXPECT_GT(retried, 0);  // some verify only through the seed search: the prefilter follows it
+}
+
+namespace {
+std::int64_t zeroClock() noexcept { return 0; }
+}  // namespace
+
+// Within beginImage() .. endImage() recurring pixel corners (and g_L) reuse the stages after
+// findCorners: the same result as computing them, and they are not run again.
+TEST(DetectorVerifier, ImageMemoReusesTheSameResultsWithinOneImage) {
+  std::vector<std::uint8_t> img;
+  drawE(img, 200, 160, 100.0f, 80.0f, 40.0f, 0.2f);
+  const GrayView view(img.data(), 200, 160);
+  VerifierConfig config;
+  config.ring.enabled = false;  // drawE draws the E on paper, without the ring
+  PerfRegistry perf(&zeroClock);
+  auto v = std::make_unique<SignVerifier>();
+  ASSERT_TRUE(v->configure(SignSpec{}, DetectorCamera{}, config, &perf).isOk());
+  const PerfCounter* resample = perf.find("detector.resample");
+  ASSERT_NE(resample, nullptr);
+  const auto same = [](const Detection& a, const Detection& b) {
+    bool eq = a.centre == b.centre && a.ncc == b.ncc && a.g_l == b.g_l &&
+              a.threshold == b.threshold && a.blob_pixels == b.blob_pixels &&
+              a.pose.count == b.pose.count;
+    for (int i = 0; i < 4; ++i) eq = eq && a.corners[i] == b.corners[i];
+    for (int i = 0; i < a.pose.count && eq; ++i)
+      eq = a.pose.solutions[i].R == b.pose.solutions[i].R &&
+           a.pose.solutions[i].t == b.pose.solutions[i].t;
+    return eq;
+  };
+  // On the E (verified) and on paper beside it (rejected at the blob, before the memo).
+  for (const Eigen::Vector2f& c : {Eigen::Vector2f(100.0f, 80.0f), Eigen::Vector2f(92.0f, 70.0f),
+                                  Eigen::Vector2f(160.0f, 20.0f)}) {
+    Detection fresh, first, again;
+    const Status s0 = v->verify(view, c.x(), c.y(), 40, fresh);
+    const std::uint64_t n0 = resample->count();
+    v->beginImage();
+    const Status s1 = v->verify(view, c.x(), c.y(), 40, first);
+    const std::uint64_t n1 = resample->count();
+    const Status s2 = v->verify(view, c.x(), c.y(), 60, again);  // larger ROI, same blob
+    const std::uint64_t n2 = resample->count();
+    v->endImage();
+    EXPECT_EQ(s0.code(), s1.code());
+    EXPECT_EQ(s1.code(), s2.code());
+    EXPECT_TRUE(same(fresh, first));
+    EXPECT_TRUE(same(first, again));
+    EXPECT_EQ(n2, n1) << "the second verification resampled again at " << c.transpose();
+    if (s0.isOk()) {
+      EXPECT_EQ(n1, n0 + 1);
+    }
+  }
+  // endImage() forgets: the same E on a darker paper (the same blob and pixel corners, other
+  // refined corners and NCC) in the same buffer is verified afresh.
+  v->beginImage();
+  Detection d;
+  ASSERT_TRUE(v->verify(view, 100.0f, 80.0f, 40, d).isOk());
+  v->endImage();
+  std::replace(img.begin(), img.end(), std::uint8_t{240}, std::uint8_t{200});
+  v->beginImage();
+  const std::uint64_t before = resample->count();
+  Detection other;
+  ASSERT_TRUE(v->verify(view, 100.0f, 80.0f, 40, other).isOk());
+  v->endImage();
+  EXPECT_EQ(resample->count(), before + 1);
+  EXPECT_FALSE(same(d, other));
 }

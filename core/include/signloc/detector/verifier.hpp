@@ -6,6 +6,7 @@
 // detector.ring, detector.pose (one sample per verified candidate).
 #pragma once
 
+#include <array>
 #include <cstdint>
 
 #include <Eigen/Core>
@@ -115,6 +116,19 @@ class SignVerifier {
                                  int roi_half_px, int leak_retry_roi_half_px, int max_pixels,
                                  Blob& out) noexcept;
   const BlobExtractor& blob() const noexcept { return blob_; }
+  /// Between beginImage() and endImage() (one image, unchanged), verify() reuses the stages
+  /// after findCorners when its pixel corners and g_L recur (every later stage is a function of
+  /// them and the image: the same result, bit for bit): keypoints on one E or on one large dark
+  /// region, the local-light retry at the larger ROI of a blob the smaller one held.
+  /// lastPatch() is then the last patch resampled.
+  void beginImage() noexcept {
+    memo_size_ = memo_next_ = 0;
+    memo_on_ = true;
+  }
+  void endImage() noexcept {
+    memo_size_ = memo_next_ = 0;
+    memo_on_ = false;
+  }
   /// The last verify() stopped because the blob reached its ROI's edge (try a larger ROI).
   bool lastBlobTouchedRoiEdge() const noexcept { return last_blob_.touches_roi_edge; }
   const Blob& lastBlob() const noexcept { return last_blob_; }
@@ -130,6 +144,8 @@ class SignVerifier {
   [[nodiscard]] Status verifyWith(const GrayView& image, float centre_u, float centre_v,
                                   int roi_half_px, const BlobConfig& blob, Blob& b,
                                   Detection& out, Stage& failed) noexcept;
+  /// verifyWith's stages after the corners' refinement (out.corners, out.g_l set).
+  [[nodiscard]] Status verifyRefined(const GrayView& image, Detection& out, Stage& failed) noexcept;
   /// The local-light retry's threshold for blob `b` (<= 0: no retry).
   float localLightThreshold(const GrayView& image, const Blob& b) const noexcept;
   SignSpec spec_;
@@ -149,6 +165,19 @@ class SignVerifier {
   Blob retry_blob_;
   Detection retry_detection_;
   BlobExtractor blob_;
+  /// Results of the stages after findCorners in this image (beginImage()), keyed by what
+  /// determines them: findCorners' corners and g_L.
+  struct MemoEntry {
+    Quad corners{};
+    float g_l = 0.0f;
+    Status status;
+    Stage failed = Stage::kBlob;
+    Detection detection;
+  };
+  static constexpr int kMemoEntries = 8;  ///< the latest, replaced round robin
+  std::array<MemoEntry, kMemoEntries> memo_{};
+  int memo_size_ = 0, memo_next_ = 0;
+  bool memo_on_ = false;
 };
 
 }  // namespace signloc
