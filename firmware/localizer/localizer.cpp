@@ -60,7 +60,7 @@ std::unique_ptr<Detector> makeDetector(const std::string& calib_path, const std:
   return detector;
 }
 
-SlipConfig localizerSlipConfig() {
+SlipConfig localizerSlipConfig(bool acceleration_allowance) {
   // Slip switch thresholds: below the defaults so that a one-sided slip of 30 % at 0.3 m/s
   // (omega residual ~0.18 rad/s) is caught; the residual noise at 50 Hz ticks + 10 Hz visual
   // odometry is ~0.04 rad/s (1 tick quantisation) and 0.03-0.04 m/s (its 0.02 m/s plus 5 % of the
@@ -79,11 +79,17 @@ SlipConfig localizerSlipConfig() {
   slip.window_s = 0.5;
   slip.enter_distance_m = 0.03;
   slip.enter_heading_rad = 0.015;
-  // No acceleration allowance (max_accel_mps2 / max_turn_accel_radps2 0): with it (0.3 m/s^2,
-  // 1 rad/s^2, enter 0.12 m/s) false switches fall 31-64 -> 0-4 per run, but the filter's wheel
-  // noise levels (ParticleFilterConfig) were set with the switches' visual noise in them (NEES
-  // 2.49 -> 1.12 on paper-5 seed 1) and campus-12's slam maps get worse (docs/filter.md): on once
-  // those are re-tuned.
+  if (!acceleration_allowance) return slip;
+  // The per-sample comparison pits the latest wheel interval against an older visual one: what
+  // the robot's acceleration (0.3 m/s^2, 1 rad/s^2) explains over that lag is no slip, so
+  // starts, stops and turn starts and ends do not switch to visual odometry (31-64 false
+  // switches per paper-5 run without it, 0-4 with it, every simulated slip still caught:
+  // `signloc visual-odometry`); 0.12 m/s is the speed residual's noise that remains. Off in the
+  // localizer: its covariance is wider than the error that remains (NEES below [1.5, 6] on
+  // paper-5 seeds 2, 3 at any wheel sigma that keeps seed 1's max <= 0.15 m, docs/filter.md).
+  slip.enter_v_mps = 0.12;
+  slip.max_accel_mps2 = 0.3;
+  slip.max_turn_accel_radps2 = 1.0;
   return slip;
 }
 
@@ -240,7 +246,7 @@ std::string Localizer::configure(const LocalizerFiles& files, const LocalizerOpt
   }
 
   const DiffDriveParams dd = diffDriveParamsOf(robot_);
-  const SlipConfig slip = localizerSlipConfig();
+  const SlipConfig slip = localizerSlipConfig(o.slip_acceleration_allowance);
   wheel_ = WheelOdometry{};
   selector_ = OdometrySelector{};
   // The wheel odometry's systematic error (nominal radii / track) is fitted online against the

@@ -55,6 +55,9 @@ struct LocalizerOptions {
   /// (and its mode) wander metres between detections. paper-5 seed 1 with calibration:
   /// scale 1 / 2 / 3 / 5 / 20 -> mean 0.14 / 0.10 / 0.11 / 0.14 / 0.36 m (docs/localize.md).
   double noise_scale = 2.0;
+  /// The slip switch's acceleration allowance (localizerSlipConfig): off, since with it the
+  /// reported covariance is too wide for the smaller error (NEES, docs/filter.md).
+  bool slip_acceleration_allowance = false;
   double sigma_range_m = ParticleFilterConfig{}.sigma_range_m;
   double sigma_bearing_rad = ParticleFilterConfig{}.sigma_bearing_rad;
   double sigma_heading_rad = ParticleFilterConfig{}.sigma_heading_rad;
@@ -227,8 +230,10 @@ std::unique_ptr<Detector> makeDetector(const std::string& calib_path, const std:
                                        double frame_budget_ms = 0.0);
 
 /// The slip switch's thresholds the pipeline uses (tuned for 50 Hz ticks; localizer.cpp);
-/// `signloc slam` and `signloc visual-odometry` dead-reckon with the same.
-SlipConfig localizerSlipConfig();
+/// `signloc visual-odometry` dead-reckons with the same. acceleration_allowance: the part of
+/// the wheel - visual difference the robot's acceleration explains over the visual sample's lag
+/// is no slip (SlipConfig::max_accel_mps2; `signloc slam` maps with it).
+SlipConfig localizerSlipConfig(bool acceleration_allowance = false);
 /// The ground visual odometry's configuration from robot.yaml's `ground_camera` block.
 odometry::GroundVoConfig groundVoConfigOf(const platform::RobotDescription& robot);
 /// The wheel odometry's geometry from robot.yaml's `wheels` block (radii, track, ticks per

@@ -959,3 +959,52 @@ TEST(Localizer, TrackingEstimateCarriesASmallCovariance) {
   EXPECT_GT(eig.eigenvalues().minCoeff(), 0.0);
   EXPECT_LT(e.covariance(0, 0) + e.covariance(1, 1), 0.1);
 }
+
+namespace {
+
+/// The slip switch's transitions (s) on a start at 0.25 m/s^2 to 0.5 m/s and a turn ramped up
+/// and down at 1.2 rad/s^2 to 0.6 rad/s (ticks at 50 Hz, visual odometry at 10 Hz averaged over
+/// its interval), the wheels' heading rate `spin_radps` too high from 3.0 to 3.5 s.
+std::vector<double> slipTransitions(const SlipConfig& config, double spin_radps) {
+  OdometrySelector sel;
+  EXPECT_TRUE(sel.configure(config, 200000000).isOk());
+  // An interval's mean of these ramps is their value at its middle (but at the kinks).
+  const auto speed_at = [](double t_s) { return std::fmin(0.5, 0.25 * t_s); };
+  const auto turn_at = [](double t_s) {
+    return std::fmin(0.6, std::fmax(0.0, std::fmin(1.2 * (t_s - 2.0), 1.2 * (5.5 - t_s))));
+  };
+  std::vector<double> transitions;
+  bool slipping = false;
+  for (int tick = 1; tick <= 400; ++tick) {
+    const double t_s = 0.02 * tick;
+    const std::int64_t stamp_ns = 20000000LL * tick;
+    if (tick % 5 == 0) sel.onVisual({speed_at(t_s - 0.05), turn_at(t_s - 0.05), stamp_ns});
+    const bool spinning = t_s > 3.0 + 1e-9 && t_s <= 3.5 + 1e-9;
+    const VelocitySample wheel{speed_at(t_s - 0.01),
+                               turn_at(t_s - 0.01) + (spinning ? spin_radps : 0.0), stamp_ns};
+    if (sel.select(wheel).slipping == slipping) continue;
+    slipping = !slipping;
+    transitions.push_back(t_s);
+  }
+  return transitions;
+}
+
+}  // namespace
+
+TEST(LocalizerSlipConfig, TheMappersAllowanceExplainsAccelerationsAndStillCatchesASpin) {
+  const SlipConfig plain = firmware::localizerSlipConfig();
+  const SlipConfig mapping = firmware::localizerSlipConfig(true);
+  EXPECT_EQ(plain.max_accel_mps2, 0.0);
+  EXPECT_EQ(plain.max_turn_accel_radps2, 0.0);
+  EXPECT_GT(mapping.max_accel_mps2, 0.0);
+  EXPECT_GT(mapping.max_turn_accel_radps2, 0.0);
+  // Without the allowance the turn's start and end look like slip; with it they do not.
+  EXPECT_FALSE(slipTransitions(plain, 0.0).empty());
+  EXPECT_TRUE(slipTransitions(mapping, 0.0).empty());
+  // A one-sided spin in the turn is caught at once and released after it.
+  const std::vector<double> t = slipTransitions(mapping, 0.3);
+  ASSERT_EQ(t.size(), 2u);
+  EXPECT_GT(t[0], 3.0);
+  EXPECT_LT(t[0], 3.13);
+  EXPECT_GT(t[1], 3.5);
+}

@@ -535,6 +535,9 @@ void registerLocalizeCommand(CLI::App& app, ToolContext& ctx) {
       ->check(CLI::Range(0.0, 10000.0));
   cmd->add_option("--noise-scale", o.pipeline.noise_scale,
                   "Prediction noise = this x robot.yaml's odometry sigmas");
+  cmd->add_flag("--slip-allowance", o.pipeline.slip_acceleration_allowance,
+                "Slip switch: the wheel - visual difference the robot's acceleration explains "
+                "is no slip (fewer false switches; covariance then too wide, docs/filter.md)");
   cmd->add_option(
       "--alpha-slow", o.pipeline.alpha_slow,
       "Augmented MCL: slow average rate of the likelihood (default 0.05; 0 = no injection)");

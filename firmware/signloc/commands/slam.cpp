@@ -77,7 +77,7 @@ std::vector<platform::StampedPose> calibratedOdometry(const std::vector<Odometry
   OdometryCalibrator cal;
   OdometrySelector sel;
   (void)cal.configure(OdometryCalibrationConfig{});
-  (void)sel.configure(firmware::localizerSlipConfig(), 200000000);
+  (void)sel.configure(firmware::localizerSlipConfig(true), 200000000);
   for (const OdometrySample& s : samples) {
     if (s.wheel) {
       cal.onWheel(s.v);
@@ -89,7 +89,7 @@ std::vector<platform::StampedPose> calibratedOdometry(const std::vector<Odometry
   }
   *fitted = cal.calibration();
   OdometrySelector sel2;
-  (void)sel2.configure(firmware::localizerSlipConfig(), 200000000);
+  (void)sel2.configure(firmware::localizerSlipConfig(true), 200000000);
   std::vector<platform::StampedPose> out;
   Pose2 p = start;
   bool first = true;
