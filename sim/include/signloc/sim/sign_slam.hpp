@@ -37,9 +37,12 @@ struct SignObservation {
 
 struct SignSlamConfig {
   /// Odometry factor noise per keyframe step: sigma^2 = a^2 * distance + b^2 * |turn| + floor.
-  double odom_sigma_xy_per_sqrt_m = 0.03;     ///< position, m per sqrt(m) driven
-  double odom_sigma_yaw_per_sqrt_m = 0.010;   ///< heading, rad per sqrt(m) driven
-  double odom_sigma_yaw_per_sqrt_rad = 0.05;  ///< heading, rad per sqrt(rad) turned (slip in turns)
+  /// For odometry dead-reckoned with the slip switch's acceleration allowance (no visual odometry
+  /// at starts, stops, turn ends): twice these sigmas, paper-5 s2 ratio 1.21 but campus-12 s1
+  /// worst sign 0.110 m (docs/slam.md).
+  double odom_sigma_xy_per_sqrt_m = 0.015;     ///< position, m per sqrt(m) driven
+  double odom_sigma_yaw_per_sqrt_m = 0.005;    ///< heading, rad per sqrt(m) driven
+  double odom_sigma_yaw_per_sqrt_rad = 0.025;  ///< heading, rad per sqrt(rad) turned (slip in turns)
   /// Systematic odometry error, estimated with the map as three extra graph parameters with
   /// zero-mean priors of these sigmas (0: held at zero; estimateOdometryBias() sets all three):
   /// each keyframe step's motion (dx, dy, dtheta) in the robot frame is taken as
