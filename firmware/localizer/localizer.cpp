@@ -86,7 +86,8 @@ SlipConfig localizerSlipConfig(bool acceleration_allowance) {
   // switches per paper-5 run without it, 0-4 with it, every simulated slip still caught:
   // `signloc visual-odometry`); 0.12 m/s is the speed residual's noise that remains. Off in the
   // localizer: its covariance is wider than the error that remains (NEES below [1.5, 6] on
-  // paper-5 seeds 2, 3 at any wheel sigma that keeps seed 1's max <= 0.15 m, docs/filter.md).
+  // paper-5 seeds 2, 3 at any wheel sigma that keeps seed 1's max <= 0.15 m;
+  // docs/global-localization.md).
   slip.enter_v_mps = 0.12;
   slip.max_accel_mps2 = 0.3;
   slip.max_turn_accel_radps2 = 1.0;

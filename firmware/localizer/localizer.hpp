@@ -56,7 +56,7 @@ struct LocalizerOptions {
   /// scale 1 / 2 / 3 / 5 / 20 -> mean 0.14 / 0.10 / 0.11 / 0.14 / 0.36 m (docs/localize.md).
   double noise_scale = 2.0;
   /// The slip switch's acceleration allowance (localizerSlipConfig): off, since with it the
-  /// reported covariance is too wide for the smaller error (NEES, docs/filter.md).
+  /// reported covariance is too wide for the smaller error (NEES, docs/global-localization.md).
   bool slip_acceleration_allowance = false;
   double sigma_range_m = ParticleFilterConfig{}.sigma_range_m;
   double sigma_bearing_rad = ParticleFilterConfig{}.sigma_bearing_rad;

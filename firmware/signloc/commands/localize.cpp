@@ -537,7 +537,8 @@ void registerLocalizeCommand(CLI::App& app, ToolContext& ctx) {
                   "Prediction noise = this x robot.yaml's odometry sigmas");
   cmd->add_flag("--slip-allowance", o.pipeline.slip_acceleration_allowance,
                 "Slip switch: the wheel - visual difference the robot's acceleration explains "
-                "is no slip (fewer false switches; covariance then too wide, docs/filter.md)");
+                "is no slip (fewer false switches; the covariance then too wide: "
+                "docs/global-localization.md)");
   cmd->add_option(
       "--alpha-slow", o.pipeline.alpha_slow,
       "Augmented MCL: slow average rate of the likelihood (default 0.05; 0 = no injection)");

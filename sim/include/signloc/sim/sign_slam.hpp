@@ -42,7 +42,7 @@ struct SignSlamConfig {
   /// worst sign 0.110 m (docs/slam.md).
   double odom_sigma_xy_per_sqrt_m = 0.015;     ///< position, m per sqrt(m) driven
   double odom_sigma_yaw_per_sqrt_m = 0.005;    ///< heading, rad per sqrt(m) driven
-  double odom_sigma_yaw_per_sqrt_rad = 0.025;  ///< heading, rad per sqrt(rad) turned (slip in turns)
+  double odom_sigma_yaw_per_sqrt_rad = 0.025;  ///< heading, rad per sqrt(rad) turned (slips)
   /// Systematic odometry error, estimated with the map as three extra graph parameters with
   /// zero-mean priors of these sigmas (0: held at zero; estimateOdometryBias() sets all three):
   /// each keyframe step's motion (dx, dy, dtheta) in the robot frame is taken as
