@@ -1,5 +1,6 @@
 #include "signloc/detector/corners.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace signloc {
@@ -127,43 +128,100 @@ struct Line {
   bool ok = false;
 };
 
-/// Edge crossings on profiles perpendicular to side a->b at the given fractions; outward normal
-/// `n`; least-squares line through them.
-Line fitEdge(const GrayView& img, const Eigen::Vector2f& a, const Eigen::Vector2f& b,
-             const Eigen::Vector2f& n, const float* fractions, int n_fractions,
-             float inward_px) noexcept {
-  Eigen::Vector2f pts[32];
-  int count = 0;
-  constexpr float kStep = 0.25f;
-  constexpr float kOutward = 3.5f;
-  const int steps = static_cast<int>((inward_px + kOutward) / kStep);
-  constexpr int kMaxSteps = 64;
-  for (int k = 0; k < n_fractions && count < 32; ++k) {
+/// Profiles perpendicular to side a->b at the given fractions (outward normal `n`), from
+/// `inward_px` inside the ink to `outward_px` outside it, every kStep pixels, with each
+/// profile's brightest (paper) and darkest (ink) sample. The samples themselves are taken again
+/// by fitEdge rather than kept (the detector's stack budget).
+struct SideProfiles {
+  static constexpr int kMaxProfiles = 18;
+  static constexpr int kMaxSteps = 64;
+  static constexpr float kStep = 0.25f;
+  Eigen::Vector2f q[kMaxProfiles];
+  float paper[kMaxProfiles], ink[kMaxProfiles];
+  int count = 0, steps = 0;
+  float inward_px = 0.0f;
+  Eigen::Vector2f n;
+};
+
+void sampleSide(const GrayView& img, const Eigen::Vector2f& a, const Eigen::Vector2f& b,
+                const Eigen::Vector2f& n, const float* fractions, int n_fractions, float inward_px,
+                float outward_px, SideProfiles& out) noexcept {
+  const int steps = static_cast<int>((inward_px + outward_px) / SideProfiles::kStep);
+  out.steps = steps < SideProfiles::kMaxSteps ? steps : SideProfiles::kMaxSteps;
+  out.inward_px = inward_px;
+  out.n = n;
+  out.count = n_fractions < SideProfiles::kMaxProfiles ? n_fractions : SideProfiles::kMaxProfiles;
+  for (int k = 0; k < out.count; ++k) {
     const Eigen::Vector2f q = a + fractions[k] * (b - a);
-    float g[kMaxSteps + 1];
+    out.q[k] = q;
     float paper = 0.0f, ink = 255.0f;
-    const int ns = steps < kMaxSteps ? steps : kMaxSteps;
-    for (int s = 0; s <= ns; ++s) {
-      const float off = -inward_px + kStep * static_cast<float>(s);
-      g[s] = bilinear(img, q.x() + off * n.x(), q.y() + off * n.y());
-      if (g[s] > paper) paper = g[s];
-      if (g[s] < ink) ink = g[s];
+    for (int s = 0; s <= out.steps; ++s) {
+      const float off = -inward_px + SideProfiles::kStep * static_cast<float>(s);
+      const float g = bilinear(img, q.x() + off * n.x(), q.y() + off * n.y());
+      if (g > paper) paper = g;
+      if (g < ink) ink = g;
     }
-    if (paper - ink < 20.0f) continue;  // no contrast: no edge here
-    const float level = 0.5f * (ink + paper);
-    // The edge is the LAST dark -> bright crossing going outward (the first could be the inner
-    // side of a thin stroke when the profile starts in the gap between arms).
+    out.paper[k] = paper;
+    out.ink[k] = ink;
+  }
+}
+
+/// Outward reach of the edge profiles: this fraction of the E height, clamped to
+/// [kMinOutwardPx, kMaxOutwardPx] pixels.
+constexpr float kOutwardPerHeight = 0.25f;
+constexpr float kMinOutwardPx = 3.5f;
+constexpr float kMaxOutwardPx = 8.0f;
+/// Profiles with less contrast than this (gray levels) carry no edge.
+constexpr float kMinContrastGray = 20.0f;
+/// A profile whose contrast is at least this fraction of the ink's keeps its own ink level.
+constexpr float kReachedInk = 0.9f;
+/// A profile whose contrast is below this fraction of the ink's gives no edge point: a stroke
+/// narrower than half the smear, whose mid-level crossing is not at its edge.
+constexpr float kMinInkFraction = 0.55f;
+/// The quantile of ink / paper over a quad's profiles taken as its ink: low enough that the
+/// sides a smear spares (a quarter of the profiles or more) set it.
+constexpr float kInkQuantile = 0.25f;
+
+/// Edge points of one side's profiles, each the LAST dark -> bright crossing going outward
+/// (the first could be the inner side of a thin stroke when the profile starts in the gap
+/// between arms) of the mid-level between the profile's paper and the ink. A symmetric smear
+/// (motion, defocus) of length L across an edge turns it into a ramp whose crossing of the
+/// mid-level between the UNBLURRED ink and paper is the edge itself, for any stroke wider than
+/// L / 2; a narrower stroke never reaches its ink, and the mid-level of its own darkest sample
+/// lies outside the edge by (L - stroke) / 2. So a profile shallower than kReachedInk of the
+/// ink's depth crosses at the ink's mid-level (`ink_ratio` x its paper: the ink's reflectance
+/// follows the light like the paper's), one shallower than kMinInkFraction gives no point.
+/// Least-squares line through the points.
+Line fitEdge(const GrayView& img, const SideProfiles& p, const Eigen::Vector2f& side,
+             float ink_ratio) noexcept {
+  Eigen::Vector2f pts[SideProfiles::kMaxProfiles];
+  int count = 0;
+  for (int k = 0; k < p.count; ++k) {
+    const float contrast = p.paper[k] - p.ink[k];
+    if (contrast < kMinContrastGray) continue;  // no contrast: no edge here
+    const float ref_ink = ink_ratio * p.paper[k];
+    const float ref_contrast = p.paper[k] - ref_ink;
+    if (contrast < kMinInkFraction * ref_contrast) continue;
+    const float level =
+        0.5f * (p.paper[k] + (contrast >= kReachedInk * ref_contrast ? p.ink[k] : ref_ink));
     int found = -1;
     float t_found = 0.0f;
-    for (int s = 0; s < ns; ++s) {
-      if (g[s] < level && g[s + 1] >= level) {
+    const auto sample = [&](int s) {
+      const float off = -p.inward_px + SideProfiles::kStep * static_cast<float>(s);
+      return bilinear(img, p.q[k].x() + off * p.n.x(), p.q[k].y() + off * p.n.y());
+    };
+    float g0 = sample(0);
+    for (int s = 0; s < p.steps; ++s) {
+      const float g1 = sample(s + 1);
+      if (g0 < level && g1 >= level) {
         found = s;
-        t_found = (level - g[s]) / (g[s + 1] - g[s]);
+        t_found = (level - g0) / (g1 - g0);
       }
+      g0 = g1;
     }
     if (found >= 0) {
-      const float off = -inward_px + kStep * (static_cast<float>(found) + t_found);
-      pts[count++] = q + off * n;
+      const float off = -p.inward_px + SideProfiles::kStep * (static_cast<float>(found) + t_found);
+      pts[count++] = p.q[k] + off * p.n;
     }
   }
   Line line;
@@ -182,11 +240,26 @@ Line fitEdge(const GrayView& img, const Eigen::Vector2f& a, const Eigen::Vector2
   const float angle = 0.5f * std::atan2(2.0f * sxy, sxx - syy);
   line.dir = Eigen::Vector2f(std::cos(angle), std::sin(angle));
   // With few points the principal direction is poor: keep the side's direction if it disagrees.
-  const Eigen::Vector2f side = (b - a).normalized();
   if (count < 4 || std::fabs(line.dir.dot(side)) < 0.97f) line.dir = side;
   line.point = mean;
   line.ok = true;
   return line;
+}
+
+/// The ink's gray as a fraction of its paper's: the `quantile` of ink / paper over the
+/// profiles with contrast, all sides together; 1 (every profile keeps its own ink) when fewer
+/// than four have contrast.
+float inkRatio(const SideProfiles* sides, int n_sides, float quantile) noexcept {
+  float r[4 * SideProfiles::kMaxProfiles];
+  int n = 0;
+  for (int i = 0; i < n_sides && i < 4; ++i)
+    for (int k = 0; k < sides[i].count; ++k)
+      if (sides[i].paper[k] - sides[i].ink[k] >= kMinContrastGray)
+        r[n++] = sides[i].ink[k] / sides[i].paper[k];
+  if (n < 4) return 1.0f;
+  const int kth = static_cast<int>(quantile * static_cast<float>(n - 1));
+  std::nth_element(r, r + kth, r + n);
+  return r[kth];
 }
 
 bool intersect(const Line& l0, const Line& l1, Eigen::Vector2f& out) noexcept {
@@ -218,21 +291,33 @@ int refineCorners(const GrayView& image, Quad& quad) noexcept {
   const float e_height = 0.5f * ((quad[0] - quad[2]).norm() + (quad[1] - quad[3]).norm());
   float inward = 0.15f * e_height + 1.0f;
   if (inward > 6.0f) inward = 6.0f;
-  const Line top =
-      fitEdge(image, quad[0], quad[1], outward(quad[0], quad[1]), kFull, kNumFull, inward);
-  const Line bottom =
-      fitEdge(image, quad[2], quad[3], outward(quad[2], quad[3]), kFull, kNumFull, inward);
-  const Line left =
-      fitEdge(image, quad[0], quad[2], outward(quad[0], quad[2]), kFull, kNumFull, inward);
-  const Line right =
-      fitEdge(image, quad[1], quad[3], outward(quad[1], quad[3]), kRight, kNumRight, inward);
+  // Outside, past a smeared edge's ramp (half the smear beyond the edge, with the quad's own
+  // shrinkage) yet inside the white margin between the E and the ring (>= 0.26 E heights).
+  float outward_px = kOutwardPerHeight * e_height;
+  outward_px = outward_px < kMinOutwardPx
+                   ? kMinOutwardPx
+                   : (outward_px > kMaxOutwardPx ? kMaxOutwardPx : outward_px);
+  SideProfiles sides[4];  // top, bottom, left, right
+  const Eigen::Vector2f ends[4][2] = {
+      {quad[0], quad[1]}, {quad[2], quad[3]}, {quad[0], quad[2]}, {quad[1], quad[3]}};
+  for (int i = 0; i < 4; ++i) {
+    const bool right = i == 3;
+    sampleSide(image, ends[i][0], ends[i][1], outward(ends[i][0], ends[i][1]),
+               right ? kRight : kFull, right ? kNumRight : kNumFull, inward, outward_px, sides[i]);
+  }
+  const float ink_ratio = inkRatio(sides, 4, kInkQuantile);
+  Line lines[4];
+  for (int i = 0; i < 4; ++i)
+    lines[i] = fitEdge(image, sides[i], (ends[i][1] - ends[i][0]).normalized(), ink_ratio);
+  const Line &top = lines[0], &bottom = lines[1], &left = lines[2], &right = lines[3];
   const Line* pairs[4][2] = {{&top, &left}, {&top, &right}, {&bottom, &left}, {&bottom, &right}};
   int refined = 0;
   for (int i = 0; i < 4; ++i) {
     if (!pairs[i][0]->ok || !pairs[i][1]->ok) continue;
     Eigen::Vector2f c;
     if (!intersect(*pairs[i][0], *pairs[i][1], c)) continue;
-    if ((c - quad[i]).norm() > inward + 1.0f) continue;  // implausible move: keep the pixel corner
+    if ((c - quad[i]).norm() > (inward > outward_px ? inward : outward_px) + 1.0f)
+      continue;  // implausible move: keep the pixel corner
     quad[i] = c;
     ++refined;
   }

@@ -224,6 +224,59 @@ TEST(DetectorCorners, OrderIsKeptUnderInPlaneRotation) {
   }
 }
 
+namespace {
+
+// A box motion blur of `length_px` (odd) pixels along u (horizontal) or v, as a camera
+// integrating a steady image motion; the border repeats.
+std::vector<std::uint8_t> boxBlur(const std::vector<std::uint8_t>& img, int w, int h, int length_px,
+                                  bool horizontal) {
+  std::vector<std::uint8_t> out(img.size());
+  const int r = length_px / 2;
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) {
+      int sum = 0;
+      for (int k = -r; k <= r; ++k) {
+        const int uu = horizontal ? std::clamp(u + k, 0, w - 1) : u;
+        const int vv = horizontal ? v : std::clamp(v + k, 0, h - 1);
+        sum += img[static_cast<std::size_t>(vv) * w + uu];
+      }
+      out[static_cast<std::size_t>(v) * w + u] =
+          static_cast<std::uint8_t>((sum + length_px / 2) / length_px);
+    }
+  return out;
+}
+
+}  // namespace
+
+// Motion blur wider than the edge profiles' 3.5 px minimum reach: a quad inside the smeared ink
+// is refined to the true corners (within 0.4 px; measured <= 0.30), because the profiles reach
+// past the ramp and the strokes narrower than the smear cross at the quad's ink mid-level.
+// A 3.5 px reach with each profile's own darkest sample leaves the 9 px cases 0.5-1.1 px off.
+TEST(DetectorCorners, RefinementFindsTheTrueCornersUnderMotionBlur) {
+  struct Case {
+    int length_px;
+    bool horizontal;
+    float e_height_px;
+  };
+  for (const Case c :
+       {Case{9, true, 30.0f}, Case{9, true, 40.0f}, Case{5, false, 24.0f}, Case{5, false, 32.0f}}) {
+    std::vector<std::uint8_t> sharp;
+    const int w = 160, h = 140;
+    const Quad truth = drawE(sharp, w, h, 80.3f, 69.6f, c.e_height_px, 0.05f);
+    const std::vector<std::uint8_t> img = boxBlur(sharp, w, h, c.length_px, c.horizontal);
+    const GrayView view(img.data(), w, h);
+    // Start as a threshold's blob does on a smeared E: shrunk toward the centre by 1.5-2 px.
+    const Eigen::Vector2f centre = 0.25f * (truth[0] + truth[1] + truth[2] + truth[3]);
+    Quad q;
+    for (int i = 0; i < 4; ++i) q[i] = centre + 0.9f * (truth[i] - centre);
+    for (int pass = 0; pass < VerifierConfig{}.refine_passes; ++pass) refineCorners(view, q);
+    for (int i = 0; i < 4; ++i)
+      EXPECT_LT((q[i] - truth[i]).norm(), 0.4f)
+          << c.length_px << " px " << (c.horizontal ? "horizontal" : "vertical") << ", E "
+          << c.e_height_px << " px, p" << i;
+  }
+}
+
 TEST(DetectorResample, KnownQuadrilateralMapsToItsGrid) {
   // A linear ramp image: gray = u + v. Bicubic reproduces linear functions exactly, so
   // each patch sample equals the ramp at the intersection point of the paper's grid lines.
