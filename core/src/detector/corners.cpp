@@ -166,9 +166,15 @@ void sampleSide(const GrayView& img, const Eigen::Vector2f& a, const Eigen::Vect
   }
 }
 
-/// Outward reach of the edge profiles: this fraction of the E height, clamped to
-/// [kMinOutwardPx, kMaxOutwardPx] pixels.
-constexpr float kOutwardPerHeight = 0.25f;
+/// Outward reach of the edge profiles, past a smeared edge's ramp (half the smear beyond the
+/// edge, plus the quad's own shrinkage) yet inside the white margin between the E and the ring,
+/// which is 0.26 E heights above / below the corners and 0.5 E widths beside them: this fraction
+/// of the E's image extent along the profiles (its height for the top and bottom sides, its
+/// width for the left and right: an oblique view narrows the margin with the E), clamped to
+/// [kMinOutwardPx, kMaxOutwardPx] pixels. Larger fractions (0.25 / 0.4) reach the ring's edge
+/// on oblique views (> 50 deg) and bias their corners (bench_detector --defects).
+constexpr float kOutwardPerHeight = 0.18f;
+constexpr float kOutwardPerWidth = 0.3f;
 constexpr float kMinOutwardPx = 3.5f;
 constexpr float kMaxOutwardPx = 8.0f;
 /// Profiles with less contrast than this (gray levels) carry no edge.
@@ -291,19 +297,21 @@ int refineCorners(const GrayView& image, Quad& quad) noexcept {
   const float e_height = 0.5f * ((quad[0] - quad[2]).norm() + (quad[1] - quad[3]).norm());
   float inward = 0.15f * e_height + 1.0f;
   if (inward > 6.0f) inward = 6.0f;
-  // Outside, past a smeared edge's ramp (half the smear beyond the edge, with the quad's own
-  // shrinkage) yet inside the white margin between the E and the ring (>= 0.26 E heights).
-  float outward_px = kOutwardPerHeight * e_height;
-  outward_px = outward_px < kMinOutwardPx
-                   ? kMinOutwardPx
-                   : (outward_px > kMaxOutwardPx ? kMaxOutwardPx : outward_px);
-  SideProfiles sides[4];  // top, bottom, left, right
+  const float e_width = 0.5f * ((quad[0] - quad[1]).norm() + (quad[2] - quad[3]).norm());
+  const auto reach = [](float px) {
+    return px < kMinOutwardPx ? kMinOutwardPx : (px > kMaxOutwardPx ? kMaxOutwardPx : px);
+  };
+  const float outward_px[2] = {reach(kOutwardPerHeight * e_height),  // top, bottom
+                               reach(kOutwardPerWidth * e_width)};   // left, right
+  // Top, bottom, left, right.
+  SideProfiles sides[4];
   const Eigen::Vector2f ends[4][2] = {
       {quad[0], quad[1]}, {quad[2], quad[3]}, {quad[0], quad[2]}, {quad[1], quad[3]}};
   for (int i = 0; i < 4; ++i) {
     const bool right = i == 3;
     sampleSide(image, ends[i][0], ends[i][1], outward(ends[i][0], ends[i][1]),
-               right ? kRight : kFull, right ? kNumRight : kNumFull, inward, outward_px, sides[i]);
+               right ? kRight : kFull, right ? kNumRight : kNumFull, inward, outward_px[i / 2],
+               sides[i]);
   }
   const float ink_ratio = inkRatio(sides, 4, kInkQuantile);
   Line lines[4];
@@ -316,8 +324,8 @@ int refineCorners(const GrayView& image, Quad& quad) noexcept {
     if (!pairs[i][0]->ok || !pairs[i][1]->ok) continue;
     Eigen::Vector2f c;
     if (!intersect(*pairs[i][0], *pairs[i][1], c)) continue;
-    if ((c - quad[i]).norm() > (inward > outward_px ? inward : outward_px) + 1.0f)
-      continue;  // implausible move: keep the pixel corner
+    const float max_move_px = std::max(inward, std::max(outward_px[0], outward_px[1])) + 1.0f;
+    if ((c - quad[i]).norm() > max_move_px) continue;  // implausible move: keep the pixel corner
     quad[i] = c;
     ++refined;
   }
