@@ -171,10 +171,11 @@ void sampleSide(const GrayView& img, const Eigen::Vector2f& a, const Eigen::Vect
 /// which is 0.26 E heights above / below the corners and 0.5 E widths beside them: this fraction
 /// of the E's image extent along the profiles (its height for the top and bottom sides, its
 /// width for the left and right: an oblique view narrows the margin with the E), clamped to
-/// [kMinOutwardPx, kMaxOutwardPx] pixels. Larger fractions (0.25 / 0.4) reach the ring's edge
-/// on oblique views (> 50 deg) and bias their corners (bench_detector --defects).
-constexpr float kOutwardPerHeight = 0.18f;
-constexpr float kOutwardPerWidth = 0.3f;
+/// [kMinOutwardPx, kMaxOutwardPx] pixels. Smaller fractions (0.18 / 0.3) keep oblique views
+/// (> 50 deg) corners off the ring's edge but lose correct poses under smear (bench_detector
+/// --defects: pose ok "all" 96.6 -> 95.2 %).
+constexpr float kOutwardPerHeight = 0.25f;
+constexpr float kOutwardPerWidth = 0.4f;
 constexpr float kMinOutwardPx = 3.5f;
 constexpr float kMaxOutwardPx = 8.0f;
 /// Profiles with less contrast than this (gray levels) carry no edge.

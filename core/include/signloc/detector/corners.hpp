@@ -38,8 +38,8 @@ struct CornerConfig {
 
 /// Sub-pixel refinement, independent of the blob threshold: the four sides of the E (top edge,
 /// bottom edge, left edge, and the right side through the two arm ends) are each located as a
-/// line fitted to edge points on profiles perpendicular to the current side, reaching 0.18 E
-/// heights (top, bottom) or 0.3 E widths (left, right), 3.5-8 px, outward: past a smeared
+/// line fitted to edge points on profiles perpendicular to the current side, reaching 0.25 E
+/// heights (top, bottom) or 0.4 E widths (left, right), 3.5-8 px, outward: past a smeared
 /// edge's ramp, short of the ring. Each point is the mid-level crossing between the profile's
 /// paper and the ink, the ink being the profile's own darkest sample, or the quad's ink
 /// (relative to the paper) on a profile that a smear keeps from reaching it (a stroke narrower
