@@ -1,6 +1,7 @@
 # Third-party libraries of platform/, sim/ and firmware/, as imported targets that work on the
 # host and in the multiarch cross builds alike:
 #   signloc::yaml-cpp  signloc::zstd  signloc::lz4  signloc::stb (header-only, stb_image & co.)
+#   signloc::turbojpeg (libjpeg-turbo's TurboJPEG API: JPEG decoding)
 # Core uses none of them.
 #
 # SIGNLOC_STATIC_THIRD_PARTY (host builds without sanitizers): their static archives instead of the
@@ -50,6 +51,18 @@ if(NOT TARGET signloc::zstd)
   else()
     add_library(signloc::zstd ALIAS PkgConfig::SIGNLOC_ZSTD)
     add_library(signloc::lz4 ALIAS PkgConfig::SIGNLOC_LZ4)
+  endif()
+endif()
+
+if(NOT TARGET signloc::turbojpeg)
+  pkg_check_modules(SIGNLOC_TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
+  find_library(SIGNLOC_TURBOJPEG_ARCHIVE NAMES libturbojpeg.a HINTS ${SIGNLOC_TURBOJPEG_LIBRARY_DIRS})
+  if(SIGNLOC_STATIC_THIRD_PARTY AND SIGNLOC_TURBOJPEG_ARCHIVE)
+    add_library(signloc::turbojpeg INTERFACE IMPORTED)
+    target_link_libraries(signloc::turbojpeg INTERFACE ${SIGNLOC_TURBOJPEG_ARCHIVE})
+    target_include_directories(signloc::turbojpeg INTERFACE ${SIGNLOC_TURBOJPEG_INCLUDE_DIRS})
+  else()
+    add_library(signloc::turbojpeg ALIAS PkgConfig::SIGNLOC_TURBOJPEG)
   endif()
 endif()
 

@@ -36,10 +36,11 @@ add_library(signloc::platform ALIAS signloc_platform)
 target_include_directories(signloc_platform PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(signloc_platform PUBLIC signloc_platform_devices signloc_core
                       PRIVATE signloc_warnings)
-# Image files (platform/src/image/): stb_image, compiled in one translation unit.
-# Recording format (MCAP chunks compressed with zstd or lz4; src/recording/) and YAML files.
-target_link_libraries(signloc_platform PRIVATE signloc::stb signloc::zstd signloc::lz4
-                      signloc::yaml-cpp)
+# Image files (platform/src/image/): libjpeg-turbo for JPEG, stb_image (one translation unit)
+# for PNG and PNM. Recording format (MCAP chunks compressed with zstd or lz4; src/recording/)
+# and YAML files.
+target_link_libraries(signloc_platform PRIVATE signloc::stb signloc::turbojpeg signloc::zstd
+                      signloc::lz4 signloc::yaml-cpp)
 
 # libcamera backend (Debian's 0.0.3, C++17 API): signloc::platform_libcamera, with
 # SIGNLOC_HAVE_LIBCAMERA=1 for its users. Its headers are included as system headers so that

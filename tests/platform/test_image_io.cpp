@@ -154,22 +154,42 @@ TEST(ImageIo, LoadsJpeg) {
   EXPECT_LT(max_err, 12.0);  // lossy, quality 95
 }
 
-// JPEGs whose Huffman table declares more than 256 codes: stb_image would write past its table
-// (found by tests/fuzz/fuzz_image_decode); refused before stb sees it. The second one's table
-// is cut short by the end of the file, where stb reads zeros.
-TEST(ImageIo, JpegWithAnOversizedHuffmanTableIsRefused) {
-  for (const char* name : {"crash-27a0b39809445f339e3eb95e508219efe3a3fbbd",
-                           "crash-e4a71a49376a47147de67d66509d2eec3d9dcba1"}) {
-    const std::string path =
-        std::string(SIGNLOC_SOURCE_DIR) + "/tests/fuzz/corpus/image_decode/" + name;
+// Corrupt JPEGs found by fuzzing (tests/fuzz/): a Huffman table declaring more than 256 codes
+// (the second cut short by the end of the file), an entropy-coded segment that made stb_image
+// shift by 32, a code missing from its Huffman table that tripped stb_image's assert. Each is
+// refused with the file's name and the decoder's reason; nothing is half-decoded.
+TEST(ImageIo, CorruptJpegsFoundByFuzzingAreRefused) {
+  const std::string corpus = std::string(SIGNLOC_SOURCE_DIR) + "/tests/fuzz/corpus/";
+  for (const char* name : {"image_decode/crash-27a0b39809445f339e3eb95e508219efe3a3fbbd",
+                           "image_decode/crash-e4a71a49376a47147de67d66509d2eec3d9dcba1",
+                           "image_decode/crash-af61fdf41f0f852a3a5f03c01bccd58020fa7080",
+                           "detect/crash-72495153bfde9d62a974cea93a03815cb1e5e6a9"}) {
+    const std::string path = corpus + name;
     GrayImage img;
     std::string error;
-    EXPECT_FALSE(loadGrayImage(path, img, error));
-    EXPECT_NE(error.find(path + ": corrupt JPEG (a Huffman table with more than 256 codes)"),
-              std::string::npos)
-        << error;
+    EXPECT_FALSE(loadGrayImage(path, img, error)) << path;
+    EXPECT_EQ(error.rfind(path + ": ", 0), 0u) << error;
+    EXPECT_NE(error.find("corrupt"), std::string::npos) << error;
     EXPECT_TRUE(img.pixels.empty());
   }
+}
+
+// A JPEG that is whole but whose entropy-coded data is damaged is refused, not patched over
+// (libjpeg-turbo's warnings are errors here).
+TEST(ImageIo, JpegWithDamagedScanDataIsRefused) {
+  std::vector<std::uint8_t> jpg = patternJpeg();
+  std::size_t sos = 0;
+  for (std::size_t i = 2; i + 1 < jpg.size(); ++i)
+    if (jpg[i] == 0xFF && jpg[i + 1] == 0xDA) sos = i;
+  ASSERT_GT(sos, 0u);
+  const std::size_t scan = sos + 2 + ((std::size_t{jpg[sos + 2]} << 8) | jpg[sos + 3]);
+  for (std::size_t i = scan + 8; i + 8 < jpg.size(); i += 3) jpg[i] = 0xFF;  // marker junk
+  GrayImage img;
+  std::string err;
+  const std::string path = writeBytes("damaged_scan.jpg", jpg);
+  EXPECT_FALSE(loadGrayImage(path, img, err));
+  EXPECT_EQ(err.rfind(path + ": corrupt", 0), 0u) << err;
+  EXPECT_TRUE(img.pixels.empty());
 }
 
 // A fuzz corpus input whose PGM header holds a number stb_image would overflow its int on.

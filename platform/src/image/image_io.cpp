@@ -1,10 +1,12 @@
 #include "signloc/platform/image_io.hpp"
 
 #include <stb_image.h>
+#include <turbojpeg.h>
 
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <memory>
 
 namespace signloc::platform {
 
@@ -30,8 +32,8 @@ std::uint32_t be32(const std::uint8_t* p) {
          std::uint32_t{p[3]};
 }
 
-/// stb_image decodes a cut-off JPEG without complaint (it pads with zeros), so check the
-/// structure: segments up to the first start-of-scan, then an end-of-image marker after it.
+/// A cut-off JPEG is named as such before decoding (a decoder only sees corrupt data): the
+/// structure is segments up to the first start-of-scan, then an end-of-image marker after it.
 bool jpegComplete(const std::uint8_t* b, std::size_t n) {
   std::size_t i = 2;
   while (i + 4 <= n) {
@@ -49,41 +51,6 @@ bool jpegComplete(const std::uint8_t* b, std::size_t n) {
   for (; i + 1 < n; ++i)
     if (b[i] == 0xFF && b[i + 1] == 0xD9) return true;
   return false;
-}
-
-/// Debian 12's stb_image (2.27) builds a Huffman table from a DHT segment without checking that
-/// its 16 code counts sum to at most 256, and writes past its 257-entry size table when they do
-/// (found by tests/fuzz/fuzz_image_decode; corpus crash-27a0b398...). Every DHT segment of the
-/// file (also those between the scans of a progressive JPEG) is checked here first.
-bool jpegHuffmanTablesFit(const std::uint8_t* b, std::size_t n) {
-  std::size_t i = 2;
-  while (i + 1 < n) {
-    if (b[i] != 0xFF) {  // entropy-coded data: skip to the next marker (not a stuffed 0xFF00)
-      ++i;
-      continue;
-    }
-    const std::uint8_t marker = b[i + 1];
-    if (marker == 0xFF || marker == 0x00 || (marker >= 0xD0 && marker <= 0xD7) || marker == 0x01) {
-      i += marker == 0xFF ? 1 : 2;  // fill byte, stuffed byte, RSTn, TEM: no length
-      continue;
-    }
-    if (marker == 0xD9) return true;  // end of image
-    if (i + 4 > n) return true;       // cut short: stb stops there too
-    const std::size_t len = (std::size_t{b[i + 2]} << 8) | b[i + 3];
-    const std::size_t end = i + 2 + len;
-    if (marker == 0xC4) {
-      std::size_t p = i + 4;
-      while (p < end && p < n) {
-        std::size_t codes = 0;  // stb reads zeros past the end: count only the bytes there
-        for (std::size_t k = 1; k <= 16 && p + k < n; ++k) codes += b[p + k];
-        if (codes > 256) return false;
-        if (p + 17 > n) return true;
-        p += 17 + codes;
-      }
-    }
-    i = end;
-  }
-  return true;
 }
 
 /// A PNG is complete when its chunk chain reaches IEND inside the file.
@@ -146,6 +113,48 @@ bool pnmComplete(const std::uint8_t* b, std::size_t n) {
   return i <= n && n - i >= need;
 }
 
+/// The header's size against the accepted range (before any pixel is decoded).
+bool sizeAccepted(int w, int h, int max_width, int max_height, const std::string& name,
+                  std::string& error) {
+  if (w <= 0 || h <= 0) return fail(error, name, "image has zero width or height");
+  if (w > max_width || h > max_height)
+    return fail(error, name,
+                "image is " + std::to_string(w) + "x" + std::to_string(h) +
+                    " px, larger than the maximum " + std::to_string(max_width) + "x" +
+                    std::to_string(max_height) + " px (SIGNLOC_MAX_IMAGE_WIDTH/HEIGHT)");
+  return true;
+}
+
+/// JPEG through libjpeg-turbo's TurboJPEG API: it validates the Huffman tables, the scan
+/// headers and the entropy-coded data, which Debian's stb_image (2.27) does not (fuzzing found
+/// writes past a Huffman table, shifts by 32 and assertion aborts on corrupt entropy data;
+/// corpus crash-27a0b398…, crash-af61fdf4…, detect/crash-72495153…). Every warning is an error
+/// (corrupt data is refused, not patched over), and a progressive file may hold at most 500
+/// scans (libjpeg-turbo's limit against scan floods). A colour JPEG gives its stored luma Y.
+bool decodeJpeg(const std::uint8_t* bytes, std::size_t size, const std::string& name,
+                GrayImage& out, std::string& error, int max_width, int max_height) {
+  const std::unique_ptr<void, int (*)(tjhandle)> handle(tjInitDecompress(), tjDestroy);
+  if (handle == nullptr) return fail(error, name, "cannot start the JPEG decoder");
+  const auto reason = [&handle] { return std::string(tjGetErrorStr2(handle.get())); };
+  const auto length = static_cast<unsigned long>(size);
+  int w = 0, h = 0, subsampling = 0, colorspace = 0;
+  if (tjDecompressHeader3(handle.get(), bytes, length, &w, &h, &subsampling, &colorspace) != 0)
+    return fail(error, name, "corrupt image header (" + reason() + ")");
+  if (!sizeAccepted(w, h, max_width, max_height, name, error)) return false;
+  if (colorspace == TJCS_CMYK || colorspace == TJCS_YCCK)
+    return fail(error, name, "unsupported JPEG colour space (CMYK)");
+  if (!jpegComplete(bytes, size))
+    return fail(error, name, "truncated or corrupt JPEG (no end-of-image marker)");
+  std::vector<std::uint8_t> pixels(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
+  if (tjDecompress2(handle.get(), bytes, length, pixels.data(), w, w, h, TJPF_GRAY,
+                    TJFLAG_STOPONWARNING | TJFLAG_LIMITSCANS) != 0)
+    return fail(error, name, "corrupt or truncated image (" + reason() + ")");
+  out.width = w;
+  out.height = h;
+  out.pixels = std::move(pixels);
+  return true;
+}
+
 }  // namespace
 
 bool decodeGrayImage(const std::uint8_t* bytes, std::size_t size, const std::string& name,
@@ -158,9 +167,8 @@ bool decodeGrayImage(const std::uint8_t* bytes, std::size_t size, const std::str
   if (size > static_cast<std::size_t>(INT32_MAX))
     return fail(error, name, "file too large to decode");
   const int len = static_cast<int>(size);
-  // Before any stb call: stbi_info already reads the tables in front of the frame header.
-  if (format == Format::kJpeg && !jpegHuffmanTablesFit(bytes, size))
-    return fail(error, name, "corrupt JPEG (a Huffman table with more than 256 codes)");
+  if (format == Format::kJpeg)
+    return decodeJpeg(bytes, size, name, out, error, max_width, max_height);
   if (format == Format::kPnm && !pnmNumbersFit(bytes, size))
     return fail(error, name, "corrupt PGM/PPM header (a width, height or maxval of 10^9 or more)");
   int w = 0, h = 0, channels = 0;
@@ -169,15 +177,7 @@ bool decodeGrayImage(const std::uint8_t* bytes, std::size_t size, const std::str
     return fail(error, name,
                 std::string("corrupt image header (") + (why != nullptr ? why : "unknown") + ")");
   }
-  if (w <= 0 || h <= 0) return fail(error, name, "image has zero width or height");
-  if (w > max_width || h > max_height)
-    return fail(error, name,
-                "image is " + std::to_string(w) + "x" + std::to_string(h) +
-                    " px, larger than the maximum " + std::to_string(max_width) + "x" +
-                    std::to_string(max_height) + " px (SIGNLOC_MAX_IMAGE_WIDTH/HEIGHT)");
-  if (format == Format::kJpeg && !jpegComplete(bytes, size))
-    return fail(error, name, "truncated or corrupt JPEG (no end-of-image marker)");
-
+  if (!sizeAccepted(w, h, max_width, max_height, name, error)) return false;
   if (format == Format::kPnm && !pnmComplete(bytes, size))
     return fail(error, name, "truncated PGM/PPM (pixel data shorter than the header says)");
   if (format == Format::kPng && !pngComplete(bytes, size))

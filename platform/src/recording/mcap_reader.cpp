@@ -506,8 +506,10 @@ std::uint16_t McapReader::peekId(const std::uint8_t* content, std::uint64_t size
 bool McapReader::declaredAlready(std::uint8_t op, const ByteReader& content) const {
   const auto it =
       declared_.find(std::uint32_t{op} << 16 | peekId(content.here(), content.remaining()));
+  // memcmp's pointers must not be null even for zero bytes (an empty record's content may be).
   return it != declared_.end() && it->second.size() == content.remaining() &&
-         std::memcmp(it->second.data(), content.here(), content.remaining()) == 0;
+         (content.remaining() == 0 ||
+          std::memcmp(it->second.data(), content.here(), content.remaining()) == 0);
 }
 
 void McapReader::loadChunk(const ChunkRef& ref) {

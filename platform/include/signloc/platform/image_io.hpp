@@ -1,8 +1,10 @@
-// Image files -> 8-bit gray images for core (PGM/PPM, PNG, JPEG; decoded with stb_image).
+// Image files -> 8-bit gray images for core (PGM/PPM and PNG decoded with stb_image, JPEG with
+// libjpeg-turbo, which checks corrupt entropy-coded data that stb_image does not).
 //
-// Colour is converted to gray with the ITU-R BT.601 luma weights Y = 0.299 R + 0.587 G + 0.114 B
-// in 14-bit fixed point, rounded (the same weights and rounding as OpenCV's cvtColor
-// RGB2GRAY, so comparisons against OpenCV see the same input). An alpha channel is ignored;
+// Colour PNG/PPM is converted to gray with the ITU-R BT.601 luma weights Y = 0.299 R + 0.587 G +
+// 0.114 B in 14-bit fixed point, rounded (the same weights and rounding as OpenCV's cvtColor
+// RGB2GRAY, so comparisons against OpenCV see the same input); a colour JPEG gives the luma it
+// stores (the same weights; what OpenCV's grayscale imread reads). An alpha channel is ignored;
 // 16-bit files are reduced to 8 bits by stb_image.
 //
 // Errors are values: every message names the file and the problem (missing, unreadable, empty,
