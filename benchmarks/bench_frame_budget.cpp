@@ -5,6 +5,7 @@
 //
 //   build/host-release/benchmarks/bench_frame_budget [--budget-ms B] [--clutter-reps N]
 //       [--recording build/demo/run] [--weights data/detector/perceptron.txt] [--clock cpu|wall]
+//       [--max-described K] [--max-filtered F] [--max-verified C]
 //
 // --clock cpu (default) times detect() and feeds the budget's deadlines with the thread's CPU
 // time (CLOCK_THREAD_CPUTIME_ID): the work done, unaffected by other processes on a shared
@@ -78,6 +79,7 @@ void print(const char* what, Row r) {
 int main(int argc, char** argv) {
   float budget_ms = 4.0f;
   int reps = 30;
+  DetectorConfig cfg;
   std::string recording, weights = std::string(SIGNLOC_BENCH_SOURCE_DIR) + "/data/detector/perceptron.txt";
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--budget-ms"))
@@ -86,6 +88,12 @@ int main(int argc, char** argv) {
       reps = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--recording"))
       recording = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--max-described"))
+      cfg.budget_max_described = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--max-filtered"))
+      cfg.budget_max_filtered = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--max-verified"))
+      cfg.budget_max_verified = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--weights"))
       weights = argv[i + 1];
     else if (!std::strcmp(argv[i], "--clock"))
@@ -115,7 +123,6 @@ int main(int argc, char** argv) {
   auto perf_budget = std::make_unique<PerfRegistry>(g_clock);
   auto free_det = std::make_unique<Detector>();
   auto budget_det = std::make_unique<Detector>();
-  DetectorConfig cfg;
   Status s = free_det->configure(spec.spec, camera, cfg, w.perceptron, perf.get());
   cfg.frame_budget_ms = budget_ms;
   if (s) s = budget_det->configure(spec.spec, camera, cfg, w.perceptron, perf_budget.get());
@@ -123,9 +130,11 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "bench_frame_budget: %s\n", s.message());
     return 1;
   }
-  std::printf("clock %s; budget %.2f ms, K = %d described, C = %d verified, SIFT share %.2f\n",
-              g_clock == &threadCpuNs ? "thread CPU" : "monotonic", static_cast<double>(budget_ms),
-              cfg.budget_max_described, cfg.budget_max_verified,
+  std::printf(
+      "clock %s; budget %.2f ms, K = %d described, F = %d filtered, C = %d verified, SIFT share "
+      "%.2f\n",
+      g_clock == &threadCpuNs ? "thread CPU" : "monotonic", static_cast<double>(budget_ms),
+      cfg.budget_max_described, cfg.budget_max_filtered, cfg.budget_max_verified,
               static_cast<double>(cfg.budget_sift_share));
   auto found = std::make_unique<Found>();
   auto found2 = std::make_unique<Found>();

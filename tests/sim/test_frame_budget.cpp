@@ -60,8 +60,11 @@ TEST(FrameBudget, ClutterFrameIsWorstCaseAndTheBudgetBoundsEachStage) {
   EXPECT_LE(st.described, static_cast<std::uint32_t>(cfg.budget_max_described));
   EXPECT_GT(st.described, static_cast<std::uint32_t>(cfg.budget_max_described) / 2);
   EXPECT_GT(st.budget_skipped_keypoints, 0u);
-  // Every keypoint that passed the prefilter is either described or reported as skipped.
+  // Every refined keypoint is described, rejected by the prefilter or reported as skipped; the
+  // prefilter saw at most F of them (the rest were skipped unfiltered, the least promising).
   EXPECT_EQ(st.described + st.budget_skipped_keypoints + st.prefiltered, refined);
+  EXPECT_GT(refined, static_cast<std::uint32_t>(cfg.budget_max_filtered));
+  EXPECT_LE(st.described + st.prefiltered, static_cast<std::uint32_t>(cfg.budget_max_filtered));
   EXPECT_LE(st.verified, static_cast<std::uint32_t>(cfg.budget_max_verified));
   EXPECT_GT(st.budget_skipped_candidates, 0u);
   EXPECT_EQ(st.budget_skipped_octaves, 0u);
@@ -131,6 +134,9 @@ TEST(FrameBudget, BadSettingsAreRejectedByName) {
   c = DetectorConfig{};
   c.budget_max_described = 0;
   fails(c, "budget_max_described");
+  c = DetectorConfig{};
+  c.budget_max_filtered = 0;
+  fails(c, "budget_max_filtered");
   c = DetectorConfig{};
   c.budget_sift_share = 0.0f;
   fails(c, "budget_sift_share");

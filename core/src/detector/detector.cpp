@@ -26,6 +26,8 @@ Status Detector::configure(const SignSpec& spec, const DetectorCamera& camera,
                   "detector frame_budget_ms must be finite and >= 0 (0 = unbounded)");
   if (config.budget_max_described < 1)
     return Status(StatusCode::kInvalidArgument, "detector budget_max_described must be >= 1");
+  if (config.budget_max_filtered < 1)
+    return Status(StatusCode::kInvalidArgument, "detector budget_max_filtered must be >= 1");
   if (config.budget_max_verified < 1 ||
       config.budget_max_verified > static_cast<int>(limits::kMaxCandidatesPerFrame))
     return Status(StatusCode::kInvalidArgument,
@@ -74,6 +76,7 @@ Status Detector::detect(const GrayView& image, IVector<Detection>& out) noexcept
   verify_deadline_ns_ = 0;
   if (budgeted) {
     budget.max_described = config_.budget_max_described;
+    budget.max_filtered = config_.budget_max_filtered;
     if (clock_ != nullptr) {  // (verify_deadline_ns_ > 0 implies a clock)
       const std::int64_t t0 = clock_();
       const double budget_ns = static_cast<double>(config_.frame_budget_ms) * 1e6;

@@ -673,6 +673,8 @@ void SiftDetector::blur(const Pixel* src, Pixel* dst, int width, int height, flo
 Status SiftDetector::setBudget(const SiftBudget& budget) noexcept {
   if (budget.max_described < 0)
     return Status(StatusCode::kInvalidArgument, "sift: budget max_described is negative");
+  if (budget.max_filtered < 0)
+    return Status(StatusCode::kInvalidArgument, "sift: budget max_filtered is negative");
   budget_ = budget;
   return Status::ok();
 }
@@ -1305,7 +1307,9 @@ __attribute__((noinline)) void SiftDetector::refine(Layer& L, int x, int y, floa
   kp.response = std::fabs(contr) / (255.0f * kPixelScale);
   kp.octave = static_cast<std::int16_t>(octave);
   kp.layer = static_cast<std::int16_t>(layer);
-  if (filter_ != nullptr && !filter_(filter_context_, kp)) {
+  // With a describe budget the filter runs later, in order of promise (flushDeferred).
+  const bool defer = budget_.max_described > 0;
+  if (!defer && filter_ != nullptr && !filter_(filter_context_, kp)) {
     ++stats_.rejected_filter;
     return;
   }
@@ -1320,10 +1324,10 @@ __attribute__((noinline)) void SiftDetector::refine(Layer& L, int x, int y, floa
   if (cx > width - 2) cx = width - 2;
   if (cy < 1) cy = 1;
   if (cy > height - 2) cy = height - 2;
-  if (budget_.max_described > 0) {
-    // Described after the layer's search, the most promising first (flushDeferred).
+  if (defer) {
+    // Filtered and described after the layer's search, the most promising first (flushDeferred).
     Deferred dk{kp.u, kp.v, kp.scale, kp.response, kp.octave, kp.layer, gauss, xo, yo,
-                sigma_oct, cx, cy};
+                sigma_oct, cx, cy, false};
     if (!deferred_.push_back(dk)) ++stats_.budget_skipped_keypoints;
     return;
   }
@@ -1344,40 +1348,62 @@ void SiftDetector::queuePending(Layer& L, const Keypoint& kp, const Pixel* gauss
   if (n_pending_ == kPendingBatch) flushPending(L, out);
 }
 
-// The layer's deferred keypoints: all of them, in the order refine() found them, when they fit
-// the quota (then the output is that of the unbudgeted path: the same calls in the same order);
-// otherwise the `quota` largest |response| (ties: the earlier found), still in found order.
-void SiftDetector::flushDeferred(Layer& L, std::size_t quota, IVector<Keypoint>& out) noexcept {
+Keypoint SiftDetector::keypointOf(const Deferred& d) noexcept {
+  Keypoint kp;
+  kp.u = d.u;
+  kp.v = d.v;
+  kp.scale = d.scale;
+  kp.response = d.response;
+  kp.octave = d.octave;
+  kp.layer = d.layer;
+  return kp;
+}
+
+// The layer's deferred keypoints. Selection: each is filtered (setKeypointFilter) in order of
+// promise, |response| descending (ties: the earlier found), until `quota` passed or
+// `filter_quota` were filtered; the rest are skipped unfiltered. Then the selected are described
+// in the order refine() found them. When nothing binds every keypoint is filtered and the
+// passing ones are described with the same calls in the same order as without a budget (the
+// filter reads only its arguments and the image), so the output is the unbudgeted one.
+void SiftDetector::flushDeferred(Layer& L, std::size_t quota, std::size_t filter_quota,
+                                 IVector<Keypoint>& out) noexcept {
   const std::size_t n = deferred_.size();
-  float cut = -1.0f;        // describe responses > cut, and ...
-  std::size_t at_cut = 0;   // ... this many equal to cut (the first found)
-  if (n > quota) {
-    for (std::size_t i = 0; i < n; ++i) deferred_rank_[i] = deferred_[i].response;
-    if (quota == 0) {
-      cut = 1e30f;
-    } else {
-      float* r = deferred_rank_.data();
-      std::nth_element(r, r + (n - quota), r + n);  // heap-free selection
-      cut = r[n - quota];
-      std::size_t above = 0;
-      for (std::size_t i = 0; i < n; ++i)
-        if (deferred_[i].response > cut) ++above;
-      at_cut = quota - above;
+  if (n == 0) return;
+  const bool filtered = filter_ != nullptr;
+  const std::size_t tries = std::min(n, filtered ? filter_quota : quota);
+  std::uint32_t* order = deferred_order_.data();
+  for (std::size_t i = 0; i < n; ++i) order[i] = static_cast<std::uint32_t>(i);
+  // Promise order matters only when something binds; then it is built a chunk at a time (each
+  // about twice what the K share still needs) by heap selection: no allocation, no recursion
+  // (std::sort's introsort recurses, which the stack bound refuses).
+  const bool ranked = tries < n || n > quota;
+  const auto before = [this](std::uint32_t a, std::uint32_t b) {
+    const float ra = deferred_[a].response, rb = deferred_[b].response;
+    return ra > rb || (ra == rb && a < b);
+  };
+  std::size_t passed = 0, tried = 0, sorted = ranked ? 0 : n;
+  for (; tried < tries && passed < quota; ++tried) {
+    if (tried == sorted) {
+      const std::size_t want = std::min(tries - sorted, 2 * (quota - passed) + kPendingBatch);
+      std::partial_sort(order + sorted, order + sorted + want, order + n, before);
+      sorted += want;
     }
-    stats_.budget_skipped_keypoints += static_cast<std::uint32_t>(n - quota);
+    Deferred& d = deferred_[order[tried]];
+    if (filtered && !filter_(filter_context_, keypointOf(d))) {
+      ++stats_.rejected_filter;
+      continue;
+    }
+    d.selected = true;
+    ++passed;
   }
+  filtered_ += tried;
+  stats_.budget_skipped_keypoints += static_cast<std::uint32_t>(n - tried);
   std::size_t queued = 0;
   const bool timed = budget_.deadline_ns > 0 && clock_ != nullptr;
   bool late = false;
   for (std::size_t i = 0; i < n; ++i) {
     const Deferred& d = deferred_[i];
-    if (n > quota) {
-      if (d.response < cut) continue;
-      if (d.response == cut) {
-        if (at_cut == 0) continue;
-        --at_cut;
-      }
-    }
+    if (!d.selected) continue;
     // Late: the rest of the layer's selection is skipped too (checked once per batch).
     if (timed && !late && queued % kPendingBatch == 0 && queued > 0)
       late = clock_() > budget_.deadline_ns;
@@ -1386,14 +1412,7 @@ void SiftDetector::flushDeferred(Layer& L, std::size_t quota, IVector<Keypoint>&
       continue;
     }
     ++queued;
-    Keypoint kp;
-    kp.u = d.u;
-    kp.v = d.v;
-    kp.scale = d.scale;
-    kp.response = d.response;
-    kp.octave = d.octave;
-    kp.layer = d.layer;
-    queuePending(L, kp, d.gauss, d.x, d.y, d.sigma_oct, d.cx, d.cy, out);
+    queuePending(L, keypointOf(d), d.gauss, d.x, d.y, d.sigma_oct, d.cx, d.cy, out);
     ++described_;
   }
   deferred_.clear();
@@ -1430,7 +1449,8 @@ void SiftDetector::flushPending(Layer& L, IVector<Keypoint>& out) noexcept {
 }
 
 void SiftDetector::detectLayer(int octave, int layer, int width, int height, int base_slot,
-                               std::size_t quota, IVector<Keypoint>& out) noexcept {
+                               std::size_t quota, std::size_t filter_quota,
+                               IVector<Keypoint>& out) noexcept {
   const std::int64_t t_start = now();
   const SiftParams& p = params_;
   const int s = p.intervals;
@@ -1515,7 +1535,7 @@ void SiftDetector::detectLayer(int octave, int layer, int width, int height, int
     const int ne = keepExtrema(xs, nc, g, y * w, w, width);
     for (int k = 0; k < ne; ++k) refine(L, xs[k], y, d_c[xs[k]], out);
   }
-  if (budget_.max_described > 0) flushDeferred(L, quota, out);
+  if (budget_.max_described > 0) flushDeferred(L, quota, filter_quota, out);
   flushPending(L, out);
   timers_.orientation_ns += L.t_ori;
   timers_.descriptor_ns += L.t_desc;
@@ -1609,10 +1629,22 @@ Status SiftDetector::detect(const GrayView& image, IVector<Keypoint>& out) noexc
   // Describe budget: the layers' shares (SiftBudget::max_described).
   const std::size_t max_described = static_cast<std::size_t>(budget_.max_described);
   const int total_layers = n_oct * s + extra;
-  const std::size_t reserve =
-      total_layers > 0 ? max_described / (2 * static_cast<std::size_t>(total_layers)) : 0;
+  // A layer may use what is left of a per-frame count minus a reserve of count / (2 x layers)
+  // for each layer still to come (describe and filter budgets alike).
+  const auto share = [total_layers](std::size_t count, std::size_t used, int layers_done) {
+    if (count == 0 || total_layers <= 0) return count;
+    const std::size_t reserve = count / (2 * static_cast<std::size_t>(total_layers));
+    const std::size_t left = count > used ? count - used : 0;
+    const std::size_t after = static_cast<std::size_t>(
+        total_layers - layers_done - 1 > 0 ? total_layers - layers_done - 1 : 0);
+    return left > reserve * after ? left - reserve * after : std::min(left, reserve);
+  };
+  const std::size_t max_filtered = budget_.max_filtered > 0
+                                       ? static_cast<std::size_t>(budget_.max_filtered)
+                                       : limits::kMaxKeypoints;
   int layers_done = 0;
   described_ = 0;
+  filtered_ = 0;
   deferred_.clear();
   for (int o = 0; o < n_oct; ++o) {
     if (width < 2 * p.border_px + 3 || height < 2 * p.border_px + 3) break;
@@ -1632,15 +1664,11 @@ Status SiftDetector::detect(const GrayView& image, IVector<Keypoint>& out) noexc
       t0 = now();
       blur(level(slot(i + 1)), level(slot(i + 2)), width, height, sig_inc[i + 2 + kSigOffset]);
       timers_.pyramid_ns += now() - t0;
-      std::size_t quota = 0;
-      if (max_described > 0) {
-        const std::size_t left = max_described - described_;
-        const std::size_t after = static_cast<std::size_t>(
-            total_layers - layers_done - 1 > 0 ? total_layers - layers_done - 1 : 0);
-        quota = left > reserve * after ? left - reserve * after : std::min(left, reserve);
-      }
+      const std::size_t quota = share(max_described, described_, layers_done);
+      const std::size_t filter_quota =
+          budget_.max_filtered > 0 ? share(max_filtered, filtered_, layers_done) : max_filtered;
       ++layers_done;
-      detectLayer(o + first_octave, i, width, height, base_slot, quota, out);
+      detectLayer(o + first_octave, i, width, height, base_slot, quota, filter_quota, out);
     }
     if (o + 1 < n_oct) {
       t0 = now();

@@ -81,5 +81,71 @@ TEST(SiftFilter, DroppedKeypointsAreMissingAndTheRestIsUnchanged) {
   EXPECT_EQ(sift->stats().rejected_filter, 0u);
 }
 
+struct PromiseLog {
+  int calls = 0;
+  float min_response = 1e30f;  ///< smallest |response| the filter saw
+  float max_u = 0.0f;
+};
+
+bool logPromise(void* context, const Keypoint& kp) noexcept {
+  PromiseLog& log = *static_cast<PromiseLog*>(context);
+  ++log.calls;
+  if (kp.response < log.min_response) log.min_response = kp.response;
+  return kp.u < log.max_u;
+}
+
+// With a budget the filter runs after each layer's search: every refined keypoint when nothing
+// binds (then the output is the unbudgeted one), else at most max_filtered per frame, the
+// largest |response| of each layer first.
+TEST(SiftFilter, UnderABudgetTheFilterSeesTheMostPromisingAtMostFPerFrame) {
+  const test::TestImage img = test::integerScene(320, 240, 3u);
+  auto sift = std::make_unique<SiftDetector>();
+  auto plain = std::make_unique<KeypointVector>();
+  auto out = std::make_unique<KeypointVector>();
+  PromiseLog log;
+  log.max_u = 160.0f;
+  sift->setKeypointFilter(&logPromise, &log);
+  ASSERT_TRUE(sift->detect(img.view(), *plain).isOk());
+  const int refined = log.calls;
+  ASSERT_GT(refined, 40);
+
+  SiftBudget loose;
+  loose.max_described = 100000;
+  loose.max_filtered = 100000;
+  ASSERT_TRUE(sift->setBudget(loose).isOk());
+  log = PromiseLog{};
+  log.max_u = 160.0f;
+  SIGNLOC_EXPECT_NO_ALLOCATIONS(ASSERT_TRUE(sift->detect(img.view(), *out).isOk()));
+  EXPECT_EQ(log.calls, refined);
+  ASSERT_EQ(out->size(), plain->size());
+  for (std::size_t i = 0; i < out->size(); ++i) EXPECT_TRUE(same((*plain)[i], (*out)[i])) << i;
+  EXPECT_EQ(sift->stats().budget_skipped_keypoints, 0u);
+
+  SiftBudget tight = loose;
+  tight.max_filtered = refined / 4;
+  ASSERT_TRUE(sift->setBudget(tight).isOk());
+  log = PromiseLog{};
+  log.max_u = 1e9f;  // every filtered keypoint passes: the skipped ones were never filtered
+  ASSERT_TRUE(sift->detect(img.view(), *out).isOk());
+  EXPECT_LE(log.calls, tight.max_filtered);
+  EXPECT_GT(log.calls, 0);
+  const SiftStats& st = sift->stats();
+  EXPECT_EQ(st.described + st.budget_skipped_keypoints, static_cast<std::uint32_t>(refined));
+  EXPECT_EQ(st.described, static_cast<std::uint32_t>(log.calls));
+  // Within each layer the described keypoints are that layer's largest |response|.
+  for (const Keypoint& k : *out)
+    for (const Keypoint& p : *plain)
+      if (p.octave == k.octave && p.layer == k.layer && p.response > k.response) {
+        bool described = false;
+        for (const Keypoint& q : *out) described = described || (q.u == p.u && q.v == p.v);
+        EXPECT_TRUE(described) << p.u << "," << p.v;
+      }
+
+  SiftBudget bad;
+  bad.max_filtered = -1;
+  EXPECT_FALSE(sift->setBudget(bad).isOk());
+  ASSERT_TRUE(sift->setBudget(SiftBudget{}).isOk());
+}
+
 }  // namespace
 }  // namespace signloc

@@ -84,6 +84,10 @@ struct DetectorConfig {
   /// K: refined keypoints described per frame under a budget. Normal 640 x 480 frames describe
   /// far fewer after the prefilter (docs/realtime.md), so the bound binds on clutter only.
   int budget_max_described = 512;
+  /// F: refined keypoints passed to the prefilter per frame under a budget (the blob probe, ~1 us
+  /// each on cluttered texture), most promising first, the same per-layer shares as K; each
+  /// layer's stop once its K share has passed. Binds on clutter only (docs/realtime.md).
+  int budget_max_filtered = 1024;
   /// C: candidates verified per frame under a budget, [1, limits::kMaxCandidatesPerFrame].
   int budget_max_verified = 24;
   /// Fraction of the budget after which SIFT starts no further octave, (0, 1].

@@ -162,6 +162,10 @@ struct SiftBudget {
   /// |response| go first; a layer may use the budget left minus a reserve of
   /// max_described / (2 x layers) for each layer still to come, so coarse scales keep a share.
   int max_described = 0;
+  /// With max_described: at most this many refined keypoints per frame are passed to the
+  /// keypoint filter, the most promising first, the same shares per layer; 0 = no limit. The
+  /// filter runs after each layer's search, until the layer's describe share has passed it.
+  int max_filtered = 0;
   /// Monotonic time (ns, the clock of the PerfRegistry given to the constructor) after which the
   /// remaining octaves (the coarsest: largest scales, fewest pixels) are skipped, checked
   /// before each octave after the first, and a layer's remaining selected keypoints are not
@@ -246,13 +250,17 @@ class SiftDetector {
   struct Layer;
   /// `quota`: refined keypoints this layer may describe (with a describe budget).
   void detectLayer(int octave, int layer, int width, int height, int base_slot,
-                   std::size_t quota, IVector<Keypoint>& out) noexcept;
+                   std::size_t quota, std::size_t filter_quota, IVector<Keypoint>& out) noexcept;
   void refine(Layer& layer, int x, int y, float v, IVector<Keypoint>& out) noexcept;
   void flushPending(Layer& layer, IVector<Keypoint>& out) noexcept;
   void queuePending(Layer& layer, const Keypoint& kp, const Pixel* gauss, float x, float y,
                     float sigma_oct, int cx, int cy, IVector<Keypoint>& out) noexcept;
-  /// Budget: describes the layer's deferred keypoints (at most `quota`, by |response|).
-  void flushDeferred(Layer& layer, std::size_t quota, IVector<Keypoint>& out) noexcept;
+  struct Deferred;
+  /// Budget: filters (at most `filter_quota`) and describes (at most `quota`) the layer's
+  /// deferred keypoints, by |response|.
+  void flushDeferred(Layer& layer, std::size_t quota, std::size_t filter_quota,
+                     IVector<Keypoint>& out) noexcept;
+  static Keypoint keypointOf(const Deferred& d) noexcept;
   void addKeypoint(const Keypoint& kp, IVector<Keypoint>& out) noexcept;
   bool wouldKeep(float response, const IVector<Keypoint>& out) const noexcept;
   static std::size_t budget(const IVector<Keypoint>& out) noexcept;
@@ -291,16 +299,18 @@ class SiftDetector {
   std::array<Pending, kPendingBatch> pending_{};
   int n_pending_ = 0;
   /// Budget: a layer's refined keypoints wait here until the layer is searched, then the most
-  /// promising are described (flushDeferred). Unused without a describe budget.
+  /// promising are filtered and described (flushDeferred). Unused without a describe budget.
   struct Deferred {
     float u, v, scale, response;  ///< the Keypoint's fields (input pixels)
     std::int16_t octave, layer;
     const Pixel* gauss;
     float x, y, sigma_oct;
     int cx, cy;
+    bool selected;  ///< passed the filter within the layer's quotas
   };
   SiftBudget budget_{};
   std::size_t described_ = 0;  ///< detect(): refined keypoints described so far
+  std::size_t filtered_ = 0;   ///< detect(): refined keypoints passed to the filter so far
   SiftKeypointFilter filter_ = nullptr;
   void* filter_context_ = nullptr;
   float octave_offset_ = 0.0f;  ///< detect(): input pixel of the current octave's pixel 0
@@ -313,7 +323,7 @@ class SiftDetector {
   // Large buffers last and NOT value-initialised (pages stay untouched until used).
   std::array<std::uint32_t, limits::kMaxKeypoints> heap_;
   FixedVector<Deferred, limits::kMaxKeypoints> deferred_;
-  std::array<float, limits::kMaxKeypoints> deferred_rank_;  ///< selection scratch
+  std::array<std::uint32_t, limits::kMaxKeypoints> deferred_order_;  ///< selection scratch
   std::array<float, kRowScratch> row_a_;
   std::array<float, kRowScratch> row_b_;
   /// Extremum scan: D rows y, y + 1 and two of the six 3-wide row extreme rows (detectLayer).
