@@ -73,8 +73,9 @@ struct DetectorConfig {
   int prefilter_max_pixels = 32;
   /// Frame budget, milliseconds per detect(); 0 = unbounded (every keypoint described, every
   /// candidate verified, every octave searched). With a budget the work per stage is bounded:
-  /// at most budget_max_described keypoints described (SiftBudget: by |response| within a
-  /// layer, a reserve per layer for the coarser scales), at most budget_max_verified candidates
+  /// at most budget_max_filtered keypoints prefiltered and budget_max_described described
+  /// (SiftBudget: by |response| within a layer, a reserve per layer for the coarser scales;
+  /// the prefilter then runs after each layer's search), at most budget_max_verified candidates
   /// verified (best perceptron score first; none that would end after the budget at the recent
   /// slowest verification's time, a maximum decaying by 1/8 per frame), and SIFT skips
   /// its remaining (coarsest) octaves once budget_sift_share of the budget has passed. The
