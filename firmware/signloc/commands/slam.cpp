@@ -5,8 +5,9 @@
 // every camera frame goes through the detector and each detection keeps its upright P3P
 // solutions as sign poses in the robot frame (the off-ground gate of localize and map). Then:
 //   1. odometry: the wheel-to-visual calibration (OdometryCalibrator) is fitted over the whole
-//      drive, and the drive is dead-reckoned once more with that final calibration and the slip
-//      switch (OdometrySelector), from robot.yaml's initial_pose (the map frame);
+//      drive, and the drive is dead-reckoned once more with that final calibration (distance
+//      from robot.yaml's wheel radii unless --calibrated-distance) and the slip switch
+//      (OdometrySelector), from robot.yaml's initial_pose (the map frame);
 //   2. keyframes: the frames with a detection, plus one every 0.3 m / 0.15 rad of motion;
 //   3. sim::runSignSlam (sign_slam.hpp): the pose graph, the P3P max-mixture, the association
 //      of tracks to signs by hypothesis tests over the whole graph, phantoms dropped;
@@ -55,6 +56,16 @@ struct SlamOptions {
   /// > 0: the graph estimates the systematic odometry error with priors of this scale
   /// (sim::SignSlamConfig::estimateOdometryBias); 0: held at zero.
   double odometry_bias_prior_scale = 0.0;
+  /// > 0: the graph estimates the distance scale s alone (sim::SignSlamConfig's
+  /// odom_scale_prior_sigma) with a zero-mean prior of this sigma (dimensionless); 0: held at
+  /// zero. Off: the signs pull it to +0.2..+0.4 % on campus-12 (docs/slam.md).
+  double odometry_scale_prior_sigma = 0.0;
+  /// Dead-reckon distance with the calibration's distance factor b0 (v = b0 v_w + b1 w_w).
+  /// Off: b0 = 1, robot.yaml's wheel radii set the distance and so the map's scale; the
+  /// calibration's b1, a0, a1 still apply. b0 is fitted to the visual odometry's speed, whose
+  /// correlated error leaves it 0.2..0.6 % off over a drive and the map inherits it
+  /// (docs/slam.md).
+  bool calibrated_distance = false;
 };
 
 /// A velocity sample of the log: wheel (with its interval) or visual.
@@ -70,14 +81,16 @@ struct FrameRecord {
 };
 
 /// Dead reckoning with the whole drive's calibration: pass 1 fits it (online, as localize does,
-/// its final value is the fit over every pair), pass 2 integrates with it.
+/// its final value is the fit over every pair), pass 2 integrates with it (its distance factor
+/// b0 only when `calibrated_distance`; SlamOptions::calibrated_distance).
 std::vector<platform::StampedPose> calibratedOdometry(const std::vector<OdometrySample>& samples,
-                                                      const Pose2& start,
+                                                      const Pose2& start, bool calibrated_distance,
                                                       OdometryCalibration* fitted) {
+  const SlipConfig slip = firmware::localizerSlipConfig(true);
   OdometryCalibrator cal;
   OdometrySelector sel;
   (void)cal.configure(OdometryCalibrationConfig{});
-  (void)sel.configure(firmware::localizerSlipConfig(true), 200000000);
+  (void)sel.configure(slip, 200000000);
   for (const OdometrySample& s : samples) {
     if (s.wheel) {
       cal.onWheel(s.v);
@@ -88,8 +101,9 @@ std::vector<platform::StampedPose> calibratedOdometry(const std::vector<Odometry
     }
   }
   *fitted = cal.calibration();
+  const double distance_factor = calibrated_distance ? fitted->b0 : 1.0;
   OdometrySelector sel2;
-  (void)sel2.configure(firmware::localizerSlipConfig(true), 200000000);
+  (void)sel2.configure(slip, 200000000);
   std::vector<platform::StampedPose> out;
   Pose2 p = start;
   bool first = true;
@@ -99,7 +113,7 @@ std::vector<platform::StampedPose> calibratedOdometry(const std::vector<Odometry
       continue;
     }
     VelocitySample w = s.v;
-    w.v_mps = fitted->b0 * s.v.v_mps + fitted->b1 * s.v.omega_radps;
+    w.v_mps = distance_factor * s.v.v_mps + fitted->b1 * s.v.omega_radps;
     w.omega_radps = fitted->a0 * s.v.v_mps + fitted->a1 * s.v.omega_radps;
     const OdometryChoice c = sel2.select(w);
     const double t_s = static_cast<double>(s.v.stamp_ns) * 1e-9;
@@ -263,7 +277,7 @@ int runSlam(ToolContext& ctx, const SlamOptions& o) {
   // ---- Odometry and keyframes.
   OdometryCalibration fitted;
   const std::vector<platform::StampedPose> odo =
-      calibratedOdometry(samples, robot.initial_pose, &fitted);
+      calibratedOdometry(samples, robot.initial_pose, o.calibrated_distance, &fitted);
   std::vector<Pose2> kf_odo{odo.front().pose};
   std::vector<double> kf_t{odo.front().t_s};
   std::vector<sim::SignObservation> observations;
@@ -290,6 +304,7 @@ int runSlam(ToolContext& ctx, const SlamOptions& o) {
   cfg.iterations = o.iterations;
   cfg.scaleSigmas(o.odometry_sigma_scale, o.observation_sigma_scale);
   if (o.odometry_bias_prior_scale > 0.0) cfg.estimateOdometryBias(o.odometry_bias_prior_scale);
+  if (o.odometry_scale_prior_sigma > 0.0) cfg.odom_scale_prior_sigma = o.odometry_scale_prior_sigma;
   sim::SignSlamResult res;
   err = sim::runSignSlam(kf_odo, kf_t, robot.initial_pose, observations, cfg, &res);
   if (!err.empty()) {
@@ -340,9 +355,10 @@ int runSlam(ToolContext& ctx, const SlamOptions& o) {
   std::printf(
       "slam: %s: %.1f s of drive, %zu frames, %zu sign detections (%zu P3P solutions not "
       "upright), %zu keyframes; odometry calibration v = %.4f v_w %+.4f w_w, w = %+.4f v_w + "
-      "%.4f w_w\n",
+      "%.4f w_w (distance factor %s)\n",
       o.log.c_str(), t_last_s - t_first_s, frames.size(), detections, tilted, kf_odo.size(),
-      fitted.b0, fitted.b1, fitted.a0, fitted.a1);
+      fitted.b0, fitted.b1, fitted.a0, fitted.a1,
+      o.calibrated_distance ? "applied" : "not applied: robot.yaml's wheel radii");
   std::printf(
       "  %zu tracks (%zu shorter than %zu dropped, %zu ambiguous left out), %zu re-observations of "
       "a mapped sign, %zu "
@@ -352,7 +368,7 @@ int runSlam(ToolContext& ctx, const SlamOptions& o) {
       res.loop_closures,
       res.signs.size(), res.signs_merged, res.signs_dropped, o.min_observations, res.outliers,
       res.optimisations, res.final_cost);
-  if (o.odometry_bias_prior_scale > 0.0)
+  if (o.odometry_bias_prior_scale > 0.0 || o.odometry_scale_prior_sigma > 0.0)
     std::printf(
         "  systematic odometry error: distance scale %+.4f +- %.4f, turn scale %+.4f +- %.4f, "
         "heading %+.5f +- %.5f rad/m\n",
@@ -407,6 +423,13 @@ void registerSlamCommand(CLI::App& app, ToolContext& ctx) {
                   "Estimate the systematic odometry error (distance scale, turn scale, heading "
                   "per metre) with priors of this scale x (2 %, 3 %, 0.02 rad/m); 0: off")
       ->check(CLI::Range(0.0, 100.0));
+  cmd->add_option("--odometry-scale-sigma", o.odometry_scale_prior_sigma,
+                  "Estimate the odometry's distance scale alone, with a prior of this sigma "
+                  "(e.g. 0.01 = 1 %); 0: held at the calibration's")
+      ->check(CLI::Range(0.0, 1.0));
+  cmd->add_flag("--calibrated-distance", o.calibrated_distance,
+                "Dead-reckon distance with the wheel-to-visual calibration's distance factor "
+                "(default: robot.yaml's wheel radii; the calibration's turn terms apply either way)");
   cmd->add_option("--iterations", o.iterations, "Gauss-Newton iterations per hypothesis")
       ->check(CLI::Range(1, 1000));
   cmd->add_flag("-v,--verbose", o.verbose, "Print each track's association decision");
