@@ -22,6 +22,7 @@ struct OnlineOptions {
   int proposal_min_observations = static_cast<int>(FastSlamConfig{}.proposal_min_observations);
   double turn_sigma = FastSlamConfig{}.sigma_yaw_per_sqrt_rad;
   double distance_sigma = FastSlamConfig{}.sigma_xy_per_sqrt_m;
+  bool calibrate_odometry = firmware::SlamMapperOptions{}.calibrate_odometry;
 };
 OnlineOptions g_online;
 
@@ -50,6 +51,8 @@ void addOnlineSlamOptions(CLI::App* cmd) {
   cmd->add_option("--turn-sigma", g_online.turn_sigma,
                   "--online: prediction heading noise per sqrt(rad) turned, rad")
       ->check(CLI::Range(0.0, 1.0));
+  cmd->add_flag("!--no-odometry-calibration", g_online.calibrate_odometry,
+                "--online: predict with the raw wheel odometry (no online wheel-to-visual fit)");
   cmd->add_option("--distance-sigma", g_online.distance_sigma,
                   "--online: prediction position noise per sqrt(m) driven, m")
       ->check(CLI::Range(0.0, 1.0));
@@ -72,6 +75,7 @@ int runOnlineSlam(ToolContext& ctx, const std::string& log, const firmware::Slam
       static_cast<std::uint32_t>(g_online.proposal_min_observations);
   mo.slam.sigma_yaw_per_sqrt_rad = g_online.turn_sigma;
   mo.slam.sigma_xy_per_sqrt_m = g_online.distance_sigma;
+  mo.calibrate_odometry = g_online.calibrate_odometry;
   std::string err = mapper->configure(files, mo, ctx.perf);
   platform::RecordingReader reader;
   if (err.empty()) {
