@@ -425,7 +425,7 @@ void registerSlamCommand(CLI::App& app, ToolContext& ctx) {
       ->check(CLI::Range(0.0, 100.0));
   cmd->add_option("--odometry-scale-sigma", o.odometry_scale_prior_sigma,
                   "Estimate the odometry's distance scale alone, with a prior of this sigma "
-                  "(e.g. 0.01 = 1 %); 0: held at the calibration's")
+                  "(e.g. 0.01 = 1 %); 0: the dead-reckoned distance as it is")
       ->check(CLI::Range(0.0, 1.0));
   cmd->add_flag("--calibrated-distance", o.calibrated_distance,
                 "Dead-reckon distance with the wheel-to-visual calibration's distance factor "
