@@ -128,21 +128,10 @@ struct Line {
   bool ok = false;
 };
 
-/// Profiles perpendicular to side a->b at the given fractions (outward normal `n`), from
-/// `inward_px` inside the ink to `outward_px` outside it, every kStep pixels, with each
-/// profile's brightest (paper) and darkest (ink) sample. The samples themselves are taken again
-/// by fitEdge rather than kept (the detector's stack budget).
-struct SideProfiles {
-  static constexpr int kMaxProfiles = 18;
-  static constexpr int kMaxSteps = 64;
-  static constexpr float kStep = 0.25f;
-  Eigen::Vector2f q[kMaxProfiles];
-  float paper[kMaxProfiles], ink[kMaxProfiles];
-  int count = 0, steps = 0;
-  float inward_px = 0.0f;
-  Eigen::Vector2f n;
-};
+using SideProfiles = CornerRefiner::SideProfiles;
 
+/// Fills `out` with the profiles perpendicular to side a->b at the given fractions (outward
+/// normal `n`), from `inward_px` inside the ink to `outward_px` outside it.
 void sampleSide(const GrayView& img, const Eigen::Vector2f& a, const Eigen::Vector2f& b,
                 const Eigen::Vector2f& n, const float* fractions, int n_fractions, float inward_px,
                 float outward_px, SideProfiles& out) noexcept {
@@ -155,9 +144,11 @@ void sampleSide(const GrayView& img, const Eigen::Vector2f& a, const Eigen::Vect
     const Eigen::Vector2f q = a + fractions[k] * (b - a);
     out.q[k] = q;
     float paper = 0.0f, ink = 255.0f;
+    float* const g_row = out.gray[k];
     for (int s = 0; s <= out.steps; ++s) {
       const float off = -inward_px + SideProfiles::kStep * static_cast<float>(s);
       const float g = bilinear(img, q.x() + off * n.x(), q.y() + off * n.y());
+      g_row[s] = g;
       if (g > paper) paper = g;
       if (g < ink) ink = g;
     }
@@ -199,7 +190,7 @@ constexpr float kInkQuantile = 0.25f;
 /// ink's depth crosses at the ink's mid-level (`ink_ratio` x its paper: the ink's reflectance
 /// follows the light like the paper's), one shallower than kMinInkFraction gives no point.
 /// Least-squares line through the points.
-Line fitEdge(const GrayView& img, const SideProfiles& p, const Eigen::Vector2f& side,
+Line fitEdge(const SideProfiles& p, const Eigen::Vector2f& side,
              float ink_ratio) noexcept {
   Eigen::Vector2f pts[SideProfiles::kMaxProfiles];
   int count = 0;
@@ -213,13 +204,10 @@ Line fitEdge(const GrayView& img, const SideProfiles& p, const Eigen::Vector2f& 
         0.5f * (p.paper[k] + (contrast >= kReachedInk * ref_contrast ? p.ink[k] : ref_ink));
     int found = -1;
     float t_found = 0.0f;
-    const auto sample = [&](int s) {
-      const float off = -p.inward_px + SideProfiles::kStep * static_cast<float>(s);
-      return bilinear(img, p.q[k].x() + off * p.n.x(), p.q[k].y() + off * p.n.y());
-    };
-    float g0 = sample(0);
+    const float* const g_row = p.gray[k];
+    float g0 = g_row[0];
     for (int s = 0; s < p.steps; ++s) {
-      const float g1 = sample(s + 1);
+      const float g1 = g_row[s + 1];
       if (g0 < level && g1 >= level) {
         found = s;
         t_found = (level - g0) / (g1 - g0);
@@ -279,7 +267,7 @@ bool intersect(const Line& l0, const Line& l1, Eigen::Vector2f& out) noexcept {
 
 }  // namespace
 
-int refineCorners(const GrayView& image, Quad& quad) noexcept {
+int CornerRefiner::refine(const GrayView& image, Quad& quad) noexcept {
   const Eigen::Vector2f centre = 0.25f * (quad[0] + quad[1] + quad[2] + quad[3]);
   auto outward = [&](const Eigen::Vector2f& a, const Eigen::Vector2f& b) {
     const Eigen::Vector2f d = (b - a).normalized();
@@ -299,25 +287,22 @@ int refineCorners(const GrayView& image, Quad& quad) noexcept {
   float inward = 0.15f * e_height + 1.0f;
   if (inward > 6.0f) inward = 6.0f;
   const float e_width = 0.5f * ((quad[0] - quad[1]).norm() + (quad[2] - quad[3]).norm());
-  const auto reach = [](float px) {
-    return px < kMinOutwardPx ? kMinOutwardPx : (px > kMaxOutwardPx ? kMaxOutwardPx : px);
-  };
-  const float outward_px[2] = {reach(kOutwardPerHeight * e_height),  // top, bottom
-                               reach(kOutwardPerWidth * e_width)};   // left, right
+  const float outward_px[2] = {
+      std::clamp(kOutwardPerHeight * e_height, kMinOutwardPx, kMaxOutwardPx),  // top, bottom
+      std::clamp(kOutwardPerWidth * e_width, kMinOutwardPx, kMaxOutwardPx)};   // left, right
   // Top, bottom, left, right.
-  SideProfiles sides[4];
   const Eigen::Vector2f ends[4][2] = {
       {quad[0], quad[1]}, {quad[2], quad[3]}, {quad[0], quad[2]}, {quad[1], quad[3]}};
   for (int i = 0; i < 4; ++i) {
     const bool right = i == 3;
     sampleSide(image, ends[i][0], ends[i][1], outward(ends[i][0], ends[i][1]),
                right ? kRight : kFull, right ? kNumRight : kNumFull, inward, outward_px[i / 2],
-               sides[i]);
+               sides_[i]);
   }
-  const float ink_ratio = inkRatio(sides, 4, kInkQuantile);
+  const float ink_ratio = inkRatio(sides_, 4, kInkQuantile);
   Line lines[4];
   for (int i = 0; i < 4; ++i)
-    lines[i] = fitEdge(image, sides[i], (ends[i][1] - ends[i][0]).normalized(), ink_ratio);
+    lines[i] = fitEdge(sides_[i], (ends[i][1] - ends[i][0]).normalized(), ink_ratio);
   const Line &top = lines[0], &bottom = lines[1], &left = lines[2], &right = lines[3];
   const Line* pairs[4][2] = {{&top, &left}, {&top, &right}, {&bottom, &left}, {&bottom, &right}};
   int refined = 0;

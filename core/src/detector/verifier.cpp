@@ -116,7 +116,7 @@ Status SignVerifier::verifyWith(const GrayView& image, float centre_u, float cen
       if (m.corners == found && m.g_l == out.g_l) hit = &m;
     }
     if (hit == nullptr && config_.refine_corners) {
-      for (int pass = 0; pass < config_.refine_passes; ++pass) refineCorners(image, out.corners);
+      for (int pass = 0; pass < config_.refine_passes; ++pass) refiner_.refine(image, out.corners);
     }
   }
   if (hit != nullptr) {

@@ -208,6 +208,7 @@ TEST(DetectorBlob, MatchesABreadthFirstFillOnRandomImages) {
 
 TEST(DetectorCorners, OrderIsKeptUnderInPlaneRotation) {
   auto blob = std::make_unique<BlobExtractor>();
+  auto refiner = std::make_unique<CornerRefiner>();
   std::vector<std::uint8_t> img;
   for (int deg = -170; deg <= 180; deg += 10) {
     const float a = static_cast<float>(deg) * 3.14159265f / 180.0f;
@@ -220,7 +221,7 @@ TEST(DetectorCorners, OrderIsKeptUnderInPlaneRotation) {
         << deg;
     for (int i = 0; i < 4; ++i)
       EXPECT_LT((q[i] - truth[i]).norm(), 3.0f) << "deg " << deg << " p" << i;
-    refineCorners(view, q);
+    refiner->refine(view, q);
     for (int i = 0; i < 4; ++i)
       EXPECT_LT((q[i] - truth[i]).norm(), 0.35f) << "deg " << deg << " p" << i;
   }
@@ -267,11 +268,12 @@ TEST(DetectorCorners, RefinementFindsTheTrueCornersUnderMotionBlur) {
     const Quad truth = drawE(sharp, w, h, 80.3f, 69.6f, c.e_height_px, 0.05f);
     const std::vector<std::uint8_t> img = boxBlur(sharp, w, h, c.length_px, c.horizontal);
     const GrayView view(img.data(), w, h);
+    auto refiner = std::make_unique<CornerRefiner>();
     // Start as a threshold's blob does on a smeared E: shrunk toward the centre by 1.5-2 px.
     const Eigen::Vector2f centre = 0.25f * (truth[0] + truth[1] + truth[2] + truth[3]);
     Quad q;
     for (int i = 0; i < 4; ++i) q[i] = centre + 0.9f * (truth[i] - centre);
-    for (int pass = 0; pass < VerifierConfig{}.refine_passes; ++pass) refineCorners(view, q);
+    for (int pass = 0; pass < VerifierConfig{}.refine_passes; ++pass) refiner->refine(view, q);
     for (int i = 0; i < 4; ++i)
       EXPECT_LT((q[i] - truth[i]).norm(), 0.4f)
           << c.length_px << " px " << (c.horizontal ? "horizontal" : "vertical") << ", E "
@@ -337,6 +339,7 @@ TEST(DetectorStages, NoHeapAllocation) {
   drawE(img, 160, 120, 80.0f, 60.0f, 50.0f, 0.3f);
   auto blob = std::make_unique<BlobExtractor>();
   auto patch = std::make_unique<Patch>();
+  auto refiner = std::make_unique<CornerRefiner>();
   Patch t;
   renderTemplate(SignSpec{}, t);
   const GrayView view(img.data(), 160, 120);
@@ -346,7 +349,7 @@ TEST(DetectorStages, NoHeapAllocation) {
   SIGNLOC_EXPECT_NO_ALLOCATIONS({
     if (blob->extract(view, 80.0f, 60.0f, 70, BlobConfig{}, b).isOk() &&
         findCorners(*blob, Eigen::Vector2f(80.0f, 60.0f), CornerConfig{}, q).isOk()) {
-      refineCorners(view, q);
+      refiner->refine(view, q);
       resampleQuad(view, q, *patch);
       ncc = normalizedCrossCorrelation(*patch, t);
     }

@@ -11,7 +11,7 @@
 //   right side p1 -> p3; going clockwise in the image (v down) the corners are p0, p1, p3, p2.
 //   This holds for any in-plane rotation (tested) since the sign is never seen mirrored.
 // Each corner is a pixel centre of the blob and so lies up to ~0.5 px inside the true ink edge;
-// refineCorners() moves it to the sub-pixel corner (see there).
+// CornerRefiner::refine() moves it to the sub-pixel corner (see there).
 // Implausible shapes (not convex, too small, no single open side) are rejected.
 #pragma once
 
@@ -44,7 +44,29 @@ struct CornerConfig {
 /// paper and the ink, the ink being the profile's own darkest sample, or the quad's ink
 /// (relative to the paper) on a profile that a smear keeps from reaching it (a stroke narrower
 /// than the smear); corners are the intersections of adjacent lines. Corners whose refinement fails
-/// (no contrast, implausible move) keep their positions. Returns how many corners were refined.
-int refineCorners(const GrayView& image, Quad& quad) noexcept;
+/// (no contrast, implausible move) keep their positions. Each profile is sampled once and kept
+/// (~19 KiB of samples: create the refiner at initialisation, not on the stack).
+class CornerRefiner {
+ public:
+  /// One side's profiles, from `inward_px` inside the ink outward every kStep pixels along the
+  /// outward normal `n`, at points q[k] of the side; each profile's brightest (paper) and
+  /// darkest (ink) sample.
+  struct SideProfiles {
+    static constexpr int kMaxProfiles = 18;
+    static constexpr int kMaxSteps = 64;
+    static constexpr float kStep = 0.25f;
+    Eigen::Vector2f q[kMaxProfiles];
+    float paper[kMaxProfiles], ink[kMaxProfiles];
+    float gray[kMaxProfiles][kMaxSteps + 1];  ///< the samples, bilinear gray levels
+    int count = 0, steps = 0;
+    float inward_px = 0.0f;
+    Eigen::Vector2f n;
+  };
+  /// Refines `quad` in place; returns how many corners were refined.
+  int refine(const GrayView& image, Quad& quad) noexcept;
+
+ private:
+  SideProfiles sides_[4];  ///< top, bottom, left, right
+};
 
 }  // namespace signloc

@@ -165,6 +165,7 @@ class SignVerifier {
   Blob retry_blob_;
   Detection retry_detection_;
   BlobExtractor blob_;
+  CornerRefiner refiner_;
   /// Results of the stages after findCorners in this image (beginImage()), keyed by what
   /// determines them: findCorners' corners and g_L.
   struct MemoEntry {
