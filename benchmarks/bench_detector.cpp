@@ -13,6 +13,7 @@
 //       [--weights data/detector/perceptron.txt] [--photos DIR] [--show-pose-failures K]
 //       [--show-misses K] [--perceptron-threshold T] [--seed-search-scales S] [--refine-passes P]
 //       [--rim 0|1] [--ring 0|1] [--local-light 0|1] [--local-light-after-leak 0|1]
+//       [--bridge-level L] [--bridge-check-smear 0|1]
 //       [--halves-ncc 0|1] [--stage-times 0|1] [--prefilter 0|1] [--frame-budget-ms B]
 //       [--defects N [--distractor-frames M] [--defect-rows TEXT]] [--sift-extra-layers N]
 //       [--sift-contrast C] [--smear 0|1] [--max-smear-per-height F] [--detections-csv FILE]
@@ -97,6 +98,10 @@ int main(int argc, char** argv) {
       config.verifier.local_light.enabled = std::atoi(argv[i + 1]) != 0;
     else if (!std::strcmp(argv[i], "--local-light-after-leak"))
       config.verifier.local_light.after_leak = std::atoi(argv[i + 1]) != 0;
+    else if (!std::strcmp(argv[i], "--bridge-level"))
+      config.verifier.local_light.bridge_level = static_cast<float>(std::atof(argv[i + 1]));
+    else if (!std::strcmp(argv[i], "--bridge-check-smear"))
+      config.verifier.local_light.bridge_check_smear = std::atoi(argv[i + 1]) != 0;
     else if (!std::strcmp(argv[i], "--halves-ncc"))
       config.verifier.halves_ncc = std::atoi(argv[i + 1]) != 0;
     else if (!std::strcmp(argv[i], "--ring"))

@@ -130,6 +130,32 @@ TEST(RenderVerify, LocalLightJoinsTheArmsOfABlurredE) {
   EXPECT_LT(maxCornerError(d, gt), 1.5);
 }
 
+TEST(RenderVerify, LocalLightBridgeJoinsTheArmsOfAnEBlurredPastItsStem) {
+  // 9 px of horizontal motion blur on a 24 px E (stem 4.5 px): the smeared stem is lighter than
+  // both alpha g_L and 0.6 of the way to the local white, so both blobs are the middle arm alone
+  // (no single open side); the bridge at 0.9 of the way joins the three arms. This near-frontal
+  // E is smeared by 0.3 E heights, so by default its bridged detection is not kept.
+  const SignSpec spec;
+  sim::Gray8Image img;
+  const sim::GroundTruth gt = renderFrontal(spec, 24.0, 1.0, 9.0, img);
+  VerifierConfig no_bridge;
+  no_bridge.local_light.bridge_level = 0.0f;
+  Detection d;
+  const Status s0 = verifyAtTruth(spec, no_bridge, img, gt, d);
+  EXPECT_FALSE(s0.isOk());
+  EXPECT_STREQ(s0.message(), "blob has no single open side");
+  const Status gated = verifyAtTruth(spec, VerifierConfig{}, img, gt, d);
+  EXPECT_STREQ(gated.message(), "blob has no single open side");  // the paper blob's verdict
+  VerifierConfig ungated;
+  ungated.local_light.bridge_check_smear = false;
+  const Status s = verifyAtTruth(spec, ungated, img, gt, d);
+  ASSERT_TRUE(s.isOk()) << s.message() << " ncc " << d.ncc;
+  EXPECT_GT(d.threshold, 150.0f);
+  EXPECT_LT(maxCornerError(d, gt), 0.6);
+  EXPECT_GT(d.smear.across_left_px - SmearCheckConfig{}.sharp_width_px,
+            SmearCheckConfig{}.max_smear_per_height * d.smear.height_px);
+}
+
 TEST(RenderVerify, LocalLightConfigIsChecked) {
   VerifierConfig cfg;
   cfg.local_light.level = 1.0f;
@@ -142,6 +168,13 @@ TEST(RenderVerify, LocalLightConfigIsChecked) {
   cfg.local_light.min_delta_gray = NAN;
   EXPECT_EQ(verifyAtTruth(SignSpec{}, cfg, img, sim::GroundTruth{}, d).code(),
             StatusCode::kInvalidArgument);
+  cfg.local_light.min_delta_gray = 8.0f;
+  for (const float bad : {0.5f, 1.0f, NAN}) {  // at or below `level`, at 1, not a number
+    cfg.local_light.bridge_level = bad;
+    const Status b = verifyAtTruth(SignSpec{}, cfg, img, sim::GroundTruth{}, d);
+    EXPECT_EQ(b.code(), StatusCode::kInvalidArgument) << bad;
+    EXPECT_NE(std::string(b.message()).find("local_light.bridge_level"), std::string::npos);
+  }
 }
 
 namespace {

@@ -1,5 +1,6 @@
 #include "signloc/detector/verifier.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace signloc {
@@ -19,6 +20,11 @@ Status SignVerifier::configure(const SignSpec& spec, const DetectorCamera& camer
   if (!(config.local_light.min_delta_gray >= 0.0f) ||
       !std::isfinite(config.local_light.min_delta_gray))
     return Status(StatusCode::kInvalidArgument, "local_light.min_delta_gray must be >= 0");
+  if (!(config.local_light.bridge_level == 0.0f ||
+        (config.local_light.bridge_level > config.local_light.level &&
+         config.local_light.bridge_level < 1.0f)))
+    return Status(StatusCode::kInvalidArgument,
+                  "local_light.bridge_level must be 0 (off) or in (local_light.level, 1)");
   if (config.local_light.ray_px < 1)
     return Status(StatusCode::kInvalidArgument, "local_light.ray_px must be >= 1");
   spec_ = spec;
@@ -38,14 +44,16 @@ Status SignVerifier::configure(const SignSpec& spec, const DetectorCamera& camer
   return Status::ok();
 }
 
-float SignVerifier::localLightThreshold(const GrayView& image, const Blob& b) const noexcept {
+float SignVerifier::localLightThreshold(const GrayView& image, const Blob& b,
+                                        float& white) const noexcept {
+  white = 256.0f;
   if (!config_.local_light.enabled || !(b.g_l < b.threshold)) return 0.0f;  // seed not dark
   // A blob passing the blob stage (lost later) is retried at any other threshold; one that
   // leaked to the ROI's edge only at a lower one (a higher threshold's blob contains it); one
   // too small never (the prefilter's pixel budget could not rule a higher threshold out).
   const bool passed = !b.touches_roi_edge && b.pixel_count >= config_.blob.min_pixels;
   if (!passed && !(b.touches_roi_edge && config_.local_light.after_leak)) return 0.0f;
-  const float white = localWhiteLevel(image, b.seed_u, b.seed_v, b.g_l, config_.local_light.ray_px);
+  white = localWhiteLevel(image, b.seed_u, b.seed_v, b.g_l, config_.local_light.ray_px);
   if (!(white <= 255.0f)) return 0.0f;
   const float th = b.g_l + config_.local_light.level * (white - b.g_l);
   if (b.touches_roi_edge ? !(th <= b.threshold - config_.local_light.min_delta_gray)
@@ -60,7 +68,8 @@ Status SignVerifier::probeBlob(const GrayView& image, float centre_u, float cent
   const Status s =
       blob_.probe(image, centre_u, centre_v, roi_half_px, config_.blob, max_pixels, out);
   if (s || s.code() != StatusCode::kNotFound) return s;
-  const float th = localLightThreshold(image, out);
+  float white = 256.0f;
+  const float th = localLightThreshold(image, out, white);
   if (!(th > 0.0f)) return s;
   BlobConfig c = config_.blob;
   c.fixed_threshold_gray = th;
@@ -78,17 +87,41 @@ Status SignVerifier::verify(const GrayView& image, float centre_u, float centre_
   const Status s =
       verifyWith(image, centre_u, centre_v, roi_half_px, config_.blob, last_blob_, out, failed);
   if (s || s.code() != StatusCode::kNotFound || failed == Stage::kLater) return s;
-  const float th = localLightThreshold(image, last_blob_);
-  if (!(th > 0.0f)) return s;
+  float white = 256.0f;
+  const float th = localLightThreshold(image, last_blob_, white);
+  if (!(th > 0.0f) && failed != Stage::kCorners) return s;
   BlobConfig c = config_.blob;
-  c.fixed_threshold_gray = th;
-  Stage failed2 = Stage::kLater;
-  const int roi2 = last_blob_.touches_roi_edge ? leak_retry_roi_half_px : roi_half_px;
-  const Status s2 =
-      verifyWith(image, centre_u, centre_v, roi2, c, retry_blob_, retry_detection_, failed2);
-  if (!s2) return s;  // the paper threshold's verdict (and lastBlob()) stand
+  Stage failed2 = failed;
+  if (th > 0.0f) {
+    c.fixed_threshold_gray = th;
+    const int roi2 = last_blob_.touches_roi_edge ? leak_retry_roi_half_px : roi_half_px;
+    const Status s2 =
+        verifyWith(image, centre_u, centre_v, roi2, c, retry_blob_, retry_detection_, failed2);
+    if (s2) {
+      out = retry_detection_;
+      return s2;
+    }
+  }
+  // The bridge: every blob so far was closed and failed at the corners.
+  const LocalLightConfig& ll = config_.local_light;
+  if (!(ll.bridge_level > 0.0f) || failed != Stage::kCorners || failed2 != Stage::kCorners ||
+      !(white <= 255.0f))
+    return s;
+  const float th3 = last_blob_.g_l + ll.bridge_level * (white - last_blob_.g_l);
+  if (!(th3 >= std::max(last_blob_.threshold, th) + ll.min_delta_gray)) return s;
+  c.fixed_threshold_gray = th3;
+  Stage failed3 = Stage::kLater;
+  Status s3 =
+      verifyWith(image, centre_u, centre_v, roi_half_px, c, retry_blob_, retry_detection_, failed3);
+  if (s3 && ll.bridge_check_smear) {
+    SmearCheckConfig limits = config_.smear;
+    limits.enabled = true;
+    if (isSmeared(retry_detection_.smear, limits))
+      s3 = Status(StatusCode::kNotFound, "bridged E smeared beyond reliable corners");
+  }
+  if (!s3) return s;
   out = retry_detection_;
-  return s2;
+  return s3;
 }
 
 Status SignVerifier::verifyWith(const GrayView& image, float centre_u, float centre_v,

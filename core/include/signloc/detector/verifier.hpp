@@ -45,6 +45,16 @@ struct LocalLightConfig {
   /// Longest ray of localWhiteLevel(), pixels (the same for every ROI, so the keypoint
   /// prefilter and the verifier agree).
   int ray_px = 48;
+  /// A closed blob whose corners failed at every threshold so far (horizontal blur: a stem
+  /// smeared lighter than both thresholds, the arms apart) is verified once more at
+  /// th = g_L + bridge_level (W - g_L), in (level, 1); 0 = off. Higher leaks into the ring
+  /// through the smeared margin (bench_detector --defects, 9 px: 0.7 / 0.8 / 0.9 recover 3 / 4 /
+  /// 5 of 148 signs).
+  float bridge_level = 0.9f;
+  /// Keep a bridged detection only when isSmeared() with `smear`'s limits (enabled or not) is
+  /// false: the bridged blob spans the smear, and a smeared near-frontal E's corners give wrong
+  /// poses (ungated, 5 px horizontal: 5 correct and 3 wrong added).
+  bool bridge_check_smear = true;
 };
 
 struct VerifierConfig {
@@ -146,8 +156,8 @@ class SignVerifier {
                                   Detection& out, Stage& failed) noexcept;
   /// verifyWith's stages after the corners' refinement (out.corners, out.g_l set).
   [[nodiscard]] Status verifyRefined(const GrayView& image, Detection& out, Stage& failed) noexcept;
-  /// The local-light retry's threshold for blob `b` (<= 0: no retry).
-  float localLightThreshold(const GrayView& image, const Blob& b) const noexcept;
+  /// The local-light retry's threshold for blob `b` (<= 0: no retry); `white` = W.
+  float localLightThreshold(const GrayView& image, const Blob& b, float& white) const noexcept;
   SignSpec spec_;
   DetectorCamera camera_;
   CameraModel camera_model_;  ///< camera_.model(), for the ring check
