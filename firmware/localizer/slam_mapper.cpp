@@ -43,7 +43,7 @@ std::string SlamMapper::configure(const SlamMapperFiles& files, const SlamMapper
   selector_ = OdometrySelector{};
   calibrator_ = OdometryCalibrator{};
   if (!wheel_.configure(diffDriveParamsOf(robot_)) ||
-      !selector_.configure(localizerSlipConfig(), 200000000) ||
+      !selector_.configure(localizerSlipConfig(o.slip_acceleration_allowance), 200000000) ||
       !calibrator_.configure(OdometryCalibrationConfig{}))
     return files.robot + ": invalid wheel geometry";
   extrinsics_ = CameraExtrinsics::fromMounting(robot_.camera_x_m, robot_.camera_y_m,

@@ -46,6 +46,11 @@ struct SlamMapperOptions {
   double noise_scale = 1.0;
   /// Predict with the wheel odometry calibrated online against the visual odometry.
   bool calibrate_odometry = true;
+  /// The slip switch's acceleration allowance (localizer.hpp's localizerSlipConfig): turn starts
+  /// and ends stay on the wheels. Without it the lagging visual odometry takes over there and
+  /// each turn in place gains and then loses a few degrees, which the signs seen mid-turn absorb
+  /// into the particles' heading (paper-5 seed 3: +3 deg at the turn at 120-126 s).
+  bool slip_acceleration_allowance = true;
   /// P3P solutions whose sign is tilted more than this from upright are dropped (localize's
   /// off-ground gate).
   double max_tilt_rad = 0.25;

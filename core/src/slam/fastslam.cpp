@@ -69,14 +69,18 @@ FastSlam::FastSlam() noexcept
       x_alt_(x_b_.data()),
       y_alt_(y_b_.data()),
       yaw_alt_(yaw_b_.data()),
+      bias_(bias_a_.data()),
+      bias_alt_(bias_b_.data()),
+      turn_(turn_a_.data()),
+      turn_alt_(turn_b_.data()),
       maps_(maps_a_.data()),
       maps_alt_(maps_b_.data()) {}
 
 std::size_t FastSlam::stateBytes(std::size_t n, std::size_t m) noexcept {
-  // Per particle and buffer: the pose, its map's signs and the map's bookkeeping; plus the
+  // Per particle and buffer: the pose, its heading bias and turn-scale error, its map's signs and the map's bookkeeping; plus the
   // weights, the prediction's scratch and the proposal's motion covariance once.
   const std::size_t map_overhead = sizeof(SignMap) - kMaxSigns * sizeof(SlamSign);
-  const std::size_t per_particle = 3 * sizeof(double) + m * sizeof(SlamSign) + map_overhead;
+  const std::size_t per_particle = 5 * sizeof(double) + m * sizeof(SlamSign) + map_overhead;
   return 2 * n * per_particle + 4 * n * sizeof(double) + sizeof(Eigen::Matrix3d);
 }
 
@@ -90,6 +94,9 @@ Status FastSlam::configure(const FastSlamConfig& c) noexcept {
   if (!nonNegativeFinite(c.sigma_xy_per_sqrt_m) || !nonNegativeFinite(c.sigma_yaw_per_sqrt_rad))
     return {StatusCode::kInvalidArgument,
             "fastslam: sigma_xy_per_sqrt_m and sigma_yaw_per_sqrt_rad must be >= 0"};
+  if (!nonNegativeFinite(c.sigma_heading_bias_rad_per_m) || !nonNegativeFinite(c.sigma_turn_scale))
+    return {StatusCode::kInvalidArgument,
+            "fastslam: sigma_heading_bias_rad_per_m and sigma_turn_scale must be >= 0"};
   if (!positiveFinite(c.sigma_xy_m) || !nonNegativeFinite(c.sigma_xy_per_m) ||
       !positiveFinite(c.sigma_yaw_min_rad) || !nonNegativeFinite(c.sigma_yaw_per_m))
     return {StatusCode::kInvalidArgument,
@@ -131,6 +138,10 @@ Status FastSlam::initAtPose(const Pose2& start) noexcept {
     x_[i] = start.x_m;
     y_[i] = start.y_m;
     yaw_[i] = det::wrapAngle(start.yaw_rad);
+    const double sb = config_.sigma_heading_bias_rad_per_m;
+    const double st = config_.sigma_turn_scale;
+    bias_[i] = sb > 0.0 ? rng_.normal(0.0, sb) : 0.0;
+    turn_[i] = st > 0.0 ? rng_.normal(0.0, st) : 0.0;
     maps_[i].clear();
     w_[i] = w;
     log_w_[i] = lw;
@@ -180,6 +191,11 @@ Status FastSlam::predictDt(double v_mps, double omega_radps, double dt_s,
   motion_cov_ = F * motion_cov_ * F.transpose() + G * input_var.asDiagonal() * G.transpose();
   predictUnicycle(x_, y_, yaw_, n_, v_mps, omega_radps, dt_s, noise, &rng_, noise_v_.data(),
                   noise_w_.data());
+  if (config_.sigma_heading_bias_rad_per_m > 0.0 || config_.sigma_turn_scale > 0.0) {
+    const double turn = omega_radps * dt_s;
+    for (std::size_t i = 0; i < n_; ++i)
+      yaw_[i] = det::wrapAngle(yaw_[i] + bias_[i] * d + turn_[i] * turn);
+  }
   ++counters_.predictions;
   return Status::ok();
 }
@@ -403,6 +419,8 @@ void FastSlam::resample() noexcept {
     x_alt_[i] = x_[j];
     y_alt_[i] = y_[j];
     yaw_alt_[i] = yaw_[j];
+    bias_alt_[i] = bias_[j];
+    turn_alt_[i] = turn_[j];
     maps_alt_[i] = maps_[j];
   }
   double* t = x_;
@@ -414,6 +432,12 @@ void FastSlam::resample() noexcept {
   t = yaw_;
   yaw_ = yaw_alt_;
   yaw_alt_ = t;
+  t = bias_;
+  bias_ = bias_alt_;
+  bias_alt_ = t;
+  t = turn_;
+  turn_ = turn_alt_;
+  turn_alt_ = t;
   SignMap* mt = maps_;
   maps_ = maps_alt_;
   maps_alt_ = mt;

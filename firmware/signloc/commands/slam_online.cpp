@@ -22,6 +22,9 @@ struct OnlineOptions {
   int proposal_min_observations = static_cast<int>(FastSlamConfig{}.proposal_min_observations);
   double turn_sigma = FastSlamConfig{}.sigma_yaw_per_sqrt_rad;
   double distance_sigma = FastSlamConfig{}.sigma_xy_per_sqrt_m;
+  bool slip_allowance = firmware::SlamMapperOptions{}.slip_acceleration_allowance;
+  double heading_bias_sigma = FastSlamConfig{}.sigma_heading_bias_rad_per_m;
+  double turn_scale_sigma = FastSlamConfig{}.sigma_turn_scale;
   bool calibrate_odometry = firmware::SlamMapperOptions{}.calibrate_odometry;
 };
 OnlineOptions g_online;
@@ -53,6 +56,15 @@ void addOnlineSlamOptions(CLI::App* cmd) {
       ->check(CLI::Range(0.0, 1.0));
   cmd->add_flag("!--no-odometry-calibration", g_online.calibrate_odometry,
                 "--online: predict with the raw wheel odometry (no online wheel-to-visual fit)");
+  cmd->add_flag("--slip-allowance,!--no-slip-allowance", g_online.slip_allowance,
+                "--online: the slip switch's acceleration allowance (turn starts and ends stay on "
+                "the wheels)");
+  cmd->add_option("--heading-bias-sigma", g_online.heading_bias_sigma,
+                  "--online: spread of the particles' constant heading bias, rad per metre")
+      ->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--turn-scale-sigma", g_online.turn_scale_sigma,
+                  "--online: spread of the particles' constant turn-scale error")
+      ->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--distance-sigma", g_online.distance_sigma,
                   "--online: prediction position noise per sqrt(m) driven, m")
       ->check(CLI::Range(0.0, 1.0));
@@ -75,6 +87,9 @@ int runOnlineSlam(ToolContext& ctx, const std::string& log, const firmware::Slam
       static_cast<std::uint32_t>(g_online.proposal_min_observations);
   mo.slam.sigma_yaw_per_sqrt_rad = g_online.turn_sigma;
   mo.slam.sigma_xy_per_sqrt_m = g_online.distance_sigma;
+  mo.slip_acceleration_allowance = g_online.slip_allowance;
+  mo.slam.sigma_heading_bias_rad_per_m = g_online.heading_bias_sigma;
+  mo.slam.sigma_turn_scale = g_online.turn_scale_sigma;
   mo.calibrate_odometry = g_online.calibrate_odometry;
   std::string err = mapper->configure(files, mo, ctx.perf);
   platform::RecordingReader reader;

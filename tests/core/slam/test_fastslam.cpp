@@ -141,7 +141,10 @@ TEST(FastSlam, MapsEachIdenticalSignOnceOverTwoLaps) {
 
 TEST(FastSlam, StepsDoNotAllocate) {
   auto slam = std::make_unique<FastSlam>();
-  ASSERT_TRUE(slam->configure(testConfig(200, 3)).isOk());
+  FastSlamConfig c = testConfig(200, 3);
+  c.sigma_heading_bias_rad_per_m = 0.002;  // the per-particle bias's path too
+  c.sigma_turn_scale = 0.01;
+  ASSERT_TRUE(slam->configure(c).isOk());
   ASSERT_TRUE(slam->initAtPose({0.0, 0.0, 0.0}).isOk());
   SlamObservation ob;
   ob.count = 2;
@@ -283,6 +286,66 @@ TEST(FastSlam, TurnNoiseGrowsWithTheTurn) {
     const double expected = std::sqrt(0.02 * 0.02 * 2.6 * dt + b * b * M_PI / 2.0);
     EXPECT_NEAR(spreadYaw(*slam), expected, 0.15 * expected) << "b " << b;
   }
+}
+
+TEST(FastSlam, EachParticleKeepsItsHeadingBiasAndTurnScale) {
+  // No white noise: 5 m driven and 0.5 rad turned, then two detections that weigh the particles
+  // apart (their own headings map the sign differently) and resample. Every particle's heading
+  // stays b_i x 5 m + (1 + k_i) x 0.5 rad: pose, bias and turn-scale error move together.
+  auto slam = std::make_unique<FastSlam>();
+  FastSlamConfig c = testConfig(100, 4);
+  c.wheel_noise = {0.0, 0.0};
+  c.sigma_heading_bias_rad_per_m = 0.01;
+  c.sigma_turn_scale = 0.05;
+  c.resample_ess_fraction = 1.0;
+  ASSERT_TRUE(slam->configure(c).isOk());
+  ASSERT_TRUE(slam->initAtPose({0.0, 0.0, 0.0}).isOk());
+  double sum_b2 = 0.0, sum_k2 = 0.0;
+  for (std::size_t i = 0; i < slam->size(); ++i) {
+    sum_b2 += slam->headingBias(i) * slam->headingBias(i);
+    sum_k2 += slam->turnScaleError(i) * slam->turnScaleError(i);
+  }
+  EXPECT_NEAR(std::sqrt(sum_b2 / 100.0), 0.01, 0.003);
+  EXPECT_NEAR(std::sqrt(sum_k2 / 100.0), 0.05, 0.015);
+  auto expectConsistent = [&](double driven_m, double turned_rad) {
+    for (std::size_t i = 0; i < slam->size(); ++i)
+      ASSERT_NEAR(slam->particle(i).yaw_rad,
+                  slam->headingBias(i) * driven_m + (1.0 + slam->turnScaleError(i)) * turned_rad,
+                  1e-9)
+          << "particle " << i;
+  };
+  for (int i = 0; i < 50; ++i)
+    ASSERT_TRUE(slam->predictDt(0.5, 0.0, 0.2, OdometrySource::kWheel).isOk());
+  for (int i = 0; i < 10; ++i)
+    ASSERT_TRUE(slam->predictDt(0.0, 0.25, 0.2, OdometrySource::kWheel).isOk());
+  expectConsistent(5.0, 0.5);
+  SlamObservation ob;
+  ob.count = 1;
+  ob.range_m = 3.0;
+  ob.solutions[0] = {3.0, 0.0, 1.0, M_PI};
+  ASSERT_TRUE(slam->observe(ob, 0).isOk());
+  for (int i = 0; i < 5; ++i)
+    ASSERT_TRUE(slam->predictDt(0.5, 0.0, 0.2, OdometrySource::kWheel).isOk());
+  ob.solutions[0].x_m = 2.5;
+  const auto r = slam->observe(ob, 100'000'000);
+  ASSERT_TRUE(r.isOk());
+  EXPECT_TRUE(r.value().resampled);
+  expectConsistent(5.5, 0.5);
+  // Resampling copies whole particles: more than one bias survives.
+  double b_min = 1.0, b_max = -1.0;
+  for (std::size_t i = 0; i < slam->size(); ++i) {
+    b_min = std::min(b_min, slam->headingBias(i));
+    b_max = std::max(b_max, slam->headingBias(i));
+  }
+  EXPECT_GT(b_max - b_min, 0.0);
+
+  c.sigma_heading_bias_rad_per_m = -0.001;
+  Status s = slam->configure(c);
+  EXPECT_NE(std::string(s.message()).find("sigma_heading_bias_rad_per_m"), std::string::npos);
+  c.sigma_heading_bias_rad_per_m = 0.0;
+  c.sigma_turn_scale = std::nan("");
+  s = slam->configure(c);
+  EXPECT_NE(std::string(s.message()).find("sigma_turn_scale"), std::string::npos);
 }
 
 TEST(FastSlam, ProposalPullsThePosesOntoAKnownSign) {

@@ -98,6 +98,15 @@ struct FastSlamConfig {
   /// a cloud narrower than the drift cannot hold the true path. 0 = input noise only.
   double sigma_xy_per_sqrt_m = 0.0;
   double sigma_yaw_per_sqrt_rad = 0.0;
+  /// Each particle drives with its own constant heading bias b_i ~ N(0, sigma^2), rad per metre
+  /// (yaw += b_i v dt each step), drawn at initAtPose and kept through resampling: the wheel
+  /// odometry's calibration against the visual odometry is fitted to ~0.002 rad/m (its a0,
+  /// filter/odometry_calibration.hpp), a drift the same for every particle that white noise
+  /// does not undo; the signs re-observed select the particles whose bias cancels it. 0 = off.
+  double sigma_heading_bias_rad_per_m = 0.0;
+  /// Likewise a constant turn-scale error k_i ~ N(0, sigma^2) per particle (yaw += k_i omega
+  /// dt): the calibration's turn factor (a1) is fitted only after the first turns. 0 = off.
+  double sigma_turn_scale = 0.0;
   // Observation noise of one P3P solution in {R}: position sigma = a + b * range, yaw sigma =
   // max(c, d * range). Twice the offline `signloc slam`'s model (docs/slam.md): each particle's
   // pose error since its last re-observation adds to it (paper-5 seeds 1-3: every sign once with
@@ -195,6 +204,10 @@ class FastSlam {
 
   std::size_t size() const noexcept { return n_; }
   Pose2 particle(std::size_t i) const noexcept { return {x_[i], y_[i], yaw_[i]}; }
+  /// Particle i's heading bias, rad per metre, and turn-scale error (sigma_heading_bias_rad_per_m,
+  /// sigma_turn_scale).
+  double headingBias(std::size_t i) const noexcept { return bias_[i]; }
+  double turnScaleError(std::size_t i) const noexcept { return turn_[i]; }
   double weight(std::size_t i) const noexcept { return w_[i]; }
   const SignMap& signs(std::size_t i) const noexcept { return maps_[i]; }
   double ess() const noexcept { return ess_; }
@@ -221,6 +234,12 @@ class FastSlam {
   double* x_alt_ = nullptr;
   double* y_alt_ = nullptr;
   double* yaw_alt_ = nullptr;
+  std::array<double, kCapacity> bias_a_{}, bias_b_{};  ///< heading bias, rad per metre
+  std::array<double, kCapacity> turn_a_{}, turn_b_{};  ///< turn-scale error
+  double* bias_ = nullptr;
+  double* bias_alt_ = nullptr;
+  double* turn_ = nullptr;
+  double* turn_alt_ = nullptr;
   std::array<SignMap, kCapacity> maps_a_{};
   std::array<SignMap, kCapacity> maps_b_{};
   SignMap* maps_ = nullptr;
