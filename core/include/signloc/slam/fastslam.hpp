@@ -102,7 +102,9 @@ struct FastSlamConfig {
   /// (yaw += b_i v dt each step), drawn at initAtPose and kept through resampling: the wheel
   /// odometry's calibration against the visual odometry is fitted to ~0.002 rad/m (its a0,
   /// filter/odometry_calibration.hpp), a drift the same for every particle that white noise
-  /// does not undo; the signs re-observed select the particles whose bias cancels it. 0 = off.
+  /// does not undo; the signs re-observed select the particles whose bias cancels it. 0 = off:
+  /// with 0.002 rad/m (and sigma_turn_scale 0.01) the maps of paper-5 and campus-12 stayed within
+  /// the spread that the filter's seed alone gives (docs/slam.md).
   double sigma_heading_bias_rad_per_m = 0.0;
   /// Likewise a constant turn-scale error k_i ~ N(0, sigma^2) per particle (yaw += k_i omega
   /// dt): the calibration's turn factor (a1) is fitted only after the first turns. 0 = off.
