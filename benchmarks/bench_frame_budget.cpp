@@ -5,7 +5,7 @@
 //
 //   build/host-release/benchmarks/bench_frame_budget [--budget-ms B] [--clutter-reps N]
 //       [--recording build/demo/run] [--weights data/detector/perceptron.txt] [--clock cpu|wall]
-//       [--max-described K] [--max-filtered F] [--max-verified C]
+//       [--max-described K] [--max-filtered F] [--max-verified C] [--reserve-ms R]
 //
 // --clock cpu (default) times detect() and feeds the budget's deadlines with the thread's CPU
 // time (CLOCK_THREAD_CPUTIME_ID): the work done, unaffected by other processes on a shared
@@ -44,7 +44,7 @@ MonotonicClockFn g_clock = &threadCpuNs;
 struct Row {
   std::vector<double> ms;
   double keypoints = 0, skipped_kp = 0, skipped_oct = 0, verified = 0, skipped_cand = 0,
-         detections = 0;
+         cut_cand = 0, detections = 0;
 };
 
 void runOnce(Detector& det, const GrayView& img, Found& found, Row& row) {
@@ -58,6 +58,7 @@ void runOnce(Detector& det, const GrayView& img, Found& found, Row& row) {
   row.skipped_oct += st.budget_skipped_octaves;
   row.verified += st.verified;
   row.skipped_cand += st.budget_skipped_candidates;
+  row.cut_cand += st.budget_cut_candidates;
   row.detections += static_cast<double>(found.size());
 }
 
@@ -68,10 +69,10 @@ void print(const char* what, Row r) {
   const auto at = [&](double q) { return r.ms[static_cast<std::size_t>(q * (n - 1) + 0.5)]; };
   std::printf(
       "%-28s %6zu frames  median %6.2f ms  p99 %6.2f ms  max %6.2f ms | per frame: refined %7.1f "
-      "not described %7.1f  octaves skipped %4.2f  verified %5.1f  not verified %5.1f  "
+      "not described %7.1f  octaves skipped %4.2f  verified %5.1f (cut %4.2f)  not verified %5.1f  "
       "detections %5.2f\n",
       what, r.ms.size(), at(0.5), at(0.99), r.ms.back(), r.keypoints / n, r.skipped_kp / n,
-      r.skipped_oct / n, r.verified / n, r.skipped_cand / n, r.detections / n);
+      r.skipped_oct / n, r.verified / n, r.cut_cand / n, r.skipped_cand / n, r.detections / n);
 }
 
 }  // namespace
@@ -94,6 +95,8 @@ int main(int argc, char** argv) {
       cfg.budget_max_filtered = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--max-verified"))
       cfg.budget_max_verified = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--reserve-ms"))
+      cfg.budget_reserve_ms = static_cast<float>(std::atof(argv[i + 1]));
     else if (!std::strcmp(argv[i], "--weights"))
       weights = argv[i + 1];
     else if (!std::strcmp(argv[i], "--clock"))
@@ -132,10 +135,10 @@ int main(int argc, char** argv) {
   }
   std::printf(
       "clock %s; budget %.2f ms, K = %d described, F = %d filtered, C = %d verified, SIFT share "
-      "%.2f\n",
+      "%.2f, reserve %.2f ms\n",
       g_clock == &threadCpuNs ? "thread CPU" : "monotonic", static_cast<double>(budget_ms),
       cfg.budget_max_described, cfg.budget_max_filtered, cfg.budget_max_verified,
-              static_cast<double>(cfg.budget_sift_share));
+              static_cast<double>(cfg.budget_sift_share), static_cast<double>(cfg.budget_reserve_ms));
   auto found = std::make_unique<Found>();
   auto found2 = std::make_unique<Found>();
   {

@@ -3,6 +3,7 @@
 // detections on a normal frame; the configuration's checks.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <memory>
 #include <random>
@@ -30,6 +31,10 @@ const sim::Gray8Image& clutter() {
 // A clock that advances 1 ms per reading: deadlines pass after a known number of readings.
 std::int64_t g_fake_ns = 0;
 std::int64_t fakeClock() noexcept { return g_fake_ns += 1000000; }
+// A clock that advances 1 us per reading: every reading is a unit of work, so the detector's
+// time is deterministic and a step's cost is its readings (the stages' PerfScopes, the gate's).
+std::int64_t g_tick_ns = 0;
+std::int64_t tickClock() noexcept { return g_tick_ns += 1000; }
 
 }  // namespace
 
@@ -113,6 +118,96 @@ TEST(FrameBudget, NormalFrameDetectionsUnchanged) {
   EXPECT_EQ(a->keypoints().size(), b->keypoints().size());
 }
 
+TEST(FrameBudget, VerificationStepsEndBeforeTheDeadlineAtTheirMeasuredCost) {
+  Inputs in;
+  auto perf_free = std::make_unique<PerfRegistry>(&tickClock);
+  auto perf = std::make_unique<PerfRegistry>(&tickClock);
+  auto free_det = std::make_unique<Detector>();
+  auto det = std::make_unique<Detector>();
+  auto found = std::make_unique<Found>();
+  DetectorConfig cfg;
+  cfg.budget_max_verified = static_cast<int>(limits::kMaxCandidatesPerFrame);  // time binds
+  cfg.budget_max_described = 16384;  // K, F above the clutter's refined keypoints
+  cfg.budget_max_filtered = 16384;
+  cfg.budget_sift_share = 1.0f;
+  cfg.frame_budget_ms = 1e6f;  // never reached: every candidate verified
+  ASSERT_TRUE(free_det->configure(in.spec, DetectorCamera{}, cfg, in.perceptron, perf_free.get())
+                  .isOk());
+  const auto elapsed_ns = [&](Detector& d) {
+    const std::int64_t t0 = tickClock();
+    EXPECT_TRUE(d.detect(clutter().view(), *found).isOk());
+    return tickClock() - t0;
+  };
+  elapsed_ns(*free_det);
+  const std::int64_t full_ns = elapsed_ns(*free_det);
+  const std::uint32_t all_verified = free_det->stats().verified;
+  ASSERT_GT(all_verified, 10u);
+  const PerfCounter* sift = perf_free->find("detector.sift");
+  ASSERT_NE(sift, nullptr);
+  std::array<std::int64_t, PerfCounter::kWindow> scratch;
+  const std::int64_t sift_ns = sift->stats(scratch).max_ns;  // the same readings in each frame
+  ASSERT_LT(sift_ns, full_ns);
+
+  // A deadline halfway through the verifications: the steps stop before it, less the reserve.
+  const std::int64_t budget_ns = sift_ns + (full_ns - sift_ns) / 2;
+  cfg.frame_budget_ms = static_cast<float>(1e-6 * static_cast<double>(budget_ns));
+  cfg.budget_reserve_ms = 0.01f;  // 10 readings: the tail of detect() after the last step
+  ASSERT_TRUE(det->configure(in.spec, DetectorCamera{}, cfg, in.perceptron, perf.get()).isOk());
+  for (int frame = 0; frame < 3; ++frame) {  // the first frame measures the steps' cost
+    const std::int64_t ns = elapsed_ns(*det);
+    const DetectorStats& st = det->stats();
+    EXPECT_GT(st.verified, 0u);
+    EXPECT_LT(st.verified, all_verified);
+    EXPECT_EQ(st.candidates, free_det->stats().candidates);  // the same keypoints
+    EXPECT_GT(st.budget_skipped_candidates, 0u);
+    EXPECT_EQ(st.budget_skipped_octaves, 0u);
+    if (frame > 0) {
+      EXPECT_LE(ns, budget_ns) << "frame " << frame;
+    }
+  }
+  // A reserve as long as what SIFT leaves: no verification starts.
+  cfg.budget_reserve_ms = static_cast<float>(1e-6 * static_cast<double>(budget_ns - sift_ns));
+  ASSERT_TRUE(det->configure(in.spec, DetectorCamera{}, cfg, in.perceptron, perf.get()).isOk());
+  elapsed_ns(*det);
+  EXPECT_EQ(det->stats().verified, 0u);
+  EXPECT_GT(det->stats().budget_skipped_candidates, 0u);
+}
+
+TEST(FrameBudget, AClosedStepGateStopsAVerificationAtOnce) {
+  Inputs in;
+  sim::RenderParams p;
+  p.t = Eigen::Vector3d(0.0, 0.0, 3.0);
+  p.R = sim::signRotation(0.2, 0.0, 0.0);
+  std::mt19937_64 rng(5);
+  const sim::Gray8Image bg = sim::proceduralBackground(sim::BackgroundKind::kNoise, 640, 480, rng);
+  sim::Gray8Image img;
+  sim::renderSign(in.spec, p, bg, img);
+  auto v = std::make_unique<SignVerifier>();
+  ASSERT_TRUE(v->configure(in.spec, DetectorCamera{}, VerifierConfig{}, nullptr).isOk());
+  // The E's centre: the principal point (the sign on the optical axis).
+  const DetectorCamera cam;
+  const float u = static_cast<float>(cam.cx), vv = static_cast<float>(cam.cy);
+  Detection ungated, gated;
+  ASSERT_TRUE(v->verify(img.view(), u, vv, 64, ungated).isOk());
+  VerifyStepGate gate;
+  gate.clock = &tickClock;
+  gate.deadline_ns = g_tick_ns + 1000000000;  // open
+  v->setStepGate(&gate);
+  ASSERT_TRUE(v->verify(img.view(), u, vv, 64, gated).isOk());
+  for (int k = 0; k < 4; ++k) EXPECT_EQ(gated.corners[k], ungated.corners[k]);
+  EXPECT_GE(gate.cost_ns, 1000);  // measured: at least one reading after the start
+  EXPECT_FALSE(gate.closed);
+  gate.deadline_ns = g_tick_ns + gate.cost_ns / 2;  // a step would end after it
+  const Status s = v->verify(img.view(), u, vv, 64, gated);
+  EXPECT_EQ(s.code(), StatusCode::kNotFound);
+  EXPECT_NE(std::string(s.message()).find("frame budget"), std::string::npos) << s.message();
+  EXPECT_TRUE(gate.closed);
+  const std::int64_t before = g_tick_ns;
+  EXPECT_FALSE(v->verify(img.view(), u, vv, 64, gated).isOk());  // closed: not even a reading
+  EXPECT_EQ(g_tick_ns, before);
+  v->setStepGate(nullptr);
+}
+
 TEST(FrameBudget, BadSettingsAreRejectedByName) {
   Inputs in;
   auto det = std::make_unique<Detector>();
@@ -140,4 +235,12 @@ TEST(FrameBudget, BadSettingsAreRejectedByName) {
   c = DetectorConfig{};
   c.budget_sift_share = 0.0f;
   fails(c, "budget_sift_share");
+  c = DetectorConfig{};
+  c.budget_reserve_ms = -0.1f;
+  fails(c, "budget_reserve_ms");
+  c.budget_reserve_ms = std::nanf("");
+  fails(c, "budget_reserve_ms");
+  c.frame_budget_ms = 2.0f;
+  c.budget_reserve_ms = 2.0f;  // nothing left to verify in
+  fails(c, "budget_reserve_ms");
 }

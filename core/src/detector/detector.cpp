@@ -34,6 +34,10 @@ Status Detector::configure(const SignSpec& spec, const DetectorCamera& camera,
                   "detector budget_max_verified must be in [1, kMaxCandidatesPerFrame]");
   if (!(config.budget_sift_share > 0.0f) || !(config.budget_sift_share <= 1.0f))
     return Status(StatusCode::kInvalidArgument, "detector budget_sift_share must be in (0, 1]");
+  if (!(config.budget_reserve_ms >= 0.0f) || !std::isfinite(config.budget_reserve_ms) ||
+      (config.frame_budget_ms > 0.0f && !(config.budget_reserve_ms < config.frame_budget_ms)))
+    return Status(StatusCode::kInvalidArgument,
+                  "detector budget_reserve_ms must be finite, >= 0 and below frame_budget_ms");
   SIGNLOC_RETURN_IF_ERROR(verifier_.configure(spec, camera, config.verifier, perf));
   config_ = config;
   perceptron_ = perceptron;
@@ -52,7 +56,9 @@ Status Detector::configure(const SignSpec& spec, const DetectorCamera& camera,
       perf_skipped_candidates_ = perf->add("detector.budget_skipped_candidates", PerfKind::kCount);
     }
   }
-  slowest_verify_ns_ = 0;
+  gate_ = VerifyStepGate{};
+  gate_.clock = clock_;
+  verifier_.setStepGate(&gate_);
   configured_ = true;
   return Status::ok();
 }
@@ -73,18 +79,24 @@ Status Detector::detect(const GrayView& image, IVector<Detection>& out) noexcept
   SIGNLOC_RETURN_IF_ERROR(checkImage(image));
   const bool budgeted = config_.frame_budget_ms > 0.0f;
   SiftBudget budget;
-  verify_deadline_ns_ = 0;
+  struct GateScope {  // the deadline holds for this detect() only, whatever its exit
+    VerifyStepGate& g;
+    ~GateScope() { g.deadline_ns = 0; }
+  } gate_scope{gate_};
+  gate_.deadline_ns = 0;
   if (budgeted) {
     budget.max_described = config_.budget_max_described;
     budget.max_filtered = config_.budget_max_filtered;
-    if (clock_ != nullptr) {  // (verify_deadline_ns_ > 0 implies a clock)
+    if (clock_ != nullptr) {  // (gate_.deadline_ns > 0 implies a clock)
       const std::int64_t t0 = clock_();
       const double budget_ns = static_cast<double>(config_.frame_budget_ms) * 1e6;
       budget.deadline_ns =
           t0 + static_cast<std::int64_t>(budget_ns * static_cast<double>(config_.budget_sift_share));
-      verify_deadline_ns_ = t0 + static_cast<std::int64_t>(budget_ns);
-      // A maximum decaying by 1/8 per frame: one preempted verification fades out.
-      slowest_verify_ns_ -= slowest_verify_ns_ / 8;
+      gate_.deadline_ns = t0 + static_cast<std::int64_t>(
+                                   budget_ns - 1e6 * static_cast<double>(config_.budget_reserve_ms));
+      gate_.closed = false;
+      // A maximum decaying by 1/8 per frame: one preempted step fades out.
+      gate_.cost_ns -= gate_.cost_ns / 8;
     }
   }
   SIGNLOC_RETURN_IF_ERROR(sift_.setBudget(budget));
@@ -96,7 +108,6 @@ Status Detector::detect(const GrayView& image, IVector<Detection>& out) noexcept
     SIGNLOC_RETURN_IF_ERROR(s);
   }
   const Status s = detectFromKeypoints(image, keypoints_.span(), out);
-  verify_deadline_ns_ = 0;
   stats_.prefiltered = sift_.stats().rejected_filter;
   stats_.described = sift_.stats().described;
   stats_.budget_skipped_keypoints = sift_.stats().budget_skipped_keypoints;
@@ -143,7 +154,7 @@ Status Detector::verifyKeypoint(const GrayView& image, const Keypoint& kp, Detec
   // scales from its centre) fails at the blob's seed. Retry once from the darkest pixel
   // within seed_search_scales keypoint scales; the corner, shape and NCC checks are unchanged.
   if (!s && s.code() == StatusCode::kNotFound && config_.seed_search_scales > 0.0f &&
-      blobFailedAtSeed(*blob)) {
+      !gate_.closed && blobFailedAtSeed(*blob)) {
     float su = kp.u, sv = kp.v;
     if (darkestNear(image, kp.u, kp.v, config_.seed_search_scales * kp.scale, su, sv)) {
       retried = true;
@@ -263,11 +274,11 @@ Status Detector::detectFromKeypoints(const GrayView& image, Span<const Keypoint>
       ++stats_.duplicates;
       continue;
     }
-    // Late: no verification is started that would, at the slowest one seen so far, end after
-    // the frame's deadline.
-    const std::int64_t t_verify = verify_deadline_ns_ > 0 ? clock_() : 0;
+    // Late: no verification step is started that would, at the slowest step measured, end
+    // after the deadline less the reserve (VerifyStepGate, also between the verifier's steps).
     if (stats_.verified >= max_verified ||
-        (verify_deadline_ns_ > 0 && t_verify + slowest_verify_ns_ > verify_deadline_ns_)) {
+        (gate_.deadline_ns > 0 && (gate_.closed || !gate_.admits(clock_())))) {
+      if (gate_.deadline_ns > 0) gate_.closed = true;
       ++stats_.budget_skipped_candidates;
       continue;
     }
@@ -275,8 +286,10 @@ Status Detector::detectFromKeypoints(const GrayView& image, Span<const Keypoint>
     Detection d;
     bool retried = false;
     const Status s = verifyKeypoint(image, kp, &d, retried);
-    if (verify_deadline_ns_ > 0)
-      slowest_verify_ns_ = std::max(slowest_verify_ns_, clock_() - t_verify);
+    if (!s && gate_.closed) {  // a step was refused: incomplete, not rejected
+      ++stats_.budget_cut_candidates;
+      continue;
+    }
     if (retried) {
       ++stats_.seed_retries;
       // The keypoint was outside the E, so the duplicate test above did not see this E.

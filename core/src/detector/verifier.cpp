@@ -127,6 +127,25 @@ Status SignVerifier::verify(const GrayView& image, float centre_u, float centre_
 Status SignVerifier::verifyWith(const GrayView& image, float centre_u, float centre_v,
                                 int roi_half_px, const BlobConfig& blob, Blob& b, Detection& out,
                                 Stage& failed) noexcept {
+  if (gate_ == nullptr || gate_->deadline_ns <= 0)
+    return verifyStep(image, centre_u, centre_v, roi_half_px, blob, b, out, failed);
+  const std::int64_t t0 = gate_->closed ? 0 : gate_->clock();
+  if (!gate_->admits(t0)) {
+    gate_->closed = true;
+    b = Blob{};
+    out = Detection{};
+    out.centre = Eigen::Vector2f(centre_u, centre_v);
+    failed = Stage::kLater;
+    return Status(StatusCode::kNotFound, "frame budget: verification step not started");
+  }
+  const Status s = verifyStep(image, centre_u, centre_v, roi_half_px, blob, b, out, failed);
+  gate_->cost_ns = std::max(gate_->cost_ns, gate_->clock() - t0);
+  return s;
+}
+
+Status SignVerifier::verifyStep(const GrayView& image, float centre_u, float centre_v,
+                                int roi_half_px, const BlobConfig& blob, Blob& b, Detection& out,
+                                Stage& failed) noexcept {
   out = Detection{};
   out.centre = Eigen::Vector2f(centre_u, centre_v);
   failed = Stage::kBlob;

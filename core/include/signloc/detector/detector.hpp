@@ -76,8 +76,9 @@ struct DetectorConfig {
   /// at most budget_max_filtered keypoints prefiltered and budget_max_described described
   /// (SiftBudget: by |response| within a layer, a reserve per layer for the coarser scales;
   /// the prefilter then runs after each layer's search), at most budget_max_verified candidates
-  /// verified (best perceptron score first; none that would end after the budget at the recent
-  /// slowest verification's time, a maximum decaying by 1/8 per frame), and SIFT skips
+  /// verified (best perceptron score first), each verification step (VerifyStepGate) started
+  /// only when it ends budget_reserve_ms before the budget at the slowest step measured (a
+  /// maximum decaying by 1/8 per frame), and SIFT skips
   /// its remaining (coarsest) octaves once budget_sift_share of the budget has passed. The
   /// deadlines need the PerfRegistry's clock (configure()); without one only the counts bound.
   /// What was skipped is in DetectorStats (budget_*). docs/realtime.md.
@@ -93,6 +94,10 @@ struct DetectorConfig {
   int budget_max_verified = 24;
   /// Fraction of the budget after which SIFT starts no further octave, (0, 1].
   float budget_sift_share = 0.6f;
+  /// Time kept free at the end of the budget, ms, [0, frame_budget_ms): no verification step
+  /// starts that would end later at the estimated step cost. It pays for what follows the last
+  /// step (detect()'s tail) and for a step slower than any measured so far (docs/realtime.md).
+  float budget_reserve_ms = 0.1f;
 };
 
 /// What happened to the candidates of the last frame (evaluation / debugging).
@@ -111,6 +116,7 @@ struct DetectorStats {
   std::uint32_t budget_skipped_keypoints = 0;   ///< refined but not described (K)
   std::uint32_t budget_skipped_octaves = 0;     ///< SIFT octaves not searched (late)
   std::uint32_t budget_skipped_candidates = 0;  ///< candidates not verified (C, or late)
+  std::uint32_t budget_cut_candidates = 0;  ///< verified in part: a later step was not started
 };
 
 class Detector {
@@ -160,8 +166,7 @@ class Detector {
   Blob probe_blob_;
   bool configured_ = false;
   MonotonicClockFn clock_ = nullptr;  ///< the PerfRegistry's (frame budget deadlines)
-  std::int64_t verify_deadline_ns_ = 0;  ///< detect(): no verification after this (0 = none)
-  std::int64_t slowest_verify_ns_ = 0;   ///< recent longest verifyKeypoint() under a budget
+  VerifyStepGate gate_;  ///< the verifier's steps under a budget (deadline 0 otherwise)
   PerfCounter* perf_total_ = nullptr;
   PerfCounter* perf_sift_ = nullptr;
   PerfCounter* perf_classify_ = nullptr;

@@ -96,6 +96,22 @@ struct Detection {
   PoseSolutions pose;  ///< all P3P solutions, best p3 reprojection first
 };
 
+/// A frame budget's gate on verification steps (a step: one blob threshold in one ROI, i.e. the
+/// blob and every stage after it; verify() runs 1-3, the detector's ROI and seed retries more).
+/// A step starts only when clock() + cost_ns <= deadline_ns; cost_ns is the running estimate of a
+/// step's worst cost: the slowest step measured (the owner decays it once per frame). A refused
+/// step closes the gate until the owner reopens it: verify() then returns kNotFound at once.
+struct VerifyStepGate {
+  MonotonicClockFn clock = nullptr;
+  std::int64_t deadline_ns = 0;  ///< 0: open (no clock reads)
+  std::int64_t cost_ns = 0;
+  bool closed = false;
+  /// True when a step starting now would end by the deadline (false once closed).
+  bool admits(std::int64_t now_ns) const noexcept {
+    return !closed && now_ns + cost_ns <= deadline_ns;
+  }
+};
+
 class SignVerifier {
  public:
   SignVerifier() noexcept = default;
@@ -139,6 +155,8 @@ class SignVerifier {
     memo_size_ = memo_next_ = 0;
     memo_on_ = false;
   }
+  /// Steps of verify() pass `gate` (null: ungated); the caller owns it and resets it per frame.
+  void setStepGate(VerifyStepGate* gate) noexcept { gate_ = gate; }
   /// The last verify() stopped because the blob reached its ROI's edge (try a larger ROI).
   bool lastBlobTouchedRoiEdge() const noexcept { return last_blob_.touches_roi_edge; }
   const Blob& lastBlob() const noexcept { return last_blob_; }
@@ -150,8 +168,13 @@ class SignVerifier {
 
  private:
   enum class Stage { kBlob, kCorners, kNcc, kLater };
-  /// verify() at one blob configuration; `failed` is the stage that rejected.
+  /// verify() at one blob configuration; `failed` is the stage that rejected (kLater, `b` empty,
+  /// when the step gate refused the step). Timed into the gate's cost estimate.
   [[nodiscard]] Status verifyWith(const GrayView& image, float centre_u, float centre_v,
+                                  int roi_half_px, const BlobConfig& blob, Blob& b,
+                                  Detection& out, Stage& failed) noexcept;
+  /// verifyWith's stages, ungated.
+  [[nodiscard]] Status verifyStep(const GrayView& image, float centre_u, float centre_v,
                                   int roi_half_px, const BlobConfig& blob, Blob& b,
                                   Detection& out, Stage& failed) noexcept;
   /// verifyWith's stages after the corners' refinement (out.corners, out.g_l set).
@@ -163,6 +186,7 @@ class SignVerifier {
   CameraModel camera_model_;  ///< camera_.model(), for the ring check
   VerifierConfig config_;
   bool configured_ = false;
+  VerifyStepGate* gate_ = nullptr;
   PerfCounter* perf_blob_ = nullptr;
   PerfCounter* perf_corners_ = nullptr;
   PerfCounter* perf_resample_ = nullptr;
