@@ -239,6 +239,7 @@ Status Detector::detectFromKeypoints(const GrayView& image, Span<const Keypoint>
   stats_ = DetectorStats{};
   stats_.keypoints = static_cast<std::uint32_t>(keypoints.size());
   candidates_.clear();
+  rejected_.clear();
   {
     PerfScope scope(perf_classify_);
     // Keep the best kMaxCandidatesPerFrame by score (replace the weakest when full).
@@ -274,6 +275,14 @@ Status Detector::detectFromKeypoints(const GrayView& image, Span<const Keypoint>
       ++stats_.duplicates;
       continue;
     }
+    bool repeat = false;
+    for (const Place& p : rejected_)
+      repeat = repeat || (p.u == kp.u && p.v == kp.v && p.scale == kp.scale);
+    if (repeat) {
+      ++stats_.repeats;
+      ++stats_.rejected;
+      continue;
+    }
     // Late: no verification step is started that would, at the slowest step measured, end
     // after the deadline less the reserve (VerifyStepGate, also between the verifier's steps).
     if (stats_.verified >= max_verified ||
@@ -301,6 +310,7 @@ Status Detector::detectFromKeypoints(const GrayView& image, Span<const Keypoint>
     }
     if (!s) {
       ++stats_.rejected;
+      (void)rejected_.push_back(Place{kp.u, kp.v, kp.scale});  // <= one per candidate: fits
       continue;
     }
     d.score = c.score;
