@@ -91,8 +91,8 @@ TEST(FrameBudget, LateFramesSkipTheCoarsestOctavesAndTheRemainingCandidates) {
   EXPECT_EQ(found->size(), 0u);
 }
 
-TEST(FrameBudget, NormalFrameDetectionsUnchanged) {
-  Inputs in;
+// A normal frame: one sign at 4 m on a noise background.
+sim::Gray8Image normalFrame(const SignSpec& spec) {
   sim::RenderParams p;
   p.t = Eigen::Vector3d(0.3, 0.1, 4.0);
   p.R = sim::signRotation(0.4, 0.1, 0.05);
@@ -100,7 +100,13 @@ TEST(FrameBudget, NormalFrameDetectionsUnchanged) {
   std::mt19937_64 rng(3);
   const sim::Gray8Image bg = sim::proceduralBackground(sim::BackgroundKind::kNoise, 640, 480, rng);
   sim::Gray8Image img;
-  sim::renderSign(in.spec, p, bg, img);
+  sim::renderSign(spec, p, bg, img);
+  return img;
+}
+
+TEST(FrameBudget, NormalFrameDetectionsUnchanged) {
+  Inputs in;
+  const sim::Gray8Image img = normalFrame(in.spec);
   auto a = std::make_unique<Detector>();
   auto b = std::make_unique<Detector>();
   auto fa = std::make_unique<Found>();
@@ -206,6 +212,41 @@ TEST(FrameBudget, AClosedStepGateStopsAVerificationAtOnce) {
   EXPECT_FALSE(v->verify(img.view(), u, vv, 64, gated).isOk());  // closed: not even a reading
   EXPECT_EQ(g_tick_ns, before);
   v->setStepGate(nullptr);
+}
+
+TEST(FrameBudget, ARepeatedKeypointPlaceIsRejectedOnceWithTheSameDetections) {
+  Inputs in;
+  auto det = std::make_unique<Detector>();
+  auto found = std::make_unique<Found>();
+  auto found2 = std::make_unique<Found>();
+  ASSERT_TRUE(
+      det->configure(in.spec, DetectorCamera{}, DetectorConfig{}, in.perceptron, nullptr).isOk());
+  const sim::Gray8Image img = normalFrame(in.spec);
+  ASSERT_TRUE(det->detect(img.view(), *found).isOk());
+  const DetectorStats once = det->stats();
+  ASSERT_EQ(once.candidates_dropped, 0u);
+  // The same keypoints with copies of the first candidates appended (as SIFT's further
+  // orientations of one place are, though with their own descriptors).
+  auto kps = std::make_unique<KeypointVector>(det->keypoints());
+  const std::size_t n = kps->size();
+  std::uint32_t copies = 0;
+  for (std::size_t i = 0; i < n && once.candidates + copies < limits::kMaxCandidatesPerFrame; ++i)
+    if (det->perceptron().score((*kps)[i].descriptor) > det->config().perceptron_threshold) {
+      const Keypoint copy = (*kps)[i];
+      ASSERT_TRUE(kps->push_back(copy));
+      ++copies;
+    }
+  ASSERT_GT(copies, 0u);
+  ASSERT_TRUE(det->detectFromKeypoints(img.view(), kps->span(), *found2).isOk());
+  const DetectorStats& st = det->stats();
+  EXPECT_EQ(st.verified, once.verified);  // a rejected place is not verified again
+  EXPECT_GT(st.repeats, once.repeats);
+  EXPECT_EQ(st.rejected - once.rejected + st.duplicates - once.duplicates, copies);
+  ASSERT_EQ(found2->size(), found->size());
+  for (std::size_t i = 0; i < found->size(); ++i) {
+    EXPECT_EQ((*found2)[i].score, (*found)[i].score);
+    for (int k = 0; k < 4; ++k) EXPECT_EQ((*found2)[i].corners[k], (*found)[i].corners[k]);
+  }
 }
 
 TEST(FrameBudget, BadSettingsAreRejectedByName) {

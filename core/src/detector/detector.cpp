@@ -239,7 +239,7 @@ Status Detector::detectFromKeypoints(const GrayView& image, Span<const Keypoint>
   stats_ = DetectorStats{};
   stats_.keypoints = static_cast<std::uint32_t>(keypoints.size());
   candidates_.clear();
-  rejected_.clear();
+  places_.clear();
   {
     PerfScope scope(perf_classify_);
     // Keep the best kMaxCandidatesPerFrame by score (replace the weakest when full).
@@ -275,12 +275,12 @@ Status Detector::detectFromKeypoints(const GrayView& image, Span<const Keypoint>
       ++stats_.duplicates;
       continue;
     }
-    bool repeat = false;
-    for (const Place& p : rejected_)
-      repeat = repeat || (p.u == kp.u && p.v == kp.v && p.scale == kp.scale);
-    if (repeat) {
+    const Place* repeat = nullptr;
+    for (const Place& p : places_)
+      if (p.u == kp.u && p.v == kp.v && p.scale == kp.scale) repeat = &p;
+    if (repeat != nullptr) {
       ++stats_.repeats;
-      ++stats_.rejected;
+      ++(repeat->rejected ? stats_.rejected : stats_.duplicates);
       continue;
     }
     // Late: no verification step is started that would, at the slowest step measured, end
@@ -305,12 +305,13 @@ Status Detector::detectFromKeypoints(const GrayView& image, Span<const Keypoint>
       if (s &&
           insideAny(out, 0.25f * (d.corners[0] + d.corners[1] + d.corners[2] + d.corners[3]))) {
         ++stats_.duplicates;
+        (void)places_.push_back(Place{kp.u, kp.v, kp.scale, false});  // <= one per candidate
         continue;
       }
     }
     if (!s) {
       ++stats_.rejected;
-      (void)rejected_.push_back(Place{kp.u, kp.v, kp.scale});  // <= one per candidate: fits
+      (void)places_.push_back(Place{kp.u, kp.v, kp.scale, true});
       continue;
     }
     d.score = c.score;

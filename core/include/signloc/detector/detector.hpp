@@ -110,9 +110,9 @@ struct DetectorStats {
   std::uint32_t duplicates = 0;          ///< inside an already detected sign
   std::uint32_t detections_dropped = 0;  ///< beyond the output's capacity
   std::uint32_t seed_retries = 0;        ///< candidates verified again from a darker seed
-  /// Rejected without a verification: a keypoint at the position and scale of one rejected
-  /// earlier in the frame (another orientation: verifyKeypoint() reads only those, so the same
-  /// result). Counted in `rejected`, not in `verified`.
+  /// Not verified: a keypoint at the position and scale of one rejected (or found a duplicate
+  /// after its seed search) earlier in the frame, e.g. another orientation: verifyKeypoint()
+  /// reads only those, so the same result. Counted in `rejected` (`duplicates`), not `verified`.
   std::uint32_t repeats = 0;
   std::uint32_t prefiltered = 0;         ///< keypoints dropped inside SIFT (prefilter_keypoints)
   // Frame budget (DetectorConfig::frame_budget_ms): what it skipped.
@@ -182,10 +182,11 @@ class Detector {
     std::uint32_t index;
   };
   FixedVector<Candidate, limits::kMaxCandidatesPerFrame> candidates_;
-  struct Place {  ///< what verifyKeypoint() reads of a keypoint
+  struct Place {  ///< what verifyKeypoint() reads of a keypoint, and its outcome
     float u, v, scale;
+    bool rejected;  ///< else a duplicate found by the seed search
   };
-  FixedVector<Place, limits::kMaxCandidatesPerFrame> rejected_;  ///< this frame's, by place
+  FixedVector<Place, limits::kMaxCandidatesPerFrame> places_;  ///< this frame's, not detections
   SignVerifier verifier_;
   KeypointVector keypoints_;
   SiftDetector sift_;
