@@ -11,6 +11,7 @@
 // time (CLOCK_THREAD_CPUTIME_ID): the work done, unaffected by other processes on a shared
 // machine; --clock wall uses CLOCK_MONOTONIC, as signlocd does. Compare rows of one run.
 #include <algorithm>
+#include <array>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -42,15 +43,26 @@ std::int64_t threadCpuNs() noexcept {
 MonotonicClockFn g_clock = &threadCpuNs;
 
 struct Row {
-  std::vector<double> ms;
+  std::vector<double> ms, sift_ms;  ///< detect(), and its SIFT part (detector.sift)
   double keypoints = 0, skipped_kp = 0, skipped_oct = 0, verified = 0, skipped_cand = 0,
          cut_cand = 0, detections = 0;
 };
 
-void runOnce(Detector& det, const GrayView& img, Found& found, Row& row) {
+/// The sum of a kElapsed counter's samples, ms.
+double elapsedSumMs(const PerfCounter* c) {
+  static std::array<std::int64_t, PerfCounter::kWindow> scratch;
+  if (c == nullptr) return 0.0;
+  const PerfStats st = c->stats(scratch);
+  return 1e-6 * st.mean_ns * static_cast<double>(st.count);
+}
+
+void runOnce(Detector& det, const GrayView& img, Found& found, Row& row,
+             const PerfCounter* sift) {
+  const double sift0 = elapsedSumMs(sift);
   const std::int64_t t0 = g_clock();
   const Status s = det.detect(img, found);
   row.ms.push_back(1e-6 * static_cast<double>(g_clock() - t0));
+  row.sift_ms.push_back(elapsedSumMs(sift) - sift0);
   if (!s) std::fprintf(stderr, "detect: %s\n", s.message());
   const DetectorStats& st = det.stats();
   row.keypoints += st.described + st.prefiltered + st.budget_skipped_keypoints;
@@ -62,9 +74,20 @@ void runOnce(Detector& det, const GrayView& img, Found& found, Row& row) {
   row.detections += static_cast<double>(found.size());
 }
 
-void print(const char* what, Row r) {
+void print(const char* what, Row r, double budget_ms = 0.0) {
   if (r.ms.empty()) return;
   const double n = static_cast<double>(r.ms.size());
+  if (budget_ms > 0.0) {  // frames over the budget, and those whose SIFT alone was
+    int over = 0, sift_over = 0;
+    for (std::size_t i = 0; i < r.ms.size(); ++i) {
+      over += r.ms[i] > budget_ms;
+      sift_over += r.sift_ms[i] > budget_ms;
+    }
+    std::sort(r.sift_ms.begin(), r.sift_ms.end());
+    std::printf("%-28s over the budget: %d frames, %d of them in SIFT alone (SIFT median %.2f, max "
+                "%.2f ms)\n",
+                what, over, sift_over, r.sift_ms[r.sift_ms.size() / 2], r.sift_ms.back());
+  }
   std::sort(r.ms.begin(), r.ms.end());
   const auto at = [&](double q) { return r.ms[static_cast<std::size_t>(q * (n - 1) + 0.5)]; };
   std::printf(
@@ -139,6 +162,8 @@ int main(int argc, char** argv) {
       g_clock == &threadCpuNs ? "thread CPU" : "monotonic", static_cast<double>(budget_ms),
       cfg.budget_max_described, cfg.budget_max_filtered, cfg.budget_max_verified,
               static_cast<double>(cfg.budget_sift_share), static_cast<double>(cfg.budget_reserve_ms));
+  const PerfCounter* sift_free = perf->find("detector.sift");
+  const PerfCounter* sift_budget = perf_budget->find("detector.sift");
   auto found = std::make_unique<Found>();
   auto found2 = std::make_unique<Found>();
   {
@@ -146,16 +171,16 @@ int main(int argc, char** argv) {
     Row a, b;
     // Warm-up, not counted: the first frame faults in the detectors' pages (signlocd locks and
     // touches its memory at start-up).
-    runOnce(*free_det, clutter.view(), *found, a);
-    runOnce(*budget_det, clutter.view(), *found, b);
+    runOnce(*free_det, clutter.view(), *found, a, sift_free);
+    runOnce(*budget_det, clutter.view(), *found, b, sift_budget);
     a = Row{};
     b = Row{};
     for (int r = 0; r < reps; ++r) {
-      runOnce(*free_det, clutter.view(), *found, a);
-      runOnce(*budget_det, clutter.view(), *found, b);
+      runOnce(*free_det, clutter.view(), *found, a, sift_free);
+      runOnce(*budget_det, clutter.view(), *found, b, sift_budget);
     }
     print("clutter, unbounded", a);
-    print("clutter, budget", b);
+    print("clutter, budget", b, budget_ms);
     if (std::getenv("BENCH_FRAME_BUDGET_STAGES") != nullptr) {  // stage times on the clutter
       static char report[16384];
       perf->writeReport(report, sizeof report);
@@ -176,8 +201,8 @@ int main(int argc, char** argv) {
     platform::RecordingEvent ev;
     while (reader.next(&ev)) {
       if (ev.kind != platform::RecordingEvent::Kind::kFrame) continue;
-      runOnce(*free_det, ev.frame.view(), *found, a);
-      runOnce(*budget_det, ev.frame.view(), *found2, b);
+      runOnce(*free_det, ev.frame.view(), *found, a, sift_free);
+      runOnce(*budget_det, ev.frame.view(), *found2, b, sift_budget);
       if (std::getenv("BENCH_FRAME_BUDGET_SLOW") != nullptr && (a.ms.back() > 10.0 || b.ms.back() > 10.0))
         std::printf("slow frame %zu (%d x %d): %.2f ms, keypoints %u prefiltered %u\n",
                     a.ms.size() - 1, ev.frame.width, ev.frame.height, a.ms.back(),
@@ -189,7 +214,7 @@ int main(int argc, char** argv) {
       if (!same) ++differ;
     }
     print("recording, unbounded", a);
-    print("recording, budget", b);
+    print("recording, budget", b, budget_ms);
     std::printf("recording frames whose detections the budget changed: %d\n", differ);
     if (std::getenv("BENCH_FRAME_BUDGET_STAGES") != nullptr) {  // stage times, both rows
       static char report[16384];

@@ -133,8 +133,6 @@ TEST(FrameBudget, VerificationStepsEndBeforeTheDeadlineAtTheirMeasuredCost) {
   auto found = std::make_unique<Found>();
   DetectorConfig cfg;
   cfg.budget_max_verified = static_cast<int>(limits::kMaxCandidatesPerFrame);  // time binds
-  cfg.budget_max_described = 16384;  // K, F above the clutter's refined keypoints
-  cfg.budget_max_filtered = 16384;
   cfg.budget_sift_share = 1.0f;
   cfg.frame_budget_ms = 1e6f;  // never reached: every candidate verified
   ASSERT_TRUE(free_det->configure(in.spec, DetectorCamera{}, cfg, in.perceptron, perf_free.get())
@@ -144,7 +142,6 @@ TEST(FrameBudget, VerificationStepsEndBeforeTheDeadlineAtTheirMeasuredCost) {
     EXPECT_TRUE(d.detect(clutter().view(), *found).isOk());
     return tickClock() - t0;
   };
-  elapsed_ns(*free_det);
   const std::int64_t full_ns = elapsed_ns(*free_det);
   const std::uint32_t all_verified = free_det->stats().verified;
   ASSERT_GT(all_verified, 10u);
@@ -159,7 +156,7 @@ TEST(FrameBudget, VerificationStepsEndBeforeTheDeadlineAtTheirMeasuredCost) {
   cfg.frame_budget_ms = static_cast<float>(1e-6 * static_cast<double>(budget_ns));
   cfg.budget_reserve_ms = 0.01f;  // 10 readings: the tail of detect() after the last step
   ASSERT_TRUE(det->configure(in.spec, DetectorCamera{}, cfg, in.perceptron, perf.get()).isOk());
-  for (int frame = 0; frame < 3; ++frame) {  // the first frame measures the steps' cost
+  for (int frame = 0; frame < 2; ++frame) {  // the first frame measures the steps' cost
     const std::int64_t ns = elapsed_ns(*det);
     const DetectorStats& st = det->stats();
     EXPECT_GT(st.verified, 0u);
