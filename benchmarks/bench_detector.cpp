@@ -13,7 +13,8 @@
 //       [--weights data/detector/perceptron.txt] [--photos DIR] [--show-pose-failures K]
 //       [--show-misses K] [--perceptron-threshold T] [--seed-search-scales S] [--refine-passes P]
 //       [--rim 0|1] [--ring 0|1] [--local-light 0|1] [--local-light-after-leak 0|1]
-//       [--bridge-level L] [--bridge-check-smear 0|1]
+//       [--bridge-level L] [--bridge-check-smear 0|1] [--smear-bridge-level L]
+//       [--smear-bridge-run-strokes K] [--smear-bridge-check-view 0|1]
 //       [--halves-ncc 0|1] [--stage-times 0|1] [--prefilter 0|1] [--frame-budget-ms B]
 //       [--defects N [--distractor-frames M] [--defect-rows TEXT]] [--sift-extra-layers N]
 //       [--sift-contrast C] [--smear 0|1] [--max-smear-per-height F] [--detections-csv FILE]
@@ -102,6 +103,13 @@ int main(int argc, char** argv) {
       config.verifier.local_light.bridge_level = static_cast<float>(std::atof(argv[i + 1]));
     else if (!std::strcmp(argv[i], "--bridge-check-smear"))
       config.verifier.local_light.bridge_check_smear = std::atoi(argv[i + 1]) != 0;
+    else if (!std::strcmp(argv[i], "--smear-bridge-level"))
+      config.verifier.local_light.smear_bridge_level = static_cast<float>(std::atof(argv[i + 1]));
+    else if (!std::strcmp(argv[i], "--smear-bridge-run-strokes"))
+      config.verifier.local_light.smear_bridge_run_strokes =
+          static_cast<float>(std::atof(argv[i + 1]));
+    else if (!std::strcmp(argv[i], "--smear-bridge-check-view"))
+      config.verifier.local_light.smear_bridge_check_view = std::atoi(argv[i + 1]) != 0;
     else if (!std::strcmp(argv[i], "--halves-ncc"))
       config.verifier.halves_ncc = std::atoi(argv[i + 1]) != 0;
     else if (!std::strcmp(argv[i], "--ring"))
@@ -157,9 +165,13 @@ int main(int argc, char** argv) {
   auto det = std::make_unique<Detector>();  // timed, no perf counters (see the header comment)
   // With --frame-budget-ms its deadlines need a clock: the thread CPU time (work, not load).
   auto budget_clock = std::make_unique<PerfRegistry>(&threadCpuClock);
-  if (!det->configure(spec.spec, dc, config, w.perceptron,
-                      config.frame_budget_ms > 0.0f ? budget_clock.get() : nullptr))
+  const Status configured = det->configure(spec.spec, dc, config, w.perceptron,
+                                           config.frame_budget_ms > 0.0f ? budget_clock.get()
+                                                                         : nullptr);
+  if (!configured) {
+    std::fprintf(stderr, "bench_detector: %s\n", configured.message());
     return 1;
+  }
   if (defect_frames > 0) {
     bench::runDefectRows(*det, spec.spec, cam, test_photos, seed, defect_frames,
                          distractor_frames, defect_rows, detections_csv);

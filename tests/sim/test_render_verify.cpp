@@ -156,6 +156,32 @@ TEST(RenderVerify, LocalLightBridgeJoinsTheArmsOfAnEBlurredPastItsStem) {
             SmearCheckConfig{}.max_smear_per_height * d.smear.height_px);
 }
 
+TEST(RenderVerify, SmearBridgeJoinsTheArmsOfASmallEBlurredPastItsMargin) {
+  // 9 px of horizontal motion blur on an 18 px E (stem 3.4 px, margin to the ring 9 px): every
+  // single threshold either leaves the arms apart or joins the ring. The smear bridge joins the
+  // arms through the stem's short vertical runs, and the template smeared by the measured smear
+  // passes the NCC; near frontal, the view check then rejects it by default.
+  const SignSpec spec;
+  sim::Gray8Image img;
+  const sim::GroundTruth gt = renderFrontal(spec, 18.0, 1.0, 9.0, img);
+  VerifierConfig off;
+  off.local_light.smear_bridge_level = 0.0f;
+  Detection d;
+  EXPECT_FALSE(verifyAtTruth(spec, off, img, gt, d).isOk());
+  VerifierConfig sharp_template;
+  sharp_template.local_light.smear_bridge_check_view = false;
+  sharp_template.local_light.smear_template_sharp_px = -1.0f;
+  EXPECT_STREQ(verifyAtTruth(spec, sharp_template, img, gt, d).message(),
+               "quad side too short");  // the paper blob's verdict
+  VerifierConfig ungated;
+  ungated.local_light.smear_bridge_check_view = false;
+  const Status s = verifyAtTruth(spec, ungated, img, gt, d);
+  ASSERT_TRUE(s.isOk()) << s.message() << " ncc " << d.ncc;
+  EXPECT_GT(d.ncc, 0.85f);
+  EXPECT_LT(maxCornerError(d, gt), 1.3);
+  EXPECT_FALSE(verifyAtTruth(spec, VerifierConfig{}, img, gt, d).isOk());
+}
+
 TEST(RenderVerify, LocalLightConfigIsChecked) {
   VerifierConfig cfg;
   cfg.local_light.level = 1.0f;
@@ -175,6 +201,28 @@ TEST(RenderVerify, LocalLightConfigIsChecked) {
     EXPECT_EQ(b.code(), StatusCode::kInvalidArgument) << bad;
     EXPECT_NE(std::string(b.message()).find("local_light.bridge_level"), std::string::npos);
   }
+  cfg.local_light.bridge_level = 0.9f;
+  for (const float bad : {0.5f, 1.0f, NAN}) {
+    cfg.local_light.smear_bridge_level = bad;
+    const Status b = verifyAtTruth(SignSpec{}, cfg, img, sim::GroundTruth{}, d);
+    EXPECT_NE(std::string(b.message()).find("local_light.smear_bridge_level"), std::string::npos)
+        << bad;
+  }
+  cfg.local_light.smear_bridge_level = 0.9f;
+  cfg.local_light.smear_bridge_min_px = -1.0f;
+  EXPECT_NE(std::string(verifyAtTruth(SignSpec{}, cfg, img, sim::GroundTruth{}, d).message())
+                .find("local_light.smear_bridge_min_px"),
+            std::string::npos);
+  cfg.local_light.smear_bridge_min_px = 3.0f;
+  cfg.local_light.smear_bridge_run_strokes = 0.0f;
+  EXPECT_NE(std::string(verifyAtTruth(SignSpec{}, cfg, img, sim::GroundTruth{}, d).message())
+                .find("local_light.smear_bridge_run_strokes"),
+            std::string::npos);
+  cfg.local_light.smear_bridge_run_strokes = 1.6f;
+  cfg.local_light.smear_template_sharp_px = NAN;
+  EXPECT_NE(std::string(verifyAtTruth(SignSpec{}, cfg, img, sim::GroundTruth{}, d).message())
+                .find("local_light.smear_template_sharp_px"),
+            std::string::npos);
 }
 
 namespace {

@@ -162,6 +162,30 @@ Status BlobExtractor::grow(const GrayView& image, float centre_u, float centre_v
   auto state = [&](int u, int v) noexcept -> std::uint16_t& {
     return mask_[static_cast<std::size_t>(v - v0) * kMaxRoiSide + (u - u0)];
   };
+  // Ink: below the threshold, or (smear bridge) below the across threshold on a short run
+  // between two pixels below the threshold (BlobConfig::across_threshold_gray).
+  const int ith_across = config.across_threshold_gray > th
+                             ? static_cast<int>(std::ceil(config.across_threshold_gray))
+                             : 0;
+  auto ink_end = [&](int u, int v, int sign) noexcept {  // rows to ink along the run, 0: none
+    for (int k = 1; k <= config.across_run_max_px; ++k) {
+      const int y = v + sign * k;
+      if (y < v0 || y > v1) return 0;
+      const int g = image.at(u, y);
+      if (g < ith) return k;
+      if (g >= ith_across) return 0;
+    }
+    return 0;
+  };
+  auto ink = [&](int u, int v) noexcept {
+    const int g = image.at(u, v);
+    if (g < ith) return true;
+    if (g >= ith_across) return false;
+    const int above = ink_end(u, v, -1);
+    if (above == 0) return false;
+    const int below = ink_end(u, v, 1);
+    return below > 0 && above + below - 1 <= config.across_run_max_px;
+  };
   auto pixel = [](int u, int v) noexcept {
     return Pixel{static_cast<std::int16_t>(u), static_cast<std::int16_t>(v)};
   };
@@ -201,7 +225,7 @@ Status BlobExtractor::grow(const GrayView& image, float centre_u, float centre_v
       const int u = p.u + du[k], v = p.v + dv[k];
       std::uint16_t& s = state(u, v);  // inside the ROI: p is not on its edge
       if (s >= pending) continue;
-      if (image.at(u, v) < ith) {
+      if (ink(u, v)) {
         s = pending;
         queue_[top++] = pixel(u, v);
         ++component;

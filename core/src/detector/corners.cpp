@@ -180,6 +180,34 @@ constexpr float kMinInkFraction = 0.55f;
 /// sides a smear spares (a quarter of the profiles or more) set it.
 constexpr float kInkQuantile = 0.25f;
 
+/// A profile still rising at its outer end by more than this fraction of its contrast over its
+/// last pixel has not reached the paper (a smear longer than the outward reach: its ramp is cut
+/// short by the margin before the ring).
+constexpr float kCutRise = 0.03f;
+
+bool paperCut(const SideProfiles& p, int k) noexcept {
+  const int last = p.steps, back = static_cast<int>(1.0f / SideProfiles::kStep);
+  if (last < back) return false;
+  const float* const g = p.gray[k];
+  const float contrast = p.paper[k] - p.ink[k];
+  return contrast >= kMinContrastGray && g[last] >= p.paper[k] - 0.5f &&
+         g[last] - g[last - back] > kCutRise * contrast;
+}
+
+/// The quad's paper: the median paper of the profiles with contrast that reached it (not
+/// paperCut); 0 when fewer than four did.
+float quadPaper(const SideProfiles* sides, int n_sides) noexcept {
+  float v[4 * SideProfiles::kMaxProfiles];
+  int n = 0;
+  for (int i = 0; i < n_sides && i < 4; ++i)
+    for (int k = 0; k < sides[i].count; ++k)
+      if (sides[i].paper[k] - sides[i].ink[k] >= kMinContrastGray && !paperCut(sides[i], k))
+        v[n++] = sides[i].paper[k];
+  if (n < 4) return 0.0f;
+  std::nth_element(v, v + n / 2, v + n);
+  return v[n / 2];
+}
+
 /// Edge points of one side's profiles, each the LAST dark -> bright crossing going outward
 /// (the first could be the inner side of a thin stroke when the profile starts in the gap
 /// between arms) of the mid-level between the profile's paper and the ink. A symmetric smear
@@ -189,19 +217,22 @@ constexpr float kInkQuantile = 0.25f;
 /// lies outside the edge by (L - stroke) / 2. So a profile shallower than kReachedInk of the
 /// ink's depth crosses at the ink's mid-level (`ink_ratio` x its paper: the ink's reflectance
 /// follows the light like the paper's), one shallower than kMinInkFraction gives no point.
+/// Likewise a profile that did not reach its paper (paperCut) takes the quad's paper when
+/// brighter (the ramp's mid-level is still the edge).
 /// Least-squares line through the points.
-Line fitEdge(const SideProfiles& p, const Eigen::Vector2f& side,
-             float ink_ratio) noexcept {
+Line fitEdge(const SideProfiles& p, const Eigen::Vector2f& side, float ink_ratio,
+             float quad_paper) noexcept {
   Eigen::Vector2f pts[SideProfiles::kMaxProfiles];
   int count = 0;
   for (int k = 0; k < p.count; ++k) {
-    const float contrast = p.paper[k] - p.ink[k];
-    if (contrast < kMinContrastGray) continue;  // no contrast: no edge here
-    const float ref_ink = ink_ratio * p.paper[k];
-    const float ref_contrast = p.paper[k] - ref_ink;
+    const float paper = quad_paper > p.paper[k] && paperCut(p, k) ? quad_paper : p.paper[k];
+    const float contrast = paper - p.ink[k];
+    if (p.paper[k] - p.ink[k] < kMinContrastGray) continue;  // no contrast: no edge here
+    const float ref_ink = ink_ratio * paper;
+    const float ref_contrast = paper - ref_ink;
     if (contrast < kMinInkFraction * ref_contrast) continue;
     const float level =
-        0.5f * (p.paper[k] + (contrast >= kReachedInk * ref_contrast ? p.ink[k] : ref_ink));
+        0.5f * (paper + (contrast >= kReachedInk * ref_contrast ? p.ink[k] : ref_ink));
     int found = -1;
     float t_found = 0.0f;
     const float* const g_row = p.gray[k];
@@ -300,9 +331,10 @@ int CornerRefiner::refine(const GrayView& image, Quad& quad) noexcept {
                sides_[i]);
   }
   const float ink_ratio = inkRatio(sides_, 4, kInkQuantile);
+  const float quad_paper = quadPaper(sides_, 4);
   Line lines[4];
   for (int i = 0; i < 4; ++i)
-    lines[i] = fitEdge(sides_[i], (ends[i][1] - ends[i][0]).normalized(), ink_ratio);
+    lines[i] = fitEdge(sides_[i], (ends[i][1] - ends[i][0]).normalized(), ink_ratio, quad_paper);
   const Line &top = lines[0], &bottom = lines[1], &left = lines[2], &right = lines[3];
   const Line* pairs[4][2] = {{&top, &left}, {&top, &right}, {&bottom, &left}, {&bottom, &right}};
   int refined = 0;

@@ -110,6 +110,34 @@ void renderTemplate(const SignSpec& spec, Patch& out) noexcept {
     }
 }
 
+void smearAlongRows(const Patch& in, float length_cols, float outside_gray, Patch& out) noexcept {
+  constexpr int n = kPatchSide;
+  if (!(length_cols > 0.01f)) {  // no smear (and no cancellation in a tiny box's mean)
+    out = in;
+    return;
+  }
+  const float half = 0.5f * length_cols;
+  for (int i = 0; i < n; ++i) {
+    const float* row = &in[static_cast<std::size_t>(i) * n];
+    float cum[n + 1];  // cum[j]: integral of the row from -0.5 to j - 0.5
+    cum[0] = 0.0f;
+    for (int j = 0; j < n; ++j) cum[j + 1] = cum[j] + row[j];
+    auto integral = [&](float x) noexcept {  // from -0.5 to x
+      const float s = x + 0.5f;
+      if (s <= 0.0f) return outside_gray * s;
+      if (s >= static_cast<float>(n))
+        return cum[n] + outside_gray * (s - static_cast<float>(n));
+      const int j = static_cast<int>(s);
+      return cum[j] + row[j] * (s - static_cast<float>(j));
+    };
+    for (int j = 0; j < n; ++j) {
+      const float x = static_cast<float>(j);
+      out[static_cast<std::size_t>(i) * n + j] =
+          (integral(x + half) - integral(x - half)) / (2.0f * half);
+    }
+  }
+}
+
 float normalizedCrossCorrelation(const Patch& a, const Patch& b) noexcept {
   const std::size_t n = a.size();
   double ma = 0.0, mb = 0.0;

@@ -86,6 +86,27 @@ SmearEstimate measureSmear(const GrayView& image, const SignSpec& spec, const Qu
   return e;
 }
 
+float seedEdgeWidthPx(const GrayView& image, int u, int v, int du, int dv, float g_l,
+                      int max_r) noexcept {
+  constexpr float kRise = 24.0f, kMinFall = 12.0f;
+  if (!image.contains(u, v)) return -1.0f;
+  float m = g_l, prev = static_cast<float>(image.at(u, v)), steepest = 0.0f;
+  bool risen = false;
+  for (int t = 1; t <= max_r; ++t) {
+    const int x = u + t * du, y = v + t * dv;
+    if (!image.contains(x, y)) break;
+    const float g = static_cast<float>(image.at(x, y));
+    if (risen && g < m - std::max(kMinFall, 0.25f * (m - g_l))) break;
+    if (g > m) {
+      steepest = std::max(steepest, g - prev);
+      m = g;
+      if (m - g_l >= kRise) risen = true;
+    }
+    prev = g;
+  }
+  return risen && steepest > 0.0f ? (m - g_l) / steepest : -1.0f;
+}
+
 Status SmearCheckConfig::validate() const noexcept {
   if (!positiveFinite(max_smear_per_height))
     return Status(StatusCode::kInvalidArgument, "smear.max_smear_per_height must be positive");

@@ -25,6 +25,21 @@ Status SignVerifier::configure(const SignSpec& spec, const DetectorCamera& camer
          config.local_light.bridge_level < 1.0f)))
     return Status(StatusCode::kInvalidArgument,
                   "local_light.bridge_level must be 0 (off) or in (local_light.level, 1)");
+  if (!(config.local_light.smear_bridge_level == 0.0f ||
+        (config.local_light.smear_bridge_level > config.local_light.level &&
+         config.local_light.smear_bridge_level < 1.0f)))
+    return Status(StatusCode::kInvalidArgument,
+                  "local_light.smear_bridge_level must be 0 (off) or in (local_light.level, 1)");
+  if (!(config.local_light.smear_bridge_min_px >= 0.0f) ||
+      !std::isfinite(config.local_light.smear_bridge_min_px))
+    return Status(StatusCode::kInvalidArgument, "local_light.smear_bridge_min_px must be >= 0");
+  if (!(config.local_light.smear_bridge_run_strokes > 0.0f) ||
+      !(config.local_light.smear_bridge_run_strokes <= 16.0f))
+    return Status(StatusCode::kInvalidArgument,
+                  "local_light.smear_bridge_run_strokes must be in (0, 16]");
+  if (std::isnan(config.local_light.smear_template_sharp_px))
+    return Status(StatusCode::kInvalidArgument,
+                  "local_light.smear_template_sharp_px must be a number (< 0: off)");
   if (config.local_light.ray_px < 1)
     return Status(StatusCode::kInvalidArgument, "local_light.ray_px must be >= 1");
   spec_ = spec;
@@ -102,26 +117,61 @@ Status SignVerifier::verify(const GrayView& image, float centre_u, float centre_
       return s2;
     }
   }
-  // The bridge: every blob so far was closed and failed at the corners.
+  // The bridges: every blob so far was closed and failed at the corners.
   const LocalLightConfig& ll = config_.local_light;
-  if (!(ll.bridge_level > 0.0f) || failed != Stage::kCorners || failed2 != Stage::kCorners ||
-      !(white <= 255.0f))
-    return s;
+  if (failed != Stage::kCorners || failed2 != Stage::kCorners || !(white <= 255.0f)) return s;
+  const float low = std::max(last_blob_.threshold, th);
+  SmearCheckConfig limits = config_.smear;
+  limits.enabled = true;
   const float th3 = last_blob_.g_l + ll.bridge_level * (white - last_blob_.g_l);
-  if (!(th3 >= std::max(last_blob_.threshold, th) + ll.min_delta_gray)) return s;
-  c.fixed_threshold_gray = th3;
-  Stage failed3 = Stage::kLater;
-  Status s3 =
-      verifyWith(image, centre_u, centre_v, roi_half_px, c, retry_blob_, retry_detection_, failed3);
-  if (s3 && ll.bridge_check_smear) {
-    SmearCheckConfig limits = config_.smear;
-    limits.enabled = true;
-    if (isSmeared(retry_detection_.smear, limits))
+  if (ll.bridge_level > 0.0f && th3 >= low + ll.min_delta_gray) {
+    c.fixed_threshold_gray = th3;
+    Stage failed3 = Stage::kLater;
+    Status s3 = verifyWith(image, centre_u, centre_v, roi_half_px, c, retry_blob_,
+                           retry_detection_, failed3);
+    if (s3 && ll.bridge_check_smear && isSmeared(retry_detection_.smear, limits))
       s3 = Status(StatusCode::kNotFound, "bridged E smeared beyond reliable corners");
+    if (s3) {
+      out = retry_detection_;
+      return s3;
+    }
   }
-  if (!s3) return s;
+  if (!(ll.smear_bridge_level > 0.0f)) return s;
+  const int su = last_blob_.seed_u, sv = last_blob_.seed_v;
+  const float g_l = last_blob_.g_l;
+  const int r = ll.ray_px;
+  // The paper's white along the seed's row (the disc beside the open side: a smear along u
+  // lowers W, the gaps' white, but not the disc's plateau).
+  float paper = white;
+  for (int x = std::max(0, su - r); x <= std::min(image.width - 1, su + r); ++x)
+    paper = std::max(paper, static_cast<float>(image.at(x, sv)));
+  const float th4 = g_l + ll.smear_bridge_level * (paper - g_l);
+  if (!(th4 >= low + ll.min_delta_gray)) return s;
+  const float along_u = std::min(seedEdgeWidthPx(image, su, sv, 1, 0, g_l, r),
+                                 seedEdgeWidthPx(image, su, sv, -1, 0, g_l, r));
+  const float along_v = std::min(seedEdgeWidthPx(image, su, sv, 0, 1, g_l, r),
+                                 seedEdgeWidthPx(image, su, sv, 0, -1, g_l, r));
+  if (!(along_u >= ll.smear_bridge_min_px) || !(along_u >= 2.0f * along_v)) return s;
+  int stroke_px = 1;  // the seed's vertical run below `low`
+  const float low_gray = std::ceil(low);
+  for (int y = sv - 1; y >= 0 && sv - y <= r && image.at(su, y) < low_gray; --y) ++stroke_px;
+  for (int y = sv + 1; y < image.height && y - sv <= r && image.at(su, y) < low_gray; ++y)
+    ++stroke_px;
+  c.fixed_threshold_gray = low;
+  c.across_threshold_gray = th4;
+  c.across_run_max_px =
+      static_cast<int>(std::ceil(ll.smear_bridge_run_strokes * static_cast<float>(stroke_px)));
+  Stage failed4 = Stage::kLater;
+  smear_template_on_ = ll.smear_template_sharp_px >= 0.0f;
+  Status s4 =
+      verifyWith(image, centre_u, centre_v, roi_half_px, c, retry_blob_, retry_detection_, failed4);
+  smear_template_on_ = false;
+  if (s4 && ll.smear_bridge_check_view)
+    s4 = checkSmear(retry_detection_.smear, limits, retry_detection_.pose.solutions.data(),
+                    retry_detection_.pose.count);
+  if (!s4) return s;
   out = retry_detection_;
-  return s3;
+  return s4;
 }
 
 Status SignVerifier::verifyWith(const GrayView& image, float centre_u, float centre_v,
@@ -144,7 +194,8 @@ Status SignVerifier::verifyWith(const GrayView& image, float centre_u, float cen
     PerfScope scope(perf_corners_);
     SIGNLOC_RETURN_IF_ERROR(findCorners(blob_, out.centre, config_.corners, out.corners));
     found = out.corners;
-    for (int i = 0; memo_on_ && i < memo_size_ && hit == nullptr; ++i) {
+    const bool memo = memo_on_ && !smear_template_on_;  // the memo holds sharp-template verdicts
+    for (int i = 0; memo && i < memo_size_ && hit == nullptr; ++i) {
       const MemoEntry& m = memo_[static_cast<std::size_t>(i)];
       if (m.corners == found && m.g_l == out.g_l) hit = &m;
     }
@@ -162,7 +213,7 @@ Status SignVerifier::verifyWith(const GrayView& image, float centre_u, float cen
     return hit->status;
   }
   const Status s = verifyRefined(image, out, failed);
-  if (memo_on_) {
+  if (memo_on_ && !smear_template_on_) {
     MemoEntry& m = memo_[static_cast<std::size_t>(memo_next_)];
     m.corners = found;
     m.g_l = out.g_l;
@@ -193,6 +244,20 @@ Status SignVerifier::verifyRefined(const GrayView& image, Detection& out,
     if (config_.halves_ncc && !(out.ncc >= config_.ncc_threshold)) {
       const float halves = halvesNormalizedCrossCorrelation(patch_, template_);
       if (halves > out.ncc) out.ncc = halves;
+    }
+    if (smear_template_on_ && !(out.ncc >= config_.ncc_threshold)) {
+      const float smear_px =
+          measureSmear(image, spec_, out.corners, out.g_l).across_left_px -
+          config_.local_light.smear_template_sharp_px;
+      const float width_px = 0.5f * ((out.corners[0] - out.corners[1]).norm() +
+                                     (out.corners[2] - out.corners[3]).norm());
+      if (smear_px > 0.0f && width_px > 1.0f) {
+        const float paper = *std::max_element(template_.begin(), template_.end());
+        smearAlongRows(template_, smear_px * static_cast<float>(kPatchSide - 1) / width_px,
+                       paper, smeared_template_);
+        const float smeared = normalizedCrossCorrelation(patch_, smeared_template_);
+        if (smeared > out.ncc) out.ncc = smeared;
+      }
     }
   }
   if (!(out.ncc >= config_.ncc_threshold))

@@ -13,6 +13,7 @@
 #include "signloc/detector/detector.hpp"
 #include "signloc/detector/patch_ncc.hpp"
 #include "signloc/detector/sign_spec.hpp"
+#include "signloc/detector/smear_check.hpp"
 #include "signloc/detector/verifier.hpp"
 #include "signloc/profiling.hpp"
 
@@ -107,6 +108,65 @@ TEST(DetectorBlob, RejectsSeedOnPaperAndRoiEdge) {
   EXPECT_FALSE(blob->extract(GrayView(), 1.0f, 1.0f, 10, BlobConfig{}, b).isOk());
   EXPECT_FALSE(
       blob->extract(GrayView(img.data(), 160, 120), NAN, 1.0f, 10, BlobConfig{}, b).isOk());
+}
+
+TEST(DetectorBlob, AcrossSmearJoinsShortVerticalRunsBetweenInkOnly) {
+  // Two dark bars (rows 50-52, 58-60) joined by a light "stem" (rows 53-57, gray 150) at
+  // columns 40-42; beside them a light run of the same gray from bar 1 down to row 70 (ending
+  // in paper, like the smeared margin beside an arm's end).
+  std::vector<std::uint8_t> img(120 * 100, 240);
+  auto at = [&](int u, int v) -> std::uint8_t& { return img[static_cast<std::size_t>(v) * 120 + u]; };
+  for (int u = 40; u < 70; ++u)
+    for (int v : {50, 51, 52, 58, 59, 60}) at(u, v) = 20;
+  for (int v = 53; v < 58; ++v)
+    for (int u = 40; u < 43; ++u) at(u, v) = 150;
+  for (int v = 61; v < 70; ++v) at(66, v) = 150;
+  const GrayView view(img.data(), 120, 100);
+  auto blob = std::make_unique<BlobExtractor>();
+  BlobConfig c;
+  c.fixed_threshold_gray = 100.0f;
+  Blob b;
+  ASSERT_TRUE(blob->extract(view, 50.0f, 51.0f, 40, c, b).isOk());
+  EXPECT_EQ(b.pixel_count, 90);  // the seed's bar alone
+  c.across_threshold_gray = 200.0f;
+  c.across_run_max_px = 5;
+  ASSERT_TRUE(blob->extract(view, 50.0f, 51.0f, 40, c, b).isOk());
+  EXPECT_EQ(b.pixel_count, 195);  // both bars and the 15 stem pixels, not the open run
+  EXPECT_TRUE(blob->contains(41, 55));
+  EXPECT_FALSE(blob->contains(66, 62));
+  c.across_run_max_px = 4;  // the stem's run (5 rows) is too long
+  ASSERT_TRUE(blob->extract(view, 50.0f, 51.0f, 40, c, b).isOk());
+  EXPECT_EQ(b.pixel_count, 90);
+}
+
+TEST(DetectorBlob, SeedEdgeWidthIsTheRampLength) {
+  // Ink 20 up to column 30, a linear ramp to 240 over 9 px, paper; sharp vertically.
+  std::vector<std::uint8_t> img(80 * 40, 240);
+  for (int v = 15; v < 25; ++v)
+    for (int u = 0; u < 80; ++u) {
+      const double g = u <= 30 ? 20.0 : std::min(240.0, 20.0 + 220.0 * (u - 30) / 9.0);
+      img[static_cast<std::size_t>(v) * 80 + u] = static_cast<std::uint8_t>(std::lround(g));
+    }
+  const GrayView view(img.data(), 80, 40);
+  EXPECT_NEAR(seedEdgeWidthPx(view, 25, 20, 1, 0, 20.0f, 48), 9.0f, 0.5f);
+  EXPECT_NEAR(seedEdgeWidthPx(view, 25, 20, 0, 1, 20.0f, 48), 1.0f, 0.01f);
+  EXPECT_EQ(seedEdgeWidthPx(view, 25, 20, -1, 0, 20.0f, 48), -1.0f);  // never rises
+}
+
+TEST(DetectorNcc, SmearAlongRowsIsABoxAlongTheRows) {
+  Patch in{}, out{};
+  for (int i = 0; i < kPatchSide; ++i)
+    for (int j = 0; j < kPatchSide; ++j)
+      in[static_cast<std::size_t>(i) * kPatchSide + j] = j < 32 ? 20.0f : 240.0f;
+  smearAlongRows(in, 8.0f, 240.0f, out);
+  const float* row = &out[5 * kPatchSide];
+  EXPECT_NEAR(row[0], 20.0f + 220.0f * 3.5f / 8.0f, 1e-3f);  // 3.5 px of paper beyond column 0
+  EXPECT_NEAR(row[10], 20.0f, 1e-3f);
+  EXPECT_NEAR(row[31], 20.0f + 220.0f * 3.5f / 8.0f, 1e-3f);  // the step, a ramp of 8 columns
+  EXPECT_NEAR(row[32], 20.0f + 220.0f * 4.5f / 8.0f, 1e-3f);
+  EXPECT_NEAR(row[40], 240.0f, 1e-3f);
+  smearAlongRows(in, 0.0f, 240.0f, out);  // no smear: unchanged
+  for (std::size_t k = 0; k < in.size(); ++k) ASSERT_NEAR(out[k], in[k], 1e-3f);
 }
 
 // The reference the extractor must reproduce exactly: one breadth-first fill from the seed

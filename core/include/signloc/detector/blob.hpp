@@ -35,6 +35,13 @@ struct BlobConfig {
   /// > 0: binarize at this gray level instead of alpha * g_L (the verifier's local-light retry,
   /// verifier.hpp); 0 = the paper's rule above.
   float fixed_threshold_gray = 0.0f;
+  /// Growth across a smear along u (a turning camera; the verifier's smear bridge): when above
+  /// the threshold, a pixel lighter than the threshold but darker than this gray is ink when it
+  /// lies on a vertical run of such pixels, at most `across_run_max_px` long, with a pixel below
+  /// the threshold at both ends (a smeared stem between two arms; not the smeared margin beside
+  /// an arm's end, whose vertical runs end in white). 0 = off.
+  float across_threshold_gray = 0.0f;
+  int across_run_max_px = 0;
 };
 
 /// The local white level next to a dark seed: along the 8 rays from (u, v) (at most max_r

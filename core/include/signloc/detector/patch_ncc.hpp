@@ -31,6 +31,12 @@ void resampleQuad(const GrayView& image, const Quad& quad, Patch& out) noexcept;
 /// the mean of 8 x 8 sub-samples over its grid cell (anti-aliased).
 void renderTemplate(const SignSpec& spec, Patch& out) noexcept;
 
+/// `in` smeared along its rows by a box `length_cols` columns long (a horizontal motion blur
+/// seen through the quad), the columns beyond the patch at `outside_gray` (the paper around the
+/// E); each output sample the box's mean of the row taken as piecewise constant per column.
+/// A length of at most 0.01 columns copies `in`.
+void smearAlongRows(const Patch& in, float length_cols, float outside_gray, Patch& out) noexcept;
+
 /// Normalized cross-correlation of two patches, in [-1, 1]; 0 when either is constant.
 float normalizedCrossCorrelation(const Patch& a, const Patch& b) noexcept;
 

@@ -49,6 +49,13 @@ struct SmearEstimate {
 SmearEstimate measureSmear(const GrayView& image, const SignSpec& spec, const Quad& corners,
                            float black_gray) noexcept;
 
+/// Width (pixels) of the first edge from the dark seed (u, v) of gray `g_l` along the integer
+/// step (du, dv), at most `max_r` steps inside the image: (W - g_l) / the steepest rise over one
+/// step, W the running maximum up to its first fall of more than max(12, 0.25 (W - g_l)) after
+/// a rise of 24 (the first bright plateau, as localWhiteLevel()). -1 when it never rose 24.
+float seedEdgeWidthPx(const GrayView& image, int u, int v, int du, int dv, float g_l,
+                      int max_r) noexcept;
+
 /// `e` exceeds `config`'s limits on either axis (false when the check is disabled).
 bool isSmeared(const SmearEstimate& e, const SmearCheckConfig& config) noexcept;
 

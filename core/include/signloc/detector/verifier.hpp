@@ -55,6 +55,24 @@ struct LocalLightConfig {
   /// false: the bridged blob spans the smear, and a smeared near-frontal E's corners give wrong
   /// poses (ungated, 5 px horizontal: 5 correct and 3 wrong added).
   bool bridge_check_smear = true;
+  /// The smear bridge, after the bridge failed (or in its place when off): when the seed's edges
+  /// along u are at least `smear_bridge_min_px` wide and twice as wide as along v
+  /// (seedEdgeWidthPx: a turn smears horizontally), the blob is grown at the last threshold plus,
+  /// up to th = g_L + smear_bridge_level (W - g_L), the vertical runs between ink at most
+  /// `smear_bridge_run_strokes` seed strokes long (BlobConfig::across_threshold_gray: the smeared
+  /// stem between the arms, not the margin between the arms' ends and the ring, where a single
+  /// threshold leaks). 0 = off.
+  float smear_bridge_level = 0.9f;
+  float smear_bridge_min_px = 3.0f;
+  /// The seed stroke: the seed's vertical run below the last threshold (the middle arm), pixels.
+  float smear_bridge_run_strokes = 1.6f;
+  /// Keep a smear-bridged detection only when checkSmear() with `smear`'s limits (enabled or not)
+  /// passes: smeared beyond them and viewed within `smear.min_view_deg` of frontal, rejected.
+  bool smear_bridge_check_view = true;
+  /// A smear-bridged quad whose NCC falls short is compared with the template smeared along its
+  /// rows by the measured smear (measureSmear's left-side width less this, image pixels, scaled
+  /// by 63 / the E's width): the sharp template under-rates a smeared E. < 0: off.
+  float smear_template_sharp_px = 1.0f;
 };
 
 struct VerifierConfig {
@@ -170,6 +188,9 @@ class SignVerifier {
   PerfCounter* perf_ring_ = nullptr;
   PerfCounter* perf_pose_ = nullptr;
   Patch template_{};
+  Patch smeared_template_{};
+  /// verifyRefined also tries smeared_template_ (the smear bridge's verifyWith), no memo.
+  bool smear_template_on_ = false;
   Patch patch_{};
   Blob last_blob_;
   Blob retry_blob_;
