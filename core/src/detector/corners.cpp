@@ -298,7 +298,7 @@ bool intersect(const Line& l0, const Line& l1, Eigen::Vector2f& out) noexcept {
 
 }  // namespace
 
-int CornerRefiner::refine(const GrayView& image, Quad& quad) noexcept {
+int CornerRefiner::refine(const GrayView& image, Quad& quad, bool cut_take_quad_paper) noexcept {
   const Eigen::Vector2f centre = 0.25f * (quad[0] + quad[1] + quad[2] + quad[3]);
   auto outward = [&](const Eigen::Vector2f& a, const Eigen::Vector2f& b) {
     const Eigen::Vector2f d = (b - a).normalized();
@@ -331,7 +331,7 @@ int CornerRefiner::refine(const GrayView& image, Quad& quad) noexcept {
                sides_[i]);
   }
   const float ink_ratio = inkRatio(sides_, 4, kInkQuantile);
-  const float quad_paper = quadPaper(sides_, 4);
+  const float quad_paper = cut_take_quad_paper ? quadPaper(sides_, 4) : 0.0f;
   Line lines[4];
   for (int i = 0; i < 4; ++i)
     lines[i] = fitEdge(sides_[i], (ends[i][1] - ends[i][0]).normalized(), ink_ratio, quad_paper);

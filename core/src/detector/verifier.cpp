@@ -162,10 +162,10 @@ Status SignVerifier::verify(const GrayView& image, float centre_u, float centre_
   c.across_run_max_px =
       static_cast<int>(std::ceil(ll.smear_bridge_run_strokes * static_cast<float>(stroke_px)));
   Stage failed4 = Stage::kLater;
-  smear_template_on_ = ll.smear_template_sharp_px >= 0.0f;
+  smear_pass_ = true;
   Status s4 =
       verifyWith(image, centre_u, centre_v, roi_half_px, c, retry_blob_, retry_detection_, failed4);
-  smear_template_on_ = false;
+  smear_pass_ = false;
   if (s4 && ll.smear_bridge_check_view)
     s4 = checkSmear(retry_detection_.smear, limits, retry_detection_.pose.solutions.data(),
                     retry_detection_.pose.count);
@@ -194,13 +194,14 @@ Status SignVerifier::verifyWith(const GrayView& image, float centre_u, float cen
     PerfScope scope(perf_corners_);
     SIGNLOC_RETURN_IF_ERROR(findCorners(blob_, out.centre, config_.corners, out.corners));
     found = out.corners;
-    const bool memo = memo_on_ && !smear_template_on_;  // the memo holds sharp-template verdicts
+    const bool memo = memo_on_ && !smear_pass_;  // the memo holds the other passes' verdicts
     for (int i = 0; memo && i < memo_size_ && hit == nullptr; ++i) {
       const MemoEntry& m = memo_[static_cast<std::size_t>(i)];
       if (m.corners == found && m.g_l == out.g_l) hit = &m;
     }
     if (hit == nullptr && config_.refine_corners) {
-      for (int pass = 0; pass < config_.refine_passes; ++pass) refiner_.refine(image, out.corners);
+      for (int pass = 0; pass < config_.refine_passes; ++pass)
+        refiner_.refine(image, out.corners, smear_pass_);
     }
   }
   if (hit != nullptr) {
@@ -213,7 +214,7 @@ Status SignVerifier::verifyWith(const GrayView& image, float centre_u, float cen
     return hit->status;
   }
   const Status s = verifyRefined(image, out, failed);
-  if (memo_on_ && !smear_template_on_) {
+  if (memo_on_ && !smear_pass_) {
     MemoEntry& m = memo_[static_cast<std::size_t>(memo_next_)];
     m.corners = found;
     m.g_l = out.g_l;
@@ -245,7 +246,8 @@ Status SignVerifier::verifyRefined(const GrayView& image, Detection& out,
       const float halves = halvesNormalizedCrossCorrelation(patch_, template_);
       if (halves > out.ncc) out.ncc = halves;
     }
-    if (smear_template_on_ && !(out.ncc >= config_.ncc_threshold)) {
+    if (smear_pass_ && config_.local_light.smear_template_sharp_px >= 0.0f &&
+        !(out.ncc >= config_.ncc_threshold)) {
       const float smear_px =
           measureSmear(image, spec_, out.corners, out.g_l).across_left_px -
           config_.local_light.smear_template_sharp_px;

@@ -62,8 +62,11 @@ class CornerRefiner {
     float inward_px = 0.0f;
     Eigen::Vector2f n;
   };
-  /// Refines `quad` in place; returns how many corners were refined.
-  int refine(const GrayView& image, Quad& quad) noexcept;
+  /// Refines `quad` in place; returns how many corners were refined. `cut_take_quad_paper`: a
+  /// profile still rising at its outer end (a smear longer than the reach, cut short by the
+  /// margin before the ring) takes the quad's paper when brighter than its own (the verifier's
+  /// smear bridge).
+  int refine(const GrayView& image, Quad& quad, bool cut_take_quad_paper = false) noexcept;
 
  private:
   SideProfiles sides_[4];  ///< top, bottom, left, right

@@ -189,8 +189,9 @@ class SignVerifier {
   PerfCounter* perf_pose_ = nullptr;
   Patch template_{};
   Patch smeared_template_{};
-  /// verifyRefined also tries smeared_template_ (the smear bridge's verifyWith), no memo.
-  bool smear_template_on_ = false;
+  /// The smear bridge's verifyWith: cut profiles take the quad's paper (CornerRefiner), the
+  /// NCC also tries smeared_template_, no memo.
+  bool smear_pass_ = false;
   Patch patch_{};
   Blob last_blob_;
   Blob retry_blob_;
