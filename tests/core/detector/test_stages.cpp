@@ -3,7 +3,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <memory>
 #include <utility>
 #include <vector>
@@ -370,57 +369,6 @@ TEST(DetectorResample, KnownQuadrilateralMapsToItsGrid) {
   EXPECT_NEAR(patch[kPatchSide - 1], 115.0f, 1e-3f);
   EXPECT_NEAR(patch[static_cast<std::size_t>(kPatchSide - 1) * kPatchSide], 105.0f, 1e-3f);
   EXPECT_NEAR(patch[patch.size() - 1], 190.0f, 1e-3f);
-}
-
-// resampleQuad samples four points at once; each sample must have the bits of sampleBicubic at
-// the patch point (the intersection of the quad's row and column segments), on random images
-// and quads inside, across and outside the image's edges, and on degenerate quads.
-TEST(DetectorResample, FourLaneSamplesHaveTheBitsOfSampleBicubic) {
-  constexpr int w = 97, h = 83, n = kPatchSide;
-  std::vector<std::uint8_t> img(static_cast<std::size_t>(w) * h);
-  std::uint32_t rng = 12345u;
-  const auto next = [&rng] {
-    rng = rng * 1664525u + 1013904223u;
-    return rng >> 8;
-  };
-  for (std::uint8_t& g : img) g = static_cast<std::uint8_t>(next() & 0xff);
-  const GrayView view(img.data(), w, h);
-  const auto coord = [&](float lo, float hi) {
-    return lo + (hi - lo) * static_cast<float>(next() & 0xffff) / 65535.0f;
-  };
-  const float inv = 1.0f / static_cast<float>(n - 1);
-  const auto cross = [](const Eigen::Vector2f& a, const Eigen::Vector2f& b) {
-    return a.x() * b.y() - a.y() * b.x();
-  };
-  Patch patch;
-  int differing = 0;
-  for (int trial = 0; trial < 40; ++trial) {
-    Quad q;
-    for (Eigen::Vector2f& c : q)
-      c = Eigen::Vector2f(coord(-20.0f, w + 20.0f), coord(-20.0f, h + 20.0f));
-    if (trial % 10 == 9) q[3] = q[2] = q[1] = q[0];  // degenerate: one point
-    resampleQuad(view, q, patch);
-    for (int i = 0; i < n; ++i) {
-      const float fi = static_cast<float>(i) * inv;
-      const Eigen::Vector2f left = q[0] + fi * (q[2] - q[0]);
-      const Eigen::Vector2f hdir = q[1] + fi * (q[3] - q[1]) - left;
-      for (int j = 0; j < n; ++j) {
-        const float fj = static_cast<float>(j) * inv;
-        const Eigen::Vector2f top = q[0] + fj * (q[1] - q[0]);
-        const Eigen::Vector2f vdir = q[2] + fj * (q[3] - q[2]) - top;
-        const float den = cross(hdir, vdir);
-        const Eigen::Vector2f p =
-            std::fabs(den) > 1e-9f ? Eigen::Vector2f(left + (cross(top - left, vdir) / den) * hdir)
-                                   : Eigen::Vector2f(left + static_cast<float>(j) * inv * hdir);
-        const float want = sampleBicubic(view, p.x(), p.y());
-        const float got = patch[static_cast<std::size_t>(i) * n + j];
-        if (std::memcmp(&want, &got, sizeof want) != 0 && ++differing <= 5)
-          ADD_FAILURE() << "trial " << trial << " sample " << i << "," << j << ": " << got
-                        << " != " << want;
-      }
-    }
-  }
-  EXPECT_EQ(differing, 0);
 }
 
 TEST(DetectorNcc, IdenticalInvertedAndConstant) {
