@@ -46,3 +46,21 @@ if(TARGET bench_sift AND SIGNLOC_WITH_OPENCV_BENCH AND NOT CMAKE_CROSSCOMPILING)
     message(STATUS "bench_sift: comparing against OpenCV ${OpenCV_VERSION}")
   endif()
 endif()
+
+# The pair-option benchmarks (bench_args.hpp) print their usage for --help and refuse an unknown
+# option or one left without its value, before any work.
+foreach(name IN ITEMS bench_detector bench_frame_budget bench_localize_frames)
+  if(TARGET ${name})
+    get_target_property(_excluded ${name} EXCLUDE_FROM_ALL)
+    if(NOT _excluded)
+      add_test(NAME ${name}_options_help COMMAND ${name} --help)
+      set_tests_properties(${name}_options_help PROPERTIES PASS_REGULAR_EXPRESSION "Usage: ${name} ")
+      add_test(NAME ${name}_options_unknown COMMAND ${name} --no-such-option 1)
+      set_tests_properties(${name}_options_unknown PROPERTIES
+                           PASS_REGULAR_EXPRESSION "${name}: unknown option --no-such-option")
+      add_test(NAME ${name}_options_without_value COMMAND ${name} --seed)
+      set_tests_properties(${name}_options_without_value PROPERTIES
+                           PASS_REGULAR_EXPRESSION "${name}: option --seed needs a value")
+    endif()
+  endif()
+endforeach()

@@ -9,15 +9,7 @@
 // 3.98 ms). The per-stage table comes from a second, instrumented detector run on the same
 // frames outside that timer (--stage-times 0 skips it; its whole-frame median is printed too).
 //
-//   build/host-release/benchmarks/bench_detector [--frames N] [--photo-frames M] [--seed S]
-//       [--weights data/detector/perceptron.txt] [--photos DIR] [--show-pose-failures K]
-//       [--show-misses K] [--perceptron-threshold T] [--seed-search-scales S] [--refine-passes P]
-//       [--rim 0|1] [--ring 0|1] [--local-light 0|1] [--local-light-after-leak 0|1]
-//       [--bridge-level L] [--bridge-check-smear 0|1] [--smear-bridge-level L]
-//       [--smear-bridge-run-strokes K] [--smear-bridge-check-view 0|1]
-//       [--halves-ncc 0|1] [--stage-times 0|1] [--prefilter 0|1] [--frame-budget-ms B]
-//       [--defects N [--distractor-frames M] [--defect-rows TEXT]] [--sift-extra-layers N]
-//       [--sift-contrast C] [--smear 0|1] [--max-smear-per-height F] [--detections-csv FILE]
+//   bench_detector --help  prints the options (kUsage below).
 // --sift-* override trainedDetectorSiftParams() (only meaningful with weights trained on them).
 // --defects N prints instead one row per camera defect on N renders each, and the distractor
 // set (detector_defect_rows.hpp, docs/camera-defects.md); --defect-rows: only the rows whose
@@ -42,6 +34,7 @@
 
 #include <Eigen/Geometry>
 
+#include "bench_args.hpp"
 #include "signloc/detector/detector.hpp"
 #include "signloc/platform/perceptron_file.hpp"
 #include "signloc/platform/sign_spec_file.hpp"
@@ -65,9 +58,25 @@ struct Bucket {
   double lo, hi;
   int total = 0, found = 0;
 };
+
+constexpr char kUsage[] =
+    "Usage: bench_detector [--frames N] [--photo-frames M] [--seed S]\n"
+    "    [--weights data/detector/perceptron.txt] [--photos DIR] [--show-pose-failures K]\n"
+    "    [--show-misses K] [--perceptron-threshold T] [--seed-search-scales S]\n"
+    "    [--refine-passes P]\n"
+    "    [--rim 0|1] [--ring 0|1] [--local-light 0|1] [--local-light-after-leak 0|1]\n"
+    "    [--bridge-level L] [--bridge-check-smear 0|1] [--smear-bridge-level L]\n"
+    "    [--smear-bridge-run-strokes K] [--smear-bridge-check-view 0|1]\n"
+    "    [--vertical-smear-min-px P] [--vertical-smear-check-view 0|1]\n"
+    "    [--halves-ncc 0|1] [--stage-times 0|1] [--prefilter 0|1] [--prefilter-max-pixels N]\n"
+    "    [--frame-budget-ms B]\n"
+    "    [--defects N [--distractor-frames M] [--defect-rows TEXT]] [--sift-extra-layers N]\n"
+    "    [--sift-contrast C] [--smear 0|1] [--max-smear-per-height F] [--detections-csv FILE]\n";
 }  // namespace
 
 int main(int argc, char** argv) {
+  const int help_status = bench::checkPairedOptions(argc, argv, "bench_detector", kUsage);
+  if (help_status >= 0) return help_status;
   int frames = 1000, photo_frames = 1000, show_pose_failures = 0, show_misses = 0;
   int defect_frames = 0, distractor_frames = 2000;
   const char* defect_rows = "";
@@ -110,6 +119,11 @@ int main(int argc, char** argv) {
           static_cast<float>(std::atof(argv[i + 1]));
     else if (!std::strcmp(argv[i], "--smear-bridge-check-view"))
       config.verifier.local_light.smear_bridge_check_view = std::atoi(argv[i + 1]) != 0;
+    else if (!std::strcmp(argv[i], "--vertical-smear-min-px"))
+      config.verifier.local_light.vertical_smear_min_px =
+          static_cast<float>(std::atof(argv[i + 1]));
+    else if (!std::strcmp(argv[i], "--vertical-smear-check-view"))
+      config.verifier.local_light.vertical_smear_check_view = std::atoi(argv[i + 1]) != 0;
     else if (!std::strcmp(argv[i], "--halves-ncc"))
       config.verifier.halves_ncc = std::atoi(argv[i + 1]) != 0;
     else if (!std::strcmp(argv[i], "--ring"))
@@ -144,6 +158,10 @@ int main(int argc, char** argv) {
       config.sift.contrast_threshold = static_cast<float>(std::atof(argv[i + 1]));
     else if (!std::strcmp(argv[i], "--frame-budget-ms"))
       config.frame_budget_ms = static_cast<float>(std::atof(argv[i + 1]));
+    else {
+      std::fprintf(stderr, "bench_detector: unknown option %s (try --help)\n", argv[i]);
+      return 2;
+    }
   }
   const auto spec = platform::readSignSpecFile(spec_path);
   const auto w = platform::readPerceptronFile(weights);

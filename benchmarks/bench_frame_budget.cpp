@@ -3,9 +3,7 @@
 // (sim::clutterFrame) and on every camera frame of a recording (e.g. the demo's), and whether
 // the budget changed any recorded frame's detections.
 //
-//   build/host-release/benchmarks/bench_frame_budget [--budget-ms B] [--clutter-reps N]
-//       [--recording build/demo/run] [--weights data/detector/perceptron.txt] [--clock cpu|wall]
-//       [--max-described K] [--max-filtered F] [--max-verified C] [--reserve-ms R]
+//   bench_frame_budget --help  prints the options (kUsage below).
 //
 // --clock cpu (default) times detect() and feeds the budget's deadlines with the thread's CPU
 // time (CLOCK_THREAD_CPUTIME_ID): the work done, unaffected by other processes on a shared
@@ -21,6 +19,7 @@
 
 #include <time.h>
 
+#include "bench_args.hpp"
 #include "signloc/detector/detector.hpp"
 #include "signloc/platform/clock.hpp"
 #include "signloc/platform/detector_calibration.hpp"
@@ -98,9 +97,16 @@ void print(const char* what, Row r, double budget_ms = 0.0) {
       r.skipped_oct / n, r.verified / n, r.cut_cand / n, r.skipped_cand / n, r.detections / n);
 }
 
+
+constexpr char kUsage[] =
+    "Usage: bench_frame_budget [--budget-ms B] [--clutter-reps N]\n"
+    "    [--recording build/demo/run] [--weights data/detector/perceptron.txt] [--clock cpu|wall]\n"
+    "    [--max-described K] [--max-filtered F] [--max-verified C] [--reserve-ms R]\n";
 }  // namespace
 
 int main(int argc, char** argv) {
+  const int help_status = bench::checkPairedOptions(argc, argv, "bench_frame_budget", kUsage);
+  if (help_status >= 0) return help_status;
   float budget_ms = 4.0f;
   int reps = 30;
   DetectorConfig cfg;

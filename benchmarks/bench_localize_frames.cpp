@@ -3,17 +3,17 @@
 // odometry, frames in time order; no diagnostic observer), timed with the thread's CPU clock
 // (CLOCK_THREAD_CPUTIME_ID) or CLOCK_MONOTONIC.
 //
-//   build/host-release/benchmarks/bench_localize_frames [--recording build/demo/run]
-//       [--passes P] [--particles N] [--frame-budget-ms B] [--clock cpu|wall] [--slowest K]
-//       [--stages 1]
+//   bench_localize_frames --help  prints the options (kUsage below).
 //
 // The replay is deterministic (same recording, seed and options), so frame i costs the same work
 // in every pass: "per-frame min" takes each frame's least time over the P passes, which removes
 // what the host did to one pass (preemption, and on a VM the stolen time the guest's thread
 // clock counts) without leaving any frame out. Each pass's own median / p99 / max is printed too.
 // The K slowest frames (by the per-frame min) are listed with what the detector did in them;
-// --stages 1 prints the last pass's stage counters (PerfRegistry report).
+// --stages 1 prints the last pass's stage counters (PerfRegistry report); --frame-stages I the
+// events and time each counter recorded within frame I of the last pass.
 #include <algorithm>
+#include <array>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -24,6 +24,7 @@
 #include <sys/resource.h>
 #include <time.h>
 
+#include "bench_args.hpp"
 #include "localizer.hpp"
 #include "signloc/platform/clock.hpp"
 #include "signloc/platform/recording.hpp"
@@ -63,12 +64,33 @@ void printStats(const char* what, std::vector<double> ms) {
               what, ms.size(), med, at(0.99), at(0.99) / med, ms.back(), ms.back() / med);
 }
 
+/// Each counter's event count and total time so far (the total from the all-samples mean).
+void snapshotCounters(const PerfRegistry& perf, std::vector<std::uint64_t>& count,
+                      std::vector<double>& total_ns) {
+  static std::array<std::int64_t, PerfCounter::kWindow> scratch;
+  count.resize(perf.size());
+  total_ns.resize(perf.size());
+  for (std::size_t i = 0; i < perf.size(); ++i) {
+    const PerfStats st = perf[i].stats(scratch);
+    count[i] = st.count;
+    total_ns[i] = st.mean_ns * static_cast<double>(st.count);
+  }
+}
+
+
+constexpr char kUsage[] =
+    "Usage: bench_localize_frames [--recording build/demo/run]\n"
+    "    [--passes P] [--particles N] [--frame-budget-ms B] [--clock cpu|wall] [--slowest K]\n"
+    "    [--stages 1] [--frame-stages I]\n";
 }  // namespace
 
 int main(int argc, char** argv) {
+  const int help_status = bench::checkPairedOptions(argc, argv, "bench_localize_frames", kUsage);
+  if (help_status >= 0) return help_status;
   std::string run = "build/demo/run";
   int passes = 3, particles = 1000, slowest = 10, stages = 0;
   double budget_ms = 0.0;
+  long frame_stages = -1;
   MonotonicClockFn clock = &threadCpuNs;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--recording"))
@@ -81,6 +103,8 @@ int main(int argc, char** argv) {
       budget_ms = std::atof(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--stages"))
       stages = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--frame-stages"))
+      frame_stages = std::atol(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--slowest"))
       slowest = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--clock"))
@@ -126,6 +150,10 @@ int main(int argc, char** argv) {
         loc->onVisualOdometry(static_cast<std::int64_t>(ev.vo.stamp_ns), ev.vo.v_mps,
                               ev.vo.omega_radps);
       } else if (ev.kind == platform::RecordingEvent::Kind::kFrame) {
+        const bool staged = p + 1 == passes && static_cast<long>(ms.size()) == frame_stages;
+        std::vector<std::uint64_t> count0, count1;
+        std::vector<double> total0_ns, total1_ns;
+        if (staged) snapshotCounters(*perf, count0, total0_ns);
         long f0 = 0, c0 = 0, f1 = 0, c1 = 0;
         threadFaults(&f0, &c0);
         const std::int64_t t0 = clock();
@@ -136,6 +164,15 @@ int main(int argc, char** argv) {
         threadFaults(&f1, &c1);
         faults.push_back(f1 - f0);
         preempted.push_back(c1 - c0);
+        if (staged) {
+          snapshotCounters(*perf, count1, total1_ns);
+          std::printf("frame %ld, %.3f ms: counter, events, ms\n", frame_stages, ms.back());
+          for (std::size_t i = 0; i < count1.size(); ++i)
+            if (count1[i] != count0[i])
+              std::printf("  %-28s %6llu %8.3f\n", (*perf)[i].name(),
+                          static_cast<unsigned long long>(count1[i] - count0[i]),
+                          1e-6 * (total1_ns[i] - total0_ns[i]));
+        }
         if (p == 0) {
           const DetectorStats& st = loc->detectorStats();
           info.push_back({ev.stamp_ns, used, st.described + st.prefiltered, st.verified,
