@@ -49,6 +49,9 @@ struct LocalizerOptions {
   int particles = 1000;
   /// Detector frame budget, ms (DetectorConfig::frame_budget_ms; 0 = unbounded).
   double frame_budget_ms = 0.0;
+  /// Under a budget, the time a verification step leaves before it, ms
+  /// (DetectorConfig::budget_reserve_ms; < frame_budget_ms).
+  double frame_budget_reserve_ms = 0.1;
   /// Prediction noise = robot.yaml's odometry sigmas x noise_scale. The filter predicts at the
   /// ticks' rate (~50 Hz) with the CALIBRATED wheel odometry; without the calibration a scale
   /// of 20 is needed to cover the nominal geometry's systematic drift, which makes the cloud
@@ -227,7 +230,8 @@ Pose2 refinedMode(const ParticleFilter& pf, const Pose2& mode, double radius_m =
 std::unique_ptr<Detector> makeDetector(const std::string& calib_path, const std::string& spec_path,
                                        const std::string& weights_path, PerfRegistry* perf,
                                        std::string* error, DetectorCamera* camera = nullptr,
-                                       double frame_budget_ms = 0.0);
+                                       double frame_budget_ms = 0.0,
+                                       double budget_reserve_ms = 0.1);
 
 /// The slip switch's thresholds the pipeline uses (tuned for 50 Hz ticks; localizer.cpp);
 /// `signloc visual-odometry` dead-reckons with the same. acceleration_allowance: the part of

@@ -177,6 +177,7 @@ int main(int argc, char** argv) {
     lo.seed = static_cast<std::uint64_t>(l.seed);
     lo.particles = l.particles;
     lo.frame_budget_ms = l.frame_budget_ms;
+    lo.frame_budget_reserve_ms = l.frame_budget_reserve_ms;
     lo.noise_scale = l.noise_scale;
     lo.calibrate_odometry = l.odometry_calibration;
     lo.alpha_slow = l.alpha_slow;

@@ -70,6 +70,7 @@ recording:
 #  region: [-5, -5, 25, 20] # global start region x0, y0, x1, y1 [m] (default: where the signs can be seen)
 #  wheel_period_ms: 10      # at most one wheel reading per this interval into the filter
 #  frame_budget_ms: 0       # detector work bound per frame (0 = unbounded; docs/realtime.md)
+#  frame_budget_reserve_ms: 0.1  # a verification step must end this long before the budget
 #  max_frame_age_ms: 500    # older frames are not detected (counted stale): the loop catches up
 # Foxglove live stream (docs/foxglove.md): a foxglove.websocket.v1 server on its own idle-priority
 # thread, streaming the channels of `signloc localize --mcap`; needs the localization: section.

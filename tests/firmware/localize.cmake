@@ -83,6 +83,10 @@ run(3 localize ${RUN}/log.mcap ${ARGS} --init global --region 1,2,3 -o ${WORK_DI
 expect_match("${err}" "--region: expected x0,y0,x1,y1" "bad --region")
 run(3 localize ${RUN}/log.mcap ${ARGS} --init global --region 1,2,1,5 -o ${WORK_DIR}/bad)
 expect_match("${err}" "--region: the region must have x0 != x1" "empty --region")
+run(3 localize ${RUN}/log.mcap ${ARGS} --frame-budget-ms 4 --frame-budget-reserve-ms 4.5
+    -o ${WORK_DIR}/bad)
+expect_match("${err}" "--frame-budget-reserve-ms: 4.5 must be less than --frame-budget-ms \\(4\\)"
+             "reserve not below the budget")
 
 # ---- a truncated log is reported and its readable part replayed -------------------------------
 file(SIZE ${RUN}/log.mcap size)

@@ -146,6 +146,7 @@ localization:
   particles: 500
   wheel_period_ms: 20
   frame_budget_ms: 8
+  frame_budget_reserve_ms: 0.25
   odometry_calibration: false
   alpha_slow: 0.02
   alpha_fast: 0.4
@@ -168,6 +169,7 @@ localization:
   EXPECT_EQ(c.localization.particles, 500);
   EXPECT_DOUBLE_EQ(c.localization.wheel_period_ms, 20.0);
   EXPECT_DOUBLE_EQ(c.localization.frame_budget_ms, 8.0);
+  EXPECT_DOUBLE_EQ(c.localization.frame_budget_reserve_ms, 0.25);
   EXPECT_FALSE(c.localization.odometry_calibration);
   EXPECT_DOUBLE_EQ(c.localization.alpha_slow, 0.02);
   EXPECT_DOUBLE_EQ(c.localization.alpha_fast, 0.4);
@@ -190,6 +192,7 @@ localization:
   EXPECT_FALSE(none.localization.global_init);
   EXPECT_FALSE(none.localization.has_region);
   EXPECT_DOUBLE_EQ(none.localization.frame_budget_ms, 0.0);
+  EXPECT_DOUBLE_EQ(none.localization.frame_budget_reserve_ms, 0.1);
   EXPECT_FALSE(none.replay.present);
 }
 
@@ -218,6 +221,13 @@ TEST(OnboardConfig, BadReplayOrLocalizationIsAClearError) {
       "localization.inject_after_collapses: 0 is outside");
   expectError("localization: {map: m, calib: c, robot: r, sign: s, weights: w, frame_budget_ms: -2}",
               "localization.frame_budget_ms: -2 is outside");
+  expectError(
+      "localization: {map: m, calib: c, robot: r, sign: s, weights: w, frame_budget_reserve_ms: -1}",
+      "localization.frame_budget_reserve_ms: -1 is outside");
+  expectError(
+      "localization: {map: m, calib: c, robot: r, sign: s, weights: w, frame_budget_ms: 4, "
+      "frame_budget_reserve_ms: 4}",
+      "localization.frame_budget_reserve_ms: 4 must be less than frame_budget_ms (4)");
   expectError("localization: {map: m, calib: c, robot: r, sign: s, weights: w, kidnap_sigma_m: -1}",
               "localization.kidnap_sigma_m: -1 is outside");
   expectError(

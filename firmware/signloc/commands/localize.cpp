@@ -141,6 +141,12 @@ int runLocalize(ToolContext& ctx, const LocalizeOptions& o) {
     return kExitBadInput;
   }
   lo.global_init = o.init == "global";
+  if (lo.frame_budget_ms > 0.0 && !(lo.frame_budget_reserve_ms < lo.frame_budget_ms)) {
+    std::fprintf(stderr,
+                 "localize: --frame-budget-reserve-ms: %g must be less than --frame-budget-ms (%g)\n",
+                 lo.frame_budget_reserve_ms, lo.frame_budget_ms);
+    return kExitBadInput;
+  }
   if (!o.region.empty()) {
     const std::string e = parseRegion(o.region, &lo.region);
     if (!e.empty()) {
@@ -532,6 +538,10 @@ void registerLocalizeCommand(CLI::App& app, ToolContext& ctx) {
   cmd->add_option("--frame-budget-ms", o.pipeline.frame_budget_ms,
                   "Detector frame budget [ms]: bounded work per stage, what it skipped in the "
                   "profile (0 = unbounded; docs/realtime.md)")
+      ->check(CLI::Range(0.0, 10000.0));
+  cmd->add_option("--frame-budget-reserve-ms", o.pipeline.frame_budget_reserve_ms,
+                  "Under --frame-budget-ms, the time a verification step must end before the "
+                  "budget [ms] (less than the budget; docs/realtime.md)")
       ->check(CLI::Range(0.0, 10000.0));
   cmd->add_option("--noise-scale", o.pipeline.noise_scale,
                   "Prediction noise = this x robot.yaml's odometry sigmas");

@@ -284,7 +284,7 @@ void parseLocalization(const YAML::Node& n, const std::string& config_dir, Onboa
             {"map", "calib", "robot", "sign", "weights", "seed", "particles", "noise_scale",
              "odometry_calibration", "alpha_slow", "alpha_fast", "kidnap_sigma_m",
              "inject_after_collapses", "wheel_period_ms", "max_frame_age_ms", "init", "region",
-             "frame_budget_ms", "mode", "map_period_s"});
+             "frame_budget_ms", "frame_budget_reserve_ms", "mode", "map_period_s"});
   l.enabled = true;
   const std::string mode = getString(n, "mode", p, "localize");
   if (mode != "localize" && mode != "slam")
@@ -332,6 +332,13 @@ void parseLocalization(const YAML::Node& n, const std::string& config_dir, Onboa
   l.wheel_period_ms = getDouble(n, "wheel_period_ms", p, 10.0, 0.0, 10000.0);
   l.max_frame_age_ms = getDouble(n, "max_frame_age_ms", p, 500.0, 1.0, 1e9);
   l.frame_budget_ms = getDouble(n, "frame_budget_ms", p, 0.0, 0.0, 10000.0);
+  l.frame_budget_reserve_ms = getDouble(n, "frame_budget_reserve_ms", p, 0.1, 0.0, 10000.0);
+  if (l.frame_budget_ms > 0.0 && !(l.frame_budget_reserve_ms < l.frame_budget_ms)) {
+    std::ostringstream s;
+    s << p << ".frame_budget_reserve_ms: " << l.frame_budget_reserve_ms
+      << " must be less than frame_budget_ms (" << l.frame_budget_ms << ")" << where(n);
+    throw ConfigError{s.str()};
+  }
 }
 
 void parseLiveStream(const YAML::Node& n, OnboardLiveStream& l) {

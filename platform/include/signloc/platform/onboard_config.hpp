@@ -93,6 +93,9 @@ struct OnboardLocalization {
   /// Detector frame budget, ms: bounded work per stage (DetectorConfig::frame_budget_ms,
   /// docs/realtime.md); 0 = unbounded.
   double frame_budget_ms = 0.0;
+  /// Under a frame budget, the time a verification step must leave before the deadline, ms
+  /// (DetectorConfig::budget_reserve_ms): it pays detect()'s tail. Less than frame_budget_ms.
+  double frame_budget_reserve_ms = 0.1;
   /// `mode: slam`: no map is read; the online SLAM (firmware/signlocd/slam_mode.hpp) builds it
   /// from robot.yaml's start pose and writes it to `map` (crash-safe) every map_period_s
   /// seconds of sensor time (0 = only at the end) and on SIGTERM / at the end of a replay.
