@@ -134,6 +134,11 @@ if(SIGNLOC_BUILD_FIRMWARE)
                      -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/work/${stem}
                      -P ${script})
   endforeach()
+  # Under qemu-user, tool_localize (simulate, localize, map, slam, kidnap and the error cases on one
+  # log) takes ~5 min on an idle 2-core host and more than the presets' 600 s when it is loaded.
+  if(CMAKE_CROSSCOMPILING_EMULATOR AND TEST tool_localize)
+    set_tests_properties(tool_localize PROPERTIES TIMEOUT 1800)
+  endif()
 endif()
 
 # Foxglove: the npm clients decode tool_localize's result.mcap and the simulated log.mcap
