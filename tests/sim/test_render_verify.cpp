@@ -56,12 +56,13 @@ TEST(RenderVerify, FrontalSignIsVerifiedWithAccurateCorners) {
 namespace {
 /// A frontal sign of E height ~`e_px` at gain `gain`, over a noise background.
 sim::GroundTruth renderFrontal(const SignSpec& spec, double e_px, double gain, double blur_px,
-                               sim::Gray8Image& img) {
+                               sim::Gray8Image& img, double blur_angle_rad = 0.0) {
   sim::RenderParams p;
   p.t = Eigen::Vector3d(0.02, 0.01, spec.e_height_m * p.camera.fy / e_px);
   p.R = sim::signRotation(0.1, 0.05, 0.03);
   p.gain = gain;
   p.motion_length_px = blur_px;
+  p.motion_angle_rad = blur_angle_rad;
   std::mt19937_64 rng(5);
   const sim::Gray8Image bg = sim::proceduralBackground(sim::BackgroundKind::kNoise, 640, 480, rng);
   return sim::renderSign(spec, p, bg, img);
@@ -182,6 +183,34 @@ TEST(RenderVerify, SmearBridgeJoinsTheArmsOfASmallEBlurredPastItsMargin) {
   EXPECT_FALSE(verifyAtTruth(spec, VerifierConfig{}, img, gt, d).isOk());
 }
 
+TEST(RenderVerify, VerticalSmearPassVerifiesAnEWhoseGapsFilled) {
+  // 6 px of vertical motion blur on a 24 px E (gaps 5.3 px): the gaps fill and the patch no
+  // longer matches the sharp template at any threshold. The vertical smear pass compares it with
+  // the template smeared along its columns by the measured smear.
+  const SignSpec spec;
+  sim::Gray8Image img;
+  const sim::GroundTruth gt = renderFrontal(spec, 24.0, 1.0, 6.0, img, M_PI / 2.0);
+  VerifierConfig off;
+  off.local_light.vertical_smear_min_px = 0.0f;
+  Detection d;
+  EXPECT_STREQ(verifyAtTruth(spec, off, img, gt, d).message(),
+               "patch does not match the template (NCC)");
+  VerifierConfig sharp_template;
+  sharp_template.local_light.smear_template_sharp_px = -1.0f;
+  EXPECT_FALSE(verifyAtTruth(spec, sharp_template, img, gt, d).isOk());
+  const Status s = verifyAtTruth(spec, VerifierConfig{}, img, gt, d);
+  ASSERT_TRUE(s.isOk()) << s.message() << " ncc " << d.ncc;
+  EXPECT_GT(d.ncc, 0.85f);
+  EXPECT_LT(maxCornerError(d, gt), 1.2);
+  // The same E blurred along u is not the vertical pass's (its seed's edges are wider along u).
+  const sim::GroundTruth gh = renderFrontal(spec, 24.0, 1.0, 6.0, img, 0.0);
+  Detection dh_on, dh_off;
+  const Status on_h = verifyAtTruth(spec, VerifierConfig{}, img, gh, dh_on);
+  const Status off_h = verifyAtTruth(spec, off, img, gh, dh_off);
+  EXPECT_EQ(on_h.isOk(), off_h.isOk());
+  EXPECT_EQ(dh_on.ncc, dh_off.ncc);
+}
+
 TEST(RenderVerify, LocalLightConfigIsChecked) {
   VerifierConfig cfg;
   cfg.local_light.level = 1.0f;
@@ -223,6 +252,27 @@ TEST(RenderVerify, LocalLightConfigIsChecked) {
   EXPECT_NE(std::string(verifyAtTruth(SignSpec{}, cfg, img, sim::GroundTruth{}, d).message())
                 .find("local_light.smear_template_sharp_px"),
             std::string::npos);
+  cfg.local_light.smear_template_sharp_px = 1.0f;
+  for (const float bad : {-1.0f, NAN}) {
+    cfg.local_light.vertical_smear_min_px = bad;
+    EXPECT_NE(std::string(verifyAtTruth(SignSpec{}, cfg, img, sim::GroundTruth{}, d).message())
+                  .find("local_light.vertical_smear_min_px"),
+              std::string::npos);
+  }
+  cfg.local_light.vertical_smear_min_px = 2.0f;
+  for (const float bad : {0.5f, NAN}) {
+    cfg.local_light.vertical_smear_min_ratio = bad;
+    EXPECT_NE(std::string(verifyAtTruth(SignSpec{}, cfg, img, sim::GroundTruth{}, d).message())
+                  .find("local_light.vertical_smear_min_ratio"),
+              std::string::npos);
+  }
+  cfg.local_light.vertical_smear_min_ratio = 1.5f;
+  for (const float bad : {-0.1f, 1.0f, NAN}) {
+    cfg.corners.smear_open_side_margin = bad;
+    EXPECT_NE(std::string(verifyAtTruth(SignSpec{}, cfg, img, sim::GroundTruth{}, d).message())
+                  .find("corners.smear_open_side_margin"),
+              std::string::npos);
+  }
 }
 
 namespace {

@@ -27,10 +27,33 @@ float sideInk(const BlobExtractor& blob, const Eigen::Vector2f& a, const Eigen::
   return static_cast<float>(ink) / static_cast<float>(n);
 }
 
+/// Mean gray at the points where sideInk() samples side a->b.
+float sideGray(const GrayView& image, const Eigen::Vector2f& a, const Eigen::Vector2f& b,
+               const Eigen::Vector2f& inner) noexcept {
+  float sum = 0.0f;
+  int n = 0;
+  for (int k = 0; k <= 8; ++k) {
+    const float f = 0.3f + 0.05f * static_cast<float>(k);
+    const Eigen::Vector2f q = a + f * (b - a);
+    const Eigen::Vector2f p = q + 0.12f * (inner - q);
+    const int u = static_cast<int>(std::lround(p.x())), v = static_cast<int>(std::lround(p.y()));
+    if (u < 0 || v < 0 || u >= image.width || v >= image.height) continue;
+    sum += static_cast<float>(image.at(u, v));
+    ++n;
+  }
+  return n > 0 ? sum / static_cast<float>(n) : -1.0f;
+}
+
 }  // namespace
 
 Status findCorners(const BlobExtractor& blob, const Eigen::Vector2f& centre,
                    const CornerConfig& config, Quad& out) noexcept {
+  return findCorners(blob, centre, config, nullptr, out);
+}
+
+Status findCorners(const BlobExtractor& blob, const Eigen::Vector2f& centre,
+                   const CornerConfig& config, const GrayView* smear_image,
+                   Quad& out) noexcept {
   const Span<const BlobExtractor::Pixel> px = blob.pixels();
   if (px.size() < 4) return Status(StatusCode::kNotFound, "blob too small for corners");
   auto pos = [&](std::size_t i) {
@@ -86,15 +109,42 @@ Status findCorners(const BlobExtractor& blob, const Eigen::Vector2f& centre,
   const Eigen::Vector2f inner = 0.25f * (q[0] + q[1] + q[2] + q[3]);
   int open_side = -1;
   int n_open = 0;
+  bool ambiguous = false;  // a side neither open nor closed
   for (int i = 0; i < 4; ++i) {
     const float ink = sideInk(blob, q[i], q[(i + 1) % 4], inner);
     if (ink <= config.max_open_side_ink) {
       open_side = i;
       ++n_open;
     } else if (ink < config.min_closed_side_ink) {
-      return Status(StatusCode::kNotFound, "blob sides do not look like an E");
+      ambiguous = true;
     }
   }
+  if (ambiguous) n_open = 0;
+  if (ambiguous && smear_image == nullptr)
+    return Status(StatusCode::kNotFound, "blob sides do not look like an E");
+  if (n_open != 1 && smear_image != nullptr && smear_image->width > 0) {
+    // A vertical smear fills the gaps: the stem, the only vertical stroke, stays the darkest
+    // side, the arm ends opposite it the lightest.
+    float gray[4];
+    int darkest = 0, lightest = 0;
+    for (int i = 0; i < 4; ++i) {
+      gray[i] = sideGray(*smear_image, q[i], q[(i + 1) % 4], inner);
+      if (!(gray[i] >= 0.0f)) return Status(StatusCode::kNotFound, "blob has no single open side");
+      if (gray[i] < gray[darkest]) darkest = i;
+      if (gray[i] > gray[lightest]) lightest = i;
+    }
+    const float span = gray[lightest] - gray[darkest];
+    float second = -1.0f;  // the second lightest
+    for (int i = 0; i < 4; ++i)
+      if (i != lightest) second = std::max(second, gray[i]);
+    if (lightest == (darkest + 2) % 4 && span > 0.0f &&
+        gray[lightest] - second >= config.smear_open_side_margin * span) {
+      open_side = lightest;
+      n_open = 1;
+    }
+  }
+  if (ambiguous && n_open != 1)
+    return Status(StatusCode::kNotFound, "blob sides do not look like an E");
   if (n_open != 1) return Status(StatusCode::kNotFound, "blob has no single open side");
   // Clockwise p0, p1, p3, p2 with the open side p1 -> p3.
   out[1] = q[open_side];

@@ -60,9 +60,39 @@ float sampleBicubic(const GrayView& image, float u, float v) noexcept {
   return sampleBicubicInline(image, u, v);
 }
 
+namespace {
+// Four samples at once: each lane performs exactly the scalar code's operations in its order
+// (IEEE single precision, no contraction), so the patch has the same bits as sample by sample.
+typedef float F4 __attribute__((vector_size(16)));
+typedef std::int32_t I4 __attribute__((vector_size(16)));
+
+// keys() per lane: |x| by clearing the sign bit, both polynomials, then the branch's choice.
+inline F4 keys4(F4 x) noexcept {
+  constexpr float a = -0.5f;
+  x = reinterpret_cast<F4>(reinterpret_cast<I4>(x) & 0x7fffffff);
+  const F4 near = ((a + 2.0f) * x - (a + 3.0f)) * x * x + 1.0f;
+  const F4 far = ((a * x - 5.0f * a) * x + 8.0f * a) * x - 4.0f * a;
+  const F4 zero = {0.0f, 0.0f, 0.0f, 0.0f};
+  return x < 1.0f ? near : (x < 2.0f ? far : zero);
+}
+
+// bicubicTaps() per lane for |x| < 2^30: floor as truncation less one where it rounded up.
+inline I4 bicubicTaps4(F4 x, F4 w[4]) noexcept {
+  const I4 t = __builtin_convertvector(x, I4);
+  F4 f = __builtin_convertvector(t, F4);
+  const F4 one = {1.0f, 1.0f, 1.0f, 1.0f};
+  f = f > x ? f - one : f;
+  const F4 d = x - f;
+  for (int k = 0; k < 4; ++k) w[k] = keys4(d - static_cast<float>(k - 1));
+  return __builtin_convertvector(f, I4);
+}
+}  // namespace
+
 void resampleQuad(const GrayView& image, const Quad& q, Patch& out) noexcept {
   constexpr int n = kPatchSide;
+  static_assert(n % 4 == 0, "the patch side is a whole number of 4-sample groups");
   constexpr float inv = 1.0f / static_cast<float>(n - 1);
+  constexpr float kLaneRange = 1073741824.0f;  // 2^30: bicubicTaps4's floor is exact below it
   // Vertical segments j: top_j -> bottom_j.
   Eigen::Vector2f top[n], vdir[n];
   for (int j = 0; j < n; ++j) {
@@ -71,11 +101,13 @@ void resampleQuad(const GrayView& image, const Quad& q, Patch& out) noexcept {
     const Eigen::Vector2f bottom = q[2] + f * (q[3] - q[2]);
     vdir[j] = bottom - top[j];
   }
+  const std::ptrdiff_t stride = image.stride;
   for (int i = 0; i < n; ++i) {
     const float f = static_cast<float>(i) * inv;
     const Eigen::Vector2f left = q[0] + f * (q[2] - q[0]);
     const Eigen::Vector2f right = q[1] + f * (q[3] - q[1]);
     const Eigen::Vector2f hdir = right - left;
+    float pu[n], pv[n];
     for (int j = 0; j < n; ++j) {
       // left + s * hdir = top_j + r * vdir_j  ->  s = cross(top_j - left, vdir_j) / cross(hdir,
       // vdir_j)
@@ -87,7 +119,42 @@ void resampleQuad(const GrayView& image, const Quad& q, Patch& out) noexcept {
       } else {
         p = left + static_cast<float>(j) * inv * hdir;  // degenerate quad: fall back
       }
-      out[static_cast<std::size_t>(i) * n + j] = sampleBicubicInline(image, p.x(), p.y());
+      pu[j] = p.x();
+      pv[j] = p.y();
+    }
+    float* const row = &out[static_cast<std::size_t>(i) * n];
+    for (int j = 0; j < n; j += 4) {
+      bool lanes = true;  // every lane inside the image's interior (no clamped taps)
+      for (int l = 0; l < 4 && lanes; ++l)
+        lanes = std::fabs(pu[j + l]) < kLaneRange && std::fabs(pv[j + l]) < kLaneRange;
+      F4 wu[4], wv[4];
+      I4 iu = {0, 0, 0, 0}, iv = {0, 0, 0, 0};
+      if (lanes) {
+        const F4 u = {pu[j], pu[j + 1], pu[j + 2], pu[j + 3]};
+        const F4 v = {pv[j], pv[j + 1], pv[j + 2], pv[j + 3]};
+        iu = bicubicTaps4(u, wu);
+        iv = bicubicTaps4(v, wv);
+        for (int l = 0; l < 4 && lanes; ++l)
+          lanes = iu[l] >= 1 && iv[l] >= 1 && iu[l] + 2 < image.width && iv[l] + 2 < image.height;
+      }
+      if (!lanes) {
+        for (int l = 0; l < 4; ++l) row[j + l] = sampleBicubicInline(image, pu[j + l], pv[j + l]);
+        continue;
+      }
+      const std::uint8_t* p[4];
+      for (int l = 0; l < 4; ++l) p[l] = image.row(iv[l] - 1) + (iu[l] - 1);
+      F4 acc = {0.0f, 0.0f, 0.0f, 0.0f};
+      for (int r = 0; r < 4; ++r) {
+        F4 racc = {0.0f, 0.0f, 0.0f, 0.0f};
+        for (int c = 0; c < 4; ++c) {
+          const std::ptrdiff_t o = r * stride + c;
+          const F4 px = {static_cast<float>(p[0][o]), static_cast<float>(p[1][o]),
+                         static_cast<float>(p[2][o]), static_cast<float>(p[3][o])};
+          racc += wu[c] * px;
+        }
+        acc += wv[r] * racc;
+      }
+      for (int l = 0; l < 4; ++l) row[j + l] = acc[l];
     }
   }
 }
@@ -110,32 +177,49 @@ void renderTemplate(const SignSpec& spec, Patch& out) noexcept {
     }
 }
 
-void smearAlongRows(const Patch& in, float length_cols, float outside_gray, Patch& out) noexcept {
+namespace {
+
+/// smearAlongRows() along lines of the patch: sample j of line i at i * line_stride + j * step.
+void smearAlongLines(const Patch& in, float length, float outside_gray, std::size_t line_stride,
+                     std::size_t step, Patch& out) noexcept {
   constexpr int n = kPatchSide;
-  if (!(length_cols > 0.01f)) {  // no smear (and no cancellation in a tiny box's mean)
+  if (!(length > 0.01f)) {  // no smear (and no cancellation in a tiny box's mean)
     out = in;
     return;
   }
-  const float half = 0.5f * length_cols;
+  const float half = 0.5f * length;
   for (int i = 0; i < n; ++i) {
-    const float* row = &in[static_cast<std::size_t>(i) * n];
-    float cum[n + 1];  // cum[j]: integral of the row from -0.5 to j - 0.5
+    const std::size_t base = static_cast<std::size_t>(i) * line_stride;
+    float line[n];
+    for (int j = 0; j < n; ++j) line[j] = in[base + static_cast<std::size_t>(j) * step];
+    float cum[n + 1];  // cum[j]: integral of the line from -0.5 to j - 0.5
     cum[0] = 0.0f;
-    for (int j = 0; j < n; ++j) cum[j + 1] = cum[j] + row[j];
+    for (int j = 0; j < n; ++j) cum[j + 1] = cum[j] + line[j];
     auto integral = [&](float x) noexcept {  // from -0.5 to x
       const float s = x + 0.5f;
       if (s <= 0.0f) return outside_gray * s;
       if (s >= static_cast<float>(n))
         return cum[n] + outside_gray * (s - static_cast<float>(n));
       const int j = static_cast<int>(s);
-      return cum[j] + row[j] * (s - static_cast<float>(j));
+      return cum[j] + line[j] * (s - static_cast<float>(j));
     };
     for (int j = 0; j < n; ++j) {
       const float x = static_cast<float>(j);
-      out[static_cast<std::size_t>(i) * n + j] =
+      out[base + static_cast<std::size_t>(j) * step] =
           (integral(x + half) - integral(x - half)) / (2.0f * half);
     }
   }
+}
+
+}  // namespace
+
+void smearAlongRows(const Patch& in, float length_cols, float outside_gray, Patch& out) noexcept {
+  smearAlongLines(in, length_cols, outside_gray, kPatchSide, 1, out);
+}
+
+void smearAlongColumns(const Patch& in, float length_rows, float outside_gray,
+                       Patch& out) noexcept {
+  smearAlongLines(in, length_rows, outside_gray, 1, kPatchSide, out);
 }
 
 float normalizedCrossCorrelation(const Patch& a, const Patch& b) noexcept {

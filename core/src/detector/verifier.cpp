@@ -40,6 +40,17 @@ Status SignVerifier::configure(const SignSpec& spec, const DetectorCamera& camer
   if (std::isnan(config.local_light.smear_template_sharp_px))
     return Status(StatusCode::kInvalidArgument,
                   "local_light.smear_template_sharp_px must be a number (< 0: off)");
+  if (!(config.local_light.vertical_smear_min_px >= 0.0f) ||
+      !std::isfinite(config.local_light.vertical_smear_min_px))
+    return Status(StatusCode::kInvalidArgument,
+                  "local_light.vertical_smear_min_px must be >= 0 (0: off)");
+  if (!(config.corners.smear_open_side_margin >= 0.0f &&
+        config.corners.smear_open_side_margin < 1.0f))
+    return Status(StatusCode::kInvalidArgument, "corners.smear_open_side_margin must be in [0, 1)");
+  if (!(config.local_light.vertical_smear_min_ratio >= 1.0f) ||
+      !std::isfinite(config.local_light.vertical_smear_min_ratio))
+    return Status(StatusCode::kInvalidArgument,
+                  "local_light.vertical_smear_min_ratio must be >= 1");
   if (config.local_light.ray_px < 1)
     return Status(StatusCode::kInvalidArgument, "local_light.ray_px must be >= 1");
   spec_ = spec;
@@ -117,8 +128,41 @@ Status SignVerifier::verify(const GrayView& image, float centre_u, float centre_
       return s2;
     }
   }
-  // The bridges: every blob so far was closed and failed at the corners.
   const LocalLightConfig& ll = config_.local_light;
+  // The vertical smear pass: the last blob was closed and failed at the corners.
+  const bool retried = th > 0.0f;
+  const Stage last_failed = retried ? failed2 : failed;
+  if (ll.vertical_smear_min_px > 0.0f &&
+      (last_failed == Stage::kCorners || last_failed == Stage::kNcc)) {
+    const Blob& cb = retried ? retry_blob_ : last_blob_;
+    const int su = cb.seed_u, sv = cb.seed_v, r = ll.ray_px;
+    const float along_u = std::min(seedEdgeWidthPx(image, su, sv, 1, 0, cb.g_l, r),
+                                   seedEdgeWidthPx(image, su, sv, -1, 0, cb.g_l, r));
+    const float along_v = std::min(seedEdgeWidthPx(image, su, sv, 0, 1, cb.g_l, r),
+                                   seedEdgeWidthPx(image, su, sv, 0, -1, cb.g_l, r));
+    if (along_v >= ll.vertical_smear_min_px && along_v >= ll.vertical_smear_min_ratio * along_u) {
+      BlobConfig cv = config_.blob;
+      cv.fixed_threshold_gray = cb.threshold;
+      const int roi_v =
+          retried && last_blob_.touches_roi_edge ? leak_retry_roi_half_px : roi_half_px;
+      Stage failed_v = Stage::kLater;
+      vertical_pass_ = true;
+      Status sv_status = verifyWith(image, centre_u, centre_v, roi_v, cv, retry_blob_,
+                                    retry_detection_, failed_v);
+      vertical_pass_ = false;
+      if (sv_status && ll.vertical_smear_check_view) {
+        SmearCheckConfig lim = config_.smear;
+        lim.enabled = true;
+        sv_status = checkSmear(retry_detection_.smear, lim, retry_detection_.pose.solutions.data(),
+                               retry_detection_.pose.count);
+      }
+      if (sv_status) {
+        out = retry_detection_;
+        return sv_status;
+      }
+    }
+  }
+  // The bridges: every blob so far was closed and failed at the corners.
   if (failed != Stage::kCorners || failed2 != Stage::kCorners || !(white <= 255.0f)) return s;
   const float low = std::max(last_blob_.threshold, th);
   SmearCheckConfig limits = config_.smear;
@@ -211,16 +255,18 @@ Status SignVerifier::verifyStep(const GrayView& image, float centre_u, float cen
   const MemoEntry* hit = nullptr;
   {
     PerfScope scope(perf_corners_);
-    SIGNLOC_RETURN_IF_ERROR(findCorners(blob_, out.centre, config_.corners, out.corners));
+    SIGNLOC_RETURN_IF_ERROR(findCorners(blob_, out.centre, config_.corners,
+                                        vertical_pass_ ? &image : nullptr, out.corners));
     found = out.corners;
-    const bool memo = memo_on_ && !smear_pass_;  // the memo holds the other passes' verdicts
+    // The memo holds the other passes' verdicts.
+    const bool memo = memo_on_ && !smear_pass_ && !vertical_pass_;
     for (int i = 0; memo && i < memo_size_ && hit == nullptr; ++i) {
       const MemoEntry& m = memo_[static_cast<std::size_t>(i)];
       if (m.corners == found && m.g_l == out.g_l) hit = &m;
     }
     if (hit == nullptr && config_.refine_corners) {
       for (int pass = 0; pass < config_.refine_passes; ++pass)
-        refiner_.refine(image, out.corners, smear_pass_);
+        refiner_.refine(image, out.corners, smear_pass_ || vertical_pass_);
     }
   }
   if (hit != nullptr) {
@@ -233,7 +279,7 @@ Status SignVerifier::verifyStep(const GrayView& image, float centre_u, float cen
     return hit->status;
   }
   const Status s = verifyRefined(image, out, failed);
-  if (memo_on_ && !smear_pass_) {
+  if (memo_on_ && !smear_pass_ && !vertical_pass_) {
     MemoEntry& m = memo_[static_cast<std::size_t>(memo_next_)];
     m.corners = found;
     m.g_l = out.g_l;
@@ -276,6 +322,22 @@ Status SignVerifier::verifyRefined(const GrayView& image, Detection& out,
         const float paper = *std::max_element(template_.begin(), template_.end());
         smearAlongRows(template_, smear_px * static_cast<float>(kPatchSide - 1) / width_px,
                        paper, smeared_template_);
+        const float smeared = normalizedCrossCorrelation(patch_, smeared_template_);
+        if (smeared > out.ncc) out.ncc = smeared;
+      }
+    }
+    if (vertical_pass_ && config_.local_light.smear_template_sharp_px >= 0.0f &&
+        !(out.ncc >= config_.ncc_threshold)) {
+      // The E's black: the blob's darkest pixel (a seed on the smeared arms is lighter).
+      float black = out.g_l;
+      for (const BlobExtractor::Pixel& q : blob_.pixels())
+        black = std::min(black, static_cast<float>(image.at(q.u, q.v)));
+      const SmearEstimate e = measureSmear(image, spec_, out.corners, black);
+      const float smear_px = e.across_top_px - config_.local_light.smear_template_sharp_px;
+      if (smear_px > 0.0f && e.height_px > 1.0f) {
+        const float paper = *std::max_element(template_.begin(), template_.end());
+        smearAlongColumns(template_, smear_px * static_cast<float>(kPatchSide - 1) / e.height_px,
+                          paper, smeared_template_);
         const float smeared = normalizedCrossCorrelation(patch_, smeared_template_);
         if (smeared > out.ncc) out.ncc = smeared;
       }

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <memory>
 #include <utility>
 #include <vector>
@@ -371,6 +372,57 @@ TEST(DetectorResample, KnownQuadrilateralMapsToItsGrid) {
   EXPECT_NEAR(patch[patch.size() - 1], 190.0f, 1e-3f);
 }
 
+// resampleQuad samples four points at once; each sample must have the bits of sampleBicubic at
+// the patch point (the intersection of the quad's row and column segments), on random images
+// and quads inside, across and outside the image's edges, and on degenerate quads.
+TEST(DetectorResample, FourLaneSamplesHaveTheBitsOfSampleBicubic) {
+  constexpr int w = 97, h = 83, n = kPatchSide;
+  std::vector<std::uint8_t> img(static_cast<std::size_t>(w) * h);
+  std::uint32_t rng = 12345u;
+  const auto next = [&rng] {
+    rng = rng * 1664525u + 1013904223u;
+    return rng >> 8;
+  };
+  for (std::uint8_t& g : img) g = static_cast<std::uint8_t>(next() & 0xff);
+  const GrayView view(img.data(), w, h);
+  const auto coord = [&](float lo, float hi) {
+    return lo + (hi - lo) * static_cast<float>(next() & 0xffff) / 65535.0f;
+  };
+  const float inv = 1.0f / static_cast<float>(n - 1);
+  const auto cross = [](const Eigen::Vector2f& a, const Eigen::Vector2f& b) {
+    return a.x() * b.y() - a.y() * b.x();
+  };
+  Patch patch;
+  int differing = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    Quad q;
+    for (Eigen::Vector2f& c : q)
+      c = Eigen::Vector2f(coord(-20.0f, w + 20.0f), coord(-20.0f, h + 20.0f));
+    if (trial % 10 == 9) q[3] = q[2] = q[1] = q[0];  // degenerate: one point
+    resampleQuad(view, q, patch);
+    for (int i = 0; i < n; ++i) {
+      const float fi = static_cast<float>(i) * inv;
+      const Eigen::Vector2f left = q[0] + fi * (q[2] - q[0]);
+      const Eigen::Vector2f hdir = q[1] + fi * (q[3] - q[1]) - left;
+      for (int j = 0; j < n; ++j) {
+        const float fj = static_cast<float>(j) * inv;
+        const Eigen::Vector2f top = q[0] + fj * (q[1] - q[0]);
+        const Eigen::Vector2f vdir = q[2] + fj * (q[3] - q[2]) - top;
+        const float den = cross(hdir, vdir);
+        const Eigen::Vector2f p =
+            std::fabs(den) > 1e-9f ? Eigen::Vector2f(left + (cross(top - left, vdir) / den) * hdir)
+                                   : Eigen::Vector2f(left + static_cast<float>(j) * inv * hdir);
+        const float want = sampleBicubic(view, p.x(), p.y());
+        const float got = patch[static_cast<std::size_t>(i) * n + j];
+        if (std::memcmp(&want, &got, sizeof want) != 0 && ++differing <= 5)
+          ADD_FAILURE() << "trial " << trial << " sample " << i << "," << j << ": " << got
+                        << " != " << want;
+      }
+    }
+  }
+  EXPECT_EQ(differing, 0);
+}
+
 TEST(DetectorNcc, IdenticalInvertedAndConstant) {
   Patch t;
   renderTemplate(SignSpec{}, t);
@@ -641,4 +693,70 @@ TEST(DetectorVerifier, ImageMemoReusesTheSameResultsWithinOneImage) {
   v->endImage();
   EXPECT_EQ(resample->count(), before + 1);
   EXPECT_FALSE(same(d, other));
+}
+
+// A vertical smear longer than the gaps between the arms fills them: the blob at a threshold
+// holding the whole E is a solid quad, no side open, its stem darkest and its arm ends lightest
+// (drawn here as such, upright and turned by 180 deg). Labelled by gray (findCorners with the
+// image), the side opposite the stem is the open one.
+TEST(DetectorCorners, VerticalSmearBlobIsLabelledByItsDarkestSide) {
+  const int w = 80, h = 80;
+  for (const bool turned : {false, true}) {
+    std::vector<std::uint8_t> img(static_cast<std::size_t>(w) * h, 240);
+    for (int v = 28; v <= 51; ++v)
+      for (int u = 30; u <= 45; ++u) {
+        const int g = u < 34 ? 30 : 100 + 40 * (u - 34) / 11;
+        const int x = turned ? w - 1 - u : u, y = turned ? h - 1 - v : v;
+        img[static_cast<std::size_t>(y) * w + x] = static_cast<std::uint8_t>(g);
+      }
+    const GrayView view(img.data(), w, h);
+    auto blob = std::make_unique<BlobExtractor>();
+    BlobConfig c;
+    c.fixed_threshold_gray = 180.0f;
+    Blob b;
+    ASSERT_TRUE(blob->extract(view, 39.5f, 39.5f, 30, c, b).isOk()) << turned;
+    const Eigen::Vector2f centre(39.5f, 39.5f);
+    Quad q;
+    EXPECT_STREQ(findCorners(*blob, centre, CornerConfig{}, q).message(),
+                 "blob has no single open side");
+    ASSERT_TRUE(findCorners(*blob, centre, CornerConfig{}, &view, q).isOk()) << turned;
+    const Eigen::Vector2f truth[4] = {{30, 28}, {45, 28}, {30, 51}, {45, 51}};
+    for (int i = 0; i < 4; ++i) {
+      const Eigen::Vector2f t =
+          turned ? Eigen::Vector2f(w - 1 - truth[i].x(), h - 1 - truth[i].y()) : truth[i];
+      EXPECT_LT((q[i] - t).norm(), 1.5f) << turned << " p" << i;
+    }
+    CornerConfig strict;  // the open side must stand out from the other three by this much
+    strict.smear_open_side_margin = 0.9f;
+    EXPECT_FALSE(findCorners(*blob, centre, strict, &view, q).isOk()) << turned;
+  }
+  // A sharp E keeps its ink labelling with the image given (the same corners).
+  std::vector<std::uint8_t> sharp;
+  drawE(sharp, 120, 120, 60.3f, 59.6f, 20.0f, 0.1f);
+  const GrayView view(sharp.data(), 120, 120);
+  auto blob = std::make_unique<BlobExtractor>();
+  Blob b;
+  ASSERT_TRUE(blob->extract(view, 60.3f, 59.6f, 40, BlobConfig{}, b).isOk());
+  Quad q_ink, q_gray;
+  ASSERT_TRUE(findCorners(*blob, Eigen::Vector2f(60.3f, 59.6f), CornerConfig{}, q_ink).isOk());
+  ASSERT_TRUE(
+      findCorners(*blob, Eigen::Vector2f(60.3f, 59.6f), CornerConfig{}, &view, q_gray).isOk());
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(q_ink[i], q_gray[i]);
+}
+
+TEST(DetectorNcc, SmearAlongColumnsIsSmearAlongRowsTransposed) {
+  Patch in{}, in_t{}, out{}, out_t{};
+  for (int i = 0; i < kPatchSide; ++i)
+    for (int j = 0; j < kPatchSide; ++j) {
+      const float g = static_cast<float>((i * 37 + j * 11) % 200) + 20.0f;
+      in[static_cast<std::size_t>(i) * kPatchSide + j] = g;
+      in_t[static_cast<std::size_t>(j) * kPatchSide + i] = g;
+    }
+  smearAlongColumns(in, 6.5f, 240.0f, out);
+  smearAlongRows(in_t, 6.5f, 240.0f, out_t);
+  for (int i = 0; i < kPatchSide; ++i)
+    for (int j = 0; j < kPatchSide; ++j)
+      ASSERT_NEAR(out[static_cast<std::size_t>(i) * kPatchSide + j],
+                  out_t[static_cast<std::size_t>(j) * kPatchSide + i], 1e-3f);
+  EXPECT_GT(std::fabs(out[5 * kPatchSide + 5] - in[5 * kPatchSide + 5]), 1.0f);  // smeared
 }

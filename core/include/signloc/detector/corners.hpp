@@ -20,6 +20,7 @@
 #include <Eigen/Core>
 
 #include "signloc/detector/blob.hpp"
+#include "signloc/image.hpp"
 #include "signloc/status.hpp"
 
 namespace signloc {
@@ -27,14 +28,31 @@ namespace signloc {
 /// p0 top-left, p1 top-right, p2 bottom-left, p3 bottom-right (sign.md), image pixels.
 using Quad = std::array<Eigen::Vector2f, 4>;
 
+/// Every corner at (0, 0): `Quad{}` leaves Eigen's vectors uninitialised.
+inline Quad zeroQuad() noexcept {
+  const Eigen::Vector2f o = Eigen::Vector2f::Zero();
+  return {o, o, o, o};
+}
+
 struct CornerConfig {
   float min_side_px = 2.5f;          ///< shorter sides are implausible
   float max_open_side_ink = 0.35f;   ///< the open side's middle may be at most this much ink
   float min_closed_side_ink = 0.6f;  ///< the three closed sides at least this much
+  /// Labelling by gray (findCorners with an image): the lightest side is open when it lies
+  /// opposite the darkest and is lighter than the other three by at least this fraction of the
+  /// lightest-darkest span, in [0, 1).
+  float smear_open_side_margin = 0.15f;
 };
 
 [[nodiscard]] Status findCorners(const BlobExtractor& blob, const Eigen::Vector2f& centre,
                                  const CornerConfig& config, Quad& out) noexcept;
+/// The same; with `smear_image` (the blob's image, a vertical smear: the gaps between the arms
+/// filled, no side open in the blob) a blob without a single open side is labelled by gray:
+/// the side opposite the darkest (the stem) is open when it is the lightest (the arm ends and
+/// the filled gaps) by CornerConfig::smear_open_side_margin.
+[[nodiscard]] Status findCorners(const BlobExtractor& blob, const Eigen::Vector2f& centre,
+                                 const CornerConfig& config, const GrayView* smear_image,
+                                 Quad& out) noexcept;
 
 /// Sub-pixel refinement, independent of the blob threshold: the four sides of the E (top edge,
 /// bottom edge, left edge, and the right side through the two arm ends) are each located as a

@@ -36,6 +36,10 @@ void renderTemplate(const SignSpec& spec, Patch& out) noexcept;
 /// E); each output sample the box's mean of the row taken as piecewise constant per column.
 /// A length of at most 0.01 columns copies `in`.
 void smearAlongRows(const Patch& in, float length_cols, float outside_gray, Patch& out) noexcept;
+/// The same along its columns (a vertical motion blur), the rows beyond the patch at
+/// `outside_gray`.
+void smearAlongColumns(const Patch& in, float length_rows, float outside_gray,
+                       Patch& out) noexcept;
 
 /// Normalized cross-correlation of two patches, in [-1, 1]; 0 when either is constant.
 float normalizedCrossCorrelation(const Patch& a, const Patch& b) noexcept;

@@ -73,6 +73,21 @@ struct LocalLightConfig {
   /// rows by the measured smear (measureSmear's left-side width less this, image pixels, scaled
   /// by 63 / the E's width): the sharp template under-rates a smeared E. < 0: off.
   float smear_template_sharp_px = 1.0f;
+  /// The vertical smear pass (a camera pitching or bouncing: the gaps between the arms fill, so
+  /// the blob has no open side): when the last closed blob failed the corner stage and the
+  /// seed's edges along v are at least this wide (pixels, seedEdgeWidthPx) and
+  /// `vertical_smear_min_ratio` times as wide as along u, that blob is labelled by gray
+  /// (findCorners with the image: the side opposite the stem is open), its cut profiles take
+  /// the quad's paper, and a short NCC is retried against
+  /// the template smeared along its columns by the measured smear (measureSmear's top / bottom
+  /// width less smear_template_sharp_px). 0 = off.
+  float vertical_smear_min_px = 2.0f;
+  /// Along v over along u, >= 1 (bench_detector --defects, 5 px vertical: 2 -> 89.2 %, 1.5 ->
+  /// 90.5 % of E >= 16 px).
+  float vertical_smear_min_ratio = 1.5f;
+  /// Keep a vertical-smear detection only when checkSmear() with `smear`'s limits passes (as
+  /// smear_bridge_check_view).
+  bool vertical_smear_check_view = false;
 };
 
 struct VerifierConfig {
@@ -102,7 +117,7 @@ struct VerifierConfig {
 
 struct Detection {
   Eigen::Vector2f centre = Eigen::Vector2f::Zero();  ///< the candidate point p_c'
-  Quad corners{};                                    ///< p0..p3, image pixels
+  Quad corners = zeroQuad();                         ///< p0..p3, image pixels
   float ncc = 0.0f;
   /// Ring check: smallest arc (of kRingDirections) holding every direction without the ring.
   int ring_failed_arc = 0;
@@ -216,6 +231,9 @@ class SignVerifier {
   /// The smear bridge's verifyWith: cut profiles take the quad's paper (CornerRefiner), the
   /// NCC also tries smeared_template_, no memo.
   bool smear_pass_ = false;
+  /// The vertical smear pass's verifyWith: labelled by gray, cut profiles take the quad's
+  /// paper, the NCC also against the template smeared along its columns, no memo.
+  bool vertical_pass_ = false;
   Patch patch_{};
   Blob last_blob_;
   Blob retry_blob_;
@@ -225,7 +243,7 @@ class SignVerifier {
   /// Results of the stages after findCorners in this image (beginImage()), keyed by what
   /// determines them: findCorners' corners and g_L.
   struct MemoEntry {
-    Quad corners{};
+    Quad corners = zeroQuad();
     float g_l = 0.0f;
     Status status;
     Stage failed = Stage::kBlob;
