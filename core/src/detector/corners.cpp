@@ -11,32 +11,37 @@ inline float cross2(const Eigen::Vector2f& a, const Eigen::Vector2f& b) noexcept
   return a.x() * b.y() - a.y() * b.x();
 }
 
-/// Fraction of points along the middle of side a->b, offset toward `inner` by 12 % of the
-/// quad's size, that are blob pixels.
-float sideInk(const BlobExtractor& blob, const Eigen::Vector2f& a, const Eigen::Vector2f& b,
-              const Eigen::Vector2f& inner) noexcept {
-  int ink = 0, n = 0;
-  for (int k = 0; k <= 8; ++k) {
-    const float f = 0.3f + 0.05f * static_cast<float>(k);
-    const Eigen::Vector2f q = a + f * (b - a);
-    const Eigen::Vector2f p = q + 0.12f * (inner - q);
-    ++n;
-    if (blob.contains(static_cast<int>(std::lround(p.x())), static_cast<int>(std::lround(p.y()))))
-      ++ink;
-  }
-  return static_cast<float>(ink) / static_cast<float>(n);
+/// The pixel of side a->b's k-th sample (k = 0..8): 30..70 % of the way along the side, moved
+/// 12 % of the way toward the quad's centre `inner`.
+void sideSample(const Eigen::Vector2f& a, const Eigen::Vector2f& b, const Eigen::Vector2f& inner,
+                int k, int& u, int& v) noexcept {
+  const float f = 0.3f + 0.05f * static_cast<float>(k);
+  const Eigen::Vector2f q = a + f * (b - a);
+  const Eigen::Vector2f p = q + 0.12f * (inner - q);
+  u = static_cast<int>(std::lround(p.x()));
+  v = static_cast<int>(std::lround(p.y()));
 }
 
-/// Mean gray at the points where sideInk() samples side a->b.
+/// Fraction of side a->b's samples (sideSample) that are blob pixels.
+float sideInk(const BlobExtractor& blob, const Eigen::Vector2f& a, const Eigen::Vector2f& b,
+              const Eigen::Vector2f& inner) noexcept {
+  int ink = 0;
+  for (int k = 0; k <= 8; ++k) {
+    int u = 0, v = 0;
+    sideSample(a, b, inner, k, u, v);
+    if (blob.contains(u, v)) ++ink;
+  }
+  return static_cast<float>(ink) / 9.0f;
+}
+
+/// Mean gray at the points where sideInk() samples side a->b; -1 when all are outside the image.
 float sideGray(const GrayView& image, const Eigen::Vector2f& a, const Eigen::Vector2f& b,
                const Eigen::Vector2f& inner) noexcept {
   float sum = 0.0f;
   int n = 0;
   for (int k = 0; k <= 8; ++k) {
-    const float f = 0.3f + 0.05f * static_cast<float>(k);
-    const Eigen::Vector2f q = a + f * (b - a);
-    const Eigen::Vector2f p = q + 0.12f * (inner - q);
-    const int u = static_cast<int>(std::lround(p.x())), v = static_cast<int>(std::lround(p.y()));
+    int u = 0, v = 0;
+    sideSample(a, b, inner, k, u, v);
     if (u < 0 || v < 0 || u >= image.width || v >= image.height) continue;
     sum += static_cast<float>(image.at(u, v));
     ++n;
@@ -119,9 +124,7 @@ Status findCorners(const BlobExtractor& blob, const Eigen::Vector2f& centre,
       ambiguous = true;
     }
   }
-  if (ambiguous) n_open = 0;
-  if (ambiguous && smear_image == nullptr)
-    return Status(StatusCode::kNotFound, "blob sides do not look like an E");
+  if (ambiguous) n_open = 0;  // only the smeared image's gray can label such a blob
   if (n_open != 1 && smear_image != nullptr && smear_image->width > 0) {
     // A vertical smear fills the gaps: the stem, the only vertical stroke, stays the darkest
     // side, the arm ends opposite it the lightest.

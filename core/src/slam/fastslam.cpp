@@ -77,8 +77,9 @@ FastSlam::FastSlam() noexcept
       maps_alt_(maps_b_.data()) {}
 
 std::size_t FastSlam::stateBytes(std::size_t n, std::size_t m) noexcept {
-  // Per particle and buffer: the pose, its heading bias and turn-scale error, its map's signs and the map's bookkeeping; plus the
-  // weights, the prediction's scratch and the proposal's motion covariance once.
+  // Per particle and buffer: the pose, its heading bias and turn-scale error, its map's signs and
+  // the map's bookkeeping; plus the weights, the prediction's scratch and the proposal's motion
+  // covariance once.
   const std::size_t map_overhead = sizeof(SignMap) - kMaxSigns * sizeof(SlamSign);
   const std::size_t per_particle = 5 * sizeof(double) + m * sizeof(SlamSign) + map_overhead;
   return 2 * n * per_particle + 4 * n * sizeof(double) + sizeof(Eigen::Matrix3d);
