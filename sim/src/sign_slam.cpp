@@ -38,6 +38,7 @@ struct GraphState {
   std::vector<Pose2> x;     ///< keyframes 0 .. size-1 in the graph
   std::vector<Pose2> sign;  ///< sign poses (x, y, yaw)
   Vec3 bias = Vec3::Zero(); ///< systematic odometry error (s, w, k): SignSlamConfig
+  double range_bias = 0.0;  ///< q, 1/m: SignSlamConfig::obs_range_bias_per_m
 };
 
 struct Problem {
@@ -50,6 +51,8 @@ struct Problem {
   std::vector<Pose2> odometry;    ///< dead-reckoned keyframes
   bool estimate_bias = false;           ///< (s, w, k) are graph parameters (else held at zero)
   Vec3 bias_prior_info = Vec3::Zero();  ///< information of the zero-mean priors on (s, w, k)
+  bool estimate_range_bias = false;     ///< q is a graph parameter (else held at its config value)
+  double range_bias_prior_info = 0.0;   ///< information of q's prior about its config value
 };
 
 /// The motion of odometry step `f` corrected by the systematic error `bias` = (s, w, k).
@@ -112,15 +115,32 @@ namespace {
 
 Vec3 asVec(const SignInRobot& s) { return Vec3(s.x_m, s.y_m, s.yaw_rad); }
 
+/// Solution k of `o` with the range bias q taken out: its line of sight from the camera divided
+/// by (1 + q r).
+Vec3 unbiased(const SignObservation& o, std::size_t k, double q) {
+  const SignInRobot& s = o.solutions[k];
+  const double f = 1.0 / (1.0 + q * o.range_m);
+  return Vec3(o.camera_x_m + f * (s.x_m - o.camera_x_m), o.camera_y_m + f * (s.y_m - o.camera_y_m),
+              s.yaw_rad);
+}
+
+/// d unbiased / d q.
+Vec3 unbiasedJacobian(const SignObservation& o, std::size_t k, double q) {
+  const SignInRobot& s = o.solutions[k];
+  const double d = 1.0 + q * o.range_m;
+  const double f = -o.range_m / (d * d);
+  return Vec3(f * (s.x_m - o.camera_x_m), f * (s.y_m - o.camera_y_m), 0.0);
+}
+
 /// The solution of observation `o` the sign explains best (max-mixture), its whitened residual.
-int bestSolution(const Problem& P, std::size_t o, const Pose2& x, const Pose2& sign,
+int bestSolution(const Problem& P, std::size_t o, const Pose2& x, const Pose2& sign, double q,
                  double* whitened_sq) {
   const SignObservation& ob = (*P.obs)[o];
   const Vec3 pred = relative(x, sign);
   int best = 0;
   double best_sq = std::numeric_limits<double>::infinity();
   for (std::size_t k = 0; k < ob.solutions.size(); ++k) {
-    Vec3 r = pred - asVec(ob.solutions[k]);
+    Vec3 r = pred - unbiased(ob, k, q);
     r(2) = wrapAngle(r(2));
     const double sq = r.dot(P.obs_info[o] * r);
     if (sq < best_sq) {
@@ -146,24 +166,34 @@ double cost(const Problem& P, const GraphState& g) {
     total += r.cwiseProduct(r).dot(P.odo[i].info);
   }
   total += g.bias.cwiseProduct(g.bias).dot(P.bias_prior_info);
+  if (P.estimate_range_bias) {
+    const double dq = g.range_bias - P.cfg->obs_range_bias_per_m;
+    total += P.range_bias_prior_info * dq * dq;
+  }
   for (std::size_t o = 0; o < P.obs_sign.size(); ++o) {
     const int s = P.obs_sign[o];
     const std::size_t kf = (*P.obs)[o].keyframe;
     if (s < 0 || kf >= g.x.size()) continue;
     double sq = 0.0;
-    (void)bestSolution(P, o, g.x[kf], g.sign[static_cast<std::size_t>(s)], &sq);
+    (void)bestSolution(P, o, g.x[kf], g.sign[static_cast<std::size_t>(s)], g.range_bias, &sq);
     total += huberCost(sq, P.cfg->huber_k);
   }
   return total;
 }
 
-/// Normal equations at `g`; H is (3 n_x + 3 n_sign (+ 3)) square, the systematic odometry error
-/// last when it is estimated.
+/// Index of the range bias q in the state: after the keyframes, signs and (s, w, k).
+std::size_t rangeBiasIndex(const Problem& P, const GraphState& g) {
+  return 3 * (g.x.size() + g.sign.size()) + (P.estimate_bias ? 3 : 0);
+}
+
+/// Normal equations at `g`; H is (3 n_x + 3 n_sign (+ 3) (+ 1)) square, the systematic odometry
+/// error and then the range bias last when they are estimated.
 void buildNormalEquations(const Problem& P, const GraphState& g, Eigen::SparseMatrix<double>* H,
                           Eigen::VectorXd* b) {
   const std::size_t nx = g.x.size();
   const std::size_t kb = 3 * (nx + g.sign.size());  // the bias block
-  const std::size_t n = kb + (P.estimate_bias ? 3 : 0);
+  const std::size_t kq = rangeBiasIndex(P, g);  // the range bias
+  const std::size_t n = kq + (P.estimate_range_bias ? 1 : 0);
   std::vector<Eigen::Triplet<double>> trip;
   trip.reserve(9 * 9 * nx + 9 * 4 * P.obs_sign.size() + 12);
   b->setZero(static_cast<Eigen::Index>(n));
@@ -209,26 +239,46 @@ void buildNormalEquations(const Problem& P, const GraphState& g, Eigen::SparseMa
     addBlock(kb, kb, Mat3(P.bias_prior_info.asDiagonal()));
     b->segment<3>(static_cast<Eigen::Index>(kb)) += P.bias_prior_info.cwiseProduct(g.bias);
   }
+  const auto iq = static_cast<Eigen::Index>(kq);
+  double hqq = 0.0;  // H(q, q)
+  if (P.estimate_range_bias) {
+    hqq += P.range_bias_prior_info;
+    (*b)(iq) += P.range_bias_prior_info * (g.range_bias - P.cfg->obs_range_bias_per_m);
+  }
   for (std::size_t o = 0; o < P.obs_sign.size(); ++o) {
     const int s = P.obs_sign[o];
     const std::size_t kf = (*P.obs)[o].keyframe;
     if (s < 0 || kf >= nx) continue;
     const Pose2& sp = g.sign[static_cast<std::size_t>(s)];
     double sq = 0.0;
-    const int k = bestSolution(P, o, g.x[kf], sp, &sq);
+    const auto k = static_cast<std::size_t>(bestSolution(P, o, g.x[kf], sp, g.range_bias, &sq));
     Vec3 r;
     Mat3 Ja, Jb;
-    residualAndJacobians(g.x[kf], sp, asVec((*P.obs)[o].solutions[static_cast<std::size_t>(k)]),
-                         &r, &Ja, &Jb);
+    residualAndJacobians(g.x[kf], sp, unbiased((*P.obs)[o], k, g.range_bias), &r, &Ja, &Jb);
     const double e = std::sqrt(sq);
     const double w = e <= P.cfg->huber_k ? 1.0 : P.cfg->huber_k / e;  // IRLS Huber weight
-    addFactor(3 * kf, 3 * (nx + static_cast<std::size_t>(s)), r, Ja, Jb, w * P.obs_info[o]);
+    const Mat3 W = w * P.obs_info[o];
+    const std::size_t ia = 3 * kf, ib = 3 * (nx + static_cast<std::size_t>(s));
+    addFactor(ia, ib, r, Ja, Jb, W);
+    if (!P.estimate_range_bias) continue;
+    const Vec3 Jq = -unbiasedJacobian((*P.obs)[o], k, g.range_bias);  // d r / d q
+    const Vec3 WJq = W * Jq;
+    hqq += Jq.dot(WJq);
+    (*b)(iq) += WJq.dot(r);
+    const Vec3 ha = Ja.transpose() * WJq, hb = Jb.transpose() * WJq;
+    for (int c = 0; c < 3; ++c) {
+      trip.emplace_back(static_cast<int>(ia) + c, static_cast<int>(kq), ha(c));
+      trip.emplace_back(static_cast<int>(kq), static_cast<int>(ia) + c, ha(c));
+      trip.emplace_back(static_cast<int>(ib) + c, static_cast<int>(kq), hb(c));
+      trip.emplace_back(static_cast<int>(kq), static_cast<int>(ib) + c, hb(c));
+    }
   }
+  if (P.estimate_range_bias) trip.emplace_back(static_cast<int>(kq), static_cast<int>(kq), hqq);
   H->resize(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(n));
   H->setFromTriplets(trip.begin(), trip.end());
 }
 
-void applyStep(GraphState* g, const Eigen::VectorXd& dx) {
+void applyStep(const Problem& P, GraphState* g, const Eigen::VectorXd& dx) {
   const std::size_t nx = g->x.size();
   for (std::size_t i = 0; i < nx + g->sign.size(); ++i) {
     Pose2& p = i < nx ? g->x[i] : g->sign[i - nx];
@@ -236,7 +286,8 @@ void applyStep(GraphState* g, const Eigen::VectorXd& dx) {
     p.y_m += dx(static_cast<Eigen::Index>(3 * i + 1));
     p.yaw_rad = wrapAngle(p.yaw_rad + dx(static_cast<Eigen::Index>(3 * i + 2)));
   }
-  if (dx.size() > static_cast<Eigen::Index>(3 * (nx + g->sign.size()))) g->bias += dx.tail<3>();
+  if (P.estimate_bias) g->bias += dx.segment<3>(static_cast<Eigen::Index>(3 * (nx + g->sign.size())));
+  if (P.estimate_range_bias) g->range_bias += dx(static_cast<Eigen::Index>(rangeBiasIndex(P, *g)));
 }
 
 /// Gauss-Newton; returns the final cost (infinity when the system could not be solved).
@@ -254,7 +305,7 @@ double optimise(const Problem& P, GraphState* g, int iterations, std::size_t* so
     if (ldlt.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
     const Eigen::VectorXd dx = ldlt.solve(-b);
     if (!dx.allFinite()) return std::numeric_limits<double>::infinity();
-    applyStep(g, dx);
+    applyStep(P, g, dx);
     if (dx.lpNorm<Eigen::Infinity>() < 1e-7) break;
   }
   return cost(P, *g);
@@ -427,10 +478,13 @@ void SignSlamConfig::estimateOdometryBias(double scale) {
 
 std::string runSignSlam(const std::vector<Pose2>& odometry, const std::vector<double>& keyframe_t_s,
                         const Pose2& start, const std::vector<SignObservation>& observations,
-                        const SignSlamConfig& config, SignSlamResult* result) {
+                        const SignSlamConfig& config, SignSlamResult* result,
+                        const std::vector<double>& visual_s) {
   *result = SignSlamResult{};
   if (odometry.empty() || odometry.size() != keyframe_t_s.size())
     return "slam: no keyframes (or keyframe times do not match the poses)";
+  if (!visual_s.empty() && visual_s.size() + 1 != odometry.size())
+    return "slam: visual odometry seconds do not match the keyframe steps";
   for (const Pose2& p : odometry)
     if (!std::isfinite(p.x_m) || !std::isfinite(p.y_m) || !std::isfinite(p.yaw_rad))
       return "slam: a non-finite odometry pose";
@@ -452,10 +506,14 @@ std::string runSignSlam(const std::vector<Pose2>& odometry, const std::vector<do
     f.delta = relative(odometry[i], odometry[i + 1]);
     const double d = std::hypot(f.delta(0), f.delta(1));
     const double turn = std::fabs(f.delta(2));
-    const double var_xy = config.odom_sigma_xy_per_sqrt_m * config.odom_sigma_xy_per_sqrt_m * d + 1e-6;
-    const double var_yaw =
+    double var_xy = config.odom_sigma_xy_per_sqrt_m * config.odom_sigma_xy_per_sqrt_m * d + 1e-6;
+    double var_yaw =
         config.odom_sigma_yaw_per_sqrt_m * config.odom_sigma_yaw_per_sqrt_m * d +
         config.odom_sigma_yaw_per_sqrt_rad * config.odom_sigma_yaw_per_sqrt_rad * turn + 1e-8;
+    const double t_vis = visual_s.empty() ? 0.0 : std::max(0.0, visual_s[i]);
+    const double c = config.odom_visual_sigma_xy_per_sqrt_s, e = config.odom_visual_sigma_yaw_per_sqrt_s;
+    var_xy += c * c * t_vis;
+    var_yaw += e * e * t_vis;
     f.info = Vec3(1.0 / var_xy, 1.0 / var_xy, 1.0 / var_yaw);
     P.odo.push_back(f);
   }
@@ -470,6 +528,9 @@ std::string runSignSlam(const std::vector<Pose2>& odometry, const std::vector<do
       P.estimate_bias = P.estimate_bias || sigma[k] > 0.0;
       P.bias_prior_info(k) = sigma[k] > 0.0 ? 1.0 / (sigma[k] * sigma[k]) : 1e12;  // 0: held
     }
+    const double sq = config.obs_range_bias_prior_sigma_per_m;
+    P.estimate_range_bias = sq > 0.0;
+    P.range_bias_prior_info = P.estimate_range_bias ? 1.0 / (sq * sq) : 0.0;
   }
 
   std::vector<Track> tracks = buildTracks(P, keyframe_t_s);
@@ -488,6 +549,7 @@ std::string runSignSlam(const std::vector<Pose2>& odometry, const std::vector<do
 
   GraphState g;
   g.x.push_back(start);
+  g.range_bias = config.obs_range_bias_per_m;
   double current_cost = 0.0;
   for (Track& t : kept) {
     const std::size_t graph_keyframes = g.x.size();
@@ -582,6 +644,7 @@ std::string runSignSlam(const std::vector<Pose2>& odometry, const std::vector<do
     if (s < 0) continue;
     double sq = 0.0;
     (void)bestSolution(P, o, g.x[observations[o].keyframe], g.sign[static_cast<std::size_t>(s)],
+                       g.range_bias,
                        &sq);
     if (sq > config.outlier_whitened_sq) {
       P.obs_sign[o] = -1;
@@ -623,11 +686,19 @@ std::string runSignSlam(const std::vector<Pose2>& odometry, const std::vector<do
   if (P.estimate_bias && ldlt.info() == Eigen::Success) {
     double* sigma[3] = {&result->odom_scale_sigma, &result->odom_turn_scale_sigma,
                         &result->odom_heading_per_m_sigma};
+    const auto kb = static_cast<Eigen::Index>(3 * (nx + g.sign.size()));
     for (int k = 0; k < 3; ++k) {
       Eigen::VectorXd e = Eigen::VectorXd::Zero(H.rows());
-      e(H.rows() - 3 + k) = 1.0;
-      *sigma[k] = std::sqrt(std::max(0.0, ldlt.solve(e)(H.rows() - 3 + k)));
+      e(kb + k) = 1.0;
+      *sigma[k] = std::sqrt(std::max(0.0, ldlt.solve(e)(kb + k)));
     }
+  }
+  result->range_bias_per_m = g.range_bias;
+  if (P.estimate_range_bias && ldlt.info() == Eigen::Success) {
+    const auto kq = static_cast<Eigen::Index>(rangeBiasIndex(P, g));
+    Eigen::VectorXd e = Eigen::VectorXd::Zero(H.rows());
+    e(kq) = 1.0;
+    result->range_bias_per_m_sigma = std::sqrt(std::max(0.0, ldlt.solve(e)(kq)));
   }
   result->signs.resize(g.sign.size());
   for (std::size_t s = 0; s < g.sign.size(); ++s) {
@@ -652,7 +723,7 @@ std::string runSignSlam(const std::vector<Pose2>& odometry, const std::vector<do
     if (s < 0) continue;
     const auto si = static_cast<std::size_t>(s);
     double sq = 0.0;
-    const int k = bestSolution(P, o, g.x[observations[o].keyframe], g.sign[si], &sq);
+    const int k = bestSolution(P, o, g.x[observations[o].keyframe], g.sign[si], g.range_bias, &sq);
     const double w = 1.0 / std::max(0.25, observations[o].range_m * observations[o].range_m);
     zs[si] += w * observations[o].solutions[static_cast<std::size_t>(k)].z_m;
     zw[si] += w;

@@ -33,7 +33,15 @@ struct OdometryError {
   double heading_per_m = 0.0005;  ///< rad/m: the drift the wheel-to-visual calibration leaves
 };
 
-Drive simulateDrive(unsigned seed, const OdometryError& e = OdometryError{}) {
+/// The apparent-size range bias of the synthetic detections: a range r from the camera (at
+/// camera_x_m on the robot's x axis) reads (1 + per_m r) times too far.
+struct RangeBias {
+  double per_m = 0.0;
+  double camera_x_m = 0.0;
+};
+
+Drive simulateDrive(unsigned seed, const OdometryError& e = OdometryError{},
+                    const RangeBias& bias = RangeBias{}) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> n01(0.0, 1.0);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
@@ -56,21 +64,23 @@ Drive simulateDrive(unsigned seed, const OdometryError& e = OdometryError{}) {
     d.t_s.push_back(t);
     for (const Pose2& s : kSigns) {
       const Pose2 rel = compose(inverse(p), s);
-      const double range = std::hypot(rel.x_m, rel.y_m);
-      const double bearing = std::atan2(rel.y_m, rel.x_m);
+      const double range = std::hypot(rel.x_m - bias.camera_x_m, rel.y_m);
+      const double bearing = std::atan2(rel.y_m, rel.x_m - bias.camera_x_m);
       const double incidence = wrapAngle(bearing + p.yaw_rad + M_PI - s.yaw_rad);
       if (range < 1.5 || range > 7.0 || std::fabs(bearing) > 0.5 || std::fabs(incidence) > 1.0)
         continue;
       SignObservation ob;
       ob.keyframe = d.truth.size() - 1;
-      ob.range_m = range;
+      ob.range_m = range * (1.0 + bias.per_m * range);
+      ob.camera_x_m = bias.camera_x_m;
       // P3P's error structure (docs/slam.md): range error growing with range^2, a bearing
       // error of a fraction of a pixel, the facing the least certain.
-      const double noisy_range = range + (0.005 + 0.002 * range * range) * n01(rng);
+      const double noisy_range = ob.range_m + (0.005 + 0.002 * range * range) * n01(rng);
       const double noisy_bearing = bearing + 0.0005 * n01(rng);
       const double syaw = 0.004 * range;
-      SignInRobot good{noisy_range * std::cos(noisy_bearing), noisy_range * std::sin(noisy_bearing),
-                       0.9, wrapAngle(rel.yaw_rad + syaw * n01(rng))};
+      SignInRobot good{bias.camera_x_m + noisy_range * std::cos(noisy_bearing),
+                       noisy_range * std::sin(noisy_bearing), 0.9,
+                       wrapAngle(rel.yaw_rad + syaw * n01(rng))};
       // P3P's mirror: the sign turned the other way about the viewing ray.
       SignInRobot mirror = good;
       mirror.yaw_rad = wrapAngle(2.0 * (bearing + M_PI) - rel.yaw_rad);
@@ -135,6 +145,17 @@ TEST(SignSlam, MapsEachIdenticalSignOnceAndClosesTheLoop) {
   }
 }
 
+/// Mean distance of each true sign to the nearest mapped one.
+double meanSignError(const SignSlamResult& r) {
+  double sum = 0.0;
+  for (const Pose2& truth : kSigns) {
+    double best = 1e9;
+    for (const SlamSign& s : r.signs) best = std::min(best, std::hypot(s.x_m - truth.x_m, s.y_m - truth.y_m));
+    sum += best;
+  }
+  return sum / static_cast<double>(kSigns.size());
+}
+
 // A wheel-ratio error the calibration missed (0.01 rad/m: a 0.5 % radius mismatch on a 0.5 m
 // track) and a 1 % distance error: the graph estimates both with the map, and the map is closer
 // to the truth than with the odometry error held at zero (left to the odometry factors' noise).
@@ -143,15 +164,6 @@ TEST(SignSlam, EstimatesTheSystematicOdometryError) {
   e.distance_factor = 1.01;
   e.heading_per_m = 0.01;
   const Drive d = simulateDrive(2, e);
-  auto meanSignError = [](const SignSlamResult& r) {
-    double sum = 0.0;
-    for (const Pose2& truth : kSigns) {
-      double best = 1e9;
-      for (const SlamSign& s : r.signs) best = std::min(best, std::hypot(s.x_m - truth.x_m, s.y_m - truth.y_m));
-      sum += best;
-    }
-    return sum / static_cast<double>(kSigns.size());
-  };
   SignSlamResult est, fixed;
   SignSlamConfig on;
   on.estimateOdometryBias();
@@ -166,6 +178,87 @@ TEST(SignSlam, EstimatesTheSystematicOdometryError) {
   ASSERT_EQ(est.signs.size(), kSigns.size());
   EXPECT_LT(meanSignError(est), 0.7 * meanSignError(fixed))
       << meanSignError(est) << " m against " << meanSignError(fixed) << " m";
+}
+
+// Detections whose apparent-size range reads (1 + q r) times too far (q = 0.004 / m: +2.4 % at
+// 6 m, from a camera 0.2 m ahead of the axle) over odometry whose distance is exact. With q
+// ignored the graph pushes every sign out along its lines of sight (away from the loop inside
+// the signs); corrected by the known q, or by q estimated from a prior about zero, the signs are
+// closer to the truth, and the estimate finds q.
+TEST(SignSlam, CorrectsAndEstimatesTheApparentSizeRangeBias) {
+  OdometryError exact;
+  exact.distance_factor = 1.0;
+  exact.turn_factor = 1.0;
+  exact.heading_per_m = 0.0;
+  const RangeBias bias{0.004, 0.2};
+  SignSlamConfig ignored;
+  ignored.obs_range_bias_per_m = 0.0;
+  SignSlamConfig known = ignored;
+  known.obs_range_bias_per_m = bias.per_m;
+  SignSlamConfig estimated = ignored;
+  estimated.obs_range_bias_prior_sigma_per_m = 0.01;
+  for (unsigned seed : {1u, 2u}) {
+    const Drive d = simulateDrive(seed, exact, bias);
+    SignSlamResult none, fixed, est;
+    ASSERT_EQ(runSignSlam(d.odometry, d.t_s, Pose2{}, d.observations, ignored, &none), "");
+    ASSERT_EQ(runSignSlam(d.odometry, d.t_s, Pose2{}, d.observations, known, &fixed), "");
+    ASSERT_EQ(runSignSlam(d.odometry, d.t_s, Pose2{}, d.observations, estimated, &est), "");
+    ASSERT_EQ(fixed.signs.size(), kSigns.size()) << "seed " << seed;
+    ASSERT_EQ(est.signs.size(), kSigns.size()) << "seed " << seed;
+    EXPECT_EQ(fixed.range_bias_per_m, bias.per_m);  // held
+    EXPECT_NEAR(est.range_bias_per_m, bias.per_m, 0.3 * bias.per_m) << "seed " << seed;
+    EXPECT_GT(est.range_bias_per_m_sigma, 0.0);
+    EXPECT_LT(est.range_bias_per_m_sigma, 0.5 * bias.per_m);
+    EXPECT_LT(meanSignError(fixed), 0.6 * meanSignError(none))
+        << "seed " << seed << ": " << meanSignError(fixed) << " m against " << meanSignError(none);
+    EXPECT_LT(meanSignError(est), 0.6 * meanSignError(none))
+        << "seed " << seed << ": " << meanSignError(est) << " m against " << meanSignError(none);
+  }
+}
+
+// A slip the switch bridged on the visual odometry: 3 s in which the dead reckoning loses 8 cm of
+// distance and 1.5 degrees. Told which step that was (visual_s), the graph lets that step bend by
+// the visual odometry's noise instead of spreading the error over the steps and signs around it:
+// its map is nearer the map of the same drive without the slip.
+TEST(SignSlam, StepsOnTheVisualOdometryCarryItsNoise) {
+  auto distance = [](const SignSlamResult& a, const SignSlamResult& b) {
+    double sum = 0.0;
+    for (const SlamSign& s : a.signs) {
+      double best = 1e9;
+      for (const SlamSign& t : b.signs) best = std::min(best, std::hypot(s.x_m - t.x_m, s.y_m - t.y_m));
+      sum += best;
+    }
+    return sum / static_cast<double>(a.signs.size());
+  };
+  for (unsigned seed : {1u, 3u}) {
+    const Drive clean = simulateDrive(seed);
+    Drive d = clean;
+    const std::size_t slip = d.odometry.size() / 4;  // on lap 1's second side
+    const Pose2 error{-0.08, 0.0, 1.5 * M_PI / 180.0};
+    for (std::size_t i = slip + 1; i < d.odometry.size(); ++i)
+      d.odometry[i] = compose(compose(clean.odometry[slip], error),
+                              compose(inverse(clean.odometry[slip]), clean.odometry[i]));
+    std::vector<double> visual_s(d.odometry.size() - 1, 0.0);
+    visual_s[slip] = 3.0;
+    SignSlamResult reference, told, blind;
+    ASSERT_EQ(runSignSlam(clean.odometry, clean.t_s, Pose2{}, clean.observations, SignSlamConfig{},
+                          &reference),
+              "");
+    ASSERT_EQ(runSignSlam(d.odometry, d.t_s, Pose2{}, d.observations, SignSlamConfig{}, &told,
+                          visual_s),
+              "");
+    ASSERT_EQ(runSignSlam(d.odometry, d.t_s, Pose2{}, d.observations, SignSlamConfig{}, &blind), "");
+    ASSERT_EQ(told.signs.size(), kSigns.size()) << "seed " << seed;
+    ASSERT_EQ(blind.signs.size(), kSigns.size()) << "seed " << seed;
+    EXPECT_LT(distance(told, reference), 0.8 * distance(blind, reference))
+        << "seed " << seed << ": " << distance(told, reference) << " m against "
+        << distance(blind, reference);
+  }
+  Drive d = simulateDrive(1);
+  SignSlamResult r;
+  EXPECT_NE(runSignSlam(d.odometry, d.t_s, Pose2{}, d.observations, SignSlamConfig{}, &r, {1.0})
+                .find("visual odometry seconds"),
+            std::string::npos);
 }
 
 TEST(SignSlam, BadInputIsNamed) {

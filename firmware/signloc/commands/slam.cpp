@@ -58,14 +58,29 @@ struct SlamOptions {
   double odometry_bias_prior_scale = 0.0;
   /// > 0: the graph estimates the distance scale s alone (sim::SignSlamConfig's
   /// odom_scale_prior_sigma) with a zero-mean prior of this sigma (dimensionless); 0: held at
-  /// zero. Off: the signs pull it to +0.2..+0.4 % on campus-12 (docs/slam.md).
+  /// zero. Off: with the ranges uncorrected (--range-bias 0) the signs pull it to +0.2..+0.4 %
+  /// on campus-12 (docs/slam.md).
   double odometry_scale_prior_sigma = 0.0;
+  /// > 0: the graph estimates the heading drift per metre k alone (sim::SignSlamConfig's
+  /// odom_heading_per_m_prior_sigma), prior sigma in rad/m; 0: held at zero.
+  double odometry_heading_prior_sigma = 0.0;
   /// Dead-reckon distance with the calibration's distance factor b0 (v = b0 v_w + b1 w_w).
   /// Off: b0 = 1, robot.yaml's wheel radii set the distance and so the map's scale; the
   /// calibration's b1, a0, a1 still apply. b0 is fitted to the visual odometry's speed, whose
   /// correlated error leaves it 0.2..0.6 % off over a drive and the map inherits it
   /// (docs/slam.md).
   bool calibrated_distance = false;
+  /// Prior sigma (1/m) of the apparent-size range bias q the graph estimates
+  /// (sim::SignSlamConfig::obs_range_bias_prior_sigma_per_m); 0: held at range_bias_per_m.
+  double range_bias_prior_sigma_per_m = sim::SignSlamConfig{}.obs_range_bias_prior_sigma_per_m;
+  /// The apparent-size range bias q the observations are corrected by (1/m; prior mean when
+  /// estimated; sim::SignSlamConfig::obs_range_bias_per_m).
+  double range_bias_per_m = sim::SignSlamConfig{}.obs_range_bias_per_m;
+  /// Correlation time of the visual odometry's errors, s (the simulator's bump time constant):
+  /// the keyframe steps the slip switch dead-reckoned on it get robot.yaml's visual sigmas
+  /// times sqrt(this) per sqrt(s) (sim::SignSlamConfig::odom_visual_sigma_*); 0: the wheels'
+  /// noise model only.
+  double visual_correlation_s = 0.5;
 };
 
 /// A velocity sample of the log: wheel (with its interval) or visual.
@@ -83,9 +98,11 @@ struct FrameRecord {
 /// Dead reckoning with the whole drive's calibration: pass 1 fits it (online, as localize does,
 /// its final value is the fit over every pair), pass 2 integrates with it (its distance factor
 /// b0 only when `calibrated_distance`; SlamOptions::calibrated_distance).
+/// `visual_s` (per pose): seconds dead-reckoned on the visual odometry since the start.
 std::vector<platform::StampedPose> calibratedOdometry(const std::vector<OdometrySample>& samples,
                                                       const Pose2& start, bool calibrated_distance,
-                                                      OdometryCalibration* fitted) {
+                                                      OdometryCalibration* fitted,
+                                                      std::vector<double>* visual_s) {
   const SlipConfig slip = firmware::localizerSlipConfig(true);
   OdometryCalibrator cal;
   OdometrySelector sel;
@@ -119,6 +136,7 @@ std::vector<platform::StampedPose> calibratedOdometry(const std::vector<Odometry
     const double t_s = static_cast<double>(s.v.stamp_ns) * 1e-9;
     if (first) {
       out.push_back({t_s - s.interval_s, p});
+      visual_s->push_back(0.0);
       first = false;
     }
     const double dt = s.interval_s;
@@ -127,6 +145,7 @@ std::vector<platform::StampedPose> calibratedOdometry(const std::vector<Odometry
     p.y_m += c.velocity.v_mps * dt * std::sin(mid);
     p.yaw_rad = wrapAngle(p.yaw_rad + c.velocity.omega_radps * dt);
     out.push_back({t_s, p});
+    visual_s->push_back(visual_s->back() + (c.source == OdometrySource::kVisual ? dt : 0.0));
   }
   return out;
 }
@@ -251,6 +270,8 @@ int runSlam(ToolContext& ctx, const SlamOptions& o) {
       if (detector->detect(ev.frame.view(), *found)) {
         for (const Detection& d : *found) {
           sim::SignObservation ob;
+          ob.camera_x_m = robot.camera_x_m;
+          ob.camera_y_m = robot.camera_y_m;
           for (const SignInRobotFrame& e : uprightSignsInRobot(d, extr, &tilted)) {
             ob.solutions.push_back({e.x_m, e.y_m, e.z_m, e.yaw_rad});
             ob.range_m = e.range_m;
@@ -276,8 +297,19 @@ int runSlam(ToolContext& ctx, const SlamOptions& o) {
 
   // ---- Odometry and keyframes.
   OdometryCalibration fitted;
-  const std::vector<platform::StampedPose> odo =
-      calibratedOdometry(samples, robot.initial_pose, o.calibrated_distance, &fitted);
+  std::vector<double> odo_visual_s;
+  const std::vector<platform::StampedPose> odo = calibratedOdometry(
+      samples, robot.initial_pose, o.calibrated_distance, &fitted, &odo_visual_s);
+  auto visualSecondsAt = [&](double t_s) {  // odo_visual_s at t_s, linear between poses
+    const auto it = std::lower_bound(odo.begin(), odo.end(), t_s,
+                                     [](const platform::StampedPose& a, double t) { return a.t_s < t; });
+    if (it == odo.begin()) return odo_visual_s.front();
+    if (it == odo.end()) return odo_visual_s.back();
+    const auto i = static_cast<std::size_t>(it - odo.begin());
+    const double span = odo[i].t_s - odo[i - 1].t_s;
+    const double f = span > 0.0 ? (t_s - odo[i - 1].t_s) / span : 1.0;
+    return odo_visual_s[i - 1] + f * (odo_visual_s[i] - odo_visual_s[i - 1]);
+  };
   std::vector<Pose2> kf_odo{odo.front().pose};
   std::vector<double> kf_t{odo.front().t_s};
   std::vector<sim::SignObservation> observations;
@@ -298,15 +330,26 @@ int runSlam(ToolContext& ctx, const SlamOptions& o) {
     }
   }
 
+  std::vector<double> step_visual_s;
+  for (std::size_t i = 0; i + 1 < kf_t.size(); ++i)
+    step_visual_s.push_back(visualSecondsAt(kf_t[i + 1]) - visualSecondsAt(kf_t[i]));
   sim::SignSlamConfig cfg;
+  cfg.odom_visual_sigma_xy_per_sqrt_s =
+      robot.visual_odometry_v_sigma_mps * std::sqrt(o.visual_correlation_s);
+  cfg.odom_visual_sigma_yaw_per_sqrt_s =
+      robot.visual_odometry_omega_sigma_radps * std::sqrt(o.visual_correlation_s);
   cfg.min_sign_observations = static_cast<std::size_t>(o.min_observations);
   cfg.association_gate = o.association_gate;
   cfg.iterations = o.iterations;
   cfg.scaleSigmas(o.odometry_sigma_scale, o.observation_sigma_scale);
   if (o.odometry_bias_prior_scale > 0.0) cfg.estimateOdometryBias(o.odometry_bias_prior_scale);
   if (o.odometry_scale_prior_sigma > 0.0) cfg.odom_scale_prior_sigma = o.odometry_scale_prior_sigma;
+  cfg.obs_range_bias_prior_sigma_per_m = o.range_bias_prior_sigma_per_m;
+  cfg.obs_range_bias_per_m = o.range_bias_per_m;
+  if (o.odometry_heading_prior_sigma > 0.0)
+    cfg.odom_heading_per_m_prior_sigma = o.odometry_heading_prior_sigma;
   sim::SignSlamResult res;
-  err = sim::runSignSlam(kf_odo, kf_t, robot.initial_pose, observations, cfg, &res);
+  err = sim::runSignSlam(kf_odo, kf_t, robot.initial_pose, observations, cfg, &res, step_visual_s);
   if (!err.empty()) {
     std::fprintf(stderr, "slam: %s: %s\n", o.log.c_str(), err.c_str());
     return kExitFailure;
@@ -368,12 +411,16 @@ int runSlam(ToolContext& ctx, const SlamOptions& o) {
       res.loop_closures,
       res.signs.size(), res.signs_merged, res.signs_dropped, o.min_observations, res.outliers,
       res.optimisations, res.final_cost);
-  if (o.odometry_bias_prior_scale > 0.0 || o.odometry_scale_prior_sigma > 0.0)
+  if (o.odometry_bias_prior_scale > 0.0 || o.odometry_scale_prior_sigma > 0.0 ||
+      o.odometry_heading_prior_sigma > 0.0)
     std::printf(
         "  systematic odometry error: distance scale %+.4f +- %.4f, turn scale %+.4f +- %.4f, "
         "heading %+.5f +- %.5f rad/m\n",
         res.odom_scale, res.odom_scale_sigma, res.odom_turn_scale, res.odom_turn_scale_sigma,
         res.odom_heading_per_m, res.odom_heading_per_m_sigma);
+  std::printf("  range bias (range read 1 + q r times too far): q %+.6f +- %.6f 1/m (%s)\n",
+              res.range_bias_per_m, res.range_bias_per_m_sigma,
+              o.range_bias_prior_sigma_per_m > 0.0 ? "estimated" : "held");
   if (o.verbose)
     for (const sim::TrackDecision& d : res.decisions)
       std::printf("  track ending %.1f s, %zu detections: best known sign %d, cost +%.1f -> %s %d\n",
@@ -427,9 +474,25 @@ void registerSlamCommand(CLI::App& app, ToolContext& ctx) {
                   "Estimate the odometry's distance scale alone, with a prior of this sigma "
                   "(e.g. 0.01 = 1 %); 0: the dead-reckoned distance as it is")
       ->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--odometry-heading-sigma", o.odometry_heading_prior_sigma,
+                  "Estimate the odometry's heading drift per metre alone, with a prior of this "
+                  "sigma (rad/m); 0: the calibrated heading as it is")
+      ->check(CLI::Range(0.0, 1.0));
   cmd->add_flag("--calibrated-distance", o.calibrated_distance,
                 "Dead-reckon distance with the wheel-to-visual calibration's distance factor "
                 "(default: robot.yaml's wheel radii; the calibration's turn terms apply either way)");
+  cmd->add_option("--visual-correlation-s", o.visual_correlation_s,
+                  "Correlation time of the visual odometry's errors: the steps dead-reckoned on "
+                  "it get robot.yaml's visual sigmas x sqrt(this) per sqrt(s); 0: off")
+      ->check(CLI::Range(0.0, 100.0));
+  cmd->add_option("--range-bias", o.range_bias_per_m,
+                  "Apparent-size range bias q: a range r reads (1 + q r) times too far (1/m; "
+                  "0: ranges as measured)")
+      ->check(CLI::Range(-0.01, 0.01));
+  cmd->add_option("--range-bias-sigma", o.range_bias_prior_sigma_per_m,
+                  "Estimate the apparent-size range bias q (a range r read (1 + q r) times too far) "
+                  "with a prior of this sigma about --range-bias, 1/m; 0: held at --range-bias")
+      ->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--iterations", o.iterations, "Gauss-Newton iterations per hypothesis")
       ->check(CLI::Range(1, 1000));
   cmd->add_flag("-v,--verbose", o.verbose, "Print each track's association decision");

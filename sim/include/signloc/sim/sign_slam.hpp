@@ -32,6 +32,7 @@ struct SignInRobot {
 struct SignObservation {
   std::size_t keyframe = 0;
   double range_m = 0.0;  ///< camera to sign
+  double camera_x_m = 0.0, camera_y_m = 0.0;  ///< the camera in the robot frame (range_m's origin)
   std::vector<SignInRobot> solutions;
 };
 
@@ -43,6 +44,14 @@ struct SignSlamConfig {
   double odom_sigma_xy_per_sqrt_m = 0.015;     ///< position, m per sqrt(m) driven
   double odom_sigma_yaw_per_sqrt_m = 0.005;    ///< heading, rad per sqrt(m) driven
   double odom_sigma_yaw_per_sqrt_rad = 0.025;  ///< heading, rad per sqrt(rad) turned (slips)
+  /// The part of a step the slip switch dead-reckoned on the visual odometry (runSignSlam's
+  /// visual_s) adds sigma^2 = c^2 t (position) and e^2 t (heading), t its seconds: the visual
+  /// odometry's noise, correlated over its errors' time constant (robot.yaml's 0.02 m/s and
+  /// 0.02 rad/s over the simulator's 0.5 s bump time constant: 0.014 m/sqrt(s), 0.014
+  /// rad/sqrt(s)); the wheels' noise model above does not cover it (paper-5 s2: 3.7 cm of
+  /// distance and 0.5 deg lost in 3 s of slip).
+  double odom_visual_sigma_xy_per_sqrt_s = 0.014;
+  double odom_visual_sigma_yaw_per_sqrt_s = 0.014;
   /// Systematic odometry error, estimated with the map as three extra graph parameters with
   /// zero-mean priors of these sigmas (0: held at zero; estimateOdometryBias() sets all three):
   /// each keyframe step's motion (dx, dy, dtheta) in the robot frame is taken as
@@ -62,6 +71,15 @@ struct SignSlamConfig {
   double obs_sigma_bearing_per_m = 0.001;
   double obs_sigma_yaw_rad = 0.01;
   double obs_sigma_yaw_rad_per_m2 = 0.0006;
+  /// Range bias of the apparent-size range: a sign that looks smaller than it is by a constant
+  /// fraction of a pixel reads (1 + q r) times too far, q r^2 (paper-5 s1, s2, s4 against the
+  /// truth: +0.06 % at 5 m, +0.13 % at 7 m, +0.33 % at 15 m). Each solution's line of sight from
+  /// the camera is divided by (1 + q r), so the odometry's distance, not the biased ranges, sets
+  /// the map's scale (docs/slam.md). q in 1/m.
+  double obs_range_bias_per_m = 0.00025;
+  /// > 0: q is also a graph parameter, with a prior N(obs_range_bias_per_m, this sigma^2); 0:
+  /// held at obs_range_bias_per_m. One drive determines it to +-0.0003 / m only (paper-5).
+  double obs_range_bias_prior_sigma_per_m = 0.0;
   /// Huber threshold on an observation's whitened residual norm (robust kernel).
   double huber_k = 1.5;
   /// Track building (odometry frame, consecutive detections of one sign): a detection joins a
@@ -133,6 +151,9 @@ struct SignSlamResult {
   /// The estimated systematic odometry error (SignSlamConfig::odom_*_prior_sigma) and its sigma.
   double odom_scale = 0.0, odom_turn_scale = 0.0, odom_heading_per_m = 0.0;
   double odom_scale_sigma = 0.0, odom_turn_scale_sigma = 0.0, odom_heading_per_m_sigma = 0.0;
+  /// The range bias q, 1/m, held or estimated (SignSlamConfig::obs_range_bias_*), and its sigma
+  /// (0 when held).
+  double range_bias_per_m = 0.0, range_bias_per_m_sigma = 0.0;
 };
 
 /// Information matrix of one observation's (x, y, yaw) in the robot frame: diag(1 / sigma_range^2,
@@ -152,9 +173,12 @@ std::vector<int> chooseTrackSolutions(const SignSlamConfig& config,
 
 /// Maps the signs. `odometry[i]` is keyframe i's dead-reckoned pose (any frame; only relative
 /// motions are used), `keyframe_t_s[i]` its time; `start` anchors keyframe 0 in the map.
-/// Returns "" or a sentence naming the problem (e.g. no keyframes, non-finite input).
+/// `visual_s[i]` (empty: none) is the seconds of step i -> i + 1 dead-reckoned on the visual
+/// odometry (SignSlamConfig::odom_visual_sigma_*). Returns "" or a sentence naming the problem
+/// (e.g. no keyframes, non-finite input).
 std::string runSignSlam(const std::vector<Pose2>& odometry, const std::vector<double>& keyframe_t_s,
                         const Pose2& start, const std::vector<SignObservation>& observations,
-                        const SignSlamConfig& config, SignSlamResult* result);
+                        const SignSlamConfig& config, SignSlamResult* result,
+                        const std::vector<double>& visual_s = {});
 
 }  // namespace signloc::sim
