@@ -67,6 +67,7 @@ constexpr char kUsage[] =
     "    [--rim 0|1] [--ring 0|1] [--local-light 0|1] [--local-light-after-leak 0|1]\n"
     "    [--bridge-level L] [--bridge-check-smear 0|1] [--smear-bridge-level L]\n"
     "    [--smear-bridge-run-strokes K] [--smear-bridge-check-view 0|1]\n"
+    "    [--blur-refine 0|1] [--blur-refine-replaces-checks 0|1] [--blur-refine-min-r2 R]\n"
     "    [--vertical-smear-min-px P] [--vertical-smear-check-view 0|1]\n"
     "    [--halves-ncc 0|1] [--stage-times 0|1] [--prefilter 0|1] [--prefilter-max-pixels N]\n"
     "    [--frame-budget-ms B]\n"
@@ -117,6 +118,12 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--smear-bridge-run-strokes"))
       config.verifier.local_light.smear_bridge_run_strokes =
           static_cast<float>(std::atof(argv[i + 1]));
+    else if (!std::strcmp(argv[i], "--blur-refine"))
+      config.verifier.blur_refine.enabled = std::atoi(argv[i + 1]) != 0;
+    else if (!std::strcmp(argv[i], "--blur-refine-replaces-checks"))
+      config.verifier.blur_refine.replaces_smear_checks = std::atoi(argv[i + 1]) != 0;
+    else if (!std::strcmp(argv[i], "--blur-refine-min-r2"))
+      config.verifier.blur_refine.min_r2 = static_cast<float>(std::atof(argv[i + 1]));
     else if (!std::strcmp(argv[i], "--smear-bridge-check-view"))
       config.verifier.local_light.smear_bridge_check_view = std::atoi(argv[i + 1]) != 0;
     else if (!std::strcmp(argv[i], "--vertical-smear-min-px"))

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <memory>
 #include <random>
+#include <string>
 
 #include <Eigen/Geometry>
 
@@ -121,33 +122,45 @@ TEST(RenderVerify, LocalLightJoinsTheArmsOfABlurredE) {
   paper.local_light.enabled = false;
   Detection d;
   EXPECT_FALSE(verifyAtTruth(spec, paper, img, gt, d).isOk());
-  // The smear check, when on, rejects this near-frontal sign smeared by 0.2 E heights.
+  // The smear check, when on, rejects this near-frontal sign smeared by 0.2 E heights unless
+  // the blur refinement fitted its corners.
   VerifierConfig smear;
   smear.smear.enabled = true;
+  smear.blur_refine.enabled = false;
   EXPECT_FALSE(verifyAtTruth(spec, smear, img, gt, d).isOk());
-  const Status s = verifyAtTruth(spec, VerifierConfig{}, img, gt, d);
+  VerifierConfig unrefined;
+  unrefined.blur_refine.enabled = false;
+  const Status s = verifyAtTruth(spec, unrefined, img, gt, d);
   ASSERT_TRUE(s.isOk()) << s.message() << " ncc " << d.ncc;
   EXPECT_GT(d.threshold, 80.0f);
   EXPECT_LT(maxCornerError(d, gt), 1.5);
+  const double unrefined_error = maxCornerError(d, gt);
+  smear.blur_refine.enabled = true;
+  const Status r = verifyAtTruth(spec, smear, img, gt, d);
+  ASSERT_TRUE(r.isOk()) << r.message();
+  EXPECT_TRUE(d.blur_refined);
+  EXPECT_LT(maxCornerError(d, gt), 0.5 * unrefined_error);
 }
 
 TEST(RenderVerify, LocalLightBridgeJoinsTheArmsOfAnEBlurredPastItsStem) {
   // 9 px of horizontal motion blur on a 24 px E (stem 4.5 px): the smeared stem is lighter than
   // both alpha g_L and 0.6 of the way to the local white, so both blobs are the middle arm alone
   // (no single open side); the bridge at 0.9 of the way joins the three arms. This near-frontal
-  // E is smeared by 0.3 E heights, so by default its bridged detection is not kept.
+  // E is smeared by 0.3 E heights, so its bridged detection is kept only with the blur refinement.
   const SignSpec spec;
   sim::Gray8Image img;
   const sim::GroundTruth gt = renderFrontal(spec, 24.0, 1.0, 9.0, img);
-  VerifierConfig no_bridge;
+  VerifierConfig unrefined;
+  unrefined.blur_refine.enabled = false;
+  VerifierConfig no_bridge = unrefined;
   no_bridge.local_light.bridge_level = 0.0f;
   Detection d;
   const Status s0 = verifyAtTruth(spec, no_bridge, img, gt, d);
   EXPECT_FALSE(s0.isOk());
   EXPECT_STREQ(s0.message(), "blob has no single open side");
-  const Status gated = verifyAtTruth(spec, VerifierConfig{}, img, gt, d);
+  const Status gated = verifyAtTruth(spec, unrefined, img, gt, d);
   EXPECT_STREQ(gated.message(), "blob has no single open side");  // the paper blob's verdict
-  VerifierConfig ungated;
+  VerifierConfig ungated = unrefined;
   ungated.local_light.bridge_check_smear = false;
   const Status s = verifyAtTruth(spec, ungated, img, gt, d);
   ASSERT_TRUE(s.isOk()) << s.message() << " ncc " << d.ncc;
@@ -155,32 +168,45 @@ TEST(RenderVerify, LocalLightBridgeJoinsTheArmsOfAnEBlurredPastItsStem) {
   EXPECT_LT(maxCornerError(d, gt), 0.6);
   EXPECT_GT(d.smear.across_left_px - SmearCheckConfig{}.sharp_width_px,
             SmearCheckConfig{}.max_smear_per_height * d.smear.height_px);
+  const double unrefined_error = maxCornerError(d, gt);
+  const Status r = verifyAtTruth(spec, VerifierConfig{}, img, gt, d);
+  ASSERT_TRUE(r.isOk()) << r.message();
+  EXPECT_TRUE(d.blur_refined);
+  EXPECT_LT(maxCornerError(d, gt), unrefined_error);
 }
 
 TEST(RenderVerify, SmearBridgeJoinsTheArmsOfASmallEBlurredPastItsMargin) {
   // 9 px of horizontal motion blur on an 18 px E (stem 3.4 px, margin to the ring 9 px): every
   // single threshold either leaves the arms apart or joins the ring. The smear bridge joins the
   // arms through the stem's short vertical runs, and the template smeared by the measured smear
-  // passes the NCC; near frontal, the view check then rejects it by default.
+  // passes the NCC; near frontal, the view check then rejects it unless the blur refinement
+  // fitted its corners (the default).
   const SignSpec spec;
   sim::Gray8Image img;
   const sim::GroundTruth gt = renderFrontal(spec, 18.0, 1.0, 9.0, img);
-  VerifierConfig off;
+  VerifierConfig unrefined;
+  unrefined.blur_refine.enabled = false;
+  VerifierConfig off = unrefined;
   off.local_light.smear_bridge_level = 0.0f;
   Detection d;
   EXPECT_FALSE(verifyAtTruth(spec, off, img, gt, d).isOk());
-  VerifierConfig sharp_template;
+  VerifierConfig sharp_template = unrefined;
   sharp_template.local_light.smear_bridge_check_view = false;
   sharp_template.local_light.smear_template_sharp_px = -1.0f;
   EXPECT_STREQ(verifyAtTruth(spec, sharp_template, img, gt, d).message(),
                "quad side too short");  // the paper blob's verdict
-  VerifierConfig ungated;
+  VerifierConfig ungated = unrefined;
   ungated.local_light.smear_bridge_check_view = false;
   const Status s = verifyAtTruth(spec, ungated, img, gt, d);
   ASSERT_TRUE(s.isOk()) << s.message() << " ncc " << d.ncc;
   EXPECT_GT(d.ncc, 0.85f);
   EXPECT_LT(maxCornerError(d, gt), 1.3);
-  EXPECT_FALSE(verifyAtTruth(spec, VerifierConfig{}, img, gt, d).isOk());
+  const double unrefined_error = maxCornerError(d, gt);
+  EXPECT_FALSE(verifyAtTruth(spec, unrefined, img, gt, d).isOk());
+  const Status r = verifyAtTruth(spec, VerifierConfig{}, img, gt, d);
+  ASSERT_TRUE(r.isOk()) << r.message();
+  EXPECT_TRUE(d.blur_refined);
+  EXPECT_LT(maxCornerError(d, gt), 0.5 * unrefined_error);
 }
 
 TEST(RenderVerify, VerticalSmearPassVerifiesAnEWhoseGapsFilled) {
@@ -344,4 +370,44 @@ TEST(RenderVerify, SmearConfigIsChecked) {
   s = verifyAtTruth(SignSpec{}, cfg, img, sim::GroundTruth{}, d);
   EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(std::string(s.message()).find("smear.sharp_width_px"), std::string::npos);
+}
+
+TEST(RenderVerify, BlurRefinementFitsTheQuadOfAHorizontallySmearedE) {
+  // A 9 px horizontal smear; the fit starts from the truth's corners pushed 1 px outward along
+  // u (as edge fits biased by the smear give them) and must come back within 0.25 px.
+  SignSpec spec;
+  BlurRefineTemplate tmpl;
+  renderBlurRefineTemplate(spec, tmpl);
+  for (const double e_px : {20.0, 32.0}) {
+    sim::Gray8Image img;
+    const sim::GroundTruth gt = renderFrontal(spec, e_px, 1.0, 9.0, img);
+    Quad start;
+    for (int k = 0; k < 4; ++k)
+      start[static_cast<std::size_t>(k)] =
+          gt.corners_px[k].cast<float>() + Eigen::Vector2f(k % 2 == 0 ? -1.0f : 1.0f, 0.4f);
+    BlurRefineResult fit;
+    ASSERT_TRUE(refineQuadUnderBlur(img.view(), tmpl, start, 6.0f, BlurRefineConfig{}, fit).isOk());
+    double worst = 0.0;
+    for (int k = 0; k < 4; ++k)
+      worst = std::max(worst, (fit.corners[static_cast<std::size_t>(k)].cast<double>() -
+                               gt.corners_px[k]).norm());
+    EXPECT_TRUE(fit.kept) << "r2 " << fit.r2;
+    EXPECT_NEAR(fit.smear_px, 9.5f, 1.5f);
+    EXPECT_LT(worst, 0.25) << "E " << e_px << " px, smear " << fit.smear_px << " r2 " << fit.r2
+                           << " iterations " << fit.iterations;
+  }
+}
+
+TEST(RenderVerify, BlurRefineConfigIsChecked) {
+  EXPECT_TRUE(BlurRefineConfig{}.validate().isOk());
+  BlurRefineConfig c;
+  c.max_rows = 2;
+  EXPECT_NE(std::string(c.validate().message()).find("blur_refine.max_rows"), std::string::npos);
+  c = BlurRefineConfig{};
+  c.min_r2 = 1.5f;
+  EXPECT_FALSE(c.validate().isOk());
+  VerifierConfig v;
+  v.blur_refine.step_px = 0.0f;
+  auto verifier = std::make_unique<SignVerifier>();
+  EXPECT_FALSE(verifier->configure(SignSpec{}, toDetectorCamera(sim::SimCamera{}), v, nullptr).isOk());
 }

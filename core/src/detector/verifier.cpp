@@ -5,6 +5,16 @@
 
 namespace signloc {
 
+namespace {
+// The seed's edge widths (seedEdgeWidthPx) along u and along v, each the narrower side's.
+Eigen::Vector2f seedEdgeWidths(const GrayView& image, int su, int sv, float g_l, int r) noexcept {
+  return Eigen::Vector2f(std::min(seedEdgeWidthPx(image, su, sv, 1, 0, g_l, r),
+                                  seedEdgeWidthPx(image, su, sv, -1, 0, g_l, r)),
+                         std::min(seedEdgeWidthPx(image, su, sv, 0, 1, g_l, r),
+                                  seedEdgeWidthPx(image, su, sv, 0, -1, g_l, r)));
+}
+}  // namespace
+
 Status SignVerifier::configure(const SignSpec& spec, const DetectorCamera& camera,
                                const VerifierConfig& config, PerfRegistry* perf) noexcept {
   SIGNLOC_RETURN_IF_ERROR(spec.validate());
@@ -17,6 +27,7 @@ Status SignVerifier::configure(const SignSpec& spec, const DetectorCamera& camer
   if (!(config.local_light.level > 0.0f && config.local_light.level < 1.0f))
     return Status(StatusCode::kInvalidArgument, "local_light.level must be in (0, 1)");
   SIGNLOC_RETURN_IF_ERROR(config.smear.validate());
+  SIGNLOC_RETURN_IF_ERROR(config.blur_refine.validate());
   if (!(config.local_light.min_delta_gray >= 0.0f) ||
       !std::isfinite(config.local_light.min_delta_gray))
     return Status(StatusCode::kInvalidArgument, "local_light.min_delta_gray must be >= 0");
@@ -58,6 +69,7 @@ Status SignVerifier::configure(const SignSpec& spec, const DetectorCamera& camer
   camera_model_ = camera.model();
   config_ = config;
   renderTemplate(spec_, template_);
+  renderBlurRefineTemplate(spec_, blur_template_);
   if (perf != nullptr) {
     perf_blob_ = perf->add("detector.blob", PerfKind::kElapsed);
     perf_corners_ = perf->add("detector.corners", PerfKind::kElapsed);
@@ -136,10 +148,8 @@ Status SignVerifier::verify(const GrayView& image, float centre_u, float centre_
       (last_failed == Stage::kCorners || last_failed == Stage::kNcc)) {
     const Blob& cb = retried ? retry_blob_ : last_blob_;
     const int su = cb.seed_u, sv = cb.seed_v, r = ll.ray_px;
-    const float along_u = std::min(seedEdgeWidthPx(image, su, sv, 1, 0, cb.g_l, r),
-                                   seedEdgeWidthPx(image, su, sv, -1, 0, cb.g_l, r));
-    const float along_v = std::min(seedEdgeWidthPx(image, su, sv, 0, 1, cb.g_l, r),
-                                   seedEdgeWidthPx(image, su, sv, 0, -1, cb.g_l, r));
+    const Eigen::Vector2f w = seedEdgeWidths(image, su, sv, cb.g_l, r);
+    const float along_u = w.x(), along_v = w.y();
     if (along_v >= ll.vertical_smear_min_px && along_v >= ll.vertical_smear_min_ratio * along_u) {
       BlobConfig cv = config_.blob;
       cv.fixed_threshold_gray = cb.threshold;
@@ -150,7 +160,7 @@ Status SignVerifier::verify(const GrayView& image, float centre_u, float centre_
       Status sv_status = verifyWith(image, centre_u, centre_v, roi_v, cv, retry_blob_,
                                     retry_detection_, failed_v);
       vertical_pass_ = false;
-      if (sv_status && ll.vertical_smear_check_view) {
+      if (sv_status && ll.vertical_smear_check_view && !skipSmearChecks(retry_detection_)) {
         SmearCheckConfig lim = config_.smear;
         lim.enabled = true;
         sv_status = checkSmear(retry_detection_.smear, lim, retry_detection_.pose.solutions.data(),
@@ -173,7 +183,8 @@ Status SignVerifier::verify(const GrayView& image, float centre_u, float centre_
     Stage failed3 = Stage::kLater;
     Status s3 = verifyWith(image, centre_u, centre_v, roi_half_px, c, retry_blob_,
                            retry_detection_, failed3);
-    if (s3 && ll.bridge_check_smear && isSmeared(retry_detection_.smear, limits))
+    if (s3 && ll.bridge_check_smear && !skipSmearChecks(retry_detection_) &&
+        isSmeared(retry_detection_.smear, limits))
       s3 = Status(StatusCode::kNotFound, "bridged E smeared beyond reliable corners");
     if (s3) {
       out = retry_detection_;
@@ -191,10 +202,8 @@ Status SignVerifier::verify(const GrayView& image, float centre_u, float centre_
     paper = std::max(paper, static_cast<float>(image.at(x, sv)));
   const float th4 = g_l + ll.smear_bridge_level * (paper - g_l);
   if (!(th4 >= low + ll.min_delta_gray)) return s;
-  const float along_u = std::min(seedEdgeWidthPx(image, su, sv, 1, 0, g_l, r),
-                                 seedEdgeWidthPx(image, su, sv, -1, 0, g_l, r));
-  const float along_v = std::min(seedEdgeWidthPx(image, su, sv, 0, 1, g_l, r),
-                                 seedEdgeWidthPx(image, su, sv, 0, -1, g_l, r));
+  const Eigen::Vector2f w = seedEdgeWidths(image, su, sv, g_l, r);
+  const float along_u = w.x(), along_v = w.y();
   if (!(along_u >= ll.smear_bridge_min_px) || !(along_u >= 2.0f * along_v)) return s;
   int stroke_px = 1;  // the seed's vertical run below `low`
   const float low_gray = std::ceil(low);
@@ -210,7 +219,7 @@ Status SignVerifier::verify(const GrayView& image, float centre_u, float centre_
   Status s4 =
       verifyWith(image, centre_u, centre_v, roi_half_px, c, retry_blob_, retry_detection_, failed4);
   smear_pass_ = false;
-  if (s4 && ll.smear_bridge_check_view)
+  if (s4 && ll.smear_bridge_check_view && !skipSmearChecks(retry_detection_))
     s4 = checkSmear(retry_detection_.smear, limits, retry_detection_.pose.solutions.data(),
                     retry_detection_.pose.count);
   if (!s4) return s;
@@ -277,6 +286,13 @@ Status SignVerifier::verifyStep(const GrayView& image, float centre_u, float cen
     out.blob_pixels = b.pixel_count;
     failed = hit->failed;
     return hit->status;
+  }
+  const BlurRefineConfig& br = config_.blur_refine;
+  seed_smeared_u_ = false;
+  if (br.enabled) {
+    const Eigen::Vector2f w =
+        seedEdgeWidths(image, b.seed_u, b.seed_v, b.g_l, config_.local_light.ray_px);
+    seed_smeared_u_ = w.x() >= br.min_seed_smear_px && w.x() >= br.min_seed_smear_ratio * w.y();
   }
   const Status s = verifyRefined(image, out, failed);
   if (memo_on_ && !smear_pass_ && !vertical_pass_) {
@@ -346,6 +362,18 @@ Status SignVerifier::verifyRefined(const GrayView& image, Detection& out,
   if (!(out.ncc >= config_.ncc_threshold))
     return Status(StatusCode::kNotFound, "patch does not match the template (NCC)");
   failed = Stage::kLater;
+  if (seed_smeared_u_) {
+    const float smear_px = measureSmear(image, spec_, out.corners, out.g_l).across_left_px -
+                           config_.local_light.smear_template_sharp_px;
+    BlurRefineResult fit;
+    if (smear_px >= config_.blur_refine.min_smear_px &&
+        refineQuadUnderBlur(image, blur_template_, out.corners, smear_px, config_.blur_refine,
+                            fit) &&
+        fit.kept) {
+      out.corners = fit.corners;
+      out.blur_refined = true;
+    }
+  }
   if (config_.ring.enabled) {
     PerfScope scope(perf_ring_);
     RingCheckResult ring;
@@ -364,7 +392,7 @@ Status SignVerifier::verifyRefined(const GrayView& image, Detection& out,
                                    config_.refine_pose_on_rim ? &image : nullptr);
     if (!s) return s;
   }
-  if (smeared) return checkSmear(out.smear, config_.smear, out.pose.solutions.data(), out.pose.count);
+  if (smeared && !skipSmearChecks(out)) return checkSmear(out.smear, config_.smear, out.pose.solutions.data(), out.pose.count);
   return Status::ok();
 }
 

@@ -17,6 +17,7 @@
 #include "signloc/detector/ring_check.hpp"
 #include "signloc/detector/sign_pose.hpp"
 #include "signloc/detector/sign_spec.hpp"
+#include "signloc/detector/blur_refine.hpp"
 #include "signloc/detector/smear_check.hpp"
 #include "signloc/image.hpp"
 #include "signloc/profiling.hpp"
@@ -108,6 +109,9 @@ struct VerifierConfig {
   int refine_passes = 2;
   /// With `smear.enabled`, signs smeared too far for reliable corners are rejected (smear_check.hpp).
   SmearCheckConfig smear;
+  /// A candidate smeared along u that passed the NCC: its quad fitted to the image under the
+  /// blur (blur_refine.hpp) before the ring and the pose.
+  BlurRefineConfig blur_refine;
   /// Run P3P on accepted signs (needs the geometry module; see poseSolverAvailable()).
   bool solve_pose = true;
   /// Refine each P3P solution on the four corners plus the white disc's rim edge points
@@ -126,6 +130,7 @@ struct Detection {
   float threshold = 0.0f;
   int blob_pixels = 0;
   SmearEstimate smear;  ///< the E's edge widths (measured after the ring check)
+  bool blur_refined = false;  ///< corners fitted under the blur (blur_refine.hpp)
   PoseSolutions pose;  ///< all P3P solutions, best p3 reprojection first
 };
 
@@ -212,6 +217,10 @@ class SignVerifier {
                                   Detection& out, Stage& failed) noexcept;
   /// verifyWith's stages after the corners' refinement (out.corners, out.g_l set).
   [[nodiscard]] Status verifyRefined(const GrayView& image, Detection& out, Stage& failed) noexcept;
+  /// `d`'s corners were fitted under the blur, and that replaces the smear checks.
+  bool skipSmearChecks(const Detection& d) const noexcept {
+    return d.blur_refined && config_.blur_refine.replaces_smear_checks;
+  }
   /// The local-light retry's threshold for blob `b` (<= 0: no retry); `white` = W.
   float localLightThreshold(const GrayView& image, const Blob& b, float& white) const noexcept;
   SignSpec spec_;
@@ -234,6 +243,9 @@ class SignVerifier {
   /// The vertical smear pass's verifyWith: labelled by gray, cut profiles take the quad's
   /// paper, the NCC also against the template smeared along its columns, no memo.
   bool vertical_pass_ = false;
+  BlurRefineTemplate blur_template_{};
+  /// The current verifyStep's blob seed passes blur_refine's smear test.
+  bool seed_smeared_u_ = false;
   Patch patch_{};
   Blob last_blob_;
   Blob retry_blob_;
