@@ -107,6 +107,38 @@ bool cost(const GrayView& image, const BlurRefineTemplate& t, const Roi& roi, co
   return true;
 }
 
+using Normal = Eigen::Matrix<double, kUnknowns, kUnknowns>;
+using Unknowns = Eigen::Matrix<double, kUnknowns, 1>;
+
+// Solves m x = rhs for symmetric positive definite m (the damped normal equations) by Cholesky,
+// written out: Eigen's triangular solver at this size keeps a heap fallback (free) in the object
+// code, which core_has_no_heap_references forbids. False when a pivot is not positive.
+bool solveSpd(Normal m, const Unknowns& rhs, Unknowns& x) noexcept {
+  for (int j = 0; j < kUnknowns; ++j) {
+    double d = m(j, j);
+    for (int k = 0; k < j; ++k) d -= m(j, k) * m(j, k);
+    if (!(d > 0.0)) return false;
+    const double l = std::sqrt(d);
+    m(j, j) = l;
+    for (int i = j + 1; i < kUnknowns; ++i) {
+      double t = m(i, j);
+      for (int k = 0; k < j; ++k) t -= m(i, k) * m(j, k);
+      m(i, j) = t / l;
+    }
+  }
+  for (int i = 0; i < kUnknowns; ++i) {  // L y = rhs
+    double t = rhs[i];
+    for (int k = 0; k < i; ++k) t -= m(i, k) * x[k];
+    x[i] = t / m(i, i);
+  }
+  for (int i = kUnknowns - 1; i >= 0; --i) {  // L^T x = y
+    double t = x[i];
+    for (int k = i + 1; k < kUnknowns; ++k) t -= m(k, i) * x[k];
+    x[i] = t / m(i, i);
+  }
+  return true;
+}
+
 }  // namespace
 
 Status BlurRefineConfig::validate() const noexcept {
@@ -258,8 +290,8 @@ Status refineQuadUnderBlur(const GrayView& image, const BlurRefineTemplate& tmpl
       for (int tries = 0; tries < 4 && !improved; ++tries) {
         Eigen::Matrix<double, kUnknowns, kUnknowns> lhs = jtj;
         for (int k = 0; k < kUnknowns; ++k) lhs(k, k) += static_cast<double>(lambda) * (jtj(k, k) + 1e-9);
-        const Eigen::Matrix<double, kUnknowns, 1> d = lhs.ldlt().solve(-jtr);
-        if (!d.allFinite()) break;
+        Unknowns d;
+        if (!solveSpd(lhs, -jtr, d) || !d.allFinite()) break;
         Params q = p;
         for (int k = 0; k < kParams; ++k) q[k] += static_cast<float>(d[k]);
         q[8] = std::min(std::max(q[8], 0.25f), roi.max_smear_px);
