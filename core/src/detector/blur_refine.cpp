@@ -20,8 +20,9 @@ using Mat3 = Eigen::Matrix3d;
 // H taking the unit box (s, t) (s along p0 -> p1, t along p0 -> p2) to the quad, inverted.
 bool inverseHomography(const Params& p, Mat3& inv) noexcept {
   // Unit square to quad (Heckbert): corners (0,0) p0, (1,0) p1, (1,1) p3, (0,1) p2.
-  const double x0 = p[0], y0 = p[1], x1 = p[2], y1 = p[3], x2 = p[6], y2 = p[7], x3 = p[4],
-               y3 = p[5];
+  const Eigen::Matrix<double, kParams, 1> pd = p.cast<double>();
+  const double x0 = pd[0], y0 = pd[1], x1 = pd[2], y1 = pd[3], x2 = pd[6], y2 = pd[7], x3 = pd[4],
+               y3 = pd[5];
   const double dx1 = x1 - x2, dx2 = x3 - x2, dx3 = x0 - x1 + x2 - x3;
   const double dy1 = y1 - y2, dy2 = y3 - y2, dy3 = y0 - y1 + y2 - y3;
   const double den = dx1 * dy2 - dx2 * dy1;
@@ -61,7 +62,7 @@ bool modelRow(const BlurRefineTemplate& t, const Roi& roi, const Params& p, cons
   std::array<float, kMaxFine + 1> cum;  // integral from fine_u0 to each fine sample
   cum[0] = 0.0f;
   const Eigen::Vector3f step = (inv.col(0) * static_cast<double>(kFineStepPx)).cast<float>();
-  const Eigen::Vector3d q0 = inv * Eigen::Vector3d(roi.fine_u0, static_cast<double>(v), 1.0);
+  const Eigen::Vector3d q0 = inv * Eigen::Vector3d(static_cast<double>(roi.fine_u0), static_cast<double>(v), 1.0);
   Eigen::Vector3f q = q0.cast<float>();
   float prev = 0.0f;
   for (int k = 0; k < roi.fine_n; ++k) {
@@ -100,7 +101,7 @@ bool cost(const GrayView& image, const BlurRefineTemplate& t, const Roi& roi, co
     if (!modelRow(t, roi, p, inv, v, m.data())) return false;
     const std::uint8_t* row = image.row(v);
     for (int u = roi.u0; u <= roi.u1; ++u) {
-      const double r = gain * m[u - roi.u0] + offset - static_cast<float>(row[u]);
+      const double r = static_cast<double>(gain * m[u - roi.u0] + offset - static_cast<float>(row[u]));
       out += r * r;
     }
   }
@@ -235,7 +236,7 @@ Status refineQuadUnderBlur(const GrayView& image, const BlurRefineTemplate& tmpl
         return Status(StatusCode::kNotFound, "blur refinement: quad");
       const std::uint8_t* row = image.row(v);
       for (int u = roi.u0; u <= roi.u1; ++u) {
-        const double m = m0[u - roi.u0], i = row[u];
+        const double m = static_cast<double>(m0[u - roi.u0]), i = row[u];
         sm += m, smm += m * m, si += i, sii += i * i, smi += m * i;
         ++npx;
       }
@@ -277,8 +278,8 @@ Status refineQuadUnderBlur(const GrayView& image, const BlurRefineTemplate& tmpl
           const int j = u - roi.u0;
           Eigen::Matrix<double, kUnknowns, 1> g;
           for (int k = 0; k < kParams; ++k)
-            g[k] = a * (mp[static_cast<std::size_t>(k)][j] - m0[j]) / config.step_px;
-          g[9] = m0[j];
+            g[k] = static_cast<double>(a * (mp[static_cast<std::size_t>(k)][j] - m0[j]) / config.step_px);
+          g[9] = static_cast<double>(m0[j]);
           g[10] = 1.0;
           const double r = static_cast<double>(a * m0[j] + b) - static_cast<double>(row[u]);
           jtj.noalias() += g * g.transpose();
