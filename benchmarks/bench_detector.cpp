@@ -68,6 +68,7 @@ constexpr char kUsage[] =
     "    [--bridge-level L] [--bridge-check-smear 0|1] [--smear-bridge-level L]\n"
     "    [--smear-bridge-run-strokes K] [--smear-bridge-check-view 0|1]\n"
     "    [--blur-refine 0|1] [--blur-refine-replaces-checks 0|1] [--blur-refine-min-r2 R]\n"
+    "    [--blur-refine-ring-first-below PX]\n"
     "    [--vertical-smear-min-px P] [--vertical-smear-check-view 0|1]\n"
     "    [--halves-ncc 0|1] [--stage-times 0|1] [--prefilter 0|1] [--prefilter-max-pixels N]\n"
     "    [--frame-budget-ms B]\n"
@@ -122,6 +123,9 @@ int main(int argc, char** argv) {
       config.verifier.blur_refine.enabled = std::atoi(argv[i + 1]) != 0;
     else if (!std::strcmp(argv[i], "--blur-refine-replaces-checks"))
       config.verifier.blur_refine.replaces_smear_checks = std::atoi(argv[i + 1]) != 0;
+    else if (!std::strcmp(argv[i], "--blur-refine-ring-first-below"))
+      config.verifier.blur_refine.ring_first_below_smear_px =
+          static_cast<float>(std::atof(argv[i + 1]));
     else if (!std::strcmp(argv[i], "--blur-refine-min-r2"))
       config.verifier.blur_refine.min_r2 = static_cast<float>(std::atof(argv[i + 1]));
     else if (!std::strcmp(argv[i], "--smear-bridge-check-view"))

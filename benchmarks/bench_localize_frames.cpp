@@ -81,7 +81,7 @@ void snapshotCounters(const PerfRegistry& perf, std::vector<std::uint64_t>& coun
 constexpr char kUsage[] =
     "Usage: bench_localize_frames [--recording build/demo/run]\n"
     "    [--passes P] [--particles N] [--frame-budget-ms B] [--clock cpu|wall] [--slowest K]\n"
-    "    [--stages 1] [--frame-stages I]\n";
+    "    [--stages 1] [--frame-stages I] [--blur-refine 0|1]\n";
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -91,6 +91,7 @@ int main(int argc, char** argv) {
   int passes = 3, particles = 1000, slowest = 10, stages = 0;
   double budget_ms = 0.0;
   long frame_stages = -1;
+  bool blur_refine = true;
   MonotonicClockFn clock = &threadCpuNs;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--recording"))
@@ -107,6 +108,8 @@ int main(int argc, char** argv) {
       frame_stages = std::atol(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--slowest"))
       slowest = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--blur-refine"))
+      blur_refine = std::atoi(argv[i + 1]) != 0;
     else if (!std::strcmp(argv[i], "--clock"))
       clock = !std::strcmp(argv[i + 1], "wall") ? &platform::monotonicNowNs : &threadCpuNs;
     else {
@@ -121,6 +124,7 @@ int main(int argc, char** argv) {
   firmware::LocalizerOptions options;
   options.particles = particles;
   options.frame_budget_ms = budget_ms;
+  options.blur_refine = blur_refine;
   std::printf("%s, %s clock, %d particles, frame budget %.1f ms, %d passes\n", run.c_str(),
               clock == &threadCpuNs ? "thread CPU" : "monotonic", particles, budget_ms, passes);
   std::vector<std::vector<double>> pass_ms(static_cast<std::size_t>(passes));

@@ -52,6 +52,12 @@ inline std::vector<DefectRow> defectRows() {
                     p.motion_length_px = 9.0;
                     p.motion_angle_rad = 0.0;
                   }});
+  // The 9 px row's spread as the renderer drew it with samples rounded to whole pixels (a box
+  // of about 10 px).
+  rows.push_back({"motion blur 10 px horizontal", [](sim::RenderParams& p) {
+                    p.motion_length_px = 10.0;
+                    p.motion_angle_rad = 0.0;
+                  }});
   rows.push_back({"motion blur 5 px horizontal", [](sim::RenderParams& p) {
                     p.motion_length_px = 5.0;
                     p.motion_angle_rad = 0.0;

@@ -19,7 +19,8 @@ Pose2 refinedMode(const ParticleFilter& pf, const Pose2& mode, double radius_m, 
 std::unique_ptr<Detector> makeDetector(const std::string& calib_path, const std::string& spec_path,
                                        const std::string& weights_path, PerfRegistry* perf,
                                        std::string* error, DetectorCamera* camera,
-                                       double frame_budget_ms, double budget_reserve_ms) {
+                                       double frame_budget_ms, double budget_reserve_ms,
+                                       bool blur_refine) {
   const auto cal = platform::readDetectorCalibration(calib_path);
   if (!cal.ok) {
     *error = cal.error;
@@ -42,6 +43,7 @@ std::unique_ptr<Detector> makeDetector(const std::string& calib_path, const std:
   DetectorConfig config;
   config.frame_budget_ms = static_cast<float>(frame_budget_ms);
   config.budget_reserve_ms = static_cast<float>(budget_reserve_ms);
+  config.verifier.blur_refine.enabled = blur_refine;
   Status s = detector->configure(spec.spec, cal.camera, config, weights.perceptron, nullptr);
   if (s) {
     // Start-up warm-up, unprofiled: one blank frame of the camera's size faults in the pages
@@ -169,7 +171,7 @@ std::string Localizer::configure(const LocalizerFiles& files, const LocalizerOpt
   if (err.empty() && map_.signs.empty()) err = files.map + ": the map has no signs";
   if (!err.empty()) return err;
   detector_ = makeDetector(files.calib, files.spec, files.weights, perf, &err, &camera_,
-                           o.frame_budget_ms, o.frame_budget_reserve_ms);
+                           o.frame_budget_ms, o.frame_budget_reserve_ms, o.blur_refine);
   if (!detector_) return err;
   found_ = std::make_unique<FixedVector<Detection, limits::kMaxDetectionsPerFrame>>();
 

@@ -52,6 +52,8 @@ struct LocalizerOptions {
   /// Under a budget, the time a verification step leaves before it, ms
   /// (DetectorConfig::budget_reserve_ms; < frame_budget_ms).
   double frame_budget_reserve_ms = 0.1;
+  /// The detector's blur fit of smeared candidates (BlurRefineConfig::enabled).
+  bool blur_refine = true;
   /// Prediction noise = robot.yaml's odometry sigmas x noise_scale. The filter predicts at the
   /// ticks' rate (~50 Hz) with the CALIBRATED wheel odometry; without the calibration a scale
   /// of 20 is needed to cover the nominal geometry's systematic drift, which makes the cloud
@@ -231,7 +233,7 @@ std::unique_ptr<Detector> makeDetector(const std::string& calib_path, const std:
                                        const std::string& weights_path, PerfRegistry* perf,
                                        std::string* error, DetectorCamera* camera = nullptr,
                                        double frame_budget_ms = 0.0,
-                                       double budget_reserve_ms = 0.1);
+                                       double budget_reserve_ms = 0.1, bool blur_refine = true);
 
 /// The slip switch's thresholds the pipeline uses (tuned for 50 Hz ticks; localizer.cpp);
 /// `signloc visual-odometry` dead-reckons with the same. acceleration_allowance: the part of

@@ -104,22 +104,34 @@ std::vector<Tap> defocusKernel(double radius) {
   return taps;
 }
 
+// A box of `length` px along `angle`: n evenly spaced samples over [-length / 2, length / 2],
+// each shared bilinearly among the 4 pixels around it (not rounded to one: rounding the
+// half-pixel samples breaks the box's symmetry and shifts the image by up to 0.15 px).
 std::vector<Tap> motionKernel(double length, double angle) {
-  const int n = std::max(2, static_cast<int>(std::ceil(length * 2.0)) + 1);
+  const int n = std::max(2, static_cast<int>(std::ceil(length * 4.0)) + 1);
   std::vector<Tap> taps;
-  for (int i = 0; i < n; ++i) {
-    const double s = (static_cast<double>(i) / (n - 1) - 0.5) * length;
-    const int du = static_cast<int>(std::lround(s * std::cos(angle)));
-    const int dv = static_cast<int>(std::lround(s * std::sin(angle)));
-    bool merged = false;
+  auto add = [&taps](int du, int dv, double w) {
+    if (w <= 0.0) return;
     for (Tap& t : taps)
       if (t.du == du && t.dv == dv) {
-        t.w += 1.0f;
-        merged = true;
+        t.w += static_cast<float>(w);
+        return;
       }
-    if (!merged) taps.push_back({du, dv, 1.0f});
+    taps.push_back({du, dv, static_cast<float>(w)});
+  };
+  for (int i = 0; i < n; ++i) {
+    const double s = (static_cast<double>(i) / (n - 1) - 0.5) * length;
+    double x = s * std::cos(angle), y = s * std::sin(angle);
+    if (std::fabs(x - std::round(x)) < 1e-9) x = std::round(x);  // cos(pi / 2) is 6e-17
+    if (std::fabs(y - std::round(y)) < 1e-9) y = std::round(y);
+    const double fx = std::floor(x), fy = std::floor(y), ax = x - fx, ay = y - fy;
+    const int u = static_cast<int>(fx), v = static_cast<int>(fy);
+    const double w = 1.0 / n;
+    add(u, v, w * (1.0 - ax) * (1.0 - ay));
+    add(u + 1, v, w * ax * (1.0 - ay));
+    add(u, v + 1, w * (1.0 - ax) * ay);
+    add(u + 1, v + 1, w * ax * ay);
   }
-  for (Tap& t : taps) t.w /= static_cast<float>(n);
   return taps;
 }
 

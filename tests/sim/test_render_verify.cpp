@@ -112,12 +112,12 @@ TEST(RenderVerify, LocalLightFindsASignWithAShadedHalf) {
 }
 
 TEST(RenderVerify, LocalLightJoinsTheArmsOfABlurredE) {
-  // 6 px of horizontal motion blur on a 28 px E (stem 5.2 px): the smeared stem is lighter than
+  // 7 px of horizontal motion blur on a 28 px E (stem 5.2 px): the smeared stem is lighter than
   // alpha g_L's floor, so the paper's blob is three separate arms; at 0.6 of the way to the local
   // white the stem joins them.
   const SignSpec spec;
   sim::Gray8Image img;
-  const sim::GroundTruth gt = renderFrontal(spec, 28.0, 1.0, 6.0, img);
+  const sim::GroundTruth gt = renderFrontal(spec, 28.0, 1.0, 7.0, img);
   VerifierConfig paper;
   paper.local_light.enabled = false;
   Detection d;
@@ -214,12 +214,12 @@ TEST(RenderVerify, SmearBridgeJoinsTheArmsOfASmallEBlurredPastItsMargin) {
 }
 
 TEST(RenderVerify, VerticalSmearPassVerifiesAnEWhoseGapsFilled) {
-  // 6 px of vertical motion blur on a 24 px E (gaps 5.3 px): the gaps fill and the patch no
+  // 7 px of vertical motion blur on a 24 px E (gaps 5.3 px): the gaps fill and the patch no
   // longer matches the sharp template at any threshold. The vertical smear pass compares it with
   // the template smeared along its columns by the measured smear.
   const SignSpec spec;
   sim::Gray8Image img;
-  const sim::GroundTruth gt = renderFrontal(spec, 24.0, 1.0, 6.0, img, M_PI / 2.0);
+  const sim::GroundTruth gt = renderFrontal(spec, 24.0, 1.0, 7.0, img, M_PI / 2.0);
   VerifierConfig off;
   off.local_light.vertical_smear_min_px = 0.0f;
   Detection d;
@@ -233,7 +233,7 @@ TEST(RenderVerify, VerticalSmearPassVerifiesAnEWhoseGapsFilled) {
   EXPECT_GT(d.ncc, 0.85f);
   EXPECT_LT(maxCornerError(d, gt), 1.2);
   // The same E blurred along u is not the vertical pass's (its seed's edges are wider along u).
-  const sim::GroundTruth gh = renderFrontal(spec, 24.0, 1.0, 6.0, img, 0.0);
+  const sim::GroundTruth gh = renderFrontal(spec, 24.0, 1.0, 7.0, img, 0.0);
   Detection dh_on, dh_off;
   const Status on_h = verifyAtTruth(spec, VerifierConfig{}, img, gh, dh_on);
   const Status off_h = verifyAtTruth(spec, off, img, gh, dh_off);
@@ -376,13 +376,45 @@ TEST(RenderVerify, SmearConfigIsChecked) {
   EXPECT_NE(std::string(s.message()).find("smear.sharp_width_px"), std::string::npos);
 }
 
+TEST(RenderVerify, MotionBlurSmearsWithoutShiftingTheImage) {
+  // The motion kernel is a box centred on the pixel: over a black background the image's
+  // first moment along the smear (about the sign's centre, so that the 8-bit rounding weighs
+  // little) stays where the sharp render has it (rounding each sample to
+  // the nearest pixel instead moved it by 0.08-0.14 px at 3, 6 and 9 px).
+  const SignSpec spec;
+  const sim::Gray8Image black(640, 480, 0);
+  for (const double angle : {0.0, M_PI / 2.0})
+    for (const double length_px : {3.0, 5.0, 6.0, 7.0, 9.0}) {
+      double moment[2] = {0.0, 0.0}, mass = 0.0;
+      for (int k = 0; k < 2; ++k) {
+        sim::RenderParams p;
+        p.t = Eigen::Vector3d(0.02, 0.01, spec.e_height_m * p.camera.fy / 30.0);
+        p.R = sim::signRotation(0.1, 0.05, 0.03);
+        p.motion_length_px = k == 0 ? 0.0 : length_px;
+        p.motion_angle_rad = angle;
+        sim::Gray8Image img;
+        const sim::GroundTruth gt = sim::renderSign(spec, p, black, img);
+        for (int v = 0; v < img.height; ++v)
+          for (int u = 0; u < img.width; ++u) {
+            const double g = img.at(u, v);
+            moment[k] += g * (angle == 0.0 ? u - gt.centre_px.x() : v - gt.centre_px.y());
+            if (k == 0) mass += g;
+          }
+      }
+      EXPECT_NEAR((moment[1] - moment[0]) / mass, 0.0, 0.01)
+          << length_px << " px at " << angle << " rad";
+    }
+}
+
 TEST(RenderVerify, BlurRefinementFitsTheQuadOfAHorizontallySmearedE) {
   // A 9 px horizontal smear; the fit starts from the truth's corners pushed 1 px outward along
   // u (as edge fits biased by the smear give them) and must come back within 0.25 px.
   SignSpec spec;
   BlurRefineTemplate tmpl;
   renderBlurRefineTemplate(spec, tmpl);
-  for (const double e_px : {20.0, 32.0}) {
+  auto work = std::make_unique<BlurRefineWorkspace>();
+  // E 60 and 90 px are taller than max_rows (48): fitted on 2 x 2 box means.
+  for (const double e_px : {20.0, 32.0, 60.0, 90.0}) {
     sim::Gray8Image img;
     const sim::GroundTruth gt = renderFrontal(spec, e_px, 1.0, 9.0, img);
     Quad start;
@@ -390,13 +422,14 @@ TEST(RenderVerify, BlurRefinementFitsTheQuadOfAHorizontallySmearedE) {
       start[static_cast<std::size_t>(k)] =
           gt.corners_px[k].cast<float>() + Eigen::Vector2f(k % 2 == 0 ? -1.0f : 1.0f, 0.4f);
     BlurRefineResult fit;
-    ASSERT_TRUE(refineQuadUnderBlur(img.view(), tmpl, start, 6.0f, BlurRefineConfig{}, fit).isOk());
+    ASSERT_TRUE(
+        refineQuadUnderBlur(img.view(), tmpl, start, 6.0f, BlurRefineConfig{}, *work, fit).isOk());
     double worst = 0.0;
     for (int k = 0; k < 4; ++k)
       worst = std::max(worst, (fit.corners[static_cast<std::size_t>(k)].cast<double>() -
                                gt.corners_px[k]).norm());
     EXPECT_TRUE(fit.kept) << "r2 " << fit.r2;
-    EXPECT_NEAR(fit.smear_px, 9.5f, 1.5f);
+    EXPECT_NEAR(fit.smear_px, 9.0f, 1.0f);
     EXPECT_LT(worst, 0.25) << "E " << e_px << " px, smear " << fit.smear_px << " r2 " << fit.r2
                            << " iterations " << fit.iterations;
   }
@@ -410,8 +443,15 @@ TEST(RenderVerify, BlurRefineConfigIsChecked) {
   c = BlurRefineConfig{};
   c.min_r2 = 1.5f;
   EXPECT_FALSE(c.validate().isOk());
+  c = BlurRefineConfig{};
+  c.max_rows = BlurRefineWorkspace::kMaxRows + 1;  // past the box means' buffer
+  EXPECT_FALSE(c.validate().isOk());
+  c = BlurRefineConfig{};
+  c.ring_first_below_smear_px = NAN;
+  EXPECT_NE(std::string(c.validate().message()).find("blur_refine.ring_first_below_smear_px"),
+            std::string::npos);
   VerifierConfig v;
-  v.blur_refine.step_px = 0.0f;
+  v.blur_refine.converged_px = 0.0f;
   auto verifier = std::make_unique<SignVerifier>();
   EXPECT_FALSE(verifier->configure(SignSpec{}, toDetectorCamera(sim::SimCamera{}), v, nullptr).isOk());
 }

@@ -77,6 +77,7 @@ Status SignVerifier::configure(const SignSpec& spec, const DetectorCamera& camer
     perf_ncc_ = perf->add("detector.ncc", PerfKind::kElapsed);
     perf_ring_ = perf->add("detector.ring", PerfKind::kElapsed);
     perf_pose_ = perf->add("detector.pose", PerfKind::kElapsed);
+    perf_blur_refine_ = perf->add("detector.blur_refine", PerfKind::kElapsed);
   }
   configured_ = true;
   return Status::ok();
@@ -362,19 +363,7 @@ Status SignVerifier::verifyRefined(const GrayView& image, Detection& out,
   if (!(out.ncc >= config_.ncc_threshold))
     return Status(StatusCode::kNotFound, "patch does not match the template (NCC)");
   failed = Stage::kLater;
-  if (seed_smeared_u_) {
-    const float smear_px = measureSmear(image, spec_, out.corners, out.g_l).across_left_px -
-                           config_.local_light.smear_template_sharp_px;
-    BlurRefineResult fit;
-    if (smear_px >= config_.blur_refine.min_smear_px &&
-        refineQuadUnderBlur(image, blur_template_, out.corners, smear_px, config_.blur_refine,
-                            fit) &&
-        fit.kept) {
-      out.corners = fit.corners;
-      out.blur_refined = true;
-    }
-  }
-  if (config_.ring.enabled) {
+  auto ringCheck = [&]() -> Status {
     PerfScope scope(perf_ring_);
     RingCheckResult ring;
     const Status s =
@@ -383,6 +372,50 @@ Status SignVerifier::verifyRefined(const GrayView& image, Detection& out,
     if (!s) return s.code() == StatusCode::kInvalidArgument
                        ? Status(StatusCode::kNotFound, "corners give no ring geometry")
                        : s;
+    return Status::ok();
+  };
+  bool ring_done = false;
+  if (seed_smeared_u_) {
+    PerfScope scope(perf_blur_refine_);
+    const BlurRefineConfig& br = config_.blur_refine;
+    // Keypoints on one E give its quad again at another g_L (and so another start L, by a few
+    // hundredths of a pixel): the quad's first fit in this image is reused.
+    const BlurRefineResult* fit = nullptr;
+    for (int i = 0; memo_on_ && i < fit_memo_size_ && fit == nullptr; ++i)
+      if (fit_memo_[static_cast<std::size_t>(i)].start == out.corners)
+        fit = &fit_memo_[static_cast<std::size_t>(i)].fit;
+    if (fit == nullptr) {
+      const float smear_px = measureSmear(image, spec_, out.corners, out.g_l).across_left_px -
+                             config_.local_light.smear_template_sharp_px;
+      if (config_.ring.enabled && smear_px < br.ring_first_below_smear_px) {
+        // A mild smear leaves the edge fits' quad good enough for the ring: an E without the
+        // ring (a text's) costs no fit.
+        const Status s = ringCheck();
+        if (!s) return s;
+        ring_done = true;
+      }
+      FitMemoEntry& m = fit_memo_[static_cast<std::size_t>(fit_memo_next_)];
+      m.start = out.corners;
+      m.fit = BlurRefineResult{};
+      if (smear_px >= br.min_smear_px &&
+          !refineQuadUnderBlur(image, blur_template_, out.corners, smear_px, br, blur_work_,
+                               m.fit))
+        m.fit.kept = false;
+      fit = &m.fit;
+      if (memo_on_) {
+        fit_memo_next_ = (fit_memo_next_ + 1) % kMemoEntries;
+        if (fit_memo_size_ < kMemoEntries) ++fit_memo_size_;
+      }
+    }
+    if (fit->kept) {
+      out.corners = fit->corners;
+      out.blur_refined = true;
+      ring_done = false;  // the ring again, on the fitted quad
+    }
+  }
+  if (config_.ring.enabled && !ring_done) {
+    const Status s = ringCheck();
+    if (!s) return s;
   }
   out.smear = measureSmear(image, spec_, out.corners, out.g_l);
   const bool smeared = isSmeared(out.smear, config_.smear);

@@ -186,11 +186,11 @@ class SignVerifier {
   /// region, the local-light retry at the larger ROI of a blob the smaller one held.
   /// lastPatch() is then the last patch resampled.
   void beginImage() noexcept {
-    memo_size_ = memo_next_ = 0;
+    memo_size_ = memo_next_ = fit_memo_size_ = fit_memo_next_ = 0;
     memo_on_ = true;
   }
   void endImage() noexcept {
-    memo_size_ = memo_next_ = 0;
+    memo_size_ = memo_next_ = fit_memo_size_ = fit_memo_next_ = 0;
     memo_on_ = false;
   }
   /// Steps of verify() pass `gate` (null: ungated); the caller owns it and resets it per frame.
@@ -235,6 +235,7 @@ class SignVerifier {
   PerfCounter* perf_ncc_ = nullptr;
   PerfCounter* perf_ring_ = nullptr;
   PerfCounter* perf_pose_ = nullptr;
+  PerfCounter* perf_blur_refine_ = nullptr;
   Patch template_{};
   Patch smeared_template_{};
   /// The smear bridge's verifyWith: cut profiles take the quad's paper (CornerRefiner), the
@@ -244,6 +245,7 @@ class SignVerifier {
   /// paper, the NCC also against the template smeared along its columns, no memo.
   bool vertical_pass_ = false;
   BlurRefineTemplate blur_template_{};
+  BlurRefineWorkspace blur_work_{};
   /// The current verifyStep's blob seed passes blur_refine's smear test.
   bool seed_smeared_u_ = false;
   Patch patch_{};
@@ -265,6 +267,13 @@ class SignVerifier {
   std::array<MemoEntry, kMemoEntries> memo_{};
   int memo_size_ = 0, memo_next_ = 0;
   bool memo_on_ = false;
+  /// Blur fits in this image, keyed by their start quad (the stage memo's key holds g_L too).
+  struct FitMemoEntry {
+    Quad start = zeroQuad();
+    BlurRefineResult fit;
+  };
+  std::array<FitMemoEntry, kMemoEntries> fit_memo_{};
+  int fit_memo_size_ = 0, fit_memo_next_ = 0;
 };
 
 }  // namespace signloc
