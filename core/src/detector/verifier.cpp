@@ -309,6 +309,18 @@ Status SignVerifier::verifyStep(const GrayView& image, float centre_u, float cen
   return s;
 }
 
+float SignVerifier::smearedTemplateNcc(float smear_px, float extent_px,
+                                       bool along_rows) noexcept {
+  if (!(smear_px > 0.0f && extent_px > 1.0f)) return -1.0f;
+  const float paper = *std::max_element(template_.begin(), template_.end());
+  const float length = smear_px * static_cast<float>(kPatchSide - 1) / extent_px;
+  if (along_rows)
+    smearAlongRows(template_, length, paper, smeared_template_);
+  else
+    smearAlongColumns(template_, length, paper, smeared_template_);
+  return normalizedCrossCorrelation(patch_, smeared_template_);
+}
+
 Status SignVerifier::verifyRefined(const GrayView& image, Detection& out,
                                    Stage& failed) noexcept {
   const float e_height =
@@ -335,13 +347,7 @@ Status SignVerifier::verifyRefined(const GrayView& image, Detection& out,
           config_.local_light.smear_template_sharp_px;
       const float width_px = 0.5f * ((out.corners[0] - out.corners[1]).norm() +
                                      (out.corners[2] - out.corners[3]).norm());
-      if (smear_px > 0.0f && width_px > 1.0f) {
-        const float paper = *std::max_element(template_.begin(), template_.end());
-        smearAlongRows(template_, smear_px * static_cast<float>(kPatchSide - 1) / width_px,
-                       paper, smeared_template_);
-        const float smeared = normalizedCrossCorrelation(patch_, smeared_template_);
-        if (smeared > out.ncc) out.ncc = smeared;
-      }
+      out.ncc = std::max(out.ncc, smearedTemplateNcc(smear_px, width_px, true));
     }
     if (vertical_pass_ && config_.local_light.smear_template_sharp_px >= 0.0f &&
         !(out.ncc >= config_.ncc_threshold)) {
@@ -351,13 +357,7 @@ Status SignVerifier::verifyRefined(const GrayView& image, Detection& out,
         black = std::min(black, static_cast<float>(image.at(q.u, q.v)));
       const SmearEstimate e = measureSmear(image, spec_, out.corners, black);
       const float smear_px = e.across_top_px - config_.local_light.smear_template_sharp_px;
-      if (smear_px > 0.0f && e.height_px > 1.0f) {
-        const float paper = *std::max_element(template_.begin(), template_.end());
-        smearAlongColumns(template_, smear_px * static_cast<float>(kPatchSide - 1) / e.height_px,
-                          paper, smeared_template_);
-        const float smeared = normalizedCrossCorrelation(patch_, smeared_template_);
-        if (smeared > out.ncc) out.ncc = smeared;
-      }
+      out.ncc = std::max(out.ncc, smearedTemplateNcc(smear_px, e.height_px, false));
     }
   }
   if (!(out.ncc >= config_.ncc_threshold))

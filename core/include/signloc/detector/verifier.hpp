@@ -217,6 +217,9 @@ class SignVerifier {
                                   Detection& out, Stage& failed) noexcept;
   /// verifyWith's stages after the corners' refinement (out.corners, out.g_l set).
   [[nodiscard]] Status verifyRefined(const GrayView& image, Detection& out, Stage& failed) noexcept;
+  /// NCC of patch_ with the template smeared by `smear_px` image pixels along its rows (or
+  /// columns) over a side `extent_px` long; -1 when either is too small to smear.
+  float smearedTemplateNcc(float smear_px, float extent_px, bool along_rows) noexcept;
   /// `d`'s corners were fitted under the blur, and that replaces the smear checks.
   bool skipSmearChecks(const Detection& d) const noexcept {
     return d.blur_refined && config_.blur_refine.replaces_smear_checks;
