@@ -83,6 +83,17 @@ double maxCornerError(const Detection& d, const sim::GroundTruth& gt) {
     worst = std::max(worst, (d.corners[i].cast<double>() - gt.corners_px[i]).norm());
   return worst;
 }
+// With the blur fit on, `config` verifies the E at the truth's centre with its quad fitted and
+// its worst corner less than `factor` times `unrefined_error` off.
+void expectBlurFitImproves(const SignSpec& spec, VerifierConfig config, const sim::Gray8Image& img,
+                           const sim::GroundTruth& gt, double unrefined_error, double factor) {
+  config.blur_refine.enabled = true;
+  Detection d;
+  const Status r = verifyAtTruth(spec, config, img, gt, d);
+  ASSERT_TRUE(r.isOk()) << r.message();
+  EXPECT_TRUE(d.blur_refined);
+  EXPECT_LT(maxCornerError(d, gt), factor * unrefined_error);
+}
 }  // namespace
 
 TEST(RenderVerify, LocalLightFindsASignWithAShadedHalf) {
@@ -134,12 +145,7 @@ TEST(RenderVerify, LocalLightJoinsTheArmsOfABlurredE) {
   ASSERT_TRUE(s.isOk()) << s.message() << " ncc " << d.ncc;
   EXPECT_GT(d.threshold, 80.0f);
   EXPECT_LT(maxCornerError(d, gt), 1.5);
-  const double unrefined_error = maxCornerError(d, gt);
-  smear.blur_refine.enabled = true;
-  const Status r = verifyAtTruth(spec, smear, img, gt, d);
-  ASSERT_TRUE(r.isOk()) << r.message();
-  EXPECT_TRUE(d.blur_refined);
-  EXPECT_LT(maxCornerError(d, gt), 0.5 * unrefined_error);
+  expectBlurFitImproves(spec, smear, img, gt, maxCornerError(d, gt), 0.5);
 }
 
 TEST(RenderVerify, LocalLightBridgeJoinsTheArmsOfAnEBlurredPastItsStem) {
@@ -168,13 +174,7 @@ TEST(RenderVerify, LocalLightBridgeJoinsTheArmsOfAnEBlurredPastItsStem) {
   EXPECT_LT(maxCornerError(d, gt), 0.6);
   EXPECT_GT(d.smear.across_left_px - SmearCheckConfig{}.sharp_width_px,
             SmearCheckConfig{}.max_smear_per_height * d.smear.height_px);
-  const double unrefined_error = maxCornerError(d, gt);
-  VerifierConfig refined;
-  refined.blur_refine.enabled = true;
-  const Status r = verifyAtTruth(spec, refined, img, gt, d);
-  ASSERT_TRUE(r.isOk()) << r.message();
-  EXPECT_TRUE(d.blur_refined);
-  EXPECT_LT(maxCornerError(d, gt), unrefined_error);
+  expectBlurFitImproves(spec, VerifierConfig{}, img, gt, maxCornerError(d, gt), 1.0);
 }
 
 TEST(RenderVerify, SmearBridgeJoinsTheArmsOfASmallEBlurredPastItsMargin) {
@@ -205,12 +205,7 @@ TEST(RenderVerify, SmearBridgeJoinsTheArmsOfASmallEBlurredPastItsMargin) {
   EXPECT_LT(maxCornerError(d, gt), 1.3);
   const double unrefined_error = maxCornerError(d, gt);
   EXPECT_FALSE(verifyAtTruth(spec, unrefined, img, gt, d).isOk());
-  VerifierConfig refined;
-  refined.blur_refine.enabled = true;
-  const Status r = verifyAtTruth(spec, refined, img, gt, d);
-  ASSERT_TRUE(r.isOk()) << r.message();
-  EXPECT_TRUE(d.blur_refined);
-  EXPECT_LT(maxCornerError(d, gt), 0.5 * unrefined_error);
+  expectBlurFitImproves(spec, VerifierConfig{}, img, gt, unrefined_error, 0.5);
 }
 
 TEST(RenderVerify, VerticalSmearPassVerifiesAnEWhoseGapsFilled) {
