@@ -203,6 +203,7 @@ inline const char* stageOf(const Status& s) {
   if (has("NCC")) return "ncc";
   if (has("ring")) return "ring";
   if (has("smeared")) return "smear";
+  if (has("post beside")) return "post cut (E ends at the post)";
   return "pose";
 }
 

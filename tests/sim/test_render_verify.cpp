@@ -450,3 +450,103 @@ TEST(RenderVerify, BlurRefineConfigIsChecked) {
   auto verifier = std::make_unique<SignVerifier>();
   EXPECT_FALSE(verifier->configure(SignSpec{}, toDetectorCamera(sim::SimCamera{}), v, nullptr).isOk());
 }
+
+namespace {
+/// Paints columns [u0, u1] of `img` the gray of a dark post over the whole frame height.
+void paintPost(sim::Gray8Image& img, int u0, int u1, std::uint8_t gray = 60) {
+  for (int v = 0; v < img.height; ++v)
+    for (int u = std::max(0, u0); u <= std::min(img.width - 1, u1); ++u) img.at(u, v) = gray;
+}
+/// The E's leftmost and rightmost corner columns.
+double eLeft(const sim::GroundTruth& gt) {
+  return std::min(gt.corners_px[0].x(), gt.corners_px[2].x());
+}
+double eRight(const sim::GroundTruth& gt) {
+  return std::max(gt.corners_px[1].x(), gt.corners_px[3].x());
+}
+}  // namespace
+
+TEST(RenderVerify, PostCutVerifiesAnEBesideAPost) {
+  // A post 3 px right of the E's arms (joined to the middle arm's end by a bracket), and one
+  // 3 px left of its stem (joined at 0.4 of its height), over the whole frame: at any
+  // threshold the blob runs down the post to the ROI's edge.
+  const SignSpec spec;
+  for (const bool right : {true, false}) {
+    sim::Gray8Image img;
+    const sim::GroundTruth gt = renderFrontal(spec, 40.0, 1.0, 0.0, img);
+    const int u0 = right ? static_cast<int>(std::ceil(eRight(gt))) + 3
+                         : static_cast<int>(std::floor(eLeft(gt))) - 3 - 14;
+    paintPost(img, u0, u0 + 14);
+    const double scale_px = gt.e_height_px / spec.e_height_m;
+    const Eigen::Vector2d at =
+        right ? Eigen::Vector2d(
+                    gt.centre_px +
+                    Eigen::Vector2d((spec.middle_arm_length_m - 0.5 * spec.e_width_m) * scale_px,
+                                    0.0))
+              : Eigen::Vector2d(gt.corners_px[0] + 0.4 * (gt.corners_px[2] - gt.corners_px[0]));
+    const int bv = static_cast<int>(std::lround(at.y()));
+    const int ba = static_cast<int>(std::lround(at.x()));
+    for (int v = bv - 1; v <= bv; ++v)
+      for (int u = std::min(ba, u0); u <= std::max(ba, u0 + 14); ++u) img.at(u, v) = 60;
+    VerifierConfig off;
+    off.post_cut = false;
+    Detection d;
+    const Status s_off = verifyAtTruth(spec, off, img, gt, d);
+    EXPECT_FALSE(s_off.isOk()) << (right ? "right" : "left");
+    const Status s = verifyAtTruth(spec, VerifierConfig{}, img, gt, d);
+    ASSERT_TRUE(s.isOk()) << (right ? "right: " : "left: ") << s.message();
+    EXPECT_LT(maxCornerError(d, gt), 0.7) << (right ? "right" : "left");
+  }
+}
+
+TEST(RenderVerify, PostCutRejectsAnEThePostCovers) {
+  // The post over the arms' right tenth, or over the stem's left third: the window's E ends at
+  // the post, and its corners would be the post's edge.
+  const SignSpec spec;
+  for (const bool right : {true, false}) {
+    sim::Gray8Image img;
+    const sim::GroundTruth gt = renderFrontal(spec, 60.0, 1.0, 0.0, img);
+    const double w = eRight(gt) - eLeft(gt);
+    const double stem = spec.stroke_m / spec.e_width_m * w;
+    const int u0 = right ? static_cast<int>(std::lround(eRight(gt) - 0.1 * w))
+                         : static_cast<int>(std::lround(eLeft(gt) + stem / 3.0)) - 14;
+    paintPost(img, u0, u0 + 14);
+    Detection d;
+    const Status s = verifyAtTruth(spec, VerifierConfig{}, img, gt, d);
+    EXPECT_FALSE(s.isOk()) << (right ? "right" : "left") << ", corner error "
+                           << maxCornerError(d, gt);
+    VerifierConfig no_gap_test;
+    no_gap_test.post_gap_min_gray = 0.0f;  // the gap test's premise: the window alone passes
+    const Status s0 = verifyAtTruth(spec, no_gap_test, img, gt, d);
+    ASSERT_TRUE(s0.isOk()) << (right ? "right: " : "left: ") << s0.message();
+    EXPECT_GT(maxCornerError(d, gt), 0.05 * w) << (right ? "right" : "left");
+  }
+}
+
+TEST(RenderVerify, PostCutConfigIsChecked) {
+  Detection d;
+  sim::Gray8Image img(640, 480);
+  const auto rejects = [&](const VerifierConfig& cfg, const char* field) {
+    const Status s = verifyAtTruth(SignSpec{}, cfg, img, sim::GroundTruth{}, d);
+    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << field;
+    EXPECT_NE(std::string(s.message()).find(field), std::string::npos) << s.message();
+  };
+  for (const float bad : {0.0f, 1.5f, NAN}) {
+    VerifierConfig cfg;
+    cfg.post_window.min_dark_fraction = bad;
+    rejects(cfg, "post_window.min_dark_fraction");
+  }
+  VerifierConfig step;
+  step.post_window.row_step = 0;
+  rejects(step, "post_window.row_step");
+  for (const float bad : {-0.1f, 1.0f, NAN}) {
+    VerifierConfig cfg;
+    cfg.post_window.min_window_fraction = bad;
+    rejects(cfg, "post_window.min_window_fraction");
+  }
+  for (const float bad : {-1.0f, INFINITY, NAN}) {
+    VerifierConfig cfg;
+    cfg.post_gap_min_gray = bad;
+    rejects(cfg, "post_gap_min_gray");
+  }
+}

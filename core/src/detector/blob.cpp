@@ -1,5 +1,6 @@
 #include "signloc/detector/blob.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace signloc {
@@ -42,6 +43,49 @@ float localWhiteLevel(const GrayView& image, int u, int v, float g_l, int max_r)
     }
   }
   return white;
+}
+
+bool findPostWindow(const GrayView& image, int seed_u, int seed_v, int roi_half_px,
+                    float threshold_gray, const PostWindowConfig& config, int& u0,
+                    int& u1) noexcept {
+  constexpr int kMaxSide = limits::kMaxBlobRoiSide;
+  if (!image.contains(seed_u, seed_v) || config.row_step < 1) return false;
+  if (roi_half_px < 2) roi_half_px = 2;
+  if (2 * roi_half_px + 1 > kMaxSide) roi_half_px = (kMaxSide - 1) / 2;
+  const int x0 = std::max(0, seed_u - roi_half_px);
+  const int x1 = std::min(image.width - 1, seed_u + roi_half_px);
+  const int y0 = std::max(0, seed_v - roi_half_px);
+  const int y1 = std::min(image.height - 1, seed_v + roi_half_px);
+  const int ith = static_cast<int>(std::ceil(threshold_gray));
+  std::array<std::uint16_t, kMaxSide> dark{};  // per column of the ROI
+  int rows = 0;
+  for (int y = y0; y <= y1; y += config.row_step, ++rows) {
+    const std::uint8_t* row = image.row(y);
+    for (int x = x0; x <= x1; ++x) dark[static_cast<std::size_t>(x - x0)] += row[x] < ith;
+  }
+  const int need = static_cast<int>(std::ceil(config.min_dark_fraction * static_cast<float>(rows)));
+  const auto post = [&](int x) { return dark[static_cast<std::size_t>(x - x0)] >= need; };
+  if (post(seed_u)) return false;
+  int left = x0, right = x1;
+  bool bounded = false;
+  for (int x = seed_u - 1; x >= x0; --x)
+    if (post(x)) {
+      left = x + 1;
+      bounded = true;
+      break;
+    }
+  for (int x = seed_u + 1; x <= x1; ++x)
+    if (post(x)) {
+      right = x - 1;
+      bounded = true;
+      break;
+    }
+  if (!bounded || static_cast<float>(right - left + 1) <
+                      config.min_window_fraction * static_cast<float>(x1 - x0 + 1))
+    return false;
+  u0 = left;
+  u1 = right;
+  return true;
 }
 
 Status BlobExtractor::extract(const GrayView& image, float centre_u, float centre_v,
@@ -109,6 +153,11 @@ Status BlobExtractor::grow(const GrayView& image, float centre_u, float centre_v
   out.threshold = th;
   if (!(static_cast<float>(g_min) < th))
     return Status(StatusCode::kNotFound, "candidate centre is not darker than the threshold");
+  // The column window (BlobConfig::column_min_u / column_max_u), within the ROI.
+  const int cu0 = std::max(u0, config.column_min_u), cu1 = std::min(u1, config.column_max_u);
+  const bool windowed = cu0 > u0 || cu1 < u1;
+  if (su < cu0 || su > cu1)
+    return Status(StatusCode::kNotFound, "candidate centre is outside the blob's column window");
 
   const int ith = static_cast<int>(std::ceil(th));  // gray < th  <=>  gray < ceil(th) for ints
   // Cheap exact pre-test: when a walk from the seed over dark pixels, each step to a
@@ -143,10 +192,11 @@ Status BlobExtractor::grow(const GrayView& image, float centre_u, float centre_v
     }
     return true;
   };
-  if (run(-1, to_l) || run(1, to_r) || run(up, to_u) || run(down, to_d) ||
+  // (The walks ignore the column window: a windowed blob skips them.)
+  if (!windowed && (run(-1, to_l) || run(1, to_r) || run(up, to_u) || run(down, to_d) ||
       stair(1, to_r, down, to_d) || stair(down, to_d, -1, to_l) || stair(-1, to_l, up, to_u) ||
       stair(up, to_u, 1, to_r) || stair(1, to_r, up, to_u) || stair(up, to_u, -1, to_l) ||
-      stair(-1, to_l, down, to_d) || stair(down, to_d, 1, to_r)) {
+      stair(-1, to_l, down, to_d) || stair(down, to_d, 1, to_r))) {
     out.touches_roi_edge = true;
     return Status(StatusCode::kNotFound, "blob touches the region of interest edge");
   }
@@ -178,6 +228,7 @@ Status BlobExtractor::grow(const GrayView& image, float centre_u, float centre_v
     return 0;
   };
   auto ink = [&](int u, int v) noexcept {
+    if (u < cu0 || u > cu1) return false;
     const int g = image.at(u, v);
     if (g < ith) return true;
     if (g >= ith_across) return false;

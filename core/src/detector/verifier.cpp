@@ -13,6 +13,20 @@ Eigen::Vector2f seedEdgeWidths(const GrayView& image, int su, int sv, float g_l,
                          std::min(seedEdgeWidthPx(image, su, sv, 0, 1, g_l, r),
                                   seedEdgeWidthPx(image, su, sv, 0, -1, g_l, r)));
 }
+// The post cut's gap test: along the row of `side` (a point on the quad's side next to the
+// post), from the pixel after it in direction `dir` (+1 right, -1 left) to the post's first
+// column post_u, the brightest pixel is at least `gap_gray` above the post two columns in.
+bool gapBeforePost(const GrayView& image, const Eigen::Vector2f& side, int dir, int post_u,
+                   float gap_gray) noexcept {
+  const int v = static_cast<int>(std::lround(side.y()));
+  if (v < 0 || v >= image.height || post_u < 0 || post_u >= image.width) return false;
+  float peak = -1.0f;
+  for (int u = static_cast<int>(std::lround(side.x())) + dir; dir > 0 ? u <= post_u : u >= post_u;
+       u += dir)
+    if (u >= 0 && u < image.width) peak = std::max(peak, static_cast<float>(image.at(u, v)));
+  const int inside = std::clamp(post_u + 2 * dir, 0, image.width - 1);
+  return peak >= static_cast<float>(image.at(inside, v)) + gap_gray;
+}
 }  // namespace
 
 Status SignVerifier::configure(const SignSpec& spec, const DetectorCamera& camera,
@@ -28,6 +42,16 @@ Status SignVerifier::configure(const SignSpec& spec, const DetectorCamera& camer
     return Status(StatusCode::kInvalidArgument, "local_light.level must be in (0, 1)");
   SIGNLOC_RETURN_IF_ERROR(config.smear.validate());
   SIGNLOC_RETURN_IF_ERROR(config.blur_refine.validate());
+  if (!(config.post_window.min_dark_fraction > 0.0f && config.post_window.min_dark_fraction <= 1.0f))
+    return Status(StatusCode::kInvalidArgument, "post_window.min_dark_fraction must be in (0, 1]");
+  if (config.post_window.row_step < 1)
+    return Status(StatusCode::kInvalidArgument, "post_window.row_step must be >= 1");
+  if (!(config.post_gap_min_gray >= 0.0f) || !std::isfinite(config.post_gap_min_gray))
+    return Status(StatusCode::kInvalidArgument, "post_gap_min_gray must be >= 0");
+  if (!(config.post_window.min_window_fraction >= 0.0f &&
+        config.post_window.min_window_fraction < 1.0f))
+    return Status(StatusCode::kInvalidArgument,
+                  "post_window.min_window_fraction must be in [0, 1)");
   if (!(config.local_light.min_delta_gray >= 0.0f) ||
       !std::isfinite(config.local_light.min_delta_gray))
     return Status(StatusCode::kInvalidArgument, "local_light.min_delta_gray must be >= 0");
@@ -101,6 +125,21 @@ float SignVerifier::localLightThreshold(const GrayView& image, const Blob& b,
   return th;
 }
 
+bool SignVerifier::postCutBlob(const GrayView& image, const Blob& leaked, int roi_half_px,
+                               const BlobConfig& base, BlobConfig& out) const noexcept {
+  if (!config_.post_cut || !leaked.touches_roi_edge || !(leaked.g_l < leaked.threshold))
+    return false;
+  int u0 = 0, u1 = 0;
+  if (!findPostWindow(image, leaked.seed_u, leaked.seed_v, roi_half_px, leaked.threshold,
+                      config_.post_window, u0, u1))
+    return false;
+  out = base;
+  out.fixed_threshold_gray = leaked.threshold;
+  out.column_min_u = u0;
+  out.column_max_u = u1;
+  return true;
+}
+
 Status SignVerifier::probeBlob(const GrayView& image, float centre_u, float centre_v,
                                int roi_half_px, int leak_retry_roi_half_px, int max_pixels,
                                Blob& out) noexcept {
@@ -109,19 +148,59 @@ Status SignVerifier::probeBlob(const GrayView& image, float centre_u, float cent
   if (s || s.code() != StatusCode::kNotFound) return s;
   float white = 256.0f;
   const float th = localLightThreshold(image, out, white);
-  if (!(th > 0.0f)) return s;
   BlobConfig c = config_.blob;
-  c.fixed_threshold_gray = th;
   // Only a leak is retried here (a closed blob passed above): in the keypoint's own ROI.
-  return blob_.probe(image, centre_u, centre_v, leak_retry_roi_half_px, c, max_pixels,
-                     retry_blob_)
-             ? Status::ok()
-             : s;
+  if (th > 0.0f) {
+    c.fixed_threshold_gray = th;
+    if (blob_.probe(image, centre_u, centre_v, leak_retry_roi_half_px, c, max_pixels,
+                    retry_blob_))
+      return Status::ok();
+  }
+  // The post cut's verdict in full (no pixel budget): a windowed dark texture is large, and
+  // the budget would let it pass.
+  if (postCutBlob(image, out, leak_retry_roi_half_px, config_.blob, c) &&
+      blob_.probe(image, centre_u, centre_v, leak_retry_roi_half_px, c, 0, retry_blob_))
+    return Status::ok();
+  return s;
 }
 
 Status SignVerifier::verify(const GrayView& image, float centre_u, float centre_v, int roi_half_px,
                             int leak_retry_roi_half_px, Detection& out) noexcept {
   if (!configured_) return Status(StatusCode::kInvalidArgument, "verifier not configured");
+  const Status s =
+      verifyPasses(image, centre_u, centre_v, roi_half_px, leak_retry_roi_half_px, out);
+  if (s || s.code() != StatusCode::kNotFound || (gate_ != nullptr && gate_->closed)) return s;
+  // The post cut, in the keypoint's ROI (a post spans it; the larger ROI's retry finds the same
+  // window or none).
+  BlobConfig c;
+  if (!postCutBlob(image, last_blob_, leak_retry_roi_half_px, config_.blob, c)) return s;
+  Stage failed = Stage::kLater;
+  const Status sc = verifyWith(image, centre_u, centre_v, leak_retry_roi_half_px, c, retry_blob_,
+                               retry_detection_, failed);
+  if (!sc) return s;
+  // An E the window cut (the post over part of it) ends at the post; beside it, in a gap.
+  const int roi_u1 = retry_blob_.roi_u0 + retry_blob_.roi_w - 1;
+  const Quad& q = retry_detection_.corners;
+  const float gap = config_.post_gap_min_gray;
+  const float arm = static_cast<float>(0.5 * spec_.stroke_m / spec_.e_height_m);  // arm centre
+  if (c.column_max_u < roi_u1) {  // post on the right: the top and bottom arms' ends
+    const int post_u = c.column_max_u + 1;
+    if (!gapBeforePost(image, q[1] + arm * (q[3] - q[1]), 1, post_u, gap) ||
+        !gapBeforePost(image, q[3] + arm * (q[1] - q[3]), 1, post_u, gap))
+      return Status(StatusCode::kNotFound, "the E ends at the post beside it (occluded)");
+  }
+  if (c.column_min_u > retry_blob_.roi_u0) {  // post on the left: the stem
+    for (const float f : {0.25f, 0.5f, 0.75f})
+      if (!gapBeforePost(image, q[0] + f * (q[2] - q[0]), -1, c.column_min_u - 1, gap))
+        return Status(StatusCode::kNotFound, "the E ends at the post beside it (occluded)");
+  }
+  out = retry_detection_;
+  return sc;
+}
+
+Status SignVerifier::verifyPasses(const GrayView& image, float centre_u, float centre_v,
+                                  int roi_half_px, int leak_retry_roi_half_px,
+                                  Detection& out) noexcept {
   Stage failed = Stage::kLater;
   const Status s =
       verifyWith(image, centre_u, centre_v, roi_half_px, config_.blob, last_blob_, out, failed);
@@ -269,11 +348,9 @@ Status SignVerifier::verifyStep(const GrayView& image, float centre_u, float cen
                                         vertical_pass_ ? &image : nullptr, out.corners));
     found = out.corners;
     // The memo holds the other passes' verdicts.
-    const bool memo = memo_on_ && !smear_pass_ && !vertical_pass_;
-    for (int i = 0; memo && i < memo_size_ && hit == nullptr; ++i) {
-      const MemoEntry& m = memo_[static_cast<std::size_t>(i)];
-      if (m.corners == found && m.g_l == out.g_l) hit = &m;
-    }
+    if (memo_on_ && !smear_pass_ && !vertical_pass_)
+      hit = memo_.find(
+          [&](const MemoEntry& m) { return m.corners == found && m.g_l == out.g_l; });
     if (hit == nullptr && config_.refine_corners) {
       for (int pass = 0; pass < config_.refine_passes; ++pass)
         refiner_.refine(image, out.corners, smear_pass_ || vertical_pass_);
@@ -297,14 +374,13 @@ Status SignVerifier::verifyStep(const GrayView& image, float centre_u, float cen
   }
   const Status s = verifyRefined(image, out, failed);
   if (memo_on_ && !smear_pass_ && !vertical_pass_) {
-    MemoEntry& m = memo_[static_cast<std::size_t>(memo_next_)];
+    MemoEntry& m = memo_.slot();
     m.corners = found;
     m.g_l = out.g_l;
     m.status = s;
     m.failed = failed;
     m.detection = out;
-    memo_next_ = (memo_next_ + 1) % kMemoEntries;
-    if (memo_size_ < kMemoEntries) ++memo_size_;
+    memo_.commit();
   }
   return s;
 }
@@ -381,9 +457,11 @@ Status SignVerifier::verifyRefined(const GrayView& image, Detection& out,
     // Keypoints on one E give its quad again at another g_L (and so another start L, by a few
     // hundredths of a pixel): the quad's first fit in this image is reused.
     const BlurRefineResult* fit = nullptr;
-    for (int i = 0; memo_on_ && i < fit_memo_size_ && fit == nullptr; ++i)
-      if (fit_memo_[static_cast<std::size_t>(i)].start == out.corners)
-        fit = &fit_memo_[static_cast<std::size_t>(i)].fit;
+    if (memo_on_) {
+      const FitMemoEntry* m =
+          fit_memo_.find([&](const FitMemoEntry& e) { return e.start == out.corners; });
+      if (m != nullptr) fit = &m->fit;
+    }
     if (fit == nullptr) {
       const float smear_px = measureSmear(image, spec_, out.corners, out.g_l).across_left_px -
                              config_.local_light.smear_template_sharp_px;
@@ -394,7 +472,7 @@ Status SignVerifier::verifyRefined(const GrayView& image, Detection& out,
         if (!s) return s;
         ring_done = true;
       }
-      FitMemoEntry& m = fit_memo_[static_cast<std::size_t>(fit_memo_next_)];
+      FitMemoEntry& m = fit_memo_.slot();
       m.start = out.corners;
       m.fit = BlurRefineResult{};
       if (smear_px >= br.min_smear_px &&
@@ -402,10 +480,7 @@ Status SignVerifier::verifyRefined(const GrayView& image, Detection& out,
                                m.fit))
         m.fit.kept = false;
       fit = &m.fit;
-      if (memo_on_) {
-        fit_memo_next_ = (fit_memo_next_ + 1) % kMemoEntries;
-        if (fit_memo_size_ < kMemoEntries) ++fit_memo_size_;
-      }
+      if (memo_on_) fit_memo_.commit();
     }
     if (fit->kept) {
       out.corners = fit->corners;

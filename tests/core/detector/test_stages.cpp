@@ -111,6 +111,45 @@ TEST(DetectorBlob, RejectsSeedOnPaperAndRoiEdge) {
       blob->extract(GrayView(img.data(), 160, 120), NAN, 1.0f, 10, BlobConfig{}, b).isOk());
 }
 
+TEST(DetectorBlob, PostWindowConfinesTheBlobBesideAPost) {
+  // The synthetic E (u 60..100) and a post over the frame's height at u 104..110, joined to the
+  // top arm by a bridge: the blob runs down the post to the ROI's edge.
+  std::vector<std::uint8_t> img;
+  drawE(img, 160, 120, 80.0f, 60.0f, 60.0f, 0.0f);
+  for (int v = 0; v < 120; ++v)
+    for (int u = 104; u <= 110; ++u) img[static_cast<std::size_t>(v) * 160 + u] = 40;
+  for (int v = 32; v <= 36; ++v)
+    for (int u = 99; u <= 103; ++u) img[static_cast<std::size_t>(v) * 160 + u] = 20;
+  const GrayView view(img.data(), 160, 120);
+  auto blob = std::make_unique<BlobExtractor>();
+  Blob b;
+  EXPECT_FALSE(blob->extract(view, 80.0f, 60.0f, 60, BlobConfig{}, b).isOk());
+  EXPECT_TRUE(b.touches_roi_edge);
+  int u0 = -7, u1 = -7;
+  ASSERT_TRUE(findPostWindow(view, 80, 60, 60, 80.0f, PostWindowConfig{}, u0, u1));
+  EXPECT_EQ(u0, 20);   // no post on the left: the ROI's edge
+  EXPECT_EQ(u1, 103);  // the column before the post
+  BlobConfig c;
+  c.column_min_u = u0;
+  c.column_max_u = u1;
+  const Status s = blob->extract(view, 80.0f, 60.0f, 60, c, b);
+  ASSERT_TRUE(s.isOk()) << s.message();
+  EXPECT_TRUE(blob->contains(80, 60));
+  EXPECT_TRUE(blob->contains(101, 34));    // the bridge, inside the window
+  EXPECT_FALSE(blob->contains(105, 60));   // the post
+  EXPECT_FALSE(blob->contains(105, 100));
+  // A seed on the post, or outside the window: no window, no blob.
+  EXPECT_FALSE(findPostWindow(view, 106, 60, 60, 80.0f, PostWindowConfig{}, u0, u1));
+  c.column_max_u = 70;
+  EXPECT_FALSE(blob->extract(view, 80.0f, 60.0f, 60, c, b).isOk());
+  // Without the post no window (u0, u1 untouched).
+  drawE(img, 160, 120, 80.0f, 60.0f, 60.0f, 0.0f);
+  u0 = u1 = -7;
+  EXPECT_FALSE(findPostWindow(view, 80, 60, 60, 80.0f, PostWindowConfig{}, u0, u1));
+  EXPECT_EQ(u0, -7);
+  EXPECT_EQ(u1, -7);
+}
+
 TEST(DetectorBlob, AcrossSmearJoinsShortVerticalRunsBetweenInkOnly) {
   // Two dark bars (rows 50-52, 58-60) joined by a light "stem" (rows 53-57, gray 150) at
   // columns 40-42; beside them a light run of the same gray from bar 1 down to row 70 (ending

@@ -19,6 +19,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 
 #include "signloc/fixed_vector.hpp"
 #include "signloc/image.hpp"
@@ -42,7 +43,30 @@ struct BlobConfig {
   /// an arm's end, whose vertical runs end in white). 0 = off.
   float across_threshold_gray = 0.0f;
   int across_run_max_px = 0;
+  /// Pixels left of column `column_min_u` or right of `column_max_u` (image columns) are not
+  /// ink: the blob is confined to a column window (the verifier's post cut, findPostWindow).
+  /// The defaults leave every column.
+  int column_min_u = 0;
+  int column_max_u = std::numeric_limits<int>::max();
 };
+
+/// A dark vertical band beside the E (a post, a person) joins the E's blob to the ROI's edge.
+/// findPostWindow scans the ROI of half-size roi_half_px around the seed (clipped to the image
+/// and to kMaxBlobRoiSide as BlobExtractor clips it) on every `row_step`-th row: a column is a post column
+/// when at least `min_dark_fraction` of its sampled pixels are darker than `threshold_gray`
+/// (an E spans a sixth of its ROI's height, a post all of it; the post's blur ramp is as tall as
+/// the post, so its columns count too). From the seed's column outwards, the first post column
+/// on each side bounds the window [u0, u1] (the ROI's edge where there is none). True when a
+/// post column bounds at least one side, the seed's column is not one, and the window keeps at
+/// least `min_window_fraction` of the ROI's width; false (u0, u1 untouched) otherwise.
+struct PostWindowConfig {
+  float min_dark_fraction = 0.8f;   ///< in (0, 1]
+  int row_step = 2;                 ///< >= 1
+  float min_window_fraction = 0.2f; ///< in [0, 1)
+};
+bool findPostWindow(const GrayView& image, int seed_u, int seed_v, int roi_half_px,
+                    float threshold_gray, const PostWindowConfig& config, int& u0,
+                    int& u1) noexcept;
 
 /// The local white level next to a dark seed: along the 8 rays from (u, v) (at most max_r
 /// pixels, inside the image), the running maximum up to the first fall of more than

@@ -21,6 +21,7 @@
 #include "signloc/detector/smear_check.hpp"
 #include "signloc/image.hpp"
 #include "signloc/profiling.hpp"
+#include "signloc/recent_cache.hpp"
 #include "signloc/status.hpp"
 
 namespace signloc {
@@ -112,6 +113,20 @@ struct VerifierConfig {
   /// A candidate smeared along u that passed the NCC: its quad fitted to the image under the
   /// blur (blur_refine.hpp) before the ring and the pose.
   BlurRefineConfig blur_refine;
+  /// The post cut: when every pass failed and the first blob reached its ROI's edge, a dark
+  /// vertical band beside the E (a post, a person; findPostWindow in the keypoint's ROI) bounds
+  /// a column window the blob is grown in once more (BlobConfig::column_min_u / column_max_u),
+  /// every later stage unchanged. probeBlob tries it too.
+  bool post_cut = true;
+  PostWindowConfig post_window;
+  /// A post-cut E is kept only when it ends in a lighter gap before the post: on the top and
+  /// bottom arms' rows (post on the right) and at 1/4, 1/2, 3/4 of the stem (post on the left),
+  /// the brightest pixel between the quad's side and the post's first column is at least this
+  /// many gray levels above the post two columns in. An E the post covers part of ends at the
+  /// post (its corners would be the post's edge). bench_detector --defects 300, "beside the E":
+  /// 12 -> 80.4 % of E >= 16 px, pose ok 98.4 %; 30 -> 79.1 %; no test: 87.2 %, pose ok 96.5 %
+  /// (and a 7.6 px-wrong quad in the "all" row).
+  float post_gap_min_gray = 12.0f;
   /// Run P3P on accepted signs (needs the geometry module; see poseSolverAvailable()).
   bool solve_pose = true;
   /// Refine each P3P solution on the four corners plus the white disc's rim edge points
@@ -186,11 +201,13 @@ class SignVerifier {
   /// region, the local-light retry at the larger ROI of a blob the smaller one held.
   /// lastPatch() is then the last patch resampled.
   void beginImage() noexcept {
-    memo_size_ = memo_next_ = fit_memo_size_ = fit_memo_next_ = 0;
+    memo_.clear();
+    fit_memo_.clear();
     memo_on_ = true;
   }
   void endImage() noexcept {
-    memo_size_ = memo_next_ = fit_memo_size_ = fit_memo_next_ = 0;
+    memo_.clear();
+    fit_memo_.clear();
     memo_on_ = false;
   }
   /// Steps of verify() pass `gate` (null: ungated); the caller owns it and resets it per frame.
@@ -206,6 +223,15 @@ class SignVerifier {
 
  private:
   enum class Stage { kBlob, kCorners, kNcc, kLater };
+  /// verify() without the post cut.
+  [[nodiscard]] Status verifyPasses(const GrayView& image, float centre_u, float centre_v,
+                                    int roi_half_px, int leak_retry_roi_half_px,
+                                    Detection& out) noexcept;
+  /// The post cut's blob config: `base` confined to the window beside a post around the seed
+  /// of `leaked` (a blob that reached its ROI's edge), at leaked.threshold, in the ROI of
+  /// half-size roi_half_px. False when there is no such window.
+  bool postCutBlob(const GrayView& image, const Blob& leaked, int roi_half_px,
+                   const BlobConfig& base, BlobConfig& out) const noexcept;
   /// verify() at one blob configuration; `failed` is the stage that rejected (kLater, `b` empty,
   /// when the step gate refused the step). Timed into the gate's cost estimate.
   [[nodiscard]] Status verifyWith(const GrayView& image, float centre_u, float centre_v,
@@ -267,16 +293,14 @@ class SignVerifier {
     Detection detection;
   };
   static constexpr int kMemoEntries = 8;  ///< the latest, replaced round robin
-  std::array<MemoEntry, kMemoEntries> memo_{};
-  int memo_size_ = 0, memo_next_ = 0;
+  RecentCache<MemoEntry, kMemoEntries> memo_;
   bool memo_on_ = false;
   /// Blur fits in this image, keyed by their start quad (the stage memo's key holds g_L too).
   struct FitMemoEntry {
     Quad start = zeroQuad();
     BlurRefineResult fit;
   };
-  std::array<FitMemoEntry, kMemoEntries> fit_memo_{};
-  int fit_memo_size_ = 0, fit_memo_next_ = 0;
+  RecentCache<FitMemoEntry, kMemoEntries> fit_memo_;
 };
 
 }  // namespace signloc
