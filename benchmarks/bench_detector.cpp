@@ -64,7 +64,8 @@ constexpr char kUsage[] =
     "    [--weights data/detector/perceptron.txt] [--photos DIR] [--show-pose-failures K]\n"
     "    [--show-misses K] [--perceptron-threshold T] [--seed-search-scales S]\n"
     "    [--refine-passes P]\n"
-    "    [--rim 0|1] [--ring 0|1] [--post-cut 0|1] [--post-gap-min-gray G]\n"
+    "    [--rim 0|1] [--ring 0|1] [--ring-no-ring-white F] [--post-cut 0|1]\n"
+    "    [--post-gap-min-gray G]\n"
     "    [--local-light 0|1] [--local-light-after-leak 0|1]\n"
     "    [--bridge-level L] [--bridge-check-smear 0|1] [--smear-bridge-level L]\n"
     "    [--smear-bridge-run-strokes K] [--smear-bridge-check-view 0|1]\n"
@@ -140,6 +141,8 @@ int main(int argc, char** argv) {
       config.verifier.halves_ncc = std::atoi(argv[i + 1]) != 0;
     else if (!std::strcmp(argv[i], "--ring"))
       config.verifier.ring.enabled = std::atoi(argv[i + 1]) != 0;
+    else if (!std::strcmp(argv[i], "--ring-no-ring-white"))
+      config.verifier.ring.min_no_ring_white_contrast = static_cast<float>(std::atof(argv[i + 1]));
     else if (!std::strcmp(argv[i], "--post-cut"))
       config.verifier.post_cut = std::atoi(argv[i + 1]) != 0;
     else if (!std::strcmp(argv[i], "--post-gap-min-gray"))

@@ -72,6 +72,9 @@ Status RingCheckConfig::validate() const noexcept {
   if (!(min_white_contrast >= 0.0f && min_white_contrast < 1.0f))
     return Status(StatusCode::kInvalidArgument,
                   "ring check min_white_contrast must be in [0, 1)");
+  if (!(min_no_ring_white_contrast >= min_white_contrast && min_no_ring_white_contrast <= 1.0f))
+    return Status(StatusCode::kInvalidArgument,
+                  "ring check min_no_ring_white_contrast must be in [min_white_contrast, 1]");
   if (max_failed_arc_directions < 0 || max_failed_arc_directions >= kRingDirections)
     return Status(StatusCode::kInvalidArgument,
                   "ring check max_failed_arc_directions must be in [0, kRingDirections)");
@@ -118,8 +121,9 @@ Status checkRing(const GrayView& image, const CameraModel& camera, const SignSpe
   const double r_white = 0.5 * (r_corner + spec.white_radius_m);
   const double r_ring = 0.5 * (spec.white_radius_m + spec.disc_radius_m);
   const float e_contrast = out.white - out.black;
-  // Per direction: the ring seen, no ring (the disc is seen but nothing darker beyond it), or
-  // unknown (the disc sample is not white: occluder, shade edge, outside the frame).
+  // Per direction: the ring seen, no ring (the disc is seen, bright, and nothing darker beyond
+  // it), or unknown (the disc sample is not white: occluder, shade edge, outside the frame; or
+  // without the ring but dim: a dark occluder over disc and ring alike).
   std::array<bool, kRingDirections> no_ring{};
   int seen = 0;
   for (int k = 0; k < kRingDirections; ++k) {
@@ -133,7 +137,7 @@ Status checkRing(const GrayView& image, const CameraModel& camera, const SignSpe
       continue;  // unknown
     if (w - r >= config.min_ring_depth * disc_contrast) {
       ++seen;
-    } else {
+    } else if (disc_contrast >= config.min_no_ring_white_contrast * e_contrast) {
       no_ring[static_cast<std::size_t>(k)] = true;
       ++out.failed_directions;
     }

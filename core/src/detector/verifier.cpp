@@ -452,7 +452,6 @@ Status SignVerifier::verifyRefined(const GrayView& image, Detection& out,
   };
   bool ring_done = false;
   if (seed_smeared_u_) {
-    PerfScope scope(perf_blur_refine_);
     const BlurRefineConfig& br = config_.blur_refine;
     // Keypoints on one E give its quad again at another g_L (and so another start L, by a few
     // hundredths of a pixel): the quad's first fit in this image is reused.
@@ -475,10 +474,12 @@ Status SignVerifier::verifyRefined(const GrayView& image, Detection& out,
       FitMemoEntry& m = fit_memo_.slot();
       m.start = out.corners;
       m.fit = BlurRefineResult{};
-      if (smear_px >= br.min_smear_px &&
-          !refineQuadUnderBlur(image, blur_template_, out.corners, smear_px, br, blur_work_,
-                               m.fit))
-        m.fit.kept = false;
+      if (smear_px >= br.min_smear_px) {
+        PerfScope scope(perf_blur_refine_);  // the fits themselves (not the ring, not memo hits)
+        if (!refineQuadUnderBlur(image, blur_template_, out.corners, smear_px, br, blur_work_,
+                                 m.fit))
+          m.fit.kept = false;
+      }
       fit = &m.fit;
       if (memo_on_) fit_memo_.commit();
     }

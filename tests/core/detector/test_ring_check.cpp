@@ -142,6 +142,35 @@ TEST(DetectorRingCheck, AcceptsTheSignBehindADarkPost) {
   ASSERT_TRUE(r.status.isOk()) << r.status.message();
 }
 
+TEST(DetectorRingCheck, AWideDarkPostIsUnknownNotNoRing) {
+  // A post of gray 90 over x > 0.10 m (the disc's whole right cap, past the ring): disc and ring
+  // samples on it are one level, 0.32 of the E's contrast above its black. Counted as "no ring"
+  // its arc spans ~10 directions (> 8); dimmer than min_no_ring_white_contrast (0.5) it is
+  // unknown and the ring is seen in the other 22.
+  const auto img = draw([](double x, double y) {
+    const double g = sign(x, y);
+    return g >= 0.0 && x > 0.10 ? 90.0 : g;
+  });
+  const Verified r = verify(img);
+  ASSERT_TRUE(r.status.isOk()) << r.status.message();
+  EXPECT_EQ(r.detection.ring_failed_arc, 0);
+  // The premise: with every disc-bright-enough direction judged (0.25), the post is no ring.
+  auto verifier = std::make_unique<SignVerifier>();
+  DetectorCamera camera;
+  camera.width = camera.height = kSide;
+  camera.cx = camera.cy = 99.5;
+  VerifierConfig config;
+  config.solve_pose = false;
+  config.ring.min_no_ring_white_contrast = config.ring.min_white_contrast;
+  ASSERT_TRUE(verifier->configure(SignSpec{}, camera, config, nullptr).isOk());
+  Detection d;
+  const Status s = verifier->verify(GrayView(img.data(), kSide, kSide),
+                                    static_cast<float>(kCentrePx), static_cast<float>(kCentrePx),
+                                    40, d);
+  EXPECT_EQ(s.code(), StatusCode::kNotFound);
+  EXPECT_GT(d.ring_failed_arc, 8);
+}
+
 TEST(DetectorRingCheck, AcceptsTheSignWithAShadedHalf) {
   // Light x 0.4 on the sign beyond x = 0.10 m (a shade edge between the E and the ring): the
   // shaded disc and ring are compared with each other, not with the lit E.
@@ -204,4 +233,11 @@ TEST(DetectorRingCheck, ConfigurationErrorsNameTheField) {
   config.ring.min_white_contrast = std::nanf("");
   s = verifier->configure(SignSpec{}, DetectorCamera{}, config, nullptr);
   EXPECT_NE(std::string(s.message()).find("min_white_contrast"), std::string::npos);
+  for (const float bad : {0.1f, 1.5f, std::nanf("")}) {  // below min_white_contrast, above 1
+    config = VerifierConfig{};
+    config.ring.min_no_ring_white_contrast = bad;
+    s = verifier->configure(SignSpec{}, DetectorCamera{}, config, nullptr);
+    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << bad;
+    EXPECT_NE(std::string(s.message()).find("min_no_ring_white_contrast"), std::string::npos);
+  }
 }

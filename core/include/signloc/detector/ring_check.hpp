@@ -13,7 +13,9 @@
 //   W_k - R_k >= min_ring_depth * (W_k - B)     (the ring is darker than the disc beside it),
 // with B / P_W the mean of the resampled E patch over the template's black / white pixels. A
 // direction passing the first test but not the second has no ring (white where the ring must
-// be); one failing the first is unknown (an occluder, a shade edge, outside the frame). Both
+// be), when its disc sample is bright (W_k - B >= min_no_ring_white_contrast * (P_W - B)); one
+// failing the first, or without the ring and dim, is unknown (an occluder, a shade edge, outside
+// the frame). Both
 // tests compare points a few pixels apart, so a lit/shaded half of the sign scales W_k, R_k
 // together and leaves them unchanged. The sign is accepted when every no-ring direction lies in
 // one arc of at most max_failed_arc_directions directions (one occluded or clipped sector) and
@@ -45,6 +47,13 @@ struct RingCheckConfig {
   /// white-minus-black (W - B >= f (P_W - B)); below it the direction does not see the disc (a
   /// shade edge, an occluder, the field's edge). In [0, 1).
   float min_white_contrast = 0.25f;
+  /// A direction without the ring counts as "no ring" only when its disc sample is at least this
+  /// bright (W - B >= f (P_W - B), f >= min_white_contrast); a dimmer one is unknown. A dark
+  /// post or person over the disc is one level at W and at R (no ring, were it the disc's
+  /// white) but dimmer than the disc: bench_detector --defects 300, "beside the E": 0.25 (the
+  /// contrast test alone) -> 80.4 %, 0.5 -> 89.9 % of E >= 16 px; every other row and the
+  /// distractors unchanged. In [min_white_contrast, 1].
+  float min_no_ring_white_contrast = 0.5f;
   /// Largest arc (in directions of kRingDirections) that may hold every no-ring direction:
   /// 8 = 90 degrees, one sector covered by a light occluder. In [0, kRingDirections).
   int max_failed_arc_directions = 8;
