@@ -88,6 +88,14 @@ run(3 localize ${RUN}/log.mcap ${ARGS} --frame-budget-ms 4 --frame-budget-reserv
 expect_match("${err}" "--frame-budget-reserve-ms: 4.5 must be less than --frame-budget-ms \\(4\\)"
              "reserve not below the budget")
 
+# --blur-refine takes 0 or 1; 0 replays with the detector's blur fit off.
+run(2 localize ${RUN}/log.mcap ${ARGS} --blur-refine 2 -o ${WORK_DIR}/bad)
+expect_match("${err}" "--blur-refine" "bad --blur-refine named")
+run(0 localize ${RUN}/log.mcap ${ARGS} --blur-refine 0 -o ${WORK_DIR}/no_fit)
+if(NOT EXISTS ${WORK_DIR}/no_fit/control_points.csv)
+  message(FATAL_ERROR "localize --blur-refine 0 wrote no control_points.csv")
+endif()
+
 # ---- a truncated log is reported and its readable part replayed -------------------------------
 file(SIZE ${RUN}/log.mcap size)
 math(EXPR half "${size} * 2 / 3")

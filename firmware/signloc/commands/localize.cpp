@@ -544,7 +544,8 @@ void registerLocalizeCommand(CLI::App& app, ToolContext& ctx) {
                   "budget [ms] (less than the budget; docs/realtime.md)")
       ->check(CLI::Range(0.0, 10000.0));
   cmd->add_option("--blur-refine", o.pipeline.blur_refine,
-                  "Detector: fit the quad and smear of a smeared E (1, default) or not (0)");
+                  "Detector: fit the quad and smear of a smeared E (1, default) or not (0)")
+      ->check(CLI::IsMember({"0", "1"}));
   cmd->add_option("--noise-scale", o.pipeline.noise_scale,
                   "Prediction noise = this x robot.yaml's odometry sigmas");
   cmd->add_flag("--slip-allowance", o.pipeline.slip_acceleration_allowance,
