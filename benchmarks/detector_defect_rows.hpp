@@ -286,8 +286,8 @@ inline void runDefectRows(Detector& det, const SignSpec& spec, const sim::SimCam
       "bench_detector --defects: %d renders per row over held-out photos / textures (seed %llu); "
       "recall within 50 deg of frontal\n",
       frames, static_cast<unsigned long long>(seed));
-  std::printf("  %-46s %14s %14s %9s %9s %7s\n", "defect", "recall E>=16", "recall 10-16",
-              "corner px", "pose ok", "false");
+  std::printf("  %-46s %14s %14s %8s %9s %9s %7s\n", "defect", "recall E>=16", "recall 10-16",
+              "E>=10", "corner px", "pose ok", "false");
   for (const DefectRow& row : defectRows()) {
     if (std::string(row.name).find(rows) == std::string::npos) continue;
     sim::SceneSampler sampler(cam, ranges, photos, seed);
@@ -361,9 +361,10 @@ inline void runDefectRows(Detector& det, const SignSpec& spec, const sim::SimCam
       }
     }
     auto pct = [](int a, int b) { return b ? 100.0 * a / b : 0.0; };
-    std::printf("  %-46s %6.1f %% %5d %6.1f %% %5d %9.3f %7.1f %% %7d\n", row.name, pct(f16, t16),
-                t16, pct(f10, t10), t10, true_det ? std::sqrt(se / (4.0 * true_det)) : 0.0,
-                pct(pose_ok, true_det), false_det);
+    std::printf("  %-46s %6.1f %% %5d %6.1f %% %5d %6.1f %% %9.3f %7.1f %% %7d\n", row.name,
+                pct(f16, t16), t16, pct(f10, t10), t10, pct(f16 + f10, t16 + t10),
+                true_det ? std::sqrt(se / (4.0 * true_det)) : 0.0, pct(pose_ok, true_det),
+                false_det);
     breakdowns.emplace_back(row.name, stages);
     if (row.occluder_probability > 0.0) places.emplace_back(row.name, place_counts);
   }
