@@ -5,6 +5,21 @@
 
 namespace signloc {
 
+namespace {
+/// The square ROI of half-size roi_half_px (at least 2, at most the fill's kMaxBlobRoiSide)
+/// around (cu, cv), clipped to the image; bounds inclusive.
+struct RoiBounds {
+  int u0, v0, u1, v1;
+};
+RoiBounds clipRoi(const GrayView& image, int cu, int cv, int roi_half_px) noexcept {
+  if (roi_half_px < 2) roi_half_px = 2;
+  if (2 * roi_half_px + 1 > limits::kMaxBlobRoiSide) roi_half_px = (limits::kMaxBlobRoiSide - 1) / 2;
+  return RoiBounds{std::max(0, cu - roi_half_px), std::max(0, cv - roi_half_px),
+                   std::min(image.width - 1, cu + roi_half_px),
+                   std::min(image.height - 1, cv + roi_half_px)};
+}
+}  // namespace
+
 float localWhiteLevel(const GrayView& image, int u, int v, float g_l, int max_r) noexcept {
   constexpr float kRise = 24.0f, kMinFall = 12.0f;
   // The two smallest ray maxima: the second is the result (one ray may cross a corner of the E
@@ -50,12 +65,8 @@ bool findPostWindow(const GrayView& image, int seed_u, int seed_v, int roi_half_
                     int& u1) noexcept {
   constexpr int kMaxSide = limits::kMaxBlobRoiSide;
   if (!image.contains(seed_u, seed_v) || config.row_step < 1) return false;
-  if (roi_half_px < 2) roi_half_px = 2;
-  if (2 * roi_half_px + 1 > kMaxSide) roi_half_px = (kMaxSide - 1) / 2;
-  const int x0 = std::max(0, seed_u - roi_half_px);
-  const int x1 = std::min(image.width - 1, seed_u + roi_half_px);
-  const int y0 = std::max(0, seed_v - roi_half_px);
-  const int y1 = std::min(image.height - 1, seed_v + roi_half_px);
+  const RoiBounds roi = clipRoi(image, seed_u, seed_v, roi_half_px);
+  const int x0 = roi.u0, x1 = roi.u1, y0 = roi.v0, y1 = roi.v1;
   const int ith = static_cast<int>(std::ceil(threshold_gray));
   std::array<std::uint16_t, kMaxSide> dark{};  // per column of the ROI
   int rows = 0;
@@ -112,14 +123,8 @@ Status BlobExtractor::grow(const GrayView& image, float centre_u, float centre_v
   const int cu = static_cast<int>(std::lround(centre_u));
   const int cv = static_cast<int>(std::lround(centre_v));
   if (!image.contains(cu, cv)) return Status(StatusCode::kOutOfRange, "blob centre outside image");
-  if (roi_half_px < 2) roi_half_px = 2;
-  if (2 * roi_half_px + 1 > kMaxRoiSide) roi_half_px = (kMaxRoiSide - 1) / 2;
-  int u0 = cu - roi_half_px, v0 = cv - roi_half_px;
-  int u1 = cu + roi_half_px, v1 = cv + roi_half_px;  // inclusive
-  if (u0 < 0) u0 = 0;
-  if (v0 < 0) v0 = 0;
-  if (u1 > image.width - 1) u1 = image.width - 1;
-  if (v1 > image.height - 1) v1 = image.height - 1;
+  const RoiBounds roi = clipRoi(image, cu, cv, roi_half_px);
+  const int u0 = roi.u0, v0 = roi.v0, u1 = roi.u1, v1 = roi.v1;  // inclusive
   roi_u0_ = u0;
   roi_v0_ = v0;
   roi_w_ = u1 - u0 + 1;

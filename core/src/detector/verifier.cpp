@@ -126,14 +126,14 @@ float SignVerifier::localLightThreshold(const GrayView& image, const Blob& b,
 }
 
 bool SignVerifier::postCutBlob(const GrayView& image, const Blob& leaked, int roi_half_px,
-                               const BlobConfig& base, BlobConfig& out) const noexcept {
+                               BlobConfig& out) const noexcept {
   if (!config_.post_cut || !leaked.touches_roi_edge || !(leaked.g_l < leaked.threshold))
     return false;
   int u0 = 0, u1 = 0;
   if (!findPostWindow(image, leaked.seed_u, leaked.seed_v, roi_half_px, leaked.threshold,
                       config_.post_window, u0, u1))
     return false;
-  out = base;
+  out = config_.blob;
   out.fixed_threshold_gray = leaked.threshold;
   out.column_min_u = u0;
   out.column_max_u = u1;
@@ -158,7 +158,7 @@ Status SignVerifier::probeBlob(const GrayView& image, float centre_u, float cent
   }
   // The post cut's verdict in full (no pixel budget): a windowed dark texture is large, and
   // the budget would let it pass.
-  if (postCutBlob(image, out, leak_retry_roi_half_px, config_.blob, c) &&
+  if (postCutBlob(image, out, leak_retry_roi_half_px, c) &&
       blob_.probe(image, centre_u, centre_v, leak_retry_roi_half_px, c, 0, retry_blob_))
     return Status::ok();
   return s;
@@ -173,7 +173,7 @@ Status SignVerifier::verify(const GrayView& image, float centre_u, float centre_
   // The post cut, in the keypoint's ROI (a post spans it; the larger ROI's retry finds the same
   // window or none).
   BlobConfig c;
-  if (!postCutBlob(image, last_blob_, leak_retry_roi_half_px, config_.blob, c)) return s;
+  if (!postCutBlob(image, last_blob_, leak_retry_roi_half_px, c)) return s;
   Stage failed = Stage::kLater;
   const Status sc = verifyWith(image, centre_u, centre_v, leak_retry_roi_half_px, c, retry_blob_,
                                retry_detection_, failed);

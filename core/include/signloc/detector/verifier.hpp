@@ -227,11 +227,11 @@ class SignVerifier {
   [[nodiscard]] Status verifyPasses(const GrayView& image, float centre_u, float centre_v,
                                     int roi_half_px, int leak_retry_roi_half_px,
                                     Detection& out) noexcept;
-  /// The post cut's blob config: `base` confined to the window beside a post around the seed
-  /// of `leaked` (a blob that reached its ROI's edge), at leaked.threshold, in the ROI of
+  /// The post cut's blob config: config_.blob confined to the window beside a post around the
+  /// seed of `leaked` (a blob that reached its ROI's edge), at leaked.threshold, in the ROI of
   /// half-size roi_half_px. False when there is no such window.
   bool postCutBlob(const GrayView& image, const Blob& leaked, int roi_half_px,
-                   const BlobConfig& base, BlobConfig& out) const noexcept;
+                   BlobConfig& out) const noexcept;
   /// verify() at one blob configuration; `failed` is the stage that rejected (kLater, `b` empty,
   /// when the step gate refused the step). Timed into the gate's cost estimate.
   [[nodiscard]] Status verifyWith(const GrayView& image, float centre_u, float centre_v,
