@@ -39,6 +39,14 @@ std::string SlamMapper::configure(const SlamMapperFiles& files, const SlamMapper
   if (const Status s = slam_->configure(fc); !s) return std::string(s.message());
   if (const Status s = slam_->initAtPose(robot_.initial_pose); !s)
     return files.robot + ": bad initial pose";
+  smoother_ = std::make_unique<SlamSmoother>();
+  SlamSmootherConfig sc = o.smoother;
+  sc.camera_x_m = robot_.camera_x_m;
+  sc.camera_y_m = robot_.camera_y_m;
+  if (const Status s = smoother_->configure(sc); !s) return std::string(s.message());
+  if (const Status s = smoother_->reset(robot_.initial_pose); !s)
+    return files.robot + ": bad initial pose";
+  last_smooth_error_.clear();
   wheel_ = WheelOdometry{};
   selector_ = OdometrySelector{};
   calibrator_ = OdometryCalibrator{};
@@ -68,6 +76,12 @@ bool SlamMapper::onWheelTicks(std::int64_t stamp_ns, std::int64_t left_ticks,
            .isOk())
     return false;
   ++counters_.predictions;
+  const double dt_s = wheel_.lastIntervalS();
+  if (c.source == OdometrySource::kVisual)
+    smoother_->addVisualMotion(c.velocity.v_mps * dt_s, c.velocity.omega_radps * dt_s, dt_s);
+  else
+    smoother_->addWheelMotion(v.value().v_mps * dt_s, v.value().omega_radps * dt_s);
+  if (smoother_->wantsKeyframe()) (void)smoother_->addKeyframe(stamp_ns, slam_->meanPose());
   return true;
 }
 
@@ -86,6 +100,9 @@ std::size_t SlamMapper::onFrame(std::int64_t stamp_ns, GrayView image) {
     return 0;
   }
   if (!detector_->detect(image, *found_)) return 0;
+  // The keyframe's guess: the filter's pose at the frame, before its detections move it.
+  const Pose2 guess = slam_->meanPose();
+  bool keyframe = false;
   std::size_t used = 0;
   for (const Detection& d : *found_) {
     SlamObservation ob;
@@ -95,15 +112,33 @@ std::size_t SlamMapper::onFrame(std::int64_t stamp_ns, GrayView image) {
     if (!slam_->observe(ob, stamp_ns).isOk()) continue;
     ++counters_.detections;
     ++used;
+    if (ob.range_m > options_.smoother_max_range_m) continue;
+    if (!keyframe) keyframe = smoother_->addKeyframe(stamp_ns, guess).isOk();
+    if (keyframe) (void)smoother_->addObservation(ob);  // overflow: counted by the smoother
   }
   return used;
 }
 
-platform::SignMap SlamMapper::map() const {
+platform::SignMap SlamMapper::map() {
   platform::SignMap out;
   if (!configured_) return out;
   FixedVector<SlamSign, limits::kMaxSlamSigns> signs;
   slam_->exportMap(&signs);
+  if (options_.smooth && !signs.empty()) {
+    OdometryCalibration cal =
+        options_.calibrate_odometry ? calibrator_.calibration() : OdometryCalibration{};
+    if (!options_.smooth_calibrated_distance) {
+      cal.b0 = 1.0;
+      cal.b1 = 0.0;
+    }
+    const Status s = smoother_->smooth(cal, &signs);
+    if (s) {
+      last_smooth_error_.clear();
+    } else {
+      ++counters_.smooth_failures;
+      last_smooth_error_ = std::string(s.message());
+    }
+  }
   for (std::size_t i = 0; i < signs.size(); ++i) {
     const SlamSign& s = signs[i];
     platform::MapSign m;

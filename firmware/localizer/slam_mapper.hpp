@@ -23,6 +23,7 @@
 #include "signloc/platform/run_files.hpp"
 #include "signloc/profiling.hpp"
 #include "signloc/slam/fastslam.hpp"
+#include "signloc/slam/slam_smoother.hpp"
 
 namespace signloc::firmware {
 
@@ -54,6 +55,20 @@ struct SlamMapperOptions {
   /// P3P solutions whose sign is tilted more than this from upright are dropped (localize's
   /// off-ground gate).
   double max_tilt_rad = 0.25;
+  /// map() smooths the filter's map with the keyframe graph (slam_smoother.hpp): the filter
+  /// decides which sign each detection shows, the graph of the whole drive so far places them.
+  /// Off: the heaviest particle's map as it is.
+  bool smooth = true;
+  /// The smoother's odometry takes its distance from the calibration's b0, b1 too (fitted to
+  /// the visual odometry, whose correlated speed error then sets the map's scale); off: from
+  /// robot.yaml's wheel radii, the heading from the calibration (the offline graph's default).
+  bool smooth_calibrated_distance = false;
+  /// Detections farther than this (camera to sign) stay out of the smoother. Farther than the
+  /// filter's 8 m: the graph weighs each by its range (paper-5 and campus-12 worst sign 0.06 m
+  /// with 16 m, 0.19 m with 8 m).
+  double smoother_max_range_m = 16.0;
+  /// The smoother's tuning; its camera position is set from robot.yaml.
+  SlamSmootherConfig smoother{};
 };
 
 struct SlamMapperCounters {
@@ -63,6 +78,8 @@ struct SlamMapperCounters {
   std::size_t wheel_readings = 0;
   std::size_t predictions = 0;
   std::size_t size_mismatch_frames = 0;  ///< frames whose size differs from calib.yaml's
+  std::size_t smooth_failures = 0;       ///< map() calls that kept the filter's map (reason logged
+                                         ///< in last_smooth_error)
 };
 
 class SlamMapper {
@@ -83,11 +100,16 @@ class SlamMapper {
   /// One gray camera frame: detections -> FastSlam::observe. Returns the detections used.
   std::size_t onFrame(std::int64_t stamp_ns, GrayView image);
 
-  /// The heaviest particle's map in localize's format (ids 0.., observations, covariance).
-  platform::SignMap map() const;
+  /// The heaviest particle's map in localize's format (ids 0.., observations, covariance),
+  /// smoothed by the keyframe graph unless options.smooth is off or the smoother fails (then
+  /// counted, its reason in lastSmoothError(), and the filter's map is returned).
+  platform::SignMap map();
   /// The particles' weighted mean pose.
   Pose2 pose() const { return slam_->meanPose(); }
   const FastSlam& slam() const { return *slam_; }
+  const SlamSmoother& smoother() const { return *smoother_; }
+  /// "" after a successful smoothing (or none yet), else why map() kept the filter's map.
+  const std::string& lastSmoothError() const { return last_smooth_error_; }
   const SlamMapperCounters& counters() const { return counters_; }
   const platform::RobotDescription& robot() const { return robot_; }
   int calibrationWidth() const { return camera_.width; }
@@ -100,6 +122,8 @@ class SlamMapper {
   DetectorCamera camera_{};
   std::unique_ptr<FixedVector<Detection, limits::kMaxDetectionsPerFrame>> found_;
   std::unique_ptr<FastSlam> slam_;
+  std::unique_ptr<SlamSmoother> smoother_;
+  std::string last_smooth_error_;
   WheelOdometry wheel_;
   OdometrySelector selector_;
   OdometryCalibrator calibrator_;

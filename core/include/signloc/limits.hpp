@@ -38,6 +38,12 @@ inline constexpr std::size_t kMaxSlamParticles = 512;
 /// Signs in one particle's map of the online SLAM, tentative ones (seen once) included; a sign
 /// that does not fit is counted (FastSlamCounters::sign_overflow) and not mapped.
 inline constexpr std::size_t kMaxSlamSigns = 32;
+/// Keyframes of the online map's smoother (slam/slam_smoother.hpp): one per camera frame with a
+/// detection used, ~14 min of continuous sightings at 5 Hz (~400 B each). Later keyframes are
+/// counted (SlamSmootherCounters::keyframe_overflow) and the filter's map is exported unsmoothed.
+inline constexpr std::size_t kMaxSlamKeyframes = 4096;
+/// Detections the smoother keeps (~230 B each); overflow counted likewise.
+inline constexpr std::size_t kMaxSlamGraphObservations = 6144;
 /// Verified signs reported for one frame.
 inline constexpr std::size_t kMaxDetectionsPerFrame = 8;
 /// Candidate "centre of E" keypoints examined per frame before giving up.

@@ -26,6 +26,8 @@ struct OnlineOptions {
   double heading_bias_sigma = FastSlamConfig{}.sigma_heading_bias_rad_per_m;
   double turn_scale_sigma = FastSlamConfig{}.sigma_turn_scale;
   bool calibrate_odometry = firmware::SlamMapperOptions{}.calibrate_odometry;
+  bool smooth = firmware::SlamMapperOptions{}.smooth;
+  double smooth_max_range_m = firmware::SlamMapperOptions{}.smoother_max_range_m;
 };
 OnlineOptions g_online;
 
@@ -65,6 +67,12 @@ void addOnlineSlamOptions(CLI::App* cmd) {
   cmd->add_option("--turn-scale-sigma", g_online.turn_scale_sigma,
                   "--online: spread of the particles' constant turn-scale error")
       ->check(CLI::Range(0.0, 1.0));
+  cmd->add_flag("--smooth,!--no-smooth", g_online.smooth,
+                "--online: smooth the filter's map with the keyframe graph of the drive so far "
+                "(on by default)");
+  cmd->add_option("--smooth-max-range", g_online.smooth_max_range_m,
+                  "--online: detections farther than this stay out of the smoothing, m")
+      ->check(CLI::Range(0.5, 100.0));
   cmd->add_option("--distance-sigma", g_online.distance_sigma,
                   "--online: prediction position noise per sqrt(m) driven, m")
       ->check(CLI::Range(0.0, 1.0));
@@ -91,6 +99,8 @@ int runOnlineSlam(ToolContext& ctx, const std::string& log, const firmware::Slam
   mo.slam.sigma_heading_bias_rad_per_m = g_online.heading_bias_sigma;
   mo.slam.sigma_turn_scale = g_online.turn_scale_sigma;
   mo.calibrate_odometry = g_online.calibrate_odometry;
+  mo.smooth = g_online.smooth;
+  mo.smoother_max_range_m = g_online.smooth_max_range_m;
   std::string err = mapper->configure(files, mo, ctx.perf);
   platform::RecordingReader reader;
   if (err.empty()) {
@@ -165,6 +175,20 @@ int runOnlineSlam(ToolContext& ctx, const std::string& log, const firmware::Slam
       static_cast<unsigned long long>(sc.proposals),
       static_cast<unsigned long long>(sc.resamples),
       static_cast<unsigned long long>(sc.far_detections), g_online.max_range_m);
+  const SlamSmootherCounters& gc = mapper->smoother().counters();
+  if (g_online.smooth) {
+    if (mapper->lastSmoothError().empty())
+      std::printf(
+          "  smoothed: %llu keyframes, %llu detections (%llu associated, %llu outside every "
+          "sign's gate), %d Gauss-Newton iterations, cost %.1f; %zu bytes of graph\n",
+          static_cast<unsigned long long>(gc.keyframes),
+          static_cast<unsigned long long>(gc.observations),
+          static_cast<unsigned long long>(gc.associated),
+          static_cast<unsigned long long>(gc.unassociated), gc.last_iterations, gc.last_cost,
+          SlamSmoother::bytes());
+    else
+      std::printf("  not smoothed (the filter's map): %s\n", mapper->lastSmoothError().c_str());
+  }
   for (const platform::MapSign& s : map->signs)
     std::printf(
         "  sign %d: x %.3f m, y %.3f m, z %.3f m, yaw %.2f deg, sigma %.3f m / %.2f deg, %lld "
