@@ -10,6 +10,12 @@
 //
 //   build/host-release/benchmarks/bench_fastslam [--batches B]
 //
+//   3. SlamSmoother::smooth() (core/include/signloc/slam/slam_smoother.hpp), the export's
+//      keyframe graph, on a synthetic drive of K keyframes (two laps of a 6 m circle, 12 signs
+//      on an 8.5 m circle facing in, the nearest in view seen from each keyframe; wheels biased
+//      0.003 rad/m, undone by the calibration handed in): median of 5 smooths, with its
+//      Gauss-Newton iterations.
+//
 // Timing: batches of 64 consecutive observe() calls (a detection matching one of the signs,
 // alternating signs; the EKF update, the weights, the ESS resampling when it falls and the
 // tentative-sign sweep included) timed with steady_clock; the figure is the median over batches
@@ -26,6 +32,7 @@
 #include <vector>
 
 #include "signloc/slam/fastslam.hpp"
+#include "signloc/slam/slam_smoother.hpp"
 
 namespace {
 
@@ -102,6 +109,68 @@ void run(std::size_t n, int batches, bool proposal) {
               o.median_ns <= 1000.0 ? "" : "  (target 1 us NOT met)");
 }
 
+void runSmoother(std::size_t keyframes) {
+  auto g = std::make_unique<signloc::SlamSmoother>();
+  if (!g->configure(signloc::SlamSmootherConfig{}) || !g->reset({6.0, 0.0, M_PI / 2.0})) {
+    std::fprintf(stderr, "bench_fastslam: smoother configure failed\n");
+    std::exit(1);
+  }
+  const double lap_m = 2.0 * M_PI * 6.0;
+  const double step_m = 2.0 * lap_m / static_cast<double>(keyframes);
+  const double turn = step_m / 6.0;
+  const double bias = 0.003;  // rad per metre in the raw wheels
+  double yaw = M_PI / 2.0;
+  double x = 6.0, y = 0.0;
+  signloc::FixedVector<signloc::SlamSign, signloc::limits::kMaxSlamSigns> truth;
+  for (std::size_t k = 0; k < kSigns; ++k) {
+    const double a = 2.0 * M_PI * static_cast<double>(k) / static_cast<double>(kSigns);
+    signloc::SlamSign* s = truth.emplace_back();
+    s->mean = {8.5 * std::cos(a), 8.5 * std::sin(a), std::remainder(a + M_PI, 2 * M_PI)};
+    s->covariance = Eigen::Vector3d(0.01, 0.01, 0.001).asDiagonal();
+  }
+  for (std::size_t i = 1; i < keyframes; ++i) {
+    x += step_m * std::cos(yaw + 0.5 * turn);
+    y += step_m * std::sin(yaw + 0.5 * turn);
+    yaw += turn;
+    g->addWheelMotion(step_m, turn + bias * step_m);
+    if (!g->addKeyframe(static_cast<std::int64_t>(i), {x, y, yaw})) break;
+    // The sign nearest ahead: the one at the robot's polar angle + 0.4 rad.
+    const double a = std::atan2(y, x) + 0.4;
+    const std::size_t k = static_cast<std::size_t>(
+        std::lround(a / (2.0 * M_PI) * static_cast<double>(kSigns)) % static_cast<long>(kSigns) +
+        static_cast<long>(kSigns)) % kSigns;
+    const double dx = truth[k].mean(0) - x, dy = truth[k].mean(1) - y;
+    const double c = std::cos(yaw), sn = std::sin(yaw);
+    SlamObservation ob;
+    ob.count = 1;
+    ob.solutions[0] = {c * dx + sn * dy, -sn * dx + c * dy, 1.0,
+                       std::remainder(truth[k].mean(2) - yaw, 2 * M_PI)};
+    ob.range_m = std::hypot(dx, dy);
+    (void)g->addObservation(ob);
+  }
+  signloc::OdometryCalibration cal;
+  cal.a0 = -bias;
+  std::vector<double> ms;
+  int iterations = 0;
+  for (int r = 0; r < 5; ++r) {
+    auto signs = truth;
+    const auto t0 = std::chrono::steady_clock::now();
+    const signloc::Status st = g->smooth(cal, &signs);
+    const auto t1 = std::chrono::steady_clock::now();
+    if (!st) {
+      std::fprintf(stderr, "bench_fastslam: smooth failed: %s\n", st.message());
+      std::exit(1);
+    }
+    iterations = g->counters().last_iterations;
+    ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+  }
+  std::sort(ms.begin(), ms.end());
+  std::printf("  K = %4zu keyframes, %zu detections, %zu signs: smooth %7.2f ms (%d iterations, "
+              "%.2f ms each)\n",
+              g->keyframes(), g->observations(), truth.size(), ms[ms.size() / 2], iterations,
+              ms[ms.size() / 2] / std::max(1, iterations));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -131,5 +200,10 @@ int main(int argc, char** argv) {
               batches, kBatch);
   for (const bool proposal : {false, true})
     for (std::size_t n : {100u, 200u, 500u}) run(n, batches, proposal);
+  std::printf("smoother: sizeof(SlamSmoother) = %zu bytes (%zu keyframes, %zu detections, %zu "
+              "signs)\n",
+              sizeof(signloc::SlamSmoother), signloc::limits::kMaxSlamKeyframes,
+              signloc::limits::kMaxSlamGraphObservations, signloc::limits::kMaxSlamSigns);
+  for (std::size_t k : {500u, 1000u, 2500u, 4000u}) runSmoother(k);
   return 0;
 }

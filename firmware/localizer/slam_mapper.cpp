@@ -39,6 +39,7 @@ std::string SlamMapper::configure(const SlamMapperFiles& files, const SlamMapper
   if (const Status s = slam_->configure(fc); !s) return std::string(s.message());
   if (const Status s = slam_->initAtPose(robot_.initial_pose); !s)
     return files.robot + ": bad initial pose";
+  smooth_perf_ = perf != nullptr ? perf->add("slam.smooth", PerfKind::kElapsed) : nullptr;
   smoother_ = std::make_unique<SlamSmoother>();
   SlamSmootherConfig sc = o.smoother;
   sc.camera_x_m = robot_.camera_x_m;
@@ -131,7 +132,11 @@ platform::SignMap SlamMapper::map() {
       cal.b0 = 1.0;
       cal.b1 = 0.0;
     }
-    const Status s = smoother_->smooth(cal, &signs);
+    Status s = Status::ok();
+    {
+      PerfScope scope(smooth_perf_);
+      s = smoother_->smooth(cal, &signs);
+    }
     if (s) {
       last_smooth_error_.clear();
     } else {

@@ -124,6 +124,7 @@ class SlamMapper {
   std::unique_ptr<FastSlam> slam_;
   std::unique_ptr<SlamSmoother> smoother_;
   std::string last_smooth_error_;
+  PerfCounter* smooth_perf_ = nullptr;  ///< "slam.smooth": each map()'s smoothing
   WheelOdometry wheel_;
   OdometrySelector selector_;
   OdometryCalibrator calibrator_;
