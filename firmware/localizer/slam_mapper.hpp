@@ -5,9 +5,12 @@
 //   -> OdometrySelector (slip switch) -> FastSlam::predictDt;
 //   each camera frame -> Detector (SIFT -> perceptron -> blob/corners -> NCC -> P3P) -> each
 //   detection's upright P3P solutions in {R} (camera extrinsics from robot.yaml)
-//   -> FastSlam::observe.
+//   -> FastSlam::observe (which sign each detection shows);
+//   the raw wheel steps, the visual odometry's steps while slipping and the detections to
+//   smoother_max_range_m -> SlamSmoother (keyframe graph); map() smooths the filter's exported
+//   map with it (where the signs are).
 // The map frame is robot.yaml's initial_pose (the start pose; required). No map file is read.
-// The large objects (detector, FastSlam) are allocated once in configure(); the per-sample calls
+// The large objects (detector, FastSlam, SlamSmoother) are allocated once in configure(); the per-sample calls
 // do not allocate.
 #pragma once
 

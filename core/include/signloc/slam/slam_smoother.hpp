@@ -19,12 +19,13 @@
 //     visual odometry's part (while slipping); sigma_xy^2 = a^2 d + c_v^2 t_v + floor^2,
 //     sigma_yaw^2 = b^2 d + c^2 |dtheta| + e_v^2 t_v + floor^2 (t_v: seconds on the visual
 //     odometry);
-//   - observation X_i -> S_j: r = X_i (+) z_k - S_j, z_k the P3P solution (the sign in {R})
-//     whose whitened residual is smallest at the current estimate (max-mixture, Olson &
-//     Agarwal, IJRR 2013); its line of sight from the camera divided by (1 + q r) (the range
-//     bias of the apparent size); Sigma = R(beta) diag(sigma_r^2, sigma_b^2) R(beta)' (+)
-//     sigma_yaw^2, beta the line of sight in {M}, sigma_r = a + b r^2, sigma_b = c + d r,
-//     sigma_yaw = e + f r^2; Huber kernel on the whitened norm.
+//   - observation X_i -> S_j, in {R}: r = (R_i' (s_j - p_i) - z_k, yaw_j - yaw_i - yaw_k), z_k
+//     the P3P solution (the sign in {R}) whose whitened residual is smallest at the current
+//     estimate (max-mixture, Olson & Agarwal, IJRR 2013), its line of sight from the camera
+//     divided by (1 + q r) (the range bias of the apparent size); Sigma = R(beta) diag(sigma_r^2,
+//     sigma_b^2) R(beta)' (+) sigma_yaw^2 with beta the measured line of sight in {R} (a constant
+//     of the measurement, so Gauss-Newton's fixed point is the cost's minimum), sigma_r = a +
+//     b r^2, sigma_b = c + d r, sigma_yaw = e + f r^2; Huber kernel on the whitened norm.
 // Association: each detection to the sign of the handed map that its keyframe's guess (the
 // filter's mean pose when it was taken) explains best within a gate; the rest stay out.
 // Solve: the normal equations [A B; B' C] with A block-tridiagonal (the keyframe chain) are
@@ -134,7 +135,8 @@ class SlamSmoother {
   [[nodiscard]] Status addObservation(const SlamObservation& observation) noexcept;
 
   /// Associates the observations with `signs` (the filter's map, order kept), optimises the
-  /// keyframes and those signs with the odometry through `calibration`, and writes the
+  /// keyframes (from their guesses, on every call) and those signs with the odometry through
+  /// `calibration`, and writes the
   /// smoothed means and marginal covariances back into `signs` (observation counts unchanged).
   /// Signs no observation was associated with are left as they were. Errors (signs untouched):
   /// no keyframe after the start, an overflowed graph, a non-finite or singular solve.
