@@ -10,8 +10,8 @@
 //   smoother_max_range_m -> SlamSmoother (keyframe graph); map() smooths the filter's exported
 //   map with it (where the signs are).
 // The map frame is robot.yaml's initial_pose (the start pose; required). No map file is read.
-// The large objects (detector, FastSlam, SlamSmoother) are allocated once in configure(); the per-sample calls
-// do not allocate.
+// The large objects (detector, FastSlam, SlamSmoother) are allocated once in configure(); the
+// per-sample calls do not allocate.
 #pragma once
 
 #include <cstdint>
