@@ -76,6 +76,9 @@ Status SlamSmoother::configure(const SlamSmootherConfig& c) noexcept {
       !positive(c.assoc_sigma_yaw_rad) || !positive(c.assoc_gate_sq))
     return {StatusCode::kInvalidArgument,
             "slam smoother: association sigmas and gate must be > 0 (the per-metre term >= 0)"};
+  if (!nonNegative(c.merge_radius_m) || c.max_merges < 0 || c.max_merges > 32)
+    return {StatusCode::kInvalidArgument,
+            "slam smoother: merge_radius_m must be >= 0 and max_merges in 0..32"};
   if (!positive(c.keyframe_distance_m) || !positive(c.keyframe_turn_rad))
     return {StatusCode::kInvalidArgument,
             "slam smoother: keyframe_distance_m and keyframe_turn_rad must be > 0"};
@@ -288,6 +291,8 @@ bool SlamSmoother::step(const OdometryCalibration& cal, std::size_t m, double* c
   for (std::size_t j = 0; j < m; ++j) {
     sign_diag_[j].setZero();
     rhs_s_[j].setZero();
+    sign_cost_[j] = 0.0;
+    sign_count_[j] = 0;
   }
   double cost = 0.0;
   const SlamSmootherConfig& g = config_;
@@ -392,6 +397,8 @@ bool SlamSmoother::step(const OdometryCalibration& cal, std::size_t m, double* c
     double h;
     huber(best_e2, g.huber_k, &robust, &h);
     cost += robust;
+    sign_cost_[j] += robust;
+    ++sign_count_[j];
     const Matrix3 W = h * best_W;
     // r = [R' (s - p) - z; s_yaw - yaw - z_yaw]: J_X = [-R', dR'/dyaw (s - p); 0 0 -1],
     // J_S = [R' 0; 0 1].
@@ -491,6 +498,38 @@ bool SlamSmoother::step(const OdometryCalibration& cal, std::size_t m, double* c
   return true;
 }
 
+bool SlamSmoother::solveOnce(const OdometryCalibration& calibration,
+                             const IVector<SlamSign>& signs) noexcept {
+  const std::size_t m = signs.size();
+  associate(signs);
+  for (std::size_t i = 0; i < n_; ++i) {
+    kx_[i] = gx_[i];
+    ky_[i] = gy_[i];
+    kyaw_[i] = gyaw_[i];
+  }
+  for (std::size_t j = 0; j < m; ++j) sign_est_[j] = signs[j].mean;
+  int it = 0;
+  double cost = 0.0;
+  for (; it < config_.iterations; ++it) {
+    double max_step = 0.0;
+    if (!step(calibration, m, &cost, &max_step)) {
+      for (std::size_t i = 0; i < n_; ++i) {
+        kx_[i] = gx_[i];
+        ky_[i] = gy_[i];
+        kyaw_[i] = gyaw_[i];
+      }
+      return false;
+    }
+    if (max_step < 1e-4) {
+      ++it;
+      break;
+    }
+  }
+  counters_.last_iterations = it;
+  counters_.last_cost = cost;
+  return true;
+}
+
 Status SlamSmoother::smooth(const OdometryCalibration& calibration,
                             IVector<SlamSign>* signs) noexcept {
   if (!configured_ || n_ == 0 || signs == nullptr)
@@ -507,35 +546,46 @@ Status SlamSmoother::smooth(const OdometryCalibration& calibration,
       !finite(calibration.b1))
     return {StatusCode::kInvalidArgument, "slam smoother: non-finite odometry calibration"};
   ++counters_.smooths;
-  associate(*signs);
-  for (std::size_t i = 0; i < n_; ++i) {
-    kx_[i] = gx_[i];
-    ky_[i] = gy_[i];
-    kyaw_[i] = gyaw_[i];
-  }
-  for (std::size_t j = 0; j < m; ++j) sign_est_[j] = (*signs)[j].mean;
-  int it = 0;
-  double cost = 0.0;
-  for (; it < config_.iterations; ++it) {
-    double max_step = 0.0;
-    if (!step(calibration, m, &cost, &max_step)) {
-      for (std::size_t i = 0; i < n_; ++i) {
-        kx_[i] = gx_[i];
-        ky_[i] = gy_[i];
-        kyaw_[i] = gyaw_[i];
-      }
+  counters_.merged = 0;
+  // On a copy: a failed solve after a merge leaves the caller's map as it was.
+  work_.clear();
+  for (std::size_t j = 0; j < m; ++j) (void)work_.push_back((*signs)[j]);
+  for (int pass = 0;; ++pass) {
+    if (!solveOnce(calibration, work_))
       return {StatusCode::kInvalidArgument, "slam smoother: singular or non-finite solve"};
+    if (pass >= config_.max_merges || !(config_.merge_radius_m > 0.0)) break;
+    // The closest pair of observed signs within the merge radius.
+    const std::size_t mm = work_.size();
+    double best = config_.merge_radius_m * config_.merge_radius_m;
+    std::size_t pa = mm;
+    std::size_t pb = mm;
+    for (std::size_t a = 0; a < mm; ++a) {
+      if (sign_count_[a] == 0) continue;
+      for (std::size_t b = a + 1; b < mm; ++b) {
+        if (sign_count_[b] == 0) continue;
+        const double dx = sign_est_[a](0) - sign_est_[b](0);
+        const double dy = sign_est_[a](1) - sign_est_[b](1);
+        if (dx * dx + dy * dy < best) {
+          best = dx * dx + dy * dy;
+          pa = a;
+          pb = b;
+        }
+      }
     }
-    if (max_step < 1e-4) {
-      ++it;
-      break;
-    }
+    if (pa == mm) break;
+    const double mean_a = sign_cost_[pa] / static_cast<double>(sign_count_[pa]);
+    const double mean_b = sign_cost_[pb] / static_cast<double>(sign_count_[pb]);
+    const std::size_t keep = mean_a <= mean_b ? pa : pb;
+    const std::size_t drop = keep == pa ? pb : pa;
+    work_[keep].observations += work_[drop].observations;
+    for (std::size_t j = drop; j + 1 < mm; ++j) work_[j] = work_[j + 1];
+    work_.pop_back();
+    ++counters_.merged;
   }
-  counters_.last_iterations = it;
-  counters_.last_cost = cost;
-  for (std::size_t j = 0; j < m; ++j) {
+  const std::size_t m_out = work_.size();
+  for (std::size_t j = 0; j < m_out; ++j) {
     if (sign_diag_[j].isZero(0.0)) continue;
-    SlamSign& out = (*signs)[j];
+    SlamSign& out = work_[j];
     out.mean = sign_est_[j];
     // The sign's marginal: its block of the Schur complement's inverse.
     for (int col = 0; col < 3; ++col) {
@@ -546,6 +596,8 @@ Status SlamSmoother::smooth(const OdometryCalibration& calibration,
     }
     out.covariance = 0.5 * (out.covariance + out.covariance.transpose()).eval();
   }
+  signs->clear();
+  for (std::size_t j = 0; j < m_out; ++j) (void)signs->push_back(work_[j]);
   return Status::ok();
 }
 

@@ -180,11 +180,13 @@ int runOnlineSlam(ToolContext& ctx, const std::string& log, const firmware::Slam
     if (mapper->lastSmoothError().empty())
       std::printf(
           "  smoothed: %llu keyframes, %llu detections (%llu associated, %llu outside every "
-          "sign's gate), %d Gauss-Newton iterations, cost %.1f; %zu bytes of graph\n",
+          "sign's gate), %llu signs merged, %d Gauss-Newton iterations, cost %.1f; %zu bytes of "
+          "graph\n",
           static_cast<unsigned long long>(gc.keyframes),
           static_cast<unsigned long long>(gc.observations),
           static_cast<unsigned long long>(gc.associated),
-          static_cast<unsigned long long>(gc.unassociated), gc.last_iterations, gc.last_cost,
+          static_cast<unsigned long long>(gc.unassociated),
+          static_cast<unsigned long long>(gc.merged), gc.last_iterations, gc.last_cost,
           SlamSmoother::bytes());
     else
       std::printf("  not smoothed (the filter's map): %s\n", mapper->lastSmoothError().c_str());

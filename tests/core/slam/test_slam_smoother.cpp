@@ -30,6 +30,8 @@ using Map = FixedVector<SlamSign, limits::kMaxSlamSigns>;
 struct Scene {
   std::vector<Pose2> signs;
   Map handed;  ///< the signs through the guess at their first sighting
+  SlamSign decoy;  ///< sign 0 through the wrong solution of its first two-solution detection
+  bool has_decoy = false;
   std::size_t detections = 0;
 };
 
@@ -82,6 +84,15 @@ void drive(SlamSmoother* g, Scene* scene, std::uint64_t seed) {
         keyframe = true;
       }
       ASSERT_TRUE(g->addObservation(ob).isOk());
+      if (j == 0 && ob.count == 2 && !scene->has_decoy) {
+        const SignInRobotPose& w = ob.solutions[0];
+        const double gc = std::cos(guess.yaw_rad), gs = std::sin(guess.yaw_rad);
+        scene->decoy.mean = {guess.x_m + gc * w.x_m - gs * w.y_m, guess.y_m + gs * w.x_m + gc * w.y_m,
+                             wrap(guess.yaw_rad + w.yaw_rad)};
+        scene->decoy.covariance = Eigen::Vector3d(0.01, 0.01, 0.001).asDiagonal();
+        scene->decoy.observations = 7;
+        scene->has_decoy = true;
+      }
       if (!seen[j]) {
         seen[j] = true;
         SlamSign* h = scene->handed.emplace_back();
@@ -155,6 +166,41 @@ TEST(SlamSmoother, PlacesTheSignsWithTheCalibratedOdometry) {
   EXPECT_GT(uncal, after) << "the calibration is applied to the raw steps";
 }
 
+TEST(SlamSmoother, MergesASignTheFilterMappedTwice) {
+  auto g = std::make_unique<SlamSmoother>();
+  ASSERT_TRUE(g->configure(SlamSmootherConfig{}).isOk());
+  Scene scene;
+  drive(g.get(), &scene, 3);
+  ASSERT_TRUE(scene.has_decoy);
+  OdometryCalibration cal;
+  cal.a0 = -kHeadingBiasPerM;
+  // The filter's map with sign 0 twice: once through its wrong P3P solution, listed last.
+  Map with_decoy = scene.handed;
+  ASSERT_NE(with_decoy.push_back(scene.decoy), false);
+  const std::uint32_t first_count = with_decoy[0].observations;
+  ASSERT_TRUE(g->smooth(cal, &with_decoy).isOk());
+  EXPECT_EQ(g->counters().merged, 1u);
+  ASSERT_EQ(with_decoy.size(), 4u) << "the decoy merged into sign 0";
+  int summed = 0;
+  for (const SlamSign& m : with_decoy) summed += m.observations == first_count + 7u;
+  EXPECT_EQ(summed, 1) << "the kept sign carries both counts";
+  double yaw = 0.0;
+  EXPECT_LT(worstError(with_decoy, scene.signs, &yaw), 0.03);
+  EXPECT_LT(yaw, 0.01) << "the sign that fits its detections kept";
+  // Premise: without the merge the decoy stays a second sign.
+  SlamSmootherConfig no_merge;
+  no_merge.merge_radius_m = 0.0;
+  auto g2 = std::make_unique<SlamSmoother>();
+  ASSERT_TRUE(g2->configure(no_merge).isOk());
+  Scene scene2;
+  drive(g2.get(), &scene2, 3);
+  Map kept = scene2.handed;
+  ASSERT_NE(kept.push_back(scene2.decoy), false);
+  ASSERT_TRUE(g2->smooth(cal, &kept).isOk());
+  EXPECT_EQ(g2->counters().merged, 0u);
+  EXPECT_EQ(kept.size(), 5u);
+}
+
 TEST(SlamSmoother, SmoothDoesNotAllocate) {
   auto g = std::make_unique<SlamSmoother>();
   ASSERT_TRUE(g->configure(SlamSmootherConfig{}).isOk());
@@ -197,6 +243,11 @@ TEST(SlamSmoother, BadInputIsRejectedAndNamed) {
   c = SlamSmootherConfig{};
   c.obs_range_bias_per_m = 0.5;
   EXPECT_FALSE(g->configure(c));
+  c = SlamSmootherConfig{};
+  c.merge_radius_m = -1.0;
+  s = g->configure(c);
+  ASSERT_FALSE(s);
+  EXPECT_NE(std::string(s.message()).find("merge_radius_m"), std::string::npos);
   EXPECT_FALSE(g->reset({0.0, 0.0, 0.0})) << "not configured";
 
   ASSERT_TRUE(g->configure(SlamSmootherConfig{}).isOk());

@@ -86,6 +86,12 @@ struct SlamSmootherConfig {
   /// the odometry factor models a step as one arc, which a longer path with turns is not.
   double keyframe_distance_m = 0.3;
   double keyframe_turn_rad = 0.15;
+  /// Two smoothed signs closer than this are one sign the filter mapped twice (a mirror P3P
+  /// solution kept as a second sign: paper-5 s7): the one whose detections fit worse (mean
+  /// robust cost) is removed, its detections re-associated and the graph solved again (at most
+  /// max_merges times). The offline graph's merge radius; 0 = never merge.
+  double merge_radius_m = 0.75;
+  int max_merges = 4;
   /// Gauss-Newton iterations (at most; stops when no step exceeds 0.1 mm / 0.01 mrad).
   int iterations = 10;
   /// The camera's position in {R} (the lines of sight start there), m.
@@ -102,6 +108,7 @@ struct SlamSmootherCounters {
   std::uint64_t smooths = 0;
   std::uint64_t associated = 0;    ///< in the last smooth()
   std::uint64_t unassociated = 0;  ///< in the last smooth(): outside every sign's gate
+  std::uint64_t merged = 0;        ///< in the last smooth(): signs merged into another
   int last_iterations = 0;
   double last_cost = 0.0;  ///< sum of the whitened squared residuals after the last smooth()
 };
@@ -138,7 +145,9 @@ class SlamSmoother {
   /// keyframes (from their guesses, on every call) and those signs with the odometry through
   /// `calibration`, and writes the
   /// smoothed means and marginal covariances back into `signs` (observation counts unchanged).
-  /// Signs no observation was associated with are left as they were. Errors (signs untouched):
+  /// Signs no observation was associated with are left as they were; a merged sign is removed
+  /// (the others keep their order) and its observation count added to the kept one. Errors
+  /// (signs untouched):
   /// no keyframe after the start, an overflowed graph, a non-finite or singular solve.
   [[nodiscard]] Status smooth(const OdometryCalibration& calibration,
                               IVector<SlamSign>* signs) noexcept;
@@ -172,6 +181,8 @@ class SlamSmoother {
   bool step(const OdometryCalibration& calibration, std::size_t m, double* cost,
             double* max_step) noexcept;
   void associate(const IVector<SlamSign>& signs) noexcept;
+  /// Associates with `signs` and runs Gauss-Newton from the guesses; false: the solve failed.
+  bool solveOnce(const OdometryCalibration& calibration, const IVector<SlamSign>& signs) noexcept;
   /// A y = v with the block-Thomas factors (keyframes 1..n-1; index 0 of v is keyframe 1).
   void solveChain(const Vector3* v, Vector3* y) noexcept;
   /// chol_ = L with L L' = schur_'s leading dim x dim block; false when not positive definite.
@@ -205,6 +216,9 @@ class SlamSmoother {
   std::array<Matrix3, kMaxSigns> sign_diag_{};  ///< C_jj
   std::array<Vector3, kMaxSigns> rhs_s_{};
   std::array<Vector3, kMaxSigns> sign_est_{};   ///< the signs' current estimate
+  FixedVector<SlamSign, kMaxSigns> work_;       ///< smooth()'s copy of the handed map
+  std::array<double, kMaxSigns> sign_cost_{};   ///< robust cost of each sign's detections
+  std::array<std::size_t, kMaxSigns> sign_count_{};  ///< and their number (last step)
   SchurMatrix schur_ = SchurMatrix::Zero();
   SchurVector schur_rhs_ = SchurVector::Zero();
   SchurVector schur_step_ = SchurVector::Zero();
