@@ -49,8 +49,8 @@ add_test(NAME core_has_no_heap_references
 # Worst-case stack per thread entry, from GCC's frame sizes and call graph of this build
 # (scripts/stack-budget; docs/realtime.md). Each entry is a function a thread runs: the sensor
 # threads (SensorThread::run -> CameraThread / EncoderThread::step -> the camera or encoder
-# backend, resolved through their virtual calls) and the localizer's handlers on signlocd's main
-# loop, plus core's own entry points for programs that call core directly. The limit of 32 KiB is
+# backend, resolved through their virtual calls) and the localizer's and the slam mapper's
+# handlers on signlocd's main loop, plus core's own entry points for programs that call core directly. The limit of 32 KiB is
 # the budget a thread of the daemon is held to (its stack is the 8 MiB default; 32 KiB also fits
 # a small RTOS-style stack); a call outside the tree (libc, libstdc++, libv4l2) is charged 1 KiB.
 # Bounded recursion: std::map copy/erase of recording metadata (red-black tree height <= 64).
@@ -98,6 +98,9 @@ if(SIGNLOC_STACK_USAGE AND Python3_FOUND)
     "CameraThread::step\\("
     "EncoderThread::step\\("
     "firmware::Localizer::on(Frame|WheelTicks|VisualOdometry)\\("
+    "firmware::SlamMapper::(onFrame|onWheelTicks|onVisualOdometry|map)\\("
+    "signloc::SlamSmoother::smooth\\("
+    "signloc::FastSlam::(observe|predictDt)\\("
     "signloc::Detector::detect\\("
     "signloc::SiftDetector::detect\\("
     "signloc::ParticleFilter::(predict|predictDt|correct|resampleIfNeeded)\\(")
