@@ -26,6 +26,8 @@ std::string SlamMapper::configure(const SlamMapperFiles& files, const SlamMapper
     return "slam: noise_scale must be a finite number > 0";
   if (!(o.max_tilt_rad > 0.0) || !(o.max_tilt_rad < 1.5707963267948966))
     return "slam: max_tilt_rad must be in (0, pi/2)";
+  if (!(o.smoother_max_range_m > 0.0) || !std::isfinite(o.smoother_max_range_m))
+    return "slam: smoother_max_range_m must be a finite number > 0";
   FastSlamConfig fc = o.slam;
   if (o.particles < 1 || static_cast<std::size_t>(o.particles) > FastSlam::kCapacity)
     return "slam: particles must be in 1.." + std::to_string(FastSlam::kCapacity);
@@ -118,6 +120,13 @@ std::size_t SlamMapper::onFrame(std::int64_t stamp_ns, GrayView image) {
     if (keyframe) (void)smoother_->addObservation(ob);  // overflow: counted by the smoother
   }
   return used;
+}
+
+std::size_t SlamMapper::filterSignCount() const {
+  if (!configured_) return 0;
+  FixedVector<SlamSign, limits::kMaxSlamSigns> signs;
+  slam_->exportMap(&signs);
+  return signs.size();
 }
 
 platform::SignMap SlamMapper::map() {

@@ -107,6 +107,9 @@ class SlamMapper {
   /// smoothed by the keyframe graph unless options.smooth is off or the smoother fails (then
   /// counted, its reason in lastSmoothError(), and the filter's map is returned).
   platform::SignMap map();
+  /// Signs in the filter's exported map (the heaviest particle's seen often enough), unsmoothed:
+  /// cheap, for status lines.
+  std::size_t filterSignCount() const;
   /// The particles' weighted mean pose.
   Pose2 pose() const { return slam_->meanPose(); }
   const FastSlam& slam() const { return *slam_; }

@@ -88,7 +88,14 @@ void SlamMode::onSample(const platform::SensorSample& s, GrayView image) {
 }
 
 bool SlamMode::writeMap(const char* why) {
-  const std::string err = writeSignMapAtomically(config_.map, mapper_->map());
+  const platform::SignMap map = mapper_->map();
+  if (mapper_->lastSmoothError() != last_smooth_error_) {
+    last_smooth_error_ = mapper_->lastSmoothError();
+    if (!last_smooth_error_.empty())
+      std::printf("signlocd: slam: %s map not smoothed (the filter's map is written): %s\n", why,
+                  last_smooth_error_.c_str());
+  }
+  const std::string err = writeSignMapAtomically(config_.map, map);
   if (!err.empty()) {
     if (err != last_error_) std::printf("signlocd: slam: %s map write failed: %s\n", why, err.c_str());
     last_error_ = err;
@@ -96,6 +103,7 @@ bool SlamMode::writeMap(const char* why) {
   }
   last_error_.clear();
   ++writes_;
+  written_signs_ = map.signs.size();
   return true;
 }
 
@@ -104,7 +112,7 @@ void SlamMode::printStatus() const {
   const Pose2 p = mapper_->pose();
   std::printf(" | slam detections=%zu signs=%zu map_writes=%zu%s | estimate t=%.3fs x=%.3fm "
               "y=%.3fm theta=%.4frad\n",
-              c.detections, mapper_->map().signs.size(), writes_,
+              c.detections, mapper_->filterSignCount(), writes_,
               last_error_.empty() ? "" : " (last write FAILED)",
               static_cast<double>(last_sensor_ns_) / 1e9, p.x_m, p.y_m, p.yaw_rad);
 }
@@ -115,7 +123,7 @@ bool SlamMode::finish() {
   const SlamMapperCounters& c = mapper_->counters();
   std::printf("signlocd: slam: %zu frames, %zu detections, %zu wheel readings; %zu signs written "
               "to %s (%zu writes)%s\n",
-              c.frames, c.detections, c.wheel_readings, mapper_->map().signs.size(),
+              c.frames, c.detections, c.wheel_readings, written_signs_,
               config_.map.c_str(), writes_, ok ? "" : " -- the final write FAILED");
   return ok;
 }

@@ -55,6 +55,8 @@ class SlamMode {
   std::int64_t next_write_ns_ = INT64_MIN;
   std::size_t writes_ = 0;
   std::string last_error_;
+  std::string last_smooth_error_;  ///< the smoother's last reason to keep the filter's map
+  std::size_t written_signs_ = 0;  ///< signs in the last map written
 };
 
 }  // namespace signloc::firmware
