@@ -34,6 +34,7 @@
 #include "signloc/sim/scenario.hpp"
 #include "signloc/sim/sign_frame_renderer.hpp"
 #include "signloc/sim/simulator.hpp"
+#include "temp_path.hpp"
 
 using namespace signloc;
 using firmware::Localizer;
@@ -94,16 +95,10 @@ sim::Scenario makeScenario() {
 /// fresh directory once per process (ctest runs each test in its own process, possibly in
 /// parallel).
 struct TestFiles {
-  std::string dir;
+  test::TempDir tmp{"localizer"};
+  std::string dir = tmp.path();
   LocalizerFiles files;
   TestFiles() {
-    std::string tmpl = ::testing::TempDir() + "signloc_localizer_XXXXXX";
-    std::vector<char> buf(tmpl.begin(), tmpl.end());
-    buf.push_back('\0');
-    const char* made = mkdtemp(buf.data());
-    EXPECT_NE(made, nullptr) << tmpl;
-    owned_ = made != nullptr;
-    dir = owned_ ? std::string(made) : ::testing::TempDir();
     const sim::Scenario sc = makeScenario();
     const sim::RunDescription run = sim::runDescriptionOf(sc, kStart);
     files.map = dir + "/map.yaml";
@@ -115,13 +110,6 @@ struct TestFiles {
     EXPECT_EQ(platform::writeCameraCalibration(files.calib, run.calib), "");
     EXPECT_EQ(platform::writeRobotDescription(files.robot, run.robot), "");
   }
-  ~TestFiles() {
-    std::error_code ec;
-    if (owned_) std::filesystem::remove_all(dir, ec);  // only the directory mkdtemp made
-  }
-
- private:
-  bool owned_ = false;
 };
 
 const TestFiles& testFiles() {

@@ -19,6 +19,7 @@
 #include "signloc/sim/ground_camera.hpp"
 #include "signloc/sim/scenario.hpp"
 #include "signloc/sim/simulator.hpp"
+#include "temp_path.hpp"
 
 using namespace signloc;
 
@@ -42,15 +43,10 @@ sim::Scenario makeScenario() {
 }
 
 struct Files {
-  std::string dir;
+  test::TempDir tmp{"ground_vo"};
+  std::string dir = tmp.path();
   firmware::LocalizerFiles files;
   Files() {
-    std::string tmpl = ::testing::TempDir() + "signloc_ground_vo_XXXXXX";
-    std::vector<char> buf(tmpl.begin(), tmpl.end());
-    buf.push_back('\0');
-    const char* made = mkdtemp(buf.data());
-    EXPECT_NE(made, nullptr);
-    dir = made != nullptr ? made : ::testing::TempDir();
     const sim::RunDescription run = sim::runDescriptionOf(makeScenario(), kStart);
     files = {dir + "/map.yaml", dir + "/calib.yaml", dir + "/robot.yaml",
              std::string(SIGNLOC_SOURCE_DIR) + "/data/signs/parking-e.yaml",
@@ -58,10 +54,6 @@ struct Files {
     EXPECT_EQ(platform::writeSignMap(files.map, run.map), "");
     EXPECT_EQ(platform::writeCameraCalibration(files.calib, run.calib), "");
     EXPECT_EQ(platform::writeRobotDescription(files.robot, run.robot), "");
-  }
-  ~Files() {
-    std::error_code ec;
-    if (dir.find("signloc_ground_vo_") != std::string::npos) std::filesystem::remove_all(dir, ec);
   }
 };
 

@@ -5,10 +5,7 @@
 // scripts/eval-slam).
 #include <gtest/gtest.h>
 
-#include <stdlib.h>
-
 #include <cmath>
-#include <filesystem>
 #include <limits>
 #include <string>
 #include <vector>
@@ -17,6 +14,7 @@
 #include "signloc/sim/scenario.hpp"
 #include "signloc/sim/simulator.hpp"
 #include "slam_mapper.hpp"
+#include "temp_path.hpp"
 
 using namespace signloc;
 using firmware::SlamMapper;
@@ -27,16 +25,10 @@ namespace {
 
 /// calib.yaml and robot.yaml (with a start pose) of a one-sign scenario in a fresh directory.
 struct MapperFiles {
-  std::string dir;
+  test::TempDir tmp{"slam_mapper"};
+  std::string dir = tmp.path();
   SlamMapperFiles files;
   MapperFiles() {
-    std::string tmpl = ::testing::TempDir() + "signloc_slam_mapper_XXXXXX";
-    std::vector<char> buf(tmpl.begin(), tmpl.end());
-    buf.push_back('\0');
-    const char* made = mkdtemp(buf.data());
-    EXPECT_NE(made, nullptr) << tmpl;
-    owned_ = made != nullptr;
-    dir = owned_ ? std::string(made) : ::testing::TempDir();
     sim::Scenario sc;
     sc.name = "slam-mapper-unit";
     sc.signs = {{5.0, 0.0, 0.9, 3.14159265358979323846}};
@@ -55,13 +47,6 @@ struct MapperFiles {
     EXPECT_EQ(platform::writeCameraCalibration(files.calib, run.calib), "");
     EXPECT_EQ(platform::writeRobotDescription(files.robot, run.robot), "");
   }
-  ~MapperFiles() {
-    std::error_code ec;
-    if (owned_) std::filesystem::remove_all(dir, ec);
-  }
-
- private:
-  bool owned_ = false;
 };
 
 }  // namespace
