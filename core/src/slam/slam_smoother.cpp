@@ -76,6 +76,9 @@ Status SlamSmoother::configure(const SlamSmootherConfig& c) noexcept {
       !positive(c.assoc_sigma_yaw_rad) || !positive(c.assoc_gate_sq))
     return {StatusCode::kInvalidArgument,
             "slam smoother: association sigmas and gate must be > 0 (the per-metre term >= 0)"};
+  if (!nonNegative(c.odom_heading_per_m_prior_sigma))
+    return {StatusCode::kInvalidArgument,
+            "slam smoother: odom_heading_per_m_prior_sigma must be >= 0"};
   if (!nonNegative(c.merge_radius_m) || c.max_merges < 0 || c.max_merges > 32)
     return {StatusCode::kInvalidArgument,
             "slam smoother: merge_radius_m must be >= 0 and max_merges in 0..32"};
@@ -283,10 +286,19 @@ void SlamSmoother::solveChain(const Vector3* v, Vector3* y) noexcept {
 bool SlamSmoother::step(const OdometryCalibration& cal, std::size_t m, double* cost_out,
                         double* max_step) noexcept {
   const std::size_t K = n_ - 1;  // unknown keyframes 1..n-1 at index 0..K-1
+  const bool est_k = config_.odom_heading_per_m_prior_sigma > 0.0;
   for (std::size_t a = 0; a < K; ++a) {
     diag_[a].setZero();
     upper_[a].setZero();
     rhs_x_[a].setZero();
+    bk_[a].setZero();
+  }
+  ck_ = 0.0;
+  rhs_k_ = 0.0;
+  if (est_k) {
+    const double ik = 1.0 / (config_.odom_heading_per_m_prior_sigma * config_.odom_heading_per_m_prior_sigma);
+    ck_ = ik;
+    rhs_k_ = -ik * heading_bias_;
   }
   for (std::size_t j = 0; j < m; ++j) {
     sign_diag_[j].setZero();
@@ -299,7 +311,8 @@ bool SlamSmoother::step(const OdometryCalibration& cal, std::size_t m, double* c
   // Odometry factors: keyframe i-1 -> i.
   for (std::size_t i = 1; i < n_; ++i) {
     const double d = cal.b0 * wheel_d_[i] + cal.b1 * wheel_turn_[i] + visual_d_[i];
-    const double t = cal.a0 * wheel_d_[i] + cal.a1 * wheel_turn_[i] + visual_turn_[i];
+    const double t0 = cal.a0 * wheel_d_[i] + cal.a1 * wheel_turn_[i] + visual_turn_[i];
+    const double t = t0 + heading_bias_ * d;
     const Eigen::Vector3d delta = arcStep(d, t);
     const double ad = std::fabs(d);
     const double vs = visual_s_[i];
@@ -331,6 +344,13 @@ bool SlamSmoother::step(const OdometryCalibration& cal, std::size_t m, double* c
     const std::size_t b = i - 1;  // keyframe i's unknown index
     diag_[b] += JnW * Jn;
     rhs_x_[b] -= JnW * e;
+    if (est_k) {  // d e / d k = (0, 0, -d)
+      const Eigen::Vector3d Jk(0.0, 0.0, -d);
+      ck_ += w(2) * d * d;
+      rhs_k_ += w(2) * d * e(2);
+      bk_[b] += JnW * Jk;
+      if (p >= 1) bk_[p - 1] += JpW * Jk;
+    }
     if (p >= 1) {
       const std::size_t a = p - 1;
       diag_[a] += JpW * Jp;
@@ -462,10 +482,26 @@ bool SlamSmoother::step(const OdometryCalibration& cal, std::size_t m, double* c
       }
     }
   }
+  const Eigen::Index ki = static_cast<Eigen::Index>(3 * m);  // the heading bias's index
+  if (est_k) {
+    schur_(ki, ki) = ck_;
+    schur_rhs_(ki) = rhs_k_;
+    solveChain(rhs_x_.data(), sol_.data());
+    for (std::size_t a = 0; a < K; ++a) schur_rhs_(ki) -= bk_[a].dot(sol_[a]);
+    solveChain(bk_.data(), sol_.data());  // A^-1 B_k
+    for (std::size_t a = 0; a < K; ++a) schur_(ki, ki) -= bk_[a].dot(sol_[a]);
+    for (std::size_t o = 0; o < n_obs_; ++o) {
+      const Observation& ob = obs_[o];
+      if (ob.sign < 0 || ob.keyframe == 0) continue;
+      const Eigen::Vector3d v = ob.b_block.transpose() * sol_[ob.keyframe - 1];
+      schur_.block<3, 1>(3 * ob.sign, ki) -= v;
+      schur_.block<1, 3>(ki, 3 * ob.sign) -= v.transpose();
+    }
+  }
   for (Eigen::Index r = 0; r < kMaxDim; ++r)
     for (Eigen::Index c = r + 1; c < kMaxDim; ++c)
       schur_(r, c) = schur_(c, r) = 0.5 * (schur_(r, c) + schur_(c, r));
-  if (!factorSchur(3 * m)) return false;
+  if (!factorSchur(3 * m + (est_k ? 1 : 0))) return false;
   solveSchur();
   if (!schur_step_.allFinite()) return false;
   // Keyframe step: A^-1 (rhs_x - B dS).
@@ -475,6 +511,8 @@ bool SlamSmoother::step(const OdometryCalibration& cal, std::size_t m, double* c
     if (ob.sign < 0 || ob.keyframe == 0) continue;
     col_[ob.keyframe - 1] -= ob.b_block * schur_step_.segment<3>(3 * ob.sign);
   }
+  if (est_k)
+    for (std::size_t a = 0; a < K; ++a) col_[a] -= bk_[a] * schur_step_(ki);
   solveChain(col_.data(), sol_.data());
   double biggest = 0.0;
   for (std::size_t a = 0; a < K; ++a) {
@@ -494,6 +532,7 @@ bool SlamSmoother::step(const OdometryCalibration& cal, std::size_t m, double* c
     sign_est_[j] += dj;
     sign_est_[j](2) = det::wrapAngle(sign_est_[j](2));
   }
+  if (est_k) heading_bias_ += schur_step_(ki);
   *max_step = biggest;
   return true;
 }
@@ -508,6 +547,7 @@ bool SlamSmoother::solveOnce(const OdometryCalibration& calibration,
     kyaw_[i] = gyaw_[i];
   }
   for (std::size_t j = 0; j < m; ++j) sign_est_[j] = signs[j].mean;
+  heading_bias_ = 0.0;
   int it = 0;
   double cost = 0.0;
   for (; it < config_.iterations; ++it) {

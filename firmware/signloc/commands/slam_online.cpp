@@ -28,6 +28,7 @@ struct OnlineOptions {
   bool calibrate_odometry = firmware::SlamMapperOptions{}.calibrate_odometry;
   bool smooth = firmware::SlamMapperOptions{}.smooth;
   double smooth_max_range_m = firmware::SlamMapperOptions{}.smoother_max_range_m;
+  double smooth_heading_sigma = SlamSmootherConfig{}.odom_heading_per_m_prior_sigma;
 };
 OnlineOptions g_online;
 
@@ -70,6 +71,10 @@ void addOnlineSlamOptions(CLI::App* cmd) {
   cmd->add_flag("--smooth,!--no-smooth", g_online.smooth,
                 "--online: smooth the filter's map with the keyframe graph of the drive so far "
                 "(on by default)");
+  cmd->add_option("--smooth-heading-bias-sigma", g_online.smooth_heading_sigma,
+                  "--online: estimate a heading error per metre with the map, this prior sigma "
+                  "(rad/m; 0: held at 0)")
+      ->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--smooth-max-range", g_online.smooth_max_range_m,
                   "--online: detections farther than this stay out of the smoothing, m")
       ->check(CLI::Range(0.5, 100.0));
@@ -101,6 +106,7 @@ int runOnlineSlam(ToolContext& ctx, const std::string& log, const firmware::Slam
   mo.calibrate_odometry = g_online.calibrate_odometry;
   mo.smooth = g_online.smooth;
   mo.smoother_max_range_m = g_online.smooth_max_range_m;
+  mo.smoother.odom_heading_per_m_prior_sigma = g_online.smooth_heading_sigma;
   std::string err = mapper->configure(files, mo, ctx.perf);
   platform::RecordingReader reader;
   if (err.empty()) {

@@ -166,6 +166,32 @@ TEST(SlamSmoother, PlacesTheSignsWithTheCalibratedOdometry) {
   EXPECT_GT(uncal, after) << "the calibration is applied to the raw steps";
 }
 
+TEST(SlamSmoother, EstimatesTheHeadingErrorPerMetreWithTheMap) {
+  // The wheels' bias left in the odometry (identity calibration): with the heading term the
+  // graph finds it (each step turns by t + k d) and places the signs as the calibrated run does.
+  SlamSmootherConfig c;
+  c.odom_heading_per_m_prior_sigma = 0.01;
+  auto g = std::make_unique<SlamSmoother>();
+  ASSERT_TRUE(g->configure(c).isOk());
+  Scene scene;
+  drive(g.get(), &scene, 1);
+  Map with_k = scene.handed;
+  ASSERT_TRUE(g->smooth(OdometryCalibration{}, &with_k).isOk());
+  EXPECT_NEAR(g->headingBiasPerM(), -kHeadingBiasPerM, 0.0003);
+  double yaw = 0.0;
+  const double err_k = worstError(with_k, scene.signs, &yaw);
+  EXPECT_LT(err_k, 0.03);
+  // Premise: the same graph without the term leaves the bias in the map.
+  auto g0 = std::make_unique<SlamSmoother>();
+  ASSERT_TRUE(g0->configure(SlamSmootherConfig{}).isOk());
+  Scene scene0;
+  drive(g0.get(), &scene0, 1);
+  Map without = scene0.handed;
+  ASSERT_TRUE(g0->smooth(OdometryCalibration{}, &without).isOk());
+  EXPECT_EQ(g0->headingBiasPerM(), 0.0);
+  EXPECT_GT(worstError(without, scene0.signs, &yaw), 2.0 * err_k);
+}
+
 TEST(SlamSmoother, MergesASignTheFilterMappedTwice) {
   auto g = std::make_unique<SlamSmoother>();
   ASSERT_TRUE(g->configure(SlamSmootherConfig{}).isOk());
@@ -203,7 +229,9 @@ TEST(SlamSmoother, MergesASignTheFilterMappedTwice) {
 
 TEST(SlamSmoother, SmoothDoesNotAllocate) {
   auto g = std::make_unique<SlamSmoother>();
-  ASSERT_TRUE(g->configure(SlamSmootherConfig{}).isOk());
+  SlamSmootherConfig c;
+  c.odom_heading_per_m_prior_sigma = 0.002;  // the heading term's path too
+  ASSERT_TRUE(g->configure(c).isOk());
   Scene scene;
   drive(g.get(), &scene, 2);
   OdometryCalibration cal;
@@ -243,6 +271,11 @@ TEST(SlamSmoother, BadInputIsRejectedAndNamed) {
   c = SlamSmootherConfig{};
   c.obs_range_bias_per_m = 0.5;
   EXPECT_FALSE(g->configure(c));
+  c = SlamSmootherConfig{};
+  c.odom_heading_per_m_prior_sigma = -0.001;
+  s = g->configure(c);
+  ASSERT_FALSE(s);
+  EXPECT_NE(std::string(s.message()).find("odom_heading_per_m_prior_sigma"), std::string::npos);
   c = SlamSmootherConfig{};
   c.merge_radius_m = -1.0;
   s = g->configure(c);

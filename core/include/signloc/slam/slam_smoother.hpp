@@ -63,6 +63,10 @@ struct SlamSmootherConfig {
   double odom_visual_sigma_yaw_per_sqrt_s = 0.014;
   double odom_floor_sigma_xy_m = 0.001;
   double odom_floor_sigma_yaw_rad = 0.0005;
+  /// > 0: a heading error per metre driven k (rad/m) is estimated with the map, prior N(0, this^2):
+  /// each step turns by t + k d (the calibration's a0 error, white to the odometry noise model).
+  /// 0: held at zero.
+  double odom_heading_per_m_prior_sigma = 0.0;
   /// Observation noise of one P3P solution, r the range (the offline graph's): along the line of
   /// sight a + b r^2, across it c + d r, the facing e + f r^2.
   double obs_sigma_range_m = 0.01;
@@ -156,6 +160,9 @@ class SlamSmoother {
   std::size_t observations() const noexcept { return n_obs_; }
   /// Keyframe i's pose after the last smooth() (its guess before one).
   Pose2 keyframe(std::size_t i) const noexcept { return {kx_[i], ky_[i], kyaw_[i]}; }
+  /// The heading error per metre estimated by the last smooth() (odom_heading_per_m_prior_sigma
+  /// > 0; else 0), rad/m: each step was taken to turn by t + k d.
+  double headingBiasPerM() const noexcept { return heading_bias_; }
   const SlamSmootherCounters& counters() const noexcept { return counters_; }
   const SlamSmootherConfig& config() const noexcept { return config_; }
   /// Bytes of this object (fixed; what the graph can hold).
@@ -173,7 +180,7 @@ class SlamSmoother {
   };
   using Matrix3 = Eigen::Matrix3d;
   using Vector3 = Eigen::Vector3d;
-  static constexpr int kMaxDim = 3 * static_cast<int>(kMaxSigns);
+  static constexpr int kMaxDim = 3 * static_cast<int>(kMaxSigns) + 1;  ///< + the heading bias
   using SchurMatrix = Eigen::Matrix<double, kMaxDim, kMaxDim>;
   using SchurVector = Eigen::Matrix<double, kMaxDim, 1>;
 
@@ -213,6 +220,9 @@ class SlamSmoother {
   std::array<Vector3, kMaxKeyframes> col_{};    ///< scratch: a column of B / its solve
   std::array<Vector3, kMaxKeyframes> sol_{};    ///< scratch: A^-1 (...)
   std::array<Vector3, kMaxKeyframes> fwd_{};    ///< scratch: forward substitution
+  std::array<Vector3, kMaxKeyframes> bk_{};     ///< the heading bias's column of B
+  double heading_bias_ = 0.0;                   ///< k, rad per metre (estimated when enabled)
+  double ck_ = 0.0, rhs_k_ = 0.0;               ///< its diagonal and right-hand side
   std::array<Matrix3, kMaxSigns> sign_diag_{};  ///< C_jj
   std::array<Vector3, kMaxSigns> rhs_s_{};
   std::array<Vector3, kMaxSigns> sign_est_{};   ///< the signs' current estimate
