@@ -455,11 +455,16 @@ bool SlamSmoother::step(const OdometryCalibration& cal, std::size_t m, double* c
         sign_diag_[j];
     schur_rhs_.segment<3>(static_cast<Eigen::Index>(3 * j)) = rhs_s_[j];
   }
-  solveChain(rhs_x_.data(), sol_.data());
+  const Eigen::Index ki = static_cast<Eigen::Index>(3 * m);  // the heading bias's index
+  solveChain(rhs_x_.data(), sol_.data());  // A^-1 rhs_x, for every reduced right-hand side
   for (std::size_t o = 0; o < n_obs_; ++o) {
     const Observation& ob = obs_[o];
     if (ob.sign < 0 || ob.keyframe == 0) continue;
     schur_rhs_.segment<3>(3 * ob.sign) -= ob.b_block.transpose() * sol_[ob.keyframe - 1];
+  }
+  if (est_k) {
+    schur_rhs_(ki) = rhs_k_;
+    for (std::size_t a = 0; a < K; ++a) schur_rhs_(ki) -= bk_[a].dot(sol_[a]);
   }
   for (std::size_t j = 0; j < m; ++j) {
     if (sign_diag_[j].isZero(0.0)) continue;
@@ -482,12 +487,8 @@ bool SlamSmoother::step(const OdometryCalibration& cal, std::size_t m, double* c
       }
     }
   }
-  const Eigen::Index ki = static_cast<Eigen::Index>(3 * m);  // the heading bias's index
   if (est_k) {
     schur_(ki, ki) = ck_;
-    schur_rhs_(ki) = rhs_k_;
-    solveChain(rhs_x_.data(), sol_.data());
-    for (std::size_t a = 0; a < K; ++a) schur_rhs_(ki) -= bk_[a].dot(sol_[a]);
     solveChain(bk_.data(), sol_.data());  // A^-1 B_k
     for (std::size_t a = 0; a < K; ++a) schur_(ki, ki) -= bk_[a].dot(sol_[a]);
     for (std::size_t o = 0; o < n_obs_; ++o) {
