@@ -13,7 +13,9 @@
 // --sift-* override trainedDetectorSiftParams() (only meaningful with weights trained on them).
 // --defects N prints instead one row per camera defect on N renders each, and the distractor
 // set (detector_defect_rows.hpp, docs/camera-defects.md); --defect-rows: only the rows whose
-// name contains TEXT.
+// name contains TEXT. The last row, "all, posts as often as in the scenario", draws the posts
+// with the frequencies of --occlusion-scenario's sign views (default paper-5-real, seeds 1 ..
+// --occlusion-seeds, 3; "" leaves the row out; sim/occlusion_stats.hpp), printed above the table.
 // --detections-csv (with --defects) writes one line per detection of a sign: row, E height,
 // view angle, smear across the left and the top sides (px), corner RMS (px), pose ok.
 // --show-misses prints, for missed signs without a keypoint on the E, the keypoints within one
@@ -38,7 +40,10 @@
 #include "signloc/detector/detector.hpp"
 #include "signloc/platform/perceptron_file.hpp"
 #include "signloc/platform/sign_spec_file.hpp"
+#include "signloc/sim/occlusion_stats.hpp"
+#include "signloc/sim/scenario.hpp"
 #include "signloc/sim/scenes.hpp"
+#include "signloc/sim/simulator.hpp"
 #include "detector_defect_rows.hpp"
 
 using namespace signloc;
@@ -74,7 +79,8 @@ constexpr char kUsage[] =
     "    [--vertical-smear-min-px P] [--vertical-smear-check-view 0|1]\n"
     "    [--halves-ncc 0|1] [--stage-times 0|1] [--prefilter 0|1] [--prefilter-max-pixels N]\n"
     "    [--frame-budget-ms B]\n"
-    "    [--defects N [--distractor-frames M] [--defect-rows TEXT]] [--sift-extra-layers N]\n"
+    "    [--defects N [--distractor-frames M] [--defect-rows TEXT]\n"
+    "     [--occlusion-scenario YAML] [--occlusion-seeds K]] [--sift-extra-layers N]\n"
     "    [--sift-contrast C] [--smear 0|1] [--max-smear-per-height F] [--detections-csv FILE]\n";
 }  // namespace
 
@@ -91,6 +97,9 @@ int main(int argc, char** argv) {
   std::string weights = std::string(SIGNLOC_BENCH_SOURCE_DIR) + "/data/detector/perceptron.txt";
   std::string spec_path = std::string(SIGNLOC_BENCH_SOURCE_DIR) + "/data/signs/parking-e.yaml";
   std::string photos_dir = "/usr/share/doc/opencv-doc/examples/data";
+  std::string occlusion_scenario =
+      std::string(SIGNLOC_BENCH_SOURCE_DIR) + "/data/scenarios/paper-5-real.yaml";
+  int occlusion_seeds = 3;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--frames"))
       frames = std::atoi(argv[i + 1]);
@@ -169,6 +178,10 @@ int main(int argc, char** argv) {
       defect_rows = argv[i + 1];
     else if (!std::strcmp(argv[i], "--defects"))
       defect_frames = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--occlusion-scenario"))
+      occlusion_scenario = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--occlusion-seeds"))
+      occlusion_seeds = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--distractor-frames"))
       distractor_frames = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--sift-extra-layers"))
@@ -210,8 +223,37 @@ int main(int argc, char** argv) {
     return 1;
   }
   if (defect_frames > 0) {
+    sim::SignViewOcclusionStats views;
+    if (!occlusion_scenario.empty()) {
+      const sim::ScenarioResult sc = sim::loadScenario(occlusion_scenario);
+      if (!sc.ok()) {
+        std::fprintf(stderr, "bench_detector: %s\n", sc.error.c_str());
+        return 1;
+      }
+      for (int k = 1; k <= occlusion_seeds; ++k) {
+        const sim::SignViewOcclusionStats v = sim::countSignViewOcclusion(
+            spec.spec, sc.scenario, sim::simulate(sc.scenario, static_cast<std::uint64_t>(k)),
+            50.0 * M_PI / 180.0);
+        for (auto [to, from] : {std::pair{&views.e_ge_16, &v.e_ge_16},
+                                std::pair{&views.e_10_16, &v.e_10_16}}) {
+          to->views += from->views;
+          to->over_disc += from->over_disc;
+          to->over_e += from->over_e;
+          to->over_corner += from->over_corner;
+        }
+      }
+      for (auto [name, v] : {std::pair{"E >= 16 px", &views.e_ge_16},
+                             std::pair{"E 10-16 px", &views.e_10_16}}) {
+        const double n = v->views > 0 ? v->views : 1;
+        std::printf("%s, seeds 1-%d: %s views (<= 50 deg) %d, an occluder over the disc %.1f %%, "
+                    "over the E %.1f %%, over an E corner %.1f %%\n",
+                    occlusion_scenario.c_str(), occlusion_seeds, name, v->views,
+                    100.0 * v->over_disc / n, 100.0 * v->over_e / n, 100.0 * v->over_corner / n);
+      }
+    }
     bench::runDefectRows(*det, spec.spec, cam, test_photos, seed, defect_frames,
-                         distractor_frames, defect_rows, detections_csv);
+                         distractor_frames, defect_rows, detections_csv,
+                         occlusion_scenario.empty() ? nullptr : &views);
     return 0;
   }
   // Stage timers (thread CPU time): a second detector's perf counters, reported per frame below.

@@ -23,6 +23,7 @@
 
 #include "signloc/detector/detector.hpp"
 #include "signloc/sim/camera_defects.hpp"
+#include "signloc/sim/occlusion_stats.hpp"
 #include "signloc/sim/scenes.hpp"
 
 namespace signloc::bench {
@@ -39,12 +40,28 @@ struct DefectRow {
   /// The post beside the E (over the disc and ring, 0-3 cm from the E's side) instead of
   /// anywhere within 0.7 disc radii of the centre.
   bool occluder_beside_e = false;
+  /// Posts as often as in a scenario's sign views (sim::countSignViewOcclusion, by E height:
+  /// >= 16 px, 10-16 px): with these probabilities the post lies over an E corner, over the E
+  /// but no corner, over the disc clear of the E's columns (else none), and anywhere over the
+  /// disc within that place (occluder_probability unused).
+  bool occluder_from_views = false;
+  std::array<double, 3> place_probability_ge16{}, place_probability_10_16{};
 };
 
 /// Where a row's post lies relative to the E (columns of the image; the post is vertical).
 enum class OccluderPlace { kNone, kClearOfE, kOverE, kOverCorner };
 
-inline std::vector<DefectRow> defectRows() {
+/// The three place probabilities of one class of views (over a corner, over the E but no
+/// corner, over the disc clear of the E's columns).
+inline std::array<double, 3> placeProbabilities(const sim::SignViewOcclusion& v) {
+  if (v.views <= 0) return {0.0, 0.0, 0.0};
+  const double n = v.views;
+  return {v.over_corner / n, std::max(0, v.over_e - v.over_corner) / n,
+          std::max(0, v.over_disc - v.over_e) / n};
+}
+
+/// The rows; with `views` (a scenario's sign views) also "all" with the posts as often as there.
+inline std::vector<DefectRow> defectRows(const sim::SignViewOcclusionStats* views = nullptr) {
   auto none = [](sim::RenderParams&) {};
   std::vector<DefectRow> rows;
   rows.push_back({"clean", none});
@@ -103,6 +120,15 @@ inline std::vector<DefectRow> defectRows() {
   all.sensor_noise = true;
   all.occluder_probability = 0.2;
   rows.push_back(all);
+  if (views != nullptr && views->e_ge_16.views > 0) {
+    DefectRow real = all;
+    real.name = "all, posts as often as in the scenario";
+    real.occluder_probability = 0.0;
+    real.occluder_from_views = true;
+    real.place_probability_ge16 = placeProbabilities(views->e_ge_16);
+    real.place_probability_10_16 = placeProbabilities(views->e_10_16);
+    rows.push_back(real);
+  }
   return rows;
 }
 
@@ -140,17 +166,47 @@ inline OccluderPlace applyFrameDefects(const DefectRow& row, const sim::GroundTr
   std::uniform_real_distribution<double> U(0.0, 1.0);
   std::normal_distribution<double> N(0.0, 1.0);
   const double r_corner2 = cam.cx * cam.cx + cam.cy * cam.cy;
+  double e_lo = 1e9, e_hi = -1e9;
+  for (const Eigen::Vector2d& c : gt.corners_px) {
+    e_lo = std::min(e_lo, c.x());
+    e_hi = std::max(e_hi, c.x());
+  }
+  // Where a post over columns u0..u1 lies.
+  const auto placeOf = [&gt, e_lo, e_hi](int u0, int u1) {
+    if (u0 > u1) return OccluderPlace::kNone;
+    bool corner = false;
+    for (const Eigen::Vector2d& c : gt.corners_px)
+      corner = corner || (c.x() > u0 - 0.5 && c.x() < u1 + 0.5);
+    if (corner) return OccluderPlace::kOverCorner;
+    return u1 + 0.5 < e_lo || u0 - 0.5 > e_hi ? OccluderPlace::kClearOfE : OccluderPlace::kOverE;
+  };
   int occ_u0 = 1, occ_u1 = 0, occ_v0 = 0, occ_v1 = -1;
-  if (U(rng) < row.occluder_probability) {
-    const double radius_px = 0.5 * gt.e_height_px / 0.24 * 0.5;  // disc radius: E = 0.24 of 0.5
+  const double radius_px = 0.5 * gt.e_height_px / 0.24 * 0.5;  // disc radius: E = 0.24 of 0.5
+  if (row.occluder_from_views) {
+    const std::array<double, 3>& p =
+        gt.e_height_px >= 16.0 ? row.place_probability_ge16 : row.place_probability_10_16;
+    const double x = U(rng);
+    const OccluderPlace want = x < p[0]                 ? OccluderPlace::kOverCorner
+                               : x < p[0] + p[1]        ? OccluderPlace::kOverE
+                               : x < p[0] + p[1] + p[2] ? OccluderPlace::kClearOfE
+                                                        : OccluderPlace::kNone;
+    // Anywhere over the disc (its centre within a disc radius and a half width of the sign's),
+    // until it lies at the place drawn.
+    for (int tries = 0; want != OccluderPlace::kNone && tries < 100000; ++tries) {
+      const double centre = gt.centre_px.x() + (2.0 * U(rng) - 1.0) * radius_px * 1.3;
+      const int u0 = static_cast<int>(std::lround(centre - 0.3 * radius_px));
+      const int u1 = static_cast<int>(std::lround(centre + 0.3 * radius_px));
+      if (placeOf(u0, u1) != want) continue;
+      occ_u0 = u0;
+      occ_u1 = u1;
+      occ_v0 = static_cast<int>(std::lround(gt.centre_px.y() - 3.0 * radius_px));
+      occ_v1 = static_cast<int>(std::lround(gt.centre_px.y() + 3.0 * radius_px));
+      break;
+    }
+  } else if (U(rng) < row.occluder_probability) {
     const double centre = gt.centre_px.x() + (2.0 * U(rng) - 1.0) * radius_px * 0.7;
     double lo = centre - 0.3 * radius_px, hi = centre + 0.3 * radius_px;
     if (row.occluder_beside_e) {
-      double e_lo = 1e9, e_hi = -1e9;
-      for (const Eigen::Vector2d& c : gt.corners_px) {
-        e_lo = std::min(e_lo, c.x());
-        e_hi = std::max(e_hi, c.x());
-      }
       const double gap_px = U(rng) * 0.03 * gt.e_height_px / 0.24;
       lo = U(rng) < 0.5 ? e_hi + gap_px : e_lo - gap_px - 0.6 * radius_px;
       hi = lo + 0.6 * radius_px;
@@ -175,17 +231,7 @@ inline OccluderPlace applyFrameDefects(const DefectRow& row, const sim::GroundTr
       }
       img.at(u, v) = static_cast<std::uint8_t>(std::clamp(std::lround(g), 0L, 255L));
     }
-  if (occ_u0 > occ_u1) return OccluderPlace::kNone;
-  double e_lo = 1e9, e_hi = -1e9;
-  bool corner = false;
-  for (const Eigen::Vector2d& c : gt.corners_px) {
-    e_lo = std::min(e_lo, c.x());
-    e_hi = std::max(e_hi, c.x());
-    corner = corner || (c.x() > occ_u0 - 0.5 && c.x() < occ_u1 + 0.5);
-  }
-  if (corner) return OccluderPlace::kOverCorner;
-  return occ_u1 + 0.5 < e_lo || occ_u0 - 0.5 > e_hi ? OccluderPlace::kClearOfE
-                                                    : OccluderPlace::kOverE;
+  return placeOf(occ_u0, occ_u1);
 }
 
 /// The verifier stage named by a kNotFound message of SignVerifier::verify.
@@ -267,7 +313,8 @@ inline std::string formatStages(const std::map<std::string, int>& m) {
 inline void runDefectRows(Detector& det, const SignSpec& spec, const sim::SimCamera& cam,
                           const std::vector<std::string>& photos, std::uint64_t seed, int frames,
                           int distractor_frames, const std::string& rows,
-                          const char* csv_path = nullptr) {
+                          const char* csv_path = nullptr,
+                          const sim::SignViewOcclusionStats* views = nullptr) {
   std::FILE* csv = csv_path != nullptr ? std::fopen(csv_path, "w") : nullptr;
   if (csv != nullptr)
     std::fprintf(csv, "row,e_height_px,view_deg,smear_left_px,smear_top_px,corner_rms_px,pose_ok\n");
@@ -288,7 +335,7 @@ inline void runDefectRows(Detector& det, const SignSpec& spec, const sim::SimCam
       frames, static_cast<unsigned long long>(seed));
   std::printf("  %-46s %14s %14s %8s %9s %9s %7s\n", "defect", "recall E>=16", "recall 10-16",
               "E>=10", "corner px", "pose ok", "false");
-  for (const DefectRow& row : defectRows()) {
+  for (const DefectRow& row : defectRows(views)) {
     if (std::string(row.name).find(rows) == std::string::npos) continue;
     sim::SceneSampler sampler(cam, ranges, photos, seed);
     std::mt19937_64 rng(seed ^ 0xDEFEC7ull);
@@ -366,7 +413,8 @@ inline void runDefectRows(Detector& det, const SignSpec& spec, const sim::SimCam
                 true_det ? std::sqrt(se / (4.0 * true_det)) : 0.0, pct(pose_ok, true_det),
                 false_det);
     breakdowns.emplace_back(row.name, stages);
-    if (row.occluder_probability > 0.0) places.emplace_back(row.name, place_counts);
+    if (row.occluder_probability > 0.0 || row.occluder_from_views)
+      places.emplace_back(row.name, place_counts);
   }
   std::printf("occluder rows, E >= 16 px found / signs by where the post lies (clear of the E's "
               "columns | over the E, no corner | over a corner: no correct detection possible | "

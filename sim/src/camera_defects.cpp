@@ -168,6 +168,17 @@ bool hasCameraModel(const Scenario& sc) {
          il.horizontal_gradient != 0.0;
 }
 
+bool occluderPoseAt(const Occluder& occluder, double t_s, const Eigen::Vector3d& camera_in_map,
+                    Eigen::Isometry3d* T_map_occluder) {
+  if (t_s < occluder.start_s || t_s >= occluder.end_s) return false;
+  const double x = occluder.x_m + occluder.vx_mps * (t_s - occluder.start_s);
+  const double y = occluder.y_m + occluder.vy_mps * (t_s - occluder.start_s);
+  // Billboard: faces the camera horizontally (the yaw of SignPlacement points the face).
+  const double yaw = std::atan2(camera_in_map.y() - y, camera_in_map.x() - x);
+  *T_map_occluder = signToMap(SignPlacement{x, y, 0.5 * occluder.height_m, yaw});
+  return true;
+}
+
 // ---- the renderer ---------------------------------------------------------------------------
 
 /// A planar surface in view at one instant: a sign, a distractor or an occluder.
@@ -225,14 +236,9 @@ std::vector<DefectCameraRenderer::Object> DefectCameraRenderer::objectsAt(
   }
   const Eigen::Vector3d cam = T_map_cam.translation();
   for (const Occluder& c : scenario_.scene.occluders) {
-    if (t_s < c.start_s || t_s >= c.end_s) continue;
-    const double x = c.x_m + c.vx_mps * (t_s - c.start_s);
-    const double y = c.y_m + c.vy_mps * (t_s - c.start_s);
-    // Billboard: faces the camera horizontally (the yaw of SignPlacement points the face).
-    const double yaw = std::atan2(cam.y() - y, cam.x() - x);
     Object o;
+    if (!occluderPoseAt(c, t_s, cam, &o.T_map_obj)) continue;
     o.kind = Object::Kind::kOccluder;
-    o.T_map_obj = signToMap(SignPlacement{x, y, 0.5 * c.height_m, yaw});
     o.T_cam_obj = T_cam_map * o.T_map_obj;
     o.occluder_half_w_m = 0.5 * c.width_m;
     o.occluder_half_h_m = 0.5 * c.height_m;

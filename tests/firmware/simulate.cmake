@@ -89,6 +89,18 @@ expect_match("${err}" "empty.mcap: file is empty" "empty log")
 run(3 log-info ${SCENARIO})
 expect_match("${err}" "short.yaml: not an MCAP file" "non-MCAP log")
 
+# ---- a person between the route and the north sign: the summary counts the views it covers ------
+file(READ ${SCENARIO} text)
+file(WRITE ${WORK_DIR}/occluded.yaml
+     "${text}\nscene:\n  occluders:\n    - {x_m: 8.3, y_m: 11.5, width_m: 0.5, height_m: 1.75, gray: 50}\n")
+run(0 simulate ${WORK_DIR}/occluded.yaml --seed 4 -o ${WORK_DIR}/occluded)
+expect_match("${out}" "1 occluders" "simulate counts the scene's occluders")
+string(REGEX MATCH "occlusion +E >= 16 px: ([0-9]+) sign views [^\n]*over the disc ([0-9.]+) %" m
+       "${out}")
+if(NOT m OR CMAKE_MATCH_1 LESS 1 OR CMAKE_MATCH_2 EQUAL 0)
+  message(FATAL_ERROR "simulate: no E >= 16 px view with the person over the disc:\n${out}")
+endif()
+
 # ---- bad inputs ---------------------------------------------------------------------------------
 run(3 simulate ${WORK_DIR}/missing.yaml -o ${WORK_DIR}/x)
 expect_match("${err}" "missing.yaml: cannot open the scenario file" "missing scenario")

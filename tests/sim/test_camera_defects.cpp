@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "signloc/sim/camera_defects.hpp"
+#include "signloc/sim/occlusion_stats.hpp"
 #include "signloc/sim/scenario.hpp"
 #include "signloc/sim/simulator.hpp"
 
@@ -293,6 +294,33 @@ TEST(CameraDefects, AnOccluderCoversTheSignWhileItIsThere) {
   EXPECT_EQ(renderFrame(s, still, 1.5)[centre], 30.0);  // in front of the E's centre
   EXPECT_NE(renderFrame(s, still, 0.5)[centre], 30.0);  // not yet there
   EXPECT_NE(renderFrame(s, still, 2.5)[centre], 30.0);  // gone
+}
+
+TEST(CameraDefects, OcclusionStatsCountThePlacesAPostCovers) {
+  Scenario s = testScenario();
+  // A: 0.3 m wide halfway to the sign over t in [1, 2): the whole E, seen 0.6 m wide at the sign.
+  s.scene.occluders.push_back(Occluder{1.5, 0.0, 0.3, 2.0, 30.0, 0.0, 0.0, 1.0, 2.0});
+  // B: 5 cm wide halfway, 8.5 cm aside: at the sign 0.12 ... 0.22 m from the centre, over the
+  // disc (radius 0.25 m) beside the E (half width 0.08 m), always there.
+  s.scene.occluders.push_back(Occluder{1.5, 0.085, 0.05, 2.0, 30.0});
+  // C: behind the sign, wide: never in front of it.
+  s.scene.occluders.push_back(Occluder{4.0, 0.0, 2.0, 2.0, 30.0});
+  SimulationResult run = turningRun(s, 0.0, 0.0);
+  for (const double t : {0.5, 1.5, 2.5}) {
+    FrameSample f;
+    f.exposure_start_s = t;
+    f.T_map_cam = cameraPoseAt(s, run, t);
+    f.signs = signsInView(s, f.T_map_cam);
+    run.frames.push_back(f);
+  }
+  const SignViewOcclusionStats st = countSignViewOcclusion(SignSpec{}, s, run, 50.0 * M_PI / 180.0);
+  EXPECT_EQ(st.e_ge_16.views, 3);  // E 24 px tall
+  EXPECT_EQ(st.e_ge_16.over_disc, 3);
+  EXPECT_EQ(st.e_ge_16.over_e, 1);
+  EXPECT_EQ(st.e_ge_16.over_corner, 1);
+  EXPECT_EQ(st.e_10_16.views, 0);
+  // Beyond the view-angle limit: no views.
+  EXPECT_EQ(countSignViewOcclusion(SignSpec{}, s, run, -1.0).e_ge_16.views, 0);
 }
 
 TEST(CameraDefects, DistractorsDifferFromTheSignWhereTheyShould) {

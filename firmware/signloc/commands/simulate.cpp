@@ -20,6 +20,7 @@
 #include "signloc/sim/camera_defects.hpp"
 #include "signloc/sim/frame_renderer.hpp"
 #include "signloc/sim/ground_camera.hpp"
+#include "signloc/sim/occlusion_stats.hpp"
 #include "signloc/sim/scenario.hpp"
 #include "signloc/sim/sign_frame_renderer.hpp"
 #include "signloc/sim/simulator.hpp"
@@ -277,6 +278,19 @@ int runSimulate(ToolContext& ctx, const SimulateOptions& o) {
           1e3 * d.timing.latency_s, 1e3 * d.timing.jitter_s, d.timing.drop_probability,
           sc.scene.illumination.shade_regions.size(), sc.scene.illumination.dusk_factor,
           sc.scene.occluders.size(), sc.scene.distractors.size());
+      const auto spec = platform::readSignSpecFile(o.sign_spec);
+      if (!sc.scene.occluders.empty() && spec.ok) {
+        const sim::SignViewOcclusionStats v =
+            sim::countSignViewOcclusion(spec.spec, sc, r, 50.0 * M_PI / 180.0);
+        for (auto [name, c] : {std::pair{"E >= 16 px", &v.e_ge_16},
+                               std::pair{"E 10-16 px", &v.e_10_16}}) {
+          const double n = c->views > 0 ? c->views : 1;
+          std::printf("  occlusion      %s: %d sign views (<= 50 deg), an occluder over the disc "
+                      "%.1f %%, over the E %.1f %%, over an E corner %.1f %%\n",
+                      name, c->views, 100.0 * c->over_disc / n, 100.0 * c->over_e / n,
+                      100.0 * c->over_corner / n);
+        }
+      }
     }
     std::printf(
         "  wrote          %s/{log.mcap,groundtruth.tum,control_points.csv,map.yaml,"

@@ -114,6 +114,13 @@ struct Occluder {
   double start_s = 0.0, end_s = 1e9;
 };
 
+/// The occluder's face at time t_s as a camera at `camera_in_map` sees it: a billboard turned to
+/// face the camera horizontally, its frame as a sign's ({E}: x right, y up, z toward the camera;
+/// origin at the rectangle's centre, height_m / 2 above the ground) in {M}. False outside
+/// [start_s, end_s).
+bool occluderPoseAt(const Occluder& occluder, double t_s, const Eigen::Vector3d& camera_in_map,
+                    Eigen::Isometry3d* T_map_occluder);
+
 /// A surface that must not be taken for the sign: kNoParking = R-6a (the same E in the red ring,
 /// crossed by a red diagonal bar), kNoStopping = red ring on blue with a red X, kTextE = a white
 /// plate with black capital letters "EXIT" (E first).
