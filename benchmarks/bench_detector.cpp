@@ -18,6 +18,8 @@
 // --occlusion-seeds, 3; "" leaves the row out; sim/occlusion_stats.hpp), printed above the table.
 // --detections-csv (with --defects) writes one line per detection of a sign: row, E height,
 // view angle, smear across the left and the top sides (px), corner RMS (px), pose ok.
+// --show-pose-failures K prints the first K detections without the correct pose (with
+// --defects: their corner errors, solutions, and the poses from the true corners).
 // --show-misses prints, for missed signs without a keypoint on the E, the keypoints within one
 // E height (offset and scale in E heights, octave, perceptron score).
 // Held-out: the scene seed differs from `signloc train`'s, and backgrounds use the odd-indexed
@@ -253,7 +255,7 @@ int main(int argc, char** argv) {
     }
     bench::runDefectRows(*det, spec.spec, cam, test_photos, seed, defect_frames,
                          distractor_frames, defect_rows, detections_csv,
-                         occlusion_scenario.empty() ? nullptr : &views);
+                         occlusion_scenario.empty() ? nullptr : &views, show_pose_failures);
     return 0;
   }
   // Stage timers (thread CPU time): a second detector's perf counters, reported per frame below.

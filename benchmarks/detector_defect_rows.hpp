@@ -308,13 +308,53 @@ inline std::string formatStages(const std::map<std::string, int>& m) {
   return s.empty() ? "-" : s;
 }
 
+/// One detection without the correct pose (bench_detector --defects N --show-pose-failures K):
+/// its corners' errors (px), each solution's rotation error (deg) / translation error (% of the
+/// range), and the poses from its corners without the rim, from the true corners with and
+/// without it (which of corners and rim carries the error).
+inline void printPoseFailure(const SignSpec& spec, const DetectorCamera& camera, const char* row,
+                             const sim::GroundTruth& gt, const Detection& d, const GrayView& view) {
+  const auto errors = [&gt](const PoseSolutions& ps) {
+    std::string o;
+    for (int k = 0; k < ps.count; ++k) {
+      const PoseSolution& p = ps.solutions[static_cast<std::size_t>(k)];
+      char b[48];
+      std::snprintf(b, sizeof b, " %.1f/%.1f%%",
+                    Eigen::AngleAxisd(p.R * gt.R.transpose()).angle() * 180.0 / M_PI,
+                    100.0 * (p.t - gt.t).norm() / gt.t.norm());
+      o += b;
+    }
+    return o;
+  };
+  std::printf("pose failure (%s): E %.1f px, view %.1f deg, smear %.2f / %.2f px, blur fit %s; "
+              "corner errors",
+              row, gt.e_height_px, gt.view_angle_deg, static_cast<double>(d.smear.across_left_px),
+              static_cast<double>(d.smear.across_top_px), d.blur_refined ? "kept" : "no");
+  for (int k = 0; k < 4; ++k) {
+    const Eigen::Vector2d e = d.corners[static_cast<std::size_t>(k)].cast<double>() - gt.corners_px[k];
+    std::printf(" p%d (%.2f, %.2f)", k, e.x(), e.y());
+  }
+  Quad truth;
+  for (int k = 0; k < 4; ++k) truth[static_cast<std::size_t>(k)] = gt.corners_px[k].cast<float>();
+  PoseSolutions no_rim, true_rim, true_no_rim;
+  (void)solveSignPose(spec, camera, d.corners, no_rim, nullptr);
+  (void)solveSignPose(spec, camera, truth, true_rim, &view);
+  (void)solveSignPose(spec, camera, truth, true_no_rim, nullptr);
+  std::printf("\n    solutions deg / %%:%s | its corners, no rim:%s | true corners, rim:%s | "
+              "true corners, no rim:%s\n",
+              errors(d.pose).c_str(), errors(no_rim).c_str(), errors(true_rim).c_str(),
+              errors(true_no_rim).c_str());
+}
+
 /// Runs every row whose name contains `rows` on `frames` scenes and `distractor_frames`
 /// distractors; prints the table (and, with `csv_path`, one line per detection of a sign).
 inline void runDefectRows(Detector& det, const SignSpec& spec, const sim::SimCamera& cam,
                           const std::vector<std::string>& photos, std::uint64_t seed, int frames,
                           int distractor_frames, const std::string& rows,
                           const char* csv_path = nullptr,
-                          const sim::SignViewOcclusionStats* views = nullptr) {
+                          const sim::SignViewOcclusionStats* views = nullptr,
+                          int show_pose_failures = 0) {
+  int shown_pose_failures = 0;
   std::FILE* csv = csv_path != nullptr ? std::fopen(csv_path, "w") : nullptr;
   if (csv != nullptr)
     std::fprintf(csv, "row,e_height_px,view_deg,smear_left_px,smear_top_px,corner_rms_px,pose_ok\n");
@@ -387,6 +427,10 @@ inline void runDefectRows(Detector& det, const SignSpec& spec, const sim::SimCam
           ok = ang < 5.0 && (p.t - gt.t).norm() / gt.t.norm() < 0.05;
         }
         pose_ok += ok;
+        if (!ok && shown_pose_failures < show_pose_failures) {
+          ++shown_pose_failures;
+          printPoseFailure(spec, det.verifier().camera(), row.name, gt, d, img.view());
+        }
         if (csv != nullptr)
           std::fprintf(csv, "\"%s\",%.2f,%.1f,%.2f,%.2f,%.3f,%d\n", row.name, gt.e_height_px,
                        gt.view_angle_deg, static_cast<double>(d.smear.across_left_px),
