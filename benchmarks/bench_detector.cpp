@@ -18,6 +18,8 @@
 // --occlusion-seeds, 3; "" leaves the row out; sim/occlusion_stats.hpp), printed above the table.
 // --detections-csv (with --defects) writes one line per detection of a sign: row, E height,
 // view angle, smear across the left and the top sides (px), corner RMS (px), pose ok.
+// --scenario YAML runs the detector on the scenario's own frames instead (seeds 1 ..
+// --scenario-seeds, 3; detector_scenario_frames.hpp).
 // --show-pose-failures K prints the first K detections without the correct pose (with
 // --defects: their corner errors, solutions, and the poses from the true corners).
 // --show-misses prints, for missed signs without a keypoint on the E, the keypoints within one
@@ -47,6 +49,7 @@
 #include "signloc/sim/scenes.hpp"
 #include "signloc/sim/simulator.hpp"
 #include "detector_defect_rows.hpp"
+#include "detector_scenario_frames.hpp"
 
 using namespace signloc;
 
@@ -71,7 +74,7 @@ constexpr char kUsage[] =
     "    [--weights data/detector/perceptron.txt] [--photos DIR] [--show-pose-failures K]\n"
     "    [--show-misses K] [--perceptron-threshold T] [--seed-search-scales S]\n"
     "    [--refine-passes P]\n"
-    "    [--rim 0|1] [--ring 0|1] [--ring-no-ring-white F] [--post-cut 0|1]\n"
+    "    [--rim 0|1] [--ring 0|1] [--ring-no-ring-white F] [--ring-band-fraction F] [--post-cut 0|1]\n"
     "    [--post-gap-min-gray G]\n"
     "    [--local-light 0|1] [--local-light-after-leak 0|1]\n"
     "    [--bridge-level L] [--bridge-check-smear 0|1] [--smear-bridge-level L]\n"
@@ -82,7 +85,8 @@ constexpr char kUsage[] =
     "    [--halves-ncc 0|1] [--stage-times 0|1] [--prefilter 0|1] [--prefilter-max-pixels N]\n"
     "    [--frame-budget-ms B]\n"
     "    [--defects N [--distractor-frames M] [--defect-rows TEXT]\n"
-    "     [--occlusion-scenario YAML] [--occlusion-seeds K]] [--sift-extra-layers N]\n"
+    "     [--occlusion-scenario YAML] [--occlusion-seeds K]] [--scenario YAML [--scenario-seeds K]]\n"
+    "    [--sift-extra-layers N]\n"
     "    [--sift-contrast C] [--smear 0|1] [--max-smear-per-height F] [--detections-csv FILE]\n";
 }  // namespace
 
@@ -102,6 +106,8 @@ int main(int argc, char** argv) {
   std::string occlusion_scenario =
       std::string(SIGNLOC_BENCH_SOURCE_DIR) + "/data/scenarios/paper-5-real.yaml";
   int occlusion_seeds = 3;
+  std::string scenario_frames;
+  int scenario_seeds = 3;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--frames"))
       frames = std::atoi(argv[i + 1]);
@@ -152,6 +158,8 @@ int main(int argc, char** argv) {
       config.verifier.halves_ncc = std::atoi(argv[i + 1]) != 0;
     else if (!std::strcmp(argv[i], "--ring"))
       config.verifier.ring.enabled = std::atoi(argv[i + 1]) != 0;
+    else if (!std::strcmp(argv[i], "--ring-band-fraction"))
+      config.verifier.ring.ring_band_fraction = static_cast<float>(std::atof(argv[i + 1]));
     else if (!std::strcmp(argv[i], "--ring-no-ring-white"))
       config.verifier.ring.min_no_ring_white_contrast = static_cast<float>(std::atof(argv[i + 1]));
     else if (!std::strcmp(argv[i], "--post-cut"))
@@ -182,6 +190,10 @@ int main(int argc, char** argv) {
       defect_frames = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--occlusion-scenario"))
       occlusion_scenario = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--scenario"))
+      scenario_frames = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--scenario-seeds"))
+      scenario_seeds = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--occlusion-seeds"))
       occlusion_seeds = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--distractor-frames"))
@@ -224,6 +236,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "bench_detector: %s\n", configured.message());
     return 1;
   }
+  if (!scenario_frames.empty())
+    return bench::runScenarioFrames(spec.spec, config, w.perceptron, scenario_frames,
+                                    scenario_seeds, &threadCpuNs);
   if (defect_frames > 0) {
     sim::SignViewOcclusionStats views;
     if (!occlusion_scenario.empty()) {

@@ -1,5 +1,6 @@
 #include "signloc/detector/ring_check.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <utility>
@@ -69,6 +70,12 @@ float sampleSignPoint(const GrayView& image, const CameraModel& camera, const Ei
 Status RingCheckConfig::validate() const noexcept {
   if (!(min_ring_depth > 0.0f && min_ring_depth < 1.0f))
     return Status(StatusCode::kInvalidArgument, "ring check min_ring_depth must be in (0, 1)");
+  if (!(clipped_white_gray > 0.0f && clipped_white_gray <= 256.0f))
+    return Status(StatusCode::kInvalidArgument,
+                  "ring check clipped_white_gray must be in (0, 256]");
+  if (!(ring_band_fraction >= 0.0f && ring_band_fraction < 0.5f))
+    return Status(StatusCode::kInvalidArgument,
+                  "ring check ring_band_fraction must be in [0, 0.5)");
   if (!(min_white_contrast >= 0.0f && min_white_contrast < 1.0f))
     return Status(StatusCode::kInvalidArgument,
                   "ring check min_white_contrast must be in [0, 1)");
@@ -120,6 +127,8 @@ Status checkRing(const GrayView& image, const CameraModel& camera, const SignSpe
   const double r_corner = std::hypot(0.5 * spec.e_width_m, 0.5 * spec.e_height_m);
   const double r_white = 0.5 * (r_corner + spec.white_radius_m);
   const double r_ring = 0.5 * (spec.white_radius_m + spec.disc_radius_m);
+  const double band_m =
+      static_cast<double>(config.ring_band_fraction) * (spec.disc_radius_m - spec.white_radius_m);
   const float e_contrast = out.white - out.black;
   // Per direction: the ring seen, no ring (the disc is seen, bright, and nothing darker beyond
   // it), or unknown (the disc sample is not white: occluder, shade edge, outside the frame; or
@@ -130,7 +139,12 @@ Status checkRing(const GrayView& image, const CameraModel& camera, const SignSpe
     const double phi = kTwoPi * (k + 0.5) / kRingDirections;
     const double c = std::cos(phi), s = std::sin(phi);
     const float w = sampleSignPoint(image, camera, H, r_white * c, r_white * s);
-    const float r = sampleSignPoint(image, camera, H, r_ring * c, r_ring * s);
+    float r = sampleSignPoint(image, camera, H, r_ring * c, r_ring * s);
+    for (const double dr : {-band_m, band_m}) {
+      if (!(band_m > 0.0) || !(r >= 0.0f) || !(w >= config.clipped_white_gray)) break;
+      const float rb = sampleSignPoint(image, camera, H, (r_ring + dr) * c, (r_ring + dr) * s);
+      if (rb >= 0.0f) r = std::min(r, rb);
+    }
     const float disc_contrast = w - out.black;
     if (!(w >= 0.0f && r >= 0.0f && disc_contrast > 0.0f &&
           disc_contrast >= config.min_white_contrast * e_contrast))

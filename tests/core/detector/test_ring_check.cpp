@@ -3,6 +3,7 @@
 // ring covered and with a shaded side; two covered sectors are rejected.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <functional>
@@ -25,8 +26,9 @@ constexpr std::uint8_t kBackground = 110;
 
 /// Draws gray(x_m, y_m) of the sign plane (negative: background) rotated by kAngleRad about the
 /// image centre, 4 x 4 supersampled.
-std::vector<std::uint8_t> draw(const std::function<double(double, double)>& gray) {
-  const double scale = kEHeightPx / SignSpec{}.e_height_m;  // px per metre
+std::vector<std::uint8_t> draw(const std::function<double(double, double)>& gray,
+                               double e_height_px = kEHeightPx) {
+  const double scale = e_height_px / SignSpec{}.e_height_m;  // px per metre
   const double c = std::cos(kAngleRad), s = std::sin(kAngleRad);
   std::vector<std::uint8_t> img(static_cast<std::size_t>(kSide) * kSide);
   for (int v = 0; v < kSide; ++v)
@@ -218,6 +220,57 @@ TEST(DetectorRingCheck, DegenerateOrNonFiniteCornersAreAnError) {
             StatusCode::kInvalidArgument);
 }
 
+TEST(DetectorRingCheck, TheRingBandKeepsASmallRingUnderCornersOffByAPixel) {
+  // A 20 px E (its ring 4.2 px wide) over-exposed 2.4x (white clipped at 255, ring 197, E 48)
+  // whose left corners sit 1.4 px inside the E (a clipped white thins it; paper-5-real's
+  // 41-degree views need 0.5 px): the homography's extrapolation to the ring (0.08 -> 0.225 m)
+  // moves the ring's middle by 2.7 px on the left (of a 2.1 px half-width), onto the white.
+  constexpr double kE = 20.0;
+  const auto clipped = [](double x, double y) {
+    const double g = sign(x, y);
+    return g < 0.0 ? g : std::min(255.0, 2.4 * g);
+  };
+  const std::vector<std::uint8_t> img = draw(clipped, kE);
+  const GrayView view(img.data(), kSide, kSide);
+  const SignSpec spec;
+  const double scale = kE / spec.e_height_m, c = std::cos(kAngleRad), sn = std::sin(kAngleRad);
+  Quad q;
+  const auto corners = spec.corners();
+  for (std::size_t k = 0; k < 4; ++k) {
+    // draw()'s inverse: sign (x, y) -> pixel; the left corners toward the E's centre.
+    const double x = corners[k].x() * scale + (k % 2 == 0 ? 1.4 : 0.0);
+    const double y = -corners[k].y() * scale;
+    q[k] = Eigen::Vector2f(static_cast<float>(kCentrePx + c * x - sn * y),
+                           static_cast<float>(kCentrePx + sn * x + c * y));
+  }
+  DetectorCamera camera;
+  camera.width = camera.height = kSide;
+  camera.cx = camera.cy = 99.5;
+  ASSERT_TRUE(camera.validate().isOk());
+  const CameraModel cam = camera.model();
+  Patch patch, templ;
+  resampleQuad(view, q, patch);
+  renderTemplate(spec, templ);
+  RingCheckConfig config;
+  EXPECT_EQ(config.ring_band_fraction, 0.0f);  // off by default (ring_check.hpp)
+  config.ring_band_fraction = 0.3f;
+  config.max_failed_arc_directions = 2;  // little room for an occluded sector
+  RingCheckResult r;
+  EXPECT_TRUE(checkRing(view, cam, spec, q, patch, templ, config, r).isOk()) << r.failed_arc;
+  EXPECT_EQ(r.failed_directions, 0);
+  config.ring_band_fraction = 0.0f;  // the ring's middle alone
+  EXPECT_EQ(checkRing(view, cam, spec, q, patch, templ, config, r).code(),
+            StatusCode::kNotFound);
+  EXPECT_GE(r.failed_directions, 4);
+  // Unclipped, the band stays off: corners that far off are not the sign's.
+  const std::vector<std::uint8_t> sharp = draw(sign, kE);
+  const GrayView sharp_view(sharp.data(), kSide, kSide);
+  resampleQuad(sharp_view, q, patch);
+  config.ring_band_fraction = 0.3f;
+  EXPECT_EQ(checkRing(sharp_view, cam, spec, q, patch, templ, config, r).code(),
+            StatusCode::kNotFound);
+}
+
 TEST(DetectorRingCheck, ConfigurationErrorsNameTheField) {
   auto verifier = std::make_unique<SignVerifier>();
   VerifierConfig config;
@@ -229,6 +282,16 @@ TEST(DetectorRingCheck, ConfigurationErrorsNameTheField) {
   config.ring.max_failed_arc_directions = kRingDirections;
   s = verifier->configure(SignSpec{}, DetectorCamera{}, config, nullptr);
   EXPECT_NE(std::string(s.message()).find("max_failed_arc_directions"), std::string::npos);
+  for (const float bad : {-0.1f, 0.5f, std::nanf("")}) {
+    config = VerifierConfig{};
+    config.ring.ring_band_fraction = bad;
+    s = verifier->configure(SignSpec{}, DetectorCamera{}, config, nullptr);
+    EXPECT_NE(std::string(s.message()).find("ring_band_fraction"), std::string::npos) << bad;
+    config = VerifierConfig{};
+    config.ring.clipped_white_gray = bad > 0.4f ? 300.0f : bad;
+    s = verifier->configure(SignSpec{}, DetectorCamera{}, config, nullptr);
+    EXPECT_NE(std::string(s.message()).find("clipped_white_gray"), std::string::npos) << bad;
+  }
   config = VerifierConfig{};
   config.ring.min_white_contrast = std::nanf("");
   s = verifier->configure(SignSpec{}, DetectorCamera{}, config, nullptr);

@@ -6,7 +6,8 @@
 // undistorted normalised image coordinates. Along kRingDirections directions phi_k around the
 // disc centre, two points are sampled (bicubic, distorted pixels):
 //   W_k at r_w = (|p0| + white_radius_m) / 2  — on the white disc, between the E and the ring;
-//   R_k at r_r = (white_radius_m + disc_radius_m) / 2  — the middle of the red ring.
+//   R_k at r_r = (white_radius_m + disc_radius_m) / 2  — the middle of the red ring (beside a
+//       clipped W_k the darkest of it and two samples to either side, ring_band_fraction).
 // The ring is dark in 8-bit gray (sign.md: ring ~82, white ~240, E ~20). Direction k shows the
 // ring when
 //   W_k - B >= min_white_contrast * (P_W - B)   (W_k really is the white disc), and
@@ -43,6 +44,21 @@ struct RingCheckConfig {
   /// contrast above the E's black (W - R >= depth (W - B)). The sign's colours give 0.72; blur
   /// and defocus at 3 px ring width bring it to ~0.4. In (0, 1).
   float min_ring_depth = 0.25f;
+  /// Where the disc sample is clipped (W_k >= clipped_white_gray), R_k is the darkest of three
+  /// ring samples: the ring's middle and ring_band_fraction of the ring's width to either side
+  /// (0, the default: the middle alone). An over-exposed sign (the auto-exposure metering a
+  /// darker scene) has its white clipped, which thins the E: its edges sit ~0.5 px inside, and
+  /// the homography's extrapolation from the E to the ring (0.08 -> 0.225 m) puts the middle of
+  /// a 3.5 px ring on the disc's white on the far side. Off by default: at 0.3, paper-5-real's
+  /// own frames (bench_detector --scenario, seeds 1-3) go from 85.6 to 93.8 % of E >= 16 px,
+  /// but the signs it adds are those thinned Es (range biased long): scripts/eval-real 20 goes
+  /// from 20 to 19 seeds met (mean of maxima 0.208 -> 0.216 m; docs/camera-defects.md).
+  /// Unclipped, the middle alone in any case: a ring missed at its middle there means corners
+  /// that far off (the band on every direction: 9 px blur's corner RMS 0.344 -> 0.478 px).
+  /// clipped_white_gray in (0, 256] (256: never); ring_band_fraction in [0, 0.5), the band
+  /// inside the ring.
+  float clipped_white_gray = 250.0f;
+  float ring_band_fraction = 0.0f;
   /// Required contrast of the disc sample above the E's black, as a fraction of the E patch's
   /// white-minus-black (W - B >= f (P_W - B)); below it the direction does not see the disc (a
   /// shade edge, an occluder, the field's edge). In [0, 1).

@@ -3,6 +3,10 @@
 // (bench_detector --defects, docs/camera-defects.md). Host-side: allocates freely.
 #pragma once
 
+#include <array>
+
+#include <Eigen/Core>
+
 #include "signloc/detector/sign_spec.hpp"
 #include "signloc/sim/scenario.hpp"
 #include "signloc/sim/simulator.hpp"
@@ -25,6 +29,20 @@ struct SignViewOcclusionStats {
   SignViewOcclusion e_ge_16;  ///< E height >= 16 px
   SignViewOcclusion e_10_16;  ///< E height in [10, 16) px
 };
+
+/// One sign in one frame: its E corners projected with the lens at the frame's T_map_cam, and
+/// the places a nearer occluder covers (as SignViewOcclusion). `counted`: the four corners in
+/// the image, within `max_view_rad` of frontal and an E at least 10 px tall.
+struct SignView {
+  bool in_image = false;  ///< the four E corners inside the image
+  bool counted = false;
+  double e_height_px = 0.0;
+  std::array<Eigen::Vector2d, 4> corners_px{};
+  bool over_disc = false, over_e = false, over_corner = false;
+};
+
+SignView classifySignView(const SignSpec& spec, const Scenario& scenario, const FrameSample& frame,
+                          const SignInCamera& sign, double max_view_rad);
 
 /// Counts over the frames of `run` (simulate(scenario, seed)); views beyond `max_view_rad` from
 /// frontal or with an E shorter than 10 px are left out. Occluders are placed at each frame's
