@@ -186,10 +186,13 @@ SurfaceFootprint footprintOf(const SimCamera& cam, const Eigen::Matrix3d& R,
   // The camera must be in front of the face (on the +z side of the surface frame).
   f.drawable = all_in_front && R.col(2).dot(t) < 0.0;
   if (f.drawable) {
-    f.u0 = std::max(0, static_cast<int>(std::floor(umin)) - 2);
-    f.u1 = std::min(cam.width - 1, static_cast<int>(std::ceil(umax)) + 2);
-    f.v0 = std::max(0, static_cast<int>(std::floor(vmin)) - 2);
-    f.v1 = std::min(cam.height - 1, static_cast<int>(std::ceil(vmax)) + 2);
+    // A point just in front of the lens projects arbitrarily far out: bound before the casts.
+    const auto within = [](double x, int size) { return std::clamp(x, -4.0, size + 4.0); };
+    f.u0 = std::max(0, static_cast<int>(std::floor(within(umin, cam.width))) - 2);
+    f.u1 = std::min(cam.width - 1, static_cast<int>(std::ceil(within(umax, cam.width))) + 2);
+    f.v0 = std::max(0, static_cast<int>(std::floor(within(vmin, cam.height))) - 2);
+    f.v1 = std::min(cam.height - 1, static_cast<int>(std::ceil(within(vmax, cam.height))) + 2);
+    f.drawable = f.u0 <= f.u1 && f.v0 <= f.v1;  // nothing of it in the image otherwise
   }
   return f;
 }

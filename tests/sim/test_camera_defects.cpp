@@ -8,6 +8,7 @@
 
 #include "signloc/sim/camera_defects.hpp"
 #include "signloc/sim/occlusion_stats.hpp"
+#include "signloc/sim/renderer.hpp"
 #include "signloc/sim/scenario.hpp"
 #include "signloc/sim/simulator.hpp"
 
@@ -321,6 +322,28 @@ TEST(CameraDefects, OcclusionStatsCountThePlacesAPostCovers) {
   EXPECT_EQ(st.e_10_16.views, 0);
   // Beyond the view-angle limit: no views.
   EXPECT_EQ(countSignViewOcclusion(SignSpec{}, s, run, -1.0).e_ge_16.views, 0);
+}
+
+TEST(CameraDefects, AFaceJustInFrontOfTheLensHasAFootprintInTheImage) {
+  // A person passing beside the camera: the billboard's far edge 0.1 m ahead, 5 m aside, i.e.
+  // 50 normalised units out; short.yaml's lens (k1 -0.12, k2 0.05) takes that to ~1e10 px.
+  SimCamera cam;
+  cam.k1 = -0.12;
+  cam.k2 = 0.05;
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const SurfaceFootprint aside =
+      rectangleFootprint(cam, R, Eigen::Vector3d(5.0, 0.0, 0.1), 0.5, 0.5);
+  EXPECT_FALSE(aside.drawable);  // all of it beyond the image's right edge
+  // The same distance ahead, 5.2 m wide from 0.1 m left of the axis: in the image and beyond.
+  const SurfaceFootprint f = rectangleFootprint(cam, R, Eigen::Vector3d(2.5, 0.0, 0.1), 2.6, 0.5);
+  ASSERT_TRUE(f.drawable);
+  EXPECT_FALSE(f.fully_visible);
+  EXPECT_GE(f.u0, 0);
+  EXPECT_LE(f.u1, cam.width - 1);
+  EXPECT_LE(f.u0, f.u1);
+  EXPECT_EQ(f.u1, cam.width - 1);
+  EXPECT_GE(f.v0, 0);
+  EXPECT_LE(f.v1, cam.height - 1);
 }
 
 TEST(CameraDefects, DistractorsDifferFromTheSignWhereTheyShould) {

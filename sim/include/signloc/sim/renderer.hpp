@@ -60,7 +60,8 @@ struct GroundTruth {
 /// Where a planar surface (X_cam = R X_S + t, everything within bound_radius_m of its origin in
 /// its z = 0 plane) lands in the image: the pixel box [u0, u1] x [v0, v1] (2 px margin, clamped).
 struct SurfaceFootprint {
-  bool drawable = false;       ///< all in front of the camera and the camera faces its +z side
+  bool drawable = false;  ///< all in front of the camera, the camera faces its +z side, and
+                          ///< some of its box [u0, u1] x [v0, v1] lies in the image
   bool fully_visible = false;  ///< the bounding circle projects inside the image (1 px margin)
   int u0 = 0, v0 = 0, u1 = -1, v1 = -1;
 };
